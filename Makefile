@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 CORES  ?= 2
 SNAKE  := $(BIN)/snakemake --profile workflow/profiles/default --cores $(CORES)
 
-.PHONY: help venv demo test smoke reproduce lab bench lint clean-results
+.PHONY: help venv demo test smoke reproduce lab bench lint clean-results slurm-test
 
 help:
 	@echo "make demo       simulated mission, 25 events, figures and report (offline)"
@@ -15,6 +15,7 @@ help:
 	@echo "make reproduce  real GRACE-FO data from GFZ ISDC (downloads, see README)"
 	@echo "make lab        JupyterLab on notebooks/"
 	@echo "make bench      benchmarks (print ratios)"
+	@echo "make slurm-test one event through a throwaway single-node SLURM on 127.0.0.1 (root, apt-get; opt-in)"
 
 venv: $(STAMP)
 
@@ -46,6 +47,10 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_io.py
+
+# Opt-in (needs root and the Debian package archive): not part of make test.
+slurm-test: $(STAMP)
+	.test/slurm/run.sh
 
 clean-results:
 	rm -rf results .snakemake/incomplete
