@@ -39,6 +39,7 @@ af_to_srf: {x: "+Y", y: "+Z", z: "+X"}
 events:
   merge_gap_h: 24               # CMCAL brackets closer than this form one event
   pad_s: 1800                   # data read beyond each bracket (filter transients, noise PSD)
+  jpl_max_age_d: 7.0            # a JPL VCM is the event's only if it follows the bracket within this (and no trim lies between)
 windows:
   period_s: 12.0                # MTQ square-wave period (paper Table 1)
   duration_s: 180.0             # one sub-manoeuvre (paper Table 1)

@@ -67,3 +67,26 @@ def test_missing_estimate_gives_missing_rows():
     by = {r["method"]: r for r in rows}
     assert by["acc"]["status"] == "missing" and np.isnan(by["acc"]["x_um"])
     assert by["jpl"]["x_um"] == pytest.approx(100.0) and by["jpl"]["z_um"] == pytest.approx(3.0)
+
+
+def test_unpaired_jpl_row_carries_the_reason(tmp_path):
+    from cmoffset import soe
+
+    t0 = utc_to_gps("2020-02-01T00:00:00")
+    s = soe.read_soe(soe.write_soe(tmp_path / "s.txt", [
+        {"time": t0 + 3600.0 * 30, "spacecraft": "GRACEC", "event": "VCM", "values": (1e-4, 0.0, 0.0)},
+        {"time": t0 + 86400.0 * 9, "spacecraft": "GRACEC", "event": "VCM", "values": (2e-4, 0.0, 0.0)}]))
+    index = pd.DataFrame([{"event_id": "C_a", "satellite": "C", "start_gps": t0, "stop_gps": t0 + 3600.0 * 8},
+                          {"event_id": "C_b", "satellite": "C", "start_gps": t0 + 86400.0 * 4,
+                           "stop_gps": t0 + 86400.0 * 4 + 3600.0 * 8}])
+    trims = pd.DataFrame({"date": ["2020-02-06"], "axis": ["x"], "amount_um": [-113.0], "frame": ["SRF"],
+                          "gps": [utc_to_gps("2020-02-06")]})
+    cm = agg.cm_offsets_table(index, tmp_path, s, trims=trims, jpl_max_age_d=7.0)
+    jpl = cm[cm["method"] == "jpl"].set_index("event_id")
+    # C_a: its VCM 22 h after the stop, no trim in between
+    assert jpl.loc["C_a", "status"] == "ok" and jpl.loc["C_a", "x_um"] == pytest.approx(100.0)
+    # C_b: the next VCM is 4.7 d after the stop but the 2020-02-06 trim lies between
+    assert jpl.loc["C_b", "status"].startswith("unpaired: a CoM trim (2020-02-06)")
+    assert np.isnan(jpl.loc["C_b", "x_um"])
+    # unpaired rows never enter the comparisons
+    assert list(agg.wide(cm, "jpl").index) == ["C_a"]

@@ -146,3 +146,27 @@ def test_jpl_vcm_after(tmp_path, caplog):
     assert soe.jpl_vcm_after(s, "C", 401.0) is None
     with pytest.raises(ValueError):
         soe.jpl_vcm_after(s, "E", 0.0)
+
+
+def test_pair_jpl_vcm_age_trim_and_next_event(tmp_path):
+    day = 86400.0
+    stop = utc_to_gps("2019-03-10T12:00:00")
+    vcm = {"spacecraft": "GRACEC", "event": "VCM", "values": (1e-4, -2e-5, 3e-6)}
+    s = soe.read_soe(soe.write_soe(tmp_path / "s.txt", [dict(vcm, time=stop + 0.5 * day)]))
+    p = soe.pair_jpl_vcm(s, "C", stop, max_age_d=7.0)
+    assert p.paired and p.time == stop + 0.5 * day and p.age_d == pytest.approx(0.5)
+    assert np.array_equal(p.d_srf_m, [1e-4, -2e-5, 3e-6])
+    # older than the limit: no pairing, the reason names the age and the key
+    p = soe.pair_jpl_vcm(s, "C", stop, max_age_d=0.25)
+    assert not p.paired and p.d_srf_m is None and "0.5 d" in p.reason and "jpl_max_age_d" in p.reason
+    # a trim whose UTC day overlaps (stop, VCM]: the VCM describes the trimmed spacecraft
+    trim_day = utc_to_gps("2019-03-10")              # 00:00 UTC of the stop's own day
+    p = soe.pair_jpl_vcm(s, "C", stop, 7.0, trim_times_gps=[trim_day])
+    assert not p.paired and "2019-03-10" in p.reason
+    # trims wholly before the stop's day or after the VCM do not matter
+    p = soe.pair_jpl_vcm(s, "C", stop, 7.0, trim_times_gps=[trim_day - day, stop + 2 * day])
+    assert p.paired
+    # the next calibration starts before the VCM: it is that event's
+    p = soe.pair_jpl_vcm(s, "C", stop, 7.0, next_start_gps=stop + 0.25 * day)
+    assert not p.paired and "next calibration" in p.reason
+    assert soe.pair_jpl_vcm(s, "C", stop + day, 7.0).reason == "no VCM record after the bracket"

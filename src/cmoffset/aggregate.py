@@ -54,8 +54,13 @@ def cm_offset_rows(event: dict, estimate: dict | None, jpl: tuple | None) -> lis
         rows.append({**base, "method": method, "x_um": d[0], "y_um": d[1], "z_um": d[2],
                      "sigma_x_um": s[0], "sigma_y_um": s[1], "sigma_z_um": s[2],
                      "n_windows": n, "status": status})
-    if jpl is not None:
-        _, d_m = jpl
+    if jpl is not None and getattr(jpl, "paired", True) is False:
+        # no VCM may be paired with this event (cmoffset.soe.pair_jpl_vcm): say why
+        rows.append({**base, "method": "jpl", "x_um": np.nan, "y_um": np.nan, "z_um": np.nan,
+                     "sigma_x_um": np.nan, "sigma_y_um": np.nan, "sigma_z_um": np.nan,
+                     "n_windows": 0, "status": f"unpaired: {jpl.reason}"})
+    elif jpl is not None:
+        d_m = jpl.d_srf_m if hasattr(jpl, "d_srf_m") else jpl[1]
         d = np.asarray(d_m, dtype=float) * 1e6
         rows.append({**base, "method": "jpl", "x_um": d[0], "y_um": d[1], "z_um": d[2],
                      "sigma_x_um": np.nan, "sigma_y_um": np.nan, "sigma_z_um": np.nan,
@@ -63,14 +68,28 @@ def cm_offset_rows(event: dict, estimate: dict | None, jpl: tuple | None) -> lis
     return rows
 
 
-def cm_offsets_table(index: pd.DataFrame, results_dir, soe=None) -> pd.DataFrame:
-    """cm_offsets.csv: one row per event and method (acc | sca1b | jpl)."""
-    from .soe import jpl_vcm_after
+def cm_offsets_table(index: pd.DataFrame, results_dir, soe=None, trims: pd.DataFrame | None = None,
+                     jpl_max_age_d: float | None = None) -> pd.DataFrame:
+    """cm_offsets.csv: one row per event and method (acc | sca1b | jpl).
 
+    The JPL row is the VCM paired by :func:`cmoffset.soe.pair_jpl_vcm` (within
+    ``jpl_max_age_d`` of the bracket's stop, no trim of ``trims`` in between, before the
+    satellite's next event); an event without a pairing gets a jpl row with status
+    ``unpaired: <reason>``."""
+    from .soe import JPL_MAX_AGE_D, pair_jpl_vcm
+
+    max_age = JPL_MAX_AGE_D if jpl_max_age_d is None else float(jpl_max_age_d)
+    trim_gps = [] if trims is None or not len(trims) else list(trims["gps"])
     rows = []
     for _, ev in index.iterrows():
         est = load_estimate(Path(results_dir) / "events" / ev["event_id"] / "estimate.json")
-        jpl = jpl_vcm_after(soe, ev["satellite"], ev["stop_gps"]) if soe is not None else None
+        jpl = None
+        if soe is not None:
+            later = index[(index["satellite"] == ev["satellite"]) & (index["start_gps"] > ev["start_gps"])]
+            nxt = float(later["start_gps"].min()) if len(later) else None
+            jpl = pair_jpl_vcm(soe, ev["satellite"], ev["stop_gps"], max_age, trim_gps, nxt)
+            if not jpl.paired:
+                log.info("%s: no JPL VCM paired (%s)", ev["event_id"], jpl.reason)
         rows += cm_offset_rows(ev.to_dict(), est, jpl)
     return pd.DataFrame(rows, columns=CM_COLUMNS)
 

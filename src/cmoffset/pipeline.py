@@ -360,7 +360,8 @@ def aggregate_step(config_path, results_dir, partial: bool = False) -> Aggregate
     simulated = cfg["source"] == "synthetic"
     soe = soe_for(cfg, res)
 
-    cm = agg.cm_offsets_table(index, res, soe)
+    cm = agg.cm_offsets_table(index, res, soe, trims=agg.read_trims(cfg["trims_file"]),
+                              jpl_max_age_d=cfg.get("events", {}).get("jpl_max_age_d"))
     truth = None
     if simulated:
         tpath = Path(cfg["data_root"]) / "synthetic" / "truth.json"

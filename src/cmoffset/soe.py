@@ -277,3 +277,61 @@ def jpl_vcm_after(soe: Soe, satellite, t):
             continue
         return float(tv), np.array(vals, dtype=float)
     return None
+
+
+JPL_MAX_AGE_D = 7.0  # default of events.jpl_max_age_d (see pair_jpl_vcm)
+
+
+@dataclass
+class JplPairing:
+    """The JPL VCM paired with one calibration event, or why there is none.
+
+    ``time`` (GPS s) and ``d_srf_m`` (m, SRF) are None when ``paired`` is false;
+    ``age_d`` is the VCM's delay after the bracket's stop (days), when a VCM was found;
+    ``reason`` says why the VCM was (not) taken, for the record."""
+
+    paired: bool
+    time: float | None
+    d_srf_m: np.ndarray | None
+    age_d: float | None
+    reason: str
+
+
+def pair_jpl_vcm(soe: Soe, satellite, bracket_stop_gps: float, max_age_d: float = JPL_MAX_AGE_D,
+                 trim_times_gps=(), next_start_gps: float | None = None) -> JplPairing:
+    """Pair JPL's VCM value with a CoM calibration event (paper section 3.3: the "JPL" reference).
+
+    JPL publishes the CoM position it derived from a calibration as a VCM record after the
+    event. The first valid VCM at or after the bracket's stop is the event's only when
+
+    - it follows the stop by at most ``max_age_d`` days (an older one cannot be told from a
+      routine update unrelated to the calibration);
+    - no CoM trim lies between the stop and the VCM: a trim moves the CoM, so a VCM issued
+      after it describes the trimmed spacecraft, not the calibrated one. ``trim_times_gps``
+      are the trims' times; a trim known only by its UTC day (the trims table,
+      ``config/trims_gracefo_c.csv``) is given as the start of that day and counts as
+      between when its day [t, t + 1 d) overlaps (stop, VCM] (the trim's hour is unknown);
+    - it comes before the next calibration's start (``next_start_gps``), if given: a VCM
+      after that belongs to the later event.
+
+    Otherwise there is no pairing; ``reason`` says which rule refused it.
+    """
+    stop = float(bracket_stop_gps)
+    found = jpl_vcm_after(soe, satellite, stop)
+    if found is None:
+        return JplPairing(False, None, None, None, "no VCM record after the bracket")
+    t_vcm, d = found
+    age_d = (t_vcm - stop) / 86400.0
+    if age_d > float(max_age_d):
+        return JplPairing(False, None, None, age_d,
+                          f"first VCM after the bracket is {age_d:.1f} d later (> events.jpl_max_age_d = "
+                          f"{float(max_age_d):g} d)")
+    if next_start_gps is not None and t_vcm >= float(next_start_gps):
+        return JplPairing(False, None, None, age_d,
+                          f"first VCM after the bracket ({age_d:.1f} d) follows the next calibration's start")
+    for tt in sorted(float(x) for x in np.atleast_1d(np.asarray(trim_times_gps, dtype=float))):
+        if tt <= t_vcm and tt + 86400.0 > stop:
+            return JplPairing(False, None, None, age_d,
+                              f"a CoM trim ({utc_day(tt):%Y-%m-%d}) lies between the bracket and the VCM "
+                              f"({age_d:.1f} d later)")
+    return JplPairing(True, t_vcm, d, age_d, f"VCM {age_d:.2f} d after the bracket")

@@ -47,6 +47,7 @@ properties:
     properties:
       merge_gap_h: {type: number, exclusiveMinimum: 0}
       pad_s: {type: number, minimum: 0}
+      jpl_max_age_d: {type: number, exclusiveMinimum: 0, description: "max delay (days) of a JPL VCM after the bracket to pair it"}
   windows:
     type: object
     additionalProperties: false
