@@ -294,8 +294,10 @@ def test_headers_state_the_true_coverage(mission):
     assert head["dimensions"]["num_records"] == f["n_acc"]
     assert str(g["time_coverage_start"]).replace(" ", "T").startswith(gps_to_iso(f["coverage_start"])[:19])
     assert str(g["time_coverage_stop"]).replace(" ", "T").startswith(gps_to_iso(f["coverage_stop"])[:19])
-    # an event's day file covers its bracket +- the pad, not the whole day
-    assert f["coverage_stop"] - f["coverage_start"] < 86400 / 2
+    # an event's day file covers its bracket +- the pad (the simulated span), not the whole day
+    ev = truth["events"][0]
+    assert f["coverage_start"] == ev["sim_start"] and f["coverage_stop"] == pytest.approx(ev["sim_stop"], abs=0.1)
+    assert ev["sim_stop"] - ev["sim_start"] < 86400 - 3600
 
 
 def test_midnight_event_spans_two_daily_files(mission):
@@ -348,3 +350,16 @@ def test_truth_com_history_follows_the_trims(mission):
     expected = np.array(truth["d0_um"]) + np.outer(years, truth["drift_um_per_yr"])
     expected[2] += [0.0, 103.0, -30.0]
     assert np.allclose(d, expected, atol=1e-9)
+
+
+def test_instrument_errors_are_the_missions(mission):
+    """The ACC scale factors are a constant instrument error: the same in every event of a
+    mission, recorded once at mission level (truth.json "instrument")."""
+    _, _, truth = mission
+    inst = truth["instrument"]
+    for e in truth["events"]:
+        assert e["scale_factors_lin_af"] == inst["lin_scale_af"]
+        assert e["scale_factors_ang_af"] == inst["ang_scale_af"]
+        assert e["ang_gain_matrix_af"] == inst["ang_gain_matrix_af"]
+    # the events differ in what is per event: biases and noise
+    assert truth["events"][0]["bias_lin_af_m_s2"] != truth["events"][1]["bias_lin_af_m_s2"]

@@ -11,8 +11,9 @@ tau_pd a weak proportional-derivative pointing control (MTQ fine control of the 
 spacecraft), switched OFF inside sub-manoeuvres so that the commanded square wave alone
 drives the motion there; tau_thr the attitude-thruster pulses.
 
-Integration: the torques are piecewise smooth between the square-wave edges, thruster
-pulse edges and control switches; every smooth segment is integrated with an adaptive
+Integration: the torques are piecewise smooth between the square-wave edges (the start
+and end of each dipole ramp when the torquer rise time is finite), thruster pulse edges
+and control switches; every smooth segment is integrated with an adaptive
 8th-order Runge-Kutta scheme (scipy DOP853, rtol 1e-9) restarted at each discontinuity,
 and the 10 Hz output is taken from the solver at the sample times (t_eval); the angular
 acceleration at a sample is then the Euler right-hand side evaluated on the state there,
@@ -32,70 +33,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .orbit import GM_EARTH_M3_S2, CircularOrbit
-
-# --- quaternions (scalar first, Hamilton) --------------------------------------------------
-
-
-def quat_mul(p, q):
-    """Hamilton product p o q for arrays of shape (..., 4)."""
-    p0, p1, p2, p3 = np.moveaxis(np.asarray(p, dtype=float), -1, 0)
-    q0, q1, q2, q3 = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
-    return np.stack([
-        p0 * q0 - p1 * q1 - p2 * q2 - p3 * q3,
-        p0 * q1 + p1 * q0 + p2 * q3 - p3 * q2,
-        p0 * q2 - p1 * q3 + p2 * q0 + p3 * q1,
-        p0 * q3 + p1 * q2 - p2 * q1 + p3 * q0,
-    ], axis=-1)
-
-
-def quat_conj(q):
-    q = np.asarray(q, dtype=float)
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def quat_to_matrix(q) -> np.ndarray:
-    """R(q), shape (..., 3, 3), with v_inertial = R(q) v_body."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-    ], axis=-2)
-
-
-def matrix_to_quat(R) -> np.ndarray:
-    """Quaternion (scalar first, w >= 0) of a single rotation matrix (Shepperd's method)."""
-    R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    cands = [tr, R[0, 0], R[1, 1], R[2, 2]]
-    k = int(np.argmax(cands))
-    if k == 0:
-        w = 0.5 * np.sqrt(1 + tr)
-        q = [w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w)]
-    elif k == 1:
-        x = 0.5 * np.sqrt(1 + 2 * R[0, 0] - tr)
-        q = [(R[2, 1] - R[1, 2]) / (4 * x), x, (R[0, 1] + R[1, 0]) / (4 * x), (R[0, 2] + R[2, 0]) / (4 * x)]
-    elif k == 2:
-        y = 0.5 * np.sqrt(1 + 2 * R[1, 1] - tr)
-        q = [(R[0, 2] - R[2, 0]) / (4 * y), (R[0, 1] + R[1, 0]) / (4 * y), y, (R[1, 2] + R[2, 1]) / (4 * y)]
-    else:
-        z = 0.5 * np.sqrt(1 + 2 * R[2, 2] - tr)
-        q = [(R[1, 0] - R[0, 1]) / (4 * z), (R[0, 2] + R[2, 0]) / (4 * z), (R[1, 2] + R[2, 1]) / (4 * z), z]
-    q = np.array(q)
-    return q if q[0] >= 0 else -q
-
-
-def small_rotation_quat(theta) -> np.ndarray:
-    """Quaternion of rotation vectors theta (..., 3) (exact exponential map)."""
-    theta = np.asarray(theta, dtype=float)
-    ang = np.linalg.norm(theta, axis=-1, keepdims=True)
-    half = 0.5 * ang
-    with np.errstate(invalid="ignore", divide="ignore"):
-        k = np.where(ang > 0, np.sin(half) / np.where(ang > 0, ang, 1.0), 0.5)
-    return np.concatenate([np.cos(half), k * theta], axis=-1)
-
+from .rotations import (matrix_to_quat, quat_conj, quat_mul, quat_to_matrix,  # noqa: F401 (re-exported)
+                        small_rotation_quat)
 
 # --- the Earth-pointing reference attitude ---------------------------------------------------
 
@@ -292,7 +231,11 @@ def integrate_attitude(ctx: DynamicsContext, t_samples: np.ndarray, y0: np.ndarr
                        breakpoints: np.ndarray, drivers) -> np.ndarray:
     """Integrate over t_samples[0] .. t_samples[-1], restarting at every breakpoint.
 
-    drivers(t_mid) -> (m (3,), tau_thr (3,), pd_on float): the constant drive of a segment.
+    drivers(a, b) -> (m_a (3,), dm_dt (3,), tau_thr (3,), pd_on float): the drive of the
+    segment [a, b]: the MTQ dipole is linear in time within it, m(t) = m_a + dm_dt (t - a)
+    (constant between square-wave edges, a ramp across an edge of finite rise time, see
+    `event.dipole_srf`); thruster torque and control switch are constant. Every kink of the
+    drive must be a breakpoint, so that the right-hand side is smooth within each segment.
     Returns the state (N, 7) at the samples (right-continuous at breakpoints).
     """
     t_samples = np.asarray(t_samples, dtype=float)
@@ -304,13 +247,19 @@ def integrate_attitude(ctx: DynamicsContext, t_samples: np.ndarray, y0: np.ndarr
     for a, b, i0, i1 in zip(bps[:-1], bps[1:], idx[:-1], idx[1:]):
         if b - a < 1e-9:
             continue
-        m, tau, pd = drivers(0.5 * (a + b))
-        m = tuple(float(v) for v in m)
+        m_a, dm, tau, pd = drivers(float(a), float(b))
+        m_a = tuple(float(v) for v in m_a)
+        dm = tuple(float(v) for v in dm)
         tau = tuple(float(v) for v in tau)
         pd = float(pd)
-
-        def rhs(t, s, m=m, tau=tau, pd=pd):
-            return body_dynamics(t, *s.tolist(), ctx, m, tau, pd)
+        if any(dm):
+            def rhs(t, s, m_a=m_a, dm=dm, tau=tau, pd=pd, a=float(a)):
+                dt = t - a
+                m = (m_a[0] + dm[0] * dt, m_a[1] + dm[1] * dt, m_a[2] + dm[2] * dt)
+                return body_dynamics(t, *s.tolist(), ctx, m, tau, pd)
+        else:
+            def rhs(t, s, m=m_a, tau=tau, pd=pd):
+                return body_dynamics(t, *s.tolist(), ctx, m, tau, pd)
 
         te = np.concatenate([t_samples[i0:i1], [b]])
         sol = solve_ivp(rhs, (a, b), y, method="DOP853", t_eval=te, rtol=1e-9,

@@ -32,13 +32,13 @@ import numpy as np
 import xarray as xr
 from scipy.interpolate import CubicSpline
 
-from ..frames import srf_to_af_vector
 from ..timeutil import gps_to_utc, utc_day
 from . import instruments as ins
-from .dynamics import (DynamicsContext, PointingReference, body_dynamics, integrate_attitude,
-                       quat_mul, quat_to_matrix, small_rotation_quat)
+from .dynamics import DynamicsContext, PointingReference, body_dynamics, integrate_attitude
 from .orbit import (GM_EARTH_M3_S2, geocentric_lat_lon_deg, igrf_field_eci_nT, make_orbit,
-                    sun_direction_eci, sunlight_fraction)
+                    shadow_transitions, sun_direction_eci, sunlight_fraction)
+from .rotations import (quat_mul, quat_to_matrix, rotation_vector_matrix, small_rotation_quat,
+                        srf_axis_in_af, vector_srf_to_af)
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +59,7 @@ MANOEUVRES = {
     ("yaw", "low"): ("Z", "Y"),
 }
 HIGH_KINDS = ("roll", "roll", "pitch", "pitch")
+SPAN_OVERSHOOT_S = 1800.0      # typical wait for the last slot beyond the aimed end (plan_windows)
 LOW_KINDS = ("pitch", "yaw", "yaw")
 
 
@@ -100,6 +101,17 @@ class EventSpec:
     sca_noise_srf_rad: tuple = ins.SCA_NOISE_SRF_RAD   # SCA1B long-period (star-camera) error, rms, SRF X, Y, Z
     sca_white_srf_rad: tuple = ins.SCA_WHITE_SRF_RAD   # SCA1B white error in the manoeuvre band, rms per sample
     event_id: str | None = None
+    # --- what real data hold (issue 10); the defaults keep the compact, gentle event ---------
+    span_h: tuple | None = None              # (lo, hi): first-to-last sub-manoeuvre span drawn in [lo, hi] h
+                                             #   (paper Table 1: about 8-12 h); None = the first suitable slots
+    mtq_rise_s: float = 0.0                  # torquer dipole rise time at each square-wave edge (linear ramp), s
+    eclipse_near_window: bool = False        # the plan prefers window times next to a shadow entry/exit
+    eclipse_near_window_s: float = 300.0     # ... within this distance (s) of the window
+    sca_mode: str = "fused"                  # fused (star cameras + IMU) | star_camera (white noise sca_white_srf_rad)
+    coupling_m_s2_per_Am2: tuple | None = None   # 3x3 SRF: torquer-locked linear signal a += C m(t)
+    lin_scale_af: tuple | None = None        # ACC linear scale-factor errors s (measured = (1 + s) a), AF; None = drawn
+    ang_scale_af: tuple | None = None        # ACC angular scale-factor errors, AF; None = drawn (uniform +-1 %)
+    ang_misalign_af_rad: tuple = (0.0, 0.0, 0.0)  # rotation vector (AF, rad) applied to w' before the angular channels
 
     @classmethod
     def from_any(cls, spec) -> "EventSpec":
@@ -118,7 +130,8 @@ class EventSpec:
 
 
 def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inertia,
-                 max_shift_s: float = 250.0, max_ratio: float = 0.8, max_slots: int = 32):
+                 max_shift_s: float = 250.0, max_ratio: float = 0.8, max_slots: int = 32,
+                 span_s: float | None = None, transitions=None, near_s: float = 300.0):
     """Seven sub-manoeuvres at the poles (high latitude) and nodes (low latitude).
 
     Slots come every quarter orbit (u = 90, 180, 270, 360 deg: N pole, descending node,
@@ -134,6 +147,14 @@ def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inerti
     of the slot (10 s steps), so the times are irregular. |u - slot| <= 250 + 90 s = 21 deg
     keeps the high windows above 60 deg and the low ones below 30 deg of latitude
     (+-30 deg of argument of latitude = +-472 s).
+
+    span_s: the long events of paper Table 1 spread the seven sub-manoeuvres over 8-12 h:
+    each window centre comes at least (end - previous centre) / (windows left) after the
+    previous one, end = first centre + span_s - SPAN_OVERSHOOT_S, so that the waits for a
+    slot of the right region and field geometry (on average about half an hour over the
+    event) are absorbed by the later gaps and the span ends near span_s.
+    transitions: times (GPS s) of shadow entries/exits; where given, the acceptable shifts
+    that put a transition inside the window or within near_s of its edges are preferred.
     """
     quarter = 0.5 * np.pi / orbit.mean_motion_rad_s
     t_first = orbit.time_of_argument(0.5 * np.pi, t_from)
@@ -142,10 +163,19 @@ def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inerti
     shifts = np.arange(-max_shift_s, max_shift_s + 1e-9, 10.0)
     offs = np.arange(-duration_s / 2, duration_s / 2 + 1e-9, 10.0)
     windows = []
+    tr = np.asarray([] if transitions is None else transitions, dtype=float)
     for j in range(max_slots):
         t_slot = t_first + j * quarter
         region = "high" if j % 2 == 0 else "low"
         if not todo[region]:
+            continue
+        prev_centre = 0.5 * (windows[-1]["start"] + windows[-1]["stop"]) if windows else -np.inf
+        min_spacing_s = 0.0
+        if span_s is not None and windows:
+            first_centre = 0.5 * (windows[0]["start"] + windows[0]["stop"])
+            n_left = len(todo["high"]) + len(todo["low"])
+            min_spacing_s = max(0.0, (first_centre + span_s - SPAN_OVERSHOOT_S - prev_centre) / n_left)
+        if t_slot + max_shift_s < prev_centre + min_spacing_s:
             continue
         tt = t_slot + shifts[:, None] + offs[None, :]
         B = field_srf(tt.ravel()).reshape(tt.shape + (3,))
@@ -157,9 +187,14 @@ def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inerti
             rms = np.sqrt(np.mean(wd**2, axis=1))           # (shift, axis) over the window
             on = rms[:, AXIS_INDEX[axis]]
             off = np.delete(rms, AXIS_INDEX[axis], axis=-1).max(axis=-1)
-            ok = np.flatnonzero(off < max_ratio * on)
+            ok = np.flatnonzero((off < max_ratio * on) & (t_slot + shifts >= prev_centre + min_spacing_s))
             if ok.size == 0:
                 continue
+            if tr.size:
+                c = t_slot + shifts[ok]
+                gap = np.min(np.maximum(np.abs(c[:, None] - tr[None, :]) - duration_s / 2, 0.0), axis=1)
+                if np.any(gap <= near_s):
+                    ok = ok[gap <= near_s]
             centre = t_slot + shifts[int(rng.choice(ok))] + rng.uniform(-5.0, 5.0)
             todo[region].remove(kind)
             windows.append({
@@ -176,17 +211,39 @@ def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inerti
     return windows
 
 
-def dipole_srf(t, windows, dipole_Am2: float, period_s: float) -> np.ndarray:
-    """Commanded MTQ dipole (A m^2, SRF) at times t: square wave inside the windows."""
+def dipole_srf(t, windows, dipole_Am2: float, period_s: float, rise_s: float = 0.0) -> np.ndarray:
+    """MTQ dipole (A m^2, SRF) at times t: the square wave inside the windows.
+
+    The command switches at the edges e_k = start + k T/2 (k = 0 .. n, e_n = stop, zero after
+    it); the dipole follows each switch as a linear ramp over rise_s (the coil current's
+    rise), m(t) = c_{k-1} + (c_k - c_{k-1}) min(1, (t - e_k) / rise_s) for e_k <= t < e_{k+1}
+    (c_k the commanded level, c_{-1} = c_n = 0). rise_s = 0 gives the ideal square wave.
+    """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     m = np.zeros(t.shape + (3,))
     half = period_s / 2
     for w in windows:
-        inside = (t >= w["start"]) & (t < w["stop"])
-        k = np.floor((t[inside] - w["start"]) / half)
-        sign = w["m_first_sign"] * np.where(k % 2 == 0, 1.0, -1.0)
-        m[inside, AXIS_INDEX[w["m_axis_srf"]]] = dipole_Am2 * sign
+        n_half = int(round((w["stop"] - w["start"]) / half))
+        inside = (t >= w["start"]) & (t < w["stop"] + rise_s)
+        tt = t[inside]
+        k = np.clip(np.floor((tt - w["start"]) / half), 0, n_half).astype(int)
+        level = np.where(k >= n_half, 0.0, w["m_first_sign"] * np.where(k % 2 == 0, 1.0, -1.0))
+        prev = np.where(k == 0, 0.0, w["m_first_sign"] * np.where(k % 2 == 0, -1.0, 1.0))
+        if rise_s > 0:
+            frac = np.clip((tt - (w["start"] + k * half)) / rise_s, 0.0, 1.0)
+        else:
+            frac = np.ones_like(tt)
+        m[inside, AXIS_INDEX[w["m_axis_srf"]]] = dipole_Am2 * (prev + (level - prev) * frac)
     return m
+
+
+def dipole_edges(windows, period_s: float, rise_s: float = 0.0) -> np.ndarray:
+    """Times (GPS s) where the dipole of `dipole_srf` has a kink: every switch and, for a
+    finite rise time, the end of its ramp."""
+    half = period_s / 2
+    e = np.concatenate([w["start"] + half * np.arange(int(round((w["stop"] - w["start"]) / half)) + 1)
+                        for w in windows]) if windows else np.zeros(0)
+    return np.unique(np.concatenate([e, e + rise_s])) if rise_s > 0 else e
 
 
 def thruster_drive(t, pulses, key: str) -> np.ndarray:
@@ -247,9 +304,46 @@ def default_drag_m_s2(t_gps: float) -> float:
 # --- the simulation -----------------------------------------------------------------------
 
 
+def _validate(spec: EventSpec) -> None:
+    half = spec.period_s / 2
+    if not 0.0 <= spec.mtq_rise_s < half / 2:
+        raise ValueError(f"EventSpec.mtq_rise_s: {spec.mtq_rise_s!r} (expected 0 <= rise < a quarter period, {half / 2} s)")
+    if spec.sca_mode not in ("fused", "star_camera"):
+        raise ValueError(f"EventSpec.sca_mode: {spec.sca_mode!r} (expected fused | star_camera)")
+    if spec.span_h is not None and not (len(spec.span_h) == 2 and 0 < spec.span_h[0] <= spec.span_h[1]):
+        raise ValueError(f"EventSpec.span_h: {spec.span_h!r} (expected [lo, hi] hours, 0 < lo <= hi)")
+    if spec.coupling_m_s2_per_Am2 is not None and np.shape(spec.coupling_m_s2_per_Am2) != (3, 3):
+        raise ValueError(f"EventSpec.coupling_m_s2_per_Am2: expected a 3x3 matrix, got {spec.coupling_m_s2_per_Am2!r}")
+    for name in ("lin_scale_af", "ang_scale_af", "ang_misalign_af_rad"):
+        v = getattr(spec, name)
+        if v is not None and np.shape(v) != (3,):
+            raise ValueError(f"EventSpec.{name}: expected 3 numbers (AF x, y, z), got {v!r}")
+
+
+def angular_gain_matrix(ang_scale_af, ang_misalign_af_rad) -> np.ndarray:
+    """K with measured w'_AF = K w'_AF(true) + bias: diag(1 + s) R(theta), the per-axis
+    scale errors s after a small rotation theta (rotation vector, AF, rad) of the axes."""
+    return np.diag(1.0 + np.asarray(ang_scale_af, dtype=float)) @ rotation_vector_matrix(ang_misalign_af_rad)
+
+
+def _shadow_transitions_near_windows(t, nu, windows, srp_m_s2, sun_srf):
+    """Shadow entries/exits in nu(t), each with its distance to the nearest window (0 inside)
+    and the solar-radiation-pressure change across it (SRF, m/s^2)."""
+    out = []
+    for tr in shadow_transitions(t, nu):
+        dist = [max(w["start"] - tr["time"], tr["time"] - w["stop"], 0.0) for w in windows]
+        k = int(np.argmin(dist)) if dist else None
+        i = int(np.clip(np.searchsorted(t, tr["time"]), 0, t.size - 1))
+        sgn = 1.0 if tr["kind"] == "entry" else -1.0   # a_srp = -P nu s: entering removes -P s
+        out.append({**tr, "nearest_window": k, "distance_to_window_s": float(dist[k]) if dist else None,
+                    "srp_change_srf_m_s2": (sgn * srp_m_s2 * sun_srf[i]).tolist()})
+    return out
+
+
 def simulate_event(spec, rng: np.random.Generator):
     """Simulate one CoM-calibration event; returns (acc_ds, sca_ds, truth). See module doc."""
     spec = EventSpec.from_any(spec)
+    _validate(spec)
     d_srf = np.asarray(spec.d_srf_m, dtype=float)
     if d_srf.shape != (3,):
         raise ValueError(f"EventSpec.d_srf_m: expected 3 numbers (m, SRF), got {spec.d_srf_m!r}")
@@ -259,13 +353,27 @@ def simulate_event(spec, rng: np.random.Generator):
                        float(rng.uniform(0, 360)), spec.raan_ref_gps)
     date = gps_to_utc(spec.start_gps)
     ref = PointingReference(orbit, x_sign=x_sign)
+    quarter = 0.5 * np.pi / orbit.mean_motion_rad_s
     t_plan0 = spec.start_gps + spec.bracket_margin_s
-    t_plan = np.arange(t_plan0 - 600.0, t_plan0 + 7.5 * 2 * np.pi / orbit.mean_motion_rad_s, 30.0)
+    if spec.span_h is None:
+        span_target_s, max_slots = None, 32
+        plan_len_s = 7.5 * 4 * quarter
+    else:
+        span_target_s = float(rng.uniform(*spec.span_h)) * 3600.0
+        max_slots = int(np.ceil(span_target_s / quarter)) + 24
+        plan_len_s = (max_slots + 2) * quarter
+    t_plan = np.arange(t_plan0 - 600.0, t_plan0 + plan_len_s, 30.0)
     b_plan = igrf_field_eci_nT(orbit.position_eci(t_plan), t_plan, date)
     b_plan_srf = np.einsum("nji,nj->ni", quat_to_matrix(ref.quaternion(t_plan)), b_plan)
     plan_spline = CubicSpline(t_plan, b_plan_srf, axis=0)
+    plan_transitions = None
+    if spec.eclipse_near_window and spec.nongrav:
+        t_sh = np.arange(t_plan[0], t_plan[-1], 2.0)
+        nu_sh = sunlight_fraction(orbit.position_eci(t_sh), sun_direction_eci(t_sh))
+        plan_transitions = [x["time"] for x in shadow_transitions(t_sh, nu_sh)]
     windows = plan_windows(orbit, t_plan0, rng, spec.duration_s, plan_spline, spec.inertia_kgm2,
-                           max_shift_s=spec.window_jitter_s)
+                           max_shift_s=spec.window_jitter_s, max_slots=max_slots, span_s=span_target_s,
+                           transitions=plan_transitions, near_s=spec.eclipse_near_window_s)
     bracket_start = float(np.floor(windows[0]["start"] - spec.bracket_margin_s + rng.uniform(-60, 60)))
     bracket_stop = float(np.ceil(windows[-1]["stop"] + spec.bracket_margin_s + rng.uniform(-60, 60)))
     sim_start = float(np.floor(bracket_start - spec.pad_s))
@@ -290,12 +398,19 @@ def simulate_event(spec, rng: np.random.Generator):
             on[(tt >= w["start"]) & (tt < w["stop"])] = 0.0
         return on
 
-    def drivers(tm):
-        return (dipole_srf(tm, windows, spec.dipole_Am2, spec.period_s)[0],
-                thruster_drive(tm, pulses, "torque_srf_Nm")[0], pd_flag(tm)[0])
+    def dipole(tt):
+        return dipole_srf(tt, windows, spec.dipole_Am2, spec.period_s, spec.mtq_rise_s)
 
-    half = spec.period_s / 2
-    bps = [np.arange(w["start"], w["stop"] + 1e-6, half) for w in windows]
+    def drivers(a, b):
+        # the dipole is linear between breakpoints: value and slope from two interior points
+        ta, tb = a + 1e-3 * (b - a), b - 1e-3 * (b - a)
+        ma, mb = dipole(np.array([ta, tb]))
+        slope = (mb - ma) / (tb - ta)
+        tm = 0.5 * (a + b)
+        return (ma - slope * (ta - a), slope, thruster_drive(tm, pulses, "torque_srf_Nm")[0], pd_flag(tm)[0])
+
+    bps = [dipole_edges(windows, spec.period_s, spec.mtq_rise_s)]
+    bps += [np.array([w["start"], w["stop"]]) for w in windows]
     bps += [np.array([p["start"], p["stop"]]) for p in pulses]
     bps = np.unique(np.concatenate(bps))
 
@@ -304,7 +419,7 @@ def simulate_event(spec, rng: np.random.Generator):
     w_init = np.array([0.0, ref.y_rate_sign * orbit.mean_motion_rad_s, 0.0]) + rng.normal(0, 3e-7, 3)
     Y = integrate_attitude(ctx, t, np.concatenate([q_init, w_init]), bps, drivers)
 
-    m_t = dipole_srf(t, windows, spec.dipole_Am2, spec.period_s)
+    m_t = dipole(t)
     tau_thr_t = thruster_drive(t, pulses, "torque_srf_Nm")
     pd_t = pd_flag(t)
     deriv, terms = body_dynamics(t, *Y.T, ctx, tuple(m_t.T), tuple(tau_thr_t.T), pd_t, want_terms=True)
@@ -321,6 +436,7 @@ def simulate_event(spec, rng: np.random.Generator):
     r_eci = orbit.position_eci(t)
     sun = sun_direction_eci(t)
     nu = sunlight_fraction(r_eci, sun)
+    sun_srf = np.einsum("nji,nj->ni", Rt, sun)
     if spec.nongrav:
         u = orbit.argument_of_latitude(t)
         P, Q, _ = orbit.plane_vectors()
@@ -338,22 +454,33 @@ def simulate_event(spec, rng: np.random.Generator):
         drag0 = 0.0
         a_ng = np.zeros_like(a_rot)
     a_true_srf = a_rot + a_gg + a_ng + a_thr
+    C = np.zeros((3, 3)) if spec.coupling_m_s2_per_Am2 is None else np.asarray(spec.coupling_m_s2_per_Am2, float)
+    a_cpl_srf = m_t @ C.T                     # torquer-locked signal in the linear channels
 
     # ---- accelerometer (AF) ---------------------------------------------------------------
     af = spec.af_to_srf
-    a_af = srf_to_af_vector(a_true_srf, af)
-    wd_af = srf_to_af_vector(omega_dot, af)
+    a_af = vector_srf_to_af(a_true_srf + a_cpl_srf, af)
+    wd_af = vector_srf_to_af(omega_dot, af)
     if spec.ideal_instrument:
         sf_lin = np.zeros(3); sf_ang = np.zeros(3); b_lin = np.zeros(3); b_ang = np.zeros(3)
+        misalign = np.zeros(3)
         nscale = 0.0
     else:
+        # drawn whether or not the spec fixes them (the same random stream either way); a
+        # mission fixes the scale factors once for all its events (mission.py)
         sf_lin = rng.uniform(-0.01, 0.01, 3)
         sf_ang = rng.uniform(-0.01, 0.01, 3)
         b_lin = rng.normal(0.0, 1e-7, 3)
         b_ang = rng.normal(0.0, 1e-8, 3)
+        if spec.lin_scale_af is not None:
+            sf_lin = np.asarray(spec.lin_scale_af, dtype=float)
+        if spec.ang_scale_af is not None:
+            sf_ang = np.asarray(spec.ang_scale_af, dtype=float)
+        misalign = np.asarray(spec.ang_misalign_af_rad, dtype=float)
         nscale = float(spec.noise_scale)
+    K_ang = angular_gain_matrix(sf_ang, misalign)
     lin = a_af * (1.0 + sf_lin) + b_lin
-    ang = wd_af * (1.0 + sf_ang) + b_ang
+    ang = wd_af @ K_ang.T + b_ang
     for i in range(3):
         lin[:, i] += nscale * ins.coloured_noise(n, 10.0, ins.LIN_ASD_AF[i], ins.NOISE_CORNER_HZ, rng)
         ang[:, i] += nscale * ins.coloured_noise(n, 10.0, ins.ANG_ASD_AF[i], ins.NOISE_CORNER_HZ, rng)
@@ -387,15 +514,23 @@ def simulate_event(spec, rng: np.random.Generator):
     i1 = np.flatnonzero(np.abs(t - np.round(t)) < 1e-6)
     q_sca = q[i1]
     sca_scale = 0.0 if spec.ideal_instrument else float(spec.noise_scale)
-    q_meas = quat_mul(q_sca, ins.star_camera_noise_quat(i1.size, rng, sigma_srf=spec.sca_noise_srf_rad,
-                                                       scale=sca_scale, white_srf=spec.sca_white_srf_rad))
+    if spec.sca_mode == "star_camera":
+        sca_long = np.zeros(3)           # no fusion: the star cameras' white error at every period
+        dq = ins.star_camera_white_quat(i1.size, rng, white_srf=spec.sca_white_srf_rad, scale=sca_scale)
+    else:
+        sca_long = np.asarray(spec.sca_noise_srf_rad, dtype=float)
+        dq = ins.star_camera_noise_quat(i1.size, rng, sigma_srf=spec.sca_noise_srf_rad,
+                                        scale=sca_scale, white_srf=spec.sca_white_srf_rad)
+    q_meas = quat_mul(q_sca, dq)
     q_meas *= np.where(q_meas[:1, 0] < 0, -1.0, 1.0)
     flips = np.sum(q_meas[1:] * q_meas[:-1], axis=1) < 0  # keep sign-continuous
     q_meas *= np.where(np.cumsum(np.r_[False, flips]) % 2 == 1, -1.0, 1.0)[:, None]
+    qual = float(np.sqrt(np.sum(np.square(sca_long)) + (np.sum(np.square(spec.sca_white_srf_rad))
+                                                       if spec.sca_mode == "star_camera" else 0.0)) * sca_scale)
     sca_ds = xr.Dataset(
         {"quat": (("time", "q"), q_meas, {"long_name": "inertial <- SRF, scalar first"}),
          "sca_id": ("time", np.ones(i1.size, dtype=np.int64)),
-         "qual_rss": ("time", np.full(i1.size, float(np.sqrt(np.sum(np.square(spec.sca_noise_srf_rad))) * sca_scale)))},
+         "qual_rss": ("time", np.full(i1.size, qual))},
         coords={"time": ("time", t[i1], {"units": "s"}), "q": ["w", "x", "y", "z"]},
         attrs={"frame": "SRF", "satellite": spec.satellite, "time_ref": "G", "source": "synthetic",
                "sampling_hz": 1.0},
@@ -405,27 +540,35 @@ def simulate_event(spec, rng: np.random.Generator):
     lat, lon = geocentric_lat_lon_deg(r_eci, t)
     for w in windows:
         sel = (t >= w["start"]) & (t <= w["stop"])
-        w["axis_af"] = _srf_axis_in_af(w["axis_srf"], af)
+        w["axis_af"] = srf_axis_in_af(w["axis_srf"], af)
         w["lat_min_deg"] = float(lat[sel].min())
         w["lat_max_deg"] = float(lat[sel].max())
         w["abs_lat_min_deg"] = float(np.abs(lat[sel]).min())
         w["abs_lat_max_deg"] = float(np.abs(lat[sel]).max())
         w["dipole_Am2"] = spec.dipole_Am2
         w["period_s"] = spec.period_s
+        w["mtq_rise_s"] = spec.mtq_rise_s
+    transitions = _shadow_transitions_near_windows(t, nu, windows, spec.srp_m_s2 if spec.nongrav else 0.0, sun_srf)
     event_id = spec.event_id or f"{spec.satellite}_{utc_day(bracket_start).isoformat()}"
     truth = {
         "event_id": event_id, "satellite": spec.satellite,
         "start": bracket_start, "stop": bracket_stop, "sim_start": sim_start, "sim_stop": sim_stop,
-        "d_srf_m": d_srf.tolist(), "d_af_m": srf_to_af_vector(d_srf, af).tolist(),
+        "span_s": float(windows[-1]["stop"] - windows[0]["start"]),
+        "span_target_s": span_target_s,
+        "d_srf_m": d_srf.tolist(), "d_af_m": vector_srf_to_af(d_srf, af).tolist(),
         "windows": windows, "thruster_pulses": pulses, "gaps": gaps,
         "scale_factors_lin_af": sf_lin.tolist(), "scale_factors_ang_af": sf_ang.tolist(),
+        "ang_misalign_af_rad": misalign.tolist(), "ang_gain_matrix_af": K_ang.tolist(),
         "bias_lin_af_m_s2": b_lin.tolist(), "bias_ang_af_rad_s2": b_ang.tolist(),
+        "coupling_srf_m_s2_per_Am2": C.tolist(),
+        "mtq_rise_s": spec.mtq_rise_s,
         "noise": {"lin_asd_af_m_s2_rtHz": [v * nscale for v in ins.LIN_ASD_AF],
                   "ang_asd_af_rad_s2_rtHz": [v * nscale for v in ins.ANG_ASD_AF],
                   "corner_hz": ins.NOISE_CORNER_HZ,
-                  "sca_srf_rad": [float(v) * sca_scale for v in spec.sca_noise_srf_rad],
+                  "sca_mode": spec.sca_mode,
+                  "sca_srf_rad": [float(v) * sca_scale for v in sca_long],
                   "sca_white_srf_rad": [float(v) * sca_scale for v in spec.sca_white_srf_rad],
-                  "sca_corner_hz": ins.SCA_CORNER_HZ},
+                  "sca_corner_hz": ins.SCA_CORNER_HZ if spec.sca_mode == "fused" else None},
         "inertia_kgm2": np.asarray(spec.inertia_kgm2, dtype=float).tolist(),
         "orbit": {"altitude_km": spec.altitude_km, "inclination_deg": spec.inclination_deg,
                   "raan_deg": float(np.degrees(orbit.raan_rad)), "u0_deg": float(np.degrees(orbit.u0_rad)),
@@ -433,8 +576,10 @@ def simulate_event(spec, rng: np.random.Generator):
                   "orbital_rate_rad_s": orbit.mean_motion_rad_s,
                   "omega_orbit_srf": [0.0, ref.y_rate_sign * orbit.mean_motion_rad_s, 0.0]},
         "drag_mean_m_s2": float(drag0), "eclipse_fraction": float(np.mean(nu < 0.5)),
+        "srp_m_s2": float(spec.srp_m_s2) if spec.nongrav else 0.0,
+        "shadow_transitions": transitions,
         "max_pointing_error_rad": float(np.max(np.abs(np.stack(terms["att_err_rad"], axis=-1)))),
-        "spec": {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(spec).items()},
+        "spec": {k: (_listify(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(spec).items()},
     }
     if spec.keep_signals:
         truth["signals"] = {
@@ -443,15 +588,12 @@ def simulate_event(spec, rng: np.random.Generator):
             "tau_mtq": np.stack(terms["tau_mtq"], axis=-1), "tau_gg": np.stack(terms["tau_gg"], axis=-1),
             "tau_pd": np.stack(terms["tau_pd"], axis=-1), "gyro": np.stack(terms["gyro"], axis=-1),
             "tau_thr": tau_thr_t, "a_rot_srf": a_rot, "a_gg_srf": a_gg, "a_ng_srf": a_ng,
-            "a_thr_srf": a_thr, "a_true_srf": a_true_srf, "lat_deg": lat, "lon_deg": lon,
-            "sunlight": nu, "keep": keep,
+            "a_thr_srf": a_thr, "a_true_srf": a_true_srf, "a_cpl_srf": a_cpl_srf,
+            "lat_deg": lat, "lon_deg": lon, "sunlight": nu, "sun_srf": sun_srf, "keep": keep,
+            "sca_time": t[i1], "sca_q_true": q_sca,
         }
     return acc_ds, sca_ds, truth
 
 
-def _srf_axis_in_af(axis_srf: str, af_to_srf) -> str:
-    """The AF axis name parallel to an SRF axis (e.g. "X" -> "z" for the default mapping)."""
-    v = np.zeros(3)
-    v[AXIS_INDEX[axis_srf]] = 1.0
-    a = srf_to_af_vector(v, af_to_srf)
-    return "xyz"[int(np.argmax(np.abs(a)))]
+def _listify(v):
+    return [(_listify(x) if isinstance(x, (tuple, list)) else x) for x in v]

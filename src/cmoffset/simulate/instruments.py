@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.fft
 
+from .rotations import small_rotation_quat
+
 LIN_ASD_AF = (1e-9, 1e-10, 1e-10)       # m/s^2/sqrt(Hz), AF x, y, z
 ANG_ASD_AF = (5e-9, 1e-8, 1e-8)         # rad/s^2/sqrt(Hz), AF x, y, z
 NOISE_CORNER_HZ = 1e-3                  # 1/f below this frequency (in amplitude)
@@ -66,6 +68,16 @@ def gravity_gradient_acceleration(r_srf_m, d, gm: float):
     return gm / rn**3 * (3.0 * rh * np.sum(rh * d, axis=-1, keepdims=True) - d)
 
 
+def star_camera_white_quat(n: int, rng, white_srf, scale: float = 1.0) -> np.ndarray:
+    """Attitude errors of a star-camera-only SCA1B (no gyro fusion), as quaternions (body
+    side): white, ``white_srf`` rms per SRF axis and 1 Hz sample (10-35 µrad for the
+    GRACE-FO cameras, the largest about the boresight-near SRF Z). Twice differenced at 1 Hz,
+    12 µrad gives sqrt(6) x 12e-6 = 2.9e-5 rad/s² of white angular-acceleration noise per
+    sample, more than the ~1e-5 rad/s² of a roll: the paper's "nearly blind" star camera."""
+    theta = rng.standard_normal((n, 3)) * (np.asarray(white_srf, dtype=float) * scale)
+    return small_rotation_quat(theta)
+
+
 def star_camera_noise_quat(n: int, rng, sigma_srf=SCA_NOISE_SRF_RAD, scale: float = 1.0,
                            white_srf=SCA_WHITE_SRF_RAD, corner_hz: float = SCA_CORNER_HZ,
                            fs_hz: float = 1.0) -> np.ndarray:
@@ -80,8 +92,6 @@ def star_camera_noise_quat(n: int, rng, sigma_srf=SCA_NOISE_SRF_RAD, scale: floa
     band, as much as the manoeuvre signal itself, which is not what the fused product shows
     (the paper's SCA1B solution agrees with the ACC one to ~9 µm).
     """
-    from .dynamics import small_rotation_quat
-
     sigma = np.asarray(sigma_srf, dtype=float) * scale
     white = np.asarray(white_srf, dtype=float) * scale
     theta = rng.standard_normal((n, 3)) * white

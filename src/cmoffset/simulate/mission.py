@@ -79,6 +79,37 @@ def com_offset_um(t_gps: float, t_first: float, trims: pd.DataFrame, d0_um=D0_UM
     return d
 
 
+def mission_instrument(sim: dict, rng) -> dict:
+    """The accelerometer's constant instrument errors, drawn once per mission (not per event).
+
+    Scale-factor errors s (measured = (1 + s) true, per AF axis): `lin_scale` / `ang_scale`
+    if given, else Gaussian draws of sd `lin_scale_sigma` / `ang_scale_sigma`; the angular
+    axes are misaligned by the rotation vector `ang_misalign_mrad` (AF)."""
+    out = {}
+    for kind in ("lin", "ang"):
+        draw = rng.normal(0.0, float(sim.get(f"{kind}_scale_sigma", 0.006)), 3)   # always drawn: stable stream
+        given = sim.get(f"{kind}_scale")
+        out[f"{kind}_scale_af"] = [float(v) for v in (given if given is not None else draw)]
+    out["ang_misalign_af_rad"] = [float(v) * 1e-3 for v in sim.get("ang_misalign_mrad", (0.0, 0.0, 0.0))]
+    return out
+
+
+def event_options(sim: dict) -> dict:
+    """EventSpec fields set from the `simulation:` config section (issue 10 options)."""
+    opts = {
+        "mtq_rise_s": float(sim.get("mtq_rise_s", 0.0)),
+        "eclipse_near_window": bool(sim.get("eclipse_near_window", False)),
+        "eclipse_near_window_s": float(sim.get("eclipse_near_window_s", 300.0)),
+        "sca_mode": str(sim.get("sca_mode", "fused")),
+        "srp_m_s2": float(sim.get("srp_m_s2", 1.5e-8)),
+    }
+    span = sim.get("span_h")
+    opts["span_h"] = None if span is None else tuple(float(v) for v in span)
+    cpl = sim.get("coupling_m_s2_per_Am2")
+    opts["coupling_m_s2_per_Am2"] = None if cpl is None else tuple(tuple(float(v) for v in row) for row in cpl)
+    return opts
+
+
 def plan_mission(cfg: dict, n_events: int | None = None):
     """Event specs (dicts), per-event seeds and the mission-level random generator."""
     sim = cfg.get("simulation", {}) or {}
@@ -90,21 +121,32 @@ def plan_mission(cfg: dict, n_events: int | None = None):
     ss = np.random.SeedSequence(seed)
     mission_ss, *event_ss = ss.spawn(1 + len(NOMINAL_EVENT_DAYS))
     rng = np.random.default_rng(mission_ss)
+    instrument = mission_instrument(sim, np.random.default_rng(ss.spawn(1)[0]))
+    options = event_options(sim)
     from ..config import resolve_path
 
     trims = read_trims(resolve_path(cfg["trims_file"]))
     d0 = sim.get("d0_um", D0_UM)
     drift = sim.get("drift_um_per_yr", DRIFT_UM_PER_YR)
     pad = float(sim.get("pad_s", 3600.0))
+    # start hour: the event (bracket +- pad) within its UTC day; a long event (span_h) needs
+    # ~0.5 h before its first window and up to ~1 h of slot search beyond its nominal span
+    if options["span_h"] is None:
+        hours = (2.0, 12.0)
+    else:
+        hours = (pad / 3600.0 + 0.25, 24.0 - pad / 3600.0 - options["span_h"][1] - 1.5)
+        if hours[1] <= hours[0]:
+            raise ValueError(f"simulation.span_h {list(options['span_h'])} with pad_s {pad:g}: an event does not "
+                             f"fit in one UTC day")
     t_first = utc_to_gps("2018-06-06")
     specs = []
     for k, day in enumerate(NOMINAL_EVENT_DAYS[:n]):
         shift = 0 if k == 0 else int(rng.integers(-3, 4))
         d = _dt.date.fromisoformat(day) + _dt.timedelta(days=shift)
         if k == SPECIAL["midnight"]:
-            hour = 22.0 + rng.uniform(0.0, 0.5)     # the ~3 h event runs past 00:00 UTC
+            hour = 22.0 + rng.uniform(0.0, 0.5)     # the event runs past 00:00 UTC
         else:
-            hour = rng.uniform(2.0, 12.0)            # bracket and pad stay within the day
+            hour = rng.uniform(*hours)               # bracket and pad stay within the day
         t0 = utc_to_gps(_dt.datetime(d.year, d.month, d.day)) + hour * 3600.0
         d_um = com_offset_um(t0, t_first, trims, d0, drift)
         specs.append({
@@ -112,6 +154,9 @@ def plan_mission(cfg: dict, n_events: int | None = None):
             "gap_inside_window": k == SPECIAL["gap"], "thruster_inside_window": k == SPECIAL["thruster"],
             "pad_s": pad, "af_to_srf": cfg.get("af_to_srf"),
             "noise_scale": float(sim.get("noise_scale", 1.0)),
+            "lin_scale_af": tuple(instrument["lin_scale_af"]), "ang_scale_af": tuple(instrument["ang_scale_af"]),
+            "ang_misalign_af_rad": tuple(instrument["ang_misalign_af_rad"]),
+            **options,
         })
         if sim.get("sca_noise_urad") is not None:
             specs[-1]["sca_noise_srf_rad"] = tuple(float(v) * 1e-6 for v in sim["sca_noise_urad"])
@@ -347,6 +392,13 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
         "trims": [{"date": str(r["date"]), "axis": r["axis"], "amount_um": float(r["amount_um"]), "t_gps": float(r["t_gps"])}
                   for _, r in trims.iterrows()],
         "special_events": {k: events[v]["event_id"] for k, v in SPECIAL.items() if v < len(events)},
+        # constant over the mission (every event's spec carries the same values)
+        "instrument": {"lin_scale_af": events[0]["scale_factors_lin_af"],
+                       "ang_scale_af": events[0]["scale_factors_ang_af"],
+                       "ang_misalign_af_rad": events[0]["ang_misalign_af_rad"],
+                       "ang_gain_matrix_af": events[0]["ang_gain_matrix_af"],
+                       "coupling_srf_m_s2_per_Am2": events[0]["coupling_srf_m_s2_per_Am2"],
+                       "mtq_rise_s": events[0]["mtq_rise_s"], "sca_mode": events[0]["noise"]["sca_mode"]},
         "events": events,
         "generation_s": elapsed,
         "bytes_total": int(sum(f["bytes_1a"] + f["bytes_1b"] for e in events for f in e["files"])),
@@ -362,18 +414,20 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m cmoffset.simulate",
                                 description="Write the simulated GRACE-FO CoM-calibration mission.")
-    p.add_argument("--config", default="config.yaml")
+    p.add_argument("--config", nargs="+", default=["config.yaml"],
+                   help="config.yaml, then overlays merged over it in order (e.g. config/simulation_harsh.yaml)")
     p.add_argument("--out", default=None, help="output directory (default: <data_root>/synthetic)")
     p.add_argument("--n-events", type=int, default=None)
     p.add_argument("--workers", type=int, default=None)
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    try:
-        from ..config import load_config
-        cfg = load_config(a.config)
-    except ImportError:  # pragma: no cover
-        import yaml
-        cfg = yaml.safe_load(Path(a.config).read_text())
+    import yaml
+
+    from ..config import deep_update, load_config
+    overlay: dict = {}
+    for f in a.config[1:]:
+        overlay = deep_update(overlay, yaml.safe_load(Path(f).read_text()) or {})
+    cfg = load_config(a.config[0], overrides=overlay)
     out = Path(a.out) if a.out else Path(cfg.get("data_root", "data")) / "synthetic"
     truth = generate_mission(cfg, out, n_events=a.n_events, workers=a.workers)
     print(f"{truth['n_events']} simulated events, {truth['bytes_total'] / 1e6:.1f} MB, "

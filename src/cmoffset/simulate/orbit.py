@@ -127,14 +127,68 @@ def sun_direction_eci(t_gps) -> np.ndarray:
     return np.stack([np.cos(lam), np.cos(eps) * np.sin(lam), np.sin(eps) * np.sin(lam)], axis=-1)
 
 
-def sunlight_fraction(r_eci, sun_eci, transition_km: float = 60.0) -> np.ndarray:
-    """Fraction of sunlight (1 sunlit, 0 umbra) for a cylindrical Earth shadow, smoothed with
-    a tanh over `transition_km` of distance to the shadow axis (at 7.6 km/s and the usual
-    oblique entry this is a transition of some tens of seconds, like the real penumbra)."""
-    along = np.sum(r_eci * sun_eci, axis=-1)
-    perp = np.linalg.norm(r_eci - along[..., None] * sun_eci, axis=-1)
-    shade = 0.5 * (1.0 + np.tanh((perp - R_EARTH_M) / (transition_km * 1e3)))
-    return np.where(along > 0.0, 1.0, shade)
+SUN_RADIUS_M = 6.957e8                # IAU nominal solar radius
+AU_M = 1.495978707e11
+
+
+def sunlight_fraction(r_eci, sun_eci, sun_distance_m: float = AU_M) -> np.ndarray:
+    """Fraction of the solar disc visible from r_eci (1 sunlit, 0 umbra): the conical
+    shadow model with penumbra (Montenbruck & Gill, Satellite Orbits, section 3.4.2).
+
+    Seen from the satellite the Sun is a disc of angular radius a = asin(R_sun / |s - r|) and
+    the Earth one of b = asin(R_E / |r|), their centres c apart; the visible fraction is
+    1 - (overlap area) / (pi a^2). The Sun's 4.65 mrad radius makes the penumbra 2a wide in
+    c, which changes at about the orbital rate (1.1e-3 rad/s) at a low-beta shadow entry:
+    a transition of ~8.5 s (longer at high beta angle, where the entry is grazing).
+    """
+    r = np.asarray(r_eci, dtype=float)
+    s = np.asarray(sun_eci, dtype=float) * sun_distance_m
+    to_sun = s - r
+    d_sun = np.linalg.norm(to_sun, axis=-1)
+    d_earth = np.linalg.norm(r, axis=-1)
+    a = np.arcsin(SUN_RADIUS_M / d_sun)
+    b = np.arcsin(R_EARTH_M / d_earth)
+    cos_c = np.sum(-r * to_sun, axis=-1) / (d_earth * d_sun)
+    c = np.arccos(np.clip(cos_c, -1.0, 1.0))
+    # partial overlap of two discs of radii a, b at distance c (small angles: plane geometry)
+    with np.errstate(invalid="ignore"):
+        x = (c * c + a * a - b * b) / (2.0 * c)
+        y = np.sqrt(np.clip(a * a - x * x, 0.0, None))
+        area = a * a * np.arccos(np.clip(x / a, -1.0, 1.0)) + b * b * np.arccos(np.clip((c - x) / b, -1.0, 1.0)) - c * y
+    frac = 1.0 - area / (np.pi * a * a)
+    frac = np.where(c >= a + b, 1.0, frac)           # no overlap: full Sun
+    frac = np.where(c <= b - a, 0.0, frac)           # the Sun behind the Earth's disc: umbra
+    return np.clip(frac, 0.0, 1.0)
+
+
+def shadow_transitions(t, nu) -> list[dict]:
+    """Entries into and exits from Earth's shadow in a sampled sunlight fraction nu(t).
+
+    Each transition: the time nu crosses 0.5 (linear interpolation), kind entry | exit, and
+    the 10 %-90 % duration of the penumbra passage (s)."""
+    t = np.asarray(t, dtype=float)
+    nu = np.asarray(nu, dtype=float)
+    out = []
+    above = nu >= 0.5
+    for i in np.flatnonzero(above[1:] != above[:-1]):
+        t_half = t[i] + (0.5 - nu[i]) / (nu[i + 1] - nu[i]) * (t[i + 1] - t[i])
+        kind = "entry" if nu[i] > nu[i + 1] else "exit"
+        lo, hi = max(0, i - 3000), min(t.size, i + 3000)
+        # times of the 10 % and 90 % levels nearest to t_half (monotone through the penumbra)
+        t10 = _nearest_crossing(t[lo:hi], nu[lo:hi], 0.1, t_half)
+        t90 = _nearest_crossing(t[lo:hi], nu[lo:hi], 0.9, t_half)
+        out.append({"time": float(t_half), "kind": kind,
+                    "duration_10_90_s": float(abs(t90 - t10)) if np.isfinite(t10 + t90) else None})
+    return out
+
+
+def _nearest_crossing(t, v, level, t_ref):
+    s = v >= level
+    idx = np.flatnonzero(s[1:] != s[:-1])
+    if idx.size == 0:
+        return np.nan
+    tc = t[idx] + (level - v[idx]) / (v[idx + 1] - v[idx]) * (t[idx + 1] - t[idx])
+    return float(tc[np.argmin(np.abs(tc - t_ref))])
 
 
 def igrf_field_eci_nT(r_eci, t_gps, date: _dt.datetime) -> np.ndarray:
