@@ -5,7 +5,9 @@
 #
 # Stages (one .smk each): fetch (SOE, simulated mission, Level-1 archives) -> parse (events,
 # sub-manoeuvre windows) -> notebooks (01_filter, 02_spectra, 03_estimate per event) ->
-# aggregate (04_aggregate: CoM time series, comparisons, trims, figures, report).
+# aggregate (04_aggregate: comparisons, trims, figures, report, provenance).
+# Every rule declares the config it reads and the code it runs in `params:`, so an edit of
+# either reruns exactly the jobs that depend on it; a dry run writes nothing.
 import os
 
 configfile: os.path.join(workflow.basedir, "config.yaml")
@@ -21,10 +23,5 @@ include: "workflow/rules/aggregate.smk"
 rule all:
     input:
         AGGREGATE_OUTPUTS,
+        str(RES / "config.used.yaml"),
     default_target: True
-
-
-onerror:
-    # With --keep-going the other events have finished: aggregate what exists, marking the
-    # events whose jobs failed, so that the report shows what is there and what is missing.
-    partial_aggregate(log)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as dt
+import hashlib
 import json
 import socket
 import sys
@@ -51,8 +52,11 @@ def test_url_and_cache_path_follow_the_isdc_tree(tmp_path):
     assert fetch.url_for(cfg, "1B", D2) == (
         "https://isdc-data.gfz.de/grace-fo/Level-1B/JPL/INSTRUMENT/RL04/2018/"
         "gracefo_1B_2018-06-06_RL04.ascii.noLRI.tgz")
+    # the cache is keyed by the source and its URL: raw/<source>-<12 hex of sha256(url)>/<tree>
+    tag = "isdc-" + hashlib.sha256(b"https://isdc-data.gfz.de/grace-fo").hexdigest()[:12]
+    assert fetch.source_identity(cfg)["tag"] == tag
     assert fetch.cache_path_for(cfg, "1A", "2018-06-06") == (
-        tmp_path / "raw/Level-1A/JPL/INSTRUMENT/RL04/2018/gracefo_1A_2018-06-06_RL04.ascii.noLRI.tgz")
+        tmp_path / "raw" / tag / "Level-1A/JPL/INSTRUMENT/RL04/2018/gracefo_1A_2018-06-06_RL04.ascii.noLRI.tgz")
     assert fetch.member_names("1B", D2, "D") == (["SCA1B_2018-06-06_D_04.txt"], ["MAG1B_2018-06-06_D_04.txt"])
     with pytest.raises(ConfigError, match="source"):
         fetch.source_of({"source": "ftp"})
@@ -65,15 +69,20 @@ def test_event_inputs_are_downloaded_cached_and_extracted(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url)
     out = fetch.extract_event_inputs(cfg, "C", [D1, D2])
     assert out["missing_days"] == []
-    base = tmp_path / "data" / "level1" / "C"
+    base = tmp_path / "data" / "level1" / fetch.source_identity(cfg)["tag"] / "C"
+    assert base == fetch.level1_dir(cfg, "C")
     assert out["ACC1A"] == [base / "2018-06-05" / member_name("ACC1A", D1, "C"),
                             base / "2018-06-06" / member_name("ACC1A", D2, "C")]
     assert [p.name for p in out["SCA1B"]] == [member_name("SCA1B", d, "C") for d in (D1, D2)]
     assert [p.name for p in out["MAG1B"]] == [member_name("MAG1B", d, "C") for d in (D1, D2)]
     assert out["ACC1A"][1].read_bytes() == member_text("ACC1A", D2, "C")
     # only the needed members: satellite D's files stay in the archive
-    assert sorted(p.name for p in (base / "2018-06-06").iterdir()) == sorted(
+    assert sorted(p.name for p in (base / "2018-06-06").iterdir() if not p.name.endswith(".id.json")) == sorted(
         member_name(p, D2, "C") for p in ("ACC1A", "SCA1B", "MAG1B"))
+    # each extracted member has its recorded identity beside it, and it holds
+    for p in out["ACC1A"] + out["SCA1B"]:
+        ident = fetch.recorded_identity(p)
+        assert ident["sha256"] == hashlib.sha256(p.read_bytes()).hexdigest() and ident["size"] == p.stat().st_size
     for level in ("1A", "1B"):
         for day in (D1, D2):
             assert fetch.cache_path_for(cfg, level, day).is_file()
@@ -315,7 +324,8 @@ def test_synthetic_source_is_the_local_path_under_data_root(tmp_path, no_http):
     doc = fetch.fetch_event_inputs(cfg, "c", t0, t0 + 7200, tmp_path / "ev.json")
     assert doc["days"] == ["2018-06-05", "2018-06-06"]   # 30 min of padding reach the day before
     assert doc["missing_days"] == ["2018-06-05"] and doc["complete"] is False
-    assert doc["ACC1A"] == [str(tmp_path / "data/level1/C/2018-06-06/ACC1A_2018-06-06_C_04.txt")]
+    assert doc["ACC1A"] == [str(fetch.level1_dir(cfg, "C") / "2018-06-06/ACC1A_2018-06-06_C_04.txt")]
+    assert fetch.level1_dir(cfg, "C").parent.name.startswith("synthetic-")
     assert json.loads((tmp_path / "ev.json").read_text()) == doc
     assert fetch.fetch_soe(cfg) == syn / "TN-01_SOE.txt"
     (syn / "TN-01_SOE.txt").unlink()
@@ -346,7 +356,7 @@ def test_cli_event_writes_the_json(tmp_path, no_http, capsys):
 def test_soe_auto_from_isdc_is_cached(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url)
     path = fetch.fetch_soe(cfg)
-    assert path == tmp_path / "data/raw/DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt"
+    assert path == fetch.soe_cache_path(cfg, mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt")
     assert path.read_text() == (tmp_path / "www/TN-01_SOE.txt").read_text()
     assert fetch.fetch_soe(cfg) == path
     assert mirror.count("DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt") == 1
@@ -358,7 +368,7 @@ def test_soe_podaac_falls_back_on_isdc(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url, soe_podaac_url=mirror.base_url + "/podaac/TN-01_SOE.txt")
     cfg["source"] = "podaac"
     path = fetch.fetch_soe(cfg)
-    assert path == tmp_path / "data/raw/DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt"
+    assert path == fetch.soe_cache_path(cfg, mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt")
     assert mirror.count("podaac/TN-01_SOE.txt") == 1
 
 
@@ -375,3 +385,84 @@ def test_soe_as_url_or_path(tmp_path, mirror):
     cfg["soe"] = str(tmp_path / "nope.txt")
     with pytest.raises(ConfigError, match="nope.txt"):
         fetch.fetch_soe(cfg)
+
+
+# ---- caches keyed by source, identities checked before use (provenance) ----------------------
+
+
+def _flip_one_byte(path, offset=10):
+    data = bytearray(path.read_bytes())
+    data[offset] ^= 0x01
+    path.write_bytes(bytes(data))
+
+
+def local_cfg(tmp_path, root):
+    return {"source": "local", "local_root": str(root), "data_root": str(tmp_path / "data"),
+            "soe": "auto", "events": {"pad_s": 0.0}, "fetch": {"progress": False}}
+
+
+def test_corrupted_extracted_member_is_extracted_again(tmp_path, no_http):
+    build_mirror(tmp_path / "mirror", [D2])
+    cfg = local_cfg(tmp_path, tmp_path / "mirror")
+    acc = fetch.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0]
+    good = acc.read_bytes()
+    _flip_one_byte(acc)                       # one byte changed, size unchanged
+    assert fetch.check_identity(acc) is None
+    again = fetch.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0]
+    assert again == acc and acc.read_bytes() == good
+    assert fetch.check_identity(acc)["sha256"] == hashlib.sha256(good).hexdigest()
+
+
+def test_corrupted_cached_archive_is_downloaded_again(tmp_path, mirror):
+    cfg = net_cfg(tmp_path, mirror.base_url)
+    fetch.extract_event_inputs(cfg, "C", [D2])
+    archive = fetch.cache_path_for(cfg, "1A", D2)
+    good = archive.read_bytes()
+    assert mirror.count(rel("1A", D2)) == 1
+    _flip_one_byte(archive, offset=len(good) // 2)
+    assert fetch.ensure_archive(cfg, "1A", D2) == archive     # recorded sha256 fails: fetched again
+    assert mirror.count(rel("1A", D2)) == 2 and archive.read_bytes() == good
+    assert fetch.ensure_archive(cfg, "1A", D2) == archive     # and now it is used as it is
+    assert mirror.count(rel("1A", D2)) == 2
+
+
+def test_two_mirrors_never_share_extracted_files(tmp_path, no_http):
+    """The same day from two local mirrors (different bytes): each run reads its own mirror's."""
+    build_mirror(tmp_path / "a", [D2])
+    build_mirror(tmp_path / "b", [D2])
+    arch_b = tmp_path / "b" / rel("1A", D2)
+    from mirror_server import write_tgz
+    write_tgz(arch_b, {member_name("ACC1A", D2, "C"): b"other mirror\n" * 7,
+                       member_name("ACC1A", D2, "D"): b"other mirror\n"})
+    cfg_a, cfg_b = local_cfg(tmp_path, tmp_path / "a"), local_cfg(tmp_path, tmp_path / "b")
+    assert fetch.source_identity(cfg_a)["tag"] != fetch.source_identity(cfg_b)["tag"]
+    acc_a = fetch.extract_event_inputs(cfg_a, "C", [D2])["ACC1A"][0]
+    acc_b = fetch.extract_event_inputs(cfg_b, "C", [D2])["ACC1A"][0]
+    assert acc_a != acc_b
+    assert acc_a.read_bytes() == member_text("ACC1A", D2, "C") and acc_b.read_bytes() == b"other mirror\n" * 7
+
+
+def test_regenerated_tree_invalidates_its_extracts(tmp_path, no_http):
+    """A tree rewritten in place (a new simulated mission, an edited mirror) is extracted anew."""
+    root = tmp_path / "mirror"
+    build_mirror(root, [D2])
+    cfg = local_cfg(tmp_path, root)
+    acc = fetch.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0]
+    from mirror_server import write_tgz
+    write_tgz(root / rel("1A", D2), {member_name("ACC1A", D2, "C"): b"regenerated\n"})
+    assert fetch.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0].read_bytes() == b"regenerated\n"
+    assert acc.read_bytes() == b"regenerated\n"
+
+
+def test_refused_connection_is_not_retried(tmp_path):
+    """Offline fails fast: nothing listens on the port, so one attempt, no backoff sleeps."""
+    import time
+
+    port = free_port()
+    cfg = net_cfg(tmp_path, f"http://127.0.0.1:{port}/grace-fo", retries=5, backoff_s=2.0)
+    t0 = time.perf_counter()
+    with pytest.raises(OfflineError, match="not retried") as info:
+        fetch.ensure_archive(cfg, "1A", D1)
+    # with retries the backoff alone would be 2 + 4 + 8 + 16 = 30 s; one attempt needs none
+    assert time.perf_counter() - t0 < 2.0
+    assert "refused" in str(info.value).lower() and "make demo" in str(info.value)

@@ -6,34 +6,8 @@ error with the reported, residual-correlation-aware σ).
 """
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pandas as pd
-import pytest
-
-REPO = Path(__file__).resolve().parents[1]
-SNAKEMAKE = [sys.executable, "-m", "snakemake"]
-
-
-def run_workflow(workdir: Path, *extra, check=True):
-    cmd = SNAKEMAKE + ["--snakefile", str(REPO / "Snakefile"), "--directory", str(workdir),
-                       "--profile", str(REPO / "workflow" / "profiles" / "default"),
-                       "--configfile", str(REPO / ".test" / "config-smoke.yaml"),
-                       "--config", f"data_root={workdir / 'data'}", f"results={workdir / 'results'}", *extra]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    if check and proc.returncode != 0:
-        raise AssertionError(f"snakemake failed ({proc.returncode}):\n{proc.stderr[-6000:]}")
-    return proc
-
-
-@pytest.fixture(scope="module")
-def smoke_run(tmp_path_factory):
-    work = tmp_path_factory.mktemp("smoke")
-    run_workflow(work)
-    return work
-
 
 def test_results_contract(smoke_run):
     res = smoke_run / "results"
@@ -48,10 +22,34 @@ def test_results_contract(smoke_run):
     assert set(cm["method"]) == {"acc", "sca1b", "jpl"}
     eid = cm["event_id"].iloc[0]
     edir = res / "events" / eid
-    for name in ("windows.csv", "filtered.nc", "estimate.json", "01_filter.ipynb", "02_spectra.ipynb",
-                 "03_estimate.ipynb"):
+    for name in ("windows.csv", "windows.json", "filtered.nc", "estimate.json", "01_filter.ipynb",
+                 "02_spectra.ipynb", "03_estimate.ipynb"):
         assert (edir / name).exists(), name
     assert "SIMULATED DATA" in (res / "report.html").read_text()
+
+
+def test_results_say_where_they_come_from(smoke_run):
+    """estimate.json, provenance.json and the report record the source, the sha256 of every
+    Level-1 file read, the config digest and the code version."""
+    import hashlib
+
+    res = smoke_run / "results"
+    eid = pd.read_csv(res / "events.csv")["event_id"].iloc[0]
+    est = json.loads((res / "events" / eid / "estimate.json").read_text())
+    inputs = json.loads((res / "events" / eid / "inputs.json").read_text())
+    p = est["provenance"]
+    assert p["source"]["source"] == "synthetic" and p["source"]["location"] == str(smoke_run / "data" / "synthetic")
+    assert len(p["config_digest"]) == 64 and len(p["code"]["code_digest"]) == 64
+    for product in ("ACC1A", "SCA1B"):
+        for path, ident in zip(inputs["files"][product], p["level1"][product]):
+            assert hashlib.sha256(open(path, "rb").read()).hexdigest() == ident["sha256"]
+    run = json.loads((res / "provenance.json").read_text())
+    assert [s["source"] for s in run["sources"]] == ["synthetic"] and run["sources"][0]["simulated"]
+    assert run["events"][eid]["level1"] == p["level1"]
+    assert set(run["inputs"]) == {"soe", "trims", "truth"}
+    html = (res / "report.html").read_text()
+    assert run["config_digest"] in html and p["level1"]["ACC1A"][0]["sha256"] in html
+    assert p["source"]["location"] in html
 
 
 def test_estimate_within_three_sigma_of_truth(smoke_run):

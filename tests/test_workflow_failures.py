@@ -1,50 +1,40 @@
-"""A failing notebook: its executed copy keeps the traceback, the job fails by name, the other
-event finishes (--keep-going in the default profile) and the aggregate marks the missing one.
-Then, once the cause is gone, a rerun completes the event and the aggregate."""
+"""A per-event failure is recorded as data: the event's outputs carry status "failed" and the
+reason, the aggregate (an ordinary rule, no onerror path) marks the event and still runs, and
+once the cause is gone a rerun completes the event."""
 
-import subprocess
-import sys
-from pathlib import Path
+import json
 
 import pandas as pd
+from workflow_util import REPO, snakemake
 
-REPO = Path(__file__).resolve().parents[1]
 
-
-def test_failed_event_is_marked_and_the_rest_goes_on(tmp_path):
+def test_failed_event_is_recorded_as_data_and_the_aggregate_still_runs(tmp_path):
     two = tmp_path / "two.yaml"
     two.write_text("source: synthetic\nmax_events: 2\nsimulation:\n  n_events: 2\n")
     res = tmp_path / "results"
+    cfgs = (REPO / ".test" / "config-smoke.yaml", two)
 
-    def snakemake(*targets):
-        cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(REPO / "Snakefile"),
-               "--directory", str(tmp_path), "--profile", str(REPO / "workflow" / "profiles" / "default"),
-               *targets, "--configfile", str(two),
-               "--config", f"data_root={tmp_path / 'data'}", f"results={res}"]
-        return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-
-    assert snakemake(str(res / "events" / "index.csv")).returncode == 0
+    snakemake(tmp_path, "results/events/index.csv", configfiles=cfgs)
     first, second = pd.read_csv(res / "events" / "index.csv")["event_id"]
-    proc = snakemake(*(str(res / "events" / e / "windows.csv") for e in (first, second)))
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    snakemake(tmp_path, *(f"results/events/{e}/windows.csv" for e in (first, second)), configfiles=cfgs)
     broken = res / "events" / second / "windows.csv"
     broken.write_text("kind,axis,start,stop,score\nroll,z,not-a-time,1.0,1.0\n")
 
-    proc = snakemake()
-    assert proc.returncode != 0
-    assert "Error in rule nb_filter" in proc.stderr and second in proc.stderr
-    executed = res / "events" / second / "01_filter.ipynb"
-    assert "Traceback" in executed.read_text() or "Error" in executed.read_text()
-    assert (res / "events" / first / "estimate.json").exists()
+    snakemake(tmp_path, configfiles=cfgs)      # succeeds: the failure is data, not a crash
+    est = json.loads((res / "events" / second / "estimate.json").read_text())
+    assert est["status"] == "failed" and est["reason"]
+    assert json.loads((res / "events" / first / "estimate.json").read_text())["status"] == "ok"
     events = pd.read_csv(res / "events.csv").set_index("event_id")
-    assert events.loc[first, "status"] == "ok" and events.loc[second, "status"] == "missing"
+    assert events.loc[first, "status"] == "ok" and events.loc[second, "status"] == "failed"
+    assert events.loc[second, "reason"] == est["reason"]
     cm = pd.read_csv(res / "cm_offsets.csv")
     acc = cm[cm["method"] == "acc"].set_index("event_id")
-    assert acc.loc[second, "status"] == "missing" and pd.isna(acc.loc[second, "x_um"])
-    assert f"{second} (missing)" in (res / "report.html").read_text()
+    assert acc.loc[second, "status"] == "failed" and pd.isna(acc.loc[second, "x_um"])
+    assert f"{second} (failed" in (res / "report.html").read_text()
+    assert not list(res.rglob("*.partial.*"))
 
-    broken.unlink()   # the cause is gone: a rerun completes the event and the aggregate
-    proc = snakemake()
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    broken.unlink()   # the cause is gone: a rerun redoes that event and the aggregate, nothing else
+    proc = snakemake(tmp_path, configfiles=cfgs)
     events = pd.read_csv(res / "events.csv").set_index("event_id")
     assert (events["status"] == "ok").all()
+    assert f"results/events/{first}/filtered.nc" not in proc.stderr

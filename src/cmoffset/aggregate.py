@@ -206,16 +206,20 @@ def trims_table(cm: pd.DataFrame, trims: pd.DataFrame, method: str = "acc") -> p
 
 
 def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataFrame:
-    """events.csv (DESIGN §6): event_id, satellite, start, stop (ISO, GPS), n_windows, status."""
+    """events.csv (DESIGN §6): event_id, satellite, start, stop (ISO, GPS), n_windows, status,
+    and the reason of a status other than ok (recorded by the event's own steps)."""
     out = index[["event_id", "satellite", "start", "stop"]].copy()
-    n_win, status = [], []
+    n_win, status, reason = [], [], []
     for eid in out["event_id"]:
         wpath = Path(results_dir) / "events" / eid / "windows.csv"
         n_win.append(len(pd.read_csv(wpath)) if wpath.exists() else 0)
         acc = cm[(cm["event_id"] == eid) & (cm["method"] == "acc")]
         status.append(acc["status"].iloc[0] if len(acc) else "missing")
+        est = load_estimate(Path(results_dir) / "events" / eid / "estimate.json") or {}
+        reason.append("" if status[-1] == "ok" else str(est.get("reason", "")))
     out["n_windows"] = n_win
     out["status"] = status
+    out["reason"] = reason
     return out
 
 

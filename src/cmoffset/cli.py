@@ -1,7 +1,11 @@
 """Command line used by the Snakemake rules (`python -m cmoffset.cli <step> ...`).
 
-Each step reads the validated config (results/config.used.yaml), does one thing, and writes
-its output atomically. The logic lives in the library modules; this file is plumbing.
+Each step gets from its rule exactly the config it reads (``--config-json``, the subset of
+:data:`cmoffset.provenance.STEP_CONFIG` that the rule also tracks in ``params:``; its
+operational keys in ``--ops-json``), does one thing, and writes its output atomically. By
+hand, ``--config config.yaml`` reads and validates a whole config file instead. The log goes
+to ``--log`` (the rule's log file); an error is also printed, as one line, to the terminal.
+The logic lives in the library modules; this file is plumbing.
 """
 
 from __future__ import annotations
@@ -71,6 +75,15 @@ def cmd_events(args, cfg) -> None:
              len(soe.records), soe.n_deleted, len(soe.unparsed))
 
 
+def cmd_simulate(args, cfg) -> None:
+    """The simulated mission (source: synthetic): archive tree, SOE and truth.json under --out."""
+    from .simulate.mission import generate_mission
+
+    truth = generate_mission(cfg, Path(args.out), workers=args.workers)
+    log.info("%d simulated events, %.1f MB, %.1f s -> %s", truth["n_events"], truth["bytes_total"] / 1e6,
+             truth["generation_s"], args.out)
+
+
 def cmd_fetch_soe(args, cfg) -> None:
     from . import fetch
 
@@ -82,13 +95,14 @@ def cmd_fetch_soe(args, cfg) -> None:
 def cmd_fetch_event(args, cfg) -> None:
     """Fetch and extract the Level-1 members of every day an event (with padding) touches."""
     from . import fetch
+    from .io import marked_simulated
     from .timeutil import days_spanned
 
     ev = event_row(args.index, args.event)
     pad = cfg["events"]["pad_s"]
     days = days_spanned(ev["start_gps"] - pad, ev["stop_gps"] + pad)
-    dest = Path(cfg["data_root"]) / "level1" / ev["satellite"]
-    found = fetch.extract_event_inputs(cfg, ev["satellite"], days, dest)
+    found = fetch.extract_event_inputs(cfg, ev["satellite"], days, fetch.level1_dir(cfg, ev["satellite"]))
+    files = {k: [str(Path(p).resolve()) for p in v] for k, v in found.items() if k != "missing_days"}
     result = {
         "event_id": args.event,
         "satellite": ev["satellite"],
@@ -96,7 +110,14 @@ def cmd_fetch_event(args, cfg) -> None:
         "stop_gps": ev["stop_gps"],
         "brackets": ev["brackets"],
         "days": [d.isoformat() for d in days],
-        "files": {k: [str(Path(p).resolve()) for p in v] for k, v in found.items() if k != "missing_days"},
+        # where the bytes came from, and what they are: every later step checks the files it
+        # reads against these identities (cmoffset.level1.verified_files)
+        "source": fetch.source_identity(cfg),
+        "files": files,
+        "identities": {k: [fetch.recorded_identity(p) for p in v] for k, v in files.items()},
+        # the simulator marks every file it writes: simulated bytes are known as such even when
+        # they arrive through another source (a "local" mirror of a simulated tree, say)
+        "simulated_files": sorted(Path(p).name for v in files.values() for p in v if marked_simulated(p)),
         "missing_days": [str(d) for d in found.get("missing_days", [])],
     }
     result["status"] = "ok" if not result["missing_days"] and result["files"].get("ACC1A") else "no_data"
@@ -106,36 +127,52 @@ def cmd_fetch_event(args, cfg) -> None:
 
 
 def read_event_acc(inputs: dict, cfg):
-    """The ACC1A of an event, bracket +- pad, from its daily files."""
+    """The ACC1A of an event, bracket +- pad, from its daily files (identities checked)."""
     from .io import read_acc1a_files
+    from .provenance import verified_inputs
 
     pad = cfg["events"]["pad_s"]
-    return read_acc1a_files(inputs["files"]["ACC1A"], inputs["start_gps"] - pad, inputs["stop_gps"] + pad)
+    return read_acc1a_files(verified_inputs(inputs, "ACC1A"), inputs["start_gps"] - pad, inputs["stop_gps"] + pad)
 
 
 def cmd_windows(args, cfg) -> None:
-    """Sub-manoeuvre windows of an event from the ACC1A angular accelerations alone."""
+    """Sub-manoeuvre windows of an event from the ACC1A angular accelerations alone.
+
+    Writes windows.csv and windows.json (status, reason). Bad data of one event (an unreadable
+    Level-1 file, say) is recorded as data (status ``failed`` and the reason), so that the
+    other steps and the aggregate go on and mark the event."""
+    from .errors import Level1ChangedError
     from .windows import detect_windows
 
     inputs = json.loads(Path(args.inputs).read_text())
     cols = ["kind", "axis", "start", "stop", "score"]
+    win, status = pd.DataFrame(columns=cols), {"status": "ok", "reason": ""}
     if inputs["status"] != "ok":
-        atomic_write_csv(args.out, pd.DataFrame(columns=cols))
+        status = {"status": "no_data", "reason": "missing days: " + ", ".join(inputs.get("missing_days", []))}
         log.warning("%s: no data, no windows", args.event)
-        return
-    acc = read_event_acc(inputs, cfg)
-    brackets = pd.DataFrame(inputs["brackets"], columns=["start", "stop"])
-    mag = None
-    if cfg["windows"].get("use_mag1b", "auto") and inputs["files"].get("MAG1B"):
+    else:
         try:
-            from .io import read_mag1b_files
+            acc = read_event_acc(inputs, cfg)
+            brackets = pd.DataFrame(inputs["brackets"], columns=["start", "stop"])
+            mag = None
+            if cfg["windows"].get("use_mag1b", "auto") and inputs["files"].get("MAG1B"):
+                try:
+                    from .io import read_mag1b_files
+                    from .provenance import verified_inputs
 
-            mag = read_mag1b_files(inputs["files"]["MAG1B"], inputs["start_gps"], inputs["stop_gps"])
-        except (ImportError, CmoffsetError) as exc:  # optional input: say so, go on without
-            log.warning("MAG1B not used: %s", exc)
-    win = detect_windows(acc, brackets, cfg, mag_ds=mag)
-    atomic_write_csv(args.out, win[cols])
-    log.info("%s: %d windows (%s)", args.event, len(win), ", ".join(win["kind"]))
+                    mag = read_mag1b_files(verified_inputs(inputs, "MAG1B"), inputs["start_gps"], inputs["stop_gps"])
+                except (ImportError, CmoffsetError) as exc:  # optional input: say so, go on without
+                    log.warning("MAG1B not used: %s", exc)
+            win = detect_windows(acc, brackets, cfg, mag_ds=mag)[cols]
+            log.info("%s: %d windows (%s)", args.event, len(win), ", ".join(win["kind"]))
+        except Level1ChangedError:
+            raise                       # the cache, not the event: fail loudly
+        except CmoffsetError as exc:
+            log.exception("%s: windows failed", args.event)
+            status = {"status": "failed", "reason": f"{type(exc).__name__}: {exc}".splitlines()[0][:500]}
+    status["n_windows"] = int(len(win))
+    atomic_write_csv(args.out, win)
+    write_json_atomic(args.status, status)
 
 
 def main(argv=None) -> int:
@@ -143,38 +180,60 @@ def main(argv=None) -> int:
     parser.add_argument("-v", "--verbose", action="store_true")
     sub = parser.add_subparsers(dest="step", required=True)
 
+    p = sub.add_parser("simulate", help="write the simulated mission (source: synthetic)")
+    p.add_argument("--out", required=True, help="root of the simulated archive tree")
+    p.add_argument("--workers", type=int, default=None, help="processes (default simulation.workers)")
+    p.set_defaults(func=cmd_simulate, step="simulate_mission")
+
     p = sub.add_parser("events", help="SOE -> events index")
     p.add_argument("--soe", required=True)
     p.add_argument("--out", required=True)
-    p.set_defaults(func=cmd_events)
+    p.set_defaults(func=cmd_events, step="events")
 
     p = sub.add_parser("fetch-soe", help="download / locate TN-01_SOE.txt")
     p.add_argument("--out", required=True)
-    p.set_defaults(func=cmd_fetch_soe)
+    p.set_defaults(func=cmd_fetch_soe, step="fetch_soe")
 
     p = sub.add_parser("fetch-event", help="Level-1 inputs of one event")
     p.add_argument("--index", required=True)
     p.add_argument("--event", required=True)
     p.add_argument("--out", required=True)
-    p.set_defaults(func=cmd_fetch_event)
+    p.set_defaults(func=cmd_fetch_event, step="fetch_event")
 
     p = sub.add_parser("windows", help="sub-manoeuvre windows of one event")
     p.add_argument("--index", required=True)
     p.add_argument("--event", required=True)
     p.add_argument("--inputs", required=True)
     p.add_argument("--out", required=True)
-    p.set_defaults(func=cmd_windows)
+    p.add_argument("--status", required=True, help="windows.json: status and reason")
+    p.set_defaults(func=cmd_windows, step="windows")
 
     for p in sub.choices.values():
         p.add_argument("--config", default="config.yaml", help="config file (default: config.yaml)")
+        p.add_argument("--config-json", default=None,
+                       help="the step's config as JSON (what its rule tracks); overrides --config")
+        p.add_argument("--ops-json", default="", help="operational keys as JSON (untracked)")
+        p.add_argument("--log", default=None, help="log file (default: stderr)")
 
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    fmt = "%(asctime)s %(levelname)s %(name)s: %(message)s"
+    level = logging.DEBUG if args.verbose else logging.INFO
+    if args.log:
+        Path(args.log).parent.mkdir(parents=True, exist_ok=True)
+        logging.basicConfig(level=level, format=fmt, filename=args.log, filemode="w")
+    else:
+        logging.basicConfig(level=level, format=fmt)
     try:
-        cfg = load_validated_config(args.config)
+        if args.config_json is not None:
+            from .provenance import scoped_config
+
+            cfg = scoped_config(args.step, args.config_json, args.ops_json)
+        else:
+            cfg = load_validated_config(args.config)
         args.func(args, cfg)
     except CmoffsetError as exc:
+        log.error("%s: %s", type(exc).__name__, exc)
+        # one line on the terminal (the rule's log has the details)
         print(f"cmoffset {args.step}: error: {exc}", file=sys.stderr)
         return 1
     return 0

@@ -40,6 +40,10 @@ class OfflineError(FetchError):
     """The data host cannot be reached at all."""
 
 
+class Level1ChangedError(CmoffsetError, RuntimeError):
+    """A cached Level-1 file no longer matches the identity recorded when it was fetched."""
+
+
 class ConfigError(CmoffsetError, ValueError):
     """config.yaml holds a bad key or value; the message names it in one line."""
 

@@ -57,6 +57,7 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import gzip
+import hashlib
 import json
 import logging
 import os
@@ -163,9 +164,29 @@ def source_root(cfg: dict) -> Path:
     raise ConfigError(f"source: {src} has no local archive tree (only local and synthetic do)")
 
 
+def source_identity(cfg: dict) -> dict:
+    """Where the bytes come from: ``{"source", "location", "tag"}``.
+
+    ``location`` is the absolute root of a local/synthetic tree, the ISDC base URL, or the
+    PO.DAAC collections; ``tag`` (``<source>-<12 hex of sha256(location)>``) keys every cache
+    (raw archives, extracted Level-1 files), so that bytes of one source are never served
+    for another: switching ``source`` or ``local_root`` in one checkout uses fresh caches.
+    """
+    src = source_of(cfg)
+    if src in ("local", "synthetic"):
+        location = str(source_root(cfg).resolve())
+    elif src == "isdc":
+        location = fetch_settings(cfg)["isdc_url"]
+    else:
+        names = fetch_settings(cfg)["podaac_short_names"]
+        location = "podaac:" + ",".join(f"{k}={names[k]}" for k in sorted(names))
+    tag = f"{src}-{hashlib.sha256(location.encode()).hexdigest()[:12]}"
+    return {"source": src, "location": location, "tag": tag}
+
+
 def level1_dir(cfg: dict, satellite: str) -> Path:
-    """Default destination of extracted members: ``<data_root>/level1/<sat>``."""
-    return data_root(cfg) / "level1" / satellite
+    """Default destination of extracted members: ``<data_root>/level1/<source tag>/<sat>``."""
+    return data_root(cfg) / "level1" / source_identity(cfg)["tag"] / satellite
 
 
 # ---- where things are ---------------------------------------------------------------------
@@ -185,8 +206,9 @@ def url_for(cfg: dict, level: str, day) -> str:
 
 
 def cache_path_for(cfg: dict, level: str, day) -> Path:
-    """Where the daily archive lives in the download cache: ``<data_root>/raw/<archive tree>``."""
-    return data_root(cfg) / "raw" / archive_relpath(level, _as_date(day))
+    """Where the daily archive lives in the download cache:
+    ``<data_root>/raw/<source tag>/<archive tree>`` (one cache per source and URL)."""
+    return data_root(cfg) / "raw" / source_identity(cfg)["tag"] / archive_relpath(level, _as_date(day))
 
 
 def local_path_for(cfg: dict, level: str, day) -> Path:
@@ -244,6 +266,54 @@ def verify_text(path) -> None:
         raise CorruptFileError(f"{path}: an HTML page or binary data (expected the SOE text, {SOE_NAME})")
 
 
+# ---- recorded identities of cached files -----------------------------------------------------
+
+
+def identity_path(path) -> Path:
+    """The sidecar ``<file>.id.json`` that records a cached file's identity."""
+    path = Path(path)
+    return path.with_name(path.name + ".id.json")
+
+
+def record_identity(path, **extra) -> dict:
+    """Hash a cached file and write its identity sidecar (size, sha256, ``extra``) atomically."""
+    from .atomic import write_json_atomic as _write
+    from .provenance import file_identity
+
+    ident = {**file_identity(path), **extra}
+    _write(identity_path(path), ident)
+    return ident
+
+
+def recorded_identity(path) -> dict | None:
+    """The identity recorded beside a cached file, or None when there is none (or unreadable)."""
+    try:
+        return json.loads(identity_path(path).read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def check_identity(path, expected: dict | None = None) -> dict | None:
+    """The file's identity if its bytes match ``expected`` (default: its sidecar), else None.
+
+    Size is compared first (cheap), then the sha256 of the bytes: one changed byte is caught.
+    """
+    from .provenance import sha256_file
+
+    path = Path(path)
+    expected = expected if expected is not None else recorded_identity(path)
+    if expected is None or not path.is_file():
+        return None
+    if path.stat().st_size != expected.get("size") or sha256_file(path) != expected.get("sha256"):
+        return None
+    return expected
+
+
+def _drop_cached(path: Path) -> None:
+    _remove(path)
+    _remove(identity_path(path))
+
+
 # ---- HTTP ---------------------------------------------------------------------------------
 
 
@@ -257,10 +327,24 @@ def make_session() -> requests.Session:
 class _Transient(Exception):
     """One attempt failed in a way worth retrying; ``reached`` says if the host answered."""
 
-    def __init__(self, reason: str, reached: bool):
+    def __init__(self, reason: str, reached: bool, final: bool = False):
         super().__init__(reason)
         self.reason = reason
         self.reached = reached
+        self.final = final
+
+
+#: Causes that no retry mends within minutes: the name does not resolve, nothing listens.
+_UNREACHABLE = ("name or service not known", "temporary failure in name resolution",
+                "nodename nor servname", "failed to resolve", "name resolution",
+                "no address associated", "connection refused", "network is unreachable",
+                "no route to host")
+
+
+def _is_unreachable(cause: str) -> bool:
+    """A connection failure that means "offline" (DNS failure, refused, no route): not retried."""
+    low = cause.lower()
+    return any(m in low for m in _UNREACHABLE)
 
 
 def _new_part(dest: Path) -> Path:
@@ -288,7 +372,9 @@ def _stream_to_part(session, url: str, part: Path, timeout_s: float, progress: b
     except requests.exceptions.ReadTimeout as exc:
         raise _Transient(f"no answer within {timeout_s:g} s", reached=True) from exc
     except requests.exceptions.ConnectionError as exc:  # DNS, refused, connect timeout, TLS
-        raise _Transient(f"cannot connect ({_root_cause(exc)})", reached=False) from exc
+        cause = _root_cause(exc)
+        raise _Transient(f"cannot connect ({cause})", reached=False,
+                         final=_is_unreachable(cause)) from exc
     except requests.exceptions.RequestException as exc:
         raise _Transient(f"request failed ({exc})", reached=False) from exc
     with resp:
@@ -371,12 +457,18 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
             _stream_to_part(session, url, part, settings["timeout_s"], settings["progress"])
             verify(part)
             os.replace(part, dest)
+            record_identity(dest, url=url)
             if attempt > 1:
                 log.info("%s: fetched on attempt %d after: %s", url, attempt, "; ".join(reasons))
             return dest
         except _Transient as exc:
             reached = reached or exc.reached
             reasons.append(exc.reason)
+            if exc.final and not reached:
+                _remove(part)
+                raise OfflineError(f"cannot reach {urlsplit(url).netloc}: {url}: {exc.reason}; "
+                                   f"not retried (the host is unknown or refuses connections). "
+                                   f"{OFFLINE_HINT}") from exc
         except CorruptFileError as exc:
             reached = True
             reasons.append(f"corrupt content ({exc.__cause__ or exc})")
@@ -450,6 +542,7 @@ def download_podaac(earthaccess, settings: dict, level: str, day, dest) -> Path:
             raise FetchError(f"PO.DAAC download of {want}: file not delivered into {tmp}")
         verify_archive(got)
         os.replace(got, dest)
+    record_identity(dest, granule=want, short_name=short_name)
     return dest
 
 
@@ -473,14 +566,19 @@ def ensure_archive(cfg: dict, level: str, day, session=None, cancel=None, eartha
     settings = fetch_settings(cfg)
     dest = cache_path_for(cfg, level, day)
     if dest.is_file():
-        if not settings["verify_cached"]:
+        if check_identity(dest) is None:
+            log.warning("%s: cached archive does not match its recorded size and sha256 "
+                        "(changed or never completed): fetching it again", dest)
+            _drop_cached(dest)
+        elif not settings["verify_cached"]:
             return dest
-        try:
-            verify_archive(dest)
-            return dest
-        except CorruptFileError as exc:
-            log.warning("cached archive is corrupt, fetching it again: %s", exc)
-            _remove(dest)
+        else:
+            try:
+                verify_archive(dest)
+                return dest
+            except CorruptFileError as exc:
+                log.warning("cached archive is corrupt, fetching it again: %s", exc)
+                _drop_cached(dest)
     if src == "podaac":
         return download_podaac(earthaccess or import_earthaccess(), settings, level, day, dest)
     own = session is None
@@ -573,30 +671,60 @@ def fetch_archives(cfg: dict, items) -> dict:
 # ---- extraction ---------------------------------------------------------------------------
 
 
-def _write_atomic_from(fileobj, dest: Path) -> None:
+def _write_atomic_from(fileobj, dest: Path) -> str:
+    """Copy a file object to ``dest`` atomically; returns the sha256 of the bytes written."""
     part = _new_part(dest)
+    h = hashlib.sha256()
     try:
         with open(part, "wb") as out:
-            shutil.copyfileobj(fileobj, out, _CHUNK)
+            while chunk := fileobj.read(_CHUNK):
+                h.update(chunk)
+                out.write(chunk)
         os.replace(part, dest)
     finally:
         _remove(part)
+    return h.hexdigest()
+
+
+def _archive_stamp(tgz: Path) -> dict:
+    st = Path(tgz).stat()
+    return {"archive": str(Path(tgz).resolve()), "archive_size": st.st_size, "archive_mtime_ns": st.st_mtime_ns}
+
+
+def member_reusable(dest, archive=None) -> bool:
+    """An extracted member may be used again: its bytes match its recorded size and sha256 and,
+    when ``archive`` is given, it was extracted from that very archive file (path, size, mtime)."""
+    ident = check_identity(dest)
+    if ident is None:
+        return False
+    if archive is None:
+        return True
+    stamp = _archive_stamp(archive)
+    return all(ident.get(k) == v for k, v in stamp.items())
 
 
 def extract_members_needed(tgz, required, dest_dir, optional=()) -> dict[str, Path]:
     """Extract only the named members of a daily archive into ``dest_dir`` (atomic, idempotent).
 
-    Members already extracted are not touched. Members are matched by file name (archives
-    hold them at top level; a leading ``./`` is tolerated). Optional members that are absent
-    are left out of the result. A required member that is absent raises ``MissingDataError``;
-    a corrupt archive raises ``CorruptFileError``. Returns {name: path}.
+    A member already extracted is used again only when its bytes still match the identity
+    recorded at extraction (size, sha256) and it came from this archive file; otherwise it is
+    extracted anew. Each extracted member gets an identity sidecar (:func:`identity_path`).
+    Members are matched by file name (archives hold them at top level; a leading ``./`` is
+    tolerated). Optional members that are absent are left out of the result. A required member
+    that is absent raises ``MissingDataError``; a corrupt archive raises ``CorruptFileError``.
+    Returns {name: path}.
     """
     tgz, dest_dir = Path(tgz), Path(dest_dir)
     wanted = list(required) + [n for n in optional if n not in required]
-    out = {n: dest_dir / n for n in wanted if (dest_dir / n).is_file()}
+    out = {n: dest_dir / n for n in wanted if member_reusable(dest_dir / n, tgz)}
     todo = [n for n in wanted if n not in out]
     if not todo:
         return out
+    for n in todo:
+        if (dest_dir / n).exists():
+            log.warning("%s: does not match the identity recorded at extraction (or comes from "
+                        "another archive): extracting it again from %s", dest_dir / n, tgz)
+    stamp = _archive_stamp(tgz)
     try:
         with tarfile.open(tgz, "r:gz") as tf:
             members = {}
@@ -610,7 +738,12 @@ def extract_members_needed(tgz, required, dest_dir, optional=()) -> dict[str, Pa
             dest_dir.mkdir(parents=True, exist_ok=True)
             for n in todo:
                 if n in members:
-                    _write_atomic_from(tf.extractfile(members[n]), dest_dir / n)
+                    sha = _write_atomic_from(tf.extractfile(members[n]), dest_dir / n)
+                    from .atomic import write_json_atomic as _write
+
+                    _write(identity_path(dest_dir / n), {"name": n, "size": (dest_dir / n).stat().st_size,
+                                                         "sha256": sha, "member_of": PurePosixPath(tgz.name).name,
+                                                         **stamp})
                     out[n] = dest_dir / n
     except (OSError, EOFError, tarfile.TarError, zlib.error) as exc:
         raise CorruptFileError(f"{tgz}: cannot extract {', '.join(todo)} ({type(exc).__name__}: {exc}) "
@@ -629,7 +762,7 @@ def _extract_or_refetch(cfg: dict, archive: Path, level: str, day, required, opt
         if source_of(cfg) in ("local", "synthetic"):
             raise
         log.warning("cached archive unreadable, fetching it again: %s", exc)
-        _remove(archive)
+        _drop_cached(archive)
         archive = ensure_archive(cfg, level, day)
         return extract_members_needed(archive, required, dest_dir, optional)
 
@@ -660,11 +793,18 @@ def extract_event_inputs_detailed(cfg: dict, satellite: str, days, dest_dir=None
     def dest_of(day):
         return dest_dir / day.isoformat()
 
+    tree = source_of(cfg) in ("local", "synthetic")
     needed = []
     for day in days:
         for level in LEVELS:
             req, opt = member_names(level, day, satellite)
-            if not all((dest_of(day) / n).is_file() for n in req + opt):
+            # Reuse needs the recorded identity to hold; a tree's archive is checked as well
+            # (a regenerated simulated mission or an edited mirror invalidates its extracts).
+            archive = local_path_for(cfg, level, day) if tree else None
+            if tree and not archive.is_file():
+                needed.append((level, day))
+                continue
+            if not all(member_reusable(dest_of(day) / n, archive) for n in req + opt):
                 needed.append((level, day))
     archives = fetch_archives(cfg, needed)
 
@@ -675,13 +815,16 @@ def extract_event_inputs_detailed(cfg: dict, satellite: str, days, dest_dir=None
             if got is None:  # everything already extracted
                 files = {n: dest_of(day) / n for n in req + opt}
             elif isinstance(got, Exception):
-                files = {n: dest_of(day) / n for n in req + opt if (dest_of(day) / n).is_file()}
+                # no archive for the day: a previous extract is used only for a network
+                # source whose cache lost the archive, and only when its identity holds
+                files = ({} if tree else
+                         {n: dest_of(day) / n for n in req + opt if member_reusable(dest_of(day) / n)})
             else:
                 try:
                     files = _extract_or_refetch(cfg, got, level, day, req, opt, dest_of(day))
                 except MissingDataError as exc:
                     log.warning("missing: %s", exc)
-                    files = {n: dest_of(day) / n for n in req + opt if (dest_of(day) / n).is_file()}
+                    files = {n: dest_of(day) / n for n in req + opt if member_reusable(dest_of(day) / n, got)}
             for product, (lv, _need) in PRODUCTS.items():
                 if lv != level:
                     continue
@@ -757,11 +900,9 @@ def soe_urls(cfg: dict) -> list[str]:
 
 
 def soe_cache_path(cfg: dict, url: str) -> Path:
-    """Cache path of a downloaded SOE: the URL path below the ISDC base, else raw/soe/<name>."""
-    base = fetch_settings(cfg)["isdc_url"] + "/"
-    if url.startswith(base):
-        return data_root(cfg) / "raw" / url[len(base):]
-    return data_root(cfg) / "raw" / "soe" / (PurePosixPath(urlsplit(url).path).name or SOE_NAME)
+    """Cache path of a downloaded SOE, keyed by its URL: ``raw/soe/<12 hex of sha256(url)>/<name>``."""
+    key = hashlib.sha256(url.encode()).hexdigest()[:12]
+    return data_root(cfg) / "raw" / "soe" / key / (PurePosixPath(urlsplit(url).path).name or SOE_NAME)
 
 
 def fetch_soe(cfg: dict, refresh: bool = False, session=None) -> Path:
@@ -793,7 +934,10 @@ def fetch_soe(cfg: dict, refresh: bool = False, session=None) -> Path:
         for url in urls:
             dest = soe_cache_path(cfg, url)
             if dest.is_file() and not refresh:
-                return dest
+                if check_identity(dest) is not None:
+                    return dest
+                log.warning("%s: cached SOE does not match its recorded sha256: fetching it again", dest)
+                _drop_cached(dest)
             try:
                 return download_to_cache(session, url, dest, settings, verify=verify_text)
             except FetchError as exc:

@@ -484,6 +484,22 @@ def _iso2(t):
     return gps_to_iso(t, "microseconds")[:22]
 
 
+#: non-standard header attribute of every Level-1 file this package writes (the simulator's)
+SIMULATED_MARK = "simulated_by"
+SIMULATED_TEXT = "cmoffset simulated mission (not GRACE-FO measurements)"
+
+
+def marked_simulated(path, max_bytes: int = 1 << 16) -> bool:
+    """True when a Level-1 file's YAML header carries the simulator's mark (:data:`SIMULATED_MARK`).
+
+    Reads the header only (up to ``# End of YAML header`` or ``max_bytes``)."""
+    with open(path, "rb") as fh:
+        head = fh.read(max_bytes)
+    end = head.find(END_OF_HEADER.encode())
+    head = head if end < 0 else head[:end]
+    return f"\n    {SIMULATED_MARK}:".encode() in head
+
+
 def _header_text(num_records, title, level, doi, satellite, t0, t1, columns,
                  extra_global=None, software="cmoffset"):
     g = dict(_GLOBAL_DEFAULTS)
@@ -497,7 +513,10 @@ def _header_text(num_records, title, level, doi, satellite, t0, t1, columns,
              "  global_attributes:"]
     lines += [f"    {k}: {g[k]}" for k in sorted(g)]
     lines += ["  non-standard_attributes:", "    epoch_time: 2000-01-01T12:00:00.00",
-              f"    software_version: {software}", "  variables:"]
+              f"    software_version: {software}",
+              # these writers serve the simulated mission: every file they write says so, so
+              # that simulated bytes are recognised wherever they end up (even in a "local" mirror)
+              f"    {SIMULATED_MARK}: {SIMULATED_TEXT}", "  variables:"]
     for i, name in enumerate(columns, start=1):
         long_name, units = _LONG_NAMES.get(name, (name, None))
         lines += [f"    - {name}:", f"        comment: {i}th column",

@@ -46,66 +46,107 @@ def write_netcdf_atomic(ds: xr.Dataset, path) -> Path:
 
 
 def load_used_config(config_path) -> dict:
-    """The validated config the workflow wrote (results/config.used.yaml), or any config.yaml."""
+    """A whole config file (config.yaml, or a run's results/config.used.yaml), validated."""
     return load_validated_config(config_path)
+
+
+def notebook_config(step: str, config_json: str = "", config_file=None, overrides: dict | None = None):
+    """The config a notebook step reads: the JSON its rule passed (exactly what the rule tracks
+    in ``params:``), or, run by hand, the step's subset of ``config_file`` (+ ``overrides``).
+    Either way a :class:`cmoffset.provenance.ScopedConfig` that refuses undeclared keys."""
+    from .config import load_config
+    from .provenance import canonical_json, scoped_config, step_config
+
+    if config_json:
+        return scoped_config(step, config_json)
+    cfg = load_config(config_file, overrides) if config_file else load_config(overrides=overrides)
+    return scoped_config(step, canonical_json(step_config(cfg, step)))
+
+
+def failure_reason(exc: BaseException) -> str:
+    """One line for a per-event failure recorded as data (status "failed")."""
+    return f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
 
 
 @dataclass
 class EventContext:
-    """Everything a per-event notebook needs: config, paths, inputs, windows."""
+    """Everything a per-event notebook needs: config, the event's inputs and windows, where its
+    figures go. Built from the paths its rule passes (:meth:`load`)."""
 
     cfg: dict
-    results_dir: Path
     event_id: str
     inputs: dict
     windows: pd.DataFrame
+    figures_dir: Path
+    windows_status: dict = field(default_factory=dict)
     _cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def load(cls, config_path, results_dir, event_id) -> "EventContext":
-        cfg = load_used_config(config_path)
-        results_dir = Path(results_dir)
-        edir = results_dir / "events" / event_id
-        inputs_path = edir / "inputs.json"
+    def load(cls, cfg, event_id, inputs_json, windows_csv, figures_dir, windows_json=None) -> "EventContext":
+        inputs_path = Path(inputs_json)
         if not inputs_path.exists():
             raise CmoffsetError(f"{inputs_path}: missing (has the fetch step run for {event_id}?)")
         inputs = json.loads(inputs_path.read_text())
-        wpath = edir / "windows.csv"
-        windows = pd.read_csv(wpath) if wpath.exists() else pd.DataFrame(columns=["kind", "axis", "start", "stop", "score"])
-        return cls(cfg, results_dir, event_id, inputs, windows)
+        wpath = Path(windows_csv)
+        windows = (pd.read_csv(wpath) if wpath.exists()
+                   else pd.DataFrame(columns=["kind", "axis", "start", "stop", "score"]))
+        wstatus = json.loads(Path(windows_json).read_text()) if windows_json and Path(windows_json).exists() else {}
+        return cls(cfg, event_id, inputs, windows, Path(figures_dir), wstatus)
+
+    @property
+    def source(self) -> dict:
+        """Where the event's Level-1 bytes came from, as recorded by the fetch step."""
+        return self.inputs.get("source") or {}
 
     @property
     def simulated(self) -> bool:
-        return self.cfg["source"] == "synthetic"
+        """True when the event's inputs are simulated: the recorded source is the simulated
+        mission, or a file read carries the simulator's header mark (never the current config)."""
+        return self.source.get("source") == "synthetic" or bool(self.inputs.get("simulated_files"))
+
+    @property
+    def status(self) -> tuple[str, str]:
+        """(status, reason) of the event before filtering: ok, no_data, no_windows or failed."""
+        if self.inputs.get("status") != "ok":
+            return "no_data", "missing days: " + ", ".join(self.inputs.get("missing_days", []))
+        if self.windows_status.get("status", "ok") != "ok":
+            return self.windows_status["status"], self.windows_status.get("reason", "")
+        if len(self.windows) == 0:
+            return "no_windows", "no sub-manoeuvre window found in the ACC1A angular accelerations"
+        return "ok", ""
 
     @property
     def has_data(self) -> bool:
-        return self.inputs.get("status") == "ok" and len(self.windows) > 0
-
-    def path(self, name) -> Path:
-        return self.results_dir / "events" / self.event_id / name
+        return self.status[0] == "ok"
 
     def figure_stem(self, stem) -> Path:
-        return self.path("figures") / stem
-
-    @property
-    def is_figure_event(self) -> bool:
-        """The event whose figures become the paper's Fig. 2-5 (config ``figure_event``)."""
-        return self.event_id == self.cfg.get("figure_event", "C_2018-06-06")
+        return self.figures_dir / stem
 
     def save_figure(self, fig, stem):
-        """Per-event figure: PNG; also PDF for the figure event (it becomes results/figures/)."""
+        """Per-event figure, PNG and PDF (the rule's declared outputs)."""
         from .plots import save_figure
 
-        return save_figure(fig, self.figure_stem(stem), formats=("png", "pdf") if self.is_figure_event else ("png",))
+        return save_figure(fig, self.figure_stem(stem), formats=("png", "pdf"))
+
+    def placeholder_figure(self, stem, why: str):
+        """A declared figure that this event cannot draw: a page that says why."""
+        _placeholder_figure(self.figure_stem(stem), f"{self.event_id} {stem}: {why}")
 
     def describe(self) -> str:
         from .timeutil import gps_to_iso
 
         kinds = ", ".join(self.windows["kind"]) if len(self.windows) else "none"
+        src = self.source.get("source", "?")
         return (f"{self.event_id}: {gps_to_iso(self.inputs['start_gps'])} – {gps_to_iso(self.inputs['stop_gps'])} GPS, "
-                f"{len(self.inputs.get('days', []))} day(s), status {self.inputs.get('status')}, "
-                f"{len(self.windows)} windows ({kinds}){' [SIMULATED]' if self.simulated else ''}")
+                f"{len(self.inputs.get('days', []))} day(s), status {self.status[0]}, "
+                f"{len(self.windows)} windows ({kinds}), source {src}"
+                f"{' [SIMULATED]' if self.simulated else ''}")
+
+    def level1_files(self, product: str) -> list[str]:
+        """The event's files of ``product``, each checked against the identity recorded at fetch."""
+        from .provenance import verified_inputs
+
+        return verified_inputs(self.inputs, product)
 
     def acc(self) -> xr.Dataset:
         """ACC1A over the event (bracket ± pad), read once."""
@@ -113,7 +154,7 @@ class EventContext:
             from .io import read_acc1a_files
 
             pad = self.cfg["events"]["pad_s"]
-            self._cache["acc"] = read_acc1a_files(self.inputs["files"]["ACC1A"],
+            self._cache["acc"] = read_acc1a_files(self.level1_files("ACC1A"),
                                                   self.inputs["start_gps"] - pad, self.inputs["stop_gps"] + pad)
         return self._cache["acc"]
 
@@ -125,9 +166,16 @@ class EventContext:
             from .io import read_sca1b_files
 
             pad = self.cfg["events"]["pad_s"]
-            self._cache["sca"] = read_sca1b_files(self.inputs["files"]["SCA1B"],
+            self._cache["sca"] = read_sca1b_files(self.level1_files("SCA1B"),
                                                   self.inputs["start_gps"] - pad, self.inputs["stop_gps"] + pad)
         return self._cache["sca"]
+
+    def provenance(self) -> dict:
+        """Where this event's results come from: source, Level-1 identities, config, code."""
+        from .provenance import code_version, digest
+
+        return {"source": self.source, "level1": self.inputs.get("identities", {}),
+                "config_digest": digest(self.cfg), "code": code_version()}
 
 
 def figure_window(ctx: EventContext, kind: str, last: bool = False):
@@ -149,52 +197,72 @@ def window_series(ds: xr.Dataset, window, var: str, margin_s: float = 30.0):
     return sel["time"].values, raw, sel[f"{var}_filtered"].values
 
 
-def filter_step(ctx: EventContext) -> xr.Dataset:
-    """01_filter: the filtered event (paper §2.1) -> filtered.nc."""
+def filter_step(ctx: EventContext, out_path) -> xr.Dataset:
+    """01_filter: the filtered event (paper §2.1) -> ``out_path`` (filtered.nc).
+
+    An event that cannot be filtered gets a filtered.nc with ``status`` and ``reason`` attrs
+    (a failure recorded as data: the aggregate marks the event)."""
     from .estimate import filter_event
 
-    if not ctx.has_data:
-        ds = xr.Dataset(attrs={"event_id": ctx.event_id, "status": "no_data"})
-    else:
-        ds = filter_event(ctx.acc(), ctx.windows, ctx.cfg)
-        acc = ctx.acc().sel(time=ds["time"])
-        ds["lin_acc"] = acc["lin_acc"]
-        ds["ang_acc"] = acc["ang_acc"]
-        ds.attrs.update(event_id=ctx.event_id, status="ok", simulated=int(ctx.simulated))
-    write_netcdf_atomic(ds, ctx.path("filtered.nc"))
+    status, reason = ctx.status
+    ds = None
+    if status == "ok":
+        try:
+            ds = filter_event(ctx.acc(), ctx.windows, ctx.cfg)
+            acc = ctx.acc().sel(time=ds["time"])
+            ds["lin_acc"] = acc["lin_acc"]
+            ds["ang_acc"] = acc["ang_acc"]
+        except Exception as exc:   # recorded as data, with the traceback in the log
+            log.exception("%s: filtering failed", ctx.event_id)
+            ds, status, reason = None, "failed", failure_reason(exc)
+    if ds is None:
+        ds = xr.Dataset()
+    ds.attrs.update(event_id=ctx.event_id, status=status, reason=reason, simulated=int(ctx.simulated),
+                    source=ctx.source.get("source", ""))
+    write_netcdf_atomic(ds, out_path)
     return ds
 
 
-def spectra_step(ctx: EventContext, filtered: xr.Dataset) -> xr.Dataset:
+def spectra_step(ctx: EventContext, filtered: xr.Dataset, out_path) -> xr.Dataset:
     """02_spectra: PSD before/after filtering in the first roll (Fig. 2) and the noise PSD of
     the linear accelerations outside the windows (for the Cramér–Rao bound) -> spectra.nc."""
+    status, reason = filtered.attrs.get("status", "ok"), filtered.attrs.get("reason", "")
+    out = xr.Dataset(attrs={"event_id": ctx.event_id, "status": status, "reason": reason})
+    if status == "ok" and "lin_acc_filtered" in filtered:
+        try:
+            out = _spectra(ctx, filtered, out)
+        except Exception as exc:
+            log.exception("%s: spectra failed", ctx.event_id)
+            out = xr.Dataset(attrs={"event_id": ctx.event_id, "status": "failed", "reason": failure_reason(exc)})
+    write_netcdf_atomic(out, out_path)
+    return out
+
+
+def _spectra(ctx: EventContext, filtered: xr.Dataset, out: xr.Dataset) -> xr.Dataset:
     from scipy.signal import welch
 
     from .filters import detrend
 
-    out = xr.Dataset(attrs={"event_id": ctx.event_id})
-    if ctx.has_data and "lin_acc_filtered" in filtered:
-        fs = float(ctx.acc().attrs.get("sampling_hz", 10.0))
-        w = figure_window(ctx, "roll")
-        if w is None:
-            w = ctx.windows.sort_values("start").iloc[0]
-        sel = filtered.sel(time=slice(w["start"], w["stop"]))
-        raw = detrend(sel["lin_acc"].values, "linear", axis=0)
-        flt = sel["lin_acc_filtered"].values
-        ok = np.all(np.isfinite(flt), axis=1)
-        nper = min(1024, int(ok.sum()))
-        f, p_raw = welch(raw[ok], fs=fs, nperseg=nper, axis=0, detrend=False)
-        _, p_flt = welch(flt[ok], fs=fs, nperseg=nper, axis=0, detrend=False)
-        out = out.assign_coords(freq=f, axis=AXES)
-        out["psd_before"] = (("freq", "axis"), p_raw, {"units": "(m/s2)^2/Hz"})
-        out["psd_after"] = (("freq", "axis"), p_flt, {"units": "(m/s2)^2/Hz"})
-        out.attrs["window"] = f"{w['kind']} {w['start']:.1f}–{w['stop']:.1f} GPS s"
-        nf, npsd = noise_psd_outside_windows(ctx.acc(), ctx.windows, ctx.cfg)
-        if nf is not None:
-            out = out.assign_coords(noise_freq=nf)
-            out["noise_psd"] = (("noise_freq", "axis"), npsd, {"units": "(m/s2)^2/Hz",
-                                "long_name": "linear acceleration noise PSD outside the sub-manoeuvres (AF)"})
-    write_netcdf_atomic(out, ctx.path("spectra.nc"))
+    fs = float(ctx.acc().attrs.get("sampling_hz", 10.0))
+    w = figure_window(ctx, "roll")
+    if w is None:
+        w = ctx.windows.sort_values("start").iloc[0]
+    sel = filtered.sel(time=slice(w["start"], w["stop"]))
+    raw = detrend(sel["lin_acc"].values, "linear", axis=0)
+    flt = sel["lin_acc_filtered"].values
+    ok = np.all(np.isfinite(flt), axis=1)
+    nper = min(1024, int(ok.sum()))
+    f, p_raw = welch(raw[ok], fs=fs, nperseg=nper, axis=0, detrend=False)
+    _, p_flt = welch(flt[ok], fs=fs, nperseg=nper, axis=0, detrend=False)
+    out = out.assign_coords(freq=f, axis=AXES)
+    out["psd_before"] = (("freq", "axis"), p_raw, {"units": "(m/s2)^2/Hz"})
+    out["psd_after"] = (("freq", "axis"), p_flt, {"units": "(m/s2)^2/Hz"})
+    out.attrs["window"] = f"{w['kind']} {w['start']:.1f}–{w['stop']:.1f} GPS s"
+    nf, npsd = noise_psd_outside_windows(ctx.acc(), ctx.windows, ctx.cfg)
+    if nf is not None:
+        out = out.assign_coords(noise_freq=nf)
+        out["noise_psd"] = (("noise_freq", "axis"), npsd, {"units": "(m/s2)^2/Hz",
+                            "long_name": "linear acceleration noise PSD outside the sub-manoeuvres (AF)"})
     return out
 
 
@@ -222,26 +290,34 @@ def noise_psd_outside_windows(acc: xr.Dataset, windows: pd.DataFrame, cfg: dict,
     return f, np.average(np.stack(psds), axis=0, weights=weights)
 
 
-def estimate_step(ctx: EventContext, filtered: xr.Dataset, spectra: xr.Dataset) -> dict:
-    """03_estimate: the ACC-only and SCA1B solutions of the event -> estimate.json."""
-    from .estimate import estimate_event
+def estimate_step(ctx: EventContext, filtered: xr.Dataset, spectra: xr.Dataset, out_path) -> dict:
+    """03_estimate: the ACC-only and SCA1B solutions of the event -> estimate.json.
 
+    The result records where it comes from (``provenance``: source, the sha256 of every
+    Level-1 file read, config digest, code version); a failure is recorded as data."""
+    from .estimate import estimate_event
     from .timeutil import gps_to_iso
 
     base = {"event_id": ctx.event_id, "satellite": ctx.inputs["satellite"],
             "epoch": 0.5 * (ctx.inputs["start_gps"] + ctx.inputs["stop_gps"]),
             "epoch_iso": gps_to_iso(0.5 * (ctx.inputs["start_gps"] + ctx.inputs["stop_gps"])),
-            "simulated": ctx.simulated}
-    if not ctx.has_data:
-        why = "no_data" if ctx.inputs.get("status") != "ok" else "no_windows"
-        result = {**base, "status": why, "missing_days": ctx.inputs.get("missing_days", [])}
+            "simulated": ctx.simulated, "provenance": ctx.provenance()}
+    status = filtered.attrs.get("status", "ok")
+    if status != "ok":
+        result = {**base, "status": status, "reason": filtered.attrs.get("reason", ""),
+                  "missing_days": ctx.inputs.get("missing_days", [])}
     else:
-        noise = None
-        if "noise_psd" in spectra:
-            noise = (spectra["noise_freq"].values, spectra["noise_psd"].values)
-        result = estimate_event(ctx.acc(), ctx.windows, ctx.cfg, sca_ds=ctx.sca(), noise_psd=noise)
-        result = {**base, **result, "status": result.get("status", result.get("acc", {}).get("status", "ok"))}
-    write_json_atomic(ctx.path("estimate.json"), result)
+        try:
+            noise = None
+            if "noise_psd" in spectra:
+                noise = (spectra["noise_freq"].values, spectra["noise_psd"].values)
+            result = estimate_event(ctx.acc(), ctx.windows, ctx.cfg, sca_ds=ctx.sca(), noise_psd=noise)
+            result = {**base, **result,
+                      "status": result.get("status", result.get("acc", {}).get("status", "ok"))}
+        except Exception as exc:
+            log.exception("%s: estimation failed", ctx.event_id)
+            result = {**base, "status": "failed", "reason": failure_reason(exc)}
+    write_json_atomic(out_path, result)
     return result
 
 
@@ -292,22 +368,35 @@ class Aggregate:
     missing: list
 
 
-def soe_for(cfg: dict, results_dir: Path):
-    """The SOE the events came from (for JPL's VCM values)."""
-    from .soe import read_soe
+def recorded_sources(index: pd.DataFrame, results_dir) -> list[dict]:
+    """The distinct sources recorded in the events' inputs.json (where their bytes came from),
+    each with ``simulated``: the source is the simulated mission or a file read carries the
+    simulator's header mark."""
+    seen: dict = {}
+    for eid in index["event_id"]:
+        p = Path(results_dir) / "events" / eid / "inputs.json"
+        doc = json.loads(p.read_text()) if p.exists() else {}
+        src = dict(doc.get("source") or {"source": "unrecorded", "location": "", "tag": ""})
+        marked = bool(doc.get("simulated_files")) or src.get("source") == "synthetic"
+        entry = seen.setdefault(src.get("tag", ""), {**src, "simulated": False})
+        entry["simulated"] = entry["simulated"] or marked
+    return list(seen.values())
 
-    data = Path(cfg["data_root"])
-    candidates = []
-    if cfg["source"] == "synthetic":
-        candidates.append(data / "synthetic" / "TN-01_SOE.txt")
-    if cfg["source"] == "local":
-        candidates.append(Path(cfg["local_root"]) / "TN-01_SOE.txt")
-    candidates.append(data / "raw" / "TN-01_SOE.txt")
-    for c in candidates:
-        if c.exists():
-            return read_soe(c)
-    log.warning("no SOE file found among %s: the JPL comparison is left out", [str(c) for c in candidates])
-    return None
+
+def run_provenance(index: pd.DataFrame, results_dir, config_digest: str, inputs: dict) -> dict:
+    """provenance.json: the companion of cm_offsets.csv. Sources, every Level-1 file read (sha256),
+    the other inputs (SOE, trims, truth), the run's config digest and the code version."""
+    from .provenance import code_version, file_identity
+
+    events = {}
+    for eid in index["event_id"]:
+        p = Path(results_dir) / "events" / eid / "inputs.json"
+        doc = json.loads(p.read_text()) if p.exists() else {}
+        events[eid] = {"source": doc.get("source"), "level1": doc.get("identities", {})}
+    return {"sources": recorded_sources(index, results_dir), "config_digest": config_digest,
+            "code": code_version(),
+            "inputs": {k: file_identity(v) for k, v in inputs.items() if v and Path(v).is_file()},
+            "events": events}
 
 
 def _copy_figure(src_stem: Path, dst_stem: Path) -> bool:
@@ -346,33 +435,43 @@ def _placeholder_figure(stem: Path, text: str) -> None:
     save_figure(fig, stem)
 
 
-def aggregate_step(config_path, results_dir, partial: bool = False) -> Aggregate:
-    """04_aggregate: every table, figure and the report (DESIGN.md section 6)."""
+def aggregate_step(cfg, results_dir, index_csv, soe_path, trims_csv, truth_json="",
+                   config_digest: str = "", events_dir=None) -> Aggregate:
+    """04_aggregate: every table, figure and the report (DESIGN.md section 6), and
+    provenance.json. Whether the results are simulated follows from the sources recorded in the
+    events' inputs, never from the config; a run that mixes sources is refused."""
     from . import aggregate as agg
     from . import plots
+    from .atomic import write_json_atomic
     from .report import write_report
+    from .soe import read_soe
 
-    cfg = load_used_config(config_path)
-    res = Path(results_dir)
+    res = Path(results_dir)                             # where the outputs go
+    evres = Path(events_dir) if events_dir else res      # where the per-event results are
     figs = res / "figures"
     figs.mkdir(parents=True, exist_ok=True)
-    index = pd.read_csv(res / "events" / "index.csv")
-    simulated = cfg["source"] == "synthetic"
-    soe = soe_for(cfg, res)
+    index = pd.read_csv(index_csv)
+    sources = recorded_sources(index, evres)
+    if len(sources) > 1:
+        raise CmoffsetError(f"{index_csv}: the events' inputs come from {len(sources)} different sources "
+                            f"({', '.join(s['source'] + ' ' + s['location'] for s in sources)}): "
+                            "results of different sources are never aggregated together")
+    simulated = any(s["simulated"] for s in sources)
+    soe = read_soe(soe_path) if soe_path and Path(soe_path).is_file() else None
+    if soe is None:
+        log.warning("no SOE file at %r: the JPL comparison is left out", soe_path)
 
-    cm = agg.cm_offsets_table(index, res, soe, trims=agg.read_trims(cfg["trims_file"]),
-                              jpl_max_age_d=cfg.get("events", {}).get("jpl_max_age_d"))
+    cm = agg.cm_offsets_table(index, evres, soe, trims=agg.read_trims(trims_csv),
+                              jpl_max_age_d=cfg["events"]["jpl_max_age_d"])
     truth = None
-    if simulated:
-        tpath = Path(cfg["data_root"]) / "synthetic" / "truth.json"
-        if tpath.exists():
-            truth = json.loads(tpath.read_text())
+    if simulated and truth_json and Path(truth_json).is_file():
+        truth = json.loads(Path(truth_json).read_text())
     cm_all = pd.concat([cm, agg.truth_rows(index, truth)], ignore_index=True) if truth else cm
     comparison = agg.comparison_table(cm_all, cfg, with_truth=truth is not None)
-    trims = agg.read_trims(cfg["trims_file"])
+    trims = agg.read_trims(trims_csv)
     trims_tab = agg.trims_table(cm, trims)
-    events = agg.events_table(index, res, cm)
-    wins = agg.all_windows(index, res)
+    events = agg.events_table(index, evres, cm)
+    wins = agg.all_windows(index, evres)
     t1 = agg.table1(cfg, wins, index)
     t2 = trims[["date", "axis", "amount_um", "frame"]].copy()
     t2.columns = ["date", "axis", "trim_um", "frame"]
@@ -390,26 +489,29 @@ def aggregate_step(config_path, results_dir, partial: bool = False) -> Aggregate
     before = str(cfg.get("paper", {}).get("jpl_before", "2021-10-01"))
     plots.save_figure(plots.fig7_three_way_comparison(cm, before, simulated=simulated, satellite=sat), figs / "fig7")
 
-    # Fig. 2-5 are per event; the paper shows its first event (2018-06-06).
-    wanted = cfg.get("figure_event") or "C_2018-06-06"
-    order = [wanted] + [e for e in index["event_id"] if e != wanted]
+    # Fig. 2-5 are per event; the paper shows its first event (2018-06-06): the configured
+    # figure event, else the first (the same choice as the aggregate rule's inputs).
+    ids = list(index["event_id"])
+    shown = cfg.get("figure_event") if cfg.get("figure_event") in ids else ids[0]
     for stem in ("fig2", "fig3", "fig4", "fig5"):
-        for eid in order:
-            if _copy_figure(res / "events" / eid / "figures" / stem, figs / stem):
-                break
-        else:
-            _placeholder_figure(figs / stem, f"{stem}: no event produced this figure")
+        if not _copy_figure(evres / "events" / shown / "figures" / stem, figs / stem):
+            _placeholder_figure(figs / stem, f"{stem}: event {shown} produced no such figure")
 
     missing = list(events.loc[~events["status"].isin(["ok"]), "event_id"])
     summary = _summary_lines(cm, comparison, trims_tab, events, cfg)
     notes = []
-    if partial or missing:
+    if missing:
         notes.append(f"{len(missing)} of {len(events)} events have no usable ACC solution: "
-                     + ", ".join(f"{e} ({s})" for e, s in zip(events['event_id'], events['status']) if e in missing))
+                     + "; ".join(f"{e} ({s}{': ' + r if r else ''})"
+                                 for e, s, r in zip(events["event_id"], events["status"], events["reason"])
+                                 if e in missing))
+    prov = run_provenance(index, evres, config_digest,
+                          {"soe": soe_path, "trims": trims_csv, "truth": truth_json if simulated else ""})
+    write_json_atomic(res / "provenance.json", prov)
     tables = {"comparison": comparison, "trims": trims_tab, "table2": t2, "table1": t1,
               "cm_offsets": cm, "events": events}
     write_report(res / "report.html", figures_dir=figs, tables=tables, simulated=simulated, notes=notes,
-                 summary=summary, title=f"GRACE-FO {sat} centre-of-mass offset from accelerometer data")
+                 summary=summary, provenance=prov, title=f"GRACE-FO {sat} centre-of-mass offset from accelerometer data")
     return Aggregate(tables, summary, figs, missing)
 
 

@@ -127,7 +127,8 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
     for m, marker in (("acc", "o"), ("sca1b", "^"), ("jpl", "s")):
         sub = cm[(cm["method"] == m) & (cm["status"] == "ok")]
         if before_iso:
-            sub = sub[[iso_to_gps(e) < iso_to_gps(before_iso + "T00:00:00") for e in sub["epoch"]]]
+            keep = np.array([iso_to_gps(e) < iso_to_gps(before_iso + "T00:00:00") for e in sub["epoch"]], bool)
+            sub = sub.loc[keep]     # (a boolean list on an empty frame would select columns)
         for i, ax in enumerate(axs):
             ax.plot(_epochs(sub), sub[f"{AXES[i]}_um"], marker, ms=3.5, color=COLORS[m], label={"acc": "ACC1A", "sca1b": "SCA1B", "jpl": "JPL"}[m],
                     mfc="none" if m != "acc" else COLORS[m])

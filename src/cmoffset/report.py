@@ -44,8 +44,32 @@ def _table(df: pd.DataFrame, floatfmt: str = "{:.2f}") -> str:
     return df.to_html(index=False, na_rep="–", float_format=lambda v: floatfmt.format(v), border=0, escape=True)
 
 
+def _provenance_html(prov: dict) -> str:
+    """Where the numbers come from: sources, code, config digest, Level-1 files read."""
+    code = prov.get("code", {})
+    rows = [("code", f"{code.get('package', 'cmoffset')} {code.get('version', '')} "
+                     f"{code.get('git_describe', '')} (code digest {code.get('code_digest', '')[:16]})"),
+            ("config digest", prov.get("config_digest", ""))]
+    for s in prov.get("sources", []):
+        rows.append(("source", f"{s.get('source')}: {s.get('location')} (cache tag {s.get('tag')})"))
+    for k, ident in prov.get("inputs", {}).items():
+        rows.append((k, f"{ident['name']} ({ident['size']} B, sha256 {ident['sha256']})"))
+    files = [(eid, ident) for eid, ev in prov.get("events", {}).items()
+             for v in (ev.get("level1") or {}).values() for ident in v if ident]
+    rows.append(("Level-1 files", f"{len(files)} files read (below; also in provenance.json)"))
+    body = "".join(f"<tr><td>{html.escape(k)}</td><td style='text-align:left'>{html.escape(str(v))}</td></tr>"
+                   for k, v in rows)
+    listing = "".join(f"<tr><td>{html.escape(eid)}</td><td style='text-align:left'>{html.escape(i['name'])}</td>"
+                      f"<td>{i['size']}</td><td style='text-align:left'><code>{i['sha256']}</code></td></tr>"
+                      for eid, i in files)
+    return (f"<h2>Provenance</h2><table>{body}</table><details><summary>Level-1 files read "
+            f"(sha256)</summary><table><tr><th>event</th><th>file</th><th>bytes</th><th>sha256</th></tr>"
+            f"{listing}</table></details>")
+
+
 def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulated: bool,
-                 notes: list[str] = (), summary: list[str] = (), title="cmoffset report") -> Path:
+                 notes: list[str] = (), summary: list[str] = (), title="cmoffset report",
+                 provenance: dict | None = None) -> Path:
     """Write the one-page HTML report atomically; figures are embedded (self-contained)."""
     path = Path(path)
     figures_dir = Path(figures_dir)
@@ -53,7 +77,8 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
              f"<style>{CSS}</style></head><body>"]
     if simulated:
         parts.append("<div class='banner'>SIMULATED DATA — every number on this page comes from the "
-                     "embedded simulated mission (source: synthetic), not from GRACE-FO measurements.</div>")
+                     "embedded simulated mission (the recorded source of the inputs, or the simulator's "
+                     "mark in their headers), not from GRACE-FO measurements.</div>")
     parts.append(f"<h1>{html.escape(title)}</h1>")
     parts.append(f"<p>cmoffset {__version__}, made {dt.datetime.now(dt.timezone.utc):%Y-%m-%d %H:%M} UTC. "
                  "Method: Liu et al. (2024), CoM offset from ACC1A data alone (Butterworth cascade, "
@@ -69,6 +94,8 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
     for key in order:
         if key in tables:
             parts.append(f"<h2>{heads[key]}</h2>{_table(tables[key])}")
+    if provenance:
+        parts.append(_provenance_html(provenance))
     parts.append("<h2>Figures</h2>")
     for stem, cap in CAPTIONS.items():
         png = figures_dir / f"{stem}.png"

@@ -1,13 +1,17 @@
-# Configuration validation, paths and input functions shared by every rule.
+# Configuration validation, paths, provenance params and input functions shared by every rule.
+#
+# Parsing this file writes nothing (a dry run leaves results/ and data/ untouched). Each rule
+# declares in `params:` exactly the config it reads (cmoffset.provenance.STEP_CONFIG, as values)
+# and the digest of the library code it runs, and hands that same config to its step as JSON:
+# a config or library edit reruns exactly the jobs that depend on it.
 import json
-import os
 import shlex
-import subprocess
 import sys
 from pathlib import Path
 
 import pandas as pd
 
+from cmoffset import provenance as prov
 from cmoffset.config import validate_config
 
 REPO = Path(workflow.basedir)
@@ -21,31 +25,36 @@ DATA = Path(config["data_root"])
 SYN = DATA / "synthetic"
 PY = shlex.quote(sys.executable)
 NB = REPO / "notebooks"
-
-# The validated, merged configuration every job reads (rewritten only when it changes, so
-# that its mtime does not trigger reruns).
-CFG = RES / "config.used.yaml"
-
-
-def _write_used_config():
-    """The config every job reads, with absolute paths, so that the jobs, the inputs.json they
-    write and the notebooks (run from notebooks/ in Jupyter) agree on where things are. The
-    rules keep the paths as given, so that relative targets on the command line match."""
-    import yaml
-
-    used = dict(config)
-    for key in ("results", "data_root", "local_root", "trims_file"):
-        used[key] = str(Path(config[key]).resolve())
-    if used.get("soe", "auto") != "auto" and "://" not in used["soe"]:
-        used["soe"] = str(Path(used["soe"]).resolve())
-    text = yaml.safe_dump(used, sort_keys=False)
-    if not CFG.exists() or CFG.read_text() != text:
-        from cmoffset.atomic import write_text_atomic
-
-        write_text_atomic(CFG, text)
+FIGS = ["fig2", "fig3", "fig4", "fig5", "fig6", "fig7"]
+#: per-event figures, by the notebook that draws them
+NB_FIGS = {"01_filter": ["fig3", "fig4"], "02_spectra": ["fig2"], "03_estimate": ["fig5"]}
 
 
-_write_used_config()
+class Untracked:
+    """A param Snakemake does not track (it is no builtin type, so it is not serialised into the
+    job's metadata): operational keys (retries, progress bars, workers) that cannot change a
+    result. It formats as its JSON."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def __str__(self):
+        return prov.canonical_json(self.value)
+
+
+def step_params(step, notebook=None):
+    """params of a rule: its config subset (JSON) and the digest of the code it runs."""
+    return {
+        "cfg": prov.canonical_json(prov.step_config(config, step)),
+        "code": prov.step_code_digest(step, notebook),
+        "ops": Untracked(prov.operational_config(config, step)),
+    }
+
+
+def cli(step, args):
+    """Shell command of a `python -m cmoffset.cli` step; its log goes to {log}."""
+    return (f"{PY} -m cmoffset.cli {step} --config-json {{params.cfg:q}} --ops-json {{params.ops:q}} "
+            f"--log {{log:q}} {args}")
 
 
 def mission_marker():
@@ -54,11 +63,15 @@ def mission_marker():
 
 
 def soe_path():
-    if config["source"] == "synthetic" and config.get("soe", "auto") == "auto":
-        return str(SYN / "TN-01_SOE.txt")
-    if config["source"] == "local" and config.get("soe", "auto") == "auto":
-        return str(Path(config["local_root"]) / "TN-01_SOE.txt")
-    return str(DATA / "raw" / "TN-01_SOE.txt")
+    """The SOE the events come from: the source's own copy, or the run's download of it."""
+    if config.get("soe", "auto") == "auto":
+        if config["source"] == "synthetic":
+            return str(SYN / "TN-01_SOE.txt")
+        if config["source"] == "local":
+            return str(Path(config["local_root"]) / "TN-01_SOE.txt")
+    elif "://" not in config["soe"]:
+        return config["soe"]
+    return str(RES / "inputs" / "TN-01_SOE.txt")
 
 
 def event_ids(wildcards=None):
@@ -73,26 +86,27 @@ def per_event(pattern):
     return _inputs
 
 
-def papermill(notebook, executed, params, log):
-    """Shell command: run a notebook with papermill; the executed copy keeps any traceback."""
-    p = " ".join(f"-p {k} {shlex.quote(str(v))}" for k, v in params.items())
-    return (f"{PY} -m papermill --kernel python3 --no-progress-bar {shlex.quote(str(notebook))} "
-            f"{shlex.quote(str(executed))} {p} > {shlex.quote(str(log))} 2>&1")
+def figure_event():
+    """The event whose figures become the paper's Fig. 2-5 (config figure_event, else the first)."""
+    ids = event_ids()
+    return config.get("figure_event") if config.get("figure_event") in ids else ids[0]
 
 
-def partial_aggregate(log):
-    """Called on error: aggregate whatever events finished, marking the others."""
-    if not (RES / "events" / "index.csv").exists():
-        return
-    out = RES / "04_aggregate.partial.ipynb"
-    cmd = papermill(NB / "04_aggregate.ipynb", out,
-                    {"config_path": CFG.resolve(), "results_dir": RES.resolve(), "partial": True},
-                    RES / "logs" / "aggregate.partial.log")
-    print(f"cmoffset: some jobs failed; aggregating the events that finished -> {RES}/report.html",
-          file=sys.stderr)
-    subprocess.run(cmd, shell=True)
-    # The partial outputs are backdated (to 2000-01-01), so the next run sees them as out of date
-    # and redoes the aggregate once the failed events are mended.
-    for path in AGGREGATE_OUTPUTS:
-        if os.path.exists(path):
-            os.utime(path, (946684800, 946684800))  # 2000-01-01 (an mtime of 0 reads as "none")
+def figure_event_figures(wildcards):
+    eid = figure_event()
+    return [str(RES / "events" / eid / "figures" / f"{f}.{ext}")
+            for f in ("fig2", "fig3", "fig4", "fig5") for ext in ("png", "pdf")]
+
+
+def event_figures(notebook):
+    return [str(RES / "events" / "{eid}" / "figures" / f"{f}.{ext}") for f in NB_FIGS[notebook]
+            for ext in ("png", "pdf")]
+
+
+def papermill(notebook, params, raw=()):
+    """Shell command: run a notebook with papermill. Every path it reads or writes is a
+    parameter (`-p name {input.x}` ...); raw strings (`-r`, the config JSON) are not parsed."""
+    p = " ".join(f"-p {k} {v}" for k, v in params.items())
+    r = " ".join(f"-r {k} {v}" for k, v in raw)
+    return (f"{PY} -m papermill --kernel python3 --no-progress-bar {shlex.quote(str(NB / notebook))} "
+            f"{{log.notebook:q}} {p} {r} > {{log.stderr:q}} 2>&1")

@@ -1,29 +1,39 @@
 # Inputs: the simulated mission (source=synthetic), the SOE file, the Level-1 archives.
+# Downloads run on the submitting machine (localrule): cluster compute nodes are often offline.
 
 
 rule simulate_mission:
+    input:
+        trims=config["trims_file"],
     output:
-        truth=str(SYN / "truth.json"),
+        l1a=directory(str(SYN / "Level-1A")),
+        l1b=directory(str(SYN / "Level-1B")),
         soe=str(SYN / "TN-01_SOE.txt"),
+        truth=str(SYN / "truth.json"),
+    params:
+        **step_params("simulate_mission"),
     log:
         str(RES / "logs" / "simulate_mission.log"),
     benchmark:
         str(RES / "benchmarks" / "simulate_mission.tsv")
     threads: 2
     shell:
-        "{PY} -m cmoffset.simulate --config {CFG} --out {SYN} > {log} 2>&1"
+        cli("simulate", f"--out {shlex.quote(str(SYN))}")
 
 
-if config["source"] in ("isdc", "podaac") or config.get("soe", "auto") != "auto":
+if soe_path() == str(RES / "inputs" / "TN-01_SOE.txt"):
 
     rule fetch_soe:
         output:
             soe_path(),
+        params:
+            **step_params("fetch_soe"),
         log:
             str(RES / "logs" / "fetch_soe.log"),
+        localrule: True
         retries: 1
         shell:
-            "{PY} -m cmoffset.cli fetch-soe --config {CFG} --out {output} > {log} 2>&1"
+            cli("fetch-soe", "--out {output:q}")
 
 
 rule fetch_event:
@@ -32,12 +42,14 @@ rule fetch_event:
         mission=mission_marker(),
     output:
         str(RES / "events" / "{eid}" / "inputs.json"),
+    params:
+        **step_params("fetch_event"),
     log:
         str(RES / "logs" / "fetch" / "{eid}.log"),
     benchmark:
         str(RES / "benchmarks" / "fetch" / "{eid}.tsv")
     resources:
         downloads=1,
+    localrule: True
     shell:
-        "{PY} -m cmoffset.cli fetch-event --config {CFG} --index {input.index} "
-        "--event {wildcards.eid} --out {output} > {log} 2>&1"
+        cli("fetch-event", "--index {input.index:q} --event {wildcards.eid} --out {output:q}")

@@ -8,21 +8,27 @@ checkpoint events:
         mission=mission_marker(),
     output:
         index=str(RES / "events" / "index.csv"),
+    params:
+        **step_params("events"),
     log:
         str(RES / "logs" / "events.log"),
     shell:
-        "{PY} -m cmoffset.cli events --config {CFG} --soe {input.soe} --out {output.index} > {log} 2>&1"
+        cli("events", "--soe {input.soe:q} --out {output.index:q}")
 
 
 rule windows:
     input:
+        index=str(RES / "events" / "index.csv"),
         inputs=str(RES / "events" / "{eid}" / "inputs.json"),
     output:
-        str(RES / "events" / "{eid}" / "windows.csv"),
+        csv=str(RES / "events" / "{eid}" / "windows.csv"),
+        status=str(RES / "events" / "{eid}" / "windows.json"),
+    params:
+        **step_params("windows"),
     log:
         str(RES / "logs" / "windows" / "{eid}.log"),
     benchmark:
         str(RES / "benchmarks" / "windows" / "{eid}.tsv")
     shell:
-        "{PY} -m cmoffset.cli windows --config {CFG} --index {RES}/events/index.csv "
-        "--event {wildcards.eid} --inputs {input.inputs} --out {output} > {log} 2>&1"
+        cli("windows", "--index {input.index:q} --event {wildcards.eid} --inputs {input.inputs:q} "
+            "--out {output.csv:q} --status {output.status:q}")

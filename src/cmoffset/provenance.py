@@ -1,0 +1,433 @@
+"""Where every result comes from: the config a step reads, the code it runs, the bytes it used.
+
+Three things make a result reproducible and trustworthy (DESIGN.md section 6):
+
+* **The config a step reads** — :data:`STEP_CONFIG` lists, per workflow step, the config keys
+  it reads. The Snakemake rules put exactly that subset into ``params:`` (so a change of one
+  value reruns exactly the steps that read it) and hand it to the step as JSON; the step sees
+  it as a :class:`ScopedConfig`, which raises on any key that is not declared. A step can
+  therefore not depend on config that its rule does not track.
+* **The code it runs** — :func:`code_digest` hashes the source files of every ``cmoffset``
+  module a step can execute, found by walking the imports statically from the step's entry
+  points (function by function: a lazy import inside a function counts only if that function
+  is reached). A library edit reruns exactly the steps that run the edited module.
+* **The bytes it used** — :func:`file_identity` (size and sha256) of every Level-1 file read,
+  recorded in ``inputs.json`` and carried into ``estimate.json`` and the run's
+  ``provenance.json``, together with the source (and its root or URL), the config digest and the
+  code version (:func:`code_version`).
+"""
+
+from __future__ import annotations
+
+import ast
+import copy
+import functools
+import hashlib
+import json
+import subprocess
+from pathlib import Path
+
+from .errors import ConfigError
+
+PACKAGE = "cmoffset"
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+# ---- the config each step reads -------------------------------------------------------------
+
+#: step -> config keys it reads ("section" = the whole section, "section.key" = one key of it).
+#: Keys that only say *how* to work (download retries, progress bars, parallel workers) and
+#: cannot change a result are passed separately (:data:`OPERATIONAL`) and not tracked.
+STEP_CONFIG = {
+    "simulate_mission": ["simulation", "af_to_srf", "trims_file"],
+    "fetch_soe": ["source", "soe", "local_root", "data_root",
+                  "fetch.isdc_url", "fetch.soe_isdc_relpath", "fetch.soe_podaac_url"],
+    "events": ["satellites", "start", "end", "max_events", "events.merge_gap_h"],
+    "fetch_event": ["source", "local_root", "data_root", "events.pad_s",
+                    "fetch.isdc_url", "fetch.podaac_short_names"],
+    # window detection band-passes the angular accelerations with the same cascade
+    "windows": ["windows", "filters.cascade", "filters.detrend", "filters.bridge_max_s", "events.pad_s",
+                "af_to_srf"],
+    "nb_filter": ["filters", "estimate", "windows", "events.pad_s", "af_to_srf"],
+    "nb_spectra": ["estimate", "events.pad_s"],
+    "nb_estimate": ["filters", "estimate", "windows", "sca1b", "events.pad_s", "af_to_srf"],
+    "aggregate": ["paper", "windows", "figure_event", "events.jpl_max_age_d"],
+}
+
+#: Operational keys (how, not what): handed to the steps that need them, never tracked.
+OPERATIONAL = {
+    "fetch_soe": ["fetch.retries", "fetch.backoff_s", "fetch.timeout_s", "fetch.progress"],
+    "fetch_event": ["fetch.retries", "fetch.backoff_s", "fetch.timeout_s", "fetch.workers",
+                    "fetch.verify_cached", "fetch.progress"],
+    "simulate_mission": ["simulation.workers"],
+}
+
+#: Entry points (``module`` or ``module:function``) of the code each non-notebook step runs
+#: (``cmoffset.cli`` itself is hashed whole, being the module of every entry).
+STEP_CODE = {
+    "simulate_mission": ["cmoffset.cli:cmd_simulate"],
+    "fetch_soe": ["cmoffset.cli:cmd_fetch_soe"],
+    "events": ["cmoffset.cli:cmd_events"],
+    "fetch_event": ["cmoffset.cli:cmd_fetch_event"],
+    "windows": ["cmoffset.cli:cmd_windows"],
+}
+
+
+class ScopedConfig(dict):
+    """A config (section) that refuses keys its step did not declare.
+
+    ``cfg[key]`` and ``cfg.get(key, default)`` raise :class:`ConfigError` for a key that is not
+    in the declared subset, so that no step can read config that its rule does not track.
+    A declared key that is absent from the config (an optional key) reads as absent.
+    """
+
+    def __init__(self, data=(), step: str = "", where: str = "", absent=()):
+        # ``ScopedConfig(pairs)`` (as ``type(obj)(...)`` copies in dataclasses/copy do) gives
+        # an unscoped copy: only a config built for a step refuses undeclared keys.
+        super().__init__()
+        self._step, self._where, self._absent = step, where, set(absent)
+        for k, v in dict(data).items():
+            dict.__setitem__(self, k, self._wrap(k, v))
+
+    def _wrap(self, key, value):
+        if isinstance(value, dict) and not isinstance(value, ScopedConfig):
+            sub_absent = {a.split(".", 1)[1] for a in self._absent if a.startswith(f"{key}.")}
+            return ScopedConfig(value, self._step, f"{self._where}{key}.", sub_absent)
+        return value
+
+    def _undeclared(self, key):
+        return ConfigError(
+            f"step '{self._step}' read config key '{self._where}{key}', which its rule does not "
+            f"declare (add it to cmoffset.provenance.STEP_CONFIG['{self._step}'])")
+
+    def __getitem__(self, key):
+        if dict.__contains__(self, key):
+            return dict.__getitem__(self, key)
+        if key in self._absent or not self._step:
+            raise KeyError(key)
+        raise self._undeclared(key)
+
+    def get(self, key, default=None):
+        if dict.__contains__(self, key):
+            return dict.__getitem__(self, key)
+        if key in self._absent or not self._step:
+            return default
+        raise self._undeclared(key)
+
+    def __setitem__(self, key, value):
+        dict.__setitem__(self, key, self._wrap(key, value))
+
+    def __reduce__(self):  # picklable (process pools), as a ScopedConfig
+        return (ScopedConfig, (plain(self), self._step, self._where, self._absent))
+
+    def __deepcopy__(self, memo):
+        return ScopedConfig(copy.deepcopy(plain(self), memo), self._step, self._where, self._absent)
+
+
+def plain(cfg):
+    """A plain dict/list copy of a (scoped) config, for JSON and for hashing."""
+    if isinstance(cfg, dict):
+        return {k: plain(dict.__getitem__(cfg, k)) for k in cfg}
+    if isinstance(cfg, (list, tuple)):
+        return [plain(v) for v in cfg]
+    return cfg
+
+
+def _pick(cfg: dict, keys) -> tuple[dict, set]:
+    out: dict = {}
+    absent = set()
+    for key in keys:
+        section, _, sub = key.partition(".")
+        if not sub:
+            if section in cfg:
+                out[section] = copy.deepcopy(cfg[section])
+            else:
+                absent.add(section)
+            continue
+        if section not in cfg or not isinstance(cfg[section], dict):
+            absent.add(key)
+            continue
+        if sub in cfg[section]:
+            out.setdefault(section, {})[sub] = copy.deepcopy(cfg[section][sub])
+        else:
+            out.setdefault(section, {})
+            absent.add(key)
+    return out, absent
+
+
+def step_config(cfg: dict, step: str) -> dict:
+    """The config subset that ``step`` reads (:data:`STEP_CONFIG`), as plain data."""
+    if step not in STEP_CONFIG:
+        raise ConfigError(f"unknown workflow step '{step}' (expected one of {', '.join(STEP_CONFIG)})")
+    return _pick(plain(cfg), STEP_CONFIG[step])[0]
+
+
+def operational_config(cfg: dict, step: str) -> dict:
+    """The untracked operational keys of ``step`` (:data:`OPERATIONAL`), as plain data."""
+    return _pick(plain(cfg), OPERATIONAL.get(step, []))[0]
+
+
+def canonical_json(obj) -> str:
+    """JSON with sorted keys and no whitespace: equal configs give equal text and digests."""
+    return json.dumps(plain(obj), sort_keys=True, separators=(",", ":"), default=str)
+
+
+def digest(obj) -> str:
+    """sha256 of the canonical JSON of ``obj``."""
+    return hashlib.sha256(canonical_json(obj).encode()).hexdigest()
+
+
+def scoped_config(step: str, config_json: str, operational_json: str = "") -> ScopedConfig:
+    """The config a step received from its rule (JSON), merged with its operational keys."""
+    try:
+        data = json.loads(config_json)
+        ops = json.loads(operational_json) if operational_json else {}
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"step '{step}': config JSON does not parse ({exc})") from None
+    for section, values in ops.items():
+        if isinstance(values, dict):
+            data.setdefault(section, {}).update(values)
+        else:
+            data[section] = values
+    keys = list(STEP_CONFIG.get(step, [])) + list(OPERATIONAL.get(step, []))
+    _, absent = _pick(data, keys)
+    return ScopedConfig(data, step, absent=absent)
+
+
+# ---- the code each step runs ------------------------------------------------------------------
+
+
+def _module_file(module: str) -> Path | None:
+    """Source file of a ``cmoffset`` module (package ``__init__.py`` for a package)."""
+    if module != PACKAGE and not module.startswith(PACKAGE + "."):
+        return None
+    rel = module.split(".")[1:]
+    base = PACKAGE_DIR.joinpath(*rel) if rel else PACKAGE_DIR
+    if (base / "__init__.py").is_file():
+        return base / "__init__.py"
+    f = base.with_suffix(".py")
+    return f if f.is_file() else None
+
+
+@functools.lru_cache(maxsize=None)
+def _parse(module: str) -> ast.Module:
+    return ast.parse(_module_file(module).read_text(), filename=str(_module_file(module)))
+
+
+def _is_package(module: str) -> bool:
+    f = _module_file(module)
+    return f is not None and f.name == "__init__.py"
+
+
+def _resolve(module: str, node: ast.ImportFrom) -> str:
+    """Absolute module name of a (relative) ``from ... import``."""
+    if not node.level:
+        return node.module or ""
+    parts = module.split(".")
+    base = parts if _is_package(module) else parts[:-1]
+    base = base[: len(base) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def _imports_in(module: str, nodes) -> list[tuple[str, str | None]]:
+    """(module, name or None) entries for every cmoffset import inside ``nodes``."""
+    out = []
+    for node in nodes:
+        for sub in ast.walk(node):
+            if isinstance(sub, ast.Import):
+                for alias in sub.names:
+                    if _module_file(alias.name) is not None:
+                        out.append((alias.name, None))
+            elif isinstance(sub, ast.ImportFrom):
+                target = _resolve(module, sub)
+                if _module_file(target) is None:
+                    continue
+                for alias in sub.names:
+                    child = f"{target}.{alias.name}"
+                    if _module_file(child) is not None:       # from . import io
+                        out.append((child, None))
+                    else:                                     # from .io import read_acc1a
+                        out.append((target, alias.name))
+    return out
+
+
+def _top_level(module: str):
+    """Module-level statements other than function and class bodies (they run on import)."""
+    return [n for n in _parse(module).body if not isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef,
+                                                                 ast.ClassDef))]
+
+
+def _definitions(module: str) -> dict:
+    return {n.name: n for n in _parse(module).body
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef))}
+
+
+def module_closure(entries) -> set[str]:
+    """Every ``cmoffset`` module that running ``entries`` can execute.
+
+    An entry is ``"pkg.module"`` (all of it) or ``"pkg.module:name"`` (one function or class:
+    the module's import-time code, that definition, and the same module's definitions it names).
+    Imports are followed the same way, function by function; parent packages are included
+    (importing ``a.b`` runs ``a/__init__.py``).
+    """
+    seen_entries: set = set()
+    modules: set[str] = set()
+    todo = []
+    for e in entries:
+        mod, _, name = e.partition(":")
+        if _module_file(mod) is None:
+            raise ValueError(f"{e}: not a module of {PACKAGE} (expected 'cmoffset.x' or 'cmoffset.x:function')")
+        todo.append((mod, name or None))
+    while todo:
+        mod, name = todo.pop()
+        if (mod, name) in seen_entries:
+            continue
+        seen_entries.add((mod, name))
+        if mod not in modules:
+            modules.add(mod)
+            parts = mod.split(".")
+            for i in range(1, len(parts)):
+                todo.append((".".join(parts[:i]), "" ))     # parent packages: import-time code
+            todo.extend(_imports_in(mod, _top_level(mod)))
+        defs = _definitions(mod)
+        if name is None:                                    # the whole module
+            todo.extend(_imports_in(mod, _parse(mod).body))
+        elif name in defs:
+            stack, done = [name], set()
+            while stack:
+                n = stack.pop()
+                if n in done:
+                    continue
+                done.add(n)
+                todo.extend(_imports_in(mod, [defs[n]]))
+                stack.extend(sub.id for sub in ast.walk(defs[n])
+                             if isinstance(sub, ast.Name) and sub.id in defs)
+    return modules
+
+
+def code_digest(entries) -> str:
+    """sha256 over the source files of :func:`module_closure` (``entries``), path by path."""
+    h = hashlib.sha256()
+    for mod in sorted(module_closure(entries)):
+        f = _module_file(mod)
+        h.update(f"{mod}\0".encode())
+        h.update(hashlib.sha256(f.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def notebook_entries(notebook) -> list[str]:
+    """The ``cmoffset`` entry points a notebook calls, from the imports and attribute uses of its
+    code cells (``from cmoffset import pipeline`` then ``pipeline.filter_step(...)`` gives
+    ``cmoffset.pipeline:filter_step``; a module used other than through attributes counts whole)."""
+    nb = json.loads(Path(notebook).read_text())
+    lines = []
+    for cell in nb.get("cells", []):
+        if cell.get("cell_type") == "code":
+            src = "".join(cell.get("source", []))
+            lines += [ln for ln in src.splitlines() if not ln.lstrip().startswith(("%", "!"))]
+    tree = ast.parse("\n".join(lines), filename=str(notebook))
+    aliases: dict[str, str] = {}      # local name -> module
+    entries: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                if _module_file(a.name) is not None:
+                    entries.add(a.name)
+        elif isinstance(node, ast.ImportFrom) and node.module and _module_file(node.module) is not None:
+            for a in node.names:
+                child = f"{node.module}.{a.name}"
+                if _module_file(child) is not None:
+                    aliases[a.asname or a.name] = child
+                else:
+                    entries.add(f"{node.module}:{a.name}")
+    attr_users = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases:
+            attr_users.setdefault(node.value.id, set()).add(node.attr)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name) and node.id in aliases:
+            used_as_attr = any(isinstance(p, ast.Attribute) and p.value is node for p in ast.walk(tree))
+            if not used_as_attr:
+                entries.add(aliases[node.id])
+    for local, names in attr_users.items():
+        entries.update(f"{aliases[local]}:{n}" for n in names)
+    return sorted(entries)
+
+
+def step_code_digest(step: str, notebook=None) -> str:
+    """Digest of the code a workflow step runs (its notebook's calls, or :data:`STEP_CODE`)."""
+    entries = notebook_entries(notebook) if notebook is not None else STEP_CODE[step]
+    return code_digest(entries)
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> dict:
+    """The code that made a result: package version, ``git describe --dirty`` where the package
+    is a git checkout, and the digest of every ``cmoffset`` source file."""
+    from . import __version__
+
+    out = {"package": PACKAGE, "version": __version__,
+           "code_digest": code_digest([m for m in _all_modules()])}
+    try:
+        described = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"],
+                                   cwd=PACKAGE_DIR, capture_output=True, text=True, timeout=10)
+        if described.returncode == 0:
+            out["git_describe"] = described.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
+
+
+def _all_modules() -> list[str]:
+    mods = []
+    for f in sorted(PACKAGE_DIR.rglob("*.py")):
+        rel = f.relative_to(PACKAGE_DIR.parent).with_suffix("")
+        parts = list(rel.parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        if parts[-1] == "__main__":
+            continue
+        mods.append(".".join(parts))
+    return mods
+
+
+# ---- the bytes a step used --------------------------------------------------------------------
+
+_CHUNK = 1 << 20
+
+
+def sha256_file(path) -> str:
+    """sha256 (hex) of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(_CHUNK):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def file_identity(path) -> dict:
+    """``{"name", "size", "sha256"}`` of a file: what its bytes are, wherever it lies."""
+    p = Path(path)
+    return {"name": p.name, "size": p.stat().st_size, "sha256": sha256_file(p)}
+
+
+def verified_inputs(inputs: dict, product: str) -> list[str]:
+    """The files of ``product`` an event's ``inputs.json`` lists, each checked (size, sha256)
+    against the identity the fetch step recorded. A file that changed since is an error naming
+    it: the fetch step extracts it again when rerun (``--forcerun fetch_event``)."""
+    from .errors import Level1ChangedError
+
+    files = inputs.get("files", {}).get(product, [])
+    idents = inputs.get("identities", {}).get(product)
+    if idents is None or len(idents) != len(files):
+        raise Level1ChangedError(f"{product}: no recorded identity for {len(files)} file(s) in the "
+                                 "event's inputs.json (written by an older fetch step: rerun it)")
+    for path, ident in zip(files, idents):
+        p = Path(path)
+        if not p.is_file():
+            raise Level1ChangedError(f"{path}: missing (recorded at fetch: sha256 {ident and ident.get('sha256')}); "
+                                     "rerun the fetch step (snakemake --forcerun fetch_event)")
+        if ident is None or p.stat().st_size != ident.get("size") or sha256_file(p) != ident.get("sha256"):
+            raise Level1ChangedError(f"{path}: bytes differ from those recorded at fetch "
+                                     f"(size {ident and ident.get('size')}, sha256 {ident and ident.get('sha256')}); "
+                                     "rerun the fetch step (snakemake --forcerun fetch_event), which extracts it again")
+    return list(files)

@@ -1,0 +1,135 @@
+"""cmoffset.provenance: the config a step may read, the code it runs, the bytes it used."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import pickle
+import shutil
+from pathlib import Path
+
+import pytest
+
+from cmoffset import provenance as prov
+from cmoffset.config import load_config
+from cmoffset.errors import ConfigError, Level1ChangedError
+
+REPO = Path(__file__).resolve().parents[1]
+NOTEBOOKS = {"nb_filter": "01_filter", "nb_spectra": "02_spectra", "nb_estimate": "03_estimate",
+             "aggregate": "04_aggregate"}
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config(REPO / "config.yaml", {"source": "synthetic"})
+
+
+def test_a_step_sees_only_the_config_its_rule_declares(cfg):
+    sub = prov.step_config(cfg, "windows")
+    assert set(sub) == {"windows", "filters", "events", "af_to_srf"}
+    assert set(sub["filters"]) == {"cascade", "detrend", "bridge_max_s"}
+    assert sub["events"] == {"pad_s": cfg["events"]["pad_s"]}        # one key of the section only
+    scoped = prov.scoped_config("windows", prov.canonical_json(sub))
+    assert scoped["windows"]["period_s"] == cfg["windows"]["period_s"]
+    with pytest.raises(ConfigError, match=r"step 'windows' read config key 'estimate'"):
+        scoped.get("estimate", {})          # a default does not hide an undeclared read
+    with pytest.raises(ConfigError, match=r"'events\.merge_gap_h'"):
+        scoped["events"]["merge_gap_h"]
+    # the scoping survives a process pool (pickling) and a deep copy
+    back = pickle.loads(pickle.dumps(scoped))
+    with pytest.raises(ConfigError):
+        back["estimate"]
+    assert back["windows"] == scoped["windows"]
+
+
+def test_operational_keys_are_passed_but_not_tracked(cfg):
+    tracked = prov.step_config(cfg, "fetch_event")
+    assert "retries" not in tracked.get("fetch", {}) and "progress" not in tracked.get("fetch", {})
+    ops = prov.operational_config(cfg, "fetch_event")
+    scoped = prov.scoped_config("fetch_event", prov.canonical_json(tracked), prov.canonical_json(ops))
+    assert scoped["fetch"]["retries"] == cfg["fetch"]["retries"]
+    assert scoped["fetch"]["isdc_url"] == cfg["fetch"]["isdc_url"]
+
+
+def test_one_value_changes_exactly_the_steps_that_read_it(cfg):
+    edited = json.loads(json.dumps(cfg))
+    edited["filters"]["cascade"][2]["cutoff_hz"] = 0.150
+    changed = {s for s in prov.STEP_CONFIG
+               if prov.canonical_json(prov.step_config(cfg, s)) != prov.canonical_json(prov.step_config(edited, s))}
+    assert changed == {"windows", "nb_filter", "nb_estimate"}   # the steps that read filters.cascade
+
+
+def _package_copy(tmp_path, monkeypatch):
+    pkg = tmp_path / "cmoffset"
+    shutil.copytree(prov.PACKAGE_DIR, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(prov, "PACKAGE_DIR", pkg)
+    prov._parse.cache_clear()
+    return pkg
+
+
+def _all_step_digests():
+    out = {}
+    for step in prov.STEP_CONFIG:
+        nb = REPO / "notebooks" / f"{NOTEBOOKS[step]}.ipynb" if step in NOTEBOOKS else None
+        out[step] = prov.step_code_digest(step, nb)
+    return out
+
+
+@pytest.mark.parametrize("module, expected", [
+    ("report.py", {"aggregate"}),
+    ("windows.py", {"windows"}),
+    ("soe.py", {"events", "aggregate", "simulate_mission"}),   # the simulator writes the SOE
+    ("simulate/orbit.py", {"simulate_mission"}),
+    ("estimate.py", {"nb_filter", "nb_estimate"}),
+])
+def test_a_library_edit_changes_the_code_digest_of_the_steps_that_run_it(tmp_path, monkeypatch, module, expected):
+    pkg = _package_copy(tmp_path, monkeypatch)
+    before = _all_step_digests()
+    with open(pkg / module, "a") as fh:
+        fh.write("\n# an edit\n")
+    prov._parse.cache_clear()
+    after = _all_step_digests()
+    prov._parse.cache_clear()
+    assert {s for s in before if before[s] != after[s]} == expected
+
+
+def test_lazy_imports_count_only_where_they_are_reached():
+    mods = prov.module_closure(["cmoffset.cli:cmd_events"])
+    assert "cmoffset.soe" in mods and "cmoffset.windows" not in mods and "cmoffset.fetch" not in mods
+    assert "cmoffset.windows" in prov.module_closure(["cmoffset.cli:cmd_windows"])
+    with pytest.raises(ValueError, match="not a module"):
+        prov.module_closure(["numpy"])
+
+
+def test_notebook_entries_follow_attribute_calls():
+    entries = prov.notebook_entries(REPO / "notebooks" / "01_filter.ipynb")
+    assert "cmoffset.pipeline:filter_step" in entries
+    assert "cmoffset.pipeline:aggregate_step" not in entries
+
+
+def test_code_version_names_the_code():
+    v = prov.code_version()
+    assert v["package"] == "cmoffset" and len(v["code_digest"]) == 64
+
+
+def test_level1_file_changed_since_fetch_is_refused(tmp_path):
+    f = tmp_path / "ACC1A_2018-06-06_C_04.txt"
+    f.write_bytes(b"header:\n# End of YAML header\n1 2 3\n")
+    inputs = {"files": {"ACC1A": [str(f)]}, "identities": {"ACC1A": [prov.file_identity(f)]}}
+    assert prov.verified_inputs(inputs, "ACC1A") == [str(f)]
+    f.write_bytes(b"header:\n# End of YAML header\n1 2 4\n")     # one byte, same size
+    with pytest.raises(Level1ChangedError, match="bytes differ"):
+        prov.verified_inputs(inputs, "ACC1A")
+    assert prov.file_identity(f)["sha256"] == hashlib.sha256(f.read_bytes()).hexdigest()
+
+
+def test_simulated_files_carry_the_mark_and_real_layout_samples_do_not(tmp_path):
+    from cmoffset import io
+
+    sample = REPO.parent / "shared" / "samples" / "ACC1A_2018-06-06_C_04.sample.txt"
+    if sample.exists():
+        assert not io.marked_simulated(sample)
+    ds = io.read_acc1a(sample) if sample.exists() else None
+    if ds is not None:
+        out = io.write_acc1a(tmp_path / "ACC1A_2018-06-06_C_04.txt", ds)
+        assert io.marked_simulated(out)
