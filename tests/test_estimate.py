@@ -26,9 +26,10 @@ LIN_ASD = np.array([1e-9, 1e-10, 1e-10])  # m/s^2/sqrt(Hz), AF x less sensitive
 D_AF = np.array([-99e-6, 45e-6, 97e-6])   # = SRF (97, -99, 45) µm
 
 
-def synthetic_event(seed=0, axes="zzxxxyy", amp=1e-5, spacing_s=700.0, noise=True, drop=()):
+def synthetic_event(seed=0, axes="zzxxxyy", amp=1e-5, spacing_s=700.0, noise=True, drop=(), amps=None):
     """Square-wave ω̇ bursts (12 s, 180 s) about the given AF axes; a = -ω̇×d - ω×(ω×d)
-    + slow junk + white noise of the given ASD (sd = ASD sqrt(fs/2))."""
+    + slow junk + white noise of the given ASD (sd = ASD sqrt(fs/2)). ``amps``: one ω̇
+    amplitude per burst (default ``amp`` for all)."""
     rng = np.random.default_rng(seed)
     n_win = len(axes)
     t = 6e8 + np.arange(int((n_win + 2) * spacing_s * FS)) / FS
@@ -37,7 +38,8 @@ def synthetic_event(seed=0, axes="zzxxxyy", amp=1e-5, spacing_s=700.0, noise=Tru
     for k, ax in enumerate(axes):
         s = t[0] + (k + 1) * spacing_s
         m = (t >= s) & (t < s + 180.0)
-        wd[m, "xyz".index(ax)] = amp * np.where(np.mod(t[m] - s, 12.0) < 6.0, 1.0, -1.0)
+        a_k = amp if amps is None else amps[k]
+        wd[m, "xyz".index(ax)] = a_k * np.where(np.mod(t[m] - s, 12.0) < 6.0, 1.0, -1.0)
         wins.append({"kind": {"z": "roll", "x": "pitch", "y": "yaw"}[ax], "axis": ax,
                      "start": s, "stop": s + 180.0, "score": 100.0})
     w = np.cumsum(wd, axis=0) / FS
@@ -113,15 +115,48 @@ def test_event_recovers_d_and_paper_sigma_is_too_small():
     assert acc["dof"] == 3 * acc["n_samples"] - 3
 
 
+# These synthetic events hold no thruster pulses; the pulse search is switched off so that
+# the identifiability tests do not depend on how the square-wave edges are told from pulses.
+CFG_NO_PULSES = {**CFG, "estimate": {**CFG["estimate"], "pulse_action": "none"}}
+
+
 def test_single_kind_is_underdetermined_not_an_exception():
     ds, win = synthetic_event(seed=5, axes="zz")  # roll only: about AF z = SRF X
-    acc = estimate_event(ds, win, CFG)["acc"]
+    acc = estimate_event(ds, win, CFG_NO_PULSES)["acc"]
     assert acc["status"] == "underdetermined: x (SRF)"
     assert acc["d_srf_um"][0] is None and acc["sigma_srf_um"][0] is None
     assert acc["identifiability"]["undetermined_srf"] == ["x"]
     assert all(set(w["constrains_srf"]) == {"y", "z"} for w in acc["identifiability"]["per_window"])
     err = np.array(acc["d_srf_um"][1:]) - af_to_srf_vector(D_AF)[1:] * 1e6
     assert np.all(np.abs(err) < 3 * np.array(acc["sigma_srf_um"][1:]))
+
+
+def test_single_roll_window_leaves_the_roll_axis_undetermined_from_information():
+    ds, win = synthetic_event(seed=15, axes="z")  # one roll window about AF z = SRF X
+    acc = estimate_event(ds, win, CFG_NO_PULSES)["acc"]
+    ident = acc["identifiability"]
+    assert ident["basis"] == "fisher"
+    assert acc["status"] == "underdetermined: x (SRF)"
+    # the weakest direction is AF z and its information is that of the angular channels'
+    # own noise: the regressor-noise fraction is 1 within the scatter of the measured
+    # expectation (> 1/2 is the criterion), its σ far above the 100 µm a priori
+    k = int(np.argmin(ident["eigenvalues_af"]))
+    v = np.abs(np.array(ident["eigenvectors_af"])[:, k])
+    assert int(np.argmax(v)) == 2
+    assert ident["regressor_noise_fraction"][k] > 0.5
+    assert ident["sigma_eigen_af_um"][k] > 100.0
+
+
+def test_weak_but_real_second_axis_determines_the_roll_axis():
+    # one roll window (1e-5 rad/s²) and one yaw window ten times weaker (AF y = SRF Z):
+    # the yaw ω̇ senses the SRF X offset through l = -ω̇ × d, though its information is
+    # 1 % of the roll's; kinds do not decide, the information does
+    ds, win = synthetic_event(seed=16, axes="zy", amps=[1e-5, 1e-6])
+    acc = estimate_event(ds, win, CFG_NO_PULSES)["acc"]
+    assert acc["status"] == "ok"
+    err = np.array(acc["d_srf_um"]) - af_to_srf_vector(D_AF) * 1e6
+    assert np.all(np.abs(err) < 3 * np.array(acc["sigma_srf_um"]))
+    assert max(acc["identifiability"]["regressor_noise_fraction"]) < 0.5
 
 
 def test_gaps_bridged_split_and_reported():

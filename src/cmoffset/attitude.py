@@ -141,14 +141,38 @@ def _filtered_sca(prep, sca_ds, cfg, lag_s):
     return wd_f, pr_f, ok
 
 
+def differencing_gain(f_hz, dt_s: float = 1.0) -> np.ndarray:
+    """Amplitude gain sinc(f Δt) = sin(π f Δt) / (π f Δt) of a rate formed from attitude
+    differences over Δt at the mid-epoch (eq. 6): 1 - 1.1 % at 83 mHz and Δt = 1 s."""
+    return np.sinc(np.asarray(f_hz, float) * dt_s)
+
+
 def sca1b_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
-    """The attitude-based solution (paper §2.2): SCA1B ω, ω̇ + ACC linear accelerations."""
+    """The attitude-based solution (paper §2.2): SCA1B ω̇ + ACC linear accelerations.
+
+    ``sca1b.method``: ``parametric`` (default; :func:`parametric_solution`, unbiased with a
+    noisy star camera) or ``differenced`` (the paper's eq. 6 rates differentiated, corrected
+    for the 1 s differencing gain at the manoeuvre frequency; errors in variables make it
+    shrink toward zero when the attitude noise is tens of µrad)."""
+    if str(sca_config(cfg)["method"]).lower() == "differenced":
+        return differenced_solution(prep, sca_ds, windows, cfg)
+    return parametric_solution(prep, sca_ds, windows, cfg)
+
+
+def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
+    """SCA1B ω, ω̇ from 1 s quaternion differences (eq. 6), splined to 10 Hz, time-aligned to
+    the ACC by cross-correlation, filtered like the ACC, divided by the differencing gain
+    sinc(f0 Δt) at f0 = 1 / period (the band-passed ω̇ is the fundamental to within the
+    cascade's suppression of the 3rd harmonic)."""
     from .estimate import _window_records, estimate_config, solve
 
     recs = _window_records(windows)
     fs = prep["fs"]
     t = prep["time"]
-    max_lag = float((cfg.get("sca1b", {}) or {}).get("max_lag_s", 5.0))
+    max_lag = float(sca_config(cfg)["max_lag_s"])
+    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    dt_sca = float(np.median(np.diff(np.asarray(sca_ds["time"].values, float))))
+    gain = float(differencing_gain(1.0 / period, dt_sca))
     wd0, _, ok0 = _filtered_sca(prep, sca_ds, cfg, 0.0)
     inwin = np.zeros(t.size, bool)
     for w in recs:
@@ -157,10 +181,10 @@ def sca1b_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     lag = time_lag(prep["omega_dot_f"][sel], wd0[sel], fs, max_lag) if sel.sum() > 100 else 0.0
     # y(t) = x(t - lag): SCA ω̇ lags the ACC's by `lag`; shift the SCA series back
     wd_f, pr_f, ok = _filtered_sca(prep, sca_ds, cfg, -lag)
-    bad_saved = prep["bad"]
+    wd_f, pr_f = wd_f / gain, pr_f / gain**2
     guard = float(estimate_config(cfg)["guard_s"])
     # SCA1B coverage gaps: mask them and the filter transients around them
-    bad = bad_saved | ~ok
+    bad = prep["bad"] | ~ok
     if (~ok).any():
         from scipy import ndimage
 
@@ -168,8 +192,303 @@ def sca1b_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     prep2 = dict(prep, bad=bad)
     sol = solve(prep2, prep["lin_f"], wd_f, pr_f, recs, cfg)
     sol["time_lag_s"] = float(lag)
+    sol["method"] = "differenced"
+    sol["differencing_gain"] = gain
+    sol["convention_check"] = convention_check(prep2, wd_f, None, recs, cfg)
     log.info("SCA1B vs ACC time lag %.3f s", lag)
     return sol
+
+
+def sca_time_lag(sca_ds, recs, cfg: dict, step_s: float = 0.1) -> float:
+    """SCA1B time-tag offset τ (s; SCA time = ACC time + τ) from the attitude alone: the shift
+    of the SCA1B epochs that best fits the square-wave model with the window timing (edges
+    from windows.csv, i.e. ACC1A time), summed over windows and axes in units of each
+    axis's noise; ``step_s`` grid over ±``sca1b.max_lag_s`` with parabolic refinement."""
+    sc = sca_config(cfg)
+    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    L = float(sc["max_lag_s"])
+    t_sca, theta = integrated_body_rate(sca_ds)
+    lags = np.arange(-L, L + 1e-9, step_s)
+    score = np.zeros(lags.size)
+    for k, lag in enumerate(lags):
+        for w in recs:
+            try:
+                f = fit_window_attitude(t_sca - lag, theta, w["start"], w["stop"], period, int(sc["poly_degree"]))
+            except ValueError:
+                continue
+            # explained sum of squares of the square-wave part, per noise variance
+            for i in range(3):
+                score[k] += f["amp"][i] @ np.linalg.solve(f["cov"][i], f["amp"][i])
+    i = int(np.argmax(score))
+    if 0 < i < lags.size - 1:
+        c0, cm, cp = score[i], score[i - 1], score[i + 1]
+        den = cm - 2 * c0 + cp
+        frac = 0.5 * (cm - cp) / den if den != 0 else 0.0
+        return float(lags[i] + frac * step_s)
+    return float(lags[i])
+
+
+def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
+    """SCA1B solution from a per-window square-wave attitude model (:func:`parametric_model`).
+
+    Uses the SCA1B attitude, the window timing (windows.csv) and the ACC linear
+    accelerations; never the ACC angular channels (those enter only the convention check).
+    Steps: the SCA1B time-tag offset from the attitude (:func:`sca_time_lag`); per window the
+    square-wave amplitudes α̂ and their covariance C_α (:func:`fit_window_attitude`); the
+    weighted least squares of :func:`cmoffset.estimate.solve` with the model ω̇ band-passed
+    like the ACC's; the errors-in-variables correction of the remaining noise in α̂
+    (:func:`eiv_correction`; σ = linear-noise sandwich + J C_α Jᵀ). ``crb_srf_um``: the joint
+    (ACC linear + SCA1B) Cramér–Rao bound (:func:`joint_crb`); ``crb_linear_noise_srf_um``:
+    the bound if α were exact. The ACC-only bound is the acc solution's ``crb_srf_um``."""
+    from .estimate import _window_records, angular_rate, omega_products, select_windows, solve
+
+    recs = _window_records(windows)
+    fc = flt.filter_config(cfg)
+    fs = prep["fs"]
+    lag = sca_time_lag(sca_ds, recs, cfg)
+    ok_recs, bad_recs = [], []
+    t_sca, theta = integrated_body_rate(sca_ds)
+    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    for w in recs:
+        try:
+            fit_window_attitude(t_sca - lag, theta, w["start"], w["stop"], period, int(sca_config(cfg)["poly_degree"]))
+            ok_recs.append(w)
+        except ValueError as exc:
+            bad_recs.append({**w, "reason": f"SCA1B: {exc}"})
+    model = parametric_model(prep, sca_ds, ok_recs, cfg, lag_s=lag)
+    R = model["R"]
+    wd = model["omega_dot_af"]
+    wd_f = flt.filter_segments(wd, prep["segments"], prep["sos"], fc["detrend"], prep["zero_phase"])
+    om = np.zeros_like(wd_f)
+    for seg in prep["segments"]:
+        om[seg] = angular_rate(np.nan_to_num(wd_f[seg]), fs)
+    pr_f = flt.filter_segments(omega_products(om), prep["segments"], prep["sos"], fc["detrend"], prep["zero_phase"])
+    sol = solve(prep, prep["lin_f"], wd_f, pr_f, ok_recs, cfg)
+    sol["windows_dropped"] = sol.get("windows_dropped", []) + bad_recs
+    sol["time_lag_s"] = float(lag)
+    sol["method"] = "parametric"
+    sol["window_fits"] = [{"start": w["start"], "kind": w["kind"],
+                           "amp_srf_rad_s2": _fl(f["amp"][:, 0]), "sigma_amp_srf_rad_s2": _fl(np.sqrt(f["cov"][:, 0, 0])),
+                           "drift_srf_rad_s2": _fl(f["amp"][:, 1]), "sigma_theta_srf_rad": _fl(f["sigma_theta_rad"]),
+                           "n_epochs": f["n"]} for w, f in zip(ok_recs, model["fits"])]
+    d_af = np.array([np.nan if v is None else v for v in sol["d_af_um"]], float) * 1e-6
+    det = np.isfinite(d_af)
+    used, _, _ = select_windows(prep, ok_recs, cfg)
+    if det.any() and used:
+        d_c, _ = eiv_correction(sol, prep, used, ok_recs, model, wd_f, pr_f, det, R, cfg)
+        cov_j = joint_crb(prep, used, ok_recs, model, pr_f, d_c, det, R, cfg)
+        sol["crb_linear_noise_srf_um"] = sol.get("crb_srf_um")  # as if α were exact
+        sol["crb_srf_um"] = [None, None, None]
+        if cov_j is not None:
+            idx = np.nonzero(det)[0]
+            full = np.zeros((3, 3))
+            full[np.ix_(idx, idx)] = cov_j
+            cj = np.sqrt(np.diag(R @ full @ R.T)) * 1e6
+            cj[~np.isfinite(np.array([np.nan if v is None else v for v in sol["d_srf_um"]], float))] = np.nan
+            sol["crb_srf_um"] = _fl(cj)
+    # noise of the model ω̇ per AF axis at the observations: Σ_i R_ia² Bf C_wi Bfᵀ
+    var_model = np.zeros((prep["time"].size, 3))
+    for wi, f in enumerate(model["fits"]):
+        Bf = np.nan_to_num(model["basis_f"][wi])
+        for i in range(3):
+            v = np.einsum("kj,jl,kl->k", Bf, f["cov"][i], Bf)
+            var_model += v[:, None] * (R[i, :] ** 2)[None, :]
+    sol["convention_check"] = convention_check(prep, wd_f, var_model, ok_recs, cfg)
+    log.info("SCA1B time-tag offset %.3f s (from the attitude and the window timing)", lag)
+    return sol
+
+
+def _fl(a):
+    from .estimate import _fl as fl
+
+    return fl(a)
+
+
+def _f(x):
+    from .estimate import _f as f
+
+    return f(x)
+
+
+def amplitude_covariance(fits) -> np.ndarray:
+    """Block-diagonal covariance C_α (K, K) of every window's fitted amplitudes, in the order
+    (window, SRF axis i, shape j): K = 6 per window."""
+    K = 6 * len(fits)
+    C = np.zeros((K, K))
+    for wi, f in enumerate(fits):
+        for i in range(3):
+            k = 6 * wi + 2 * i
+            C[k: k + 2, k: k + 2] = f["cov"][i]
+    return C
+
+
+def _cross_matrix(v) -> np.ndarray:
+    """[v×] with [v×] d = v × d."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def eiv_correction(sol, prep, used, recs, model, wd_f, pr_f, det, R, cfg):
+    """Errors-in-variables corrected d and its σ for the parametric SCA1B solution.
+
+    With α̂ = α + δ (covariance C_α from the attitude fits), the normal matrix of the fitted
+    model is biased: E[Âᵀ P Â] = Aᵀ P A + M, M = Σ_(w,i) Σ_(j,j') C_wi[j,j'] (Σ_t b_wj b_wj')
+    [r_i×]ᵀ P [r_i×] (b_wj the band-passed unit shapes of window w on its observations, r_i
+    the AF direction of SRF axis i; ∂A/∂α = -[b r_i ×], the ω̇ part of eq. 5), while
+    E[Âᵀ P l] = Aᵀ P l (δ is independent of the linear-acceleration noise). The corrected
+    least squares d = (N - M)⁻¹ b removes the shrinkage toward zero to first order.
+    σ: the linear-noise sandwich of :func:`cmoffset.estimate.solve`, carried over to N - M,
+    plus J C_α Jᵀ with J = ∂d/∂α = -(N - M)⁻¹ Σ Aᵀ P (∂A/∂α_k) d."""
+    from .estimate import design_matrix, estimate_config
+
+    ec = estimate_config(cfg)
+    p = np.diag(np.asarray(ec["weights_af"], float))
+    idx = np.nonzero(det)[0]
+    m = idx.size
+    K = 6 * len(recs)
+    N = np.zeros((3, 3))
+    bvec = np.zeros(3)
+    M = np.zeros((3, 3))
+    gram = np.zeros((len(recs), 2, 2))
+    obs = []
+    for w, sl, valid in used:
+        A = design_matrix(None, wd_f[sl], pr_f[sl])[valid]
+        lv = prep["lin_f"][sl][valid]
+        N += np.einsum("kai,ab,kbj->ij", A, p, A)
+        bvec += np.einsum("kai,ab,kb->i", A, p, lv)
+        obs.append((sl, valid, A))
+        for wi in range(len(recs)):
+            B = np.nan_to_num(model["basis_f"][wi][sl][valid])
+            gram[wi] += B.T @ B
+    for wi, f in enumerate(model["fits"]):
+        for i in range(3):
+            X = _cross_matrix(R[i, :])
+            M += np.sum(f["cov"][i] * gram[wi]) * (X.T @ p @ X)
+    Ns, Ms = N[np.ix_(idx, idx)], M[np.ix_(idx, idx)]
+    Nc = Ns - Ms
+    d_sub = np.linalg.solve(Nc, bvec[idx])
+    d = np.zeros(3)
+    d[idx] = d_sub
+    # J = -(N - M)^-1 Σ Aᵀ P ∂A/∂α_k d, ∂A/∂α_k d = -(b_k r_i) × d
+    G = np.zeros((m, K))
+    for sl, valid, A in obs:
+        for wi in range(len(recs)):
+            B = np.nan_to_num(model["basis_f"][wi][sl][valid])
+            if not np.any(B):
+                continue
+            for i in range(3):
+                rxd = np.cross(R[i, :], d)
+                for j in range(2):
+                    dl = -np.outer(B[:, j], rxd)  # (n, 3)
+                    G[:, 6 * wi + 2 * i + j] += np.einsum("kai,ab,kb->i", A[:, :, idx], p, dl)
+    J = -np.linalg.solve(Nc, G)
+    cov_att = J @ amplitude_covariance(model["fits"]) @ J.T
+    cov_old = np.array([[np.nan if v is None else v for v in row] for row in sol["cov_srf_um2"]], float) * 1e-12
+    full_old = R.T @ np.nan_to_num(cov_old) @ R  # back to AF
+    T = np.linalg.solve(Nc, Ns)  # (N - M)^-1 N: the sandwich carried over
+    cov_lin = T @ full_old[np.ix_(idx, idx)] @ T.T
+
+    def srf(C):
+        full = np.zeros((3, 3))
+        full[np.ix_(idx, idx)] = C
+        return R @ full @ R.T
+
+    und = ~np.isfinite(np.array([np.nan if v is None else v for v in sol["d_srf_um"]], float))
+    cov_srf = srf(cov_lin + cov_att)
+    cov_srf[und, :] = np.nan
+    cov_srf[:, und] = np.nan
+    sig = np.sqrt(np.diag(cov_srf)) * 1e6
+    sig_att = np.sqrt(np.diag(srf(cov_att))) * 1e6
+    sig_lin = np.sqrt(np.diag(srf(cov_lin))) * 1e6
+    sig_att[und] = np.nan
+    sig_lin[und] = np.nan
+    sig_sf = np.array([np.nan if v is None else v for v in sol["sigma_scale_srf_um"]], float)
+    d_srf = R @ d
+    d_srf[und] = np.nan
+    d_af = d.copy()
+    d_af[~det] = np.nan
+    rel = np.linalg.eigvalsh(np.linalg.solve(Ns, Ms) + np.linalg.solve(Ns, Ms).T) / 2
+    sol.update({
+        "d_uncorrected_srf_um": sol["d_srf_um"], "d_srf_um": _fl(d_srf * 1e6), "d_af_um": _fl(d_af * 1e6),
+        "sigma_srf_um": _fl(sig), "sigma_linear_noise_srf_um": _fl(sig_lin), "sigma_attitude_srf_um": _fl(sig_att),
+        "sigma_total_srf_um": _fl(np.sqrt(sig**2 + sig_sf**2)),
+        "cov_srf_um2": [[None if not np.isfinite(v) else float(v) for v in row] for row in cov_srf * 1e12],
+        "eiv_max_relative_correction": _f(float(np.max(np.abs(rel)))),
+    })
+    return d, J
+
+
+def _joint_system(prep, used, recs, model, pr_f, d, alpha, R, idx, psd, band):
+    """Whittle information F and score s of the band-passed linear accelerations in (d_idx, α)
+    at (d, α): regressors [A(α), -(b_k r_i) × d], residuals l - A(α) d."""
+    from . import noise
+    from .estimate import design_matrix
+
+    f_psd, S_psd = psd
+    fs = prep["fs"]
+    m = idx.size
+    K = alpha.size
+    F = np.zeros((m + K, m + K))
+    sc = np.zeros(m + K)
+    for w, sl, valid in used:
+        n = sl.stop - sl.start
+        shapes = [(wi, np.nan_to_num(model["basis_f"][wi][sl])) for wi in range(len(recs))]
+        shapes = [(wi, B) for wi, B in shapes if np.any(B)]
+        wd = np.zeros((n, 3))
+        for wi, B in shapes:
+            wd += (B @ alpha[6 * wi: 6 * wi + 6].reshape(3, 2).T) @ R
+        A = design_matrix(None, wd, np.nan_to_num(pr_f[sl]))
+        e = np.nan_to_num(prep["lin_f"][sl]) - np.einsum("kaj,j->ka", A, d)
+        X = np.zeros((n, 3, m + K))
+        X[:, :, :m] = A[:, :, idx]
+        for wi, B in shapes:
+            for i in range(3):
+                rxd = np.cross(R[i, :], d)
+                for j in range(2):
+                    X[:, :, m + 6 * wi + 2 * i + j] = -np.outer(B[:, j], rxd)
+        F += noise.whittle_fisher(X, valid, f_psd, S_psd, fs, band)
+        sc += noise.whittle_score(X, e, valid, f_psd, S_psd, fs, band)
+    return F, sc
+
+
+def joint_crb(prep, used, recs, model, pr_f, d_af, det, R, cfg):
+    """Cramér–Rao bound (AF covariance of the determined components) of d from the ACC linear
+    channels and the SCA1B attitude jointly, under the square-wave attitude model.
+
+    Parameters (d, α): the Whittle information of the band-passed linear accelerations (noise
+    PSD outside the windows) with regressors [A(α̂), -(b_k r_i) × d] at the solution, plus the
+    attitude information C_α⁻¹ of the fits; the bound is the d block of the inverse. The linear
+    channels know α × d far better than the attitude knows α, so the bound is well below the
+    two-step σ; an estimator that reaches it must trust the square-wave shapes to the level of
+    the linear-acceleration noise (~0.1 % of the signal), which a real sub-manoeuvre (turning
+    field, gyroscopic terms: 0.2-2 % shape residuals on the simulated mission) does not
+    honour, so the two-step EIV estimate is reported and this bound beside it."""
+    from . import noise
+    from .estimate import _noise_runs, estimate_config
+
+    ec = estimate_config(cfg)
+    fs = prep["fs"]
+    idx = np.nonzero(det)[0]
+    runs = _noise_runs(prep, recs, float(ec["guard_s"]))
+    f_psd, S_psd, _ = noise.psd_from_runs(prep["lin_f"], runs, fs, int(ec["psd_nperseg"]))
+    if S_psd is None and prep.get("noise_psd_fallback") is not None:
+        f_psd, S_psd = prep["noise_psd_fallback"]
+    if S_psd is None:
+        return None
+    gain_min = float(ec["crb_min_gain"])
+
+    def band(f):
+        g = np.abs(flt.cascade_response(prep["sos"], np.maximum(f, 1e-6), fs, zero_phase=True))
+        return g >= gain_min
+
+    alpha_hat = np.concatenate([f["amp"].ravel() for f in model["fits"]])
+    d = np.nan_to_num(np.asarray(d_af, float))
+    F, _ = _joint_system(prep, used, recs, model, pr_f, d, alpha_hat, R, idx, (f_psd, S_psd), band)
+    m = idx.size
+    F[m:, m:] += np.linalg.pinv(amplitude_covariance(model["fits"]))
+    try:
+        return np.linalg.inv(F)[:m, :m]
+    except np.linalg.LinAlgError:
+        return None
 
 
 def sca1b_angular_acceleration_af(sca_ds, acc_ds, cfg: dict, times=None) -> xr.DataArray:
@@ -188,3 +507,239 @@ def sca1b_angular_acceleration_af(sca_ds, acc_ds, cfg: dict, times=None) -> xr.D
     if times is not None:
         da = da.sel(time=np.asarray(times, float), method="nearest")
     return da
+
+
+# ---------------------------------------------------------------------------------------
+# parametric attitude model of a sub-manoeuvre (noisy star camera)
+# ---------------------------------------------------------------------------------------
+def integrated_body_rate(sca_ds):
+    """(t, θ (n, 3) SRF): the running integral of the body rate at the SCA1B epochs,
+    θ_k = Σ_{j<k} Δθ_j with Δθ_j the rotation vector of q(t_j)* ∘ q(t_(j+1)) (eq. 6), θ_0 = 0.
+
+    The sum telescopes: an attitude error n_k at epoch k enters θ_k as n_k - n_0, so white
+    attitude noise stays white in θ (no differencing, hence no 1 - sinc attenuation), and
+    d²θ/dt² is the body-frame ω̇ that the accelerometer senses. The second-order terms of
+    composing 1 s increments, ~ |ω_orb| |ω_man| Δt² / 2 ~ 2e-8 rad, are far below any
+    star-camera noise."""
+    ds = sca_ds.transpose("time", "q") if "q" in sca_ds.dims else sca_ds
+    t = np.asarray(ds["time"].values, float)
+    q = np.asarray(ds["quat"].sel(q=["w", "x", "y", "z"]).values if "q" in ds.coords else ds["quat"].values, float)
+    order = np.argsort(t)
+    t, q = t[order], q[order]
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    t, q = t[keep], q[keep]
+    dq = quat_multiply(quat_conjugate(q[:-1]), q[1:])
+    theta = np.zeros((t.size, 3))
+    theta[1:] = np.cumsum(rotation_vector(dq), axis=0)
+    return t, theta
+
+
+def _ramp2(x):
+    """∫∫ of the unit step at 0: max(x, 0)² / 2."""
+    return 0.5 * np.maximum(x, 0.0) ** 2
+
+
+def _ramp3(x, e_minus_tc):
+    """∫∫ of (u - tc) H(u - e) at x = t - e: H(x) ((e - tc) x²/2 + x³/6)."""
+    xp = np.maximum(x, 0.0)
+    return e_minus_tc * xp**2 / 2.0 + xp**3 / 6.0
+
+
+def square_wave_edges(start: float, stop: float, period_s: float) -> np.ndarray:
+    """Switching epochs of the MTQ square wave: start + k T/2, k = 0 .. n (the last = stop)."""
+    half = 0.5 * period_s
+    n = max(int(round((stop - start) / half)), 1)
+    return start + half * np.arange(n + 1)
+
+
+def square_wave_torque_basis(t, start: float, stop: float, period_s: float) -> np.ndarray:
+    """The two ω̇ shapes of a sub-manoeuvre, (n, 2) at epochs ``t``: the unit square wave
+    s(t) (+1 in the first half-cycle, zero outside [start, stop)) and s(t) (t - tc) / (T_w/2),
+    its linear amplitude drift (the field turns slowly along the orbit), tc the window centre."""
+    t = np.asarray(t, float)
+    e = square_wave_edges(start, stop, period_s)
+    k = np.searchsorted(e, t, side="right") - 1
+    inside = (k >= 0) & (k < e.size - 1)
+    s = np.where(inside, np.where(k % 2 == 0, 1.0, -1.0), 0.0)
+    tc = 0.5 * (e[0] + e[-1])
+    half_w = 0.5 * (e[-1] - e[0])
+    return np.column_stack([s, s * (t - tc) / half_w])
+
+
+def square_wave_attitude_basis(t, start: float, stop: float, period_s: float) -> np.ndarray:
+    """Exact double time integrals (from ``start``) of :func:`square_wave_torque_basis`, (n, 2):
+    the attitude angle that each ω̇ shape produces (rad per rad/s²)."""
+    t = np.asarray(t, float)
+    e = square_wave_edges(start, stop, period_s)
+    tc = 0.5 * (e[0] + e[-1])
+    half_w = 0.5 * (e[-1] - e[0])
+    b0 = np.zeros(t.size)
+    b1 = np.zeros(t.size)
+    for k in range(e.size - 1):
+        sgn = 1.0 if k % 2 == 0 else -1.0
+        b0 += sgn * (_ramp2(t - e[k]) - _ramp2(t - e[k + 1]))
+        b1 += sgn * (_ramp3(t - e[k], e[k] - tc) - _ramp3(t - e[k + 1], e[k + 1] - tc))
+    return np.column_stack([b0, b1 / half_w])
+
+
+def fit_window_attitude(t_sca, theta, start: float, stop: float, period_s: float, poly_degree: int = 3) -> dict:
+    """Square-wave ω̇ amplitudes of one sub-manoeuvre fitted to the SCA1B attitude alone.
+
+    Per SRF axis, least squares over the SCA1B epochs inside [start, stop] of
+    θ(t) = α0 B0(t) + α1 B1(t) + polynomial(t) (degree ``poly_degree``: the slow attitude
+    motion, gravity-gradient and gyroscopic torques, the long-period star-camera error),
+    with B0, B1 the double integrals of the square wave and of its linear drift
+    (:func:`square_wave_attitude_basis`; edges from the window timing, period known).
+    Only the samples inside the window: the mean rate that the first half-cycle leaves
+    (3 α0 s) would inform α0 far more than the oscillation, but only if the attitude motion
+    across the window edges were polynomial — the attitude control resumes there (fitting
+    ±60 s beyond the edges biased the simulated amplitudes by tens of per cent).
+    Returns amp (3, 2) rad/s² (SRF), cov (3, 2, 2), sigma_theta_rad (3,) from the residuals
+    (white noise), n (samples) and dof."""
+    t_sca = np.asarray(t_sca, float)
+    sel = (t_sca >= start) & (t_sca <= stop) & np.all(np.isfinite(theta), axis=1)
+    ts, th = t_sca[sel], np.asarray(theta, float)[sel]
+    n = ts.size
+    n_par = 2 + poly_degree + 1
+    if n < n_par + 3:
+        raise ValueError(f"{n} SCA1B epochs in the window {start:.1f}-{stop:.1f} (need > {n_par + 3})")
+    tc = 0.5 * (start + stop)
+    u = (ts - tc) / (0.5 * (stop - start))
+    X = np.column_stack([square_wave_attitude_basis(ts, start, stop, period_s),
+                         np.vander(u, poly_degree + 1, increasing=True)])
+    # scale the columns for conditioning, undo afterwards
+    sc = np.sqrt(np.sum(X**2, axis=0))
+    Xs = X / sc
+    coef, *_ = np.linalg.lstsq(Xs, th, rcond=None)
+    res = th - Xs @ coef
+    dof = n - n_par
+    s2 = np.sum(res**2, axis=0) / dof
+    XtX_inv = np.linalg.inv(Xs.T @ Xs)[:2, :2] / np.outer(sc[:2], sc[:2])
+    amp = (coef[:2] / sc[:2, None]).T  # (3 axes, 2)
+    cov = s2[:, None, None] * XtX_inv[None, :, :]
+    return {"amp": amp, "cov": cov, "sigma_theta_rad": np.sqrt(s2), "n": int(n), "dof": int(dof)}
+
+
+def parametric_model(prep: dict, sca_ds, recs, cfg: dict, lag_s: float = 0.0) -> dict:
+    """ω̇ of every sub-manoeuvre from the SCA1B attitude alone (square-wave model), in AF at
+    the ACC epochs, and its filtered basis.
+
+    Per window: :func:`fit_window_attitude` (SRF) on the SCA1B epochs shifted onto the ACC's
+    time scale (SCA time - ``lag_s`` = ACC time); the model ω̇ is α0 s(t) + α1 s(t) (t - tc)/(T_w/2)
+    inside the window and zero outside. Returns omega_dot_af (time, 3), basis_f (per window the
+    filtered unit shapes (time, 2); parameter (window, SRF axis i, shape j) has the filtered
+    AF ω̇ basis_f[w][:, j] R[i, :]), fits (per window, :func:`fit_window_attitude`), R."""
+    fc = flt.filter_config(cfg)
+    sc = sca_config(cfg)
+    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    R = srf_from_af_matrix(cfg.get("af_to_srf"))
+    t = prep["time"]
+    t_sca, theta = integrated_body_rate(sca_ds)
+    t_sca = t_sca - lag_s  # on the ACC's time scale
+    wd = np.zeros((t.size, 3))
+    basis_f, fits = [], []
+    for w in recs:
+        f = fit_window_attitude(t_sca, theta, w["start"], w["stop"], period, int(sc["poly_degree"]))
+        fits.append(f)
+        lo = int(np.searchsorted(t, w["start"], "left"))
+        hi = int(np.searchsorted(t, w["stop"], "left"))
+        B = np.zeros((t.size, 2))
+        B[lo:hi] = square_wave_torque_basis(t[lo:hi], w["start"], w["stop"], period)
+        basis_f.append(flt.filter_segments(B, prep["segments"], prep["sos"], fc["detrend"], prep["zero_phase"]))
+        wd[lo:hi] += (B[lo:hi] @ f["amp"].T) @ R  # SRF ω̇ (n, 3) -> AF: v_AF = v_SRF R
+    return {"omega_dot_af": wd, "basis_f": basis_f, "fits": fits, "R": R}
+
+
+def sca_config(cfg: dict) -> dict:
+    """The ``sca1b`` section with defaults."""
+    s = dict(cfg.get("sca1b", {}) or {})
+    s.setdefault("enabled", True)
+    s.setdefault("max_lag_s", 5.0)
+    s.setdefault("method", "parametric")
+    s.setdefault("poly_degree", 3)
+    s.setdefault("min_correlation", 0.9)
+    return s
+
+
+def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> dict:
+    """Frames and signs checked on the data (ACC angular channels against SCA1B).
+
+    Over the windows' usable samples, per AF axis a: the in-band gain g_a = Σ x y / Σ y²
+    (ACC ω̇ x over SCA1B ω̇ y, both band-passed alike; 1 when scales and signs agree) and the
+    correlation ρ_a; and the lag maximising the cross-correlation summed over the axes
+    (± ``sca1b.max_lag_s``; a sign error moves it by half a period, 6 s, to the limit).
+
+    A correlation can only reach 0.9 where both series' in-band SNR allow it: with noise
+    variances N_x (ACC: the filtered ω̇ outside the windows) and N_y (SCA1B: ``var_sca_noise``
+    per sample, or, when None, the same estimate from the SCA1B series outside the windows)
+    and signal variances S = var - N, the expected correlation is
+    ρ_exp = sqrt(S_x/(S_x+N_x) · S_y/(S_y+N_y)). The estimate scatters (Fisher z) by
+    1/sqrt(ν - 3), ν = 2 T (∫g²)² / ∫g⁴ the independent in-band values in T seconds (g the
+    zero-phase power gain of the cascade). An axis is checked when z(ρ_exp) - 3/sqrt(ν - 3) >
+    z(``sca1b.min_correlation``); it fails when its ρ is below that, or when its gain is
+    negative while ρ differs from zero (|z(ρ)| > 3/sqrt(ν - 3)). Returns a dict with
+    ``mismatch`` (list of reasons naming the axis)."""
+    from .estimate import _noise_runs, estimate_config, select_windows
+
+    sc = sca_config(cfg)
+    ec = estimate_config(cfg)
+    fs = prep["fs"]
+    t = prep["time"]
+    R = srf_from_af_matrix(cfg.get("af_to_srf"))
+    used, _, _ = select_windows(prep, recs, cfg)
+    sel = np.zeros(t.size, bool)
+    for w, sl, valid in used:
+        sel[sl] |= valid
+    sel &= np.all(np.isfinite(wd_sca_f), axis=1) & np.all(np.isfinite(prep["omega_dot_f"]), axis=1)
+    out = {"max_lag_s": float(sc["max_lag_s"]), "min_correlation": float(sc["min_correlation"]),
+           "per_axis": [], "mismatch": []}
+    if sel.sum() < 100:
+        out["mismatch"] = []
+        out["note"] = "too few samples for the convention check"
+        return out
+    x = prep["omega_dot_f"][sel]
+    y = wd_sca_f[sel]
+    max_lag = float(sc["max_lag_s"])
+    lag = time_lag(x, y, fs, max_lag)
+    out["lag_s"] = lag
+    at_limit = abs(lag) >= max_lag - 1.0 / fs
+    out["lag_at_limit"] = bool(at_limit)
+    if at_limit:
+        out["mismatch"].append(f"ACC/SCA1B angular cross-correlation peaks at the search limit "
+                               f"({lag:+.1f} s of ±{max_lag:g} s): a sign or axis error")
+    runs = _noise_runs(prep, recs, float(ec["guard_s"]))
+    xs = np.concatenate([prep["omega_dot_f"][r] for r in runs]) if runs else np.zeros((0, 3))
+    N_x = np.nanvar(xs, axis=0) if xs.shape[0] > 100 else np.full(3, np.nan)
+    if var_sca_noise is None:
+        ys = np.concatenate([wd_sca_f[r] for r in runs]) if runs else np.zeros((0, 3))
+        N_y = np.nanvar(ys, axis=0) if ys.shape[0] > 100 else np.full(3, np.nan)
+    else:
+        N_y = np.mean(np.asarray(var_sca_noise)[sel], axis=0)
+    f = np.linspace(1e-4, fs / 2, 20000)
+    g = np.real(flt.cascade_response(prep["sos"], f, fs, zero_phase=True))
+    T = sel.sum() / fs
+    nu = 2.0 * T * np.trapezoid(g**2, f) ** 2 / np.trapezoid(g**4, f)
+    sd_z = 1.0 / np.sqrt(max(nu - 3.0, 1.0))
+    out["independent_values"] = float(nu)
+    z_min = np.arctanh(float(sc["min_correlation"]))
+    for a in range(3):
+        sxy = float(np.sum(x[:, a] * y[:, a]))
+        sxx = float(np.sum(x[:, a] ** 2))
+        syy = float(np.sum(y[:, a] ** 2))
+        gain = sxy / syy if syy > 0 else float("nan")
+        rho = sxy / np.sqrt(sxx * syy) if sxx > 0 and syy > 0 else float("nan")
+        vx, vy = sxx / x.shape[0], syy / y.shape[0]
+        Sx, Sy = max(vx - N_x[a], 0.0), max(vy - N_y[a], 0.0)
+        rho_exp = float(np.sqrt(Sx / max(vx, 1e-300) * Sy / max(vy, 1e-300))) if np.isfinite(N_x[a] + N_y[a]) else float("nan")
+        checked = bool(np.isfinite(rho_exp) and np.arctanh(min(rho_exp, 1 - 1e-12)) - 3 * sd_z > z_min)
+        srf = "XYZ"[int(np.argmax(np.abs(R[:, a])))]
+        rec = {"axis_af": AXES[a], "axis_srf": srf, "gain": gain, "correlation": rho,
+               "expected_correlation": rho_exp, "checked": checked}
+        out["per_axis"].append(rec)
+        name = f"AF {AXES[a]} (SRF {srf})"
+        if checked and not rho >= float(sc["min_correlation"]):
+            out["mismatch"].append(f"{name}: in-band ACC/SCA1B correlation {rho:.2f} < {sc['min_correlation']:g} "
+                                   f"(expected {rho_exp:.2f} from the SNR)")
+        elif np.isfinite(rho) and gain < 0 and abs(np.arctanh(max(min(rho, 1 - 1e-12), -1 + 1e-12))) > 3 * sd_z:
+            out["mismatch"].append(f"{name}: negative ACC/SCA1B angular gain {gain:.2f}")
+    return out

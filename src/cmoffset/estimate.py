@@ -49,7 +49,6 @@ log = logging.getLogger(__name__)
 
 _PAIRS = {(0, 0): 0, (1, 1): 1, (2, 2): 2, (0, 1): 3, (0, 2): 4, (1, 2): 5}
 ORBITAL_RATE_RAD_S = 2 * math.pi / 5650.0  # ~ GRACE-FO at ~490 km
-_KIND_AXIS = {"roll": 0, "pitch": 1, "yaw": 2}  # rotation about SRF X, Y, Z
 
 
 # ---------------------------------------------------------------------------------------
@@ -69,6 +68,7 @@ def estimate_config(cfg: dict) -> dict:
     e.setdefault("pulse_action", "bridge")  # bridge | drop | none
     e.setdefault("min_window_fraction", 0.5)
     e.setdefault("min_rel_eig", 1e-6)
+    e.setdefault("max_sigma_um", 100.0)
     e.setdefault("min_rel_info", 1e-3)
     e.setdefault("orbital_rate_srf_y_rad_s", 0.0)
     e.setdefault("psd_nperseg", 2048)
@@ -173,6 +173,32 @@ def unit_weight_sigma(A, l, P, d) -> float:
 def covariance(N, sigma0: float) -> np.ndarray:
     """σ_d² = (Aᵀ P A)⁻¹ σ0² (eq. 9)."""
     return np.linalg.inv(N) * sigma0**2
+
+
+def information_identifiability(F, max_sigma_m: float, F_noise=None):
+    """Eigen-decomposition of the Fisher information F (1/m², Whittle, noise PSD outside the
+    windows): (eigenvalues, eigenvectors, undetermined, noise_fraction).
+
+    Along eigenvector v_k the data give σ_k = 1/sqrt(λ_k). ``F_noise``: the part of F that the
+    regressors' own noise would produce (:func:`cmoffset.noise.regressor_noise_fisher`);
+    r_k = v_kᵀ F_noise v_k / λ_k is the errors-in-variables attenuation of the estimate along
+    v_k. A direction is undetermined when more than half of its information is regressor
+    noise (r_k > 1/2: the estimate along it would be shrunk by more than half) or when the
+    manoeuvre's own information leaves σ > ``max_sigma_m`` (``estimate.max_sigma_um``: the
+    a priori knowledge of the CoM, which the trims keep within ~100 µm of the proof mass —
+    data that know less add nothing); a component is undetermined when more than half of its
+    unit vector lies in such directions. Information, not window kinds: a roll-only event
+    leaves the roll axis undetermined because the data hold no manoeuvre information along
+    it; a weak but real ω̇ about another axis determines it."""
+    F = 0.5 * (np.asarray(F, float) + np.asarray(F, float).T)
+    lam, V = np.linalg.eigh(F)
+    Fn = np.zeros_like(F) if F_noise is None else np.asarray(F_noise, float)
+    noise_part = np.einsum("ik,ij,jk->k", V, Fn, V)
+    r = noise_part / np.maximum(lam, 1e-300)
+    signal = lam - noise_part
+    null = (r > 0.5) | (signal < 1.0 / max_sigma_m**2)
+    frac = (V[:, null] ** 2).sum(axis=1) if null.any() else np.zeros(F.shape[0])
+    return lam, V, frac > 0.5, r
 
 
 def identifiability(N, min_rel_eig: float = 1e-6):
@@ -383,18 +409,40 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dic
     n_samples = A_all.shape[0]
     Pk = np.broadcast_to(np.diag(p_diag), (n_samples, 3, 3)).copy()
     N = normal_matrix(A_all, Pk)
-    lam, V, undet = identifiability(N, float(ec["min_rel_eig"]))
+    # the noise PSD outside the windows: the information in the data (Whittle Fisher) decides
+    # what is determined, and gives the Cramér–Rao bound
+    runs = _noise_runs(prep, [b[0] for b in blocks] + [d for d in dropped], float(ec["guard_s"]))
+    f_psd, S_psd, n_psd_seg = noise.psd_from_runs(lin_f, runs, fs, int(ec["psd_nperseg"]))
+    if S_psd is None and prep.get("noise_psd_fallback") is not None:
+        f_psd, S_psd = prep["noise_psd_fallback"]
+        log.info("CRB from the given noise PSD (too little filtered data outside the windows)")
+    gain_min = float(ec["crb_min_gain"])
+
+    def band(f):
+        g = np.abs(flt.cascade_response(prep["sos"], np.maximum(f, 1e-6), fs, zero_phase=True))
+        return g >= gain_min
+
+    F = np.zeros((3, 3))
+    if S_psd is not None:
+        # the regressors' own noise (ACC angular channels outside the windows, band-passed)
+        # would count as information: subtract its expectation (errors in variables)
+        F_reg = np.zeros((3, 3))
+        for w, sl, valid, A, l_w, wd_w in blocks:
+            F += noise.whittle_fisher(A, valid, f_psd, S_psd, fs, band)
+            Fr = noise.regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs, band)
+            if Fr is not None:
+                F_reg += Fr
+        lam, V, undet, r_noise = information_identifiability(F, float(ec["max_sigma_um"]) * 1e-6, F_reg)
+        ident_basis = "fisher"
+    else:
+        lam, V, undet = identifiability(N, float(ec["min_rel_eig"]))
+        r_noise = None
+        ident_basis = "relative_eigenvalue"
     det_idx = np.nonzero(~undet)[0]
-    # structural identifiability: a rotation about an axis does not sense the offset along
-    # it (only through ω² terms ~1e-5 of the signal, or cross-coupled axes); an SRF
-    # component needs a window of a kind about another axis
-    kinds = {str(b[0]["kind"]) for b in blocks}
-    und_struct_srf = np.zeros(3, bool)
-    if kinds <= set(_KIND_AXIS):
-        about = {_KIND_AXIS[k] for k in kinds}
-        und_struct_srf = np.array([about <= {i} for i in range(3)])
     out["identifiability"] = _identifiability_report(blocks, p_diag, N, lam, V, undet, R,
-                                                     float(ec["min_rel_info"]), und_struct_srf)
+                                                     float(ec["min_rel_info"]), ident_basis)
+    if r_noise is not None:
+        out["identifiability"]["regressor_noise_fraction"] = _fl(r_noise)
     if det_idx.size == 0:
         out["status"] = "underdetermined: x, y, z"
         return out
@@ -420,23 +468,11 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dic
     lag = int(round(float(ec["hac_lag_s"]) * fs))
     res_rms = []
     chi_num = np.zeros(3)
-    runs = _noise_runs(prep, [b[0] for b in blocks] + [d for d in dropped], float(ec["guard_s"]))
-    f_psd, S_psd, n_psd_seg = noise.psd_from_runs(lin_f, runs, fs, int(ec["psd_nperseg"]))
-    if S_psd is None and prep.get("noise_psd_fallback") is not None:
-        f_psd, S_psd = prep["noise_psd_fallback"]
-        log.info("CRB from the given noise PSD (too little filtered data outside the windows)")
     var_out = None
     if runs:
         xs = np.concatenate([lin_f[r] for r in runs])
         if xs.shape[0] > 10:
             var_out = np.var(xs, axis=0)
-    F = np.zeros((3, 3))
-    gain_min = float(ec["crb_min_gain"])
-
-    def band(f):
-        g = np.abs(flt.cascade_response(prep["sos"], np.maximum(f, 1e-6), fs, zero_phase=True))
-        return g >= gain_min
-
     off = 0
     J_lin = np.zeros((det_idx.size, 3))
     J_ang = np.zeros((det_idx.size, 3))
@@ -470,8 +506,6 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dic
                         "rms_af_m_s2": _fl(rms), "n_samples": int(valid.sum())})
         if var_out is not None:
             chi_num += np.sum(e**2, axis=0) / var_out
-        if S_psd is not None:
-            F += noise.whittle_fisher(A, valid, f_psd, S_psd, fs, band)
     cov_hac_sub = N_inv @ meat @ N_inv
     sf_sig = float(ec["scale_factor_sigma"])
     J_lin, J_ang = N_inv @ J_lin, N_inv @ J_ang
@@ -489,7 +523,7 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dic
     cov_hac = embed(cov_hac_sub)
     cov_rep = cov_hac if str(ec["sigma"]).lower() == "hac" else cov_paper
     to_srf = lambda C: R @ np.nan_to_num(C) @ R.T  # noqa: E731
-    und_srf = (np.abs(R) @ undet.astype(float) > 0.5) | und_struct_srf
+    und_srf = np.abs(R) @ undet.astype(float) > 0.5
     cov_srf = to_srf(cov_rep)
     cov_srf[und_srf, :] = np.nan
     cov_srf[:, und_srf] = np.nan
@@ -541,7 +575,7 @@ def _empty_solution(dropped, masked) -> dict:
             "residual_rms_per_window": []}
 
 
-def _identifiability_report(blocks, p_diag, N, lam, V, undet, R, thr, und_struct_srf) -> dict:
+def _identifiability_report(blocks, p_diag, N, lam, V, undet, R, thr, basis) -> dict:
     """Which components each window constrains: the diagonal information of its normal
     matrix (in SRF) relative to the largest diagonal element of the event's."""
     N_srf = R @ N @ R.T
@@ -555,13 +589,15 @@ def _identifiability_report(blocks, p_diag, N, lam, V, undet, R, thr, und_struct
         per.append({"kind": w["kind"], "start": w["start"],
                     "rel_info_srf": _fl(rel),
                     "constrains_srf": [c for c, r in zip("xyz", rel) if r > thr]})
-    und_srf = (np.abs(R) @ undet.astype(float) > 0.5) | und_struct_srf
-    return {"eigenvalues_af": _fl(lam), "eigenvectors_af": _fm(V),
+    und_srf = np.abs(R) @ undet.astype(float) > 0.5
+    out = {"basis": basis, "eigenvalues_af": _fl(lam), "eigenvectors_af": _fm(V),
             "rel_eigenvalues_af": _fl(lam / max(lam.max(), 1e-300)),
-            "undetermined_by_kinds_srf": [c for c, u in zip("xyz", und_struct_srf) if u],
             "condition_number": _f(lam.max() / lam.min()) if lam.min() > 0 else None,
             "undetermined_srf": [c for c, u in zip("xyz", und_srf) if u],
             "per_window": per}
+    if basis == "fisher":  # eigenvalues of the Fisher information (1/m²): σ along each direction
+        out["sigma_eigen_af_um"] = _fl(1e6 / np.sqrt(np.maximum(lam, 1e-300)))
+    return out
 
 
 # ---------------------------------------------------------------------------------------

@@ -122,3 +122,51 @@ def whittle_fisher(A_win, valid, f_psd, S_psd, fs_hz: float, band_mask_fn) -> np
         Z = Ah[sel, a, :]
         F += 2.0 * np.real(np.einsum("ki,kj,k->ij", np.conj(Z), Z, 1.0 / V))
     return 0.5 * (F + F.T)
+
+
+def whittle_score(X_win, e_win, valid, f_psd, S_psd, fs_hz: float, band_mask_fn) -> np.ndarray:
+    """Whittle score (gradient of the log-likelihood) of a linear(ised) model for one window:
+    sum_k sum_a 2 Re(X̂_ka^H ê_ka) / V_a(f_k), the companion of :func:`whittle_fisher` (same
+    bins, same V_a). ``X_win`` (time, 3, p) regressors, ``e_win`` (time, 3) residuals. A
+    Gauss-Newton step of the frequency-domain GLS is F⁻¹ times this."""
+    Xw = np.where(valid[:, None, None], X_win, 0.0)
+    ew = np.where(valid[:, None], e_win, 0.0)
+    n = Xw.shape[0]
+    Xh = np.fft.rfft(Xw, axis=0)
+    eh = np.fft.rfft(ew, axis=0)
+    fk = np.fft.rfftfreq(n, 1.0 / fs_hz)
+    sel = band_mask_fn(fk) & (fk > 0) & (fk < fs_hz / 2)
+    g = np.zeros(Xw.shape[2])
+    for a in range(Xw.shape[1]):
+        S = np.interp(fk[sel], f_psd, S_psd[:, a])
+        V = n * fs_hz * S / 2.0
+        g += 2.0 * np.real(np.einsum("ki,k,k->i", np.conj(Xh[sel, a, :]), eh[sel, a], 1.0 / V))
+    return g
+
+
+def regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs_hz: float, band_mask_fn,
+                           design=None):
+    """Expected Whittle information (p, p) that the noise of the ω̇ regressors alone gives
+    :func:`whittle_fisher` for a window of ``n`` samples — information that is not in the data.
+
+    Measured, not modelled: stretches of the window's length of the band-passed ω̇ outside the
+    windows (``runs``) are turned into design matrices (eq. 5, ``design``; products left out:
+    ~1e-4 of the ω̇ terms) and passed through :func:`whittle_fisher` with the window's own
+    ``valid`` mask, so that the DFT leakage of the window and of its masked samples into the
+    band edges (where the noise PSD is small) counts alike. Returns the mean over the
+    stretches, or None when there are none."""
+    n = int(np.asarray(valid).size)
+    if design is None:
+        from .estimate import design_matrix as design
+    wd = np.asarray(omega_dot_f, float)
+    acc, k = None, 0
+    for r in runs:
+        for i0 in range(r.start, r.stop - n + 1, n):
+            x = wd[i0: i0 + n]
+            if not np.all(np.isfinite(x)):
+                continue
+            A = design(None, x, np.zeros((n, 6)))
+            F = whittle_fisher(A, valid, f_psd, S_psd, fs_hz, band_mask_fn)
+            acc = F if acc is None else acc + F
+            k += 1
+    return None if acc is None else acc / k
