@@ -466,3 +466,27 @@ def test_refused_connection_is_not_retried(tmp_path):
     # with retries the backoff alone would be 2 + 4 + 8 + 16 = 30 s; one attempt needs none
     assert time.perf_counter() - t0 < 2.0
     assert "refused" in str(info.value).lower() and "make demo" in str(info.value)
+
+
+def test_offline_message_reaches_the_terminal_not_only_the_log(tmp_path, capsys):
+    """The rule's command: the log file gets the details, the terminal one line naming the host."""
+    from cmoffset import cli
+    from cmoffset import provenance as prov
+
+    port = free_port()
+    index = tmp_path / "index.csv"
+    t0 = utc_to_gps("2018-06-06T03:00:00")
+    index.write_text("event_id,satellite,start,stop,start_gps,stop_gps,n_brackets,brackets\n"
+                     f"C_2018-06-06,C,x,y,{t0},{t0 + 3600},1,\"[[{t0}, {t0 + 3600}]]\"\n")
+    cfg = net_cfg(tmp_path, f"http://127.0.0.1:{port}/grace-fo", retries=5, backoff_s=2.0)
+    log = tmp_path / "fetch.log"
+    code = cli.main(["fetch-event", "--config-json", prov.canonical_json(prov.step_config(cfg, "fetch_event")),
+                     "--ops-json", prov.canonical_json(prov.operational_config(cfg, "fetch_event")),
+                     "--log", str(log), "--index", str(index), "--event", "C_2018-06-06",
+                     "--out", str(tmp_path / "inputs.json")])
+    err = capsys.readouterr().err
+    assert code == 1
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and f"127.0.0.1:{port}" in lines[0] and "make demo" in lines[0]
+    assert "OfflineError" in log.read_text()
+    assert not (tmp_path / "inputs.json").exists()

@@ -220,7 +220,7 @@ def main(argv=None) -> int:
     level = logging.DEBUG if args.verbose else logging.INFO
     if args.log:
         Path(args.log).parent.mkdir(parents=True, exist_ok=True)
-        logging.basicConfig(level=level, format=fmt, filename=args.log, filemode="w")
+        logging.basicConfig(level=level, format=fmt, filename=args.log, filemode="w", force=True)
     else:
         logging.basicConfig(level=level, format=fmt)
     try:

@@ -161,6 +161,14 @@ def step_config(cfg: dict, step: str) -> dict:
     return _pick(plain(cfg), STEP_CONFIG[step])[0]
 
 
+def run_config(cfg: dict) -> dict:
+    """Every key some step reads (the union of :data:`STEP_CONFIG`): the configuration that
+    determines a run's results. Operational keys are not in it, so its digest (recorded in
+    provenance.json and config.used.yaml) changes exactly when a result may change."""
+    keys = sorted({k for ks in STEP_CONFIG.values() for k in ks})
+    return _pick(plain(cfg), keys)[0]
+
+
 def operational_config(cfg: dict, step: str) -> dict:
     """The untracked operational keys of ``step`` (:data:`OPERATIONAL`), as plain data."""
     return _pick(plain(cfg), OPERATIONAL.get(step, []))[0]

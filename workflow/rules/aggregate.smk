@@ -23,9 +23,8 @@ rule aggregate:
         AGGREGATE_OUTPUTS,
     params:
         **step_params("aggregate", NB / "04_aggregate.ipynb"),
-        # the config digest of the whole run, recorded in provenance.json (not a file: a dry run
-        # writes nothing; config.used.yaml is the used_config rule's output)
-        run_digest=prov.digest(config),
+        # the digest of the run's result-determining config, recorded in provenance.json
+        run_digest=prov.digest(prov.run_config(config)),
     log:
         notebook=str(RES / "04_aggregate.ipynb"),
         stderr=str(RES / "logs" / "aggregate.log"),
@@ -42,16 +41,20 @@ rule aggregate:
 
 
 rule used_config:
-    # The validated, merged configuration of the run, for the record (and for notebooks run by
-    # hand). No step reads it: each gets its own config from its rule.
+    # The configuration that determined the run's results (every key some step reads, validated
+    # and merged; operational keys such as fetch.retries are not in it), for the record. No step
+    # reads it: each gets its own config from its rule.
     output:
         str(RES / "config.used.yaml"),
     params:
-        full=prov.canonical_json(config),
+        full=prov.canonical_json(prov.run_config(config)),
     localrule: True
     run:
         import yaml
 
         from cmoffset.atomic import write_text_atomic
 
-        write_text_atomic(output[0], yaml.safe_dump(json.loads(params.full), sort_keys=False))
+        used = json.loads(params.full)
+        write_text_atomic(output[0], f"# cmoffset: the configuration that determined these results "
+                                     f"(config digest {prov.digest(used)})\n"
+                                     + yaml.safe_dump(used, sort_keys=False))
