@@ -56,9 +56,11 @@ filters:
     - {btype: highpass, order: 5, cutoff_hz: 0.040}
     - {btype: lowpass,  order: 4, cutoff_hz: 0.166}
   bridge_max_s: 1.0             # gaps up to this are bridged by interpolation (samples masked)
-  pulse_k_mad: 8.0              # thruster pulse: |x - running median| > k robust sigma
-  pulse_median_s: 2.1           # running-median length (keeps the square-wave edges)
+  pulse_k_mad: 8.0              # thruster pulse: |remainder - median of its neighbours| > k robust sigma (false alarms erfc(k/sqrt 2) per sample)
+  pulse_median_s: 2.1           # running-median length (a pulse must be shorter than half of it)
   pulse_margin_s: 0.5           # samples masked/bridged on each side of a pulse
+  pulse_edge_span_s: [1.0, 3.0] # inside a window: s before/after each MTQ edge whose shape is learned from the window's edges
+  pulse_trend_degree: 5         # inside a window: polynomial degree of the slow trend and of the square wave's amplitude
 
 # ---- estimation (paper section 3.1) ----------------------------------------------------
 estimate:

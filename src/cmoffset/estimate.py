@@ -254,16 +254,22 @@ def prepare_acc(acc_ds, cfg: dict, windows=None) -> dict:
     t, both, bridged = flt.bridge_short_gaps(t, np.column_stack([lin, ang]), fs, float(fc["bridge_max_s"]))
     segments = flt.contiguous_segments(t, fs, acc_ds.attrs.get("gap_starts", ()), acc_ds.attrs.get("gap_stops", ()))
     pulse = np.zeros(t.size, bool)
+    mtq = np.zeros_like(both)   # the MTQ square-wave model inside the windows (pulses are found on the rest)
     action = str(ec["pulse_action"]).lower()
+    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
     if action != "none":
         for seg in segments:
-            pulse[seg] = flt.detect_pulses(both[seg], fs, float(fc["pulse_k_mad"]),
-                                           float(fc["pulse_median_s"]), float(fc["pulse_margin_s"]))
+            pulse[seg], mtq[seg] = flt.detect_pulses_against_mtq(
+                t[seg], both[seg], windows or [], fs, period, float(fc["pulse_k_mad"]),
+                float(fc["pulse_median_s"]), float(fc["pulse_margin_s"]), fc["pulse_edge_span_s"],
+                int(fc["pulse_trend_degree"]))
     pulses = flt.pulse_intervals(t, pulse)
     if pulses:
         log.info("%d attitude-thruster pulse(s) detected", len(pulses))
     if action == "bridge" and pulse.any():
-        both = flt.bridge_flagged(both, pulse, segments)
+        # bridged on the remainder, the square wave added back: a pulse on a torquer edge is
+        # replaced by the edge, not by a straight line across it
+        both = flt.bridge_flagged(both - mtq, pulse, segments) + mtq
     sos = flt.butterworth_cascade(fc["cascade"], fs)
     zp = bool(fc["zero_phase"])
     filt = flt.filter_segments(both, segments, sos, fc["detrend"], zp)
@@ -276,7 +282,6 @@ def prepare_acc(acc_ds, cfg: dict, windows=None) -> dict:
         omega = omega + np.array([0.0, rate, 0.0]) @ srf_from_af_matrix(cfg.get("af_to_srf"))
     prod_f = flt.filter_segments(omega_products(omega), segments, sos, fc["detrend"], zp)
     bad = bridged | pulse | flt.edge_mask(t, segments, float(ec["guard_s"]))
-    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
     delay = 0.0 if zp else flt.group_delay_s(sos, 1.0 / period, fs)
     return {"delay_s": delay, "time": t, "lin_f": lin_f, "omega_dot_f": wd_f, "omega": omega, "products_f": prod_f,
             "bad": bad, "bridged": bridged, "pulse": pulse, "segments": segments, "pulses": pulses,

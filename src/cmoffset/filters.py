@@ -15,10 +15,17 @@ bridged samples are flagged (never used as observations); longer gaps split the 
 contiguous segments that are detrended and filtered separately; the filter transients at
 the segment edges are flagged over ``estimate.guard_s``.
 
-Attitude-thruster pulses are found as robust outliers of the data minus their running
-median (a running median keeps the square-wave edges of the manoeuvre but removes short
-spikes) and bridged the same way before any filtering, so that they never ring through the
-filters into a window.
+Attitude-thruster pulses are found as robust outliers of the data minus the running median
+of each sample's neighbours, and bridged before any filtering, so that they never ring
+through the filters into a window. Inside the sub-manoeuvres the MTQ square wave is first
+taken out against a model of it (:func:`mtq_square_wave_model`): its switching instants are
+known from the window's edges (``windows.csv``, on the grid start + k T/2), its amplitude
+follows the slowly turning field, and the shape of its edges (torquer rise time, the
+instrument's response, any overshoot) is learned from the window's own ~30 edges, which all
+share it. A running median alone cannot tell a sharp torquer edge from a pulse: at an edge
+the median of a 2 s neighbourhood lies half a neighbourhood away on a sloping plateau, and
+any overshoot of the edge is not a step at all -- at high SNR every edge then looks like a
+"pulse" (:func:`detect_pulses_against_mtq`).
 """
 
 from __future__ import annotations
@@ -159,21 +166,51 @@ def detect_pulses(x, fs_hz: float = 10.0, k_mad: float = 8.0, median_s: float = 
                   margin_s: float = 0.5) -> np.ndarray:
     """Flag attitude-thruster pulses: robust outliers of ``x`` minus its running median.
 
-    ``x`` is (time, n). A running median over ``median_s`` keeps the sharp square-wave edges
-    of the MTQ manoeuvre but not spikes shorter than half of it; a sample is an outlier when
-    the remainder exceeds ``k_mad`` robust standard deviations (1.4826 MAD) on any column.
-    The flags are widened by ``margin_s`` on each side. Returns a boolean (time,) mask.
+    ``x`` is (time, n). A running median over ``median_s`` (2m + 1 samples) keeps pure steps
+    and everything slow but not spikes shorter than half of it; a sample is flagged when the
+    remainder exceeds ``k_mad`` robust standard deviations on any column. The scale is
+    1.4826 MAD of the remainder against the median of the sample's 2m neighbours alone
+    (:func:`median_remainders`), which for Gaussian noise of sd σ is Gaussian with sd
+    σ (1 + π / (4 m))^½ (the median's variance π σ² / (4 m)); a sample far out in a tail is
+    above (below) the 2m others, so the centred median is then their upper (lower) median
+    and the tested remainder has that same distribution, up to the ~0.06 σ offset of the
+    upper median, which only lowers the rate. Hence the false-alarm probability per sample
+    and column under Gaussian noise is at most erfc(k / √2)
+    (:func:`pulse_false_alarm_probability`). The flags are widened by ``margin_s`` on each
+    side. Returns a boolean (time,) mask. Square-wave edges with sloping plateaus or
+    overshoot are not steps: take the MTQ square wave out first
+    (:func:`detect_pulses_against_mtq`).
     """
     x = np.asarray(x, dtype=float)
     if x.ndim == 1:
         x = x[:, None]
-    n = x.shape[0]
-    if n < 5:
-        return np.zeros(n, bool)
-    size = max(3, int(round(median_s * fs_hz)) | 1)
-    hp = x - ndimage.median_filter(x, size=(size, 1), mode="nearest")
-    med = np.median(hp, axis=0)
-    mad = 1.4826 * np.median(np.abs(hp - med), axis=0)
+    if x.shape[0] < 5:
+        return np.zeros(x.shape[0], bool)
+    hp, hp_loo = median_remainders(x, _median_size(median_s, fs_hz))
+    return _flag_outliers(hp, hp_loo, x, fs_hz, k_mad, margin_s)
+
+
+def _median_size(median_s: float, fs_hz: float) -> int:
+    return max(3, int(round(median_s * fs_hz)) | 1)
+
+
+def median_remainders(x, size: int):
+    """``x`` minus its centred running median over ``size`` (odd) samples, and ``x`` minus
+    the median of each sample's ``size - 1`` neighbours without the sample itself (an even
+    count: the upper of the two middle values), per column, ends padded by the nearest value."""
+    x = np.asarray(x, dtype=float)
+    fp = np.ones(int(size), bool)
+    fp[int(size) // 2] = False
+    fp = fp[:, None] if x.ndim == 2 else fp
+    centred = ndimage.median_filter(x, size=(int(size), 1) if x.ndim == 2 else int(size), mode="nearest")
+    return x - centred, x - ndimage.median_filter(x, footprint=fp, mode="nearest")
+
+
+def _flag_outliers(hp, hp_loo, x, fs_hz: float, k_mad: float, margin_s: float) -> np.ndarray:
+    """Flags of :func:`detect_pulses` from the remainders ``hp`` (tested) and ``hp_loo``
+    (scale) of the data ``x``."""
+    med = np.median(hp_loo, axis=0)
+    mad = 1.4826 * np.median(np.abs(hp_loo - med), axis=0)
     # noise-free data (simulations): MAD ~ 0 -- then the scale is 1 % of the signal's own
     # 99.9 % level (a pulse stands far above it, rounding-level steps of the model do not)
     level = np.quantile(np.abs(x - np.median(x, axis=0)), 0.999, axis=0)
@@ -184,6 +221,248 @@ def detect_pulses(x, fs_hz: float = 10.0, k_mad: float = 8.0, median_s: float = 
     if m > 0 and flag.any():
         flag = ndimage.binary_dilation(flag, structure=np.ones(2 * m + 1, bool))
     return flag
+
+
+def pulse_false_alarm_probability(k_mad: float) -> float:
+    """Probability that one sample of one column exceeds ``k_mad`` robust sd in
+    :func:`detect_pulses` under Gaussian noise: P(|z| > k) = erfc(k / √2)."""
+    from scipy.special import erfc
+
+    return float(erfc(float(k_mad) / np.sqrt(2.0)))
+
+
+def mtq_edges(start: float, stop: float, period_s: float) -> np.ndarray:
+    """Switching instants of the MTQ square wave of a sub-manoeuvre (GPS s): the window's
+    edges lie on the grid start + k T/2 (:func:`cmoffset.windows.refine_edges`), k = 0..K."""
+    half = 0.5 * float(period_s)
+    k_last = max(1, int(round((float(stop) - float(start)) / half)))
+    return float(start) + half * np.arange(k_last + 1)
+
+
+def _unit_levels(n_edges: int) -> np.ndarray:
+    """Ideal square-wave level before edge k (k = 0..K) and after the last: 0, +1, -1, ..., 0."""
+    lv = np.zeros(n_edges + 1)
+    lv[1:n_edges] = np.where(np.arange(n_edges - 1) % 2 == 0, 1.0, -1.0)
+    return lv
+
+
+def _shaped_step(tau, grid, g, pre_s: float, post_s: float) -> np.ndarray:
+    """The edge template as a function of the time from the edge: 0 before ``-pre_s``, the
+    learned g (linear interpolation on its sample grid) in between, 1 from ``post_s`` on."""
+    tau = np.asarray(tau, float)
+    out = np.where(tau >= 0.0, 1.0, 0.0)
+    inside = (tau >= -pre_s) & (tau < post_s)
+    if g is not None and inside.any():
+        out[inside] = np.interp(tau[inside], grid, g)
+    return out
+
+
+def _least_squares(D, y) -> np.ndarray:
+    """Least-squares coefficients of y ~ D c through the normal equations, columns scaled to
+    unit norm (a few well-conditioned columns: Legendre polynomials, their products with the
+    ±1 square wave, two steps); a singular system falls back to lstsq."""
+    s = np.linalg.norm(D, axis=0)
+    s[s == 0] = 1.0
+    Ds = D / s
+    try:
+        return np.linalg.solve(Ds.T @ Ds, Ds.T @ y) / s
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(D, y, rcond=None)[0]
+
+
+def edge_template(Y, C, sigma: float, outlier_k: float = 8.0):
+    """Common shape g of the square wave's edges from their profiles ``Y`` (edges, grid) and
+    steps ``C`` (edges, grid): y_k = c_k g + noise of sd ``sigma``.
+
+    A first, robust stack is the weighted median of y_k / c_k with weights |c_k| (the L1
+    fit of y_k = c_k g, indifferent to one edge spoiled by a pulse); edges whose profile
+    departs from it by more than ``outlier_k`` sigma anywhere are left out, and g is the
+    least-squares stack Σ c_k y_k / Σ c_k² of the others (efficient under Gaussian noise).
+    Returns (g, number of edges used)."""
+    Y = np.atleast_2d(np.asarray(Y, float))
+    C = np.atleast_2d(np.asarray(C, float))
+    w = np.abs(C)
+    ratio = np.divide(Y, C, out=np.zeros_like(Y), where=C != 0)
+    order = np.argsort(ratio, axis=0)
+    rs = np.take_along_axis(ratio, order, axis=0)
+    ws = np.take_along_axis(w, order, axis=0)
+    cw = np.cumsum(ws, axis=0)
+    half = 0.5 * cw[-1]
+    pick = np.argmax(cw >= half[None, :], axis=0)
+    g1 = rs[pick, np.arange(Y.shape[1])]
+    keep = np.max(np.abs(Y - C * g1[None, :]), axis=1) <= float(outlier_k) * sigma
+    if not keep.any():
+        keep[:] = True
+    den = np.sum(C[keep] ** 2, axis=0)
+    g = np.where(den > 0, np.sum(C[keep] * Y[keep], axis=0) / np.where(den > 0, den, 1.0), g1)
+    return g, int(keep.sum())
+
+
+def mtq_square_wave_model(t, x, start: float, stop: float, period_s: float, fs_hz: float = 10.0,
+                          edge_span_s=(1.0, 3.0), trend_degree: int = 5, exclude=None, n_rounds: int = 2,
+                          outlier_k: float = 8.0):
+    """The MTQ square wave of one sub-manoeuvre in ``x`` (time, n), with edges of any shape.
+
+    Model per column over [start - T/2, stop + T/2) (T = ``period_s``), u the scaled time:
+
+        x(t) = b(u) + A(u) w(t) + E_0 G(t - e_0) + E_K G(t - e_K) + noise
+
+    with the switching instants e_k = start + k T/2 (:func:`mtq_edges`), b and A polynomials
+    of degree ``trend_degree`` (slow accelerations and the amplitude that follows the turning
+    field; A may change sign), w the unit square wave whose k-th edge has the shape
+    G(τ) = template g on [-pre, post) (``edge_span_s``), 0 before, 1 after, and E_0, E_K
+    the extra steps at the burst's start and stop (e.g. pointing control switched off/on).
+    Every edge of a sub-manoeuvre has the same shape (same torquers, same instrument
+    response; with T/2 a whole number of samples also the same sampling phase), so g is the
+    stack of the ~2 duration/T edges, each weighted by its step c_k (:func:`edge_template`:
+    g = Σ c_k y_k / Σ c_k² over the edges that hold no outlier beyond ``outlier_k`` noise sd
+    of a first, robust stack). b, A, E and g are found by alternating least squares
+    (``n_rounds``; the first round fits b, A, E with ideal edges on the samples outside the
+    edge spans). ``exclude`` (time,) masks samples (pulses) from the fit; an edge with an
+    excluded sample in its span is left out of the template.
+
+    Returns ``(model, info)``: ``model`` (time, n) is A w + E_0 (G - U)(t - e_0) + E_K (G - U)(t - e_K)
+    (U the ideal step) inside the region and 0 outside -- the square wave and the shape of
+    the end steps; b and the ideal end steps stay in the data (a running median follows
+    them). ``info``: edges, template grid (s from the edge) and g (grid, n), edges used.
+    """
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+    squeeze = x.ndim == 1
+    if squeeze:
+        x = x[:, None]
+    n, nc = x.shape
+    model = np.zeros_like(x)
+    half = 0.5 * float(period_s)
+    edges = mtq_edges(start, stop, period_s)
+    K = edges.size - 1
+    pre, post = (float(v) for v in edge_span_s)
+    reg = np.flatnonzero((t >= edges[0] - half) & (t < edges[-1] + half))
+    info = {"edges": edges, "grid": None, "g": None, "edges_used": 0}
+    if reg.size < 4 * (trend_degree + 1) + 4:
+        return (model[:, 0] if squeeze else model), info
+    tr, xr = t[reg], x[reg]
+    ex = np.zeros(reg.size, bool) if exclude is None else np.asarray(exclude, bool)[reg]
+    # nearest edge of every sample and the time from it
+    k_near = np.clip(np.rint((tr - edges[0]) / half).astype(int), 0, K)
+    tau = tr - edges[k_near]
+    levels = _unit_levels(K + 1)
+    lv_before, d_lv = levels[k_near], np.diff(levels)[k_near]
+    in_span = (tau >= -pre) & (tau < post)
+    # template grid: the sampling phase after the edges (common to all, see above)
+    i_first = np.searchsorted(tr, edges)
+    ok_first = i_first < tr.size
+    phase = float(np.median(np.mod(tr[i_first[ok_first]] - edges[ok_first], 1.0 / fs_hz))) if ok_first.any() else 0.0
+    n_pre, n_post = int(np.ceil(pre * fs_hz)), int(np.ceil(post * fs_hz))
+    offs = np.arange(-n_pre, n_post)
+    grid = phase + offs / fs_hz
+    keep = (grid >= -pre) & (grid < post)
+    offs, grid = offs[keep], grid[keep]
+    if offs.size == 0:
+        return (model[:, 0] if squeeze else model), info
+    u = 2.0 * (tr - tr[0]) / max(tr[-1] - tr[0], 1e-9) - 1.0
+    P = np.polynomial.legendre.legvander(u, int(trend_degree))
+    U0, UK = (tr >= edges[0]).astype(float), (tr >= edges[-1]).astype(float)
+    g_all = np.full((grid.size, nc), np.nan)
+    used_edges = 0
+    p1 = P.shape[1]
+    n_rounds = max(1, int(n_rounds))
+    for c in range(nc):
+        g = None
+        for rnd in range(n_rounds + 1):
+            w = lv_before + d_lv * _shaped_step(tau, grid, g, pre, post)
+            G0 = _shaped_step(tr - edges[0], grid, g, pre, post)
+            GK = _shaped_step(tr - edges[-1], grid, g, pre, post)
+            D = np.column_stack([P, P * w[:, None], G0, GK])
+            # ideal edges (first round): only the samples outside the edge spans
+            fit = ~ex & ~in_span if g is None else ~ex
+            if fit.sum() <= 2 * D.shape[1]:
+                break
+            coef = _least_squares(D[fit], xr[fit, c])
+            b, amp = P @ coef[:p1], P @ coef[p1:2 * p1]
+            e0, eK = coef[2 * p1], coef[2 * p1 + 1]
+            model[reg, c] = amp * w + e0 * (G0 - U0) + eK * (GK - UK)
+            if rnd == n_rounds:
+                break
+            # the edges' profiles y_k and steps c_k (an edge with a gap or an excluded sample
+            # in its span is left out)
+            Y, C = [], []
+            for k in range(K + 1):
+                idx = i_first[k] + offs
+                if idx.min() < 0 or idx.max() >= tr.size:
+                    continue
+                if np.any(np.abs(tr[idx] - edges[k] - grid) > 0.25 / fs_hz) or ex[idx].any():
+                    continue
+                C.append(amp[idx] * (levels[k + 1] - levels[k]) + (e0 if k == 0 else 0.0) + (eK if k == K else 0.0))
+                Y.append(xr[idx, c] - b[idx] - amp[idx] * levels[k] - (e0 if k > 0 else 0.0))
+            if not Y:
+                break
+            res = (xr[:, c] - b - model[reg, c] - e0 * U0 - eK * UK)[fit & ~in_span]
+            sigma = 1.4826 * float(np.median(np.abs(res - np.median(res)))) if res.size else np.inf
+            g, n_used = edge_template(np.array(Y), np.array(C), sigma, outlier_k)
+            g_all[:, c] = g
+            used_edges = max(used_edges, n_used)
+    info.update(grid=grid, g=g_all, edges_used=used_edges)
+    return (model[:, 0] if squeeze else model), info
+
+
+def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: float = 12.0,
+                              k_mad: float = 8.0, median_s: float = 2.1, margin_s: float = 0.5,
+                              edge_span_s=(1.0, 3.0), trend_degree: int = 5, max_iter: int = 5):
+    """Thruster pulses in data holding MTQ sub-manoeuvres (``windows``: records or a
+    DataFrame with start, stop in GPS s, edges on the square-wave grid).
+
+    The square wave of every window is modelled (:func:`mtq_square_wave_model`) and taken
+    out; pulses are the outliers of the remainder (:func:`detect_pulses`, its false-alarm
+    rate erfc(k/√2) per sample and column under Gaussian noise). A pulse would bias the
+    model, so the two are iterated: the pulses found are left out of the next fit (first
+    guess: :func:`detect_pulses` on the data, its flags at the edges ignored) until the flags
+    no longer change (at most ``max_iter`` rounds). Returns ``(flag, model)``: the boolean
+    (time,) mask and the square-wave model (time, n) -- zero outside the windows -- so that
+    flagged samples can be bridged on the remainder (:func:`bridge_flagged`) and the model
+    added back.
+    """
+    t = np.asarray(time, float)
+    x = np.asarray(x, float)
+    x2 = x[:, None] if x.ndim == 1 else x
+    recs = [(float(r["start"]), float(r["stop"])) for r in
+            (windows.to_dict("records") if hasattr(windows, "to_dict") else (windows or []))]
+    flag = detect_pulses(x2, fs_hz, k_mad, median_s, margin_s)
+    model = np.zeros_like(x2)
+    if not recs:
+        return flag, model
+    pre, post = (float(v) for v in edge_span_s)
+    near_edge = np.zeros(t.size, bool)
+    for a, b in recs:
+        for e in mtq_edges(a, b, period_s):
+            near_edge |= (t >= e - pre) & (t < e + post)
+    exclude = flag & ~near_edge
+    # the remainder changes only around the windows: its running median is recomputed there
+    size = _median_size(median_s, fs_hz)
+    hp, hp_loo = median_remainders(x2, size)
+    half = 0.5 * float(period_s)
+    # (computed with a full neighbourhood of real samples on each side, written back where
+    # the model can reach: the region ± half a median length)
+    near = [(np.flatnonzero((t >= a - half - size / fs_hz) & (t < b + half + size / fs_hz)),
+             (t >= a - half - 0.5 * size / fs_hz) & (t < b + half + 0.5 * size / fs_hz)) for a, b in recs]
+    for _ in range(max(1, int(max_iter))):
+        model = np.zeros_like(x2)
+        for a, b in recs:
+            m, _info = mtq_square_wave_model(t, x2, a, b, period_s, fs_hz, edge_span_s, trend_degree, exclude,
+                                             outlier_k=k_mad)
+            model += m
+        for idx, inner in near:
+            if idx.size:
+                r = x2[idx] - model[idx]
+                put = inner[idx]
+                a_, b_ = median_remainders(r, size)
+                hp[idx[put]], hp_loo[idx[put]] = a_[put], b_[put]
+        new = _flag_outliers(hp, hp_loo, x2, fs_hz, k_mad, margin_s)
+        if np.array_equal(new, exclude):
+            break
+        exclude = new
+    flag = new
+    return flag, (model[:, 0] if x.ndim == 1 else model)
 
 
 def pulse_intervals(time, flag) -> list[tuple[float, float]]:
@@ -253,4 +532,6 @@ def filter_config(cfg: dict) -> dict:
     f.setdefault("pulse_k_mad", 8.0)
     f.setdefault("pulse_median_s", 2.1)
     f.setdefault("pulse_margin_s", 0.5)
+    f.setdefault("pulse_edge_span_s", [1.0, 3.0])
+    f.setdefault("pulse_trend_degree", 5)
     return f

@@ -65,6 +65,8 @@ properties:
       pulse_k_mad: {type: number, exclusiveMinimum: 0}
       pulse_median_s: {type: number, exclusiveMinimum: 0}
       pulse_margin_s: {type: number, minimum: 0}
+      pulse_edge_span_s: {type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
+      pulse_trend_degree: {type: integer, minimum: 0, maximum: 12}
       detrend: {type: string, enum: [linear, constant, none]}
       zero_phase: {type: boolean}
       cascade:
