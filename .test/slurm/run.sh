@@ -22,6 +22,8 @@ SMOKE="$REPO/.test/config-smoke.yaml"
 RESULT=""          # the verdict printed as the last line
 DAEMON_PIDS=()     # in start order: munged, slurmctld, slurmd
 TMP=""
+RUN_CONF=/run/slurm/conf/slurm.conf
+RUN_CONF_MADE=()   # the link and the directories made for it, newest last
 
 verdict() { RESULT="slurm-test: $*"; }
 log() { echo "slurm-test: $*" >&2; }
@@ -52,9 +54,19 @@ stop_daemons() {
     DAEMON_PIDS=()
 }
 
+unlink_run_conf() {
+    local i p
+    for ((i = ${#RUN_CONF_MADE[@]} - 1; i >= 0; i--)); do
+        p="${RUN_CONF_MADE[$i]}"
+        if [ -L "$p" ]; then rm -f "$p"; else rmdir "$p" 2>/dev/null; fi
+    done
+    RUN_CONF_MADE=()
+}
+
 on_exit() {
     local rc=$?
     stop_daemons
+    unlink_run_conf
     if [ -n "$TMP" ] && [ -d "$TMP" ]; then
         if [ "${KEEP:-0}" = 1 ] || [ "$rc" -ne 0 ]; then
             log "logs and results kept in $TMP"
@@ -113,7 +125,7 @@ SlurmctldHost=localhost(127.0.0.1)
 SlurmctldPort=$CTLD_PORT
 SlurmdPort=$SLURMD_PORT
 # Every daemon binds to its configured address (127.0.0.1), not to all interfaces.
-CommunicationParameters=NoInAddrAny
+CommunicationParameters=NoCtldInAddrAny,NoInAddrAny
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -142,6 +154,21 @@ MinJobAge=300
 NodeName=localhost NodeAddr=127.0.0.1 NodeHostname=localhost $NODE_HW State=UNKNOWN
 PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 EOF
+
+# SLURM commands inside a job must find the config without SLURM_CONF: the plugin's job step runs
+# srun with every SLURM_* variable removed, as on a cluster whose config is in a standard place.
+# The client library looks in /etc/slurm/slurm.conf, then in /run/slurm/conf/slurm.conf (where a
+# configless slurmd keeps its copy): link the second to ours, only if neither exists, and remove
+# the link on exit.
+[ ! -e /etc/slurm/slurm.conf ] || fail "/etc/slurm/slurm.conf exists: this machine has a SLURM cluster configuration of its own"
+if [ -L "$RUN_CONF" ] && [ ! -e "$RUN_CONF" ] && [[ "$(readlink "$RUN_CONF")" == /tmp/cmoffset-slurm.* ]]; then
+    rm -f "$RUN_CONF"   # left by a run of this script that was killed
+fi
+[ ! -e "$RUN_CONF" ] || fail "$RUN_CONF exists: a configless slurmd runs on this machine"
+for d in /run/slurm /run/slurm/conf; do
+    [ -d "$d" ] || { mkdir -m 755 "$d" && RUN_CONF_MADE+=("$d"); } || fail "cannot create $d"
+done
+ln -s "$SLURM_CONF" "$RUN_CONF" && RUN_CONF_MADE+=("$RUN_CONF") || fail "cannot link $RUN_CONF"
 
 # --- 3. Daemons, each in the foreground of a background job so that $! is its PID -----------------
 munged -F --socket="$TMP/munge/munge.socket.2" --key-file="$TMP/munge-key/munge.key" \
