@@ -20,6 +20,20 @@ Manoeuvres (paper section 1.1, Table 1): MTQ square-wave dipole +-27.5 A m^2, pe
 horizontal north, i.e. along +-X for a polar orbit: pitch with m along SRF Z
 (tau_y = m_z B_x), yaw with m along SRF Y (tau_z = -m_y B_x). The full m x B is applied, so
 the cross-coupling from the other field components is there.
+
+What real data hold (issue 10), as EventSpec options (defaults: the compact, gentle event):
+- span_h: the seven sub-manoeuvres spread over 8-12 h as in paper Table 1 (plan_windows);
+- mtq_rise_s: the dipole follows each switch as a linear ramp of this duration
+  (dipole_srf); the rigid-body integration restarts at both ends of every ramp;
+- Earth's shadow: conical model with penumbra (orbit.sunlight_fraction, ~10-20 s
+  transitions), every entry/exit recorded in truth["shadow_transitions"] with its distance to
+  the nearest window and its SRP change; eclipse_near_window makes the plan prefer window
+  times with a transition inside or within eclipse_near_window_s;
+- sca_mode "star_camera": SCA1B with the star cameras' white noise only (no gyro fusion);
+- coupling_m_s2_per_Am2: a torquer-locked signal C m(t) (SRF) in the linear channels;
+- lin_scale_af / ang_scale_af / ang_misalign_af_rad: the ACC's constant instrument errors
+  (a mission sets them once for all its events): lin = (1 + s_lin) a_AF + b,
+  ang = diag(1 + s_ang) R(theta) w'_AF + b (angular_gain_matrix).
 """
 
 from __future__ import annotations

@@ -17,6 +17,11 @@ drift_um_per_yr) and the trims of paper Table 2 (cfg["trims_file"], amount = cha
 Special cases: one event spans midnight UTC (two daily files), one has a gap of a few
 seconds of ACC1A epochs inside a sub-manoeuvre, one an attitude-thruster pulse inside a
 sub-manoeuvre, one is split into two CMCAL brackets in the SOE.
+
+Instrument: the ACC scale factors (and the angular axes' misalignment) are drawn once for
+the mission (mission_instrument) and recorded in truth.json "instrument"; the other options
+of the `simulation:` section go to every EventSpec (event_options). config.yaml gives the
+demo; config/simulation_harsh.yaml is the overlay with every hard case at once.
 """
 
 from __future__ import annotations
