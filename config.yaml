@@ -74,15 +74,27 @@ estimate:
   hac_taper: parzen             # none | bartlett | parzen lag window of the hac sum
   pulse_action: bridge          # bridge (interpolate before filtering) | drop (the window) | none
   min_window_fraction: 0.5      # drop a window with fewer usable samples than this
-  min_rel_eig: 1.0e-6           # identifiability: eigenvalue of AtPA / largest below this = undetermined
+  min_rel_eig: 1.0e-6           # identifiability without a noise PSD: eigenvalue of AtPA / largest below this = undetermined
+  max_sigma_um: 100.0           # identifiability: a direction whose sigma from the Fisher information exceeds this (the a priori
+                                # CoM knowledge, trims keep it within ~100 um), or whose information is mostly ACC angular noise, is undetermined
   min_rel_info: 1.0e-3          # a window "constrains" an SRF component above this relative information
   orbital_rate_srf_y_rad_s: 0.0 # add the orbital rate about SRF Y to omega (paper: ignored, 0)
   psd_nperseg: 2048             # Welch segment of the noise PSD outside the windows (CRB)
   crb_min_gain: 0.01            # CRB band: where the cascade's (zero-phase) gain >= this
   scale_factor_sigma: 0.006     # 1-sigma relative ACC scale-factor error (lin and ang axes), systematic budget
+  step_action: regress          # steps of the linear accelerations (eclipse transitions): regress (nuisance) | drop (the window) | none
+  step_window_s: 60.0           # step search: level + slope + step fitted over +- this, below the manoeuvre band
+  step_k_sigma: 8.0             # a step is a peak of the combined step statistic above this many robust sigma
+  step_max_bias_sigma: 0.1      # act on a step whose bias on d, if ignored, exceeds this fraction of the CRB sigma
+  step_shape_terms: 3           # nuisance columns per step and axis: the fitted profile and its first time derivatives
+  residual_test: drop           # a window whose residuals are inconsistent with the noise outside the windows: drop | report
+  residual_p_value: 1.0e-3      # ... at this p-value per event (divided among the windows and axes)
 sca1b:
   enabled: true                 # the attitude-based solution (paper section 2.2, eq. 6)
-  max_lag_s: 5.0                # search range of the SCA1B-ACC time alignment
+  max_lag_s: 5.0                # search range of the SCA1B-ACC time alignment (a lag at its limit = convention_mismatch)
+  method: parametric            # parametric (square-wave attitude model fitted to SCA1B, EIV-corrected) | differenced (eq. 6 rates)
+  poly_degree: 3                # parametric: polynomial for the slow attitude motion within a window
+  min_correlation: 0.9          # in-band ACC/SCA1B angular correlation below this (on axes whose SNR can reach it) = convention_mismatch
 
 # ---- comparison with the paper -----------------------------------------------------------
 paper:

@@ -191,6 +191,7 @@ def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
         bad = bad | ndimage.binary_dilation(~ok, np.ones(2 * int(guard * fs) + 1, bool))
     prep2 = dict(prep, bad=bad)
     sol = solve(prep2, prep["lin_f"], wd_f, pr_f, recs, cfg)
+    sol.pop("_nuisance_fit_f", None)
     sol["time_lag_s"] = float(lag)
     sol["method"] = "differenced"
     sol["differencing_gain"] = gain
@@ -199,18 +200,19 @@ def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     return sol
 
 
-def sca_time_lag(sca_ds, recs, cfg: dict, step_s: float = 0.1) -> float:
+def sca_time_lag(sca_ds, recs, cfg: dict, step_s: float = 0.05) -> float:
     """SCA1B time-tag offset τ (s; SCA time = ACC time + τ) from the attitude alone: the shift
     of the SCA1B epochs that best fits the square-wave model with the window timing (edges
     from windows.csv, i.e. ACC1A time), summed over windows and axes in units of each
-    axis's noise; ``step_s`` grid over ±``sca1b.max_lag_s`` with parabolic refinement."""
+    axis's noise. A 0.5 s grid over ±``sca1b.max_lag_s`` (the score is smooth on the scale
+    of the 6 s half-period), then ``step_s`` within ±0.5 s of its best, parabolic refinement."""
     sc = sca_config(cfg)
     period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
     L = float(sc["max_lag_s"])
     t_sca, theta = integrated_body_rate(sca_ds)
-    lags = np.arange(-L, L + 1e-9, step_s)
-    score = np.zeros(lags.size)
-    for k, lag in enumerate(lags):
+
+    def score(lag):
+        s = 0.0
         for w in recs:
             try:
                 f = fit_window_attitude(t_sca - lag, theta, w["start"], w["stop"], period, int(sc["poly_degree"]))
@@ -218,14 +220,20 @@ def sca_time_lag(sca_ds, recs, cfg: dict, step_s: float = 0.1) -> float:
                 continue
             # explained sum of squares of the square-wave part, per noise variance
             for i in range(3):
-                score[k] += f["amp"][i] @ np.linalg.solve(f["cov"][i], f["amp"][i])
-    i = int(np.argmax(score))
-    if 0 < i < lags.size - 1:
-        c0, cm, cp = score[i], score[i - 1], score[i + 1]
+                s += f["amp"][i] @ np.linalg.solve(f["cov"][i], f["amp"][i])
+        return s
+
+    coarse = np.arange(-L, L + 1e-9, 0.5)
+    best = float(coarse[int(np.argmax([score(x) for x in coarse]))])
+    fine = np.arange(max(best - 0.5, -L), min(best + 0.5, L) + 1e-9, step_s)
+    vals = np.array([score(x) for x in fine])
+    i = int(np.argmax(vals))
+    if 0 < i < fine.size - 1:
+        c0, cm, cp = vals[i], vals[i - 1], vals[i + 1]
         den = cm - 2 * c0 + cp
         frac = 0.5 * (cm - cp) / den if den != 0 else 0.0
-        return float(lags[i] + frac * step_s)
-    return float(lags[i])
+        return float(fine[i] + frac * step_s)
+    return float(fine[i])
 
 
 def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
@@ -264,6 +272,7 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
         om[seg] = angular_rate(np.nan_to_num(wd_f[seg]), fs)
     pr_f = flt.filter_segments(omega_products(om), prep["segments"], prep["sos"], fc["detrend"], prep["zero_phase"])
     sol = solve(prep, prep["lin_f"], wd_f, pr_f, ok_recs, cfg)
+    sol.pop("_nuisance_fit_f", None)
     sol["windows_dropped"] = sol.get("windows_dropped", []) + bad_recs
     sol["time_lag_s"] = float(lag)
     sol["method"] = "parametric"
@@ -274,6 +283,8 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     d_af = np.array([np.nan if v is None else v for v in sol["d_af_um"]], float) * 1e-6
     det = np.isfinite(d_af)
     used, _, _ = select_windows(prep, ok_recs, cfg)
+    in_sol = {w["start"] for w in sol.get("windows_used", [])}
+    used = [u for u in used if u[0]["start"] in in_sol]
     if det.any() and used:
         d_c, _ = eiv_correction(sol, prep, used, ok_recs, model, wd_f, pr_f, det, R, cfg)
         cov_j = joint_crb(prep, used, ok_recs, model, pr_f, d_c, det, R, cfg)

@@ -69,6 +69,13 @@ def estimate_config(cfg: dict) -> dict:
     e.setdefault("min_window_fraction", 0.5)
     e.setdefault("min_rel_eig", 1e-6)
     e.setdefault("max_sigma_um", 100.0)
+    e.setdefault("step_action", "regress")  # regress | drop | none
+    e.setdefault("step_window_s", 60.0)
+    e.setdefault("step_k_sigma", 8.0)
+    e.setdefault("step_max_bias_sigma", 0.1)
+    e.setdefault("step_shape_terms", 3)
+    e.setdefault("residual_test", "drop")  # drop | report
+    e.setdefault("residual_p_value", 1e-3)
     e.setdefault("min_rel_info", 1e-3)
     e.setdefault("orbital_rate_srf_y_rad_s", 0.0)
     e.setdefault("psd_nperseg", 2048)
@@ -78,6 +85,10 @@ def estimate_config(cfg: dict) -> dict:
         raise ConfigError(f"estimate.sigma: {e['sigma']!r} (expected hac | paper)")
     if str(e["pulse_action"]).lower() not in ("bridge", "drop", "none"):
         raise ConfigError(f"estimate.pulse_action: {e['pulse_action']!r} (expected bridge | drop | none)")
+    if str(e["step_action"]).lower() not in ("regress", "drop", "none"):
+        raise ConfigError(f"estimate.step_action: {e['step_action']!r} (expected regress | drop | none)")
+    if str(e["residual_test"]).lower() not in ("drop", "report"):
+        raise ConfigError(f"estimate.residual_test: {e['residual_test']!r} (expected drop | report)")
     if str(e["hac_taper"]).lower() not in noise.TAPERS:
         raise ConfigError(f"estimate.hac_taper: {e['hac_taper']!r} (expected one of {noise.TAPERS})")
     return e
@@ -368,14 +379,131 @@ def select_windows(prep: dict, windows, cfg: dict):
 
 
 # ---------------------------------------------------------------------------------------
+# non-stationary stretches: steps of the linear accelerations (eclipse transitions)
+# ---------------------------------------------------------------------------------------
+def step_kernel(half_width: int) -> np.ndarray:
+    """Least-squares step amplitude over ±``half_width`` samples: the row of (XᵀX)⁻¹Xᵀ for the
+    step H(u) (H(0) = 1/2) in the local model a + b u + c H(u), u = -n..n (a level and a slope
+    removed: a smooth drag or gravity-gradient variation, even with curvature, projects
+    nothing onto the antisymmetric H - 1/2). Applied as a correlation, it gives c at every sample."""
+    u = np.arange(-half_width, half_width + 1, dtype=float)
+    X = np.column_stack([np.ones_like(u), u / half_width, 0.5 * (1.0 + np.sign(u))])  # H(0) = 1/2
+    return np.linalg.solve(X.T @ X, X.T)[2]
+
+
+def transition_shape(t, t0: float, duration_s: float) -> np.ndarray:
+    """A smoothed unit step centred on ``t0``: 0.5 (1 + tanh(2 (t - t0) / duration)) (10-90 %
+    in 1.1 x duration). The sunlit fraction across the penumbra has this form: the solar disk
+    is occulted progressively by the Earth's limb; entry and exit differ only in sign."""
+    return 0.5 * (1.0 + np.tanh(2.0 * (np.asarray(t, float) - t0) / max(duration_s, 1e-3)))
+
+
+def fit_transition(t, x, t_peak: float, half_s: float, noise_sd) -> dict:
+    """Centre, duration and per-axis amplitude of a step of the raw linear accelerations ``x``
+    (time, 3) near ``t_peak``: least squares of a + b (t - t_peak) + c transition_shape(t; t0, τ)
+    per axis over ±``half_s``, (t0, τ) on a grid (t0 within ±15 s by 0.1 s, τ 0.1-40 s),
+    minimising the residual sum of squares weighted by each axis's white noise."""
+    sel = (t >= t_peak - half_s) & (t <= t_peak + half_s)
+    ts, xs = t[sel], x[sel]
+    u = (ts - t_peak) / half_s
+    w = 1.0 / np.maximum(np.asarray(noise_sd, float), 1e-300) ** 2
+    best = (np.inf, None)
+
+    def rss(t0, tau):
+        X = np.column_stack([np.ones_like(u), u, transition_shape(ts, t0, tau)])
+        coef, *_ = np.linalg.lstsq(X, xs, rcond=None)
+        r = xs - X @ coef
+        return float(np.sum(np.sum(r**2, axis=0) * w)), coef[2]
+
+    for tau in (0.1, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 14.0, 20.0, 28.0, 40.0):
+        for t0 in t_peak + np.arange(-15.0, 15.01, 0.5):
+            val, c = rss(t0, tau)
+            if val < best[0]:
+                best = (val, (t0, tau, c))
+    t0, tau, c = best[1]
+    for t1 in t0 + np.arange(-0.5, 0.51, 0.1):  # refine the centre, then the duration
+        for tau1 in tau * np.array([0.7, 0.85, 1.0, 1.2, 1.4]):
+            val, c1 = rss(t1, tau1)
+            if val < best[0]:
+                best = (val, (t1, tau1, c1))
+    t0, tau, c = best[1]
+    return {"t0": float(t0), "duration_s": float(tau), "amp_af_m_s2": np.asarray(c, float)}
+
+
+def detect_transitions(prep: dict, acc_ds, cfg: dict) -> list[dict]:
+    """Steps or ramps of the raw linear accelerations (eclipse entry/exit: SRP changes by a few
+    1e-8 m/s² within ~10 s), found on the data the filters see (gaps and pulses bridged).
+
+    Per segment the step statistic c(t) (:func:`step_kernel` over ±``estimate.step_window_s``,
+    on the data low-passed below the manoeuvre band) is scaled per axis by its robust spread (1.4826 MAD over the segment: steps are rare); a
+    transition is a local maximum of z(t) = sqrt(Σ_a (c_a / s_a)²) above
+    ``estimate.step_k_sigma`` (a Gaussian z of 3 axes exceeds 8 with probability ~1e-13 per
+    independent value, ~ T / (2 step_window_s) of them per segment). Each is then fitted for
+    centre, duration and amplitude (:func:`fit_transition`) and its band-passed shape (the
+    same detrend and cascade as the data) is kept for the nuisance regressor."""
+    ec = estimate_config(cfg)
+    fc = flt.filter_config(cfg)
+    fs = prep["fs"]
+    t = prep["time"]
+    _, lin_raw, _ = _acc_arrays(acc_ds)
+    t_raw = np.asarray(acc_ds.transpose("time", "axis")["time"].values, float)
+    lin = np.column_stack([np.interp(t, t_raw, lin_raw[:, a]) for a in range(3)])
+    if prep["pulse"].any():
+        lin = flt.bridge_flagged(lin, prep["pulse"], prep["segments"])
+    half = int(round(float(ec["step_window_s"]) * fs))
+    k = step_kernel(half)
+    # the search runs below f_lp = 1 / (4 T) (21 mHz for the 12 s square wave): the sub-
+    # manoeuvres' linear signal (a square wave at 1/T and its harmonics, with sidebands
+    # 1/180 s from them) has nothing there, a step keeps its 1/f spectrum
+    from scipy.signal import butter, fftconvolve, sosfiltfilt
+
+    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    lp = butter(4, 1.0 / (4.0 * period), btype="lowpass", output="sos", fs=fs)
+    out = []
+    for seg in prep["segments"]:
+        n = seg.stop - seg.start
+        if n < 4 * half:
+            continue
+        x = lin[seg]
+        x_lp = sosfiltfilt(lp, flt.detrend(x, "linear", axis=0), axis=0)
+        c = np.column_stack([fftconvolve(x_lp[:, a], k[::-1], mode="same") for a in range(3)])
+        c[:half] = 0.0
+        c[-half:] = 0.0
+        core = c[half:-half]
+        s = 1.4826 * np.median(np.abs(core - np.median(core, axis=0)), axis=0)
+        s = np.where(s > 0, s, np.inf)
+        z = np.sqrt(np.sum((c / s) ** 2, axis=1))
+        cand = np.nonzero(z > float(ec["step_k_sigma"]))[0]
+        noise_sd = 1.4826 * np.median(np.abs(np.diff(x, axis=0)), axis=0) / np.sqrt(2.0)
+        while cand.size:
+            i = cand[np.argmax(z[cand])]
+            tt = t[seg]
+            fit = fit_transition(tt, x, float(tt[i]), float(ec["step_window_s"]), noise_sd)
+            g = transition_shape(t, fit["t0"], fit["duration_s"])
+            g_f = np.zeros(t.size)
+            g_f[seg] = flt.filter_segments(g[seg][:, None], [slice(0, n)], prep["sos"], fc["detrend"],
+                                           prep["zero_phase"])[:, 0]
+            out.append({**fit, "z": float(z[i]), "shape_f": g_f})
+            cand = cand[np.abs(cand - i) > 2 * half]
+    if out:
+        log.info("%d step(s) of the linear accelerations (eclipse transitions?) at %s", len(out),
+                 ", ".join(f"{o['t0']:.1f}" for o in out))
+    return sorted(out, key=lambda o: o["t0"])
+
+
+# ---------------------------------------------------------------------------------------
 # the solution of one method
 # ---------------------------------------------------------------------------------------
 def _noise_runs(prep, windows, guard):
-    """Contiguous runs of good filtered samples away from all windows (± guard)."""
+    """Contiguous runs of good filtered samples away from all windows (± guard) and from every
+    step of the linear accelerations (± guard + its duration: its band-passed transient is
+    not noise)."""
     t = prep["time"]
     ok = ~prep["bad"] & np.all(np.isfinite(prep["lin_f"]), axis=1)
     for w in _window_records(windows):
         ok &= ~((t >= w["start"] - guard) & (t <= w["stop"] + guard))
+    for st in prep.get("steps") or []:
+        ok &= ~(np.abs(t - st["t0"]) <= guard + st["duration_s"])
     runs = []
     for seg in prep["segments"]:
         o = ok[seg]
@@ -392,12 +520,29 @@ def _huber_weights(e, scale, k):
     return np.where(r <= k, 1.0, k / np.maximum(r, 1e-300))
 
 
-def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dict:
-    """WLS solution and its statistics for one method (acc or sca1b) on prepared data."""
+def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residual_test: bool = False,
+          _drop: dict | None = None) -> dict:
+    """WLS solution and its statistics for one method (acc or sca1b) on prepared data.
+
+    Non-stationary stretches: each step of the linear accelerations in ``prep["steps"]``
+    (:func:`detect_transitions`) is weighed by the bias it would leave in d if ignored,
+    δd = N⁻¹ Σ Aᵀ P (c g_f) over each window (c its fitted amplitude, g_f its band-passed
+    shape), in units of the Cramér–Rao σ; above ``estimate.step_max_bias_sigma`` the step is a
+    nuisance regressor (``estimate.step_action: regress``: three columns c_a g_f e_a, fitted
+    with d, so σ includes it) or the window is dropped (``drop``). ``residual_test`` (the ACC
+    solution): a window whose residual variance on an axis is inconsistent with the noise
+    PSD outside the windows (χ²_ν / ν, ν = 2 T (∫S)² / ∫S² independent values, p below
+    ``estimate.residual_p_value`` / (3 n_windows)) is dropped and the solution redone once
+    (``estimate.residual_test: drop``) or only reported (``report``)."""
     ec = estimate_config(cfg)
     R = srf_from_af_matrix(cfg.get("af_to_srf"))
     fs = prep["fs"]
     used, dropped, masked = select_windows(prep, windows, cfg)
+    _drop = dict(_drop or {})
+    if _drop:
+        for w, sl, valid in [u for u in used if u[0]["start"] in _drop]:
+            dropped.append({**w, "reason": _drop[w["start"]]})
+        used = [u for u in used if u[0]["start"] not in _drop]
     p_diag = np.asarray(ec["weights_af"], float)
     if p_diag.shape != (3,) or np.any(p_diag <= 0):
         raise ConfigError(f"estimate.weights_af: {ec['weights_af']} (expected three positive weights)")
@@ -422,10 +567,14 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dic
         f_psd, S_psd = prep["noise_psd_fallback"]
         log.info("CRB from the given noise PSD (too little filtered data outside the windows)")
     gain_min = float(ec["crb_min_gain"])
+    band_cache = {}
 
-    def band(f):
-        g = np.abs(flt.cascade_response(prep["sos"], np.maximum(f, 1e-6), fs, zero_phase=True))
-        return g >= gain_min
+    def band(f):  # the DFT grids repeat (one per window length): cache the cascade's gain
+        key = (f.size, float(f[-1]) if f.size else 0.0)
+        if key not in band_cache:
+            g = np.abs(flt.cascade_response(prep["sos"], np.maximum(f, 1e-6), fs, zero_phase=True))
+            band_cache[key] = g >= gain_min
+        return band_cache[key]
 
     F = np.zeros((3, 3))
     if S_psd is not None:
@@ -451,7 +600,70 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dic
     if det_idx.size == 0:
         out["status"] = "underdetermined: x, y, z"
         return out
-    Ad = A_all[:, :, det_idx]
+    m = det_idx.size
+    # eclipse transitions: the bias each would leave in d if ignored, per window
+    steps = prep.get("steps") or []
+    step_action = str(ec["step_action"]).lower()
+    nuis, transitions, win_steps = [], [], {}
+    if steps and step_action != "none":
+        Ns = N[np.ix_(det_idx, det_idx)]
+        sig_ref = None
+        if S_psd is not None:
+            try:
+                sig_ref = np.sqrt(np.diag(np.linalg.inv(F[np.ix_(det_idx, det_idx)])))
+            except np.linalg.LinAlgError:
+                sig_ref = None
+        drop_now = {}
+        for st in steps:
+            rec = {"t0": st["t0"], "duration_s": st["duration_s"], "amp_af_m_s2": _fl(st["amp_af_m_s2"]),
+                   "z": st["z"], "windows": []}
+            relevant = False
+            max_ratio = 0.0
+            for w, sl, valid, A, l_w, wd_w in blocks:
+                r_w = np.asarray(st["amp_af_m_s2"])[None, :] * st["shape_f"][sl][:, None]
+                if sig_ref is not None:
+                    Av = A[valid][:, :, det_idx]
+                    bias = np.linalg.solve(Ns, np.einsum("kai,a,ka->i", Av, p_diag, r_w[valid]))
+                    ratio = float(np.max(np.abs(bias) / sig_ref))
+                else:  # no noise PSD: weigh the transient against the window's own signal
+                    ratio = float(np.sqrt(np.mean(r_w[valid] ** 2)) / max(np.sqrt(np.mean(l_w[valid] ** 2)), 1e-300))
+                max_ratio = max(max_ratio, ratio)
+                if ratio > float(ec["step_max_bias_sigma"]):
+                    relevant = True
+                    rec["windows"].append({"start": w["start"], "kind": w["kind"], "bias_if_ignored_sigma": ratio})
+                    if step_action == "drop":
+                        drop_now[w["start"]] = (f"eclipse-like step of the linear accelerations at {st['t0']:.1f} s "
+                                                f"({st['duration_s']:.1f} s): would bias d by {ratio:.1f} sigma, "
+                                                "estimate.step_action=drop")
+            rec["max_bias_if_ignored_sigma"] = _f(max_ratio)
+            rec["action"] = ("none needed (no window within reach)" if not relevant else
+                             "nuisance regressor" if step_action == "regress" else "windows dropped")
+            if relevant and step_action == "regress":
+                # the fitted shape and its first time derivatives (band-passed): their
+                # amplitudes absorb, to first order, errors of the fitted centre and duration
+                # and the real profile's difference from a tanh
+                g = st["shape_f"]
+                for _ in range(int(ec["step_shape_terms"])):
+                    nuis.append(g)
+                    g = np.gradient(g) * fs
+            for wr in rec["windows"]:
+                win_steps.setdefault(wr["start"], []).append({"t0": st["t0"], "action": rec["action"],
+                                                             "bias_if_ignored_sigma": wr["bias_if_ignored_sigma"]})
+            transitions.append(rec)
+        if drop_now:
+            sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, residual_test, {**_drop, **drop_now})
+            sol["transitions"] = transitions
+            return sol
+    q = 3 * len(nuis)
+
+    def nuisance(sl):  # (time, 3 axes, q): column 3 j + a is g_f of step j on axis a
+        X = np.zeros((sl.stop - sl.start, 3, q))
+        for j, g in enumerate(nuis):
+            for a in range(3):
+                X[:, a, 3 * j + a] = g[sl]
+        return X
+
+    Ad = np.concatenate([A_all[:, :, det_idx], np.concatenate([nuisance(b[1])[b[2]] for b in blocks])], axis=2)
     d_sub, N_sub = weighted_least_squares(Ad, l_all, Pk)
     # optional Huber re-weighting (IRLS on the per-axis residuals)
     if ec["robust"]:
@@ -479,11 +691,13 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dic
         if xs.shape[0] > 10:
             var_out = np.var(xs, axis=0)
     off = 0
-    J_lin = np.zeros((det_idx.size, 3))
-    J_ang = np.zeros((det_idx.size, 3))
+    J_lin = np.zeros((m + q, 3))
+    J_ang = np.zeros((m + q, 3))
     zeros6 = None
+    F_ext = np.zeros((m + q, m + q))
+    resid_tests = []
     for w, sl, valid, A, l, wd in blocks:
-        Aw = A[:, :, det_idx]
+        Aw = np.concatenate([A[:, :, det_idx], nuisance(sl)], axis=2)
         pw = Pk[off: off + int(valid.sum())]
         off += int(valid.sum())
         e = l - np.einsum("kaj,j->ka", Aw, d_sub)
@@ -504,18 +718,46 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dic
             wd_b[:, a] = wd[valid, a]
             if zeros6 is None or zeros6.shape[0] != wd_b.shape[0]:
                 zeros6 = np.zeros((wd_b.shape[0], 6))
-            dA = design_matrix(None, wd_b, zeros6)[:, :, det_idx]
+            dA = np.concatenate([design_matrix(None, wd_b, zeros6)[:, :, det_idx],
+                                 np.zeros((wd_b.shape[0], 3, q))], axis=2)
             J_ang[:, a] -= np.einsum("kai,kab,kbj,j->i", Av, pv, dA, d_sub)
         rms = np.sqrt(np.sum(e**2, axis=0) / max(valid.sum(), 1))
-        res_rms.append({"kind": w["kind"], "start": w["start"], "stop": w["stop"],
-                        "rms_af_m_s2": _fl(rms), "n_samples": int(valid.sum())})
+        rr = {"kind": w["kind"], "start": w["start"], "stop": w["stop"],
+              "rms_af_m_s2": _fl(rms), "n_samples": int(valid.sum())}
         if var_out is not None:
             chi_num += np.sum(e**2, axis=0) / var_out
-    cov_hac_sub = N_inv @ meat @ N_inv
+            if S_psd is not None:
+                # residual variance against the noise outside the windows: ν = 2 T (∫S)² / ∫S²
+                T_w = valid.sum() / fs
+                nu = 2.0 * T_w * np.trapezoid(S_psd, f_psd, axis=0) ** 2 / np.trapezoid(S_psd**2, f_psd, axis=0)
+                ratio = np.sum(e**2, axis=0) / max(valid.sum(), 1) / var_out
+                from scipy.stats import chi2 as _chi2
+
+                pv = _chi2.sf(nu * ratio, nu)
+                rr.update({"chi2_over_dof_af": _fl(ratio), "dof_af": _fl(nu), "p_value": _f(float(np.min(pv)))})
+                resid_tests.append((w, float(np.min(pv)), ratio, nu))
+        res_rms.append(rr)
+        if S_psd is not None and q:
+            F_ext += noise.whittle_fisher(Aw, valid, f_psd, S_psd, fs, band)
+    # a window inconsistent with the noise (a transient the step search missed): drop, redo once
+    p_thr = float(ec["residual_p_value"]) / max(3 * len(blocks), 1)
+    flagged = [(w, pv, ratio, nu) for w, pv, ratio, nu in resid_tests if pv < p_thr]
+    if (residual_test and flagged and str(ec["residual_test"]).lower() == "drop"
+            and len(blocks) - len(flagged) >= int(ec["min_windows"])):
+        more = {w["start"]: (f"residuals inconsistent with the noise outside the windows (chi2/dof "
+                             f"{', '.join(f'{r:.2f}' for r in ratio)} for dof {', '.join(f'{v:.0f}' for v in nu)}, "
+                             f"p = {pv:.1e} < {p_thr:.1e}): a non-stationary stretch")
+                for w, pv, ratio, nu in flagged}
+        sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, False, {**_drop, **more})
+        sol["transitions"] = transitions or sol.get("transitions", [])
+        return sol
+    cov_hac_sub = (N_inv @ meat @ N_inv)[:m, :m]
+    cov_paper_sub = cov_paper_sub[:m, :m]
     sf_sig = float(ec["scale_factor_sigma"])
-    J_lin, J_ang = N_inv @ J_lin, N_inv @ J_ang
+    J_lin, J_ang = (N_inv @ J_lin)[:m], (N_inv @ J_ang)[:m]
     cov_sf_sub = sf_sig**2 * (J_lin @ J_lin.T + J_ang @ J_ang.T)
-    m = det_idx.size
+    nuis_sub = d_sub[m:]
+    d_sub = d_sub[:m]
 
     def embed(C):
         full = np.full((3, 3), np.nan)
@@ -542,7 +784,7 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dic
     if S_psd is not None:
         Fs = F[np.ix_(det_idx, det_idx)]
         try:
-            crb_sub = np.linalg.inv(Fs)
+            crb_sub = np.linalg.inv(F_ext)[:m, :m] if q else np.linalg.inv(Fs)
             crb_srf = np.sqrt(np.diag(to_srf(embed(crb_sub))))
             crb_srf[und_srf] = np.nan
         except np.linalg.LinAlgError:
@@ -560,9 +802,16 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict) -> dic
         "sigma_scale_srf_um": _fl(sig_sf_srf * 1e6), "sigma_total_srf_um": _fl(sig_tot_srf * 1e6),
         "cov_srf_um2": _fm(cov_srf * 1e12), "crb_srf_um": _fl(crb_srf * 1e6),
         "chi2": _f(chi_num.sum()) if var_out is not None else None,
-        "dof": int(3 * n_samples - m), "sigma0": _f(sigma0), "n_samples": int(n_samples),
+        "dof": int(3 * n_samples - m - q), "sigma0": _f(sigma0), "n_samples": int(n_samples),
         "sigma_method": str(ec["sigma"]).lower(), "n_psd_segments": int(n_psd_seg),
-        "windows_used": [{**b[0], "n_samples": int(b[2].sum())} for b in blocks],
+        "windows_used": [{**b[0], "n_samples": int(b[2].sum()),
+                          **({"transitions": win_steps[b[0]["start"]]} if b[0]["start"] in win_steps else {})}
+                         for b in blocks],
+        "transitions": transitions,
+        "step_amplitudes_in_band_af_m_s2": [_fl(nuis_sub[3 * j: 3 * j + 3]) for j in range(len(nuis))],
+        # the fitted step transients (time, 3), band-passed: internal, removed before writing
+        "_nuisance_fit_f": sum((np.outer(g, nuis_sub[3 * j: 3 * j + 3]) for j, g in enumerate(nuis)),
+                               np.zeros_like(lin_f)) if nuis else None,
         "residual_rms_per_window": res_rms,
         "status": "ok" if not und_srf.any() else
         "underdetermined: " + ", ".join("XYZ"[i].lower() for i in np.nonzero(und_srf)[0]) + " (SRF)",
@@ -633,17 +882,37 @@ def estimate_event(acc_ds, windows, cfg: dict, sca_ds=None, event_id: str | None
         f_in, S_in = (np.asarray(v, float) for v in noise_psd)
         g = flt.cascade_response(prep["sos"], np.maximum(f_in, 1e-9), prep["fs"], prep["zero_phase"])
         prep["noise_psd_fallback"] = (f_in, S_in * (np.abs(g) ** 2)[:, None])
-    acc = solve(prep, prep["lin_f"], prep["omega_dot_f"], prep["products_f"], recs, cfg)
+    ec = estimate_config(cfg)
+    prep["steps"] = detect_transitions(prep, acc_ds, cfg) if str(ec["step_action"]).lower() != "none" else []
+    acc = solve(prep, prep["lin_f"], prep["omega_dot_f"], prep["products_f"], recs, cfg, residual_test=True)
     acc["pulses"] = [[a, b] for a, b in prep["pulses"]]
+    # the SCA1B solution shares the linear accelerations: the steps the ACC solution fitted
+    # (in band, from the linear channels alone) are taken out of them, and the windows it
+    # found non-stationary are left out
+    prep_sca = prep
+    fitted = acc.pop("_nuisance_fit_f", None)
+    if fitted is not None:
+        prep_sca = dict(prep, lin_f=prep["lin_f"] - fitted, steps=[])
+    nonstat = {d["start"] for d in acc.get("windows_dropped", [])
+               if "non-stationary" in d.get("reason", "") or "eclipse" in d.get("reason", "")}
+    recs_sca = [w for w in recs if w["start"] not in nonstat]
     result = {"event_id": event_id, "satellite": sat, "epoch": _f(epoch), "acc": acc, "sca1b": None}
     sca_cfg = cfg.get("sca1b", {}) or {}
     if sca_ds is not None and sca_cfg.get("enabled", True):
         from . import attitude
         try:
-            result["sca1b"] = attitude.sca1b_solution(prep, sca_ds, recs, cfg)
+            result["sca1b"] = attitude.sca1b_solution(prep_sca, sca_ds, recs_sca, cfg)
         except Exception as exc:  # a bad SCA1B stretch must not kill the ACC solution
             log.warning("event %s: SCA1B solution failed: %s", event_id, exc)
             result["sca1b"] = {**_empty_solution([], []), "status": f"failed: {exc}"}
+        check = (result["sca1b"] or {}).get("convention_check") or {}
+        result["angular_gain_acc_over_sca1b"] = {r["axis_af"]: r["gain"] for r in check.get("per_axis", [])}
+        if check.get("mismatch"):
+            # frames or signs disagree between the ACC angular channels and SCA1B: say so
+            # loudly, naming the axis, instead of letting the lag search absorb it
+            result["status"] = "convention_mismatch"
+            result["reason"] = "; ".join(check["mismatch"])
+            log.error("event %s: convention_mismatch: %s", event_id, result["reason"])
     result["runtime_s"] = round(_time.perf_counter() - t0, 3)
     return result
 

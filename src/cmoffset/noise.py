@@ -145,7 +145,7 @@ def whittle_score(X_win, e_win, valid, f_psd, S_psd, fs_hz: float, band_mask_fn)
 
 
 def regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs_hz: float, band_mask_fn,
-                           design=None):
+                           design=None, max_stretches: int = 24):
     """Expected Whittle information (p, p) that the noise of the ω̇ regressors alone gives
     :func:`whittle_fisher` for a window of ``n`` samples — information that is not in the data.
 
@@ -153,8 +153,9 @@ def regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs_hz: float,
     windows (``runs``) are turned into design matrices (eq. 5, ``design``; products left out:
     ~1e-4 of the ω̇ terms) and passed through :func:`whittle_fisher` with the window's own
     ``valid`` mask, so that the DFT leakage of the window and of its masked samples into the
-    band edges (where the noise PSD is small) counts alike. Returns the mean over the
-    stretches, or None when there are none."""
+    band edges (where the noise PSD is small) counts alike. Returns the mean over at most
+    ``max_stretches`` stretches (each holds ~30 independent in-band bins per axis, so 24 of
+    them give the expectation to ~4 %), or None when there are none."""
     n = int(np.asarray(valid).size)
     if design is None:
         from .estimate import design_matrix as design
@@ -169,4 +170,6 @@ def regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs_hz: float,
             F = whittle_fisher(A, valid, f_psd, S_psd, fs_hz, band_mask_fn)
             acc = F if acc is None else acc + F
             k += 1
+            if k >= max_stretches:
+                return acc / k
     return None if acc is None else acc / k

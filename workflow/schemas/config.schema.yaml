@@ -92,6 +92,14 @@ properties:
       pulse_action: {type: string, enum: [bridge, drop, none]}
       min_window_fraction: {type: number, minimum: 0, maximum: 1}
       min_rel_eig: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      max_sigma_um: {type: number, exclusiveMinimum: 0, description: "default 100"}
+      step_action: {type: string, enum: [regress, drop, none], description: "default regress"}
+      step_window_s: {type: number, exclusiveMinimum: 0, description: "default 60"}
+      step_k_sigma: {type: number, exclusiveMinimum: 0, description: "default 8"}
+      step_max_bias_sigma: {type: number, exclusiveMinimum: 0, description: "default 0.1"}
+      step_shape_terms: {type: integer, minimum: 1, maximum: 5, description: "default 3"}
+      residual_test: {type: string, enum: [drop, report], description: "default drop"}
+      residual_p_value: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "default 1e-3"}
       min_rel_info: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
       orbital_rate_srf_y_rad_s: {type: number}
       psd_nperseg: {type: integer, minimum: 64}
@@ -113,6 +121,9 @@ properties:
     properties:
       enabled: {type: boolean}
       max_lag_s: {type: number, exclusiveMinimum: 0}
+      method: {type: string, enum: [parametric, differenced], description: "default parametric"}
+      poly_degree: {type: integer, minimum: 0, maximum: 6, description: "default 3"}
+      min_correlation: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "default 0.9"}
   paper:
     type: object
     additionalProperties: false
