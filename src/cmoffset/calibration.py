@@ -1,0 +1,531 @@
+"""Mission-level instrument calibration of the ACC angular channels (issue 11).
+
+Every event alone trusts the ACC angular channels as they come. Their errors repeat from
+event to event: with the measured angular acceleration ω̇_ACC = K ω̇ (AF, K = diag(1 + s)
+R(θ): per-axis scale errors s and a small misalignment θ), the offset solved from eq. 5 is
+biased by about -(K - I) d (a 3 % scale error on ~100 µm: 3 µm, twice the per-event
+Cramér–Rao bound), and no number of events averages it out. Here K is calibrated once per
+satellite against the SCA1B attitude, which carries no ACC scale, and the ACC-only offsets
+are solved again with ω̇ = K⁻¹ ω̇_ACC (method ``acc_cal``), their σ including K's.
+
+Observation equation (per sub-manoeuvre w, AF):
+
+    β_w = K y_w + n_β − K n_y                                        (cal-1)
+
+β_w: the square-wave amplitude of the band-passed ACC ω̇ (:func:`acc_window_amplitudes`,
+the same filtered square-wave basis as the SCA1B model); y_w: the square-wave amplitude of
+the SCA1B attitude model of the same window (:func:`cmoffset.attitude.fit_window_attitude`,
+stored in estimate.json as ``sca1b.window_fits``), mapped SRF → AF. Both are noisy: y_w is
+the errors-in-variables side. Windows enter only where the SCA1B amplitude has an in-band
+SNR |y|/σ_y ≥ ``mission.min_sca_snr`` on its main axis. Weights W_w = (C_β + K C_y Kᵀ)⁻¹
+from the measured noise of both (ACC: sandwich over the in-window residual autocovariance;
+SCA1B: the attitude fit's residual noise). The normal equations are corrected for the noise
+in y (method of moments, E[y yᵀ] = ỹ ỹᵀ + C_y, :func:`angular_calibration_normal_equations`)
+and combined with a weak prior K ~ I (``mission.ang_scale_prior_sigma``,
+``mission.ang_misalign_prior_rad``), so that an entry the data do not inform stays at the
+prior with the prior's σ; :func:`angular_calibration` reports which entries the data
+determine (posterior variance below a quarter of the prior's).
+
+The torquer-locked coupling a += C m(t) into the linear channels (:func:`coupling_adjustment`)
+and the trims as an external scale check (:func:`trim_scale_check`) are here as well.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from . import filters as flt
+from . import noise
+from .frames import srf_from_af_matrix
+
+log = logging.getLogger(__name__)
+
+
+def mission_config(cfg: dict) -> dict:
+    """The ``mission`` section with defaults (config.yaml, documented in the schema)."""
+    m = dict(cfg.get("mission", {}) or {})
+    m.setdefault("calibrate", True)
+    m.setdefault("min_sca_snr", 10.0)
+    m.setdefault("ang_scale_prior_sigma", 0.05)
+    m.setdefault("ang_misalign_prior_rad", 0.005)
+    m.setdefault("determined_variance_ratio", 0.25)
+    m.setdefault("drift", "random_walk")
+    m.setdefault("trim_sigma_um", 100.0)
+    m.setdefault("process_noise_um2_per_day", None)
+    m.setdefault("coupling", False)
+    return m
+
+
+# ---------------------------------------------------------------------------------------
+# per window: ACC and SCA1B square-wave amplitudes
+# ---------------------------------------------------------------------------------------
+def filtered_square_wave_basis(t, start: float, stop: float, period_s: float, sos, fs_hz: float,
+                               zero_phase: bool = True, pad_s: float = 600.0) -> np.ndarray:
+    """The two square-wave ω̇ shapes of a sub-manoeuvre (unit square wave and its linear
+    amplitude drift, :func:`cmoffset.attitude.square_wave_torque_basis`) band-passed by the
+    cascade, (n, 2) at epochs ``t`` (s).
+
+    Filtered on a grid of its own (``fs_hz``, the window ± ``pad_s``): the shapes vanish
+    outside the window, so any support that holds the cascade's impulse response (≈ 100 s at
+    a 30 mHz high-pass) gives the response the event's filtering gives."""
+    from .attitude import square_wave_torque_basis
+
+    tg = np.arange(start - pad_s, stop + pad_s, 1.0 / fs_hz)
+    B = square_wave_torque_basis(tg, start, stop, period_s)
+    Bf = flt.filter_segments(B, [slice(0, tg.size)], sos, "none", zero_phase)
+    t = np.asarray(t, float)
+    return np.column_stack([np.interp(t, tg, Bf[:, j]) for j in range(2)])
+
+
+def acc_window_amplitudes(t, omega_dot_f, valid, basis_f, fs_hz: float, hac_lag_s: float = 60.0,
+                          taper: str = "parzen"):
+    """Square-wave amplitude β (rad/s², per AF axis) of the band-passed ACC ω̇ in one window
+    and its variance.
+
+    Least squares ω̇_f,a(t) = β_a0 b0(t) + β_a1 b1(t) over the usable samples (``basis_f``
+    from :func:`filtered_square_wave_basis`); Var(β) = (XᵀX)⁻¹ M (XᵀX)⁻¹ with M the sandwich
+    over the residual autocovariance up to ``hac_lag_s`` (:func:`cmoffset.noise.sandwich_meat`):
+    the band-passed noise is correlated over ~1/(2 · 0.14 Hz). Returns (β0 (3,), var β0 (3,))."""
+    X = np.asarray(basis_f, float)
+    wd = np.asarray(omega_dot_f, float)
+    v = np.asarray(valid, bool)
+    Xv = np.where(v[:, None], X, 0.0)
+    XtX_inv = np.linalg.inv(Xv.T @ Xv)
+    lag = int(round(hac_lag_s * fs_hz))
+    beta, var = np.zeros(3), np.zeros(3)
+    for a in range(3):
+        y = np.where(v, wd[:, a], 0.0)
+        coef = XtX_inv @ (Xv.T @ y)
+        e = np.where(v, y - X @ coef, 0.0)
+        M = noise.sandwich_meat(Xv[:, None, :], e[:, None], v, lag, taper)
+        C = XtX_inv @ M @ XtX_inv
+        beta[a], var[a] = coef[0], C[0, 0]
+    return beta, var
+
+
+def sca_window_amplitudes_af(window_fit: dict, R) -> tuple[np.ndarray, np.ndarray]:
+    """SCA1B square-wave amplitude of one window (``sca1b.window_fits`` of estimate.json, SRF)
+    in AF: y_AF = Rᵀ α_SRF and its variance (independent per SRF axis: the attitude fit is
+    per axis)."""
+    a = np.array([np.nan if v is None else v for v in window_fit["amp_srf_rad_s2"]], float)
+    s = np.array([np.nan if v is None else v for v in window_fit["sigma_amp_srf_rad_s2"]], float)
+    R = np.asarray(R, float)
+    return R.T @ a, (R.T**2) @ s**2
+
+
+def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
+    """(β_w, C_β, y_w, C_y) of every window of one event that both the ACC solution and the
+    SCA1B attitude model used: the data of eq. cal-1.
+
+    ``filtered``: the event's filtered.nc dataset (:func:`cmoffset.estimate.filter_event`);
+    ``estimate``: its estimate.json dict."""
+    sca = (estimate or {}).get("sca1b") or {}
+    acc = (estimate or {}).get("acc") or {}
+    fits = sca.get("window_fits") or []
+    if not fits or "ang_acc_filtered" not in filtered:
+        return []
+    fc = flt.filter_config(cfg)
+    ec = cfg.get("estimate", {}) or {}
+    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    fs = 10.0
+    sos = flt.butterworth_cascade(fc["cascade"], fs)
+    zp = bool(fc["zero_phase"])
+    R = srf_from_af_matrix(cfg.get("af_to_srf"))
+    t = np.asarray(filtered["time"].values, float)
+    wd = np.asarray(filtered["ang_acc_filtered"].transpose("time", "axis").values, float)
+    used = np.asarray(filtered["used"].values, bool)
+    win = np.asarray(filtered["window"].values, int)
+    starts = np.atleast_1d(np.asarray(filtered.attrs.get("windows_start", []), float))
+    stops = np.atleast_1d(np.asarray(filtered.attrs.get("windows_stop", []), float))
+    acc_starts = [float(w["start"]) for w in acc.get("windows_used", [])]
+    out = []
+    for f in fits:
+        i = np.flatnonzero(np.abs(starts - float(f["start"])) < 1e-3)
+        if i.size != 1 or not any(abs(s - float(f["start"])) < 1e-3 for s in acc_starts):
+            continue
+        i = int(i[0])
+        sel = np.flatnonzero(win == i)
+        if sel.size < 100:
+            continue
+        sl = slice(sel[0], sel[-1] + 1)
+        basis = filtered_square_wave_basis(t[sl], starts[i], stops[i], period, sos, fs, zp)
+        beta, var_beta = acc_window_amplitudes(t[sl], wd[sl], used[sl], basis, fs,
+                                               float(ec.get("hac_lag_s", 60.0)), str(ec.get("hac_taper", "parzen")))
+        y, var_y = sca_window_amplitudes_af(f, R)
+        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(var_y)) and np.all(var_y > 0)):
+            continue
+        out.append({"event_id": estimate.get("event_id"), "start": starts[i], "kind": f.get("kind"),
+                    "beta_af": beta, "var_beta_af": var_beta, "y_af": y, "var_y_af": var_y,
+                    "snr_sca": float(np.max(np.abs(y) / np.sqrt(var_y)))})
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# the calibration matrix K
+# ---------------------------------------------------------------------------------------
+def angular_calibration_normal_equations(beta, var_beta, y, var_y, K_weights):
+    """Normal equations of eq. cal-1 for k = vec(K) (row-major: k[3a + b] = K_ab), corrected
+    for the noise of the regressor y.
+
+    With Y_w = I₃ ⊗ y_wᵀ (β_w = Y_w k) and W_w = (C_β + K C_y Kᵀ)⁻¹ (``K_weights``: the K of
+    the weights), YᵀWY = W ⊗ y yᵀ and YᵀWβ = (W β) ⊗ y. Since E[y yᵀ] = ỹ ỹᵀ + C_y, the
+    corrected normal matrix Σ W ⊗ (y yᵀ − C_y) makes E[N_c k − b] = 0 at the true K (no
+    errors-in-variables attenuation). Returns (N_c, b, N) with N the uncorrected matrix
+    (the information, for the covariance)."""
+    beta, var_beta = np.atleast_2d(beta), np.atleast_2d(var_beta)
+    y, var_y = np.atleast_2d(y), np.atleast_2d(var_y)
+    K = np.asarray(K_weights, float)
+    n = y.shape[0]
+    Cy = np.zeros((n, 3, 3))
+    Cy[:, np.arange(3), np.arange(3)] = var_y
+    Cr = np.einsum("ab,nbc,dc->nad", K, Cy, K)
+    Cr[:, np.arange(3), np.arange(3)] += var_beta
+    W = np.linalg.inv(Cr)
+    yy = np.einsum("ni,nj->nij", y, y)
+    N = np.einsum("nab,nij->aibj", W, yy).reshape(9, 9)
+    Nc = np.einsum("nab,nij->aibj", W, yy - Cy).reshape(9, 9)
+    b = np.einsum("nab,nb,ni->ai", W, beta, y).reshape(9)
+    return Nc, b, N
+
+
+def angular_calibration_prior(scale_sigma: float, misalign_sigma_rad: float):
+    """Prior K ~ I: (k0 (9,), information P0 (9, 9)); diagonal entries (1 + s) of sd
+    ``scale_sigma``, off-diagonal (misalignment, rad) of sd ``misalign_sigma_rad``."""
+    k0 = np.eye(3).ravel()
+    sd = np.where(np.eye(3, dtype=bool).ravel(), scale_sigma, misalign_sigma_rad)
+    return k0, np.diag(1.0 / sd**2)
+
+
+def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigma: float = 0.05,
+                        misalign_sigma_rad: float = 0.005, determined_ratio: float = 0.25,
+                        n_iter: int = 5) -> dict:
+    """The 3x3 angular calibration K of the ACC angular channels (AF) against SCA1B, over all
+    windows of a satellite's events (eq. cal-1).
+
+    ``pairs``: :func:`window_amplitude_pairs` of every event. Windows whose SCA1B amplitude
+    has |y|/σ_y < ``min_sca_snr`` on every axis are left out (their y would carry more noise
+    than signal). k̂ = (N_c + P0)⁻¹ (b + P0 k0), iterated ``n_iter`` times for the weights'
+    dependence on K. The stated variances of β and y are then scaled by the a posteriori
+    variance of unit weight σ0² = χ²/dof (as the paper's eq. 10) of the windows' residuals
+    r_w = β_w − K y_w against C_β + K C_y Kᵀ (3 n_w − 9 degrees of freedom): the attitude
+    fit's white-noise σ of y counts the long-period star-camera error left in its residuals,
+    to which the 83 mHz amplitude is insensitive, and the ACC residuals hold model mismatch.
+    Covariance (N_c + P0)⁻¹ (N + P0) (N_c + P0)⁻¹ (the sandwich of the corrected estimator;
+    N_c ≈ N when the SNR is high).
+
+    Returns K (3, 3), cov_k (9, 9), sigma_K (3, 3), determined (3, 3 bool: posterior variance
+    below ``determined_ratio`` times the prior's), chi2, dof, sigma0_sq (= χ²/dof), n_windows, n_rejected,
+    eigenvalues of the data information N (in units of the prior information: > 1 means the
+    data dominate), correlation (9, 9)."""
+    k0, P0 = angular_calibration_prior(scale_sigma, misalign_sigma_rad)
+    keep = [p for p in pairs if p["snr_sca"] >= min_sca_snr]
+    out = {"n_windows": len(keep), "n_rejected": len(pairs) - len(keep), "min_sca_snr": float(min_sca_snr),
+           "prior_scale_sigma": float(scale_sigma), "prior_misalign_sigma_rad": float(misalign_sigma_rad)}
+    K = np.eye(3)
+    if keep:
+        beta = np.array([p["beta_af"] for p in keep])
+        vb = np.array([p["var_beta_af"] for p in keep])
+        y = np.array([p["y_af"] for p in keep])
+        vy = np.array([p["var_y_af"] for p in keep])
+        for _ in range(n_iter):
+            Nc, b, N = angular_calibration_normal_equations(beta, vb, y, vy, K)
+            k = np.linalg.solve(Nc + P0, b + P0 @ k0)
+            K = k.reshape(3, 3)
+        Nc, b, N = angular_calibration_normal_equations(beta, vb, y, vy, K)
+        r = beta - y @ K.T
+        Cr = np.einsum("ab,nb,cb->nac", K, vy, K) + np.einsum("na,ab->nab", vb, np.eye(3))
+        chi2 = float(np.einsum("na,na->", r, np.linalg.solve(Cr, r[..., None])[..., 0]))
+        dof = 3 * len(keep) - 9
+        # a posteriori variance of unit weight (as eq. 10): the stated noise of β and y
+        # scaled to the scatter the windows show; the prior keeps its own weight
+        s0 = chi2 / dof if dof > 0 else 1.0
+        for _ in range(n_iter):
+            Nc, b, N = angular_calibration_normal_equations(beta, vb * s0, y, vy * s0, K)
+            K = np.linalg.solve(Nc + P0, b + P0 @ k0).reshape(3, 3)
+        A_inv = np.linalg.inv(Nc + P0)
+        cov = A_inv @ (N + P0) @ A_inv
+        birge = s0
+        s = np.sqrt(np.diag(P0))
+        lam = np.linalg.eigvalsh((N / s[:, None]) / s[None, :])
+    else:
+        cov = np.linalg.inv(P0)
+        chi2, dof, birge, lam = float("nan"), 0, 1.0, np.zeros(9)
+    sig = np.sqrt(np.diag(cov))
+    prior_var = 1.0 / np.diag(P0)
+    out.update({"K": K, "cov_k": cov, "sigma_K": sig.reshape(3, 3),
+                "determined": (np.diag(cov) < determined_ratio * prior_var).reshape(3, 3),
+                "chi2": chi2, "dof": int(dof), "sigma0_sq": float(birge),
+                "information_eigenvalues_rel_prior": lam,
+                "correlation": cov / np.outer(sig, sig)})
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# the calibrated ACC-only offsets (method acc_cal)
+# ---------------------------------------------------------------------------------------
+def _event_design(filtered, estimate: dict):
+    """(t, l (n, 3), ω̇ (n, 3), P (3,), det_idx) of the samples the ACC solution used."""
+    acc = estimate["acc"]
+    t = np.asarray(filtered["time"].values, float)
+    lin = np.asarray(filtered["lin_acc_filtered"].transpose("time", "axis").values, float)
+    wd = np.asarray(filtered["ang_acc_filtered"].transpose("time", "axis").values, float)
+    used = np.asarray(filtered["used"].values, bool)
+    win = np.asarray(filtered["window"].values, int)
+    starts = np.atleast_1d(np.asarray(filtered.attrs.get("windows_start", []), float))
+    idx = [int(np.argmin(np.abs(starts - float(w["start"])))) for w in acc.get("windows_used", [])]
+    sel = used & np.isin(win, idx) & np.all(np.isfinite(lin), axis=1) & np.all(np.isfinite(wd), axis=1)
+    d_af = np.array([np.nan if v is None else v for v in acc["d_af_um"]], float)
+    return t[sel], lin[sel], wd[sel], np.flatnonzero(np.isfinite(d_af))
+
+
+def angular_design_matrix(omega_dot_af) -> np.ndarray:
+    """The ω̇ part of eq. 5, A(ω̇) d = −ω̇ × d, (n, 3, 3).
+
+    The ω-quadratic terms are left out: with ω ≈ ω̇ T/4 inside a square wave of period T they
+    are |ω|²/|ω̇| ≈ |ω̇| T²/16 ≈ 1.4e-5 · 9 ≈ 1e-4 of the ω̇ terms, and enter the calibration
+    change ``d(K) − d(I)`` (a few µm) only at that relative level (< 1e-3 µm)."""
+    from .estimate import design_matrix
+
+    wd = np.asarray(omega_dot_af, float)
+    return design_matrix(None, wd, np.zeros((wd.shape[0], 6)))
+
+
+def calibrated_solution_change(lin_f, omega_dot_f, p_diag, det_idx, K) -> np.ndarray:
+    """d(K) − d(I) (m, AF, the determined components): the change of the weighted least
+    squares of eq. 7 when the ACC ω̇ is replaced by K⁻¹ ω̇ (the calibrated angular channels)."""
+    det = np.asarray(det_idx, int)
+    Pk = np.asarray(p_diag, float)
+
+    def wls(wd):
+        A = angular_design_matrix(wd)[:, :, det]
+        N = np.einsum("kai,a,kaj->ij", A, Pk, A)
+        return np.linalg.solve(N, np.einsum("kai,a,ka->i", A, Pk, lin_f))
+
+    Kinv = np.linalg.inv(np.asarray(K, float))
+    return wls(omega_dot_f @ Kinv.T) - wls(omega_dot_f)
+
+
+def calibration_jacobian(lin_f, omega_dot_f, p_diag, det_idx, K, step: float = 1e-5) -> np.ndarray:
+    """∂d/∂k (m per unit of K_ab, (m, 9)) of the calibrated solution, central differences
+    (d is smooth in K: second-order error ~ step² |d| ≈ 1e-8 µm)."""
+    K = np.asarray(K, float)
+    J = np.zeros((len(det_idx), 9))
+    for j in range(9):
+        E = np.zeros(9)
+        E[j] = step
+        dp = calibrated_solution_change(lin_f, omega_dot_f, p_diag, det_idx, K + E.reshape(3, 3))
+        dm = calibrated_solution_change(lin_f, omega_dot_f, p_diag, det_idx, K - E.reshape(3, 3))
+        J[:, j] = (dp - dm) / (2 * step)
+    return J
+
+
+def linear_scale_jacobian(lin_f, omega_dot_f, p_diag, det_idx, K, d_af_m) -> np.ndarray:
+    """∂d/∂s_a (m, (m, 3)) for relative scale errors s_a of the linear axes a (AF): a linear
+    scale error scales l_a, Δd = N⁻¹ Aᵀ P (e_a ⊙ A d) to first order."""
+    det = np.asarray(det_idx, int)
+    Kinv = np.linalg.inv(np.asarray(K, float))
+    A = angular_design_matrix(omega_dot_f @ Kinv.T)[:, :, det]
+    Pk = np.asarray(p_diag, float)
+    N = np.einsum("kai,a,kaj->ij", A, Pk, A)
+    fit = np.einsum("kaj,j->ka", A, np.asarray(d_af_m, float)[det])
+    J = np.zeros((det.size, 3))
+    for a in range(3):
+        dl = np.zeros_like(fit)
+        dl[:, a] = fit[:, a]
+        J[:, a] = np.linalg.solve(N, np.einsum("kai,a,ka->i", A, Pk, dl))
+    return J
+
+
+def calibrated_offset(filtered, estimate: dict, calibration: dict, cfg: dict) -> dict:
+    """The ``acc_cal`` solution of one event: the ACC-only offset with the angular channels
+    calibrated by K, and its covariance
+
+        C = C_noise + σ_lin² J_s J_sᵀ + J_K C_K J_Kᵀ                 (SRF, µm²)
+
+    C_noise: the event's residual-correlation-aware noise covariance (estimate.json
+    ``cov_srf_um2``; K changes it by |K − I| ≲ 3 %), σ_lin = ``estimate.scale_factor_sigma``
+    (the linear channels' scale errors, which SCA1B cannot calibrate), J_K C_K J_Kᵀ the
+    calibration's own uncertainty. d_cal = d_acc + [d(K) − d(I)] keeps everything the
+    event's solution did (pulses, gaps, nuisance regressors) and changes only the angular
+    scale. Returns d_srf_um, sigma_srf_um, cov_srf_um2, shift_srf_um, status."""
+    acc = (estimate or {}).get("acc") or {}
+    nan3 = [float("nan")] * 3
+    if acc.get("d_af_um") is None or not acc.get("windows_used") or "ang_acc_filtered" not in filtered:
+        return {"d_srf_um": nan3, "sigma_srf_um": nan3, "status": acc.get("status", "missing") or "missing"}
+    R = srf_from_af_matrix(cfg.get("af_to_srf"))
+    p_diag = np.asarray((cfg.get("estimate", {}) or {}).get("weights_af", [0.01, 1.0, 1.0]), float)
+    sf = float((cfg.get("estimate", {}) or {}).get("scale_factor_sigma", 0.006))
+    t, lin, wd, det = _event_design(filtered, estimate)
+    if det.size == 0 or t.size < 10:
+        return {"d_srf_um": nan3, "sigma_srf_um": nan3, "status": acc.get("status", "failed")}
+    K = np.asarray(calibration["K"], float)
+    d_af = np.array([np.nan if v is None else v for v in acc["d_af_um"]], float) * 1e-6
+    shift = np.zeros(3)
+    shift[det] = calibrated_solution_change(lin, wd, p_diag, det, K)
+    d_cal_af = d_af + shift
+    JK = np.zeros((3, 9))
+    JK[det] = calibration_jacobian(lin, wd, p_diag, det, K)
+    Js = np.zeros((3, 3))
+    Js[det] = linear_scale_jacobian(lin, wd, p_diag, det, K, np.nan_to_num(d_cal_af))
+    C_noise = np.array([[np.nan if v is None else v for v in row] for row in acc["cov_srf_um2"]], float)
+    C_K = R @ (JK @ np.asarray(calibration["cov_k"], float) @ JK.T) @ R.T * 1e12
+    C_s = R @ (sf**2 * Js @ Js.T) @ R.T * 1e12
+    C = C_noise + C_K + C_s
+    d_srf = R @ d_cal_af * 1e6
+    d_srf[~np.isfinite(np.array([np.nan if v is None else v for v in acc["d_srf_um"]], float))] = np.nan
+    return {"d_srf_um": d_srf.tolist(), "sigma_srf_um": np.sqrt(np.diag(C)).tolist(),
+            "sigma_calibration_srf_um": np.sqrt(np.diag(C_K)).tolist(),
+            "cov_srf_um2": C.tolist(), "shift_srf_um": (R @ shift * 1e6).tolist(),
+            "n_windows": len(acc.get("windows_used", [])), "status": acc.get("status", "ok")}
+
+
+def calibrate_mission(events: list[tuple], cfg: dict) -> dict:
+    """K from every event's windows, then ``acc_cal`` per event.
+
+    ``events``: (filtered dataset, estimate dict) per event of one satellite. Returns
+    calibration (:func:`angular_calibration`), pairs (the window data) and solutions
+    (event_id -> :func:`calibrated_offset`)."""
+    mc = mission_config(cfg)
+    pairs = []
+    for filtered, est in events:
+        try:
+            pairs += window_amplitude_pairs(filtered, est, cfg)
+        except (ValueError, np.linalg.LinAlgError) as exc:   # one bad event must not stop the mission
+            log.warning("event %s: no calibration pairs (%s)", (est or {}).get("event_id"), exc)
+    cal = angular_calibration(pairs, float(mc["min_sca_snr"]), float(mc["ang_scale_prior_sigma"]),
+                              float(mc["ang_misalign_prior_rad"]), float(mc["determined_variance_ratio"]))
+    sols = {}
+    for filtered, est in events:
+        if est is None:
+            continue
+        sols[est.get("event_id")] = calibrated_offset(filtered, est, cal, cfg)
+    log.info("angular calibration K from %d windows (%d below the SCA1B SNR): diag %s, chi2/dof %.2f",
+             cal["n_windows"], cal["n_rejected"], np.round(np.diag(cal["K"]), 4), cal["chi2"] / max(cal["dof"], 1))
+    return {"calibration": cal, "pairs": pairs, "solutions": sols}
+
+
+def calibration_table(cal: dict):
+    """The nine entries of K with σ and whether the data determine them (calibration.csv)."""
+    import pandas as pd
+
+    rows = []
+    for a in range(3):
+        for b in range(3):
+            rows.append({"row_af": "xyz"[a], "col_af": "xyz"[b], "K": float(cal["K"][a, b]),
+                         "sigma": float(cal["sigma_K"][a, b]), "determined": bool(cal["determined"][a, b])})
+    return pd.DataFrame(rows)
+
+
+# ---------------------------------------------------------------------------------------
+# torquer-locked coupling into the linear channels, jointly with the per-event offsets
+# ---------------------------------------------------------------------------------------
+def coupling_design_rows(m_f_srf, R) -> np.ndarray:
+    """Columns of the coupling term in the AF linear channels, (n, 3, 9):
+
+        l_AF = Rᵀ C m(t)   ⇒   ∂l_a/∂C_ij = R_ia m_j(t)                          (cal-2)
+
+    ``m_f_srf`` (n, 3): the torquer dipole (A m², SRF; MAG1B currents × torquer gain) passed
+    through the same cascade as the accelerations; C (m/s² per A m², SRF) row-major."""
+    m = np.asarray(m_f_srf, float)
+    R = np.asarray(R, float)
+    return np.einsum("ia,kj->kaij", R, m).reshape(m.shape[0], 3, 9)
+
+
+def coupling_adjustment(events: list[dict], p_diag, R, prior_sigma: float = 1e-11,
+                        determined_ratio: float = 0.25, hac_lag_s: float = 60.0, fs_hz: float = 10.0,
+                        taper: str = "parzen") -> dict:
+    """Per-event offsets d_e and one coupling matrix C, jointly (eq. 5 + cal-2):
+
+        l_e(t) = A_e(t) d_e + Rᵀ C m_e(t)
+
+    ``events``: per event a dict with A (n, 3, 3) AF (calibrated ω̇), l (n, 3) AF, m_f (n, 3)
+    SRF (:func:`coupling_design_rows`), window (n,) int (samples of one window share the
+    residual autocovariance). Within one window C m has the shape of −ω̇ × d; C is separable
+    only because ω̇ = I⁻¹ (m × B) turns with B from window to window while the coupling
+    follows m. Identifiability: the Schur complement S = N_CC − Σ_e N_Ce N_ee⁻¹ N_eC (the
+    information on C left after the offsets), its eigenvalues in units of the prior
+    information 1/``prior_sigma``², and the correlations of C with the offsets. Every entry
+    carries the prior C ~ N(0, prior_sigma²); an entry counts as estimated where its
+    posterior variance is below ``determined_ratio`` times the prior's, else it is flagged
+    (and stays near 0 with about the prior's σ). Covariance: sandwich
+    (N + P0)⁻¹ (M + P0) (N + P0)⁻¹ with M from each window's residual autocovariance up to
+    ``hac_lag_s`` (:func:`cmoffset.noise.sandwich_meat`).
+
+    Returns C (3, 3), sigma_C (3, 3), determined (3, 3), d_af_m (E, 3), cov (p, p),
+    schur_eigenvalues_rel_prior (9,), max_abs_correlation_with_offsets (3, 3)."""
+    E = len(events)
+    p = 3 * E + 9
+    Pk = np.asarray(p_diag, float)
+    N = np.zeros((p, p))
+    b = np.zeros(p)
+    cols = []
+    for e, ev in enumerate(events):
+        X = np.zeros((ev["A"].shape[0], 3, p))
+        X[:, :, 3 * e:3 * e + 3] = ev["A"]
+        X[:, :, 3 * E:] = coupling_design_rows(ev["m_f"], R)
+        N += np.einsum("kai,a,kaj->ij", X, Pk, X)
+        b += np.einsum("kai,a,ka->i", X, Pk, ev["l"])
+        cols.append(X)
+    P0 = np.zeros((p, p))
+    P0[3 * E:, 3 * E:] = np.eye(9) / prior_sigma**2
+    Ninv = np.linalg.inv(N + P0)
+    x = Ninv @ (b + P0 @ np.zeros(p))
+    lag = int(round(hac_lag_s * fs_hz))
+    M = np.zeros((p, p))
+    for ev, X in zip(events, cols):
+        e_res = ev["l"] - np.einsum("kaj,j->ka", X, x)
+        B = X * Pk[None, :, None]
+        for w in np.unique(ev["window"]):
+            sel = ev["window"] == w
+            M += noise.sandwich_meat(B[sel], e_res[sel], np.ones(int(sel.sum()), bool), lag, taper)
+    cov = Ninv @ (M + P0) @ Ninv
+    # identifiability of C after the offsets: the Schur complement of the data information
+    Ndd, NdC, NCC = N[:3 * E, :3 * E], N[:3 * E, 3 * E:], N[3 * E:, 3 * E:]
+    S = NCC - NdC.T @ np.linalg.solve(Ndd, NdC)
+    lam = np.linalg.eigvalsh(0.5 * (S + S.T) * prior_sigma**2)
+    sig = np.sqrt(np.diag(cov))
+    corr = cov / np.outer(sig, sig)
+    cd = np.abs(corr[3 * E:, :3 * E]).max(axis=1)
+    return {"C": x[3 * E:].reshape(3, 3), "sigma_C": sig[3 * E:].reshape(3, 3),
+            "determined": (np.diag(cov)[3 * E:] < determined_ratio * prior_sigma**2).reshape(3, 3),
+            "d_af_m": x[:3 * E].reshape(E, 3), "sigma_d_af_m": sig[:3 * E].reshape(E, 3), "cov": cov,
+            "schur_eigenvalues_rel_prior": lam, "max_abs_correlation_with_offsets": cd.reshape(3, 3)}
+
+
+# ---------------------------------------------------------------------------------------
+# trims as an external check of s_lin / s_ang
+# ---------------------------------------------------------------------------------------
+def trim_scale_ratio(estimated_um, sigma_um, commanded_um) -> tuple[float, float]:
+    """(ratio, σ) of an estimated jump over the commanded trim: 1 + s_lin − s_ang to first
+    order (d ∝ (1 + s_lin)/(1 + s_ang)), if the trim moved the CoM by exactly the commanded
+    amount. σ = σ_jump / |commanded| (the commanded amount taken as exact)."""
+    c = float(commanded_um)
+    if not math.isfinite(c) or c == 0.0:
+        return float("nan"), float("nan")
+    return float(estimated_um) / c, float(sigma_um) / abs(c)
+
+
+def trim_scale_check(trims_tab) -> tuple:
+    """Per trim (trims.csv rows of :func:`cmoffset.aggregate.trims_table`): the ratio
+    estimated/commanded and its σ, and their weighted mean per axis (a scale check of the
+    calibrated solution that owes nothing to SCA1B). Returns (table with ratio, ratio_sigma;
+    per-axis summary dict)."""
+    import pandas as pd
+
+    df = trims_tab.copy() if trims_tab is not None and len(trims_tab) else pd.DataFrame()
+    if df.empty:
+        return df, {}
+    rs = [trim_scale_ratio(e, s, c) for e, s, c in zip(df["estimated_um"], df["sigma_um"], df["commanded_interval_um"])]
+    df["ratio"] = [r for r, _ in rs]
+    df["ratio_sigma"] = [s for _, s in rs]
+    summary = {}
+    for ax, g in df.groupby("axis"):
+        ok = np.isfinite(g["ratio"]) & np.isfinite(g["ratio_sigma"]) & (g["ratio_sigma"] > 0)
+        if ok.any():
+            w = 1.0 / g.loc[ok, "ratio_sigma"] ** 2
+            summary[ax] = {"ratio": float(np.sum(w * g.loc[ok, "ratio"]) / np.sum(w)),
+                           "sigma": float(1.0 / np.sqrt(np.sum(w))), "n_trims": int(ok.sum())}
+    return df, summary

@@ -1,0 +1,241 @@
+"""Mission-level calibration of the ACC angular channels and the torquer-locked coupling
+(cmoffset.calibration, issue 11), on the project's simulator and on pure arrays.
+
+Simulated events are short (pad 300 s, the compact plan) and few: 6 with an injected angular
+calibration error K (scales +3 / -3 / +2 %, misalignment |θ| = 1.3 mrad), 4 without. The
+linear scale factors are set to zero in both, so that the only instrument error is the one
+under test (the linear scales are outside what SCA1B can calibrate; their budget is in σ).
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from scipy.stats import chi2
+
+from cmoffset import calibration as cal
+from cmoffset import filters as flt
+from cmoffset.estimate import estimate_event, filter_event
+from cmoffset.frames import srf_from_af_matrix
+from cmoffset.simulate import simulate_event
+from cmoffset.simulate.event import angular_gain_matrix, dipole_srf
+from cmoffset.windows import detect_windows
+
+CFG = yaml.safe_load((Path(__file__).resolve().parents[1] / "config.yaml").read_text())
+T0 = 581_500_000.0
+ANG_SCALE = (0.03, -0.03, 0.02)
+ANG_MISALIGN_RAD = (1.0e-3, -0.5e-3, 0.7e-3)
+N_K, N_CLEAN = 6, 4
+# one-sided 99 % bound of an RMS over N Gaussian errors of sd σ: RMS/σ ~ sqrt(χ²_N / N);
+# for N = 6 it is 1.53, the brief's 1.5 x CRB
+RMS_BOUND = float(np.sqrt(chi2.ppf(0.99, N_K) / N_K))
+
+
+def _event(seed: int, inject: bool) -> dict:
+    rng = np.random.default_rng(1000 + seed)
+    d = np.array([97.0, -99.0, 45.0]) + rng.uniform(-30.0, 30.0, 3)
+    spec = {"start_gps": T0 + seed * 86400 * 37, "d_srf_m": tuple(d * 1e-6), "pad_s": 300.0,
+            "lin_scale_af": (0.0, 0.0, 0.0),
+            "ang_scale_af": ANG_SCALE if inject else (0.0, 0.0, 0.0),
+            "ang_misalign_af_rad": ANG_MISALIGN_RAD if inject else (0.0, 0.0, 0.0)}
+    acc, sca, truth = simulate_event(spec, np.random.default_rng(seed))
+    win = detect_windows(acc, pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}]), CFG)
+    est = estimate_event(acc, win, CFG, sca_ds=sca)
+    return {"filtered": filter_event(acc, win, CFG), "estimate": est, "truth": truth,
+            "time_all": acc["time"].values}
+
+
+@pytest.fixture(scope="module")
+def k_events():
+    return [_event(s, True) for s in range(1, N_K + 1)]
+
+
+@pytest.fixture(scope="module")
+def clean_events():
+    return [_event(s, False) for s in range(11, 11 + N_CLEAN)]
+
+
+def _mission(events):
+    return cal.calibrate_mission([(e["filtered"], e["estimate"]) for e in events], CFG)
+
+
+def _arr(v):
+    return np.array([np.nan if x is None else x for x in v], float)
+
+
+# --- K ------------------------------------------------------------------------------------------
+
+
+def test_injected_K_recovered_within_its_sigma(k_events):
+    res = _mission(k_events)
+    c = res["calibration"]
+    K_true = angular_gain_matrix(ANG_SCALE, ANG_MISALIGN_RAD)
+    assert np.allclose(k_events[0]["truth"]["ang_gain_matrix_af"], K_true)
+    z = (c["K"] - K_true) / c["sigma_K"]
+    # nine entries: each within 3 σ (the 1 - 0.27 % two-sided Gaussian quantile; 9 tries)
+    assert np.all(np.abs(z) < 3.0), z
+    # the roll (AF z = SRF X) and pitch (AF x = SRF Y) scales have SCA1B SNR of tens per
+    # window: the data, not the prior, must determine them
+    assert c["determined"][0, 0] and c["determined"][2, 2]
+    assert c["n_windows"] >= 2 * N_K and c["dof"] > 0
+
+
+def test_acc_cal_removes_the_bias_of_K(k_events):
+    res = _mission(k_events)
+    err_acc, err_cal, crb, z = [], [], [], []
+    for e in k_events:
+        d_true = np.asarray(e["truth"]["d_srf_m"]) * 1e6
+        a = e["estimate"]["acc"]
+        s = res["solutions"][e["estimate"]["event_id"]]
+        err_acc.append(_arr(a["d_srf_um"]) - d_true)
+        err_cal.append(np.asarray(s["d_srf_um"]) - d_true)
+        crb.append(_arr(a["crb_srf_um"]))
+        z.append(err_cal[-1] / np.asarray(s["sigma_srf_um"]))
+    rms_acc = np.sqrt(np.mean(np.square(err_acc), axis=0))
+    rms_cal = np.sqrt(np.mean(np.square(err_cal), axis=0))
+    crb = np.sqrt(np.mean(np.square(crb), axis=0))
+    # efficient after the calibration: the RMS over 6 events within the χ² bound of the CRB
+    assert np.all(rms_cal <= RMS_BOUND * crb), (rms_cal, crb)
+    # the error was there: about (K - I) d ~ 3 % of |d_y| ~ 3 µm on SRF y, six CRBs
+    assert rms_acc[1] > RMS_BOUND * crb[1]
+    # and the reported σ (noise + linear scale budget + K's uncertainty) covers every component
+    assert np.all(np.abs(z) < 3.0)
+
+
+def test_without_injected_error_acc_cal_is_no_worse_than_acc(clean_events):
+    res = _mission(clean_events)
+    c = res["calibration"]
+    assert np.all(np.abs(c["K"] - np.eye(3)) < 3.0 * c["sigma_K"])
+    for e in clean_events:
+        d_true = np.asarray(e["truth"]["d_srf_m"]) * 1e6
+        a = e["estimate"]["acc"]
+        s = res["solutions"][e["estimate"]["event_id"]]
+        # the change is the calibration's uncertainty, nothing else
+        shift = np.asarray(s["d_srf_um"]) - _arr(a["d_srf_um"])
+        assert np.all(np.abs(shift) <= 3.0 * np.asarray(s["sigma_calibration_srf_um"]))
+        err_cal = np.abs(np.asarray(s["d_srf_um"]) - d_true)
+        err_acc = np.abs(_arr(a["d_srf_um"]) - d_true)
+        assert np.all(err_cal <= err_acc + 3.0 * np.asarray(s["sigma_calibration_srf_um"]))
+
+
+# --- the coupling -------------------------------------------------------------------------------
+
+
+def _coupling_blocks(events, C):
+    """Per event the joint-adjustment data with a coupling C m(t) added to the filtered linear
+    channels (linear filter: F(a + C m) = F(a) + C F(m), exactly what the simulator's
+    coupling option adds before the cascade) and the angular channels calibrated by the
+    true K (the coupling is tested alone). m(t): the simulator's own dipole (the MAG1B
+    torquer currents times their gain)."""
+    fc = flt.filter_config(CFG)
+    sos = flt.butterworth_cascade(fc["cascade"], 10.0)
+    R = srf_from_af_matrix(CFG.get("af_to_srf"))
+    Kinv = np.linalg.inv(angular_gain_matrix(ANG_SCALE, ANG_MISALIGN_RAD))
+    out = []
+    for e in events:
+        tr = e["truth"]
+        t_all = e["time_all"]
+        m = dipole_srf(t_all, tr["windows"], 27.5, 12.0, tr["mtq_rise_s"])
+        m_f_all = flt.filter_segments(m, [slice(0, t_all.size)], sos, fc["detrend"], True)
+        f = e["filtered"]
+        t = f["time"].values
+        i = np.searchsorted(t_all, t)
+        assert np.allclose(t_all[i], t)
+        m_f = m_f_all[i]
+        used = f["used"].values.astype(bool)
+        win = f["window"].values
+        idx = [int(np.argmin(np.abs(f.attrs["windows_start"] - w["start"])))
+               for w in e["estimate"]["acc"]["windows_used"]]
+        sel = used & np.isin(win, idx)
+        lin = f["lin_acc_filtered"].values[sel] + m_f[sel] @ C.T @ R
+        wd = f["ang_acc_filtered"].values[sel] @ Kinv.T
+        out.append({"A": cal.angular_design_matrix(wd), "l": lin, "m_f": m_f[sel], "window": win[sel]})
+    return out, R
+
+
+def test_coupling_recovered_where_identifiable_and_flagged_where_not(k_events):
+    # 2e-12 m/s² per A m² (the simulator test's value): 5.5e-11 m/s² at 27.5 A m², about
+    # 5 µm of d on a 1e-5 rad/s² roll
+    C = np.array([[0.0, 2e-12, 0.0], [0.0, 0.0, 0.0], [1e-12, 0.0, 0.0]])
+    blocks, R = _coupling_blocks(k_events, C)
+    prior = 1e-11
+    res = cal.coupling_adjustment(blocks, CFG["estimate"]["weights_af"], R, prior_sigma=prior)
+    det = res["determined"]
+    z = (res["C"] - C) / res["sigma_C"]
+    assert det.any(), res["schur_eigenvalues_rel_prior"]
+    assert np.all(np.abs(z[det]) < 3.0), z
+    # not identifiable: flagged, and its σ says so (most of the prior's left)
+    assert np.all(res["sigma_C"][~det] > 0.5 * prior)
+    # the offsets of the joint adjustment stay within 3σ of the truth
+    for e, d, s in zip(k_events, res["d_af_m"], res["sigma_d_af_m"]):
+        d_true_af = np.asarray(e["truth"]["d_af_m"])
+        assert np.all(np.abs(d - d_true_af) < 3.0 * s)
+
+
+# --- pure arrays --------------------------------------------------------------------------------
+
+
+def _synthetic_pairs(rng, K, n_windows=40, snr=(8.0, 40.0)):
+    """Windows like the simulator's: one dominant axis per window (|y| ~ 1e-5 rad/s²), off-axis
+    parts of a few per cent; y noise from the SCA1B SNR, β noise 100 times smaller."""
+    pairs = []
+    for w in range(n_windows):
+        main = w % 3
+        y_true = rng.normal(0.0, 0.05e-5, 3)
+        y_true[main] = rng.choice([-1.0, 1.0]) * rng.uniform(0.5e-5, 1.5e-5)
+        sd_y = abs(y_true[main]) / rng.uniform(*snr) * np.ones(3)
+        sd_b = sd_y / 100.0
+        y = y_true + rng.normal(0.0, sd_y)
+        beta = K @ y_true + rng.normal(0.0, sd_b)
+        pairs.append({"beta_af": beta, "var_beta_af": sd_b**2, "y_af": y, "var_y_af": sd_y**2,
+                      "snr_sca": float(np.max(np.abs(y) / sd_y)), "kind": "x"})
+    return pairs
+
+
+def test_calibration_estimator_unbiased_and_its_sigma_honest():
+    K = angular_gain_matrix(ANG_SCALE, ANG_MISALIGN_RAD)
+    rng = np.random.default_rng(3)
+    n_mc = 200
+    est, sig = [], []
+    for _ in range(n_mc):
+        c = cal.angular_calibration(_synthetic_pairs(rng, K), min_sca_snr=0.0, scale_sigma=1.0,
+                                    misalign_sigma_rad=1.0)
+        est.append(c["K"].ravel())
+        sig.append(c["sigma_K"].ravel())
+    est, sig = np.array(est), np.array(sig)
+    sd = est.std(axis=0, ddof=1)
+    # unbiased: the mean within 3 standard errors (the errors-in-variables attenuation at
+    # SNR 8-40 would be 1/SNR² ~ 0.1-1.5 %, up to ten standard errors)
+    assert np.all(np.abs(est.mean(axis=0) - K.ravel()) < 3.0 * sd / np.sqrt(n_mc))
+    # σ honest: the scatter over the draws / the mean formal σ within 3 sampling sd of 1
+    # (a sd from n draws scatters by 1/sqrt(2 (n - 1)))
+    assert np.all(np.abs(sd / sig.mean(axis=0) - 1.0) < 3.0 / np.sqrt(2 * (n_mc - 1)))
+
+
+def test_uncorrected_normal_equations_would_be_attenuated():
+    # the reason for the errors-in-variables correction, measured: N (not N_c) shrinks K
+    K = np.eye(3)
+    rng = np.random.default_rng(4)
+    att = []
+    for _ in range(100):
+        p = _synthetic_pairs(rng, K, snr=(5.0, 6.0))
+        b = np.array([q["beta_af"] for q in p]), np.array([q["var_beta_af"] for q in p])
+        y = np.array([q["y_af"] for q in p]), np.array([q["var_y_af"] for q in p])
+        Nc, rhs, N = cal.angular_calibration_normal_equations(b[0], b[1], y[0], y[1], K)
+        att.append(np.diag(np.linalg.solve(N, rhs).reshape(3, 3)))
+    # E[K̂_aa] ≈ 1 / (1 + 1/SNR²) = 0.97 at SNR 5.5: far below 1 against its standard error
+    m = np.mean(att)
+    assert m < 1.0 - 5.0 * np.std(att) / np.sqrt(np.size(att))
+
+
+def test_trim_scale_ratio():
+    r, s = cal.trim_scale_ratio(-20.6, 1.0, -20.0)
+    assert r == pytest.approx(1.03) and s == pytest.approx(0.05)
+    tab = pd.DataFrame({"axis": ["X", "X"], "estimated_um": [-20.6, 10.3], "sigma_um": [1.0, 1.0],
+                        "commanded_interval_um": [-20.0, 10.0]})
+    df, summary = cal.trim_scale_check(tab)
+    # inverse-variance mean of 1.03 (σ 0.05) and 1.03 (σ 0.1)
+    assert summary["X"]["ratio"] == pytest.approx(1.03)
+    assert summary["X"]["sigma"] == pytest.approx(1.0 / np.sqrt(1 / 0.05**2 + 1 / 0.1**2))
