@@ -59,8 +59,8 @@ filters:
   pulse_k_mad: 8.0              # thruster pulse: |remainder - median of its neighbours| > k robust sigma (false alarms erfc(k/sqrt 2) per sample)
   pulse_median_s: 2.1           # running-median length (a pulse must be shorter than half of it)
   pulse_margin_s: 0.5           # samples masked/bridged on each side of a pulse
-  pulse_edge_span_s: [1.0, 3.0] # inside a window: s before/after each MTQ edge whose shape is learned from the window's edges
-  pulse_trend_degree: 5         # inside a window: polynomial degree of the slow trend and of the square wave's amplitude
+  pulse_edge_span_s: [1.0, 2.0] # inside a window: s before/after each MTQ edge whose shape is learned from the window's edges
+  pulse_trend_degree: 2         # inside a window: degree of the local polynomial around each MTQ edge (+ a slope change at it)
 
 # ---- estimation (paper section 3.1) ----------------------------------------------------
 estimate:
@@ -115,4 +115,31 @@ simulation:
   drift_um_per_yr: [8.0, -2.0, 9.0]   # slow CoM drift (SRF) between trims
   mag1b: true                   # also write MAG1B (magnetometer, torquer currents)
   sca_noise_urad: [20.0, 20.0, 100.0]  # SCA1B star-camera error about SRF X, Y, Z (rms), long periods (< 5 mHz)
-  sca_white_urad: [1.0, 1.0, 3.0]      # SCA1B white error in the manoeuvre band (gyro-fused), rms per 1 Hz sample
+  sca_white_urad: [1.0, 1.0, 3.0]      # SCA1B white error in the manoeuvre band, rms per 1 Hz sample (fused: gyro level; star_camera: the cameras' 10-35)
+  sca_mode: fused               # fused (star cameras + IMU, as SCA1B RL04) | star_camera (white sca_white_urad only, no gyro)
+  # what real data hold (issue 10); config/simulation_harsh.yaml sets the hard cases
+  span_h: null                  # [lo, hi]: first-to-last sub-manoeuvre span drawn in [lo, hi] h, as in paper Table 1 (~8-12 h; the harsh overlay
+                                #   sets [8, 12]); null = the 7 windows in the first suitable slots (2.3-3.7 h), which keeps make demo within its
+                                #   time budget (8-12 h events cost ~1.7x the CPU per event)
+  mtq_rise_s: 0.0               # torquer dipole rise time at each square-wave edge (linear ramp, s; 0 = ideal step)
+  eclipse_near_window: false    # true: the plan prefers window times with a shadow entry/exit inside or near them
+  eclipse_near_window_s: 300.0  # ... within this many seconds of the window edges
+  srp_m_s2: 1.5e-8              # solar-radiation-pressure acceleration in sunlight (changes by this across a shadow transition)
+  lin_scale_sigma: 0.006        # sd of the ACC linear scale-factor errors, drawn once per mission and AF axis
+  lin_scale: null               # or explicit [x, y, z] (fraction, measured = (1 + s) true)
+  ang_scale_sigma: 0.006        # sd of the ACC angular scale-factor errors, drawn once per mission and AF axis
+  ang_scale: null               # or explicit [x, y, z]
+  ang_misalign_mrad: [0.0, 0.0, 0.0]   # rotation vector (AF, mrad) applied to the true w' before the angular channels
+  coupling_m_s2_per_Am2: null   # 3x3 (SRF): torquer-locked signal a += C m(t) in the linear channels; null = none
+
+# ---- the whole mission (issue 11): angular calibration (acc_cal) and the CoM time series ----
+mission:
+  calibrate: true               # calibrate the ACC angular channels against SCA1B over all events (method acc_cal)
+  min_sca_snr: 10.0             # a window enters K only where its SCA1B square-wave amplitude has |y|/sigma >= this
+  ang_scale_prior_sigma: 0.05   # prior sd of each angular scale (diagonal of K, about 1)
+  ang_misalign_prior_rad: 0.005 # prior sd of each off-diagonal entry of K (misalignment, rad)
+  determined_variance_ratio: 0.25   # an entry of K counts as determined where its variance < this x the prior's
+  drift: random_walk            # d(t) between events: random_walk | integrated_random_walk
+  process_noise_um2_per_day: null   # null = estimated from the events (maximum likelihood); or a number (um^2/day; /day^3 for IRW)
+  trim_sigma_um: 100.0          # sd of a realised trim about its commanded amount (diffuse: the events on both sides decide)
+  timeseries_method: acc_cal    # the cm_offsets.csv method the time series is built from (acc_cal | acc)

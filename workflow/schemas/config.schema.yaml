@@ -147,3 +147,51 @@ properties:
       mag1b: {type: boolean}
       sca_noise_urad: {type: array, items: {type: number, minimum: 0}, minItems: 3, maxItems: 3}
       sca_white_urad: {type: array, items: {type: number, minimum: 0}, minItems: 3, maxItems: 3}
+      sca_mode: {type: string, enum: [fused, star_camera], description: "default fused"}
+      span_h:
+        description: "default null (compact plan); config/simulation_harsh.yaml: [8, 12]"
+        oneOf:
+          - {type: "null"}
+          - {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 2}
+      mtq_rise_s: {type: number, minimum: 0, maximum: 1.5, description: "default 0 (s)"}
+      eclipse_near_window: {type: boolean, description: "default false"}
+      eclipse_near_window_s: {type: number, minimum: 0, description: "default 300 (s)"}
+      srp_m_s2: {type: number, minimum: 0, description: "default 1.5e-8"}
+      lin_scale_sigma: {type: number, minimum: 0, description: "default 0.006"}
+      lin_scale:
+        description: "default null (drawn)"
+        oneOf:
+          - {type: "null"}
+          - {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+      ang_scale_sigma: {type: number, minimum: 0, description: "default 0.006"}
+      ang_scale:
+        description: "default null (drawn)"
+        oneOf:
+          - {type: "null"}
+          - {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+      ang_misalign_mrad: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "default [0, 0, 0]"}
+      coupling_m_s2_per_Am2:
+        description: "default null (none); 3x3, SRF"
+        oneOf:
+          - {type: "null"}
+          - type: array
+            minItems: 3
+            maxItems: 3
+            items: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+  mission:
+    type: object
+    additionalProperties: false
+    properties:
+      calibrate: {type: boolean, description: "default true"}
+      min_sca_snr: {type: number, minimum: 0, description: "default 10"}
+      ang_scale_prior_sigma: {type: number, exclusiveMinimum: 0, description: "default 0.05"}
+      ang_misalign_prior_rad: {type: number, exclusiveMinimum: 0, description: "default 0.005"}
+      determined_variance_ratio: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "default 0.25"}
+      drift: {type: string, enum: [random_walk, integrated_random_walk], description: "default random_walk"}
+      process_noise_um2_per_day:
+        description: "default null (estimated from the events)"
+        oneOf:
+          - {type: "null"}
+          - {type: number, minimum: 0}
+      trim_sigma_um: {type: number, exclusiveMinimum: 0, description: "default 100"}
+      timeseries_method: {type: string, enum: [acc_cal, acc], description: "default acc_cal"}
