@@ -84,22 +84,31 @@ def test_injected_K_recovered_within_its_sigma(k_events):
 
 def test_acc_cal_removes_the_bias_of_K(k_events):
     res = _mission(k_events)
-    err_acc, err_cal, crb, z = [], [], [], []
+    K_true = angular_gain_matrix(ANG_SCALE, ANG_MISALIGN_RAD)
+    exact = {"K": K_true, "cov_k": np.zeros((9, 9))}
+    err_acc, err_cal, err_exact, crb, sig_cal, z = [], [], [], [], [], []
     for e in k_events:
         d_true = np.asarray(e["truth"]["d_srf_m"]) * 1e6
         a = e["estimate"]["acc"]
         s = res["solutions"][e["estimate"]["event_id"]]
         err_acc.append(_arr(a["d_srf_um"]) - d_true)
         err_cal.append(np.asarray(s["d_srf_um"]) - d_true)
+        err_exact.append(np.asarray(cal.calibrated_offset(e["filtered"], e["estimate"], exact, CFG)["d_srf_um"]) - d_true)
         crb.append(_arr(a["crb_srf_um"]))
+        sig_cal.append(np.asarray(s["sigma_calibration_srf_um"]))
         z.append(err_cal[-1] / np.asarray(s["sigma_srf_um"]))
-    rms_acc = np.sqrt(np.mean(np.square(err_acc), axis=0))
-    rms_cal = np.sqrt(np.mean(np.square(err_cal), axis=0))
-    crb = np.sqrt(np.mean(np.square(crb), axis=0))
-    # efficient after the calibration: the RMS over 6 events within the χ² bound of the CRB
-    assert np.all(rms_cal <= RMS_BOUND * crb), (rms_cal, crb)
+
+    def rms(v):
+        return np.sqrt(np.mean(np.square(v), axis=0))
+
+    # with the exact K the correction leaves an efficient estimate: RMS over 6 events within
+    # the χ² bound of the CRB (the brief's 1.5 x CRB)
+    assert np.all(rms(err_exact) <= RMS_BOUND * rms(crb)), (rms(err_exact), rms(crb))
+    # with the estimated K its own error is one draw common to all events (a systematic of
+    # sd σ_cal, from 12 roll and ~12 pitch windows here): the bound adds it to the CRB
+    assert np.all(rms(err_cal) <= RMS_BOUND * np.sqrt(rms(crb) ** 2 + rms(sig_cal) ** 2)), (rms(err_cal), rms(crb))
     # the error was there: about (K - I) d ~ 3 % of |d_y| ~ 3 µm on SRF y, six CRBs
-    assert rms_acc[1] > RMS_BOUND * crb[1]
+    assert rms(err_acc)[1] > RMS_BOUND * rms(crb)[1]
     # and the reported σ (noise + linear scale budget + K's uncertainty) covers every component
     assert np.all(np.abs(z) < 3.0)
 
@@ -160,14 +169,18 @@ def test_coupling_recovered_where_identifiable_and_flagged_where_not(k_events):
     # 5 µm of d on a 1e-5 rad/s² roll
     C = np.array([[0.0, 2e-12, 0.0], [0.0, 0.0, 0.0], [1e-12, 0.0, 0.0]])
     blocks, R = _coupling_blocks(k_events, C)
-    prior = 1e-11
+    # prior sd 1e-12 (2.75e-11 m/s² at full dipole, ~2.5 µm of d on a roll): "small"
+    prior = 1e-12
     res = cal.coupling_adjustment(blocks, CFG["estimate"]["weights_af"], R, prior_sigma=prior)
     det = res["determined"]
     z = (res["C"] - C) / res["sigma_C"]
-    assert det.any(), res["schur_eigenvalues_rel_prior"]
+    # into SRF X and Z (the sensitive AF z and y channels) the coupling is identifiable from
+    # six events; into SRF Y (AF x: 10x the noise, weight 1/100) not all of it
+    assert det[0].all() and det[2].all(), (res["sigma_C"], res["schur_eigenvalues_rel_prior"])
+    assert not det[1].all()
     assert np.all(np.abs(z[det]) < 3.0), z
-    # not identifiable: flagged, and its σ says so (most of the prior's left)
-    assert np.all(res["sigma_C"][~det] > 0.5 * prior)
+    # the flagged entries stay at the prior (C = 0 there) within their σ
+    assert np.all(np.abs(res["C"][~det]) < 3.0 * res["sigma_C"][~det])
     # the offsets of the joint adjustment stay within 3σ of the truth
     for e, d, s in zip(k_events, res["d_af_m"], res["sigma_d_af_m"]):
         d_true_af = np.asarray(e["truth"]["d_af_m"])
@@ -239,3 +252,38 @@ def test_trim_scale_ratio():
     # inverse-variance mean of 1.03 (σ 0.05) and 1.03 (σ 0.1)
     assert summary["X"]["ratio"] == pytest.approx(1.03)
     assert summary["X"]["sigma"] == pytest.approx(1.0 / np.sqrt(1 / 0.05**2 + 1 / 0.1**2))
+
+
+# --- the aggregate's reading of the per-event results -------------------------------------------
+
+
+def test_acc_cal_rows_from_the_per_event_results(k_events, tmp_path):
+    from cmoffset import aggregate as agg
+    from cmoffset import timeseries as ts
+    from cmoffset.estimate import write_estimate_json
+    from cmoffset.pipeline import write_netcdf_atomic
+    from cmoffset.timeutil import gps_to_iso
+
+    rows = []
+    for e in k_events:
+        eid = e["estimate"]["event_id"]
+        d = tmp_path / "events" / eid
+        d.mkdir(parents=True)
+        write_netcdf_atomic(e["filtered"], d / "filtered.nc")
+        write_estimate_json(d / "estimate.json", e["estimate"])
+        rows.append({"event_id": eid, "satellite": "C", "start_gps": e["truth"]["start"],
+                     "stop_gps": e["truth"]["stop"], "start": gps_to_iso(e["truth"]["start"]),
+                     "stop": gps_to_iso(e["truth"]["stop"])})
+    index = pd.DataFrame(rows)
+    cm = agg.cm_offsets_table(index, tmp_path)
+    out, info = cal.acc_cal_rows(index, tmp_path, cm, CFG)
+    sub = out[out["method"] == "acc_cal"]
+    assert len(sub) == N_K and list(out.columns) == agg.CM_COLUMNS
+    # the same numbers as the in-memory calibration (the files round-trip exactly)
+    mem = _mission(k_events)["solutions"]
+    for _, r in sub.iterrows():
+        assert np.allclose(r[["x_um", "y_um", "z_um"]].to_numpy(float), mem[r["event_id"]]["d_srf_um"], rtol=1e-12)
+    series, sinfo = ts.cm_timeseries_table(out, None, CFG)
+    assert sinfo["C"]["method"] == "acc_cal" and sinfo["C"]["n_events"] == N_K
+    assert list(series.columns) == ts.TS_COLUMNS and np.all(np.isfinite(series[["x_um", "sigma_x_um"]]))
+    assert cal.calibration_summary_lines(info)[0].startswith("GRACE-FO C: angular calibration K")

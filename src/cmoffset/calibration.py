@@ -55,7 +55,7 @@ def mission_config(cfg: dict) -> dict:
     m.setdefault("drift", "random_walk")
     m.setdefault("trim_sigma_um", 100.0)
     m.setdefault("process_noise_um2_per_day", None)
-    m.setdefault("coupling", False)
+    m.setdefault("timeseries_method", "acc_cal")
     return m
 
 
@@ -80,27 +80,41 @@ def filtered_square_wave_basis(t, start: float, stop: float, period_s: float, so
     return np.column_stack([np.interp(t, tg, Bf[:, j]) for j in range(2)])
 
 
-def acc_window_amplitudes(t, omega_dot_f, valid, basis_f, fs_hz: float, hac_lag_s: float = 60.0,
-                          taper: str = "parzen"):
+def acc_noise_autocovariance(omega_dot_f, outside, fs_hz: float, max_lag_s: float = 60.0) -> np.ndarray:
+    """Autocovariance γ_a(τ), τ = 0 .. ``max_lag_s`` (per AF axis, (L+1, 3)), of the band-passed
+    ACC ω̇ noise from the samples ``outside`` every window's response (rad²/s⁴)."""
+    wd = np.asarray(omega_dot_f, float)
+    out = np.asarray(outside, bool) & np.all(np.isfinite(wd), axis=1)
+    L = int(round(max_lag_s * fs_hz))
+    return np.column_stack([noise.residual_autocovariance(np.where(out, wd[:, a], 0.0), out, L)
+                            for a in range(3)])
+
+
+def acc_window_amplitudes(omega_dot_f, valid, basis_f, gamma):
     """Square-wave amplitude β (rad/s², per AF axis) of the band-passed ACC ω̇ in one window
-    and its variance.
+    and its noise variance.
 
     Least squares ω̇_f,a(t) = β_a0 b0(t) + β_a1 b1(t) over the usable samples (``basis_f``
-    from :func:`filtered_square_wave_basis`); Var(β) = (XᵀX)⁻¹ M (XᵀX)⁻¹ with M the sandwich
-    over the residual autocovariance up to ``hac_lag_s`` (:func:`cmoffset.noise.sandwich_meat`):
-    the band-passed noise is correlated over ~1/(2 · 0.14 Hz). Returns (β0 (3,), var β0 (3,))."""
+    from :func:`filtered_square_wave_basis`). Var(β) = (XᵀX)⁻¹ M (XᵀX)⁻¹ with
+    M = Σ_τ γ_a(τ) Σ_k X_k X_(k+τ)ᵀ and γ_a the noise autocovariance measured outside the
+    windows (:func:`acc_noise_autocovariance`): the band-passed noise is correlated over
+    ~1/(2 · 0.14 Hz). Not the in-window residuals: they hold the part of the true ω̇ that the
+    two shapes do not describe (slowly turning field, gyroscopic and gravity-gradient
+    torques), ~0.7 % of the signal, deterministic and orthogonal to the basis, which does
+    not scatter β. Returns (β0 (3,), var β0 (3,))."""
     X = np.asarray(basis_f, float)
     wd = np.asarray(omega_dot_f, float)
     v = np.asarray(valid, bool)
     Xv = np.where(v[:, None], X, 0.0)
     XtX_inv = np.linalg.inv(Xv.T @ Xv)
-    lag = int(round(hac_lag_s * fs_hz))
+    g = np.asarray(gamma, float)
+    G = noise.lagged_gram(Xv, g.shape[0] - 1)
     beta, var = np.zeros(3), np.zeros(3)
     for a in range(3):
-        y = np.where(v, wd[:, a], 0.0)
-        coef = XtX_inv @ (Xv.T @ y)
-        e = np.where(v, y - X @ coef, 0.0)
-        M = noise.sandwich_meat(Xv[:, None, :], e[:, None], v, lag, taper)
+        coef = XtX_inv @ (Xv.T @ np.where(v, wd[:, a], 0.0))
+        L = min(g.shape[0], G.shape[0])
+        Gs = np.tensordot(g[1:L, a], G[1:L], axes=(0, 0))
+        M = g[0, a] * G[0] + Gs + Gs.T
         C = XtX_inv @ M @ XtX_inv
         beta[a], var[a] = coef[0], C[0, 0]
     return beta, var
@@ -141,6 +155,13 @@ def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
     starts = np.atleast_1d(np.asarray(filtered.attrs.get("windows_start", []), float))
     stops = np.atleast_1d(np.asarray(filtered.attrs.get("windows_stop", []), float))
     acc_starts = [float(w["start"]) for w in acc.get("windows_used", [])]
+    # noise: samples at least ``response_s`` from every window (the cascade's response to
+    # the square wave has decayed by then: its 30 mHz high-pass rings for ~1-2 cycles)
+    response_s = 90.0
+    outside = np.ones(t.size, bool)
+    for a_, b_ in zip(starts, stops):
+        outside &= (t < a_ - response_s) | (t > b_ + response_s)
+    gamma = acc_noise_autocovariance(wd, outside, fs, float(ec.get("hac_lag_s", 60.0)))
     out = []
     for f in fits:
         i = np.flatnonzero(np.abs(starts - float(f["start"])) < 1e-3)
@@ -152,8 +173,7 @@ def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
             continue
         sl = slice(sel[0], sel[-1] + 1)
         basis = filtered_square_wave_basis(t[sl], starts[i], stops[i], period, sos, fs, zp)
-        beta, var_beta = acc_window_amplitudes(t[sl], wd[sl], used[sl], basis, fs,
-                                               float(ec.get("hac_lag_s", 60.0)), str(ec.get("hac_taper", "parzen")))
+        beta, var_beta = acc_window_amplitudes(wd[sl], used[sl], basis, gamma)
         y, var_y = sca_window_amplitudes_af(f, R)
         if not (np.all(np.isfinite(y)) and np.all(np.isfinite(var_y)) and np.all(var_y > 0)):
             continue
@@ -209,10 +229,9 @@ def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigm
     has |y|/σ_y < ``min_sca_snr`` on every axis are left out (their y would carry more noise
     than signal). k̂ = (N_c + P0)⁻¹ (b + P0 k0), iterated ``n_iter`` times for the weights'
     dependence on K. The stated variances of β and y are then scaled by the a posteriori
-    variance of unit weight σ0² = χ²/dof (as the paper's eq. 10) of the windows' residuals
-    r_w = β_w − K y_w against C_β + K C_y Kᵀ (3 n_w − 9 degrees of freedom): the attitude
-    fit's white-noise σ of y counts the long-period star-camera error left in its residuals,
-    to which the 83 mHz amplitude is insensitive, and the ACC residuals hold model mismatch.
+    variance of unit weight max(1, χ²/dof) (as the paper's eq. 10) of the windows' residuals
+    r_w = β_w − K y_w against C_β + K C_y Kᵀ (3 n_w − 9 degrees of freedom), which is
+    reported as ``sigma0_sq`` = χ²/dof (below 1: the stated σ are conservative).
     Covariance (N_c + P0)⁻¹ (N + P0) (N_c + P0)⁻¹ (the sandwich of the corrected estimator;
     N_c ≈ N when the SNR is high).
 
@@ -239,15 +258,19 @@ def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigm
         Cr = np.einsum("ab,nb,cb->nac", K, vy, K) + np.einsum("na,ab->nab", vb, np.eye(3))
         chi2 = float(np.einsum("na,na->", r, np.linalg.solve(Cr, r[..., None])[..., 0]))
         dof = 3 * len(keep) - 9
-        # a posteriori variance of unit weight (as eq. 10): the stated noise of β and y
-        # scaled to the scatter the windows show; the prior keeps its own weight
-        s0 = chi2 / dof if dof > 0 else 1.0
+        # a posteriori variance of unit weight (as eq. 10), applied only where it exceeds 1
+        # (unmodelled scatter widens σ). Below 1 it is not applied: on the simulator σ0² ≈ 0.3
+        # because the attitude fit's white-noise σ of the roll amplitudes counts long-period
+        # star-camera error the 83 mHz amplitude is insensitive to, while the pitch amplitudes'
+        # σ is about right (scaling all down made the pitch scale 3σ off); one factor for
+        # all windows cannot tell them apart (a per-axis variance-component estimate could)
+        s0 = max(1.0, chi2 / dof) if dof > 0 else 1.0
         for _ in range(n_iter):
             Nc, b, N = angular_calibration_normal_equations(beta, vb * s0, y, vy * s0, K)
             K = np.linalg.solve(Nc + P0, b + P0 @ k0).reshape(3, 3)
         A_inv = np.linalg.inv(Nc + P0)
         cov = A_inv @ (N + P0) @ A_inv
-        birge = s0
+        birge = chi2 / dof if dof > 0 else float("nan")
         s = np.sqrt(np.diag(P0))
         lam = np.linalg.eigvalsh((N / s[:, None]) / s[None, :])
     else:
@@ -419,6 +442,93 @@ def calibration_table(cal: dict):
     return pd.DataFrame(rows)
 
 
+def acc_cal_rows(index, results_dir, cm, cfg: dict):
+    """cm_offsets.csv rows of method ``acc_cal`` for every event of ``index``, per satellite,
+    from each event's filtered.nc and estimate.json under ``results_dir``/events/<id>/.
+    Returns (cm with the rows added, {satellite: calibrate_mission result without the
+    per-window data})."""
+    import json
+    from pathlib import Path
+
+    import pandas as pd
+    import xarray as xr
+
+    if not bool(mission_config(cfg)["calibrate"]):
+        return cm, {}
+    rows, info = [], {}
+    for sat, sub in index.groupby(index["satellite"].astype(str)):
+        events = []
+        for eid in sub["event_id"]:
+            d = Path(results_dir) / "events" / str(eid)
+            est = json.loads((d / "estimate.json").read_text()) if (d / "estimate.json").is_file() else None
+            if est is None or not (d / "filtered.nc").is_file() or (est.get("acc") or {}).get("d_af_um") is None:
+                continue
+            with xr.open_dataset(d / "filtered.nc", engine="h5netcdf") as ds:
+                events.append((ds.load(), est))
+        if not events:
+            continue
+        res = calibrate_mission(events, cfg)
+        info[sat] = {"calibration": res["calibration"], "solutions": res["solutions"]}
+        for _, r in cm[(cm["method"] == "acc") & (cm["satellite"].astype(str) == sat)].iterrows():
+            s = res["solutions"].get(r["event_id"])
+            if s is None:
+                continue
+            d, sg = s["d_srf_um"], s["sigma_srf_um"]
+            rows.append({**r.to_dict(), "method": "acc_cal", "x_um": d[0], "y_um": d[1], "z_um": d[2],
+                         "sigma_x_um": sg[0], "sigma_y_um": sg[1], "sigma_z_um": sg[2],
+                         "n_windows": s.get("n_windows", r["n_windows"]), "status": s.get("status", "ok")})
+    if not rows:
+        return cm, info
+    out = pd.concat([cm, pd.DataFrame(rows, columns=cm.columns)], ignore_index=True)
+    order = {"acc": 0, "acc_cal": 1, "sca1b": 2, "jpl": 3}
+    out["_k"] = out["method"].map(order).fillna(9)
+    out["_e"] = out["event_id"].map({e: i for i, e in enumerate(cm["event_id"].drop_duplicates())})
+    return out.sort_values(["_e", "_k"], kind="stable").drop(columns=["_k", "_e"]).reset_index(drop=True), info
+
+
+def acc_cal_comparison(cm, cfg: dict, with_truth: bool = False):
+    """comparison.csv rows of the calibrated solution: acc_cal−sca1b, acc_cal−jpl (before
+    ``paper.jpl_before`` and all) and, on simulated data, acc_cal−truth."""
+    import pandas as pd
+
+    from .aggregate import rms_difference
+    from .timeutil import utc_to_gps
+
+    paper = cfg.get("paper", {}) or {}
+    before = utc_to_gps(str(paper.get("jpl_before", "2021-10-01")))
+    pairs = [("acc_cal-sca1b", "sca1b", None, "all", paper.get("rms_acc_sca1b_um")),
+             ("acc_cal-jpl", "jpl", before, f"before {paper.get('jpl_before', '2021-10-01')}", paper.get("rms_acc_jpl_um")),
+             ("acc_cal-jpl", "jpl", None, "all", None)]
+    if with_truth:
+        pairs.append(("acc_cal-truth", "truth", None, "all", None))
+    rows = []
+    if not (cm["method"] == "acc_cal").any():
+        return pd.DataFrame(rows)
+    for name, b, cut, subset, ref in pairs:
+        for i, r in enumerate(rms_difference(cm, "acc_cal", b, cut)):
+            rows.append({"pair": name, "subset": subset, **r, "paper_rms_um": (ref[i] if ref else np.nan)})
+    return pd.DataFrame(rows)
+
+
+def calibration_summary_lines(info: dict, trims_check: dict | None = None) -> list[str]:
+    """Report lines: K per satellite with σ, which entries the data determine, σ0², and the
+    trims' estimated/commanded ratios (1 + s_lin − s_ang)."""
+    lines = []
+    for sat, i in info.items():
+        c = i["calibration"]
+        dg = np.diag(c["K"])
+        sd = np.diag(c["sigma_K"])
+        det = np.diag(c["determined"])
+        parts = [f"{a} {v:.4f} ± {s:.4f}{'' if d else ' (prior)'}" for a, v, s, d in zip("xyz", dg, sd, det)]
+        lines.append(f"GRACE-FO {sat}: angular calibration K (AF, diagonal) from {c['n_windows']} windows "
+                     f"({c['n_rejected']} below SCA1B SNR {c['min_sca_snr']:g}): " + ", ".join(parts)
+                     + f"; σ0² = {c['sigma0_sq']:.2f} ({c['dof']} dof).")
+    for ax, r in (trims_check or {}).items():
+        lines.append(f"Trims on SRF {ax}: estimated/commanded jump {r['ratio']:.3f} ± {r['sigma']:.3f} "
+                     f"({r['n_trims']} trims; 1 + s_lin − s_ang to first order).")
+    return lines
+
+
 # ---------------------------------------------------------------------------------------
 # torquer-locked coupling into the linear channels, jointly with the per-event offsets
 # ---------------------------------------------------------------------------------------
@@ -471,17 +581,35 @@ def coupling_adjustment(events: list[dict], p_diag, R, prior_sigma: float = 1e-1
         cols.append(X)
     P0 = np.zeros((p, p))
     P0[3 * E:, 3 * E:] = np.eye(9) / prior_sigma**2
-    Ninv = np.linalg.inv(N + P0)
-    x = Ninv @ (b + P0 @ np.zeros(p))
     lag = int(round(hac_lag_s * fs_hz))
-    M = np.zeros((p, p))
-    for ev, X in zip(events, cols):
-        e_res = ev["l"] - np.einsum("kaj,j->ka", X, x)
-        B = X * Pk[None, :, None]
-        for w in np.unique(ev["window"]):
-            sel = ev["window"] == w
-            M += noise.sandwich_meat(B[sel], e_res[sel], np.ones(int(sel.sum()), bool), lag, taper)
-    cov = Ninv @ (M + P0) @ Ninv
+
+    def meat(x):
+        M = np.zeros((p, p))
+        for ev, X in zip(events, cols):
+            e_res = ev["l"] - np.einsum("kaj,j->ka", X, x)
+            B = X * Pk[None, :, None]
+            for w in np.unique(ev["window"]):
+                sel = ev["window"] == w
+                M += noise.sandwich_meat(B[sel], e_res[sel], np.ones(int(sel.sum()), bool), lag, taper)
+        return M
+
+    # N and b carry the relative weights P only: put them in physical units. A first solve
+    # with C held at 0 by a stiff ridge gives the offsets' sandwich covariance; the factor κ
+    # relating it to the weights' inverse, (N/κ)⁻¹ ≈ N⁻¹ M N⁻¹ (κ: the noise variance per
+    # unit weight, band-pass correlation included), turns N, b into information units in
+    # which the prior P0 can be added (eq. 9 with σ0² replaced by the sandwich's κ).
+    ridge = np.zeros((p, p))
+    ridge[3 * E:, 3 * E:] = np.eye(9) * 1e6 * np.max(np.abs(np.diag(N)))
+    N0inv = np.linalg.inv(N + ridge)
+    x0 = N0inv @ b
+    C0 = N0inv @ meat(x0) @ N0inv
+    dd = np.arange(3 * E)
+    kappa = float(np.mean(np.diag(C0)[dd] / np.diag(N0inv)[dd]))
+    Nf, bf = N / kappa, b / kappa
+    Ninv = np.linalg.inv(Nf + P0)
+    x = Ninv @ bf
+    cov = Ninv @ (meat(x) / kappa**2 + P0) @ Ninv
+    N = Nf
     # identifiability of C after the offsets: the Schur complement of the data information
     Ndd, NdC, NCC = N[:3 * E, :3 * E], N[:3 * E, 3 * E:], N[3 * E:, 3 * E:]
     S = NCC - NdC.T @ np.linalg.solve(Ndd, NdC)
@@ -492,6 +620,7 @@ def coupling_adjustment(events: list[dict], p_diag, R, prior_sigma: float = 1e-1
     return {"C": x[3 * E:].reshape(3, 3), "sigma_C": sig[3 * E:].reshape(3, 3),
             "determined": (np.diag(cov)[3 * E:] < determined_ratio * prior_sigma**2).reshape(3, 3),
             "d_af_m": x[:3 * E].reshape(E, 3), "sigma_d_af_m": sig[:3 * E].reshape(E, 3), "cov": cov,
+            "kappa_m2_s4": kappa,
             "schur_eigenvalues_rel_prior": lam, "max_abs_correlation_with_offsets": cd.reshape(3, 3)}
 
 
