@@ -56,7 +56,9 @@ def test_one_value_changes_exactly_the_steps_that_read_it(cfg):
     edited["filters"]["cascade"][2]["cutoff_hz"] = 0.150
     changed = {s for s in prov.STEP_CONFIG
                if prov.canonical_json(prov.step_config(cfg, s)) != prov.canonical_json(prov.step_config(edited, s))}
-    assert changed == {"windows", "nb_filter", "nb_estimate"}   # the steps that read filters.cascade
+    # the steps that read filters.cascade (the aggregate: the calibrated acc_cal solution is
+    # re-solved from filtered.nc with the event's cascade)
+    assert changed == {"windows", "nb_filter", "nb_estimate", "aggregate"}
 
 
 def _package_copy(tmp_path, monkeypatch):
@@ -80,7 +82,7 @@ def _all_step_digests():
     ("windows.py", {"windows"}),
     ("soe.py", {"events", "aggregate", "simulate_mission"}),   # the simulator writes the SOE
     ("simulate/orbit.py", {"simulate_mission"}),
-    ("estimate.py", {"nb_filter", "nb_estimate"}),
+    ("estimate.py", {"nb_filter", "nb_estimate", "aggregate"}),   # acc_cal uses its design matrix
 ])
 def test_a_library_edit_changes_the_code_digest_of_the_steps_that_run_it(tmp_path, monkeypatch, module, expected):
     pkg = _package_copy(tmp_path, monkeypatch)

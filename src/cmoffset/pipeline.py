@@ -463,6 +463,15 @@ def aggregate_step(cfg, results_dir, index_csv, soe_path, trims_csv, truth_json=
 
     cm = agg.cm_offsets_table(index, evres, soe, trims=agg.read_trims(trims_csv),
                               jpl_max_age_d=cfg["events"]["jpl_max_age_d"])
+    # ---- issue 11: mission-level calibration (method acc_cal) and the CoM time series ---------
+    from . import calibration as mcal
+    from . import timeseries as mts
+
+    cm, mission_info = mcal.acc_cal_rows(index, evres, cm, cfg)
+    series, series_info = mts.cm_timeseries_table(cm, agg.read_trims(trims_csv), cfg,
+                                                  mcal.mission_config(cfg)["timeseries_method"])
+    write_text_atomic(res / "cm_timeseries.csv", series.to_csv(index=False))
+    # ---- end issue 11 ------------------------------------------------------------------------
     truth = None
     if simulated and truth_json and Path(truth_json).is_file():
         truth = json.loads(Path(truth_json).read_text())
@@ -470,6 +479,12 @@ def aggregate_step(cfg, results_dir, index_csv, soe_path, trims_csv, truth_json=
     comparison = agg.comparison_table(cm_all, cfg, with_truth=truth is not None)
     trims = agg.read_trims(trims_csv)
     trims_tab = agg.trims_table(cm, trims)
+    # ---- issue 11: the calibrated solution in the comparisons, the trims as a scale check -----
+    comparison = pd.concat([comparison, mcal.acc_cal_comparison(cm_all, cfg, with_truth=truth is not None)],
+                           ignore_index=True)
+    _, trims_check = mcal.trim_scale_check(agg.trims_table(cm, trims, method="acc_cal")
+                                           if (cm["method"] == "acc_cal").any() else None)
+    # ---- end issue 11 ------------------------------------------------------------------------
     events = agg.events_table(index, evres, cm)
     wins = agg.all_windows(index, evres)
     t1 = agg.table1(cfg, wins, index)
@@ -484,8 +499,10 @@ def aggregate_step(cfg, results_dir, index_csv, soe_path, trims_csv, truth_json=
 
     sat = index["satellite"].iloc[0] if len(index) else "C"
     methods = ("acc", "truth") if truth else ("acc",)
-    plots.save_figure(plots.fig6_com_time_series(cm_all, trims, simulated=simulated, satellite=sat, methods=methods),
-                      figs / "fig6")
+    if (cm["method"] == "acc_cal").any():                     # issue 11
+        methods = ("acc_cal",) + methods
+    plots.save_figure(plots.fig6_com_time_series(cm_all, trims, simulated=simulated, satellite=sat, methods=methods,
+                                                 series=series), figs / "fig6")
     before = str(cfg.get("paper", {}).get("jpl_before", "2021-10-01"))
     plots.save_figure(plots.fig7_three_way_comparison(cm, before, simulated=simulated, satellite=sat), figs / "fig7")
 
@@ -499,6 +516,7 @@ def aggregate_step(cfg, results_dir, index_csv, soe_path, trims_csv, truth_json=
 
     missing = list(events.loc[~events["status"].isin(["ok"]), "event_id"])
     summary = _summary_lines(cm, comparison, trims_tab, events, cfg)
+    summary += mcal.calibration_summary_lines(mission_info, trims_check)          # issue 11
     notes = []
     if missing:
         notes.append(f"{len(missing)} of {len(events)} events have no usable ACC solution: "

@@ -16,7 +16,7 @@ import pandas as pd  # noqa: E402
 from .timeutil import iso_to_gps, gps_to_datetime64  # noqa: E402
 
 AXES = ("x", "y", "z")
-COLORS = {"acc": "#1f77b4", "sca1b": "#d62728", "jpl": "#2ca02c", "truth": "0.3", "raw": "0.65"}
+COLORS = {"acc": "#1f77b4", "acc_cal": "#9467bd", "series": "#9467bd", "sca1b": "#d62728", "jpl": "#2ca02c", "truth": "0.3", "raw": "0.65"}
 plt.rcParams.update({"figure.dpi": 110, "savefig.dpi": 200, "font.size": 9, "axes.grid": True,
                      "grid.alpha": 0.3, "axes.titlesize": 9, "legend.fontsize": 8})
 
@@ -97,14 +97,24 @@ def _epochs(df):
 
 
 def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame, simulated=False, satellite="C",
-                         methods=("acc",)):
-    """Fig. 6: CoM offset per SRF axis over the mission, 1σ bars, the trims marked."""
+                         methods=("acc",), series: pd.DataFrame | None = None):
+    """Fig. 6: CoM offset per SRF axis over the mission, 1σ bars, the trims marked; with
+    ``series`` (cm_timeseries.csv rows) the smoothed d(t) and its 1σ band."""
     fig, axs = plt.subplots(3, 1, figsize=(7.0, 6.5), sharex=True)
+    if series is not None and len(series):
+        sr = series[series["satellite"].astype(str) == str(satellite)]
+        te = pd.to_datetime(sr["epoch"])
+        for i, ax in enumerate(axs):
+            a = AXES[i]
+            x, s = sr[f"{a}_um"].to_numpy(float), sr[f"sigma_{a}_um"].to_numpy(float)
+            ax.fill_between(te, x - s, x + s, color=COLORS["series"], alpha=0.25, lw=0,
+                            label="smoothed d(t) ±1σ" if i == 0 else None)
+            ax.plot(te, x, color=COLORS["series"], lw=0.8)
     for m in methods:
         sub = cm[(cm["method"] == m) & cm["status"].isin(["ok", "truth"])]
         for i, ax in enumerate(axs):
             a = AXES[i]
-            style = {"fmt": "o-", "ms": 3, "lw": 0.8, "capsize": 2} if m == "acc" else {"fmt": "s", "ms": 2.5, "lw": 0}
+            style = {"fmt": "o", "ms": 3, "lw": 0.8, "capsize": 2} if m in ("acc", "acc_cal") else {"fmt": "s", "ms": 2.5, "lw": 0}
             ax.errorbar(_epochs(sub), sub[f"{a}_um"], yerr=sub[f"sigma_{a}_um"].fillna(0),
                         color=COLORS.get(m, None), label=m.upper() if m != "truth" else "truth (simulated)", **style)
     for i, ax in enumerate(axs):
@@ -124,14 +134,16 @@ def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame, simulated=False,
 def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, simulated=False, satellite="C"):
     """Fig. 7: ACC1A, SCA1B and JPL offsets per SRF axis (events before `before_iso`)."""
     fig, axs = plt.subplots(3, 1, figsize=(7.0, 6.5), sharex=True)
-    for m, marker in (("acc", "o"), ("sca1b", "^"), ("jpl", "s")):
+    for m, marker in (("acc", "o"), ("acc_cal", "D"), ("sca1b", "^"), ("jpl", "s")):
         sub = cm[(cm["method"] == m) & (cm["status"] == "ok")]
+        if m == "acc_cal" and sub.empty:
+            continue
         if before_iso:
             keep = np.array([iso_to_gps(e) < iso_to_gps(before_iso + "T00:00:00") for e in sub["epoch"]], bool)
             sub = sub.loc[keep]     # (a boolean list on an empty frame would select columns)
         for i, ax in enumerate(axs):
-            ax.plot(_epochs(sub), sub[f"{AXES[i]}_um"], marker, ms=3.5, color=COLORS[m], label={"acc": "ACC1A", "sca1b": "SCA1B", "jpl": "JPL"}[m],
-                    mfc="none" if m != "acc" else COLORS[m])
+            ax.plot(_epochs(sub), sub[f"{AXES[i]}_um"], marker, ms=3.5, color=COLORS[m], label={"acc": "ACC1A", "acc_cal": "ACC1A calibrated", "sca1b": "SCA1B", "jpl": "JPL"}[m],
+                    mfc="none" if m not in ("acc", "acc_cal") else COLORS[m])
     for i, ax in enumerate(axs):
         ax.set_ylabel(f"{AXES[i].upper()}$_{{SRF}}$ [µm]")
     axs[0].legend(loc="best", ncol=3)

@@ -50,7 +50,11 @@ STEP_CONFIG = {
     "nb_filter": ["filters", "estimate", "windows", "events.pad_s", "af_to_srf"],
     "nb_spectra": ["estimate", "events.pad_s"],
     "nb_estimate": ["filters", "estimate", "windows", "sca1b", "events.pad_s", "af_to_srf"],
-    "aggregate": ["paper", "windows", "figure_event", "events.jpl_max_age_d"],
+    # mission: the calibration (acc_cal) re-solves eq. 7 from filtered.nc with the filters,
+    # the frames and the weights of the events, and builds the CoM time series
+    "aggregate": ["paper", "windows", "figure_event", "events.jpl_max_age_d", "mission", "filters.cascade",
+                  "filters.zero_phase", "estimate.weights_af", "estimate.scale_factor_sigma", "estimate.hac_lag_s",
+                  "af_to_srf"],
 }
 
 #: Operational keys (how, not what): handed to the steps that need them, never tracked.

@@ -2,7 +2,7 @@
 
 AGGREGATE_OUTPUTS = (
     [str(RES / f) for f in ("events.csv", "cm_offsets.csv", "comparison.csv", "trims.csv", "report.html",
-                            "provenance.json")]
+                            "provenance.json", "cm_timeseries.csv")]
     + [str(RES / "figures" / f"{f}.{ext}") for f in FIGS for ext in ("png", "pdf")]
     + [str(RES / "figures" / t) for t in ("table1.csv", "table2.csv")]
 )
@@ -15,6 +15,7 @@ rule aggregate:
         inputs=per_event("inputs.json"),
         windows=per_event("windows.csv"),
         estimates=per_event("estimate.json"),
+        filtered=per_event("filtered.nc"),     # the mission-level calibration (acc_cal) reads them
         figures=figure_event_figures,
         soe=soe_path(),
         trims=config["trims_file"],
