@@ -59,8 +59,8 @@ filters:
   pulse_k_mad: 8.0              # thruster pulse: |remainder - median of its neighbours| > k robust sigma (false alarms erfc(k/sqrt 2) per sample)
   pulse_median_s: 2.1           # running-median length (a pulse must be shorter than half of it)
   pulse_margin_s: 0.5           # samples masked/bridged on each side of a pulse
-  pulse_edge_span_s: [1.0, 2.0] # inside a window: s before/after each MTQ edge whose shape is learned from the window's edges
-  pulse_trend_degree: 2         # inside a window: degree of the local polynomial around each MTQ edge (+ a slope change at it)
+  pulse_edge_span_s: [1.0, 3.0] # inside a window: s before/after each MTQ edge whose shape is learned from the window's edges
+  pulse_trend_degree: 5         # inside a window: polynomial degree of the slow trend and of the square wave's amplitude
 
 # ---- estimation (paper section 3.1) ----------------------------------------------------
 estimate:
