@@ -219,6 +219,34 @@ def angular_calibration_prior(scale_sigma: float, misalign_sigma_rad: float):
     return k0, np.diag(1.0 / sd**2)
 
 
+def calibration_fixing_undetermined(Nc, b, N, P0, k0, determined):
+    """k and its covariance with the entries the data do not determine held at the prior
+    mean k0 (no correction there) and the others re-solved.
+
+    With F the undetermined and D the determined entries: k_D = A_DD⁻¹ (b_D + P0_DD k0_D −
+    Nc_DF k0_F), A = Nc + P0. The method-of-moments correction is unstable where a
+    regressor's SNR is low (Nc_FF ≈ N_FF − Σ C_y ≈ 0: the estimate of such an entry is
+    pulled by noise beyond its prior), so those entries are not estimated. Their error
+    e_F = k0_F − k_F has the prior's covariance Σ_F and reaches k_D through
+    G = A_DD⁻¹ Nc_DF: cov_DD = A_DD⁻¹ (N + P0)_DD A_DD⁻¹ + G Σ_F Gᵀ, cov_DF = −G Σ_F,
+    cov_FF = Σ_F."""
+    D = np.flatnonzero(determined)
+    F = np.flatnonzero(~np.asarray(determined, bool))
+    k = np.asarray(k0, float).copy()
+    cov = np.zeros((k.size, k.size))
+    SF = np.diag(1.0 / np.diag(P0)[F])
+    cov[np.ix_(F, F)] = SF
+    if D.size:
+        A = (Nc + P0)[np.ix_(D, D)]
+        Ai = np.linalg.inv(A)
+        k[D] = Ai @ (b[D] + (P0 @ k0)[D] - Nc[np.ix_(D, F)] @ k0[F])
+        G = Ai @ Nc[np.ix_(D, F)]
+        cov[np.ix_(D, D)] = Ai @ (N + P0)[np.ix_(D, D)] @ Ai + G @ SF @ G.T
+        cov[np.ix_(D, F)] = -G @ SF
+        cov[np.ix_(F, D)] = (-G @ SF).T
+    return k, cov
+
+
 def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigma: float = 0.05,
                         misalign_sigma_rad: float = 0.005, determined_ratio: float = 0.25,
                         n_iter: int = 5) -> dict:
@@ -235,8 +263,11 @@ def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigm
     Covariance (N_c + P0)⁻¹ (N + P0) (N_c + P0)⁻¹ (the sandwich of the corrected estimator;
     N_c ≈ N when the SNR is high).
 
+    Entries whose posterior variance stays above ``determined_ratio`` times the prior's are
+    then held at the prior (:func:`calibration_fixing_undetermined`).
+
     Returns K (3, 3), cov_k (9, 9), sigma_K (3, 3), determined (3, 3 bool: posterior variance
-    below ``determined_ratio`` times the prior's), chi2, dof, sigma0_sq (= χ²/dof), n_windows, n_rejected,
+    below ``determined_ratio`` times the prior's; the others are K = I there with the prior's σ), chi2, dof, sigma0_sq (= χ²/dof), n_windows, n_rejected,
     eigenvalues of the data information N (in units of the prior information: > 1 means the
     data dominate), correlation (9, 9)."""
     k0, P0 = angular_calibration_prior(scale_sigma, misalign_sigma_rad)
@@ -270,16 +301,19 @@ def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigm
             K = np.linalg.solve(Nc + P0, b + P0 @ k0).reshape(3, 3)
         A_inv = np.linalg.inv(Nc + P0)
         cov = A_inv @ (N + P0) @ A_inv
+        det = np.diag(cov) < determined_ratio / np.diag(P0)
+        k, cov = calibration_fixing_undetermined(Nc, b, N, P0, k0, det)
+        K = k.reshape(3, 3)
         birge = chi2 / dof if dof > 0 else float("nan")
         s = np.sqrt(np.diag(P0))
         lam = np.linalg.eigvalsh((N / s[:, None]) / s[None, :])
     else:
         cov = np.linalg.inv(P0)
+        det = np.zeros(9, bool)
         chi2, dof, birge, lam = float("nan"), 0, 1.0, np.zeros(9)
     sig = np.sqrt(np.diag(cov))
-    prior_var = 1.0 / np.diag(P0)
     out.update({"K": K, "cov_k": cov, "sigma_K": sig.reshape(3, 3),
-                "determined": (np.diag(cov) < determined_ratio * prior_var).reshape(3, 3),
+                "determined": det.reshape(3, 3),
                 "chi2": chi2, "dof": int(dof), "sigma0_sq": float(birge),
                 "information_eigenvalues_rel_prior": lam,
                 "correlation": cov / np.outer(sig, sig)})
