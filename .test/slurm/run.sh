@@ -141,7 +141,12 @@ SlurmctldDebug=info
 SlurmdDebug=info
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
-JobAcctGatherType=jobacct_gather/none
+# Memory limits enforced, as on a production cluster: every second slurmstepd sums the RSS of a
+# step's processes (the job step's snakemake included) and kills the step above its --mem.
+# Summed RSS counts shared pages once per process, so it is at least what a cgroup would charge.
+JobAcctGatherType=jobacct_gather/linux
+JobAcctGatherFrequency=task=1
+JobAcctGatherParams=OverMemoryKill
 AccountingStorageType=accounting_storage/none
 SchedulerType=sched/backfill
 SelectType=select/cons_tres

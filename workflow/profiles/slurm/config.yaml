@@ -8,8 +8,8 @@
 # Do not pass --default-resources on the command line: it replaces the whole default-resources
 # block below (memory and time limits included). To change one rule, use
 # --set-resources RULE:mem_mb=... (it adds to set-resources) or edit this file.
-# After a crash: snakemake --unlock with the same arguments, then the same command again
-# (rerun-incomplete redoes the jobs that were cut short).
+# After a crash: scancel the dead run's jobs (squeue --me), snakemake --unlock with the same
+# arguments, then the same command again (rerun-incomplete redoes the jobs cut short).
 executor: slurm
 jobs: 50
 keep-going: true
@@ -28,9 +28,8 @@ slurm-init-seconds-before-status-checks: 5
 
 # Per-event steps run as one SLURM job per event (one scheduling round instead of four):
 # windows -> 01_filter -> 02_spectra -> 03_estimate of one event are one connected component,
-# and group-components 1 makes each component its own job. The group asks for the largest
-# mem_mb and the sum of the runtimes of its rules. Downloads (fetch_*) are localrules and run on
-# the submitting host (compute nodes are often offline).
+# and group-components 1 makes each component its own job. Downloads (fetch_*) are localrules
+# of the workflow and run on the submitting host (compute nodes are often offline).
 groups:
   windows: event
   nb_filter: event
@@ -39,22 +38,30 @@ groups:
 group-components:
   event: 1
 
-# Resources, sized from the benchmark files (results/benchmarks/**.tsv) of a local run of the
-# 25-event simulated mission on the 2-core development machine (both cores busy):
-#   rule              wall max (s)   max_rss max (MB)   -> mem_mb  runtime (min)
-#   simulate_mission          53          1024 (1120*)     1700        15
-#   windows                    4.8         307              500         5
-#   nb_filter                 13.2         526              800         5
-#   nb_spectra                14.8         508              800         5
-#   nb_estimate               20.1         592              900         5
-#   aggregate (25 events)      -            -              2000        20
+# Resources, sized from the benchmark files (results/benchmarks/**.tsv) of local runs of the
+# simulated mission on the 2-core development machine (one event on an idle machine; all 25
+# events while other work kept the load average at 7-12) and from the RSS of each SLURM step
+# in make slurm-test:
+#   rule              wall max (s)      peak RSS (MB)       -> mem_mb  runtime (min)
+#                     idle / loaded     max over 25 events
+#   simulate_mission    12 / 216         1022 (1120*)           2100        15
+#   windows              3 / 36           312                    900         5
+#   nb_filter           13 / 75           526                   1200         5
+#   nb_spectra          11 / 67           508                   1200         5
+#   nb_estimate         12 / 82           592                   1300         6
+#   aggregate            8 / 24           334 (1 event)         1000        20
+#   other (events)      <1                286 (SLURM step)       1000        10
 #   (* the peak reported in issue 12 on another run; the larger of the two is used)
-# mem_mb = 1.5 x the largest peak RSS, rounded up to 100 MB: SLURM kills a job at its limit on
-# clusters that enforce memory, and a real event (up to 12 h, possibly across two UTC days)
-# can be longer than the simulated ones. runtime = at least 5 min and at least 10 x the slowest
-# run: a job also pays the interpreter and Snakemake start-up on the node, and a cold shared
-# filesystem can be an order of magnitude slower than a local disk; too long a limit only
-# delays backfill. cpus_per_task follows each rule's threads (only simulate_mission uses 2).
+# mem_mb = 1.5 x the rule's peak RSS + 400 MB, rounded up to 100 MB. A SLURM job holds two
+# Snakemake processes besides the rule's own: the batch step's and the job step's (measured in
+# make slurm-test: 192-199 MB and 186-207 MB of RSS); SLURM kills a job at its limit on clusters
+# that enforce memory, and a real event (up to 12 h, possibly across two UTC days) can be longer
+# than the simulated ones (the 1.5). runtime = at least 5 min and at least 4 x the slowest run
+# seen (on the loaded machine): a job also pays the interpreter and Snakemake start-up on the
+# node, and a cold shared filesystem is slower than a local disk; too long a limit only delays
+# backfill. The aggregate's time grows with the number of events and figures: 20 min. A group
+# job asks for the largest mem_mb and the sum of the runtimes of its rules (event: 1300 MB,
+# 21 min). cpus_per_task follows each rule's threads (simulate_mission: 2).
 default-resources:
   # Evaluated by Snakemake as Python expressions: '' means "not given" to the plugin.
   slurm_partition: "__import__('os').environ.get('SBATCH_PARTITION', '')"
@@ -65,22 +72,22 @@ default-resources:
 set-resources:
   simulate_mission:
     cpus_per_task: 2
-    mem_mb: 1700
+    mem_mb: 2100
     runtime: 15
   windows:
-    mem_mb: 500
-    runtime: 5
-  nb_filter:
-    mem_mb: 800
-    runtime: 5
-  nb_spectra:
-    mem_mb: 800
-    runtime: 5
-  nb_estimate:
     mem_mb: 900
     runtime: 5
+  nb_filter:
+    mem_mb: 1200
+    runtime: 5
+  nb_spectra:
+    mem_mb: 1200
+    runtime: 5
+  nb_estimate:
+    mem_mb: 1300
+    runtime: 6
   aggregate:
-    mem_mb: 2000
+    mem_mb: 1000
     runtime: 20
 resources:
   - downloads=8
