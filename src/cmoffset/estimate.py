@@ -273,7 +273,7 @@ def prepare_acc(acc_ds, cfg: dict, windows=None) -> dict:
             pulse[seg], mtq[seg] = flt.detect_pulses_against_mtq(
                 t[seg], both[seg], windows or [], fs, period, float(fc["pulse_k_mad"]),
                 float(fc["pulse_median_s"]), float(fc["pulse_margin_s"]), fc["pulse_edge_span_s"],
-                int(fc["pulse_trend_degree"]))
+                int(fc["pulse_trend_degree"]), linear_columns=(0, 1, 2))
     pulses = flt.pulse_intervals(t, pulse)
     if pulses:
         log.info("%d attitude-thruster pulse(s) detected", len(pulses))

@@ -206,9 +206,9 @@ def median_remainders(x, size: int):
     return x - centred, x - ndimage.median_filter(x, footprint=fp, mode="nearest")
 
 
-def _flag_outliers(hp, hp_loo, x, fs_hz: float, k_mad: float, margin_s: float) -> np.ndarray:
+def _flag_outliers(hp, hp_loo, x, fs_hz: float, k_mad: float, margin_s: float, tested=None) -> np.ndarray:
     """Flags of :func:`detect_pulses` from the remainders ``hp`` (tested) and ``hp_loo``
-    (scale) of the data ``x``."""
+    (scale) of the data ``x``; ``tested`` (time, n) limits the tests (default: all)."""
     med = np.median(hp_loo, axis=0)
     mad = 1.4826 * np.median(np.abs(hp_loo - med), axis=0)
     # noise-free data (simulations): MAD ~ 0 -- then the scale is 1 % of the signal's own
@@ -216,7 +216,8 @@ def _flag_outliers(hp, hp_loo, x, fs_hz: float, k_mad: float, margin_s: float) -
     level = np.quantile(np.abs(x - np.median(x, axis=0)), 0.999, axis=0)
     mad = np.where(mad < 1e-6 * level, 1e-2 * level, mad)
     mad[mad <= 0] = np.inf
-    flag = np.any(np.abs(hp - med) > k_mad * mad, axis=1)
+    out = np.abs(hp - med) > k_mad * mad
+    flag = np.any(out if tested is None else out & tested, axis=1)
     m = int(round(margin_s * fs_hz))
     if m > 0 and flag.any():
         flag = ndimage.binary_dilation(flag, structure=np.ones(2 * m + 1, bool))
@@ -248,7 +249,8 @@ def _unit_levels(n_edges: int) -> np.ndarray:
 
 def _shaped_step(tau, grid, g, pre_s: float, post_s: float) -> np.ndarray:
     """The edge template as a function of the time from the edge: 0 before ``-pre_s``, the
-    learned g (linear interpolation on its sample grid) in between, 1 from ``post_s`` on."""
+    learned g (linear interpolation on its sample grid) in between, 1 from ``post_s`` on;
+    g None = the ideal step."""
     tau = np.asarray(tau, float)
     out = np.where(tau >= 0.0, 1.0, 0.0)
     inside = (tau >= -pre_s) & (tau < post_s)
@@ -259,15 +261,13 @@ def _shaped_step(tau, grid, g, pre_s: float, post_s: float) -> np.ndarray:
 
 def _least_squares(D, y) -> np.ndarray:
     """Least-squares coefficients of y ~ D c through the normal equations, columns scaled to
-    unit norm (a few well-conditioned columns: Legendre polynomials, their products with the
-    ±1 square wave, two steps); a singular system falls back to lstsq."""
+    unit norm (a few columns: low powers, a slope change, two steps)."""
     s = np.linalg.norm(D, axis=0)
     s[s == 0] = 1.0
     Ds = D / s
-    try:
-        return np.linalg.solve(Ds.T @ Ds, Ds.T @ y) / s
-    except np.linalg.LinAlgError:
-        return np.linalg.lstsq(D, y, rcond=None)[0]
+    # pseudo-inverse: columns that coincide (an ideal and a shaped step when the edges are
+    # ideal) share their weight instead of growing without bound
+    return np.linalg.pinv(Ds.T @ Ds, rcond=1e-10, hermitian=True) @ (Ds.T @ y) / s
 
 
 def edge_template(Y, C, sigma: float, outlier_k: float = 8.0):
@@ -408,7 +408,8 @@ def mtq_square_wave_model(t, x, start: float, stop: float, period_s: float, fs_h
 
 def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: float = 12.0,
                               k_mad: float = 8.0, median_s: float = 2.1, margin_s: float = 0.5,
-                              edge_span_s=(1.0, 3.0), trend_degree: int = 5, max_iter: int = 5):
+                              edge_span_s=(1.0, 3.0), trend_degree: int = 5, max_iter: int = 4,
+                              linear_columns=None):
     """Thruster pulses in data holding MTQ sub-manoeuvres (``windows``: records or a
     DataFrame with start, stop in GPS s, edges on the square-wave grid).
 
@@ -427,40 +428,59 @@ def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: f
     x2 = x[:, None] if x.ndim == 1 else x
     recs = [(float(r["start"]), float(r["stop"])) for r in
             (windows.to_dict("records") if hasattr(windows, "to_dict") else (windows or []))]
-    flag = detect_pulses(x2, fs_hz, k_mad, median_s, margin_s)
     model = np.zeros_like(x2)
+    if x2.shape[0] < 5:
+        return np.zeros(x2.shape[0], bool), (model[:, 0] if x.ndim == 1 else model)
+    size = _median_size(median_s, fs_hz)
+    hp, hp_loo = median_remainders(x2, size)
+    flag = _flag_outliers(hp, hp_loo, x2, fs_hz, k_mad, margin_s)
     if not recs:
-        return flag, model
+        return flag, (model[:, 0] if x.ndim == 1 else model)
     pre, post = (float(v) for v in edge_span_s)
     near_edge = np.zeros(t.size, bool)
     for a, b in recs:
         for e in mtq_edges(a, b, period_s):
             near_edge |= (t >= e - pre) & (t < e + post)
     exclude = flag & ~near_edge
+    # the burst's first and last switch: other torques switch with it (the pointing control
+    # off and on, as an ideal step while the torquer current ramps), which the square-wave
+    # model does not hold; there only the linear channels are tested (``linear_columns``): a
+    # thruster pulse is 1e-7..1e-6 m/s² in them, the torquer edge only its -ω̇ × d image
+    tested = None
+    if linear_columns is not None:
+        tested = np.ones(x2.shape, bool)
+        ang_cols = np.setdiff1d(np.arange(x2.shape[1]), np.asarray(linear_columns, int))
+        for a, b in recs:
+            for e in (a, mtq_edges(a, b, period_s)[-1]):
+                tested[np.ix_((t >= e - pre) & (t < e + post), ang_cols)] = False
     # the remainder changes only around the windows: its running median is recomputed there
-    size = _median_size(median_s, fs_hz)
-    hp, hp_loo = median_remainders(x2, size)
     half = 0.5 * float(period_s)
     # (computed with a full neighbourhood of real samples on each side, written back where
     # the model can reach: the region ± half a median length)
     near = [(np.flatnonzero((t >= a - half - size / fs_hz) & (t < b + half + size / fs_hz)),
              (t >= a - half - 0.5 * size / fs_hz) & (t < b + half + 0.5 * size / fs_hz)) for a, b in recs]
+    models = [None] * len(recs)
+    last = [None] * len(recs)
+    new = flag
     for _ in range(max(1, int(max_iter))):
-        model = np.zeros_like(x2)
-        for a, b in recs:
-            m, _info = mtq_square_wave_model(t, x2, a, b, period_s, fs_hz, edge_span_s, trend_degree, exclude,
-                                             outlier_k=k_mad)
-            model += m
-        for idx, inner in near:
-            if idx.size:
-                r = x2[idx] - model[idx]
-                put = inner[idx]
-                a_, b_ = median_remainders(r, size)
-                hp[idx[put]], hp_loo[idx[put]] = a_[put], b_[put]
-        new = _flag_outliers(hp, hp_loo, x2, fs_hz, k_mad, margin_s)
+        for j, ((a, b), (idx, inner)) in enumerate(zip(recs, near)):
+            if idx.size == 0 or (last[j] is not None and np.array_equal(last[j], exclude[idx])):
+                continue   # nothing changed around this window: its model and remainder stand
+            last[j] = exclude[idx].copy()
+            m, _info = mtq_square_wave_model(t[idx], x2[idx], a, b, period_s, fs_hz, edge_span_s, trend_degree,
+                                             exclude[idx], outlier_k=k_mad)
+            models[j] = m
+            put = inner[idx]
+            a_, b_ = median_remainders(x2[idx] - m, size)
+            hp[idx[put]], hp_loo[idx[put]] = a_[put], b_[put]
+        new = _flag_outliers(hp, hp_loo, x2, fs_hz, k_mad, margin_s, tested)
         if np.array_equal(new, exclude):
             break
         exclude = new
+    model = np.zeros_like(x2)
+    for (idx, _inner), m in zip(near, models):
+        if m is not None:
+            model[idx] += m
     flag = new
     return flag, (model[:, 0] if x.ndim == 1 else model)
 
