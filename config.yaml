@@ -43,6 +43,7 @@ events:
 windows:
   period_s: 12.0                # MTQ square-wave period (paper Table 1)
   duration_s: 180.0             # one sub-manoeuvre (paper Table 1)
+  min_duration_s: 60.0          # shortest sub-manoeuvre detected (5 periods; shorter and longer than duration_s are found)
   min_snr: 8.0                  # detection threshold on the 83 mHz envelope
   use_mag1b: auto               # MAG1B is read when present (never required); the edges come from the ACC
                                 # square wave (within 0.1 s on the simulated mission); MAG1B edge refinement is not implemented

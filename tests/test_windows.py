@@ -149,3 +149,56 @@ def test_refine_edges_across_a_data_gap():
     keep = ~((t > 167.0) & (t < 171.3))          # 4.3 s of epochs missing inside the burst
     s, e, amp = refine_edges(t[keep], x[keep], 110.0, 270.0, 12.0, duration_s=180.0)
     assert abs(s - 100.25) <= 0.06 and abs(e - 280.25) <= 0.06
+
+
+# --- sub-manoeuvres of any length, few per event, weak next to strong (issue 10, §5) --------
+
+ANG_ASD_AF = np.array([5e-9, 1e-8, 1e-8])      # rad/s²/√Hz (cmoffset.simulate.instruments)
+
+
+def burst_dataset(bursts, span=(0.0, 6000.0), seed=0):
+    """ACC1A-like dataset: square-wave bursts (start, length_s, AF axis, amplitude rad/s²) on
+    white angular noise at the simulated levels; edges on the 10 Hz grid's half-sample."""
+    import xarray as xr
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(span[0], span[1], 0.1)
+    ang = rng.standard_normal((t.size, 3)) * ANG_ASD_AF * np.sqrt(5.0)
+    for st, length, ax, amp in bursts:
+        on = (t >= st) & (t < st + length)
+        ang[on, "xyz".index(ax)] += amp * square_wave(t[on], st, 12.0)
+    lin = rng.standard_normal((t.size, 3)) * 1e-10
+    return xr.Dataset({"lin_acc": (("time", "axis"), lin), "ang_acc": (("time", "axis"), ang)},
+                      coords={"time": t, "axis": ["x", "y", "z"]},
+                      attrs={"sampling_hz": 10.0, "gap_starts": np.array([]), "gap_stops": np.array([])})
+
+
+def test_sub_manoeuvres_shorter_and_longer_than_180_s():
+    # 60, 120, 180 and 300 s bursts (5, 10, 15 and 25 periods), 10 min apart, at the demo's
+    # roll amplitude (1e-5 rad/s², SNR ~ 1e3 per sample)
+    bursts = [(600.05, 60.0, "z", 1e-5), (1400.05, 120.0, "x", 1e-5), (2300.05, 180.0, "y", 1e-5),
+              (3300.05, 300.0, "z", 1e-5)]
+    acc = burst_dataset(bursts)
+    w = detect_windows(acc, pd.DataFrame([{"start": 300.0, "stop": 5000.0}]), CFG)
+    assert len(w) == 4
+    assert list(w["axis"]) == [b[2] for b in bursts]
+    # edges between two 10 Hz samples: within half a sample (+ the 0.02 s phase grid)
+    assert np.max(np.abs(w["start"].to_numpy() - [b[0] for b in bursts])) <= 0.07
+    assert np.max(np.abs(w["stop"].to_numpy() - [b[0] + b[1] for b in bursts])) <= 0.07
+
+
+def test_event_with_two_sub_manoeuvres():
+    bursts = [(900.05, 180.0, "z", 1e-5), (3600.05, 180.0, "x", 5e-6)]
+    w = detect_windows(burst_dataset(bursts, seed=1), pd.DataFrame([{"start": 500.0, "stop": 4500.0}]), CFG)
+    assert len(w) == 2 and list(w["kind"]) == ["roll", "pitch"]
+
+
+@pytest.mark.parametrize("gap_s", [120.0, 300.0])
+def test_weak_burst_next_to_a_strong_one(gap_s):
+    # a pitch burst 20 times weaker (5e-7 rad/s²: per-sample SNR 22, envelope SNR ~ 1e3,
+    # far above min_snr) starting gap_s after a strong roll burst ends
+    strong = (1000.05, 180.0, "z", 1e-5)
+    weak = (1000.05 + 180.0 + gap_s, 180.0, "x", 5e-7)
+    w = detect_windows(burst_dataset([strong, weak], seed=2), pd.DataFrame([{"start": 600.0, "stop": 2500.0}]), CFG)
+    assert len(w) == 2 and list(w["axis"]) == ["z", "x"]
+    assert abs(w["start"].iloc[1] - weak[0]) <= 0.07 and abs(w["stop"].iloc[1] - weak[0] - 180.0) <= 0.07

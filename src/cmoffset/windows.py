@@ -10,21 +10,28 @@ Inside each SOE CMCAL bracket the MTQ square wave (period ``windows.period_s`` =
    (a Rayleigh variable: q25 = 0.7585 σ), so it is robust whether a bracket holds one
    sub-manoeuvre or seven; a sub-manoeuvre holds its amplitude for the whole duration,
    a thruster pulse or a filter transient for about one lock-in average, so the
-   combined SNR is first passed through a grey opening over ``duration_s`` - 2 periods
-   (pulses neither form windows nor raise the half-of-local-maximum threshold that
-   masks a neighbouring sub-manoeuvre); samples inside a bracket with that steady SNR
-   > ``windows.min_snr`` σ (and > half its local maximum) form candidate windows, split
-   where the dominant axis changes for longer than 0.3 ``duration_s`` (shorter stretches,
-   where a cross-coupled axis leads, stay with their neighbour);
+   combined SNR is first passed through a grey opening over ``windows.min_duration_s``
+   - 2 periods (sub-manoeuvres from that length on survive it, whatever their nominal
+   length; pulses neither form windows nor raise the half-of-local-maximum threshold
+   that masks a neighbouring sub-manoeuvre); samples inside a bracket with that steady
+   SNR > ``windows.min_snr`` σ (and > half its maximum within ± 4 periods, so that a weak
+   burst a couple of minutes from a strong one is kept) form candidate windows, split
+   where the dominant axis changes for longer than min(0.3 ``duration_s``, 0.9
+   ``min_duration_s``) (shorter stretches, where a cross-coupled axis leads, stay with
+   their neighbour);
 3. edges are refined on the raw ω̇ minus a local cubic trend (slow torques and biases
    removed, the burst's sharp edges intact), all three axes together (the
    cross-coupled axes follow the slowly turning field and may change sign within a
    window): the square wave's switching phase t0 by a matched-filter grid search (0.02 s),
    then the burst as the run of half-cycles on the grid t0 + k T/2 whose mean amplitude
    vector is large — of the nominal length ``windows.duration_s`` when the run is within
-   two half-cycles of it; a half-cycle emptied by a data gap does not end the run;
-4. a window shorter than half the duration or whose envelope is not steady (q25/q75 of
-   the envelope inside it < 1/2, see ``envelope_steadiness``) is rejected as a transient.
+   two half-cycles of it; a half-cycle emptied by a data gap does not end the run; a
+   candidate is refined as a whole (a burst of any length is one run) and what its run
+   leaves over on either side is refined in turn;
+4. a window shorter than ``min_duration_s`` (less half a period), whose half-cycles do
+   not keep the square wave's sign above their noise (``refine_edges`` with ``min_snr``),
+   or whose envelope is not steady (q25/q75 of the envelope inside it < 1/2, see
+   ``envelope_steadiness``) is rejected as a transient.
 
 The AF axis of the dominant angular acceleration gives the kind through the AF->SRF mapping
 (``af_to_srf``): roll = SRF X, pitch = SRF Y, yaw = SRF Z. MAG1B (torquer currents) could
@@ -77,7 +84,7 @@ def square_wave(t, t0: float, period_s: float) -> np.ndarray:
 
 
 def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: float = 30.0,
-                 duration_s: float | None = None):
+                 duration_s: float | None = None, min_snr: float | None = None):
     """Onset and end of a square-wave burst in ``x`` near the coarse [start0, stop0].
 
     The MTQ square wave switches sharply, and the burst begins and ends with a switch, so
@@ -86,7 +93,9 @@ def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: f
     then every half-cycle of the grid gets its mean amplitude h_k = mean(x·sq), and the
     burst is the contiguous run of half-cycles with h_k above half the interior's median.
     When the run's length is within two half-cycles of ``duration_s``, the run of exactly
-    that length with the largest summed amplitude is taken. Returns (start, stop, amplitude)."""
+    that length with the largest summed amplitude is taken. With ``min_snr``, a run whose
+    median amplitude is not ``min_snr`` noise sd above the half-cycles outside it is no
+    burst (amplitude NaN). Returns (start, stop, amplitude)."""
     t = np.asarray(t, float)
     x = np.asarray(x, float)
     if x.ndim == 1:
@@ -122,10 +131,12 @@ def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: f
     edges = t0 + half * np.arange(k0, k1 + 1)
     sq = square_wave(t, t0, period_s)
     h = np.full(edges.size - 1, np.nan)
+    a_vec = np.full((edges.size - 1, x.shape[1]), np.nan)
     for k in range(edges.size - 1):
         m = (t >= edges[k]) & (t < edges[k + 1])
         if m.sum() >= 0.5 * half * (1.0 / np.median(np.diff(t))):
-            h[k] = np.linalg.norm(np.mean(x[m] * sq[m][:, None], axis=0))
+            a_vec[k] = np.mean(x[m] * sq[m][:, None], axis=0)
+            h[k] = np.linalg.norm(a_vec[k])
     mid = 0.5 * (edges[:-1] + edges[1:])
     interior = (mid > start0 + period_s) & (mid < stop0 - period_s) & np.isfinite(h)
     if not interior.any():
@@ -155,6 +166,21 @@ def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: f
     while b > centre and gap[b]:
         b -= 1
     n_run = b - a + 1
+    # the run must be a square wave: its sign-corrected half-cycle means a_k keep their sign,
+    # so the mean of two neighbours d_k = (a_k + a_k+1) / 2 keeps the amplitude, while a level
+    # (e.g. the pointing control reacting to a thruster pulse) alternates with the square
+    # wave's sign and cancels in it. Noise: σ_h per component of a_k, from the half-cycles
+    # outside the run (|a_k| there the norm of 3 Gaussian means: a Maxwell variable, lower
+    # quartile 1.10 σ_h), so |d_k| of noise has the median 1.54 σ_h / √2. A burst's median
+    # |d_k| over the run (robust to the few half-cycles a pulse spoils) stands min_snr / 2
+    # times above that (the envelope's SNR min_snr averages 2 periods = 4 half-cycles)
+    out = np.isfinite(h) & ((np.arange(h.size) < a) | (np.arange(h.size) > b))
+    if min_snr is not None and out.sum() >= 4 and b > a:
+        sigma_h = float(np.quantile(h[out], 0.25)) / 1.10
+        d = np.linalg.norm(0.5 * (a_vec[a:b] + a_vec[a + 1:b + 1]), axis=1)
+        d = d[np.isfinite(d)]
+        if d.size and not np.median(d) > 0.5 * float(min_snr) * 1.54 * sigma_h / np.sqrt(2.0):
+            return start0, stop0, float("nan")
     if duration_s and abs(n_run - round(duration_s / half)) <= 2:
         # nominal length (paper Table 1): the run of that many half-cycles with the largest
         # summed amplitude (a matched filter on the half-cycle amplitudes)
@@ -220,7 +246,13 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
     period = float(wc.get("period_s", 12.0))
     duration = float(wc.get("duration_s", 180.0))
     min_snr = float(wc.get("min_snr", 8.0))
-    steady_n = max(1, int(round((duration - 2 * period) * float(acc_ds.attrs.get("sampling_hz", 10.0)))))
+    # sub-manoeuvres of any length from min_duration_s on (paper Table 1: 180 s; shorter and
+    # longer ones must not vanish): the steady level is held over min_duration - 2 periods
+    # (the lock-in average of a burst of length L is flat over L - 2T), still longer than
+    # the envelope of a pulse or a filter transient (about one average, 2 T)
+    min_duration = float(wc.get("min_duration_s", 60.0))
+    steady_n = max(1, int(round(max(min_duration - 2 * period, 2 * period)
+                                * float(acc_ds.attrs.get("sampling_hz", 10.0)))))
     fc = flt.filter_config(cfg)
     fs = float(acc_ds.attrs.get("sampling_hz", 10.0))
     ds = acc_ds.transpose("time", "axis").sel(axis=list(AXES))
@@ -258,7 +290,10 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
         inb = (t >= b0 - period) & (t <= b1 + period)
         # half of the local maximum: the lock-in average of a burst crosses it at the burst's
         # edges (and the filters' ringing of a strong burst stays below it)
-        local_max = ndimage.maximum_filter1d(np.where(inb, steady, 0.0), int(2 * duration * fs), mode="constant")
+        # the local maximum over ± 4 periods: enough to reach a burst's plateau from its
+        # lock-in ramp (2 T) and past a strong burst's filter ringing, short enough that a
+        # weak burst a couple of minutes from a strong one is not masked by it
+        local_max = ndimage.maximum_filter1d(np.where(inb, steady, 0.0), int(8 * period * fs), mode="constant")
         det = inb & (steady > np.maximum(min_snr, 0.5 * local_max))
         # close holes shorter than one period
         det = ndimage.binary_closing(det, np.ones(int(period * fs), bool)) & inb
@@ -278,21 +313,30 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
             # an axis change marks two sub-manoeuvres only if both sides are long enough to be
             # one: a short stretch where a cross-coupled axis leads (it follows the slowly
             # turning field) belongs to its neighbour
-            pieces = _merge_short_pieces(pieces, t, 0.3 * duration)
+            min_piece = min(0.3 * duration, 0.9 * min_duration)
+            pieces = _merge_short_pieces(pieces, t, min_piece)
             for p0, p1 in pieces:
-                if (t[p1 - 1] - t[p0]) < 0.3 * duration:
+                if (t[p1 - 1] - t[p0]) < min_piece:
                     continue
                 ax = int(np.bincount(dom[p0:p1], minlength=3).argmax())
                 s0 = t[p0]
                 s1 = t[p1 - 1]
-                n_sub = max(1, int(round((s1 - s0) / duration))) if (s1 - s0) > 1.5 * duration else 1
-                edges = np.linspace(s0, s1, n_sub + 1)
-                for e0, e1 in zip(edges[:-1], edges[1:]):
+                # the stretch is refined as a whole (a burst of any length is one run of
+                # half-cycles); what it leaves over on either side, if long enough to be a
+                # sub-manoeuvre of its own (two bursts whose envelopes merged), is refined next
+                todo = [(s0, s1)]
+                while todo:
+                    e0, e1 = todo.pop()
                     st, sp, amp = refine_edges(t, ang, e0, e1, period, search_s=min(60.0, duration / 3),
-                                                 duration_s=duration)
+                                               duration_s=duration, min_snr=min_snr)
+                    if np.isfinite(amp) and sp > st:
+                        if st - e0 >= min_duration + period:
+                            todo.append((e0, st - period))
+                        if e1 - sp >= min_duration + period:
+                            todo.append((sp + period, e1))
                     inwin = (t >= st) & (t < sp)
                     steadiness = envelope_steadiness(t, snr_max, st, sp, period)
-                    if sp - st < 0.5 * duration or not steadiness >= 0.5:
+                    if not np.isfinite(amp) or sp - st < min_duration - 0.5 * period or not steadiness >= 0.5:
                         # a pulse or a transient (its envelope a peak on its own skirts), not a
                         # sub-manoeuvre (steady over the whole duration)
                         log.info("candidate %.1f-%.1f rejected: %.0f s long, envelope steadiness %.2f",

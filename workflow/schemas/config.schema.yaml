@@ -54,6 +54,7 @@ properties:
     properties:
       period_s: {type: number, exclusiveMinimum: 0}
       duration_s: {type: number, exclusiveMinimum: 0}
+      min_duration_s: {type: number, exclusiveMinimum: 0}
       min_snr: {type: number, exclusiveMinimum: 0}
       use_mag1b: {enum: [auto, true, false]}
   filters:
