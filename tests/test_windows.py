@@ -202,3 +202,30 @@ def test_weak_burst_next_to_a_strong_one(gap_s):
     w = detect_windows(burst_dataset([strong, weak], seed=2), pd.DataFrame([{"start": 600.0, "stop": 2500.0}]), CFG)
     assert len(w) == 2 and list(w["axis"]) == ["z", "x"]
     assert abs(w["start"].iloc[1] - weak[0]) <= 0.07 and abs(w["stop"].iloc[1] - weak[0] - 180.0) <= 0.07
+
+
+def test_windows_compared_with_mag1b_torquer_bursts(caplog):
+    import logging
+
+    import xarray as xr
+
+    bursts = [(900.05, 180.0, "z", 1e-5), (2000.05, 120.0, "x", 5e-6), (3600.05, 180.0, "y", 4e-6)]
+    acc = burst_dataset(bursts, seed=4)
+    # MAG1B at 1 Hz: the commanded square wave in the torquer currents (mA) of the first two
+    # bursts only (the third missing from MAG1B), with 0.5 mA noise
+    t1 = np.arange(0.0, 6000.0, 1.0)
+    cur = np.random.default_rng(5).normal(0.0, 0.5, (t1.size, 6))
+    for (st, length, _, _), col in zip(bursts[:2], (2, 0)):
+        on = (t1 >= st) & (t1 < st + length)
+        cur[on, col] += 110.0 * square_wave(t1[on], st, 12.0)
+    mag = xr.Dataset({"mtq_current": (("time", "torquer"), cur)},
+                     coords={"time": t1, "torquer": ["1A", "2A", "1B", "2B", "3A", "3B"]})
+    with caplog.at_level(logging.INFO, logger="cmoffset.windows"):
+        w = detect_windows(acc, pd.DataFrame([{"start": 500.0, "stop": 4500.0}]), CFG, mag_ds=mag)
+    assert len(w) == 3 and w.attrs["windows_per_bracket"] == [3]
+    cmp = w.attrs["mag1b"]
+    assert cmp["n_mag1b"] == 2 and [p["window"] for p in cmp["matched"]] == [0, 1] and cmp["acc_only"] == [2]
+    # 1 Hz currents: the switching grid found to within half a sample (+ the 0.02 s phase grid)
+    for p in cmp["matched"]:
+        assert abs(p["d_start_s"]) <= 0.52 and abs(p["d_stop_s"]) <= 0.52
+    assert "MAG1B and ACC disagree" in caplog.text and "SOE bracket" in caplog.text

@@ -34,8 +34,12 @@ Inside each SOE CMCAL bracket the MTQ square wave (period ``windows.period_s`` =
    ``envelope_steadiness``) is rejected as a transient.
 
 The AF axis of the dominant angular acceleration gives the kind through the AF->SRF mapping
-(``af_to_srf``): roll = SRF X, pitch = SRF Y, yaw = SRF Z. MAG1B (torquer currents) could
-refine the edges further; that is a hook only (logged), the ACC edges are already ≤ 0.1 s.
+(``af_to_srf``): roll = SRF X, pitch = SRF Y, yaw = SRF Z. The windows are counted per SOE
+bracket (logged, ``attrs["windows_per_bracket"]``); when MAG1B is given, the square-wave
+bursts of its torquer currents are found the same way (:func:`mag1b_bursts`) and compared
+with the ACC windows -- counts, edge differences, either side's unmatched ones -- in the log
+and ``attrs["mag1b"]`` (:func:`compare_with_mag1b`); the windows themselves come from the
+ACC alone.
 """
 
 from __future__ import annotations
@@ -276,9 +280,6 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
     # combined over the axes (the cross-coupled axes share the burst's time profile)
     snr_max = np.sqrt(np.sum(np.where(np.isfinite(snr), snr, 0.0) ** 2, axis=1))
     dom = np.argmax(np.where(np.isfinite(snr), snr, 0.0), axis=1)
-    if mag_ds is not None:
-        log.info("MAG1B given: edge refinement from torquer currents is not implemented; "
-                 "the ACC square-wave edges are used")
     # a sub-manoeuvre holds its 83 mHz amplitude for the whole duration; a thruster pulse or a
     # filter transient lasts about one lock-in average (2 periods). The grey opening over
     # half the duration (the largest level held for that long around each sample) keeps
@@ -349,4 +350,81 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
     if len(out):
         out = out.sort_values("start").drop_duplicates(subset=["start"]).reset_index(drop=True)
     log.info("%d sub-manoeuvre window(s): %s", len(out), ", ".join(out["kind"]) if len(out) else "none")
+    # what the SOE and MAG1B say about the same sub-manoeuvres (reported, never required)
+    per_bracket = [int(((out["start"] >= b0 - period) & (out["stop"] <= b1 + period)).sum()) for b0, b1 in brs]
+    for (b0, b1), n_in in zip(brs, per_bracket):
+        log.info("SOE bracket %.1f-%.1f (%.1f h): %d window(s) from the ACC", b0, b1, (b1 - b0) / 3600.0, n_in)
+    out.attrs["windows_per_bracket"] = per_bracket
+    if mag_ds is not None:
+        try:
+            out.attrs["mag1b"] = compare_with_mag1b(out, mag1b_bursts(mag_ds, brs, period, duration, min_snr,
+                                                                      min_duration), period)
+        except (KeyError, ValueError, IndexError) as exc:   # an optional cross-check: say so, go on
+            log.warning("MAG1B comparison not made: %s: %s", type(exc).__name__, exc)
     return out
+
+
+def mag1b_bursts(mag_ds, brackets, period_s: float, duration_s: float, min_snr: float,
+                 min_duration_s: float) -> list[tuple[float, float]]:
+    """The MTQ square-wave bursts in the MAG1B torquer currents (1 Hz): (start, stop) GPS s.
+
+    The currents carry the commanded square wave itself, so the same two steps as for the
+    ACC serve: the lock-in envelope at 1/period (noise from its lower quartile, a Rayleigh
+    variable) over ``min_snr`` and half its maximum within ± 4 periods, then the edges on the
+    switching grid (:func:`refine_edges`, to within the 1 s sampling)."""
+    t = np.asarray(mag_ds["time"].values, float)
+    cur = np.asarray(mag_ds["mtq_current"].values, float)
+    if t.size < 10 * period_s:
+        return []
+    fs = 1.0 / float(np.median(np.diff(t)))
+    cur = cur - np.median(cur, axis=0)
+    env = lockin_envelope(cur, t, 1.0 / period_s, fs, 2 * period_s)
+    sigma = np.quantile(env, 0.25, axis=0) / 0.7585
+    sigma = np.where(sigma > 0, sigma, np.inf)
+    snr = np.sqrt(np.sum((env / sigma) ** 2, axis=1))
+    local_max = ndimage.maximum_filter1d(snr, max(1, int(8 * period_s * fs)), mode="constant")
+    det = (snr > np.maximum(min_snr, 0.5 * local_max))
+    inb = np.zeros(t.size, bool)
+    for b0, b1 in brackets:
+        inb |= (t >= b0 - period_s) & (t <= b1 + period_s)
+    det = ndimage.binary_closing(det, np.ones(max(1, int(period_s * fs)), bool)) & inb
+    out = []
+    for a, b in _runs(det):
+        if t[b - 1] - t[a] < 0.5 * min_duration_s:
+            continue
+        st, sp, amp = refine_edges(t, cur, t[a], t[b - 1], period_s, search_s=min(60.0, duration_s / 3),
+                                   duration_s=duration_s)
+        if np.isfinite(amp) and sp - st >= min_duration_s - 0.5 * period_s:
+            out.append((float(st), float(sp)))
+    return sorted(set(out))
+
+
+def compare_with_mag1b(windows: pd.DataFrame, bursts, period_s: float) -> dict:
+    """ACC windows against the MAG1B bursts: counts, matched pairs (overlapping) with the
+    start/stop differences ACC - MAG1B (s), and the unmatched ones on either side (logged)."""
+    pairs, used = [], set()
+    for i, w in windows.iterrows():
+        best = None
+        for j, (b0, b1) in enumerate(bursts):
+            overlap = min(w["stop"], b1) - max(w["start"], b0)
+            if overlap > period_s and j not in used and (best is None or overlap > best[1]):
+                best = (j, overlap)
+        if best is not None:
+            used.add(best[0])
+            b0, b1 = bursts[best[0]]
+            pairs.append({"window": int(i), "mag1b_start": b0, "mag1b_stop": b1,
+                          "d_start_s": float(w["start"] - b0), "d_stop_s": float(w["stop"] - b1)})
+    res = {"n_windows": int(len(windows)), "n_mag1b": len(bursts), "matched": pairs,
+           "acc_only": [int(i) for i in range(len(windows)) if i not in {p["window"] for p in pairs}],
+           "mag1b_only": [list(b) for j, b in enumerate(bursts) if j not in used]}
+    if pairs:
+        ds = np.array([[p["d_start_s"], p["d_stop_s"]] for p in pairs])
+        log.info("MAG1B: %d torquer burst(s), ACC: %d window(s), %d matched; ACC - MAG1B edges: "
+                 "start %+.2f..%+.2f s, stop %+.2f..%+.2f s", len(bursts), len(windows), len(pairs),
+                 ds[:, 0].min(), ds[:, 0].max(), ds[:, 1].min(), ds[:, 1].max())
+    else:
+        log.info("MAG1B: %d torquer burst(s), ACC: %d window(s), none matched", len(bursts), len(windows))
+    if res["acc_only"] or res["mag1b_only"]:
+        log.warning("MAG1B and ACC disagree: ACC windows without a torquer burst %s; torquer bursts "
+                    "without an ACC window %s", res["acc_only"], res["mag1b_only"])
+    return res
