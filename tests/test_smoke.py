@@ -11,7 +11,7 @@ import pandas as pd
 
 def test_results_contract(smoke_run):
     res = smoke_run / "results"
-    for name in ("events.csv", "cm_offsets.csv", "comparison.csv", "trims.csv", "report.html"):
+    for name in ("events.csv", "cm_offsets.csv", "comparison.csv", "trims.csv", "report.html", "cm_timeseries.csv"):
         assert (res / name).stat().st_size > 0, name
     for fig in ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7"):
         for ext in ("png", "pdf"):
@@ -19,7 +19,7 @@ def test_results_contract(smoke_run):
     cm = pd.read_csv(res / "cm_offsets.csv")
     assert list(cm.columns) == ["event_id", "satellite", "method", "epoch", "frame", "x_um", "y_um", "z_um",
                                 "sigma_x_um", "sigma_y_um", "sigma_z_um", "n_windows", "status"]
-    assert set(cm["method"]) == {"acc", "sca1b", "jpl"}
+    assert set(cm["method"]) == {"acc", "acc_cal", "sca1b", "jpl"}
     eid = cm["event_id"].iloc[0]
     edir = res / "events" / eid
     for name in ("windows.csv", "windows.json", "filtered.nc", "estimate.json", "01_filter.ipynb",
