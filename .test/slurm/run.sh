@@ -17,7 +17,6 @@ set -uo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 PY="$REPO/.venv/bin/python"
 SNAKEMAKE="$REPO/.venv/bin/snakemake"
-SMOKE="$REPO/.test/config-smoke.yaml"
 
 RESULT=""          # the verdict printed as the last line
 DAEMON_PIDS=()     # in start order: munged, slurmctld, slurmd
@@ -211,27 +210,44 @@ if [ "${1:-}" = "--" ]; then
 fi
 
 # --- 4. The same one-event configuration, locally and through SLURM ------------------------------
+# Both runs use one frozen copy of the working tree (tracked and untracked, not ignored files),
+# taken now, so that edits made while the test runs cannot make the two runs differ; the copy's
+# src/ comes first on PYTHONPATH (ahead of the editable install), for the jobs and notebook
+# kernels too (sbatch passes the environment on).
+CODE="$TMP/code"
+mkdir -p "$CODE"
+(cd "$REPO" && git ls-files -co --exclude-standard -z | tar --null --ignore-failed-read -T - -cf - 2>/dev/null) | tar -xf - -C "$CODE" \
+    || fail "could not copy the working tree to $CODE"
+export PYTHONPATH="$CODE/src${PYTHONPATH:+:$PYTHONPATH}"
+log "code under test: $(cd "$REPO" && git rev-parse --short HEAD)$(cd "$REPO" && git diff --quiet HEAD -- . || echo ' + uncommitted changes'), copied to $CODE"
+
 run_workflow() {  # $1: local|slurm, $2: profile dir
     local where="$TMP/$1"
-    "$SNAKEMAKE" --snakefile "$REPO/Snakefile" --directory "$where" --profile "$2" \
-        --configfile "$SMOKE" --config results="$where/results" data_root="$where/data" \
+    "$SNAKEMAKE" --snakefile "$CODE/Snakefile" --directory "$where" --profile "$2" \
+        --configfile "$CODE/.test/config-smoke.yaml" --config results="$where/results" data_root="$where/data" \
         > "$where/snakemake.log" 2>&1
 }
 
 t0=$SECONDS
-run_workflow local "$REPO/workflow/profiles/default" || fail "local run failed (see $TMP/local/snakemake.log)"
+run_workflow local "$CODE/workflow/profiles/default" || fail "local run failed (see $TMP/local/snakemake.log)"
 t_local=$((SECONDS - t0))
 log "local run: ${t_local} s"
 
 t0=$SECONDS
 # No partition or account from the caller's environment: the test cluster's default
 # partition (debug) is what the profile falls back to.
-(unset SBATCH_PARTITION SBATCH_ACCOUNT; run_workflow slurm "$REPO/workflow/profiles/slurm")
+(unset SBATCH_PARTITION SBATCH_ACCOUNT; run_workflow slurm "$CODE/workflow/profiles/slurm")
 rc=$?
 t_slurm=$((SECONDS - t0))
 n_jobs="$(grep -c '_slurm_rpc_submit_batch_job: JobId=' "$TMP/log/slurmctld.log")"
 [ "$rc" = 0 ] || fail "SLURM run failed after ${t_slurm} s with $n_jobs jobs submitted (see $TMP/slurm/snakemake.log)"
 log "SLURM run: ${t_slurm} s, $n_jobs jobs"
+# What each job asked for and used (finished jobs stay in slurmctld for MinJobAge).
+scontrol -o show job > "$TMP/log/jobs.txt" 2>/dev/null
+while read -r line; do
+    field() { sed -n "s/.* $1=\([^ ]*\).*/\1/p" <<<" $line"; }
+    log "  job $(field JobId) $(field Comment): $(field NumCPUs) cpu, $(field MinMemoryNode) mem, limit $(field TimeLimit), ran $(field RunTime), $(field JobState)"
+done < "$TMP/log/jobs.txt"
 
 # --- 5. Byte-for-byte comparison ------------------------------------------------------------------
 a="$TMP/local/results/cm_offsets.csv"

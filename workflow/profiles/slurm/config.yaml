@@ -38,30 +38,32 @@ groups:
 group-components:
   event: 1
 
-# Resources, sized from the benchmark files (results/benchmarks/**.tsv) of local runs of the
-# simulated mission on the 2-core development machine (one event on an idle machine; all 25
-# events while other work kept the load average at 7-12) and from the RSS of each SLURM step
-# in make slurm-test:
-#   rule              wall max (s)      peak RSS (MB)       -> mem_mb  runtime (min)
-#                     idle / loaded     max over 25 events
-#   simulate_mission    12 / 216         1022 (1120*)           2100        15
-#   windows              3 / 36           312                    900         5
-#   nb_filter           13 / 75           526                   1200         5
-#   nb_spectra          11 / 67           508                   1200         5
-#   nb_estimate         12 / 82           592                   1300         6
-#   aggregate            8 / 24           334 (1 event)         1000        20
-#   other (events)      <1                286 (SLURM step)       1000        10
-#   (* the peak reported in issue 12 on another run; the larger of the two is used)
-# mem_mb = 1.5 x the rule's peak RSS + 400 MB, rounded up to 100 MB. A SLURM job holds two
-# Snakemake processes besides the rule's own: the batch step's and the job step's (measured in
-# make slurm-test: 192-199 MB and 186-207 MB of RSS); SLURM kills a job at its limit on clusters
-# that enforce memory, and a real event (up to 12 h, possibly across two UTC days) can be longer
-# than the simulated ones (the 1.5). runtime = at least 5 min and at least 4 x the slowest run
-# seen (on the loaded machine): a job also pays the interpreter and Snakemake start-up on the
-# node, and a cold shared filesystem is slower than a local disk; too long a limit only delays
-# backfill. The aggregate's time grows with the number of events and figures: 20 min. A group
-# job asks for the largest mem_mb and the sum of the runtimes of its rules (event: 1300 MB,
-# 21 min). cpus_per_task follows each rule's threads (simulate_mission: 2).
+# Resources, sized from measurements: the benchmark files (results/benchmarks/**.tsv) of local
+# runs of the simulated mission on the 2-core development machine (one event on an idle
+# machine; all 25 events while other work kept the load average at 7-12), and the memory of
+# each job as SLURM counts it in make slurm-test (RSS summed over the job's processes, sampled
+# every 0.5 s; a job holds the batch step's Snakemake, 219-226 MB, and the job step's Snakemake
+# with the rule's processes):
+#   rule              wall max (s)     rule RSS (MB),      SLURM job   -> mem_mb  runtime (min)
+#                     idle / loaded    max of 25 events    total (MB)
+#   simulate_mission    12 / 216        1022 (1120*)         1550**      2400        15
+#   windows              3 / 36          312                  731        1100         5
+#   nb_filter           13 / 75          526                  962        1500         5
+#   nb_spectra          11 / 67          508                  910        1400         5
+#   nb_estimate         12 / 82          592                 1016        1600         6
+#   aggregate            8 / 28          355 (1 event)        877        1400        20
+#   other (events)      <1               -                    539        1000        10
+#   (* the peak reported in issue 12, the larger of the two, is used; ** the 1-event job,
+#   1062 MB, plus the 25-event rule's extra RSS over the 1-event one, 1120 - 637 MB)
+# mem_mb = 1.5 x the SLURM job total, rounded up to 100 MB: SLURM kills a job at its limit on
+# clusters that enforce memory, and a real event (up to 12 h, possibly across two UTC days)
+# can be longer than the simulated ones. Summed RSS counts shared pages once per process, so
+# it is at least what a memory cgroup charges. runtime = at least 5 min and at least 4 x the
+# slowest run seen (on the loaded machine): a job also pays the interpreter and Snakemake
+# start-up on the node, and a cold shared filesystem is slower than a local disk; too long a
+# limit only delays backfill. The aggregate's time grows with the number of events: 20 min.
+# A group job asks for the largest mem_mb and the sum of the runtimes of its rules (event:
+# 1600 MB, 21 min). cpus_per_task follows each rule's threads (simulate_mission: 2).
 default-resources:
   # Evaluated by Snakemake as Python expressions: '' means "not given" to the plugin.
   slurm_partition: "__import__('os').environ.get('SBATCH_PARTITION', '')"
@@ -72,22 +74,22 @@ default-resources:
 set-resources:
   simulate_mission:
     cpus_per_task: 2
-    mem_mb: 2100
+    mem_mb: 2400
     runtime: 15
   windows:
-    mem_mb: 900
+    mem_mb: 1100
     runtime: 5
   nb_filter:
-    mem_mb: 1200
+    mem_mb: 1500
     runtime: 5
   nb_spectra:
-    mem_mb: 1200
+    mem_mb: 1400
     runtime: 5
   nb_estimate:
-    mem_mb: 1300
+    mem_mb: 1600
     runtime: 6
   aggregate:
-    mem_mb: 1000
+    mem_mb: 1400
     runtime: 20
 resources:
   - downloads=8
