@@ -56,6 +56,8 @@ def test_flipped_acc_angular_sign_is_a_convention_mismatch(event, axis):
     r = estimate_event(bad, win, CFG, sca_ds=sca)
     assert r["status"] == "convention_mismatch"
     assert f"AF {axis}" in r["reason"]
+    # the per-method rows (cm_offsets.csv, events.csv) say so too, and stay out of the statistics
+    assert r["acc"]["status"] == r["sca1b"]["status"] == "convention_mismatch"
     rec = [p for p in r["sca1b"]["convention_check"]["per_axis"] if p["axis_af"] == axis][0]
     assert rec["gain"] < 0
 

@@ -6,8 +6,18 @@ only), sigma_paper_srf_um (eq. 9-10, as in the paper), sigma_scale_srf_um (syste
 budget of ACC scale-factor errors, ``estimate.scale_factor_sigma``), sigma_total_srf_um
 (both), cov_srf_um2, crb_srf_um (Cramér–Rao bound), chi2 (residuals over the noise variance
 outside the windows), dof, sigma0, n_samples, status ("ok" | "underdetermined: x (SRF)" |
-"failed: ..."), identifiability, windows_used / windows_dropped (with reason) /
-windows_masked (with reason), residual_rms_per_window; sca1b also time_lag_s.
+"failed: ..."), identifiability (from the Fisher information less the share that the ACC
+angular noise alone would give: ``basis``, ``sigma_eigen_af_um``, ``regressor_noise_fraction``),
+windows_used / windows_dropped (with reason) / windows_masked (with reason),
+residual_rms_per_window (with the residual test against the noise outside the windows:
+chi2_over_dof_af, dof_af, p_value), transitions (steps of the linear accelerations: t0,
+duration, amplitude, the bias each would leave if ignored, the action: nuisance regressor,
+windows dropped or none needed; the affected windows_used entries carry them too); sca1b also
+time_lag_s, method, window_fits, the EIV-corrected d with sigma_linear_noise / sigma_attitude,
+crb_srf_um (joint ACC linear + SCA1B bound) and convention_check (lag, per AF axis gain,
+correlation, expected correlation, checked). The event: status "convention_mismatch" and a
+reason naming the axis when the ACC angular channels and SCA1B disagree in sign, axis or
+timing; angular_gain_acc_over_sca1b per AF axis.
 
 Model (eq. 1-4): the linear acceleration caused by the calibration manoeuvre is
 ``l = -ω̇ × d - ω × (ω × d) = A(ω, ω̇) d`` (eq. 5), in AF. Processing of one event:
@@ -912,6 +922,10 @@ def estimate_event(acc_ds, windows, cfg: dict, sca_ds=None, event_id: str | None
             # loudly, naming the axis, instead of letting the lag search absorb it
             result["status"] = "convention_mismatch"
             result["reason"] = "; ".join(check["mismatch"])
+            # which side is wrong the data cannot tell: neither solution enters the statistics
+            for m in ("acc", "sca1b"):
+                result[m]["status_before_check"] = result[m]["status"]
+                result[m]["status"] = "convention_mismatch"
             log.error("event %s: convention_mismatch: %s", event_id, result["reason"])
     result["runtime_s"] = round(_time.perf_counter() - t0, 3)
     return result
