@@ -1,6 +1,9 @@
 """A per-event failure is recorded as data: the event's outputs carry status "failed" and the
 reason, the aggregate (an ordinary rule, no onerror path) marks the event and still runs, and
-once the cause is gone a rerun completes the event."""
+once the cause is mended a rerun completes the event.
+
+(Snakemake does not rerun consumers of an intermediate file that is merely deleted while their
+outputs are up to date, so the mend here is the windows step rerun for that event.)"""
 
 import json
 
@@ -33,8 +36,9 @@ def test_failed_event_is_recorded_as_data_and_the_aggregate_still_runs(tmp_path)
     assert f"{second} (failed" in (res / "report.html").read_text()
     assert not list(res.rglob("*.partial.*"))
 
-    broken.unlink()   # the cause is gone: a rerun redoes that event and the aggregate, nothing else
-    proc = snakemake(tmp_path, configfiles=cfgs)
+    # the cause mended (the windows of that event made again): the rerun redoes that event and
+    # the aggregate, nothing of the other event
+    proc = snakemake(tmp_path, "--forcerun", f"results/events/{second}/windows.csv", configfiles=cfgs)
     events = pd.read_csv(res / "events.csv").set_index("event_id")
     assert (events["status"] == "ok").all()
     assert f"results/events/{first}/filtered.nc" not in proc.stderr

@@ -28,14 +28,18 @@ def test_a_filter_edit_plans_the_filter_step_and_what_follows_and_writes_nothing
     overlay.write_text(yaml.safe_dump({"filters": {"cascade": cascade}}))
     before = snapshot(smoke_run / "results", smoke_run / "data")
     jobs = planned_jobs(snakemake(smoke_run, "-n", configfiles=(SMOKE_CONFIG, overlay)))
-    # Window detection band-passes with the same cascade, so it is rightly planned too; the
-    # simulated mission, the events and the fetch are not.
-    assert set(jobs) == {"windows", "nb_filter", "nb_spectra", "nb_estimate", "aggregate", "all"}, jobs
+    # Window detection band-passes with the same cascade, so it is rightly planned too, and
+    # config.used.yaml records the new value; the simulated mission, the events and the fetch
+    # are not planned.
+    assert set(jobs) == {"windows", "nb_filter", "nb_spectra", "nb_estimate", "aggregate", "used_config",
+                         "all"}, jobs
     assert snapshot(smoke_run / "results", smoke_run / "data") == before     # mtimes and bytes
 
 
-def test_an_operational_key_plans_nothing(smoke_run):
-    assert planned_jobs(snakemake(smoke_run, "-n", config=("fetch={retries: 2, progress: false}",))) == {}
+def test_an_operational_key_plans_nothing(smoke_run, tmp_path):
+    overlay = tmp_path / "ops.yaml"
+    overlay.write_text("fetch: {retries: 2, progress: false, workers: 1}\n")
+    assert planned_jobs(snakemake(smoke_run, "-n", configfiles=(SMOKE_CONFIG, overlay))) == {}
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,141 @@
+"""Robustness of the estimator on more than one simulated mission (issue 10, "Done means").
+
+For each simulated configuration (the demo's, and the `harsh` overlay: sharp torquer edges,
+eclipse transitions near windows, star-camera-only SCA1B, per-mission scale factors of a few per
+cent) this simulates N events in memory with the project's simulator, finds the windows from the
+ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
+
+* RMS(acc - truth) on the clean events (no shadow transition within `--clean-margin-s` of a
+  window) beside the mean Cramér-Rao bound (the target: within 1.5x), raw and with the mission's
+  linear/angular scale-factor ratio divided out (ACC-only data cannot see it: d scales with
+  s_lin / s_ang, see issue 11);
+* the largest |error| / sigma over all events, and the 3-sigma coverage of all components;
+* RMS(sca1b - truth) (target: <= 10 um per axis);
+* the same for "the paper's method": no pulse or step handling, the paper's sigma (eq. 9-10).
+
+    .venv/bin/python benchmarks/robustness.py --n-events 12        # both configurations
+
+Everything here is measured, nothing is asserted: the numbers go into the issue's note.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from cmoffset.config import deep_update, load_config
+from cmoffset.estimate import estimate_event
+from cmoffset.frames import af_to_srf_vector
+from cmoffset.simulate.event import simulate_event
+from cmoffset.simulate.mission import plan_mission
+from cmoffset.windows import detect_windows
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIGS = {"demo": None, "harsh": REPO / "config" / "simulation_harsh.yaml"}
+
+
+def paper_method(cfg: dict) -> dict:
+    """The paper's method: the same cascade and WLS, no pulse or step handling, eq. 9-10 sigma."""
+    out = copy.deepcopy(cfg)
+    out["estimate"]["pulse_action"] = "none"
+    if "step_action" in out["estimate"]:
+        out["estimate"]["step_action"] = "none"
+    out["estimate"]["sigma"] = "paper"
+    return out
+
+
+def near_transition(truth: dict, margin_s: float) -> bool:
+    ts = [float(t["time"] if isinstance(t, dict) else t) for t in truth.get("shadow_transitions", [])]
+    return any(w["start"] - margin_s <= t <= w["stop"] + margin_s for w in truth["windows"] for t in ts)
+
+
+def one_event(spec, seed_seq, cfgs: dict):
+    acc, sca, truth = simulate_event(spec, np.random.default_rng(seed_seq))
+    brackets = pd.DataFrame([[truth["start"], truth["stop"]]], columns=["start", "stop"])
+    rows = []
+    for name, cfg in cfgs.items():
+        win = detect_windows(acc, brackets, cfg)
+        t0 = time.perf_counter()
+        est = estimate_event(acc, win, cfg, sca_ds=sca)
+        d_true = np.asarray(truth["d_srf_m"]) * 1e6
+        # what ACC-only data see: d scaled by (1 + s_lin) / (1 + s_ang) per AF axis
+        ratio_af = (1 + np.asarray(truth["scale_factors_lin_af"])) / (1 + np.asarray(truth["scale_factors_ang_af"]))
+        ratio_srf = np.abs(af_to_srf_vector(ratio_af, cfg.get("af_to_srf")))
+        for method in ("acc", "sca1b"):
+            sol = est.get(method) or {}
+            if sol.get("status") != "ok":
+                print(f"  {truth['event_id']} {method}:{name}: status {sol.get('status')} {sol.get('reason', '')}")
+                continue
+            d = np.asarray(sol["d_srf_um"], float)
+            sig = np.asarray(sol.get("sigma_total_srf_um") or sol["sigma_srf_um"], float)
+            if name == "paper":
+                sig = np.asarray(sol.get("sigma_paper_srf_um") or sig, float)
+            rows.append({"method": f"{method}:{name}", "event": truth["event_id"],
+                         "clean": not near_transition(truth, CLEAN_MARGIN_S),
+                         "n_windows": len(win), "runtime_s": time.perf_counter() - t0,
+                         **{f"err_{a}": d[i] - d_true[i] for i, a in enumerate("xyz")},
+                         **{f"errcal_{a}": d[i] / ratio_srf[i] - d_true[i] for i, a in enumerate("xyz")},
+                         **{f"sig_{a}": sig[i] for i, a in enumerate("xyz")},
+                         **{f"crb_{a}": (sol.get("crb_srf_um") or [np.nan] * 3)[i] for i, a in enumerate("xyz")}})
+    return rows
+
+
+def summary(df: pd.DataFrame) -> pd.DataFrame:
+    out = []
+    for method, g in df.groupby("method", sort=False):
+        clean = g[g["clean"]]
+        row = {"method": method, "events": len(g), "clean": len(clean)}
+        z = np.concatenate([np.abs(g[f"err_{a}"] / g[f"sig_{a}"]) for a in "xyz"])
+        row["max|err|/sigma"] = float(np.nanmax(z)) if z.size else np.nan
+        row["3sigma coverage %"] = 100.0 * float(np.mean(z <= 3)) if z.size else np.nan
+        for a in "xyz":
+            row[f"RMS {a} (clean)"] = float(np.sqrt(np.mean(clean[f"err_{a}"] ** 2))) if len(clean) else np.nan
+            row[f"RMS {a} (scale removed)"] = float(np.sqrt(np.mean(clean[f"errcal_{a}"] ** 2))) if len(clean) else np.nan
+            row[f"CRB {a}"] = float(np.nanmean(clean[f"crb_{a}"])) if len(clean) else np.nan
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+CLEAN_MARGIN_S = 300.0
+
+
+def main(argv=None) -> int:
+    global CLEAN_MARGIN_S
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--n-events", type=int, default=12)
+    p.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
+    p.add_argument("--clean-margin-s", type=float, default=300.0)
+    p.add_argument("--csv", default=None, help="also write every event's errors here")
+    a = p.parse_args(argv)
+    CLEAN_MARGIN_S = a.clean_margin_s
+    pd.set_option("display.width", 250)
+    pd.set_option("display.max_columns", 40)
+    all_rows = []
+    for name in a.configs:
+        over = {"source": "synthetic"}
+        if CONFIGS[name] is not None:
+            over = deep_update(over, yaml.safe_load(CONFIGS[name].read_text()))
+        cfg = load_config(REPO / "config.yaml", over)
+        specs, seeds, _rng, _trims = plan_mission(cfg, a.n_events)
+        t0 = time.perf_counter()
+        rows = []
+        for spec, seed in zip(specs, seeds):
+            rows += one_event(spec, seed, {"ours": cfg, "paper": paper_method(cfg)})
+        df = pd.DataFrame(rows)
+        df.insert(0, "config", name)
+        all_rows.append(df)
+        print(f"\n=== {name}: {a.n_events} events, {time.perf_counter() - t0:.0f} s ===")
+        print(summary(df).round(2).to_string(index=False))
+    if a.csv:
+        pd.concat(all_rows).to_csv(a.csv, index=False)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
