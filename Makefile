@@ -6,11 +6,12 @@ STAMP  := $(VENV)/.installed
 CORES  ?= 2
 SNAKE  := $(BIN)/snakemake --profile workflow/profiles/default --cores $(CORES)
 
-.PHONY: help venv demo test smoke reproduce lab bench lint clean-results slurm-test
+.PHONY: help venv demo test test-all smoke reproduce lab bench lint clean-results slurm-test
 
 help:
 	@echo "make demo       simulated mission, 25 events, figures and report (offline)"
-	@echo "make test       the whole test suite (includes the one-event smoke run)"
+	@echo "make test       the test suite without the slow Monte Carlo tests (what CI runs; includes the workflow runs)"
+	@echo "make test-all   every test, the Monte Carlo accuracy and calibration tests included (tens of minutes)"
 	@echo "make smoke      one simulated event end to end"
 	@echo "make reproduce  real GRACE-FO data from GFZ ISDC (downloads, see README)"
 	@echo "make lab        JupyterLab on notebooks/"
@@ -37,6 +38,9 @@ smoke: $(STAMP)
 	$(BIN)/python -m pytest -q tests/test_smoke.py
 
 test: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
+
+test-all: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 lab: $(STAMP)

@@ -168,6 +168,7 @@ def test_one_kind_only_is_underdetermined(events):
         assert abs(err[0]) < 3 * _arr(a, "sigma_total_srf_um")[0]
 
 
+@pytest.mark.slow   # 50 noise realisations: run by `make test-all`
 def test_honest_sigma_matches_monte_carlo_spread():
     # the deterministic part once (noise-free instruments, no thrusters: pulse handling is
     # tested above), then independent noise realisations of the simulator's noise model

@@ -23,6 +23,9 @@ from cmoffset.simulate import simulate_event
 from cmoffset.simulate.event import angular_gain_matrix, dipole_srf
 from cmoffset.windows import detect_windows
 
+# ten simulated events and Monte Carlo draws: minutes; run by `make test-all`, not by `make test` (CI)
+pytestmark = pytest.mark.slow
+
 CFG = yaml.safe_load((Path(__file__).resolve().parents[1] / "config.yaml").read_text())
 T0 = 581_500_000.0
 ANG_SCALE = (0.03, -0.03, 0.02)

@@ -20,6 +20,9 @@ from cmoffset.estimate import estimate_event
 from cmoffset.simulate import simulate_event
 from cmoffset.simulate import instruments as ins
 
+# Monte Carlo over star-camera noise draws: minutes; run by `make test-all`, not by `make test` (CI)
+pytestmark = pytest.mark.slow
+
 CFG = yaml.safe_load((Path(__file__).resolve().parents[1] / "config.yaml").read_text())
 WHITE_SRF_RAD = np.array([12e-6, 12e-6, 35e-6])
 N_MC = 30
