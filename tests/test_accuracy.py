@@ -22,6 +22,10 @@ from cmoffset.simulate import simulate_event
 from cmoffset.simulate import instruments as ins
 from cmoffset.windows import detect_windows
 
+# Eight simulated events estimated several ways: minutes. Run by `make test-all`; CI (make test)
+# checks the accuracy end to end on one event (tests/test_smoke.py: within 3 sigma of the truth).
+pytestmark = pytest.mark.slow
+
 CFG = yaml.safe_load((Path(__file__).resolve().parents[1] / "config.yaml").read_text())
 N_EVENTS = 8
 N_MC = 50
@@ -168,7 +172,7 @@ def test_one_kind_only_is_underdetermined(events):
         assert abs(err[0]) < 3 * _arr(a, "sigma_total_srf_um")[0]
 
 
-@pytest.mark.slow   # 50 noise realisations: run by `make test-all`
+# 50 noise realisations
 def test_honest_sigma_matches_monte_carlo_spread():
     # the deterministic part once (noise-free instruments, no thrusters: pulse handling is
     # tested above), then independent noise realisations of the simulator's noise model

@@ -38,7 +38,8 @@ def test_failed_event_is_recorded_as_data_and_the_aggregate_still_runs(tmp_path)
 
     # the cause mended (the windows of that event made again): the rerun redoes that event and
     # the aggregate, nothing of the other event
-    proc = snakemake(tmp_path, "--forcerun", f"results/events/{second}/windows.csv", configfiles=cfgs)
+    untouched = {p: p.stat().st_mtime_ns for p in (res / "events" / first).glob("*") if p.is_file()}
+    snakemake(tmp_path, "--forcerun", f"results/events/{second}/windows.csv", configfiles=cfgs)
     events = pd.read_csv(res / "events.csv").set_index("event_id")
     assert (events["status"] == "ok").all()
-    assert f"results/events/{first}/filtered.nc" not in proc.stderr
+    assert {p: p.stat().st_mtime_ns for p in untouched} == untouched     # the other event: not rerun
