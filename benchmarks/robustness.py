@@ -5,7 +5,7 @@ eclipse transitions near windows, star-camera-only SCA1B, per-mission scale fact
 cent) this simulates N events in memory with the project's simulator, finds the windows from the
 ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
 
-* RMS(acc - truth) on the clean events (no shadow transition within `--clean-margin-s` of a
+* RMS(acc - truth) on all events and on the clean ones (no shadow transition within `--clean-margin-s` of a
   window) beside the mean Cramér-Rao bound (the target: within 1.5x), raw and with the mission's
   linear/angular scale-factor ratio divided out (ACC-only data cannot see it: d scales with
   s_lin / s_ang, see issue 11);
@@ -69,8 +69,11 @@ def one_event(spec, seed_seq, cfgs: dict):
         ratio_srf = np.abs(af_to_srf_vector(ratio_af, cfg.get("af_to_srf")))
         for method in ("acc", "sca1b"):
             sol = est.get(method) or {}
+            usable = sol.get("status") == "ok" or (name == "paper" and sol.get("d_srf_um") is not None)
             if sol.get("status") != "ok":
-                print(f"  {truth['event_id']} {method}:{name}: status {sol.get('status')} {sol.get('reason', '')}")
+                print(f"  {truth['event_id']} {method}:{name}: status {sol.get('status')} {sol.get('reason', '')}"
+                      + (" (the paper's method has no such test: its d is used)" if usable else ""))
+            if not usable:
                 continue
             d = np.asarray(sol["d_srf_um"], float)
             sig = np.asarray(sol.get("sigma_total_srf_um") or sol["sigma_srf_um"], float)
@@ -95,6 +98,7 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
         row["max|err|/sigma"] = float(np.nanmax(z)) if z.size else np.nan
         row["3sigma coverage %"] = 100.0 * float(np.mean(z <= 3)) if z.size else np.nan
         for a in "xyz":
+            row[f"RMS {a} (all)"] = float(np.sqrt(np.mean(g[f"err_{a}"] ** 2)))
             row[f"RMS {a} (clean)"] = float(np.sqrt(np.mean(clean[f"err_{a}"] ** 2))) if len(clean) else np.nan
             row[f"RMS {a} (scale removed)"] = float(np.sqrt(np.mean(clean[f"errcal_{a}"] ** 2))) if len(clean) else np.nan
             row[f"CRB {a}"] = float(np.nanmean(clean[f"crb_{a}"])) if len(clean) else np.nan
@@ -102,7 +106,7 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-CLEAN_MARGIN_S = 300.0
+CLEAN_MARGIN_S = 60.0
 
 
 def main(argv=None) -> int:
@@ -110,7 +114,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n-events", type=int, default=12)
     p.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
-    p.add_argument("--clean-margin-s", type=float, default=300.0)
+    p.add_argument("--clean-margin-s", type=float, default=60.0,
+                   help="an event is clean when no shadow transition lies within this of a window")
     p.add_argument("--csv", default=None, help="also write every event's errors here")
     a = p.parse_args(argv)
     CLEAN_MARGIN_S = a.clean_margin_s
