@@ -74,16 +74,22 @@ def body_rate(time, quat):
     return 0.5 * (t[1:] + t[:-1]), rotation_vector(dq) / dt[:, None]
 
 
-def rates_at(time_out, sca_ds):
-    """ω and ω̇ in SRF at ``time_out`` from an SCA1B dataset (cubic spline of the mid-epoch
-    rates and its derivative). Epochs outside the SCA1B span get NaN."""
+def sca_quaternions(sca_ds):
+    """(t, q) of an SCA1B dataset: GPS s and scalar-first quaternions (n, 4), in time order,
+    repeated epochs dropped."""
     ds = sca_ds.transpose("time", "q") if "q" in sca_ds.dims else sca_ds
     t = np.asarray(ds["time"].values, float)
     q = np.asarray(ds["quat"].sel(q=["w", "x", "y", "z"]).values if "q" in ds.coords else ds["quat"].values, float)
     order = np.argsort(t)
     t, q = t[order], q[order]
     keep = np.concatenate([[True], np.diff(t) > 0])
-    t, q = t[keep], q[keep]
+    return t[keep], q[keep]
+
+
+def rates_at(time_out, sca_ds):
+    """ω and ω̇ in SRF at ``time_out`` from an SCA1B dataset (cubic spline of the mid-epoch
+    rates and its derivative). Epochs outside the SCA1B span get NaN."""
+    t, q = sca_quaternions(sca_ds)
     tm, w = body_rate(t, q)
     cs = CubicSpline(tm, w, axis=0)
     to = np.asarray(time_out, float)
@@ -532,13 +538,7 @@ def integrated_body_rate(sca_ds):
     d²θ/dt² is the body-frame ω̇ that the accelerometer senses. The second-order terms of
     composing 1 s increments, ~ |ω_orb| |ω_man| Δt² / 2 ~ 2e-8 rad, are far below any
     star-camera noise."""
-    ds = sca_ds.transpose("time", "q") if "q" in sca_ds.dims else sca_ds
-    t = np.asarray(ds["time"].values, float)
-    q = np.asarray(ds["quat"].sel(q=["w", "x", "y", "z"]).values if "q" in ds.coords else ds["quat"].values, float)
-    order = np.argsort(t)
-    t, q = t[order], q[order]
-    keep = np.concatenate([[True], np.diff(t) > 0])
-    t, q = t[keep], q[keep]
+    t, q = sca_quaternions(sca_ds)
     dq = quat_multiply(quat_conjugate(q[:-1]), q[1:])
     theta = np.zeros((t.size, 3))
     theta[1:] = np.cumsum(rotation_vector(dq), axis=0)

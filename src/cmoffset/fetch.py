@@ -61,7 +61,6 @@ import hashlib
 import json
 import logging
 import os
-import shutil
 import sys
 import tarfile
 import tempfile

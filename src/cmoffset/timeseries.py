@@ -22,7 +22,6 @@ Rauch-Tung-Striebel smoother backward; between events σ grows as √(q Δt) awa
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
