@@ -151,3 +151,11 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
     axs[0].set_title(_title(f"Fig. 7 GRACE-FO {satellite} CoM offset: ACC1A vs SCA1B vs JPL{span}", simulated))
     fig.autofmt_xdate()
     return fig
+
+
+def placeholder_figure(stem: Path, text: str) -> None:
+    """A declared figure that cannot be drawn: a page (PNG and PDF) that says why."""
+    fig, ax = plt.subplots(figsize=(6, 2))
+    ax.axis("off")
+    ax.text(0.5, 0.5, text, ha="center", va="center", wrap=True)
+    save_figure(fig, stem)

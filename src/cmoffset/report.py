@@ -5,6 +5,7 @@ from __future__ import annotations
 import base64
 import datetime as dt
 import html
+import os
 from pathlib import Path
 
 import pandas as pd
@@ -106,3 +107,28 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
             parts.append(f"<p class='warn'>{stem} missing</p>")
     parts.append("</body></html>")
     return write_text_atomic(path, "\n".join(parts))
+
+
+def copy_figure(src_stem: Path, dst_stem: Path) -> bool:
+    """Copy an event's figure (PNG, and PDF when it was made; else the PNG is put in a PDF)."""
+    import shutil
+
+    png = src_stem.with_suffix(".png")
+    if not png.exists():
+        return False
+    for ext in ("png", "pdf"):
+        src = src_stem.with_suffix(f".{ext}")
+        dst = dst_stem.with_suffix(f".{ext}")
+        tmp = dst.with_name(f".{dst.stem}.tmp.{ext}")
+        if src.exists():
+            shutil.copyfile(src, tmp)
+        else:
+            import matplotlib.pyplot as plt
+
+            img = plt.imread(png)
+            fig = plt.figure(figsize=(img.shape[1] / 200, img.shape[0] / 200))
+            fig.figimage(img, resize=False)
+            fig.savefig(tmp, dpi=200)
+            plt.close(fig)
+        os.replace(tmp, dst)
+    return True
