@@ -31,6 +31,8 @@ rule aggregate:
         stderr=str(RES / "logs" / "aggregate.log"),
     benchmark:
         str(RES / "benchmarks" / "aggregate.tsv")
+    conda:
+        CONDA_ENV
     shell:
         papermill("04_aggregate.ipynb",
                   {"results_dir": shlex.quote(str(RES)), "source_results": shlex.quote(str(RES)),

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from snakemake_interface_executor_plugins.settings import DeploymentMethod
+
 from cmoffset import provenance as prov
 from cmoffset.config import validate_config
 
@@ -23,7 +25,15 @@ if not Path(config["trims_file"]).is_absolute() and not Path(config["trims_file"
 RES = Path(config["results"])
 DATA = Path(config["data_root"])
 SYN = DATA / "synthetic"
-PY = shlex.quote(sys.executable)
+# The interpreter of a rule's shell command: this Snakemake's own, or under `--sdm conda` the
+# rule's environment (workflow/envs/cmoffset.yaml, the pinned dependencies) with the package from
+# this checkout's src/.
+if DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method:
+    PY = f"env PYTHONPATH={shlex.quote(str(REPO / 'src'))} python"
+else:
+    PY = shlex.quote(sys.executable)
+#: the conda environment of every shell rule (used with --sdm conda), relative to workflow/rules/
+CONDA_ENV = "../envs/cmoffset.yaml"
 NB = REPO / "notebooks"
 FIGS = ["fig2", "fig3", "fig4", "fig5", "fig6", "fig7"]
 #: per-event figures, by the notebook that draws them

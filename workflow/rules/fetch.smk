@@ -17,6 +17,8 @@ rule simulate_mission:
     benchmark:
         str(RES / "benchmarks" / "simulate_mission.tsv")
     threads: 2
+    conda:
+        CONDA_ENV
     shell:
         cli("simulate", f"--out {shlex.quote(str(SYN))}")
 
@@ -32,6 +34,8 @@ if soe_path() == str(RES / "inputs" / "TN-01_SOE.txt"):
             str(RES / "logs" / "fetch_soe.log"),
         localrule: True
         retries: 1
+        conda:
+            CONDA_ENV
         shell:
             cli("fetch-soe", "--out {output:q}")
 
@@ -51,5 +55,7 @@ rule fetch_event:
     resources:
         downloads=1,
     localrule: True
+    conda:
+        CONDA_ENV
     shell:
         cli("fetch-event", "--index {input.index:q} --event {wildcards.eid} --out {output:q}")

@@ -23,6 +23,8 @@ rule nb_filter:
         stderr=str(RES / "logs" / "notebooks" / "{eid}_01_filter.log"),
     benchmark:
         str(RES / "benchmarks" / "01_filter" / "{eid}.tsv")
+    conda:
+        CONDA_ENV
     shell:
         papermill("01_filter.ipynb",
                   {"event_id": "{wildcards.eid}", "inputs_json": "{input.inputs:q}",
@@ -48,6 +50,8 @@ rule nb_spectra:
         stderr=str(RES / "logs" / "notebooks" / "{eid}_02_spectra.log"),
     benchmark:
         str(RES / "benchmarks" / "02_spectra" / "{eid}.tsv")
+    conda:
+        CONDA_ENV
     shell:
         papermill("02_spectra.ipynb",
                   {"event_id": "{wildcards.eid}", "inputs_json": "{input.inputs:q}",
@@ -74,6 +78,8 @@ rule nb_estimate:
         stderr=str(RES / "logs" / "notebooks" / "{eid}_03_estimate.log"),
     benchmark:
         str(RES / "benchmarks" / "03_estimate" / "{eid}.tsv")
+    conda:
+        CONDA_ENV
     shell:
         papermill("03_estimate.ipynb",
                   {"event_id": "{wildcards.eid}", "inputs_json": "{input.inputs:q}",

@@ -12,6 +12,8 @@ checkpoint events:
         **step_params("events"),
     log:
         str(RES / "logs" / "events.log"),
+    conda:
+        CONDA_ENV
     shell:
         cli("events", "--soe {input.soe:q} --out {output.index:q}")
 
@@ -29,6 +31,8 @@ rule windows:
         str(RES / "logs" / "windows" / "{eid}.log"),
     benchmark:
         str(RES / "benchmarks" / "windows" / "{eid}.tsv")
+    conda:
+        CONDA_ENV
     shell:
         cli("windows", "--index {input.index:q} --event {wildcards.eid} --inputs {input.inputs:q} "
             "--out {output.csv:q} --status {output.status:q}")
