@@ -20,6 +20,7 @@ import pandas as pd
 import xarray as xr
 
 from cmoffset import io
+from cmoffset.simulate import level1
 
 
 def simulated_day(n, seed=0):
@@ -49,7 +50,7 @@ def main(argv=None):
     ds = simulated_day(args.rows)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "ACC1A_2018-06-06_C_04.txt"
-        t_write = best(lambda: io.write_acc1a(path, ds), args.repeat)
+        t_write = best(lambda: level1.write_acc1a(path, ds), args.repeat)
         size_mb = os.path.getsize(path) / 1e6
         with open(path) as f:
             skip = next(i for i, line in enumerate(f, 1) if line.strip() == io.END_OF_HEADER)

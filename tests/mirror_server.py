@@ -26,7 +26,8 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from urllib.parse import unquote, urlsplit
 
-from cmoffset.io import archive_relpath, product_filename, write_daily_archive
+from cmoffset.io import archive_relpath, product_filename
+from cmoffset.simulate.level1 import write_daily_archive
 
 PREFIX = "/grace-fo"
 PRODUCTS_BY_LEVEL = {"1A": ("ACC1A",), "1B": ("SCA1B", "MAG1B")}

@@ -9,6 +9,7 @@ import pytest
 import xarray as xr
 
 from cmoffset import io
+from cmoffset.simulate import level1
 from cmoffset.errors import Level1FormatError, MissingDataError
 
 
@@ -36,9 +37,9 @@ def archive(tmp_path):
     ds = small_acc()
     name = io.product_filename("ACC1A", "2018-06-06", "C")
     member = tmp_path / "src" / name
-    io.write_acc1a(member, ds)
+    level1.write_acc1a(member, ds)
     tgz = tmp_path / io.archive_relpath("1A", "2018-06-06")
-    io.write_daily_archive(tgz, [member])
+    level1.write_daily_archive(tgz, [member])
     return tgz, name, member, ds
 
 

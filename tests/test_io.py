@@ -12,6 +12,7 @@ import xarray as xr
 import yaml
 
 from cmoffset import io
+from cmoffset.simulate import level1
 from cmoffset.errors import Level1FormatError
 
 SAMPLES = Path("/work/shared/samples")
@@ -61,7 +62,7 @@ def set_num_records(path, n):
 def acc_file(tmp_path):
     p = tmp_path / "ACC1A_2018-06-06_C_04.txt"
     ds = acc_dataset(200)
-    io.write_acc1a(p, ds)
+    level1.write_acc1a(p, ds)
     return p, ds
 
 
@@ -107,7 +108,7 @@ def test_writer_matches_printf_formatting():
     rng = np.random.default_rng(3)
     x = np.concatenate([rng.normal(size=2000) * 10.0 ** rng.integers(-60, 60, 2000),
                         [0.0, 1.0, -1.0, 9.999999999999999e-8, 1e-99, 123456789.0]])
-    got = io._assemble([io._float_e15(x)]).decode().split()
+    got = level1._assemble([level1._float_e15(x)]).decode().split()
     ref = ["%.15e" % v for v in x]
     from decimal import Decimal
 
@@ -126,7 +127,7 @@ def test_acc1a_extra_prod_flag_fields(tmp_path):
     ds["bias_vol"] = ("time", np.linspace(1.0, 2.0, 20))
     flag = "00000100000000000000000001111111"  # + bit 6 bias_vol
     p = tmp_path / "a.txt"
-    io.write_acc1a(p, ds, prod_flag=flag)
+    level1.write_acc1a(p, ds, prod_flag=flag)
     r = io.read_acc1a(p)
     rel = np.abs(r["bias_vol"].values - ds["bias_vol"].values) / ds["bias_vol"].values
     assert rel.max() <= REL_16_DIGITS
@@ -146,7 +147,7 @@ def test_sca1b_round_trip_and_sign_continuity(tmp_path):
                      "sca_id": ("time", np.ones(n, int))},
                     coords={"time": 581536800.0 + np.arange(n), "q": io.QUAT})
     p = tmp_path / "SCA1B_2018-06-06_C_04.txt"
-    io.write_sca1b(p, ds)
+    level1.write_sca1b(p, ds)
     r = io.read_sca1b(p)
     n_neg = int(np.sum(sign < 0))
     assert r.attrs["n_sign_flips"] == 2 * n_neg
@@ -167,7 +168,7 @@ def test_mag1b_round_trip(tmp_path):
                     coords={"time": 581536800.0 + np.arange(n), "axis": io.AXES,
                             "torquer": io.TORQUERS})
     p = tmp_path / "MAG1B_2018-06-06_C_04.txt"
-    io.write_mag1b(p, ds)
+    level1.write_mag1b(p, ds)
     r = io.read_mag1b(p)
     for v in ("mag", "mtq_current"):
         rel = np.abs(r[v].values - ds[v].values) / np.abs(ds[v].values)
@@ -313,7 +314,7 @@ def test_qualflg_bits_1_and_3_drop_epochs(tmp_path):
     q[20] = 0b1000        # bit 3: invalid time tag
     q[30] = 0b100         # bit 2: kept
     p = tmp_path / "a.txt"
-    io.write_acc1a(p, ds, qualflg=q)
+    level1.write_acc1a(p, ds, qualflg=q)
     r = io.read_acc1a(p)
     assert r.attrs["n_flagged_dropped"] == 3 and r.sizes["time"] == 37
     np.testing.assert_array_equal(r["time"].values, np.delete(ds.time.values, [5, 6, 20]))
@@ -391,7 +392,7 @@ def test_irregular_whitespace_still_parses(acc_file, caplog):
 
 def test_header_only_file_gives_empty_dataset(tmp_path):
     p = tmp_path / "a.txt"
-    io.write_acc1a(p, acc_dataset(0))
+    level1.write_acc1a(p, acc_dataset(0))
     r = io.read_acc1a(p)
     assert r.sizes["time"] == 0 and r.attrs["n_rows_read"] == 0
 
@@ -400,10 +401,10 @@ def test_header_only_file_gives_empty_dataset(tmp_path):
 
 @pytest.fixture
 def long_acc(tmp_path, monkeypatch):
-    monkeypatch.setattr(io, "_BISECT_STOP_BYTES", 512)  # exercise the bisection on a small file
+    monkeypatch.setattr(io.header, "_BISECT_STOP_BYTES", 512)  # exercise the bisection on a small file
     p = tmp_path / "long.txt"
     ds = acc_dataset(3000)
-    io.write_acc1a(p, ds)
+    level1.write_acc1a(p, ds)
     return p, io.read_acc1a(p)
 
 
@@ -452,8 +453,8 @@ def test_windowed_error_line_number(long_acc):
 def test_read_acc1a_files_concatenates(tmp_path):
     ds = acc_dataset(100)
     a, b = tmp_path / "a.txt", tmp_path / "b.txt"
-    io.write_acc1a(a, ds.isel(time=slice(0, 60)))
-    io.write_acc1a(b, ds.isel(time=slice(55, 100)))   # 5 epochs in both files
+    level1.write_acc1a(a, ds.isel(time=slice(0, 60)))
+    level1.write_acc1a(b, ds.isel(time=slice(55, 100)))   # 5 epochs in both files
     r = io.read_acc1a_files([a, b])
     np.testing.assert_array_equal(r["time"].values, ds["time"].values)
     assert r.attrs["n_duplicates_dropped"] == 5
@@ -464,7 +465,7 @@ def test_read_acc1a_files_concatenates(tmp_path):
 def test_rewrite_is_byte_identical_and_crlf_trailing_blanks_parse(acc_file, tmp_path):
     p, ds = acc_file
     again = tmp_path / "again.txt"
-    io.write_acc1a(again, io.read_acc1a(p))
+    level1.write_acc1a(again, io.read_acc1a(p))
     assert again.read_bytes() == p.read_bytes()
     text = p.read_text()
     crlf = tmp_path / "crlf.txt"
@@ -484,7 +485,7 @@ def test_writer_refuses_non_finite(tmp_path):
     ds = acc_dataset(10)
     ds["lin_acc"][3, 1] = np.nan
     with pytest.raises(ValueError, match="non-finite"):
-        io.write_acc1a(tmp_path / "a.txt", ds)
+        level1.write_acc1a(tmp_path / "a.txt", ds)
     assert not list(tmp_path.iterdir())
 
 
@@ -503,8 +504,8 @@ def test_sca1b_and_mag1b_files_concatenate(tmp_path):
     q[25:] *= -1   # the second file starts with the opposite sign
     sca = xr.Dataset({"quat": (("time", "q"), q)}, coords={"time": t, "q": io.QUAT})
     a, b = tmp_path / "s1.txt", tmp_path / "s2.txt"
-    io.write_sca1b(a, sca.isel(time=slice(0, 25)))
-    io.write_sca1b(b, sca.isel(time=slice(25, n)))
+    level1.write_sca1b(a, sca.isel(time=slice(0, 25)))
+    level1.write_sca1b(b, sca.isel(time=slice(25, n)))
     r = io.read_sca1b_files([a, b], start=t[5], stop=t[34])
     np.testing.assert_array_equal(r["time"].values, t[5:35])
     # each file alone is continuous; its global sign is chosen with w >= 0: no flip
@@ -514,8 +515,8 @@ def test_sca1b_and_mag1b_files_concatenate(tmp_path):
                       "mtq_current": (("time", "torquer"), rng.normal(size=(n, 6)))},
                      coords={"time": t, "axis": io.AXES, "torquer": io.TORQUERS})
     m1, m2 = tmp_path / "m1.txt", tmp_path / "m2.txt"
-    io.write_mag1b(m1, mag.isel(time=slice(0, 22)))
-    io.write_mag1b(m2, mag.isel(time=slice(18, n)))
+    level1.write_mag1b(m1, mag.isel(time=slice(0, 22)))
+    level1.write_mag1b(m2, mag.isel(time=slice(18, n)))
     r = io.read_mag1b_files([m1, m2])
     np.testing.assert_array_equal(r["time"].values, t)
     assert r.attrs["n_duplicates_dropped"] == 4

@@ -133,5 +133,7 @@ def test_simulated_files_carry_the_mark_and_real_layout_samples_do_not(tmp_path)
         assert not io.marked_simulated(sample)
     ds = io.read_acc1a(sample) if sample.exists() else None
     if ds is not None:
-        out = io.write_acc1a(tmp_path / "ACC1A_2018-06-06_C_04.txt", ds)
+        from cmoffset.simulate import level1
+
+        out = level1.write_acc1a(tmp_path / "ACC1A_2018-06-06_C_04.txt", ds)
         assert io.marked_simulated(out)

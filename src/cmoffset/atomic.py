@@ -1,5 +1,10 @@
 """Atomic file writes: write a part file in the target's directory, then rename it over the
-target, so that a reader (or a resumed run) never sees a half-written file."""
+target, so that a reader (or a resumed run) never sees a half-written file.
+
+The one home of atomic writing in the package: bytes and text (:func:`write_bytes_atomic`,
+:func:`write_text_atomic`), JSON (:func:`write_json_atomic`), netCDF
+(:func:`write_netcdf_atomic`) and matplotlib figures (:func:`write_figure_atomic`).
+"""
 
 from __future__ import annotations
 
@@ -28,7 +33,20 @@ def part_file(dest) -> Path:
 
 
 def write_bytes_atomic(path, chunks) -> Path:
-    """Write an iterable of bytes to ``path`` atomically."""
+    """Write an iterable of bytes to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        Target file; its directory is created when missing.
+    chunks : iterable of bytes
+        The file's content, in order.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     part = part_file(path)
     try:
@@ -43,6 +61,7 @@ def write_bytes_atomic(path, chunks) -> Path:
 
 
 def write_text_atomic(path, text: str, encoding: str = "utf-8") -> Path:
+    """Write ``text`` (encoded with ``encoding``) to ``path`` atomically; returns ``path``."""
     return write_bytes_atomic(path, [text.encode(encoding)])
 
 
@@ -64,5 +83,108 @@ def jsonable(obj):
 
 
 def write_json_atomic(path, obj, indent: int = 2) -> Path:
-    """JSON (NaN as null) written atomically."""
+    """Write ``obj`` as JSON to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        Target file.
+    obj : object
+        Dicts, lists, numbers, strings, numpy scalars and arrays (see :func:`jsonable`);
+        NaN and inf are written as ``null`` (JSON has no NaN).
+    indent : int
+        Indentation of the JSON text.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     return write_text_atomic(path, json.dumps(jsonable(obj), indent=indent, allow_nan=False) + "\n")
+
+
+def netcdf_attrs(attrs: dict) -> dict:
+    """Attributes netCDF can hold: numbers, strings and 1-D numeric sequences.
+
+    Dicts and mixed lists become JSON text, booleans 0/1, None the empty string.
+    """
+    clean = {}
+    for k, v in attrs.items():
+        if isinstance(v, bool) or isinstance(v, np.bool_):
+            clean[k] = int(v)
+        elif v is None:
+            clean[k] = ""
+        elif isinstance(v, dict) or (isinstance(v, (list, tuple))
+                                     and not all(isinstance(i, (int, float)) and not isinstance(i, bool)
+                                                 for i in v)):
+            clean[k] = json.dumps(jsonable(v))
+        else:
+            clean[k] = v
+    return clean
+
+
+def write_netcdf_atomic(ds, path) -> Path:
+    """Write an xarray Dataset as netCDF-4 (h5netcdf engine) to ``path`` atomically.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The dataset; its global and per-variable attributes are made netCDF-safe
+        (:func:`netcdf_attrs`) on a copy, ``ds`` itself is not changed.
+    path : str or Path
+        Target file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    path = Path(path)
+    clean = ds.copy()
+    clean.attrs = netcdf_attrs(clean.attrs)
+    for var in clean.variables.values():
+        var.attrs = netcdf_attrs(var.attrs)
+    part = part_file(path)
+    try:
+        clean.to_netcdf(part, engine="h5netcdf")
+        os.replace(part, path)
+    finally:
+        part.unlink(missing_ok=True)
+    return path
+
+
+def write_figure_atomic(fig, stem, formats=("png", "pdf"), close: bool = True) -> list[Path]:
+    """Save a matplotlib figure as ``<stem>.<ext>`` for each format, each atomically.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    stem : str or Path
+        Target path without suffix.
+    formats : sequence of str
+        File formats (matplotlib's names: ``png``, ``pdf``, ``svg`` ...).
+    close : bool
+        Close the figure afterwards (frees its memory in long runs).
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of ``formats``.
+    """
+    stem = Path(stem)
+    out = []
+    for ext in formats:
+        path = stem.with_name(f"{stem.name}.{ext}")
+        part = part_file(path)
+        try:
+            fig.savefig(part, format=ext, bbox_inches="tight")
+            os.replace(part, path)
+        finally:
+            part.unlink(missing_ok=True)
+        out.append(path)
+    if close:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    return out

@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from .atomic import write_figure_atomic  # noqa: E402
 from .timeutil import iso_to_gps, gps_to_datetime64  # noqa: E402
 
 AXES = ("x", "y", "z")
@@ -26,18 +27,21 @@ def _title(text: str, simulated: bool) -> str:
 
 
 def save_figure(fig, stem, formats=("png", "pdf")) -> list[Path]:
-    """Save as PNG and PDF (atomically: temp file, then rename)."""
-    stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    out = []
-    for ext in formats:
-        path = stem.with_suffix(f".{ext}")
-        tmp = path.with_name(f".{path.stem}.tmp.{ext}")
-        fig.savefig(tmp, bbox_inches="tight")
-        os.replace(tmp, path)
-        out.append(path)
-    plt.close(fig)
-    return out
+    """Save ``fig`` as ``<stem>.png`` and ``<stem>.pdf``, each atomically, and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    stem : str or Path
+        Target path without suffix.
+    formats : sequence of str
+
+    Returns
+    -------
+    list of Path
+        The files written (:func:`cmoffset.atomic.write_figure_atomic`).
+    """
+    return write_figure_atomic(fig, stem, formats)
 
 
 def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=False, label=""):

@@ -210,7 +210,7 @@ def _sign_flipped(q: np.ndarray, rng) -> tuple[np.ndarray, int]:
 
 def simulate_and_write(job: dict) -> dict:
     """Simulate one event and write its daily ACC1A / SCA1B (/ MAG1B) archives."""
-    from .. import io as l1
+    from . import level1 as l1
 
     t_start = _time.perf_counter()
     rng = np.random.default_rng(job["seed_seq"])
