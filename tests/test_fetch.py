@@ -113,8 +113,6 @@ def test_404_day_is_reported_missing_and_the_others_go_on(tmp_path, mirror):
     assert mirror.count(rel("1A", D2)) == 1          # a 404 is final, not retried
     assert not fetch.cache_path_for(cfg, "1A", D2).exists()
     assert parts_in(tmp_path / "data") == []
-    with pytest.raises(MissingDataError, match="2018-06-06"):
-        fetch.require_event_inputs(fetch.extract_event_inputs(cfg, "C", [D2]), "C", [D2])
 
 
 @pytest.mark.parametrize("n_fail", [1, 2])
@@ -214,15 +212,12 @@ def test_unreachable_host_is_one_clear_offline_error(tmp_path, capsys):
     assert f"127.0.0.1:{port}" in msg and "/grace-fo/Level-1" in msg
     assert "make demo" in msg and "source: local" in msg
     assert parts_in(tmp_path / "data") == []
-    # the command line prints one line, no traceback
-    cfg_file = tmp_path / "cfg.json"
-    cfg_file.write_text(json.dumps(cfg))
+    # the command line (cmoffset.cli fetch-event) prints one line, no traceback
     t0 = utc_to_gps("2018-06-05T10:00:00")
-    code = fetch.main(["event", "--config", str(cfg_file), "--satellite", "C", "--start", str(t0),
-                       "--stop", str(t0 + 3600), "--out", str(tmp_path / "x.json")])
+    code = cli_fetch_event(tmp_path, cfg, t0, t0 + 3600, tmp_path / "x.json")
     err = capsys.readouterr().err
-    assert code == 2
-    assert "OfflineError" in err and "make demo" in err and "Traceback" not in err
+    assert code == 1
+    assert "make demo" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x.json").exists()
 
 
@@ -321,33 +316,43 @@ def test_synthetic_source_is_the_local_path_under_data_root(tmp_path, no_http):
     cfg = {"source": "synthetic", "data_root": str(tmp_path / "data"), "soe": "auto",
            "events": {"pad_s": 1800.0}, "fetch": {"progress": False}}
     t0 = utc_to_gps("2018-06-06T00:10:00")
-    doc = fetch.fetch_event_inputs(cfg, "c", t0, t0 + 7200, tmp_path / "ev.json")
+    assert cli_fetch_event(tmp_path, cfg, t0, t0 + 7200, tmp_path / "ev.json") == 0
+    doc = json.loads((tmp_path / "ev.json").read_text())
     assert doc["days"] == ["2018-06-05", "2018-06-06"]   # 30 min of padding reach the day before
-    assert doc["missing_days"] == ["2018-06-05"] and doc["complete"] is False
-    assert doc["ACC1A"] == [str(fetch.level1_dir(cfg, "C") / "2018-06-06/ACC1A_2018-06-06_C_04.txt")]
+    assert doc["missing_days"] == ["2018-06-05"] and doc["status"] == "no_data"
+    assert doc["files"]["ACC1A"] == [str((fetch.level1_dir(cfg, "C") / "2018-06-06/ACC1A_2018-06-06_C_04.txt")
+                                         .resolve())]
     assert fetch.level1_dir(cfg, "C").parent.name.startswith("synthetic-")
-    assert json.loads((tmp_path / "ev.json").read_text()) == doc
     assert fetch.fetch_soe(cfg) == syn / "TN-01_SOE.txt"
     (syn / "TN-01_SOE.txt").unlink()
     with pytest.raises(MissingDataError, match="make demo"):
         fetch.fetch_soe(cfg)
 
 
-def test_cli_event_writes_the_json(tmp_path, no_http, capsys):
+def cli_fetch_event(tmp_path, cfg, start_gps, stop_gps, out, satellite="C") -> int:
+    """``python -m cmoffset.cli fetch-event`` (the one command line) on a one-event index."""
+    from cmoffset import cli
+
+    index = tmp_path / "index.csv"
+    index.write_text("event_id,satellite,start_gps,stop_gps,brackets\n"
+                     f"{satellite}_ev,{satellite},{start_gps},{stop_gps},\"[[{start_gps}, {stop_gps}]]\"\n")
+    return cli.main(["fetch-event", "--index", str(index), "--event", f"{satellite}_ev", "--out", str(out),
+                     "--config-json", json.dumps(cfg)])
+
+
+def test_cli_event_writes_the_json(tmp_path, no_http):
     mirror_root = tmp_path / "mirror"
     build_mirror(mirror_root, [D1])
-    cfg_file = tmp_path / "config.yaml"
-    cfg_file.write_text(f"source: isdc\nlocal_root: {mirror_root}\ndata_root: {tmp_path / 'data'}\n"
-                        "events: {pad_s: 0}\nfetch: {progress: true}\n")
+    cfg = {"source": "local", "local_root": str(mirror_root), "data_root": str(tmp_path / "data"),
+           "events": {"pad_s": 0.0}, "fetch": {"progress": False}}
     t0 = utc_to_gps("2018-06-05T03:00:00")
     out = tmp_path / "res" / "inputs.json"
-    code = fetch.main(["event", "--config", str(cfg_file), "--set", "source=local", "--set",
-                       "fetch.progress=false", "--satellite", "C", "--start", str(t0),
-                       "--stop", str(t0 + 600), "--out", str(out)])
-    assert code == 0
+    assert cli_fetch_event(tmp_path, cfg, t0, t0 + 600, out) == 0
     doc = json.loads(out.read_text())
-    assert doc["source"] == "local" and doc["days"] == ["2018-06-05"] and doc["complete"] is True
-    assert [p.split("/")[-1] for p in doc["SCA1B"]] == ["SCA1B_2018-06-05_C_04.txt"]
+    assert doc["source"]["source"] == "local" and doc["days"] == ["2018-06-05"] and doc["status"] == "ok"
+    assert [p.split("/")[-1] for p in doc["files"]["SCA1B"]] == ["SCA1B_2018-06-05_C_04.txt"]
+    assert [i["sha256"] for i in doc["identities"]["ACC1A"]] == [
+        hashlib.sha256(open(p, "rb").read()).hexdigest() for p in doc["files"]["ACC1A"]]
 
 
 # ---- the SOE file -------------------------------------------------------------------------

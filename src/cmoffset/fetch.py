@@ -27,9 +27,8 @@ connection refused or connect timeout on every attempt) one ``OfflineError`` say
 offers the offline alternatives.
 
 Missing data is not an error of the workflow: ``extract_event_inputs`` reports the days it
-could not serve in ``missing_days`` and the caller marks the event as lacking data.
-``require_event_inputs`` is the one function that raises ``MissingDataError`` (when no day of
-an event has data).
+could not serve in ``missing_days`` and the caller (``python -m cmoffset.cli fetch-event``,
+which writes the event's ``inputs.json``) marks the event as lacking data.
 
 Where the SOE file (TN-01_SOE.txt) lives (``soe: auto``):
 
@@ -43,25 +42,19 @@ Where the SOE file (TN-01_SOE.txt) lives (``soe: auto``):
   (``fetch.soe_podaac_url``; the bucket that serves the GRACE-FO technical notes), falling
   back on the ISDC copy when that fails.
 
-A cached SOE is reused; pass ``refresh=True`` (CLI ``--refresh``) to fetch the newest one.
+A cached SOE is reused; pass ``refresh=True`` to fetch the newest one.
 
-Command line (used by the Snakemake rules)::
-
-    python -m cmoffset.fetch event --config config.yaml --satellite C \\
-        --start <gps> --stop <gps> --out results/events/<id>/inputs.json
-    python -m cmoffset.fetch soe --config config.yaml [--out data/TN-01_SOE.txt]
+The command line of these steps is :mod:`cmoffset.cli` (``fetch-soe``, ``fetch-event``).
 """
 
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
 import gzip
 import hashlib
 import json
 import logging
 import os
-import sys
 import tarfile
 import tempfile
 import threading
@@ -76,9 +69,8 @@ import urllib3
 from tqdm import tqdm
 
 from . import __version__
-from .errors import CmoffsetError, ConfigError, FetchError, MissingDataError, OfflineError
+from .errors import ConfigError, FetchError, MissingDataError, OfflineError
 from .io import archive_relpath, product_filename
-from .timeutil import days_spanned
 
 log = logging.getLogger(__name__)
 
@@ -672,16 +664,16 @@ def fetch_archives(cfg: dict, items) -> dict:
 
 def _write_atomic_from(fileobj, dest: Path) -> str:
     """Copy a file object to ``dest`` atomically; returns the sha256 of the bytes written."""
-    part = _new_part(dest)
+    from .atomic import write_bytes_atomic
+
     h = hashlib.sha256()
-    try:
-        with open(part, "wb") as out:
-            while chunk := fileobj.read(_CHUNK):
-                h.update(chunk)
-                out.write(chunk)
-        os.replace(part, dest)
-    finally:
-        _remove(part)
+
+    def chunks():
+        while chunk := fileobj.read(_CHUNK):
+            h.update(chunk)
+            yield chunk
+
+    write_bytes_atomic(dest, chunks())
     return h.hexdigest()
 
 
@@ -839,51 +831,6 @@ def extract_event_inputs_detailed(cfg: dict, satellite: str, days, dest_dir=None
     return result, missing
 
 
-def require_event_inputs(inputs: dict, satellite: str, days) -> dict:
-    """Raise ``MissingDataError`` when not a single day of an event has its ACC1A data."""
-    if not inputs.get("ACC1A"):
-        span = ", ".join(_as_date(d).isoformat() for d in days)
-        raise MissingDataError(f"satellite {satellite}: no ACC1A data for any of {span}")
-    return inputs
-
-
-def fetch_event_inputs(cfg: dict, satellite: str, start_gps: float, stop_gps: float,
-                       out_json=None, dest_dir=None, pad_s: float | None = None) -> dict:
-    """Extract the inputs of one event (GPS interval, padded by ``pad_s``) and list them in JSON.
-
-    ``pad_s`` defaults to ``events.pad_s`` of the config (the data read beyond each bracket),
-    so that the days the padding touches are fetched too. The JSON (written atomically when
-    ``out_json`` is given) holds satellite, source, start/stop (GPS s), pad_s, days, the
-    extracted paths per product, ``missing_days``, ``missing`` per product and ``complete``.
-    """
-    if pad_s is None:
-        pad_s = float((cfg.get("events") or {}).get("pad_s", 0.0))
-    days = days_spanned(float(start_gps) - pad_s, float(stop_gps) + pad_s)
-    inputs, missing = extract_event_inputs_detailed(cfg, satellite, days, dest_dir)
-    doc = {
-        "satellite": str(satellite).upper(),
-        "source": source_of(cfg),
-        "start": float(start_gps),
-        "stop": float(stop_gps),
-        "pad_s": pad_s,
-        "days": [d.isoformat() for d in days],
-        **{p: [str(x) for x in inputs[p]] for p in PRODUCTS},
-        "missing_days": [d.isoformat() for d in inputs["missing_days"]],
-        "missing": {p: [d.isoformat() for d in v] for p, v in missing.items()},
-        "complete": not inputs["missing_days"],
-    }
-    if out_json is not None:
-        write_json_atomic(out_json, doc)
-    return doc
-
-
-def write_json_atomic(path, doc) -> Path:
-    """Write ``doc`` as JSON to ``path`` via a part file in the same directory."""
-    from .atomic import write_json_atomic as _write
-
-    return _write(path, doc)
-
-
 # ---- the SOE file -------------------------------------------------------------------------
 
 
@@ -951,84 +898,3 @@ def fetch_soe(cfg: dict, refresh: bool = False, session=None) -> Path:
         raise errors[0]
     last = errors[-1]
     raise type(last)("; ".join(str(e) for e in errors)) from last
-
-
-# ---- command line -------------------------------------------------------------------------
-
-
-def load_config(path, overrides=()) -> dict:
-    """Read config.yaml (or a JSON dump of the Snakemake config) and apply ``key=value`` overrides.
-
-    Dotted keys address nested sections (``fetch.workers=2``); values are parsed as YAML.
-    """
-    import yaml  # noqa: PLC0415
-
-    text = Path(path).read_text()
-    cfg = json.loads(text) if str(path).endswith(".json") else yaml.safe_load(text)
-    if not isinstance(cfg, dict):
-        raise ConfigError(f"{path}: not a mapping of config keys")
-    for item in overrides:
-        if "=" not in item:
-            raise ConfigError(f"--set {item}: expected key=value")
-        key, value = item.split("=", 1)
-        node = cfg
-        *parents, leaf = key.strip().split(".")
-        for k in parents:
-            node = node.setdefault(k, {})
-        node[leaf] = yaml.safe_load(value)
-    return cfg
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m cmoffset.fetch",
-                                description="Fetch and extract GRACE-FO Level-1 inputs and the SOE file.")
-    sub = p.add_subparsers(dest="command", required=True)
-    common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--config", required=True, help="config.yaml (or a JSON dump of it)")
-    common.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a config key (dotted for sections), repeatable")
-    ev = sub.add_parser("event", parents=[common], help="extract the inputs of one event, write JSON")
-    ev.add_argument("--satellite", required=True, choices=["C", "D", "c", "d"])
-    ev.add_argument("--start", required=True, type=float, help="GPS seconds past J2000")
-    ev.add_argument("--stop", required=True, type=float, help="GPS seconds past J2000")
-    ev.add_argument("--out", required=True, help="JSON listing extracted files and missing days")
-    ev.add_argument("--dest", default=None, help="extraction root (default <data_root>/level1/<sat>)")
-    ev.add_argument("--pad", type=float, default=None, help="padding in s (default events.pad_s)")
-    ev.add_argument("--strict", action="store_true", help="fail when no day has ACC1A data")
-    so = sub.add_parser("soe", parents=[common], help="fetch TN-01_SOE.txt, print its path")
-    so.add_argument("--out", default=None, help="also copy it here (atomically)")
-    so.add_argument("--refresh", action="store_true", help="download again even if cached")
-    return p
-
-
-def main(argv=None) -> int:
-    """Entry point; a library error prints one clear line and returns 2 (3 for --strict misses)."""
-    args = _parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    try:
-        cfg = load_config(args.config, args.set)
-        if args.command == "event":
-            doc = fetch_event_inputs(cfg, args.satellite.upper(), args.start, args.stop,
-                                     args.out, dest_dir=args.dest, pad_s=args.pad)
-            if args.strict and not doc["ACC1A"]:
-                print(f"cmoffset.fetch: no ACC1A data for {', '.join(doc['days'])} "
-                      f"(listed in {args.out})", file=sys.stderr)
-                return 3
-            print(args.out)
-        else:
-            path = fetch_soe(cfg, refresh=args.refresh)
-            if args.out:
-                out = Path(args.out)
-                out.parent.mkdir(parents=True, exist_ok=True)
-                with open(path, "rb") as fh:
-                    _write_atomic_from(fh, out)
-                path = out
-            print(path)
-    except CmoffsetError as exc:
-        print(f"cmoffset.fetch: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
