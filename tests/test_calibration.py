@@ -17,7 +17,8 @@ from scipy.stats import chi2
 
 from cmoffset import calibration as cal
 from cmoffset import filters as flt
-from cmoffset.estimate import estimate_event, filter_event
+from cmoffset.estimate import estimate_event
+from cmoffset.prepare import prepare_event
 from cmoffset.frames import srf_from_af_matrix
 from cmoffset.simulate import simulate_event
 from cmoffset.simulate.event import angular_gain_matrix, dipole_srf
@@ -46,7 +47,7 @@ def _event(seed: int, inject: bool) -> dict:
     acc, sca, truth = simulate_event(spec, np.random.default_rng(seed))
     win = detect_windows(acc, pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}]), CFG)
     est = estimate_event(acc, win, CFG, sca_ds=sca)
-    return {"filtered": filter_event(acc, win, CFG), "estimate": est, "truth": truth,
+    return {"filtered": prepare_event(acc, win, CFG), "estimate": est, "truth": truth,
             "time_all": acc["time"].values}
 
 

@@ -8,8 +8,10 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from cmoffset.estimate import (covariance, design_matrix, estimate_event, filter_event, unit_weight_sigma,
-                               weighted_least_squares, write_estimate_json)
+from cmoffset.estimate import estimate_event, solve_event, write_estimate_json
+from cmoffset.kinematics import design_matrix
+from cmoffset.lsq import covariance, unit_weight_sigma, weighted_least_squares
+from cmoffset.prepare import prepare_event
 from cmoffset.frames import af_to_srf_vector
 
 FS = 10.0
@@ -195,9 +197,9 @@ def test_robust_option_and_json(tmp_path):
     assert not list((tmp_path / "e").glob("*.part"))
 
 
-def test_filter_event_dataset():
+def test_prepare_event_dataset():
     ds, win = synthetic_event(seed=8, axes="zx")
-    f = filter_event(ds, win, CFG)
+    f = prepare_event(ds, win, CFG)
     assert set(f.data_vars) >= {"lin_acc_filtered", "ang_acc_filtered", "omega", "used", "window"}
     assert f["window"].values.max() == 1 and int(f["used"].sum()) == 2 * 1800
     # ω of a ±1e-5 rad/s² square wave with 6 s half-periods: a ±3e-5 rad/s triangle,
@@ -212,3 +214,21 @@ def test_filter_event_dataset():
     t, s0 = f["time"].values, win["start"].iloc[0]
     w = f["omega"].sel(axis="z").values[(t >= s0 + 60.0) & (t < s0 + 120.0)]
     assert np.max(np.abs(w)) == pytest.approx(peak, rel=0.01)
+
+
+def test_prepared_event_round_trips_through_netcdf(tmp_path):
+    """filtered.nc is the real intermediate: the solution from the file read back is the
+    solution from the prepared Dataset in memory (netCDF stores float64 exactly)."""
+    ds, win = synthetic_event(seed=3, axes="zzxxyy")
+    prepared = prepare_event(ds, win, CFG)
+    assert prepared.attrs["Conventions"].startswith("CF-")
+    for name, v in {**prepared.data_vars, **prepared.coords}.items():
+        assert "long_name" in v.attrs and ("units" in v.attrs or v.dtype.kind in "OUS"), name
+    path = tmp_path / "filtered.nc"
+    prepared.to_netcdf(path)
+    with xr.open_dataset(path) as back:
+        back = back.load()
+    r_mem = estimate_event(ds, win, CFG)
+    r_file = solve_event(back, win, CFG)
+    assert r_file["acc"]["d_srf_um"] == r_mem["acc"]["d_srf_um"]
+    assert r_file["acc"]["sigma_srf_um"] == r_mem["acc"]["sigma_srf_um"]

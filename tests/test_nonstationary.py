@@ -15,7 +15,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from cmoffset.estimate import estimate_event, step_kernel
+from cmoffset.estimate import estimate_event
+from cmoffset.prepare import step_kernel
 from cmoffset.simulate import simulate_event
 from cmoffset.windows import detect_windows
 

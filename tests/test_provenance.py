@@ -82,7 +82,8 @@ def _all_step_digests():
     ("windows.py", {"windows"}),
     ("soe.py", {"events", "aggregate", "simulate_mission"}),   # the simulator writes the SOE
     ("simulate/orbit.py", {"simulate_mission"}),
-    ("estimate.py", {"nb_filter", "nb_estimate", "aggregate"}),   # acc_cal uses its design matrix
+    ("estimate.py", {"nb_estimate"}),   # the event's solution only: filtered.nc comes from prepare
+    ("prepare.py", {"nb_filter", "nb_estimate", "aggregate"}),   # the calibration uses its config defaults
 ])
 def test_a_library_edit_changes_the_code_digest_of_the_steps_that_run_it(tmp_path, monkeypatch, module, expected):
     pkg = _package_copy(tmp_path, monkeypatch)

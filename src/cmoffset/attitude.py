@@ -19,7 +19,13 @@ import xarray as xr
 from scipy.interpolate import CubicSpline
 
 from . import filters as flt
+from . import noise
 from .frames import AXES, srf_from_af_matrix
+from .jsonable import finite as _f
+from .jsonable import finite_list as _fl
+from .kinematics import angular_rate, design_matrix, omega_products
+from .prepare import estimate_config, noise_runs, prepared_view, select_windows, window_records
+from .solution import solve
 
 log = logging.getLogger(__name__)
 
@@ -135,8 +141,6 @@ def sca1b_rates_af(sca_ds, time_acc, cfg: dict, lag_s: float = 0.0):
 
 
 def _filtered_sca(prep, sca_ds, cfg, lag_s):
-    from .estimate import omega_products
-
     fc = flt.filter_config(cfg)
     om, omd = sca1b_rates_af(sca_ds, prep["time"], cfg, lag_s)
     ok = np.all(np.isfinite(omd), axis=1)
@@ -170,9 +174,7 @@ def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     the ACC by cross-correlation, filtered like the ACC, divided by the differencing gain
     sinc(f0 Δt) at f0 = 1 / period (the band-passed ω̇ is the fundamental to within the
     cascade's suppression of the 3rd harmonic)."""
-    from .estimate import _window_records, estimate_config, solve
-
-    recs = _window_records(windows)
+    recs = window_records(windows)
     fs = prep["fs"]
     t = prep["time"]
     max_lag = float(sca_config(cfg)["max_lag_s"])
@@ -249,14 +251,12 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     accelerations; never the ACC angular channels (those enter only the convention check).
     Steps: the SCA1B time-tag offset from the attitude (:func:`sca_time_lag`); per window the
     square-wave amplitudes α̂ and their covariance C_α (:func:`fit_window_attitude`); the
-    weighted least squares of :func:`cmoffset.estimate.solve` with the model ω̇ band-passed
+    weighted least squares of :func:`cmoffset.solution.solve` with the model ω̇ band-passed
     like the ACC's; the errors-in-variables correction of the remaining noise in α̂
     (:func:`eiv_correction`; σ = linear-noise sandwich + J C_α Jᵀ). ``crb_srf_um``: the joint
     (ACC linear + SCA1B) Cramér–Rao bound (:func:`joint_crb`); ``crb_linear_noise_srf_um``:
     the bound if α were exact. The ACC-only bound is the acc solution's ``crb_srf_um``."""
-    from .estimate import _window_records, angular_rate, omega_products, select_windows, solve
-
-    recs = _window_records(windows)
+    recs = window_records(windows)
     fc = flt.filter_config(cfg)
     fs = prep["fs"]
     lag = sca_time_lag(sca_ds, recs, cfg)
@@ -315,18 +315,6 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     return sol
 
 
-def _fl(a):
-    from .estimate import _fl as fl
-
-    return fl(a)
-
-
-def _f(x):
-    from .estimate import _f as f
-
-    return f(x)
-
-
 def amplitude_covariance(fits) -> np.ndarray:
     """Block-diagonal covariance C_α (K, K) of every window's fitted amplitudes, in the order
     (window, SRF axis i, shape j): K = 6 per window."""
@@ -353,10 +341,8 @@ def eiv_correction(sol, prep, used, recs, model, wd_f, pr_f, det, R, cfg):
     the AF direction of SRF axis i; ∂A/∂α = -[b r_i ×], the ω̇ part of eq. 5), while
     E[Âᵀ P l] = Aᵀ P l (δ is independent of the linear-acceleration noise). The corrected
     least squares d = (N - M)⁻¹ b removes the shrinkage toward zero to first order.
-    σ: the linear-noise sandwich of :func:`cmoffset.estimate.solve`, carried over to N - M,
+    σ: the linear-noise sandwich of :func:`cmoffset.solution.solve`, carried over to N - M,
     plus J C_α Jᵀ with J = ∂d/∂α = -(N - M)⁻¹ Σ Aᵀ P (∂A/∂α_k) d."""
-    from .estimate import design_matrix, estimate_config
-
     ec = estimate_config(cfg)
     p = np.diag(np.asarray(ec["weights_af"], float))
     idx = np.nonzero(det)[0]
@@ -437,8 +423,6 @@ def eiv_correction(sol, prep, used, recs, model, wd_f, pr_f, det, R, cfg):
 def _joint_system(prep, used, recs, model, pr_f, d, alpha, R, idx, psd, band):
     """Whittle information F and score s of the band-passed linear accelerations in (d_idx, α)
     at (d, α): regressors [A(α), -(b_k r_i) × d], residuals l - A(α) d."""
-    from . import noise
-    from .estimate import design_matrix
 
     f_psd, S_psd = psd
     fs = prep["fs"]
@@ -479,13 +463,10 @@ def joint_crb(prep, used, recs, model, pr_f, d_af, det, R, cfg):
     the linear-acceleration noise (~0.1 % of the signal), which a real sub-manoeuvre (turning
     field, gyroscopic terms: 0.2-2 % shape residuals on the simulated mission) does not
     honour, so the two-step EIV estimate is reported and this bound beside it."""
-    from . import noise
-    from .estimate import _noise_runs, estimate_config
-
     ec = estimate_config(cfg)
     fs = prep["fs"]
     idx = np.nonzero(det)[0]
-    runs = _noise_runs(prep, recs, float(ec["guard_s"]))
+    runs = noise_runs(prep, recs, float(ec["guard_s"]))
     f_psd, S_psd, _ = noise.psd_from_runs(prep["lin_f"], runs, fs, int(ec["psd_nperseg"]))
     if S_psd is None and prep.get("noise_psd_fallback") is not None:
         f_psd, S_psd = prep["noise_psd_fallback"]
@@ -508,12 +489,28 @@ def joint_crb(prep, used, recs, model, pr_f, d_af, det, R, cfg):
         return None
 
 
-def sca1b_angular_acceleration_af(sca_ds, acc_ds, cfg: dict, times=None) -> xr.DataArray:
+def sca1b_angular_acceleration_af(sca_ds, prepared, cfg: dict, times=None) -> xr.DataArray:
     """Band-passed SCA1B ω̇ in AF on the ACC epochs (time-aligned), filtered like the ACC's
-    ω̇ — for comparisons such as the paper's Fig. 5. ``times`` selects output epochs."""
-    from .estimate import prepare_acc
+    ω̇ — for comparisons such as the paper's Fig. 5.
 
-    prep = prepare_acc(acc_ds, cfg)
+    Parameters
+    ----------
+    sca_ds : xarray.Dataset
+        SCA1B quaternions (:func:`cmoffset.io.read_sca1b`).
+    prepared : xarray.Dataset
+        The prepared event (:func:`cmoffset.prepare.prepare_event`, filtered.nc): its time
+        grid, segments and filter.
+    cfg : dict
+        The configuration (``filters``, ``af_to_srf``).
+    times : array_like, optional
+        Output epochs (nearest samples).
+
+    Returns
+    -------
+    xarray.DataArray
+        (time, axis) in rad/s², attrs ``time_lag_s`` (SCA1B behind ACC).
+    """
+    prep = prepared_view(prepared)
     wd0, _, ok = _filtered_sca(prep, sca_ds, cfg, 0.0)
     sel = ok & ~prep["bad"]
     lag = time_lag(prep["omega_dot_f"][sel], wd0[sel], prep["fs"], 5.0) if sel.sum() > 100 else 0.0
@@ -690,8 +687,6 @@ def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> di
     z(``sca1b.min_correlation``); it fails when its ρ is below that, or when its gain is
     negative while ρ differs from zero (|z(ρ)| > 3/sqrt(ν - 3)). Returns a dict with
     ``mismatch`` (list of reasons naming the axis)."""
-    from .estimate import _noise_runs, estimate_config, select_windows
-
     sc = sca_config(cfg)
     ec = estimate_config(cfg)
     fs = prep["fs"]
@@ -718,7 +713,7 @@ def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> di
     if at_limit:
         out["mismatch"].append(f"ACC/SCA1B angular cross-correlation peaks at the search limit "
                                f"({lag:+.1f} s of ±{max_lag:g} s): a sign or axis error")
-    runs = _noise_runs(prep, recs, float(ec["guard_s"]))
+    runs = noise_runs(prep, recs, float(ec["guard_s"]))
     xs = np.concatenate([prep["omega_dot_f"][r] for r in runs]) if runs else np.zeros((0, 3))
     N_x = np.nanvar(xs, axis=0) if xs.shape[0] > 100 else np.full(3, np.nan)
     if var_sca_noise is None:

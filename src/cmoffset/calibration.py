@@ -134,7 +134,7 @@ def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
     """(β_w, C_β, y_w, C_y) of every window of one event that both the ACC solution and the
     SCA1B attitude model used: the data of eq. cal-1.
 
-    ``filtered``: the event's filtered.nc dataset (:func:`cmoffset.estimate.filter_event`);
+    ``filtered``: the event's filtered.nc dataset (:func:`cmoffset.prepare.prepare_event`);
     ``estimate``: its estimate.json dict."""
     sca = (estimate or {}).get("sca1b") or {}
     acc = (estimate or {}).get("acc") or {}
@@ -344,7 +344,7 @@ def angular_design_matrix(omega_dot_af) -> np.ndarray:
     The ω-quadratic terms are left out: with ω ≈ ω̇ T/4 inside a square wave of period T they
     are |ω|²/|ω̇| ≈ |ω̇| T²/16 ≈ 1.4e-5 · 9 ≈ 1e-4 of the ω̇ terms, and enter the calibration
     change ``d(K) − d(I)`` (a few µm) only at that relative level (< 1e-3 µm)."""
-    from .estimate import design_matrix
+    from .kinematics import design_matrix
 
     wd = np.asarray(omega_dot_af, float)
     return design_matrix(None, wd, np.zeros((wd.shape[0], 6)))

@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
+from .kinematics import design_matrix
+
 TAPERS = ("none", "bartlett", "parzen")
 
 
@@ -158,7 +160,7 @@ def regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs_hz: float,
     them give the expectation to ~4 %), or None when there are none."""
     n = int(np.asarray(valid).size)
     if design is None:
-        from .estimate import design_matrix as design
+        design = design_matrix
     wd = np.asarray(omega_dot_f, float)
     acc, k = None, 0
     for r in runs:

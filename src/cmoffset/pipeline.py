@@ -204,16 +204,13 @@ def filter_step(ctx: EventContext, out_path) -> xr.Dataset:
 
     An event that cannot be filtered gets a filtered.nc with ``status`` and ``reason`` attrs
     (a failure recorded as data: the aggregate marks the event)."""
-    from .estimate import filter_event
+    from .prepare import prepare_event
 
     status, reason = ctx.status
     ds = None
     if status == "ok":
         try:
-            ds = filter_event(ctx.acc(), ctx.windows, ctx.cfg)
-            acc = ctx.acc().sel(time=ds["time"])
-            ds["lin_acc"] = acc["lin_acc"]
-            ds["ang_acc"] = acc["ang_acc"]
+            ds = prepare_event(ctx.acc(), ctx.windows, ctx.cfg)
         except Exception as exc:   # recorded as data, with the traceback in the log
             log.exception("%s: filtering failed", ctx.event_id)
             ds, status, reason = None, "failed", failure_reason(exc)
@@ -297,7 +294,7 @@ def estimate_step(ctx: EventContext, filtered: xr.Dataset, spectra: xr.Dataset, 
 
     The result records where it comes from (``provenance``: source, the sha256 of every
     Level-1 file read, config digest, code version); a failure is recorded as data."""
-    from .estimate import estimate_event
+    from .estimate import solve_event
     from .timeutil import gps_to_iso
 
     base = {"event_id": ctx.event_id, "satellite": ctx.inputs["satellite"],
@@ -313,7 +310,8 @@ def estimate_step(ctx: EventContext, filtered: xr.Dataset, spectra: xr.Dataset, 
             noise = None
             if "noise_psd" in spectra:
                 noise = (spectra["noise_freq"].values, spectra["noise_psd"].values)
-            result = estimate_event(ctx.acc(), ctx.windows, ctx.cfg, sca_ds=ctx.sca(), noise_psd=noise)
+            result = solve_event(filtered, ctx.windows, ctx.cfg, sca_ds=ctx.sca(), event_id=ctx.event_id,
+                                 noise_psd=noise)
             result = {**base, **result,
                       "status": result.get("status", result.get("acc", {}).get("status", "ok"))}
         except Exception as exc:
@@ -357,6 +355,6 @@ def angular_acceleration_comparison(ctx: EventContext, filtered: xr.Dataset):
     if sca is None or w is None or "ang_acc_filtered" not in filtered:
         return None
     sel = filtered.sel(time=slice(w["start"] - 30.0, w["stop"] + 30.0))
-    sca_dot = sca1b_angular_acceleration_af(sca, ctx.acc(), ctx.cfg, filtered["time"].values)
+    sca_dot = sca1b_angular_acceleration_af(sca, filtered, ctx.cfg, filtered["time"].values)
     sca_sel = sca_dot.sel(time=sel["time"])
     return sel["time"].values, sel["ang_acc_filtered"].values, sca_sel.values

@@ -1,0 +1,432 @@
+"""Preparing an event for the estimate: configuration, windows, filtering, non-stationary stretches.
+
+Layer 4 of the estimator (imports :mod:`cmoffset.filters`, :mod:`cmoffset.kinematics`,
+:mod:`cmoffset.noise`): :func:`prepare_event` turns an event's ACC1A into the prepared
+Dataset that is written as filtered.nc and read by every later step; :func:`select_windows`
+gives each sub-manoeuvre its samples; :func:`detect_transitions` finds the steps of the linear
+accelerations (eclipse entry and exit) that the solution regresses or avoids.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+
+import numpy as np
+import xarray as xr
+
+from . import filters as flt
+from . import noise
+from .errors import ConfigError
+from .frames import AXES, srf_from_af_matrix
+from .jsonable import finite as _f
+from .kinematics import PRODUCTS, angular_rate, omega_products
+
+log = logging.getLogger(__name__)
+
+
+def estimate_config(cfg: dict) -> dict:
+    """The ``estimate`` section with defaults."""
+    e = dict(cfg.get("estimate", {}) or {})
+    e.setdefault("weights_af", [0.01, 1.0, 1.0])
+    e.setdefault("sigma", "hac")
+    e.setdefault("robust", False)
+    e.setdefault("huber_k", 1.345)
+    e.setdefault("guard_s", 120.0)
+    e.setdefault("min_windows", 1)
+    e.setdefault("hac_lag_s", 60.0)
+    e.setdefault("hac_taper", "parzen")
+    e.setdefault("pulse_action", "bridge")  # bridge | drop | none
+    e.setdefault("min_window_fraction", 0.5)
+    e.setdefault("min_rel_eig", 1e-6)
+    e.setdefault("max_sigma_um", 100.0)
+    e.setdefault("step_action", "regress")  # regress | drop | none
+    e.setdefault("step_window_s", 60.0)
+    e.setdefault("step_k_sigma", 8.0)
+    e.setdefault("step_max_bias_sigma", 0.1)
+    e.setdefault("step_shape_terms", 3)
+    e.setdefault("residual_test", "drop")  # drop | report
+    e.setdefault("residual_p_value", 1e-3)
+    e.setdefault("min_rel_info", 1e-3)
+    e.setdefault("orbital_rate_srf_y_rad_s", 0.0)
+    e.setdefault("psd_nperseg", 2048)
+    e.setdefault("crb_min_gain", 0.01)
+    e.setdefault("scale_factor_sigma", 0.006)
+    if str(e["sigma"]).lower() not in ("hac", "paper"):
+        raise ConfigError(f"estimate.sigma: {e['sigma']!r} (expected hac | paper)")
+    if str(e["pulse_action"]).lower() not in ("bridge", "drop", "none"):
+        raise ConfigError(f"estimate.pulse_action: {e['pulse_action']!r} (expected bridge | drop | none)")
+    if str(e["step_action"]).lower() not in ("regress", "drop", "none"):
+        raise ConfigError(f"estimate.step_action: {e['step_action']!r} (expected regress | drop | none)")
+    if str(e["residual_test"]).lower() not in ("drop", "report"):
+        raise ConfigError(f"estimate.residual_test: {e['residual_test']!r} (expected drop | report)")
+    if str(e["hac_taper"]).lower() not in noise.TAPERS:
+        raise ConfigError(f"estimate.hac_taper: {e['hac_taper']!r} (expected one of {noise.TAPERS})")
+    return e
+
+def _acc_arrays(acc_ds):
+    ds = acc_ds.transpose("time", "axis")
+    if "axis" in ds.coords:
+        ds = ds.sel(axis=list(AXES))
+    t = np.asarray(ds["time"].values, float)
+    return t, np.asarray(ds["lin_acc"].values, float), np.asarray(ds["ang_acc"].values, float)
+
+def window_records(windows) -> list[dict]:
+    """Windows (DataFrame or records) as sorted dicts: kind, axis, start, stop, score."""
+    if windows is None:
+        return []
+    if hasattr(windows, "to_dict"):
+        recs = windows.to_dict("records")
+    else:
+        recs = list(windows)
+    out = []
+    for r in recs:
+        out.append({"kind": str(r.get("kind", "")), "axis": str(r.get("axis", "")),
+                    "start": float(r["start"]), "stop": float(r["stop"]),
+                    "score": _f(r.get("score", float("nan")))})
+    return sorted(out, key=lambda r: r["start"])
+
+def _prepare_arrays(acc_ds, cfg: dict, windows=None) -> dict:
+    """Bridge gaps and pulses, band-pass, integrate: everything the estimate needs.
+
+    Returns a dict of arrays on the (bridged) 10 Hz grid: time, lin_f, omega_dot_f, omega,
+    products_f, bad (bridged | pulse | filter edge), segments, pulses (list of intervals),
+    fs."""
+    fc = flt.filter_config(cfg)
+    ec = estimate_config(cfg)
+    fs = float(acc_ds.attrs.get("sampling_hz", 10.0))
+    t, lin, ang = _acc_arrays(acc_ds)
+    t, both, bridged = flt.bridge_short_gaps(t, np.column_stack([lin, ang]), fs, float(fc["bridge_max_s"]))
+    segments = flt.contiguous_segments(t, fs, acc_ds.attrs.get("gap_starts", ()), acc_ds.attrs.get("gap_stops", ()))
+    raw = both.copy()  # gaps bridged, pulses not: what the step search and the spectra see
+    pulse = np.zeros(t.size, bool)
+    mtq = np.zeros_like(both)   # the MTQ square-wave model inside the windows (pulses are found on the rest)
+    action = str(ec["pulse_action"]).lower()
+    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    if action != "none":
+        for seg in segments:
+            pulse[seg], mtq[seg] = flt.detect_pulses_against_mtq(
+                t[seg], both[seg], windows or [], fs, period, float(fc["pulse_k_mad"]),
+                float(fc["pulse_median_s"]), float(fc["pulse_margin_s"]), fc["pulse_edge_span_s"],
+                int(fc["pulse_trend_degree"]), linear_columns=(0, 1, 2))
+    pulses = flt.pulse_intervals(t, pulse)
+    if pulses:
+        log.info("%d attitude-thruster pulse(s) detected", len(pulses))
+    if action == "bridge" and pulse.any():
+        # bridged on the remainder, the square wave added back: a pulse on a torquer edge is
+        # replaced by the edge, not by a straight line across it
+        both = flt.bridge_flagged(both - mtq, pulse, segments) + mtq
+    sos = flt.butterworth_cascade(fc["cascade"], fs)
+    zp = bool(fc["zero_phase"])
+    filt = flt.filter_segments(both, segments, sos, fc["detrend"], zp)
+    lin_f, wd_f = filt[:, :3], filt[:, 3:]
+    omega = np.full_like(wd_f, np.nan)
+    for seg in segments:
+        omega[seg] = angular_rate(wd_f[seg], fs)
+    rate = float(ec["orbital_rate_srf_y_rad_s"])
+    if rate:
+        omega = omega + np.array([0.0, rate, 0.0]) @ srf_from_af_matrix(cfg.get("af_to_srf"))
+    prod_f = flt.filter_segments(omega_products(omega), segments, sos, fc["detrend"], zp)
+    bad = bridged | pulse | flt.edge_mask(t, segments, float(ec["guard_s"]))
+    delay = 0.0 if zp else flt.group_delay_s(sos, 1.0 / period, fs)
+    return {"delay_s": delay, "time": t, "lin_f": lin_f, "omega_dot_f": wd_f, "omega": omega, "products_f": prod_f,
+            "bad": bad, "bridged": bridged, "pulse": pulse, "segments": segments, "pulses": pulses,
+            "fs": fs, "sos": sos, "zero_phase": zp, "lin_raw": raw[:, :3], "ang_raw": raw[:, 3:]}
+
+def prepare_event(acc_ds, windows, cfg: dict) -> xr.Dataset:
+    """The prepared event (results/events/<id>/filtered.nc): everything the estimate needs.
+
+    Short gaps bridged, attitude-thruster pulses found against the torquer square wave and
+    bridged (``estimate.pulse_action``), linear and angular accelerations detrended and
+    band-passed by the cascade (``filters``), ω integrated from the band-passed ω̇
+    (:func:`cmoffset.kinematics.angular_rate`) and the six ω products band-passed like the
+    data (so that F(l) = F(A) d holds for any phase response, paper §3.1).
+
+    Parameters
+    ----------
+    acc_ds : xarray.Dataset
+        ACC1A (``lin_acc``, ``ang_acc`` (time, axis) in AF, ``time`` GPS s past J2000), as
+        :func:`cmoffset.io.read_acc1a` returns it.
+    windows : pandas.DataFrame or list of dict
+        The sub-manoeuvres (kind, axis, start, stop[, score]), as in windows.csv.
+    cfg : dict
+        The parsed configuration (``filters``, ``estimate``, ``windows.period_s``, ``af_to_srf``).
+
+    Returns
+    -------
+    xarray.Dataset
+        On the bridged 10 Hz grid ``time``: ``lin_acc``, ``ang_acc`` (gaps bridged, not
+        filtered), ``lin_acc_filtered``, ``ang_acc_filtered``, ``omega``,
+        ``omega_products_filtered`` (time, product), the flags ``bridged``, ``pulse``, ``bad``
+        (bridged | pulse | filter edge), ``used`` (in a window and not bad), ``segment``
+        (contiguous stretch id) and ``window`` (index into ``windows`` or -1); the filter
+        (``sos``, ``zero_phase``, ``delay_s``, ``cascade``) in attrs.
+    """
+    recs = window_records(windows)
+    ec = estimate_config(cfg)
+    fc = flt.filter_config(cfg)
+    p = _prepare_arrays(acc_ds, cfg, recs)
+    t = p["time"]
+    seg_id = np.full(t.size, -1, np.int32)
+    for k, seg in enumerate(p["segments"]):
+        seg_id[seg] = k
+    win = np.full(t.size, -1, np.int32)
+    for i, w in enumerate(recs):
+        win[(t >= w["start"]) & (t < w["stop"])] = i
+    used = (win >= 0) & ~p["bad"]
+    tv = ("time", "axis")
+
+    def var(dims, x, units, long_name, **kw):
+        return (dims, x, {"units": units, "long_name": long_name, **kw})
+
+    ds = xr.Dataset(
+        {"lin_acc": var(tv, p["lin_raw"], "m s-2", "linear acceleration, short gaps bridged (AF)"),
+         "ang_acc": var(tv, p["ang_raw"], "rad s-2", "angular acceleration, short gaps bridged (AF)"),
+         "lin_acc_filtered": var(tv, p["lin_f"], "m s-2", "band-passed linear acceleration (AF)", frame="AF"),
+         "ang_acc_filtered": var(tv, p["omega_dot_f"], "rad s-2", "band-passed angular acceleration (AF)",
+                                 frame="AF"),
+         "omega": var(tv, p["omega"], "rad s-1", "angular rate integrated from the band-passed angular "
+                                                  "acceleration (AF)", frame="AF"),
+         "omega_products_filtered": var(("time", "product"), p["products_f"], "rad2 s-2",
+                                        "band-passed products omega_i omega_j (AF)"),
+         "bridged": var(("time",), p["bridged"].astype("int8"), "1", "sample inserted to bridge a short gap"),
+         "pulse": var(("time",), p["pulse"].astype("int8"), "1", "attitude-thruster pulse (bridged)"),
+         "bad": var(("time",), p["bad"].astype("int8"), "1", "not an observation: bridged, pulse or filter edge"),
+         "used": var(("time",), used.astype("int8"), "1", "observation inside a sub-manoeuvre window"),
+         "segment": var(("time",), seg_id, "1", "contiguous stretch between long data gaps"),
+         "window": var(("time",), win, "1", "index of the sub-manoeuvre window, -1 outside")},
+        coords={"time": ("time", t, {"units": "s", "long_name": "GPS time, seconds past 2000-01-01 12:00:00 GPS",
+                                     "time_ref": "GPS seconds past J2000"}),
+                "axis": ("axis", list(AXES), {"long_name": "accelerometer frame axis"}),
+                "product": ("product", list(PRODUCTS), {"long_name": "omega_i omega_j"})},
+        attrs={"Conventions": "CF-1.8", "title": "cmoffset prepared calibration event (filtered.nc)",
+               "satellite": str(acc_ds.attrs.get("satellite", "C")), "frame": "AF",
+               "sampling_hz": float(p["fs"]), "zero_phase": int(p["zero_phase"]), "delay_s": float(p["delay_s"]),
+               "guard_s": float(ec["guard_s"]), "sos": np.asarray(p["sos"], float).ravel(),
+               "cascade": json.dumps(fc["cascade"]), "pulse_action": str(ec["pulse_action"]),
+               "windows_start": np.array([w["start"] for w in recs], float),
+               "windows_stop": np.array([w["stop"] for w in recs], float)})
+    if acc_ds.attrs.get("event_id") is not None:
+        ds.attrs["event_id"] = str(acc_ds.attrs["event_id"])
+    return ds
+
+
+def prepared_view(prepared) -> dict:
+    """The arrays of a prepared event (:func:`prepare_event`, or filtered.nc read back) as the
+    solutions use them: time, lin_f, omega_dot_f, omega, products_f, bad, bridged, pulse,
+    segments (list of slices), pulses (list of intervals), fs, sos, zero_phase, delay_s,
+    lin_raw. A dict is returned unchanged."""
+    if isinstance(prepared, dict):
+        return prepared
+    ds = prepared.transpose("time", "axis", "product")
+    if "axis" in ds.coords:
+        ds = ds.sel(axis=list(AXES), product=list(PRODUCTS))
+    t = np.asarray(ds["time"].values, float)
+    seg_id = np.asarray(ds["segment"].values)
+    segments = []
+    if t.size:
+        change = np.nonzero(np.diff(seg_id))[0] + 1
+        for a, b in zip(np.r_[0, change], np.r_[change, t.size]):
+            if seg_id[a] >= 0:
+                segments.append(slice(int(a), int(b)))
+    pulse = np.asarray(ds["pulse"].values).astype(bool)
+
+    def arr(name):
+        return np.asarray(ds[name].values, float)
+
+    return {"time": t, "lin_f": arr("lin_acc_filtered"), "omega_dot_f": arr("ang_acc_filtered"),
+            "omega": arr("omega"), "products_f": arr("omega_products_filtered"),
+            "bad": np.asarray(ds["bad"].values).astype(bool), "bridged": np.asarray(ds["bridged"].values).astype(bool),
+            "pulse": pulse, "segments": segments, "pulses": flt.pulse_intervals(t, pulse),
+            "fs": float(ds.attrs["sampling_hz"]), "sos": np.asarray(ds.attrs["sos"], float).reshape(-1, 6),
+            "zero_phase": bool(int(ds.attrs["zero_phase"])), "delay_s": float(ds.attrs["delay_s"]),
+            "lin_raw": arr("lin_acc"), "ang_raw": arr("ang_acc")}
+
+def select_windows(prep: dict, windows, cfg: dict):
+    """Per window: its sample slice and usable mask, or a drop reason; masked notes.
+
+    Returns (used, dropped, masked): used = list of (record, slice, valid)."""
+    ec = estimate_config(cfg)
+    t = prep["time"]
+    guard = float(ec["guard_s"])
+    used, dropped, masked = [], [], []
+    # a causal filter delays the manoeuvre's response by its group delay at f0: take the
+    # observations from the delayed stretch (zero phase: no shift)
+    shift = prep.get("delay_s", 0.0)
+    for w in window_records(windows):
+        i0 = int(np.searchsorted(t, w["start"] + shift, "left"))
+        i1 = int(np.searchsorted(t, w["stop"] + shift, "left"))
+        n_nom = int(round((w["stop"] - w["start"]) * prep["fs"]))
+        if i1 - i0 < 2:
+            dropped.append({**w, "reason": "no ACC1A data in the window"})
+            continue
+        sl = slice(i0, i1)
+        valid = ~prep["bad"][sl] & np.all(np.isfinite(prep["lin_f"][sl]), axis=1)
+        feed = [p for p in prep["pulses"] if p[1] >= w["start"] - guard and p[0] <= w["stop"] + guard]
+        if feed and str(ec["pulse_action"]).lower() == "drop":
+            dropped.append({**w, "reason": f"{len(feed)} thruster pulse(s) within ±{guard:g} s "
+                                           f"(first at {feed[0][0]:.1f} s), estimate.pulse_action=drop"})
+            continue
+        frac = valid.sum() / max(n_nom, 1)
+        if frac < float(ec["min_window_fraction"]):
+            why = []
+            if prep["bridged"][sl].any():
+                why.append("bridged gap samples")
+            if (prep["bad"][sl] & ~prep["bridged"][sl] & ~prep["pulse"][sl]).any():
+                why.append(f"filter transients of a data gap within {guard:g} s")
+            if prep["pulse"][sl].any():
+                why.append("thruster pulses")
+            if i1 - i0 < n_nom * float(ec["min_window_fraction"]):
+                why.append("missing data")
+            dropped.append({**w, "reason": f"only {100 * frac:.0f}% usable samples ("
+                                           + ", ".join(why or ["data gap"]) + ")"})
+            continue
+        notes = []
+        if feed:
+            offs = []
+            for p in feed:
+                if p[1] < w["start"]:
+                    offs.append(f"{w['start'] - p[1]:.1f} s before")
+                elif p[0] > w["stop"]:
+                    offs.append(f"{p[0] - w['stop']:.1f} s after")
+                else:
+                    offs.append("inside")
+            notes.append(f"{len(feed)} thruster pulse(s) bridged before filtering ({', '.join(offs)})")
+        nbad = int((~valid).sum())
+        if nbad:
+            notes.append(f"{nbad} samples masked (pulses, bridged gaps or filter transients)")
+        if notes:
+            masked.append({**w, "reason": "; ".join(notes), "n_masked": nbad})
+        used.append((w, sl, valid))
+    for d in dropped:
+        log.warning("window %s %.1f-%.1f dropped: %s", d["kind"], d["start"], d["stop"], d["reason"])
+    for m in masked:
+        log.info("window %s %.1f-%.1f: %s", m["kind"], m["start"], m["stop"], m["reason"])
+    return used, dropped, masked
+
+# ---------------------------------------------------------------------------------------
+# non-stationary stretches: steps of the linear accelerations (eclipse transitions)
+# ---------------------------------------------------------------------------------------
+def step_kernel(half_width: int) -> np.ndarray:
+    """Least-squares step amplitude over ±``half_width`` samples: the row of (XᵀX)⁻¹Xᵀ for the
+    step H(u) (H(0) = 1/2) in the local model a + b u + c H(u), u = -n..n (a level and a slope
+    removed: a smooth drag or gravity-gradient variation, even with curvature, projects
+    nothing onto the antisymmetric H - 1/2). Applied as a correlation, it gives c at every sample."""
+    u = np.arange(-half_width, half_width + 1, dtype=float)
+    X = np.column_stack([np.ones_like(u), u / half_width, 0.5 * (1.0 + np.sign(u))])  # H(0) = 1/2
+    return np.linalg.solve(X.T @ X, X.T)[2]
+
+def transition_shape(t, t0: float, duration_s: float) -> np.ndarray:
+    """A smoothed unit step centred on ``t0``: 0.5 (1 + tanh(2 (t - t0) / duration)) (10-90 %
+    in 1.1 x duration). The sunlit fraction across the penumbra has this form: the solar disk
+    is occulted progressively by the Earth's limb; entry and exit differ only in sign."""
+    return 0.5 * (1.0 + np.tanh(2.0 * (np.asarray(t, float) - t0) / max(duration_s, 1e-3)))
+
+def fit_transition(t, x, t_peak: float, half_s: float, noise_sd) -> dict:
+    """Centre, duration and per-axis amplitude of a step of the raw linear accelerations ``x``
+    (time, 3) near ``t_peak``: least squares of a + b (t - t_peak) + c transition_shape(t; t0, τ)
+    per axis over ±``half_s``, (t0, τ) on a grid (t0 within ±15 s by 0.1 s, τ 0.1-40 s),
+    minimising the residual sum of squares weighted by each axis's white noise."""
+    sel = (t >= t_peak - half_s) & (t <= t_peak + half_s)
+    ts, xs = t[sel], x[sel]
+    u = (ts - t_peak) / half_s
+    w = 1.0 / np.maximum(np.asarray(noise_sd, float), 1e-300) ** 2
+    best = (np.inf, None)
+
+    def rss(t0, tau):
+        X = np.column_stack([np.ones_like(u), u, transition_shape(ts, t0, tau)])
+        coef, *_ = np.linalg.lstsq(X, xs, rcond=None)
+        r = xs - X @ coef
+        return float(np.sum(np.sum(r**2, axis=0) * w)), coef[2]
+
+    for tau in (0.1, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 14.0, 20.0, 28.0, 40.0):
+        for t0 in t_peak + np.arange(-15.0, 15.01, 0.5):
+            val, c = rss(t0, tau)
+            if val < best[0]:
+                best = (val, (t0, tau, c))
+    t0, tau, c = best[1]
+    for t1 in t0 + np.arange(-0.5, 0.51, 0.1):  # refine the centre, then the duration
+        for tau1 in tau * np.array([0.7, 0.85, 1.0, 1.2, 1.4]):
+            val, c1 = rss(t1, tau1)
+            if val < best[0]:
+                best = (val, (t1, tau1, c1))
+    t0, tau, c = best[1]
+    return {"t0": float(t0), "duration_s": float(tau), "amp_af_m_s2": np.asarray(c, float)}
+
+def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
+    """Steps or ramps of the raw linear accelerations (eclipse entry/exit: SRP changes by a few
+    1e-8 m/s² within ~10 s), found on the data the filters see (gaps and pulses bridged).
+
+    Per segment the step statistic c(t) (:func:`step_kernel` over ±``estimate.step_window_s``,
+    on the data low-passed below the manoeuvre band) is scaled per axis by its robust spread (1.4826 MAD over the segment: steps are rare); a
+    transition is a local maximum of z(t) = sqrt(Σ_a (c_a / s_a)²) above
+    ``estimate.step_k_sigma`` (a Gaussian z of 3 axes exceeds 8 with probability ~1e-13 per
+    independent value, ~ T / (2 step_window_s) of them per segment). Each is then fitted for
+    centre, duration and amplitude (:func:`fit_transition`) and its band-passed shape (the
+    same detrend and cascade as the data) is kept for the nuisance regressor."""
+    ec = estimate_config(cfg)
+    fc = flt.filter_config(cfg)
+    fs = prep["fs"]
+    t = prep["time"]
+    lin = np.array(prep["lin_raw"], float)  # gaps bridged linearly, pulses not
+    if prep["pulse"].any():
+        lin = flt.bridge_flagged(lin, prep["pulse"], prep["segments"])
+    half = int(round(float(ec["step_window_s"]) * fs))
+    k = step_kernel(half)
+    # the search runs below f_lp = 1 / (4 T) (21 mHz for the 12 s square wave): the sub-
+    # manoeuvres' linear signal (a square wave at 1/T and its harmonics, with sidebands
+    # 1/180 s from them) has nothing there, a step keeps its 1/f spectrum
+    from scipy.signal import butter, fftconvolve, sosfiltfilt
+
+    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    lp = butter(4, 1.0 / (4.0 * period), btype="lowpass", output="sos", fs=fs)
+    out = []
+    for seg in prep["segments"]:
+        n = seg.stop - seg.start
+        if n < 4 * half:
+            continue
+        x = lin[seg]
+        x_lp = sosfiltfilt(lp, flt.detrend(x, "linear", axis=0), axis=0)
+        c = np.column_stack([fftconvolve(x_lp[:, a], k[::-1], mode="same") for a in range(3)])
+        c[:half] = 0.0
+        c[-half:] = 0.0
+        core = c[half:-half]
+        s = 1.4826 * np.median(np.abs(core - np.median(core, axis=0)), axis=0)
+        s = np.where(s > 0, s, np.inf)
+        z = np.sqrt(np.sum((c / s) ** 2, axis=1))
+        cand = np.nonzero(z > float(ec["step_k_sigma"]))[0]
+        noise_sd = 1.4826 * np.median(np.abs(np.diff(x, axis=0)), axis=0) / np.sqrt(2.0)
+        while cand.size:
+            i = cand[np.argmax(z[cand])]
+            tt = t[seg]
+            fit = fit_transition(tt, x, float(tt[i]), float(ec["step_window_s"]), noise_sd)
+            g = transition_shape(t, fit["t0"], fit["duration_s"])
+            g_f = np.zeros(t.size)
+            g_f[seg] = flt.filter_segments(g[seg][:, None], [slice(0, n)], prep["sos"], fc["detrend"],
+                                           prep["zero_phase"])[:, 0]
+            out.append({**fit, "z": float(z[i]), "shape_f": g_f})
+            cand = cand[np.abs(cand - i) > 2 * half]
+    if out:
+        log.info("%d step(s) of the linear accelerations (eclipse transitions?) at %s", len(out),
+                 ", ".join(f"{o['t0']:.1f}" for o in out))
+    return sorted(out, key=lambda o: o["t0"])
+
+def noise_runs(prep, windows, guard):
+    """Contiguous runs of good filtered samples away from all windows (± guard) and from every
+    step of the linear accelerations (± guard + its duration: its band-passed transient is
+    not noise)."""
+    t = prep["time"]
+    ok = ~prep["bad"] & np.all(np.isfinite(prep["lin_f"]), axis=1)
+    for w in window_records(windows):
+        ok &= ~((t >= w["start"] - guard) & (t <= w["stop"] + guard))
+    for st in prep.get("steps") or []:
+        ok &= ~(np.abs(t - st["t0"]) <= guard + st["duration_s"])
+    runs = []
+    for seg in prep["segments"]:
+        o = ok[seg]
+        if not o.any():
+            continue
+        d = np.diff(np.concatenate([[0], o.astype(int), [0]]))
+        for a, b in zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]):
+            runs.append(slice(seg.start + a, seg.start + b))
+    return runs

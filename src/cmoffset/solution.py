@@ -1,0 +1,357 @@
+"""The windowed least-squares solution of one method (paper §3.1, eq. 5-10), with its statistics.
+
+Layer 5 of the estimator: used by the ACC solution (:mod:`cmoffset.estimate`) and by the SCA1B
+solutions (:mod:`cmoffset.attitude`), on a prepared event (:func:`cmoffset.prepare.prepared_view`).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from . import filters as flt
+from . import noise
+from .errors import ConfigError
+from .frames import srf_from_af_matrix
+from .jsonable import finite as _f
+from .jsonable import finite_list as _fl
+from .jsonable import finite_matrix as _fm
+from .kinematics import design_matrix
+from .lsq import (covariance, huber_weights, identifiability, information_identifiability, normal_matrix,
+                  unit_weight_sigma, weighted_least_squares)
+from .prepare import estimate_config, noise_runs, select_windows
+
+log = logging.getLogger(__name__)
+
+
+def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residual_test: bool = False,
+          _drop: dict | None = None) -> dict:
+    """WLS solution and its statistics for one method (acc or sca1b) on prepared data.
+
+    Non-stationary stretches: each step of the linear accelerations in ``prep["steps"]``
+    (:func:`detect_transitions`) is weighed by the bias it would leave in d if ignored,
+    δd = N⁻¹ Σ Aᵀ P (c g_f) over each window (c its fitted amplitude, g_f its band-passed
+    shape), in units of the Cramér–Rao σ; above ``estimate.step_max_bias_sigma`` the step is a
+    nuisance regressor (``estimate.step_action: regress``: three columns c_a g_f e_a, fitted
+    with d, so σ includes it) or the window is dropped (``drop``). ``residual_test`` (the ACC
+    solution): a window whose residual variance on an axis is inconsistent with the noise
+    PSD outside the windows (χ²_ν / ν, ν = 2 T (∫S)² / ∫S² independent values, p below
+    ``estimate.residual_p_value`` / (3 n_windows)) is dropped and the solution redone once
+    (``estimate.residual_test: drop``) or only reported (``report``)."""
+    ec = estimate_config(cfg)
+    R = srf_from_af_matrix(cfg.get("af_to_srf"))
+    fs = prep["fs"]
+    used, dropped, masked = select_windows(prep, windows, cfg)
+    _drop = dict(_drop or {})
+    if _drop:
+        for w, sl, valid in [u for u in used if u[0]["start"] in _drop]:
+            dropped.append({**w, "reason": _drop[w["start"]]})
+        used = [u for u in used if u[0]["start"] not in _drop]
+    p_diag = np.asarray(ec["weights_af"], float)
+    if p_diag.shape != (3,) or np.any(p_diag <= 0):
+        raise ConfigError(f"estimate.weights_af: {ec['weights_af']} (expected three positive weights)")
+    out = empty_solution(dropped, masked)
+    if len(used) < int(ec["min_windows"]) or not used:
+        out["status"] = f"failed: {len(used)} usable window(s) (estimate.min_windows={ec['min_windows']})"
+        return out
+    blocks = []
+    for w, sl, valid in used:
+        A = design_matrix(None, omega_dot_f[sl], products_f[sl])
+        blocks.append((w, sl, valid, A, lin_f[sl], omega_dot_f[sl]))
+    A_all = np.concatenate([b[3][b[2]] for b in blocks])
+    l_all = np.concatenate([b[4][b[2]] for b in blocks])
+    n_samples = A_all.shape[0]
+    Pk = np.broadcast_to(np.diag(p_diag), (n_samples, 3, 3)).copy()
+    N = normal_matrix(A_all, Pk)
+    # the noise PSD outside the windows: the information in the data (Whittle Fisher) decides
+    # what is determined, and gives the Cramér–Rao bound
+    runs = noise_runs(prep, [b[0] for b in blocks] + [d for d in dropped], float(ec["guard_s"]))
+    f_psd, S_psd, n_psd_seg = noise.psd_from_runs(lin_f, runs, fs, int(ec["psd_nperseg"]))
+    if S_psd is None and prep.get("noise_psd_fallback") is not None:
+        f_psd, S_psd = prep["noise_psd_fallback"]
+        log.info("CRB from the given noise PSD (too little filtered data outside the windows)")
+    gain_min = float(ec["crb_min_gain"])
+    band_cache = {}
+
+    def band(f):  # the DFT grids repeat (one per window length): cache the cascade's gain
+        key = (f.size, float(f[-1]) if f.size else 0.0)
+        if key not in band_cache:
+            g = np.abs(flt.cascade_response(prep["sos"], np.maximum(f, 1e-6), fs, zero_phase=True))
+            band_cache[key] = g >= gain_min
+        return band_cache[key]
+
+    F = np.zeros((3, 3))
+    if S_psd is not None:
+        # the regressors' own noise (ACC angular channels outside the windows, band-passed)
+        # would count as information: subtract its expectation (errors in variables)
+        F_reg = np.zeros((3, 3))
+        for w, sl, valid, A, l_w, wd_w in blocks:
+            F += noise.whittle_fisher(A, valid, f_psd, S_psd, fs, band)
+            Fr = noise.regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs, band)
+            if Fr is not None:
+                F_reg += Fr
+        lam, V, undet, r_noise = information_identifiability(F, float(ec["max_sigma_um"]) * 1e-6, F_reg)
+        ident_basis = "fisher"
+    else:
+        lam, V, undet = identifiability(N, float(ec["min_rel_eig"]))
+        r_noise = None
+        ident_basis = "relative_eigenvalue"
+    det_idx = np.nonzero(~undet)[0]
+    out["identifiability"] = _identifiability_report(blocks, p_diag, N, lam, V, undet, R,
+                                                     float(ec["min_rel_info"]), ident_basis)
+    if r_noise is not None:
+        out["identifiability"]["regressor_noise_fraction"] = _fl(r_noise)
+    if det_idx.size == 0:
+        out["status"] = "underdetermined: x, y, z"
+        return out
+    m = det_idx.size
+    # eclipse transitions: the bias each would leave in d if ignored, per window
+    steps = prep.get("steps") or []
+    step_action = str(ec["step_action"]).lower()
+    nuis, transitions, win_steps = [], [], {}
+    if steps and step_action != "none":
+        Ns = N[np.ix_(det_idx, det_idx)]
+        sig_ref = None
+        if S_psd is not None:
+            try:
+                sig_ref = np.sqrt(np.diag(np.linalg.inv(F[np.ix_(det_idx, det_idx)])))
+            except np.linalg.LinAlgError:
+                sig_ref = None
+        drop_now = {}
+        for st in steps:
+            rec = {"t0": st["t0"], "duration_s": st["duration_s"], "amp_af_m_s2": _fl(st["amp_af_m_s2"]),
+                   "z": st["z"], "windows": []}
+            relevant = False
+            max_ratio = 0.0
+            for w, sl, valid, A, l_w, wd_w in blocks:
+                r_w = np.asarray(st["amp_af_m_s2"])[None, :] * st["shape_f"][sl][:, None]
+                if sig_ref is not None:
+                    Av = A[valid][:, :, det_idx]
+                    bias = np.linalg.solve(Ns, np.einsum("kai,a,ka->i", Av, p_diag, r_w[valid]))
+                    ratio = float(np.max(np.abs(bias) / sig_ref))
+                else:  # no noise PSD: weigh the transient against the window's own signal
+                    ratio = float(np.sqrt(np.mean(r_w[valid] ** 2)) / max(np.sqrt(np.mean(l_w[valid] ** 2)), 1e-300))
+                max_ratio = max(max_ratio, ratio)
+                if ratio > float(ec["step_max_bias_sigma"]):
+                    relevant = True
+                    rec["windows"].append({"start": w["start"], "kind": w["kind"], "bias_if_ignored_sigma": ratio})
+                    if step_action == "drop":
+                        drop_now[w["start"]] = (f"eclipse-like step of the linear accelerations at {st['t0']:.1f} s "
+                                                f"({st['duration_s']:.1f} s): would bias d by {ratio:.1f} sigma, "
+                                                "estimate.step_action=drop")
+            rec["max_bias_if_ignored_sigma"] = _f(max_ratio)
+            rec["action"] = ("none needed (no window within reach)" if not relevant else
+                             "nuisance regressor" if step_action == "regress" else "windows dropped")
+            if relevant and step_action == "regress":
+                # the fitted shape and its first time derivatives (band-passed): their
+                # amplitudes absorb, to first order, errors of the fitted centre and duration
+                # and the real profile's difference from a tanh
+                g = st["shape_f"]
+                for _ in range(int(ec["step_shape_terms"])):
+                    nuis.append(g)
+                    g = np.gradient(g) * fs
+            for wr in rec["windows"]:
+                win_steps.setdefault(wr["start"], []).append({"t0": st["t0"], "action": rec["action"],
+                                                             "bias_if_ignored_sigma": wr["bias_if_ignored_sigma"]})
+            transitions.append(rec)
+        if drop_now:
+            sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, residual_test, {**_drop, **drop_now})
+            sol["transitions"] = transitions
+            return sol
+    q = 3 * len(nuis)
+
+    def nuisance(sl):  # (time, 3 axes, q): column 3 j + a is g_f of step j on axis a
+        X = np.zeros((sl.stop - sl.start, 3, q))
+        for j, g in enumerate(nuis):
+            for a in range(3):
+                X[:, a, 3 * j + a] = g[sl]
+        return X
+
+    Ad = np.concatenate([A_all[:, :, det_idx], np.concatenate([nuisance(b[1])[b[2]] for b in blocks])], axis=2)
+    d_sub, N_sub = weighted_least_squares(Ad, l_all, Pk)
+    # optional Huber re-weighting (IRLS on the per-axis residuals)
+    if ec["robust"]:
+        for _ in range(10):
+            e = l_all - np.einsum("kaj,j->ka", Ad, d_sub)
+            scale = 1.4826 * np.median(np.abs(e - np.median(e, axis=0)), axis=0)
+            hw = huber_weights(e, scale[None, :], float(ec["huber_k"]))
+            Pk = np.einsum("ka,ab->kab", hw, np.diag(p_diag))
+            d_new, N_sub = weighted_least_squares(Ad, l_all, Pk)
+            if np.allclose(d_new, d_sub, rtol=1e-8, atol=1e-12):
+                d_sub = d_new
+                break
+            d_sub = d_new
+    sigma0 = unit_weight_sigma(Ad, l_all, Pk, d_sub)
+    cov_paper_sub = covariance(N_sub, sigma0)
+    # sandwich (HAC) covariance
+    N_inv = np.linalg.inv(N_sub)
+    meat = np.zeros_like(N_sub)
+    lag = int(round(float(ec["hac_lag_s"]) * fs))
+    res_rms = []
+    chi_num = np.zeros(3)
+    var_out = None
+    if runs:
+        xs = np.concatenate([lin_f[r] for r in runs])
+        if xs.shape[0] > 10:
+            var_out = np.var(xs, axis=0)
+    off = 0
+    J_lin = np.zeros((m + q, 3))
+    J_ang = np.zeros((m + q, 3))
+    zeros6 = None
+    F_ext = np.zeros((m + q, m + q))
+    resid_tests = []
+    for w, sl, valid, A, l, wd in blocks:
+        Aw = np.concatenate([A[:, :, det_idx], nuisance(sl)], axis=2)
+        pw = Pk[off: off + int(valid.sum())]
+        off += int(valid.sum())
+        e = l - np.einsum("kaj,j->ka", Aw, d_sub)
+        e = np.where(valid[:, None], e, 0.0)
+        Pfull = np.zeros((Aw.shape[0], 3, 3))
+        Pfull[valid] = pw
+        B = np.einsum("kai,kab->kbi", Aw, Pfull)  # (time, axis b, m): column b of A^T P
+        meat += noise.sandwich_meat(B, e, valid, lag, ec["hac_taper"])
+        # scale-factor sensitivities: a relative error s_a of the linear axis a scales l_a,
+        # one of the angular axis b scales the ω̇_b terms of A (first order)
+        Av, pv = Aw[valid], Pfull[valid]
+        fit = np.einsum("kaj,j->ka", Av, d_sub)
+        for a in range(3):
+            dl = np.zeros_like(fit)
+            dl[:, a] = fit[:, a]
+            J_lin[:, a] += np.einsum("kai,kab,kb->i", Av, pv, dl)
+            wd_b = np.zeros((int(valid.sum()), 3))
+            wd_b[:, a] = wd[valid, a]
+            if zeros6 is None or zeros6.shape[0] != wd_b.shape[0]:
+                zeros6 = np.zeros((wd_b.shape[0], 6))
+            dA = np.concatenate([design_matrix(None, wd_b, zeros6)[:, :, det_idx],
+                                 np.zeros((wd_b.shape[0], 3, q))], axis=2)
+            J_ang[:, a] -= np.einsum("kai,kab,kbj,j->i", Av, pv, dA, d_sub)
+        rms = np.sqrt(np.sum(e**2, axis=0) / max(valid.sum(), 1))
+        rr = {"kind": w["kind"], "start": w["start"], "stop": w["stop"],
+              "rms_af_m_s2": _fl(rms), "n_samples": int(valid.sum())}
+        if var_out is not None:
+            chi_num += np.sum(e**2, axis=0) / var_out
+            if S_psd is not None:
+                # residual variance against the noise outside the windows: ν = 2 T (∫S)² / ∫S²
+                T_w = valid.sum() / fs
+                nu = 2.0 * T_w * np.trapezoid(S_psd, f_psd, axis=0) ** 2 / np.trapezoid(S_psd**2, f_psd, axis=0)
+                ratio = np.sum(e**2, axis=0) / max(valid.sum(), 1) / var_out
+                from scipy.stats import chi2 as _chi2
+
+                pv = _chi2.sf(nu * ratio, nu)
+                rr.update({"chi2_over_dof_af": _fl(ratio), "dof_af": _fl(nu), "p_value": _f(float(np.min(pv)))})
+                resid_tests.append((w, float(np.min(pv)), ratio, nu))
+        res_rms.append(rr)
+        if S_psd is not None and q:
+            F_ext += noise.whittle_fisher(Aw, valid, f_psd, S_psd, fs, band)
+    # a window inconsistent with the noise (a transient the step search missed): drop, redo once
+    p_thr = float(ec["residual_p_value"]) / max(3 * len(blocks), 1)
+    flagged = [(w, pv, ratio, nu) for w, pv, ratio, nu in resid_tests if pv < p_thr]
+    if (residual_test and flagged and str(ec["residual_test"]).lower() == "drop"
+            and len(blocks) - len(flagged) >= int(ec["min_windows"])):
+        more = {w["start"]: (f"residuals inconsistent with the noise outside the windows (chi2/dof "
+                             f"{', '.join(f'{r:.2f}' for r in ratio)} for dof {', '.join(f'{v:.0f}' for v in nu)}, "
+                             f"p = {pv:.1e} < {p_thr:.1e}): a non-stationary stretch")
+                for w, pv, ratio, nu in flagged}
+        sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, False, {**_drop, **more})
+        sol["transitions"] = transitions or sol.get("transitions", [])
+        return sol
+    cov_hac_sub = (N_inv @ meat @ N_inv)[:m, :m]
+    cov_paper_sub = cov_paper_sub[:m, :m]
+    sf_sig = float(ec["scale_factor_sigma"])
+    J_lin, J_ang = (N_inv @ J_lin)[:m], (N_inv @ J_ang)[:m]
+    cov_sf_sub = sf_sig**2 * (J_lin @ J_lin.T + J_ang @ J_ang.T)
+    nuis_sub = d_sub[m:]
+    d_sub = d_sub[:m]
+
+    def embed(C):
+        full = np.full((3, 3), np.nan)
+        full[np.ix_(det_idx, det_idx)] = C
+        return full
+
+    d_af = np.full(3, np.nan)
+    d_af[det_idx] = d_sub
+    cov_paper = embed(cov_paper_sub)
+    cov_hac = embed(cov_hac_sub)
+    cov_rep = cov_hac if str(ec["sigma"]).lower() == "hac" else cov_paper
+    to_srf = lambda C: R @ np.nan_to_num(C) @ R.T  # noqa: E731
+    und_srf = np.abs(R) @ undet.astype(float) > 0.5
+    cov_srf = to_srf(cov_rep)
+    cov_srf[und_srf, :] = np.nan
+    cov_srf[:, und_srf] = np.nan
+    sig_srf = np.sqrt(np.diag(cov_srf))
+    sig_sf_srf = np.sqrt(np.diag(to_srf(embed(cov_sf_sub))))
+    sig_sf_srf[und_srf] = np.nan
+    sig_tot_srf = np.sqrt(sig_srf**2 + sig_sf_srf**2)
+    sig_paper_srf = np.sqrt(np.diag(to_srf(cov_paper)))
+    sig_paper_srf[und_srf] = np.nan
+    crb_srf = np.full(3, np.nan)
+    if S_psd is not None:
+        Fs = F[np.ix_(det_idx, det_idx)]
+        try:
+            crb_sub = np.linalg.inv(F_ext)[:m, :m] if q else np.linalg.inv(Fs)
+            crb_srf = np.sqrt(np.diag(to_srf(embed(crb_sub))))
+            crb_srf[und_srf] = np.nan
+        except np.linalg.LinAlgError:
+            pass
+    d_srf = R @ np.nan_to_num(d_af)
+    d_srf[und_srf] = np.nan
+    und_af = np.abs(R).T @ und_srf.astype(float) > 0.5
+    d_af[und_af] = np.nan
+    sig_af = np.sqrt(np.diag(cov_rep))
+    sig_af[und_af] = np.nan
+    out.update({
+        "d_af_um": _fl(d_af * 1e6), "d_srf_um": _fl(d_srf * 1e6),
+        "sigma_srf_um": _fl(sig_srf * 1e6), "sigma_paper_srf_um": _fl(sig_paper_srf * 1e6),
+        "sigma_af_um": _fl(sig_af * 1e6),
+        "sigma_scale_srf_um": _fl(sig_sf_srf * 1e6), "sigma_total_srf_um": _fl(sig_tot_srf * 1e6),
+        "cov_srf_um2": _fm(cov_srf * 1e12), "crb_srf_um": _fl(crb_srf * 1e6),
+        "chi2": _f(chi_num.sum()) if var_out is not None else None,
+        "dof": int(3 * n_samples - m - q), "sigma0": _f(sigma0), "n_samples": int(n_samples),
+        "sigma_method": str(ec["sigma"]).lower(), "n_psd_segments": int(n_psd_seg),
+        "windows_used": [{**b[0], "n_samples": int(b[2].sum()),
+                          **({"transitions": win_steps[b[0]["start"]]} if b[0]["start"] in win_steps else {})}
+                         for b in blocks],
+        "transitions": transitions,
+        "step_amplitudes_in_band_af_m_s2": [_fl(nuis_sub[3 * j: 3 * j + 3]) for j in range(len(nuis))],
+        # the fitted step transients (time, 3), band-passed: internal, removed before writing
+        "_nuisance_fit_f": sum((np.outer(g, nuis_sub[3 * j: 3 * j + 3]) for j, g in enumerate(nuis)),
+                               np.zeros_like(lin_f)) if nuis else None,
+        "residual_rms_per_window": res_rms,
+        "status": "ok" if not und_srf.any() else
+        "underdetermined: " + ", ".join("XYZ"[i].lower() for i in np.nonzero(und_srf)[0]) + " (SRF)",
+    })
+    return out
+
+def empty_solution(dropped, masked) -> dict:
+    nan3 = [None, None, None]
+    return {"d_af_um": nan3, "d_srf_um": nan3, "sigma_srf_um": nan3, "sigma_paper_srf_um": nan3,
+            "sigma_scale_srf_um": nan3, "sigma_total_srf_um": nan3,
+            "sigma_af_um": nan3, "cov_srf_um2": [nan3, nan3, nan3], "crb_srf_um": nan3, "chi2": None,
+            "dof": 0, "sigma0": None, "n_samples": 0, "status": "failed", "identifiability": {},
+            "windows_used": [], "windows_dropped": dropped, "windows_masked": masked,
+            "residual_rms_per_window": []}
+
+def _identifiability_report(blocks, p_diag, N, lam, V, undet, R, thr, basis) -> dict:
+    """Which components each window constrains: the diagonal information of its normal
+    matrix (in SRF) relative to the largest diagonal element of the event's."""
+    N_srf = R @ N @ R.T
+    ref = max(np.max(np.diag(N_srf)), 1e-300)
+    per = []
+    for w, sl, valid, A, l, _ in blocks:
+        Aw = A[valid]
+        Nw = np.einsum("kai,a,kaj->ij", Aw, p_diag, Aw)
+        Nw_srf = R @ Nw @ R.T
+        rel = np.diag(Nw_srf) / ref
+        per.append({"kind": w["kind"], "start": w["start"],
+                    "rel_info_srf": _fl(rel),
+                    "constrains_srf": [c for c, r in zip("xyz", rel) if r > thr]})
+    und_srf = np.abs(R) @ undet.astype(float) > 0.5
+    out = {"basis": basis, "eigenvalues_af": _fl(lam), "eigenvectors_af": _fm(V),
+            "rel_eigenvalues_af": _fl(lam / max(lam.max(), 1e-300)),
+            "condition_number": _f(lam.max() / lam.min()) if lam.min() > 0 else None,
+            "undetermined_srf": [c for c, u in zip("xyz", und_srf) if u],
+            "per_window": per}
+    if basis == "fisher":  # eigenvalues of the Fisher information (1/m²): σ along each direction
+        out["sigma_eigen_af_um"] = _fl(1e6 / np.sqrt(np.maximum(lam, 1e-300)))
+    return out
