@@ -12,8 +12,12 @@ import os
 
 configfile: os.path.join(workflow.basedir, "config.yaml")
 
+# `snakemake --report report.zip`: this description, then every figure and table with its caption.
+report: "workflow/report/workflow.rst"
+
 
 include: "workflow/rules/common.smk"
+include: "workflow/rules/report.smk"
 include: "workflow/rules/fetch.smk"
 include: "workflow/rules/parse.smk"
 include: "workflow/rules/notebooks.smk"

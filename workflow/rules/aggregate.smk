@@ -21,7 +21,7 @@ rule aggregate:
         trims=config["trims_file"],
         truth=mission_marker(),
     output:
-        AGGREGATE_OUTPUTS,
+        reported(AGGREGATE_OUTPUTS),
     params:
         **step_params("aggregate", NB / "04_aggregate.ipynb"),
         # the digest of the run's result-determining config, recorded in provenance.json

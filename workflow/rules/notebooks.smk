@@ -14,7 +14,7 @@ rule nb_filter:
         windows_status=str(EV / "windows.json"),
     output:
         filtered=str(EV / "filtered.nc"),
-        figures=event_figures("01_filter"),
+        figures=reported(event_figures("01_filter")),
     params:
         **step_params("nb_filter", NB / "01_filter.ipynb"),
         figdir=str(EV / "figures"),
@@ -41,7 +41,7 @@ rule nb_spectra:
         filtered=str(EV / "filtered.nc"),
     output:
         spectra=str(EV / "spectra.nc"),
-        figures=event_figures("02_spectra"),
+        figures=reported(event_figures("02_spectra")),
     params:
         **step_params("nb_spectra", NB / "02_spectra.ipynb"),
         figdir=str(EV / "figures"),
@@ -69,7 +69,7 @@ rule nb_estimate:
         spectra=str(EV / "spectra.nc"),
     output:
         estimate=str(EV / "estimate.json"),
-        figures=event_figures("03_estimate"),
+        figures=reported(event_figures("03_estimate")),
     params:
         **step_params("nb_estimate", NB / "03_estimate.ipynb"),
         figdir=str(EV / "figures"),

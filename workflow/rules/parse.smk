@@ -23,7 +23,7 @@ rule windows:
         index=str(RES / "events" / "index.csv"),
         inputs=str(RES / "events" / "{eid}" / "inputs.json"),
     output:
-        csv=str(RES / "events" / "{eid}" / "windows.csv"),
+        csv=reported(str(RES / "events" / "{eid}" / "windows.csv")),
         status=str(RES / "events" / "{eid}" / "windows.json"),
     params:
         **step_params("windows"),
