@@ -5,9 +5,10 @@
 #   export SBATCH_ACCOUNT=<account>       # unset: no -A (clusters without accounting/accounts)
 #   .venv/bin/snakemake --profile workflow/profiles/slurm --config source=synthetic
 #
-# Do not pass --default-resources on the command line: it replaces the whole default-resources
-# block below (memory and time limits included). To change one rule, use
-# --set-resources RULE:mem_mb=... (it adds to set-resources) or edit this file.
+# Pass neither --default-resources nor --set-resources on the command line: each replaces the
+# whole block of that name below (a dry run with --set-resources nb_estimate:mem_mb=2000 shows
+# every other rule back at the 1000 MB / 10 min defaults). To change a rule's request, edit
+# set-resources here, or in a copy of this directory used with --profile <copy>.
 # After a crash: scancel the dead run's jobs (squeue --me), snakemake --unlock with the same
 # arguments, then the same command again (rerun-incomplete redoes the jobs cut short).
 executor: slurm
