@@ -9,7 +9,9 @@ end: 2023-10-31
 source: isdc                    # isdc | podaac | local | synthetic
 local_root: data/mirror         # source=local: a copy of the archive tree (DESIGN.md section 3)
 soe: auto                       # TN-01_SOE.txt: URL or path; auto = the source's own copy
-trims_file: config/trims_gracefo_c.csv   # paper Table 2 (date, axis, amount_um, frame SRF)
+trims_files:                    # CoM trims per satellite (date, axis, amount_um, frame SRF); C: paper Table 2
+  C: config/trims_gracefo_c.csv
+  D: config/trims_gracefo_d.csv #   (the paper lists none for D: an empty table)
 results: results                # every output goes under here (DESIGN.md section 6)
 data_root: data                 # raw cache (data/raw), synthetic mission (data/synthetic)
 max_events: 0                   # 0 = all; N = only the first N events (smoke tests)
@@ -106,8 +108,10 @@ paper:
 # ---- the simulated mission (source: synthetic) ----------------------------------------
 simulation:
   seed: 20240205
-  n_events: 25                  # first N of the 25-event calendar (2018-06-06 .. 2023-10)
-  satellite: C
+  n_events: 25                  # first N of the 25-event calendar (2018-06-06 .. 2023-10), per satellite
+                                # the mission holds every satellite of `satellites`: D calibrates 1-2 days after C
+  acc_degraded_noise_scale: 10.0  # GRACE-FO D: ACC noise x this from launch + 30 d (paper 1.1: degraded a month
+                                #   after launch; the paper gives no level, 10 is illustrative); 1 = not modelled
   pad_s: 3600                   # simulated (and written) data on each side of a CMCAL bracket
   workers: 2                    # processes simulating events in parallel
   noise_scale: 1.0              # multiplies every instrument noise (0 = noise-free instruments)

@@ -249,7 +249,7 @@ def mission(tmp_path_factory):
     from cmoffset.simulate import generate_mission
 
     cfg = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
-    cfg["trims_file"] = str(REPO_ROOT / cfg["trims_file"])
+    cfg["trims_files"] = {s: str(REPO_ROOT / p) for s, p in cfg["trims_files"].items()}
     cfg["simulation"]["pad_s"] = 900.0
     out = tmp_path_factory.mktemp("synthetic")
     truth = generate_mission(cfg, out, n_events=3, workers=1, progress=False)

@@ -151,7 +151,7 @@ def _cfg(**sim):
     from cmoffset.config import REPO_ROOT
 
     cfg = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
-    cfg["trims_file"] = str(REPO_ROOT / cfg["trims_file"])
+    cfg["trims_files"] = {s: str(REPO_ROOT / p) for s, p in cfg["trims_files"].items()}
     cfg["simulation"].update(sim)
     return cfg
 
@@ -437,7 +437,7 @@ def test_harsh_overlay_is_valid_and_sets_what_it_says():
     opts = event_options(cfg["simulation"])
     assert opts["sca_mode"] == "star_camera" and opts["eclipse_near_window"] and opts["mtq_rise_s"] > 0
     assert cfg["simulation"]["sca_white_urad"] == [12.0, 12.0, 35.0]
-    cfg["trims_file"] = str(REPO_ROOT / cfg["trims_file"])
+    cfg["trims_files"] = {s: str(REPO_ROOT / p) for s, p in cfg["trims_files"].items()}
     specs, _, _, _ = plan_mission(cfg, 3)
     assert specs[0]["sca_mode"] == "star_camera" and specs[2]["span_h"] == (8.0, 12.0)
     assert specs[0]["ang_scale_af"] == specs[2]["ang_scale_af"]

@@ -1,8 +1,15 @@
-"""All events together: the CoM time series, the comparisons and the trims (paper §3.4).
+"""All events together: the CoM time series, the comparisons and the trims (paper §3.4),
+per satellite.
 
 Input: ``results/events/index.csv`` and each event's ``estimate.json``; the JPL values
-come from the SOE's VCM records that follow each event. Output tables follow the results
-contract of DESIGN.md section 6.
+come from the SOE's VCM records that follow each event; the trims from one table per
+satellite (config ``trims_files``). Output tables follow the results contract of DESIGN.md
+section 6; every table that pools events says which satellite (column ``satellite``):
+the events of GRACE-FO C and D are never mixed in one RMS, jump or figure panel.
+
+GRACE-FO D's accelerometer degraded about a month after launch (paper §1.1, Behzadpour et
+al. 2021): its events are solved like C's, and :func:`acc_degradation_warning` marks them
+(events.csv status ``degraded``, the report's banner and summary).
 """
 
 from __future__ import annotations
@@ -19,12 +26,62 @@ from .timeutil import gps_to_iso, iso_to_gps, utc_to_gps
 log = logging.getLogger(__name__)
 
 AXES = ("x", "y", "z")
+SATELLITES = ("C", "D")
+#: the accelerometer of a satellite is degraded from this date (UTC) on (paper §1.1: "a month
+#: after launch", 2018-05-22 + 30 d)
+ACC_DEGRADED_FROM = {"D": "2018-06-21"}
 CM_COLUMNS = ["event_id", "satellite", "method", "epoch", "frame", "x_um", "y_um", "z_um",
               "sigma_x_um", "sigma_y_um", "sigma_z_um", "n_windows", "status"]
 
 
 def _nan3(values):
     return [np.nan if v is None else float(v) for v in (values or [None, None, None])]
+
+
+def trims_paths(value) -> dict[str, str]:
+    """The trims table of each satellite, from a mapping or its JSON text (the aggregate rule
+    passes ``{"C": path, "D": path}`` as one notebook parameter).
+
+    Raises
+    ------
+    ValueError
+        Not a mapping of satellite (C, D) to path.
+    """
+    m = json.loads(value) if isinstance(value, str) else dict(value)
+    bad = [k for k in m if k not in SATELLITES]
+    if not isinstance(m, dict) or bad:
+        raise ValueError(f"trims tables: expected a mapping of satellite {SATELLITES} to path, got {value!r}")
+    return {str(k): str(v) for k, v in m.items()}
+
+
+def read_trims_by_satellite(paths) -> dict[str, pd.DataFrame]:
+    """Paper Table 2 per satellite: {satellite: :func:`read_trims`} from :func:`trims_paths`."""
+    return {sat: read_trims(p) for sat, p in trims_paths(paths).items()}
+
+
+def trims_of(trims, satellite: str) -> pd.DataFrame | None:
+    """One satellite's trims from a per-satellite mapping (a satellite without a table has
+    none), or a single table (used for every satellite: constructed tests)."""
+    if isinstance(trims, dict):
+        return trims.get(str(satellite))
+    return trims
+
+
+def satellites_of(table: pd.DataFrame) -> list[str]:
+    """The satellites a results table holds, in order C, D."""
+    if table is None or not len(table) or "satellite" not in table:
+        return []
+    return sorted(table["satellite"].astype(str).unique())
+
+
+def acc_degradation_warning(satellite: str, epoch_gps: float) -> str:
+    """The warning for an event whose accelerometer is degraded (GRACE-FO D from
+    :data:`ACC_DEGRADED_FROM` on, paper §1.1), else ''."""
+    since = ACC_DEGRADED_FROM.get(str(satellite))
+    if since is None or float(epoch_gps) < utc_to_gps(since):
+        return ""
+    return (f"GRACE-FO {satellite} accelerometer degraded since about {since} (paper §1.1; Behzadpour et al. "
+            "2021): its noise is far above C's and its offsets are not for use")
 
 
 def load_estimate(path) -> dict | None:
@@ -68,9 +125,11 @@ def cm_offset_rows(event: dict, estimate: dict | None, jpl: tuple | None) -> lis
     return rows
 
 
-def cm_offsets_table(index: pd.DataFrame, results_dir, soe=None, trims: pd.DataFrame | None = None,
+def cm_offsets_table(index: pd.DataFrame, results_dir, soe=None, trims=None,
                      jpl_max_age_d: float | None = None) -> pd.DataFrame:
     """cm_offsets.csv: one row per event and method (acc | sca1b | jpl).
+
+    ``trims``: {satellite: trims table} (:func:`read_trims_by_satellite`), or one table.
 
     The JPL row is the VCM paired by :func:`cmoffset.soe.pair_jpl_vcm` (within
     ``jpl_max_age_d`` of the bracket's stop, no trim of ``trims`` in between, before the
@@ -79,11 +138,12 @@ def cm_offsets_table(index: pd.DataFrame, results_dir, soe=None, trims: pd.DataF
     from .soe import JPL_MAX_AGE_D, pair_jpl_vcm
 
     max_age = JPL_MAX_AGE_D if jpl_max_age_d is None else float(jpl_max_age_d)
-    trim_gps = [] if trims is None or not len(trims) else list(trims["gps"])
     rows = []
     for _, ev in index.iterrows():
         est = load_estimate(Path(results_dir) / "events" / ev["event_id"] / "estimate.json")
         jpl = None
+        tr = trims_of(trims, ev["satellite"])
+        trim_gps = [] if tr is None or not len(tr) else list(tr["gps"])
         if soe is not None:
             later = index[(index["satellite"] == ev["satellite"]) & (index["start_gps"] > ev["start_gps"])]
             nxt = float(later["start_gps"].min()) if len(later) else None
@@ -134,13 +194,23 @@ def comparison_table(cm: pd.DataFrame, cfg: dict, with_truth: bool = False) -> p
     """comparison.csv: RMS per pair and axis, the paper's numbers beside ours.
 
     acc-jpl is given over the events before ``paper.jpl_before`` (2021-10, as in the paper)
-    and over all events.
+    and over all events. Per satellite (column ``satellite``); the paper's RMS (GRACE-FO C)
+    stand beside C's rows only.
     """
-    paper = cfg.get("paper", {})
-    before = utc_to_gps(str(paper.get("jpl_before", "2021-10-01")))
+    return pd.concat([_comparison_one(cm[cm["satellite"].astype(str) == sat], cfg, with_truth, sat)
+                      for sat in satellites_of(cm) or ["C"]], ignore_index=True)
+
+
+COMPARISON_COLUMNS = ["satellite", "pair", "subset", "axis", "rms_um", "mean_um", "n_events", "paper_rms_um"]
+
+
+def _comparison_one(cm: pd.DataFrame, cfg: dict, with_truth: bool, satellite: str) -> pd.DataFrame:
+    """comparison.csv rows of one satellite; the paper's numbers are GRACE-FO C's."""
+    paper = cfg.get("paper", {}) if satellite == "C" else {}
+    before = utc_to_gps(str(cfg.get("paper", {}).get("jpl_before", "2021-10-01")))
+    jpl_before = cfg.get("paper", {}).get("jpl_before", "2021-10-01")
     pairs = [("acc-sca1b", "acc", "sca1b", None, "all", paper.get("rms_acc_sca1b_um")),
-             ("acc-jpl", "acc", "jpl", before, f"before {paper.get('jpl_before', '2021-10-01')}",
-              paper.get("rms_acc_jpl_um")),
+             ("acc-jpl", "acc", "jpl", before, f"before {jpl_before}", paper.get("rms_acc_jpl_um")),
              ("acc-jpl", "acc", "jpl", None, "all", None)]
     if with_truth:
         pairs += [("acc-truth", "acc", "truth", None, "all", None),
@@ -149,9 +219,9 @@ def comparison_table(cm: pd.DataFrame, cfg: dict, with_truth: bool = False) -> p
     rows = []
     for name, a, b, cut, subset, ref in pairs:
         for i, r in enumerate(rms_difference(cm, a, b, cut)):
-            rows.append({"pair": name, "subset": subset, **r,
+            rows.append({"satellite": satellite, "pair": name, "subset": subset, **r,
                          "paper_rms_um": (ref[i] if ref else np.nan)})
-    return pd.DataFrame(rows, columns=["pair", "subset", "axis", "rms_um", "mean_um", "n_events", "paper_rms_um"])
+    return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
 
 
 def read_trims(path) -> pd.DataFrame:
@@ -167,13 +237,27 @@ def read_trims(path) -> pd.DataFrame:
     return trims
 
 
-def trims_table(cm: pd.DataFrame, trims: pd.DataFrame, method: str = "acc") -> pd.DataFrame:
-    """trims.csv: commanded vs estimated jump across each trim.
+def trims_table(cm: pd.DataFrame, trims, method: str = "acc") -> pd.DataFrame:
+    """trims.csv: commanded vs estimated jump across each trim, per satellite (its own trims
+    against its own events; ``trims``: {satellite: table}, or one table).
 
     The jump is the estimate of the first event after the trim minus that of the last event
     before it. Trims that fall between the same two events (e.g. 2018-07-18 and 2018-07-24)
     are compared together: the commanded jump on an axis is the sum of their amounts.
     """
+    tabs = []
+    for sat in satellites_of(cm):
+        tr = trims_of(trims, sat)
+        if tr is None or not len(tr):
+            continue
+        tab = _trims_one(cm[cm["satellite"].astype(str) == sat], tr, method)
+        if len(tab):
+            tab.insert(0, "satellite", sat)
+            tabs.append(tab)
+    return pd.concat(tabs, ignore_index=True) if tabs else pd.DataFrame()
+
+
+def _trims_one(cm: pd.DataFrame, trims: pd.DataFrame, method: str) -> pd.DataFrame:
     w = wide(cm, method)
     if w.empty:
         return pd.DataFrame()
@@ -207,24 +291,57 @@ def trims_table(cm: pd.DataFrame, trims: pd.DataFrame, method: str = "acc") -> p
 
 def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataFrame:
     """events.csv (DESIGN §6): event_id, satellite, start, stop (ISO, GPS), n_windows, status,
-    and the reason of a status other than ok (recorded by the event's own steps)."""
+    and the reason of a status other than ok (recorded by the event's own steps). An event
+    solved with a degraded accelerometer (:func:`acc_degradation_warning`) has status
+    ``degraded`` and the warning as its reason."""
     out = index[["event_id", "satellite", "start", "stop"]].copy()
     n_win, status, reason = [], [], []
-    for eid in out["event_id"]:
+    for _, ev in index.iterrows():
+        eid = ev["event_id"]
         wpath = Path(results_dir) / "events" / eid / "windows.csv"
         n_win.append(len(pd.read_csv(wpath)) if wpath.exists() else 0)
         acc = cm[(cm["event_id"] == eid) & (cm["method"] == "acc")]
         status.append(acc["status"].iloc[0] if len(acc) else "missing")
         est = load_estimate(Path(results_dir) / "events" / eid / "estimate.json") or {}
         reason.append("" if status[-1] == "ok" else str(est.get("reason", "")))
+        warn = acc_degradation_warning(ev["satellite"], iso_to_gps(str(ev["start"])) if "start_gps" not in ev
+                                       else ev["start_gps"])
+        if warn:
+            status[-1] = "degraded" if status[-1] == "ok" else status[-1]
+            reason[-1] = "; ".join(r for r in (warn, reason[-1]) if r)
     out["n_windows"] = n_win
     out["status"] = status
     out["reason"] = reason
     return out
 
 
+def table2(trims: dict) -> pd.DataFrame:
+    """Paper Table 2 (the CoM trim events) of every satellite: satellite, date, axis, trim_um,
+    frame. A satellite whose table is empty has no row (the paper lists C's only)."""
+    rows = [tr[["date", "axis", "amount_um", "frame"]].assign(satellite=sat)
+            for sat, tr in sorted(trims.items()) if tr is not None and len(tr)]
+    if not rows:
+        return pd.DataFrame(columns=["satellite", "date", "axis", "trim_um", "frame"])
+    t2 = pd.concat(rows, ignore_index=True).rename(columns={"amount_um": "trim_um"})
+    return t2[["satellite", "date", "axis", "trim_um", "frame"]]
+
+
 def table1(cfg: dict, windows: pd.DataFrame | None = None, index: pd.DataFrame | None = None) -> pd.DataFrame:
-    """Paper Table 1 (the manoeuvre scheme), from the config, with what the data showed beside."""
+    """Paper Table 1 (the manoeuvre scheme), from the config, with what the data of each
+    satellite showed beside (columns ``this_run_<satellite>``)."""
+    sats = satellites_of(index) or ["C"]
+    df = None
+    for sat in sats:
+        ix = index[index["satellite"].astype(str) == sat] if index is not None and len(index) else index
+        wi = windows
+        if windows is not None and len(windows) and ix is not None:
+            wi = windows[windows["event_id"].isin(ix["event_id"])]
+        one = _table1_one(cfg, wi, ix).rename(columns={"this_run": f"this_run_{sat}"})
+        df = one if df is None else df.join(one[[f"this_run_{sat}"]])
+    return df
+
+
+def _table1_one(cfg: dict, windows: pd.DataFrame | None = None, index: pd.DataFrame | None = None) -> pd.DataFrame:
     w = cfg["windows"]
     rows = [
         ("CoM accuracy requirement", "< 0.1 mm on each axis", ""),

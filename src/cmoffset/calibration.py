@@ -521,8 +521,8 @@ def acc_cal_rows(index, results_dir, cm, cfg: dict):
 
 
 def acc_cal_comparison(cm, cfg: dict, with_truth: bool = False):
-    """comparison.csv rows of the calibrated solution: acc_cal−sca1b, acc_cal−jpl (before
-    ``paper.jpl_before`` and all) and, on simulated data, acc_cal−truth."""
+    """comparison.csv rows of the calibrated solution, per satellite: acc_cal−sca1b, acc_cal−jpl
+    (before ``paper.jpl_before`` and all) and, on simulated data, acc_cal−truth."""
     import pandas as pd
 
     from .aggregate import rms_difference
@@ -538,15 +538,20 @@ def acc_cal_comparison(cm, cfg: dict, with_truth: bool = False):
     rows = []
     if not (cm["method"] == "acc_cal").any():
         return pd.DataFrame(rows)
-    for name, b, cut, subset, ref in pairs:
-        for i, r in enumerate(rms_difference(cm, "acc_cal", b, cut)):
-            rows.append({"pair": name, "subset": subset, **r, "paper_rms_um": (ref[i] if ref else np.nan)})
+    for sat in sorted(cm["satellite"].astype(str).unique()):     # never C and D in one RMS
+        one = cm[cm["satellite"].astype(str) == sat]
+        for name, b, cut, subset, ref in pairs:
+            ref = ref if sat == "C" else None                     # the paper's RMS are C's
+            for i, r in enumerate(rms_difference(one, "acc_cal", b, cut)):
+                rows.append({"satellite": sat, "pair": name, "subset": subset, **r,
+                             "paper_rms_um": (ref[i] if ref else np.nan)})
     return pd.DataFrame(rows)
 
 
 def calibration_summary_lines(info: dict, trims_check: dict | None = None) -> list[str]:
     """Report lines: K per satellite with σ, which entries the data determine, σ0², and the
-    trims' estimated/commanded ratios (1 + s_lin − s_ang)."""
+    trims' estimated/commanded ratios (1 + s_lin − s_ang); ``trims_check``: {satellite:
+    per-axis summary of :func:`trim_scale_check`}."""
     lines = []
     for sat, i in info.items():
         c = i["calibration"]
@@ -557,9 +562,10 @@ def calibration_summary_lines(info: dict, trims_check: dict | None = None) -> li
         lines.append(f"GRACE-FO {sat}: angular calibration K (AF, diagonal) from {c['n_windows']} windows "
                      f"({c['n_rejected']} below SCA1B SNR {c['min_sca_snr']:g}): " + ", ".join(parts)
                      + f"; σ0² = {c['sigma0_sq']:.2f} ({c['dof']} dof).")
-    for ax, r in (trims_check or {}).items():
-        lines.append(f"Trims on SRF {ax}: estimated/commanded jump {r['ratio']:.3f} ± {r['sigma']:.3f} "
-                     f"({r['n_trims']} trims; 1 + s_lin − s_ang to first order).")
+    for sat, per_axis in (trims_check or {}).items():
+        for ax, r in per_axis.items():
+            lines.append(f"GRACE-FO {sat}: trims on SRF {ax}: estimated/commanded jump {r['ratio']:.3f} ± "
+                         f"{r['sigma']:.3f} ({r['n_trims']} trims; 1 + s_lin − s_ang to first order).")
     return lines
 
 

@@ -45,6 +45,9 @@ def validate_config(cfg: dict, schema_path: Path = SCHEMA_PATH) -> dict:
     import jsonschema  # imported here: it takes ~1 s to import, and only validation needs it
 
     cfg = _plain(copy.deepcopy(cfg))
+    if "trims_file" in cfg:      # the one-table key of earlier versions: say what replaced it
+        raise ConfigError(f"config: trims_file: replaced by trims_files, one table per satellite "
+                          f"(trims_files: {{C: {cfg['trims_file']}, D: config/trims_gracefo_d.csv}})")
     schema = yaml.safe_load(Path(schema_path).read_text())
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(cfg), key=lambda e: list(e.absolute_path))
@@ -60,6 +63,9 @@ def validate_config(cfg: dict, schema_path: Path = SCHEMA_PATH) -> dict:
             raise ConfigError(f"config: {key}: '{cfg[key]}' is not a date (expected YYYY-MM-DD)") from None
     if str(cfg["end"]) < str(cfg["start"]):
         raise ConfigError(f"config: end: {cfg['end']} is before start {cfg['start']}")
+    missing = [s for s in cfg["satellites"] if s not in cfg["trims_files"]]
+    if missing:
+        raise ConfigError(f"config: trims_files: no trims table for satellite(s) {missing} of satellites")
     return cfg
 
 

@@ -100,11 +100,26 @@ def _epochs(df):
     return pd.to_datetime([e for e in df["epoch"]])
 
 
-def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame, simulated=False, satellite="C",
-                         methods=("acc",), series: pd.DataFrame | None = None):
-    """Fig. 6: CoM offset per SRF axis over the mission, 1σ bars, the trims marked; with
-    ``series`` (cm_timeseries.csv rows) the smoothed d(t) and its 1σ band."""
-    fig, axs = plt.subplots(3, 1, figsize=(7.0, 6.5), sharex=True)
+def _satellite_rows(df: pd.DataFrame, satellite) -> pd.DataFrame:
+    return df[df["satellite"].astype(str) == str(satellite)] if "satellite" in df else df
+
+
+def _panels(axs):
+    """Three stacked axes (one per SRF axis): new ones, or the column ``axs`` of a larger figure."""
+    if axs is None:
+        return plt.subplots(3, 1, figsize=(7.0, 6.5), sharex=True)
+    return axs[0].figure, list(axs)
+
+
+def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame | None, simulated=False, satellite="C",
+                         methods=("acc",), series: pd.DataFrame | None = None, axs=None, warning: str = ""):
+    """Fig. 6: CoM offset per SRF axis over the mission of one satellite (rows of ``cm`` and
+    ``series`` of other satellites are left out), 1σ bars, its trims marked; with ``series``
+    (cm_timeseries.csv rows) the smoothed d(t) and its 1σ band. ``axs``: three axes to draw
+    into (a column of a figure with one column per satellite); ``warning`` goes under the title."""
+    fig, axs = _panels(axs)
+    cm = _satellite_rows(cm, satellite)
+    trims = trims if trims is not None else pd.DataFrame(columns=["date", "axis", "amount_um"])
     if series is not None and len(series):
         sr = series[series["satellite"].astype(str) == str(satellite)]
         te = pd.to_datetime(sr["epoch"])
@@ -130,14 +145,18 @@ def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame, simulated=False,
         ax.axhline(0, color="k", lw=0.5)
         ax.set_ylabel(f"{AXES[i].upper()}$_{{SRF}}$ [µm]")
     axs[0].legend(loc="best", ncol=len(methods))
-    axs[0].set_title(_title(f"Fig. 6 GRACE-FO {satellite} centre-of-mass offset (dashed: trims, Table 2)", simulated))
+    axs[0].set_title(_title(f"Fig. 6 GRACE-FO {satellite} centre-of-mass offset (dashed: trims, Table 2)", simulated)
+                     + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black")
     fig.autofmt_xdate()
     return fig
 
 
-def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, simulated=False, satellite="C"):
-    """Fig. 7: ACC1A, SCA1B and JPL offsets per SRF axis (events before `before_iso`)."""
-    fig, axs = plt.subplots(3, 1, figsize=(7.0, 6.5), sharex=True)
+def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, simulated=False, satellite="C",
+                              axs=None, warning: str = ""):
+    """Fig. 7: ACC1A, SCA1B and JPL offsets per SRF axis of one satellite (events before
+    `before_iso`); ``axs``, ``warning`` as in :func:`fig6_com_time_series`."""
+    fig, axs = _panels(axs)
+    cm = _satellite_rows(cm, satellite)
     for m, marker in (("acc", "o"), ("acc_cal", "D"), ("sca1b", "^"), ("jpl", "s")):
         sub = cm[(cm["method"] == m) & (cm["status"] == "ok")]
         if m == "acc_cal" and sub.empty:
@@ -152,9 +171,18 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
         ax.set_ylabel(f"{AXES[i].upper()}$_{{SRF}}$ [µm]")
     axs[0].legend(loc="best", ncol=3)
     span = f" (before {before_iso})" if before_iso else ""
-    axs[0].set_title(_title(f"Fig. 7 GRACE-FO {satellite} CoM offset: ACC1A vs SCA1B vs JPL{span}", simulated))
+    axs[0].set_title(_title(f"Fig. 7 GRACE-FO {satellite} CoM offset: ACC1A vs SCA1B vs JPL{span}", simulated)
+                     + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black")
     fig.autofmt_xdate()
     return fig
+
+
+def per_satellite_figure(satellites, width_in: float = 7.0, height_in: float = 6.5):
+    """A figure with one column of three stacked SRF-axis panels per satellite (Fig. 6, 7):
+    (figure, axes array (3, n))."""
+    n = max(len(satellites), 1)
+    fig, axs = plt.subplots(3, n, figsize=(width_in * n, height_in), sharex="col", squeeze=False)
+    return fig, axs
 
 
 def placeholder_figure(stem: Path, text: str) -> None:

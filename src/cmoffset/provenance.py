@@ -38,7 +38,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 #: Keys that only say *how* to work (download retries, progress bars, parallel workers) and
 #: cannot change a result are passed separately (:data:`OPERATIONAL`) and not tracked.
 STEP_CONFIG = {
-    "simulate_mission": ["simulation", "af_to_srf", "trims_file"],
+    "simulate_mission": ["simulation", "af_to_srf", "trims_files", "satellites"],
     "fetch_soe": ["source", "soe", "local_root", "data_root",
                   "fetch.isdc_url", "fetch.soe_isdc_relpath", "fetch.soe_podaac_url"],
     "events": ["satellites", "start", "end", "max_events", "events.merge_gap_h"],

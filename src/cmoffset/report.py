@@ -19,8 +19,9 @@ CAPTIONS = {
     "fig3": "Linear accelerations of the first high-latitude roll, detrended and filtered (paper Fig. 3).",
     "fig4": "ACC angular accelerations of the first low-latitude pitch, detrended and filtered (paper Fig. 4).",
     "fig5": "Angular accelerations from the ACC and from SCA1B quaternions (eq. 6), same filter (paper Fig. 5).",
-    "fig6": "CoM offset per event from ACC data alone, 1σ (residual-correlation aware), trims dashed (paper Fig. 6).",
-    "fig7": "ACC1A, SCA1B and JPL CoM offsets (paper Fig. 7).",
+    "fig6": "CoM offset per event from ACC data alone, 1σ (residual-correlation aware), each satellite's "
+            "trims dashed, one column per satellite (paper Fig. 6).",
+    "fig7": "ACC1A, SCA1B and JPL CoM offsets, one column per satellite (paper Fig. 7).",
 }
 
 CSS = """
@@ -29,6 +30,7 @@ h1{font-size:1.5em} h2{font-size:1.2em;border-bottom:1px solid #ccc;margin-top:1
 table{border-collapse:collapse;font-size:.85em;margin:.5em 0} td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}
 th{background:#f2f2f2} td:first-child,th:first-child{text-align:left}
 .banner{background:#b00020;color:#fff;font-weight:bold;padding:.6em 1em;font-size:1.1em;margin-bottom:1em}
+.degraded{background:#e65100;color:#fff;font-weight:bold;padding:.6em 1em;font-size:1.05em;margin-bottom:1em}
 .warn{background:#fff3cd;border:1px solid #e0c36c;padding:.5em 1em}
 figure{margin:1em 0} figure img{max-width:100%} figcaption{font-size:.85em;color:#444}
 """
@@ -54,7 +56,9 @@ def _provenance_html(prov: dict) -> str:
     for s in prov.get("sources", []):
         rows.append(("source", f"{s.get('source')}: {s.get('location')} (cache tag {s.get('tag')})"))
     for k, ident in prov.get("inputs", {}).items():
-        rows.append((k, f"{ident['name']} ({ident['size']} B, sha256 {ident['sha256']})"))
+        per = ident if "sha256" not in ident else {"": ident}     # trims: one table per satellite
+        for sat, i in per.items():
+            rows.append((f"{k} {sat}".strip(), f"{i['name']} ({i['size']} B, sha256 {i['sha256']})"))
     files = [(eid, ident) for eid, ev in prov.get("events", {}).items()
              for v in (ev.get("level1") or {}).values() for ident in v if ident]
     rows.append(("Level-1 files", f"{len(files)} files read (below; also in provenance.json)"))
@@ -70,8 +74,9 @@ def _provenance_html(prov: dict) -> str:
 
 def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulated: bool,
                  notes: list[str] = (), summary: list[str] = (), title="cmoffset report",
-                 provenance: dict | None = None) -> Path:
-    """Write the one-page HTML report atomically; figures are embedded (self-contained)."""
+                 provenance: dict | None = None, warnings: list[str] = ()) -> Path:
+    """Write the one-page HTML report atomically; figures are embedded (self-contained).
+    ``warnings``: banners under the title (e.g. a satellite's degraded accelerometer)."""
     path = Path(path)
     figures_dir = Path(figures_dir)
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
@@ -81,6 +86,8 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
                      "embedded simulated mission (the recorded source of the inputs, or the simulator's "
                      "mark in their headers), not from GRACE-FO measurements.</div>")
     parts.append(f"<h1>{html.escape(title)}</h1>")
+    for w in warnings:
+        parts.append(f"<div class='degraded'>{html.escape(w)}</div>")
     parts.append(f"<p>cmoffset {__version__}, made {dt.datetime.now(dt.timezone.utc):%Y-%m-%d %H:%M} UTC. "
                  "Method: Liu et al. (2024), CoM offset from ACC1A data alone (Butterworth cascade, "
                  "eq. 5 design matrix, weighted least squares eq. 7-10).</p>")

@@ -208,9 +208,11 @@ def time_series_table(satellite: str, t_gps, x_um, sigma_um) -> pd.DataFrame:
                         columns=TS_COLUMNS)
 
 
-def cm_timeseries_table(cm: pd.DataFrame, trims: pd.DataFrame | None, cfg: dict, method: str = "acc_cal"):
-    """cm_timeseries.csv for every satellite of cm_offsets.csv, from ``method`` (falling back
-    to ``acc`` when ``method`` has no usable row). Returns (table, per-satellite info with q)."""
+def cm_timeseries_table(cm: pd.DataFrame, trims, cfg: dict, method: str = "acc_cal"):
+    """cm_timeseries.csv for every satellite of cm_offsets.csv, each from its own events and
+    its own trims (``trims``: {satellite: table} of :func:`cmoffset.aggregate.read_trims_by_satellite`,
+    one table for every satellite, or None), from ``method`` (falling back to ``acc`` when
+    ``method`` has no usable row). Returns (table, per-satellite info with q)."""
     from .calibration import mission_config
 
     mc = mission_config(cfg)
@@ -224,7 +226,8 @@ def cm_timeseries_table(cm: pd.DataFrame, trims: pd.DataFrame | None, cfg: dict,
         t = np.array([iso_to_gps(e) for e in sub["epoch"]])
         d = sub[[f"{a}_um" for a in AXES]].to_numpy(float)
         s = sub[[f"sigma_{a}_um" for a in AXES]].to_numpy(float)
-        nodes, x, sig, q = com_time_series(t, d, s, trims, mc["drift"], mc["process_noise_um2_per_day"],
+        tr = trims.get(sat) if isinstance(trims, dict) else trims
+        nodes, x, sig, q = com_time_series(t, d, s, tr, mc["drift"], mc["process_noise_um2_per_day"],
                                            float(mc["trim_sigma_um"]))
         tabs.append(time_series_table(sat, nodes, x, sig))
         info[sat] = {"method": use, "model": mc["drift"], "q_per_axis": q.tolist(), "n_events": int(len(sub))}

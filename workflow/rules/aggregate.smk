@@ -18,7 +18,7 @@ rule aggregate:
         filtered=per_event("filtered.nc"),     # the mission-level calibration (acc_cal) reads them
         figures=figure_event_figures,
         soe=soe_path(),
-        trims=config["trims_file"],
+        trims=list(TRIMS.values()),
         truth=mission_marker(),
     output:
         reported(AGGREGATE_OUTPUTS),
@@ -26,6 +26,8 @@ rule aggregate:
         **step_params("aggregate", NB / "04_aggregate.ipynb"),
         # the digest of the run's result-determining config, recorded in provenance.json
         run_digest=prov.digest(prov.run_config(config)),
+        # the trims table of each satellite, one notebook parameter (JSON)
+        trims=json.dumps(TRIMS),
     log:
         notebook=str(RES / "04_aggregate.ipynb"),
         stderr=str(RES / "logs" / "aggregate.log"),
@@ -37,10 +39,10 @@ rule aggregate:
         papermill("04_aggregate.ipynb",
                   {"results_dir": shlex.quote(str(RES)), "source_results": shlex.quote(str(RES)),
                    "index_csv": "{input.index:q}",
-                   "soe_path": "{input.soe:q}", "trims_csv": "{input.trims:q}",
+                   "soe_path": "{input.soe:q}",
                    "truth_json": shlex.quote(str(SYN / "truth.json")) if config["source"] == "synthetic" else "''",
 },
-                  raw=[("config_json", "{params.cfg:q}"), ("config_digest", "{params.run_digest}")])
+                  raw=[("config_json", "{params.cfg:q}"), ("trims_csvs", "{params.trims:q}"), ("config_digest", "{params.run_digest}")])
 
 
 rule used_config:

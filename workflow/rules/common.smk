@@ -18,9 +18,12 @@ from cmoffset.config import validate_config
 
 REPO = Path(workflow.basedir)
 config.update(validate_config(config))
-# Repository-relative defaults (trims table) also work when snakemake runs with --directory.
-if not Path(config["trims_file"]).is_absolute() and not Path(config["trims_file"]).exists():
-    config["trims_file"] = str(REPO / config["trims_file"])
+# Repository-relative defaults (trims tables) also work when snakemake runs with --directory.
+for _sat, _path in config["trims_files"].items():
+    if not Path(_path).is_absolute() and not Path(_path).exists():
+        config["trims_files"][_sat] = str(REPO / _path)
+#: the trims table of every configured satellite (input of the simulated mission and the aggregate)
+TRIMS = {s: config["trims_files"][s] for s in config["satellites"]}
 
 RES = Path(config["results"])
 DATA = Path(config["data_root"])

@@ -4,7 +4,7 @@
 
 rule simulate_mission:
     input:
-        trims=config["trims_file"],
+        trims=list(TRIMS.values()),
     output:
         l1a=directory(str(SYN / "Level-1A")),
         l1b=directory(str(SYN / "Level-1B")),

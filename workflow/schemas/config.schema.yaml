@@ -2,7 +2,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: cmoffset config.yaml (DESIGN.md section 5). Every key is documented in config.yaml.
 type: object
 additionalProperties: false
-required: [satellites, start, end, source, results, data_root, trims_file, af_to_srf, filters, estimate]
+required: [satellites, start, end, source, results, data_root, trims_files, af_to_srf, filters, estimate]
 properties:
   satellites:
     type: array
@@ -14,7 +14,14 @@ properties:
   source: {type: string, enum: [isdc, podaac, local, synthetic]}
   local_root: {type: string}
   soe: {type: string, description: "URL, path, or auto"}
-  trims_file: {type: string}
+  trims_files:
+    description: "CoM trim table (paper Table 2 format) per satellite; every satellite of `satellites` needs one (replaces trims_file)"
+    type: object
+    additionalProperties: false
+    minProperties: 1
+    properties:
+      C: {type: string}
+      D: {type: string}
   results: {type: string}
   data_root: {type: string}
   max_events: {type: integer, minimum: 0}
@@ -138,7 +145,7 @@ properties:
     properties:
       seed: {type: integer}
       n_events: {type: integer, minimum: 1, maximum: 25}
-      satellite: {type: string, enum: [C, D]}
+      acc_degraded_noise_scale: {type: number, minimum: 1, description: "default 10: ACC noise multiplier of GRACE-FO D from launch + 30 d (paper 1.1); 1 = not modelled"}
       pad_s: {type: number, minimum: 0}
       workers: {type: integer, minimum: 1}
       noise_scale: {type: number, minimum: 0}

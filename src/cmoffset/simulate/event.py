@@ -94,6 +94,7 @@ class EventSpec:
     thruster_rate_per_s: float = 1.0 / 900.0
     nongrav: bool = True                     # drag, SRP, Earth radiation
     noise_scale: float = 1.0                 # multiplies every instrument noise
+    acc_noise_scale: float = 1.0             # multiplies the ACC noise only (GRACE-FO D's degraded accelerometer)
     ideal_instrument: bool = False           # no noise, no bias, unit scale factors
     pad_s: float = 3600.0                    # simulated data beyond each side of the bracket
     bracket_margin_s: float = 600.0          # bracket opens/closes ~10 min from the windows
@@ -491,7 +492,7 @@ def simulate_event(spec, rng: np.random.Generator):
         if spec.ang_scale_af is not None:
             sf_ang = np.asarray(spec.ang_scale_af, dtype=float)
         misalign = np.asarray(spec.ang_misalign_af_rad, dtype=float)
-        nscale = float(spec.noise_scale)
+        nscale = float(spec.noise_scale) * float(spec.acc_noise_scale)
     K_ang = angular_gain_matrix(sf_ang, misalign)
     lin = a_af * (1.0 + sf_lin) + b_lin
     ang = wd_af @ K_ang.T + b_ang

@@ -1,5 +1,6 @@
-"""The simulated GRACE-FO C mission (`source: synthetic`): 25 CoM-calibration events written
-as the real archive tree, an SOE file and the truth.
+"""The simulated GRACE-FO mission (`source: synthetic`): 25 CoM-calibration events per
+satellite of `satellites` (C, and D if configured) written as the real archive tree, an SOE
+file and the truth.
 
     out_dir/Level-1A/JPL/INSTRUMENT/RL04/YYYY/gracefo_1A_YYYY-MM-DD_RL04.ascii.noLRI.tgz  (ACC1A)
     out_dir/Level-1B/JPL/INSTRUMENT/RL04/YYYY/gracefo_1B_YYYY-MM-DD_RL04.ascii.noLRI.tgz  (SCA1B, MAG1B)
@@ -13,7 +14,7 @@ and its header's time_coverage says so. Files are written with the `cmoffset.io`
 Event calendar (paper section 3.4): the first event on 2018-06-06 (the paper's figures),
 roughly every 6 weeks until mid-2020, then about every 6 months until 2023-10. CoM
 history: d0 = (+97, -99, +45) um SRF at the first event, a slow linear drift (simulation.
-drift_um_per_yr) and the trims of paper Table 2 (cfg["trims_file"], amount = change of d).
+drift_um_per_yr) and the trims of paper Table 2 (cfg["trims_files"]["C"], amount = change of d).
 Special cases: one event spans midnight UTC (two daily files), one has a gap of a few
 seconds of ACC1A epochs inside a sub-manoeuvre, one an attitude-thruster pulse inside a
 sub-manoeuvre, one is split into two CMCAL brackets in the SOE.
@@ -22,6 +23,15 @@ Instrument: the ACC scale factors (and the angular axes' misalignment) are drawn
 the mission (mission_instrument) and recorded in truth.json "instrument"; the other options
 of the `simulation:` section go to every EventSpec (event_options). config.yaml gives the
 demo; config/simulation_harsh.yaml is the overlay with every hard case at once.
+
+GRACE-FO D (when `satellites` holds it): each event of C is followed by one of D a day or two
+later (a later UTC day: the daily archives hold one event each), with D's own CoM history
+(D0_UM_D, the drift, cfg["trims_files"]["D"]), its own instrument draw and random streams (C's
+events are the same with or without D). D's accelerometer degraded about a month after launch
+(paper section 1.1): from ACC_DEGRADED_FROM_GPS on, its ACC noise is multiplied by
+simulation.acc_degraded_noise_scale (the paper gives no level; 1 = not modelled). The SOE then
+holds D's brackets, VCMs and trims in place of the placeholder calibrations of "the other
+satellite" that a C-only mission lists.
 """
 
 from __future__ import annotations
@@ -58,6 +68,9 @@ DRIFT_UM_PER_YR = (8.0, -2.0, 9.0)     # brings x, z back to ~113 / ~32 um befor
 SPECIAL = {"midnight": 2, "gap": 4, "thruster": 6, "split_bracket": 9}
 MTQ_GAIN_AM2_PER_MA = 0.25             # MAG1B torquer current = dipole / gain (assumed)
 YEAR_S = 365.25 * 86400.0
+D0_UM_D = (-62.0, 48.0, 85.0)          # GRACE-FO D, SRF, at its first event (assumed: no published value)
+LAUNCH_GPS = utc_to_gps("2018-05-22")
+ACC_DEGRADED_FROM_GPS = LAUNCH_GPS + 30 * 86400.0   # D's ACC: degraded a month after launch (paper 1.1)
 
 
 def read_trims(path) -> pd.DataFrame:
@@ -122,7 +135,7 @@ def plan_mission(cfg: dict, n_events: int | None = None):
     n = int(n_events if n_events is not None else sim.get("n_events", len(NOMINAL_EVENT_DAYS)))
     if not 1 <= n <= len(NOMINAL_EVENT_DAYS):
         raise ValueError(f"simulation.n_events: {n} (expected 1..{len(NOMINAL_EVENT_DAYS)})")
-    sat = str(sim.get("satellite", "C"))
+    sats = [str(s) for s in cfg.get("satellites", ["C"])]
     ss = np.random.SeedSequence(seed)
     mission_ss, *event_ss = ss.spawn(1 + len(NOMINAL_EVENT_DAYS))
     rng = np.random.default_rng(mission_ss)
@@ -130,7 +143,9 @@ def plan_mission(cfg: dict, n_events: int | None = None):
     options = event_options(sim)
     from ..config import resolve_path
 
-    trims = read_trims(resolve_path(cfg["trims_file"]))
+    trims_by_sat = {s: read_trims(resolve_path(cfg["trims_files"][s])) for s in sats}
+    # C's calendar is always drawn (D follows it), with C's trims whether or not C is simulated
+    trims = trims_by_sat["C"] if "C" in sats else read_trims(resolve_path(cfg["trims_files"].get("C", "")))
     d0 = sim.get("d0_um", D0_UM)
     drift = sim.get("drift_um_per_yr", DRIFT_UM_PER_YR)
     pad = float(sim.get("pad_s", 3600.0))
@@ -155,7 +170,7 @@ def plan_mission(cfg: dict, n_events: int | None = None):
         t0 = utc_to_gps(_dt.datetime(d.year, d.month, d.day)) + hour * 3600.0
         d_um = com_offset_um(t0, t_first, trims, d0, drift)
         specs.append({
-            "start_gps": float(t0), "d_srf_m": tuple(float(v) * 1e-6 for v in d_um), "satellite": sat,
+            "start_gps": float(t0), "d_srf_m": tuple(float(v) * 1e-6 for v in d_um), "satellite": "C",
             "gap_inside_window": k == SPECIAL["gap"], "thruster_inside_window": k == SPECIAL["thruster"],
             "pad_s": pad, "af_to_srf": cfg.get("af_to_srf"),
             "noise_scale": float(sim.get("noise_scale", 1.0)),
@@ -167,7 +182,42 @@ def plan_mission(cfg: dict, n_events: int | None = None):
             specs[-1]["sca_noise_srf_rad"] = tuple(float(v) * 1e-6 for v in sim["sca_noise_urad"])
         if sim.get("sca_white_urad") is not None:
             specs[-1]["sca_white_srf_rad"] = tuple(float(v) * 1e-6 for v in sim["sca_white_urad"])
-    return specs, event_ss[:n], rng, trims
+    seeds = list(event_ss[:n])
+    if "D" in sats:
+        d_specs, d_seeds = plan_satellite_d(specs, cfg, trims_by_sat["D"], hours, t_first, drift)
+    if "C" not in sats:
+        specs, seeds = [], []
+    if "D" in sats:
+        specs, seeds = specs + d_specs, seeds + d_seeds
+    return specs, seeds, rng, trims_by_sat
+
+
+def plan_satellite_d(c_specs: list[dict], cfg: dict, trims_d: pd.DataFrame, hours, t_first: float, drift):
+    """GRACE-FO D's events: one per event of C, 1 or 2 UTC days after it (2 after C's event that
+    runs past midnight), at a random hour like C's; D's CoM history D0_UM_D + drift + D's trims;
+    D's own instrument draw; ACC noise x ``simulation.acc_degraded_noise_scale`` from
+    ACC_DEGRADED_FROM_GPS. Random streams of their own (C's plan does not change).
+    Returns (specs, seed sequences)."""
+    sim = cfg.get("simulation", {}) or {}
+    seed = int(sim.get("seed", 0))
+    ss = np.random.SeedSequence([seed, 0xD])
+    plan_ss, inst_ss, *event_ss = ss.spawn(2 + len(c_specs))
+    rng = np.random.default_rng(plan_ss)
+    instrument = mission_instrument(sim, np.random.default_rng(inst_ss))
+    degraded = float(sim.get("acc_degraded_noise_scale", 10.0))
+    specs = []
+    for k, cs in enumerate(c_specs):
+        c_day = _dt.date.fromisoformat(gps_to_iso(cs["start_gps"])[:10])
+        shift = 2 if k == SPECIAL["midnight"] else int(rng.integers(1, 3))
+        d = c_day + _dt.timedelta(days=shift)
+        t0 = utc_to_gps(_dt.datetime(d.year, d.month, d.day)) + rng.uniform(*hours) * 3600.0
+        d_um = com_offset_um(t0, t_first, trims_d, D0_UM_D, drift)
+        spec = {**cs, "start_gps": float(t0), "d_srf_m": tuple(float(v) * 1e-6 for v in d_um), "satellite": "D",
+                "gap_inside_window": False, "thruster_inside_window": False,
+                "lin_scale_af": tuple(instrument["lin_scale_af"]), "ang_scale_af": tuple(instrument["ang_scale_af"]),
+                "acc_noise_scale": degraded if t0 >= ACC_DEGRADED_FROM_GPS else 1.0}
+        specs.append(spec)
+    return specs, event_ss
 
 
 # --- worker: one event -> its daily files ------------------------------------------------------
@@ -266,15 +316,20 @@ def simulate_and_write(job: dict) -> dict:
 # --- SOE --------------------------------------------------------------------------------------
 
 
-def soe_records(events: list[dict], trims: pd.DataFrame, sat: str, rng, jpl_noise_um: float):
-    """SOE records: CMCAL brackets (split for one event), VCM after each event (truth + JPL
-    noise), the other satellite's calibrations, trims, other event types, deleted lines."""
+def soe_records(events: list[dict], trims: pd.DataFrame, sat: str, rng, jpl_noise_um: float,
+                other_simulated: bool = False):
+    """SOE records of satellite ``sat``: CMCAL brackets (split for one event), VCM after each
+    event (truth + JPL noise), placeholder calibrations of the other satellite (left out when
+    ``other_simulated``: its own records are written; the random draws are made either way),
+    trims, other event types, deleted lines."""
     sc = f"GRACE{sat}"
     other = "GRACED" if sat == "C" else "GRACEC"
     recs = [{"time": utc_to_gps("2018-05-22T20:00:00"), "spacecraft": sc, "event": "VCM",
-             "values": [0.0, 0.0, 0.0], "comment": "pre-launch CoM in SRF"},
-            {"time": utc_to_gps("2018-05-22T20:00:00"), "spacecraft": other, "event": "VCM",
              "values": [0.0, 0.0, 0.0], "comment": "pre-launch CoM in SRF"}]
+    if not other_simulated:
+        recs.append({"time": utc_to_gps("2018-05-22T20:00:00"), "spacecraft": other, "event": "VCM",
+                     "values": [0.0, 0.0, 0.0], "comment": "pre-launch CoM in SRF"})
+    placeholders = []
     for k, ev in enumerate(events):
         brackets = [(ev["start"], ev["stop"])]
         if k == SPECIAL["split_bracket"]:
@@ -297,10 +352,10 @@ def soe_records(events: list[dict], trims: pd.DataFrame, sat: str, rng, jpl_nois
                      "comment": "CoM in SRF after the calibration"})
         # the other satellite calibrates a day or two later (no data simulated for it)
         t_o = float(np.round(ev["start"] + rng.uniform(1.2, 2.5) * 86400.0))
-        recs.append({"time": t_o, "spacecraft": other, "event": "CMCAL", "values": [1], "comment": "CoM calibration start"})
-        recs.append({"time": t_o + 3 * 3600.0, "spacecraft": other, "event": "CMCAL", "values": [0], "comment": "CoM calibration stop"})
-        recs.append({"time": t_o + 20 * 3600.0, "spacecraft": other, "event": "VCM",
-                     "values": [float(f"{v:.7g}") for v in rng.normal(0, 40e-6, 3)], "comment": "CoM in SRF"})
+        placeholders.append({"time": t_o, "spacecraft": other, "event": "CMCAL", "values": [1], "comment": "CoM calibration start"})
+        placeholders.append({"time": t_o + 3 * 3600.0, "spacecraft": other, "event": "CMCAL", "values": [0], "comment": "CoM calibration stop"})
+        placeholders.append({"time": t_o + 20 * 3600.0, "spacecraft": other, "event": "VCM",
+                             "values": [float(f"{v:.7g}") for v in rng.normal(0, 40e-6, 3)], "comment": "CoM in SRF"})
         # unrelated events: orbit manoeuvres, ranging-system calibrations on both satellites
         if k % 3 == 1:
             t_x = float(np.round(ev["start"] - rng.uniform(3.0, 9.0) * 86400.0))
@@ -318,6 +373,8 @@ def soe_records(events: list[dict], trims: pd.DataFrame, sat: str, rng, jpl_nois
                      "comment": f"CoM trim {tr['axis']} {float(tr['amount_um']):+.1f} um (axis 1=X 2=Y 3=Z)"})
     recs.append({"time": float(events[0]["start"] - 2 * 86400.0), "spacecraft": sc, "event": "VCM",
                  "values": [1.0, 2.0, 3.0], "comment": "erroneous entry", "deleted": True})
+    if not other_simulated:
+        recs += placeholders
     recs.sort(key=lambda r: r["time"])
     return recs
 
@@ -349,6 +406,19 @@ def _write_json_atomic(path: Path, obj) -> None:
     write_text_atomic(path, json.dumps(obj, indent=1, default=_json_default))
 
 
+def _trims_truth(trims: pd.DataFrame) -> list[dict]:
+    return [{"date": str(r["date"]), "axis": r["axis"], "amount_um": float(r["amount_um"]), "t_gps": float(r["t_gps"])}
+            for _, r in trims.iterrows()]
+
+
+def _instrument_truth(ev: dict) -> dict:
+    """A satellite's instrument, constant over its mission (every event's spec carries the same)."""
+    return {"lin_scale_af": ev["scale_factors_lin_af"], "ang_scale_af": ev["scale_factors_ang_af"],
+            "ang_misalign_af_rad": ev["ang_misalign_af_rad"], "ang_gain_matrix_af": ev["ang_gain_matrix_af"],
+            "coupling_srf_m_s2_per_Am2": ev["coupling_srf_m_s2_per_Am2"],
+            "mtq_rise_s": ev["mtq_rise_s"], "sca_mode": ev["noise"]["sca_mode"]}
+
+
 def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: int | None = None,
                      progress: bool = True) -> dict:
     """Write the simulated mission under out_dir; returns the truth (also in truth.json)."""
@@ -364,8 +434,8 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
     for stale in out.glob(".sim_*"):          # scratch of a run that was killed
         shutil.rmtree(stale, ignore_errors=True)
     sim = cfg.get("simulation", {}) or {}
-    specs, seeds, rng, trims = plan_mission(cfg, n_events)
-    sat = specs[0]["satellite"]
+    specs, seeds, rng, trims_by_sat = plan_mission(cfg, n_events)
+    sats = sorted({s["satellite"] for s in specs})
     jobs = [{"spec": s, "seed_seq": q, "out_dir": str(out), "mag1b": bool(sim.get("mag1b", True))}
             for s, q in zip(specs, seeds)]
     nw = int(workers if workers is not None else sim.get("workers", 2))
@@ -386,24 +456,28 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
     if len(days) != len(set(days)):
         raise RuntimeError(f"two simulated events share a UTC day: {sorted(days)}")
     jpl_noise_um = float(sim.get("jpl_noise_um", 3.0))
-    recs = soe_records(events, trims, sat, rng, jpl_noise_um)
+    recs = []
+    for sat in sats:    # C's records from the mission stream (as a C-only mission), D's from its own
+        srng = rng if sat == "C" else np.random.default_rng(np.random.SeedSequence([int(sim.get("seed", 0)), 0xD, 1]))
+        recs += soe_records([e for e in events if e["satellite"] == sat], trims_by_sat[sat], sat, srng,
+                            jpl_noise_um, other_simulated=len(sats) > 1)
+    recs.sort(key=lambda r: r["time"])
     write_soe(out / "TN-01_SOE.txt", recs, preamble_lines=SOE_PREAMBLE)
     elapsed = _time.perf_counter() - t0
+    first = {sat: next(e for e in events if e["satellite"] == sat) for sat in sats}
+    c_events = [e for e in events if e["satellite"] == "C"]       # the special cases are C's
     truth = {
-        "satellite": sat, "seed": int(sim.get("seed", 0)), "simulated": True,
+        "satellite": sats[0], "satellites": sats, "seed": int(sim.get("seed", 0)), "simulated": True,
         "generated_utc": None,  # kept out so that identical seeds give identical files
         "n_events": len(events), "jpl_noise_um": jpl_noise_um,
         "d0_um": list(sim.get("d0_um", D0_UM)), "d0_epoch_gps": utc_to_gps("2018-06-06"), "drift_um_per_yr": list(sim.get("drift_um_per_yr", DRIFT_UM_PER_YR)),
-        "trims": [{"date": str(r["date"]), "axis": r["axis"], "amount_um": float(r["amount_um"]), "t_gps": float(r["t_gps"])}
-                  for _, r in trims.iterrows()],
-        "special_events": {k: events[v]["event_id"] for k, v in SPECIAL.items() if v < len(events)},
+        "trims": _trims_truth(trims_by_sat[sats[0]]),
+        "trims_by_satellite": {sat: _trims_truth(trims_by_sat[sat]) for sat in sats},
+        "special_events": {k: c_events[v]["event_id"] for k, v in SPECIAL.items() if v < len(c_events)},
         # constant over the mission (every event's spec carries the same values)
-        "instrument": {"lin_scale_af": events[0]["scale_factors_lin_af"],
-                       "ang_scale_af": events[0]["scale_factors_ang_af"],
-                       "ang_misalign_af_rad": events[0]["ang_misalign_af_rad"],
-                       "ang_gain_matrix_af": events[0]["ang_gain_matrix_af"],
-                       "coupling_srf_m_s2_per_Am2": events[0]["coupling_srf_m_s2_per_Am2"],
-                       "mtq_rise_s": events[0]["mtq_rise_s"], "sca_mode": events[0]["noise"]["sca_mode"]},
+        "instrument": _instrument_truth(first[sats[0]]),
+        "instrument_by_satellite": {sat: _instrument_truth(first[sat]) for sat in sats},
+        "acc_degraded_from_gps": {"D": ACC_DEGRADED_FROM_GPS} if "D" in sats else {},
         "events": events,
         "generation_s": elapsed,
         "bytes_total": int(sum(f["bytes_1a"] + f["bytes_1b"] for e in events for f in e["files"])),
