@@ -125,9 +125,13 @@ def degraded_satellites(events: pd.DataFrame) -> dict[str, list[str]]:
 
 def degradation_warnings(events: pd.DataFrame) -> list[str]:
     """The report's banners: one per satellite with events on a degraded accelerometer."""
+    from .aggregate import acc_degradation_warning
+    from .timeutil import iso_to_gps
+
     out = []
     for sat, ids in degraded_satellites(events).items():
-        reason = events.loc[events["event_id"] == ids[0], "reason"].iloc[0].split(";")[0]
+        first = events.loc[events["event_id"] == ids[0], "start"].iloc[0]
+        reason = acc_degradation_warning(sat, iso_to_gps(str(first)))
         out.append(f"GRACE-FO {sat}: {len(ids)} of {int((events['satellite'].astype(str) == sat).sum())} events "
                    f"solved with a DEGRADED ACCELEROMETER — {reason}. Its offsets, comparisons and Fig. 6-7 "
                    "panels are shown for completeness only.")
