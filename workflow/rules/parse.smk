@@ -7,7 +7,7 @@ checkpoint events:
         soe=soe_path(),
         mission=mission_marker(),
     output:
-        index=str(RES / "events" / "index.csv"),
+        index=reported(str(RES / "events" / "index.csv")),
     params:
         **step_params("events"),
     log:
