@@ -191,6 +191,87 @@ def test_coupling_recovered_where_identifiable_and_flagged_where_not(k_events):
         assert np.all(np.abs(d - d_true_af) < 3.0 * s)
 
 
+# --- the coupling wired into acc_cal (the mission's adjustment of the workflow) ------------------
+
+# the coupling of the test above, injected by the simulator into the linear channels of every event
+C_INJECTED = ((0.0, 2e-12, 0.0), (0.0, 0.0, 0.0), (1e-12, 0.0, 0.0))
+
+
+def _with_filtered_dipole(e: dict) -> dict:
+    """filtered.nc with the torquer dipole m(t) through the event's cascade
+    (calibration.DIPOLE_VARIABLE), as the preparation writes it from the MAG1B torquer currents
+    (here the simulator's own dipole, which its MAG1B currents encode)."""
+    fc = flt.filter_config(CFG)
+    sos = flt.butterworth_cascade(fc["cascade"], 10.0)
+    tr, t_all = e["truth"], e["time_all"]
+    m = dipole_srf(t_all, tr["windows"], 27.5, 12.0, tr["mtq_rise_s"])
+    m_f = flt.filter_segments(m, [slice(0, t_all.size)], sos, fc["detrend"], True)
+    f = e["filtered"]
+    i = np.searchsorted(t_all, f["time"].values)
+    assert np.allclose(t_all[i], f["time"].values)
+    e["filtered"] = f.assign({cal.DIPOLE_VARIABLE: (("time", "axis_srf"), m_f[i])})
+    return e
+
+
+@pytest.fixture(scope="module")
+def coupling_events():
+    """Six events with the K of k_events and the coupling C_INJECTED."""
+    out = []
+    for s in range(21, 21 + N_K):
+        rng = np.random.default_rng(1000 + s)
+        d = np.array([97.0, -99.0, 45.0]) + rng.uniform(-30.0, 30.0, 3)
+        spec = {"start_gps": T0 + s * 86400 * 37, "d_srf_m": tuple(d * 1e-6), "pad_s": 300.0,
+                "lin_scale_af": (0.0, 0.0, 0.0), "ang_scale_af": ANG_SCALE, "ang_misalign_af_rad": ANG_MISALIGN_RAD,
+                "coupling_m_s2_per_Am2": C_INJECTED}
+        acc, sca, truth = simulate_event(spec, np.random.default_rng(s))
+        win = detect_windows(acc, pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}]), CFG)
+        est = estimate_event(acc, win, CFG, sca_ds=sca)
+        out.append(_with_filtered_dipole({"filtered": prepare_event(acc, win, CFG), "estimate": est, "truth": truth,
+                                          "time_all": acc["time"].values}))
+    return out
+
+
+def test_acc_cal_removes_an_injected_coupling_where_identifiable(coupling_events):
+    res = _mission(coupling_events)
+    cp = res["coupling"]
+    assert cp is not None and len(cp["event_ids"]) == N_K
+    C = np.array(C_INJECTED)
+    det = cp["determined"]
+    z = (cp["C"] - C) / cp["sigma_C"]
+    # identifiable into SRF X and Z (the sensitive AF channels), recovered within 3σ there
+    assert det[0].all() and det[2].all(), cp["schur_eigenvalues_rel_prior"]
+    assert np.all(np.abs(z[det]) < 3.0), z
+    err_acc, err_cal, bound, zs = [], [], [], []
+    for e in coupling_events:
+        d_true = np.asarray(e["truth"]["d_srf_m"]) * 1e6
+        a = e["estimate"]["acc"]
+        s = res["solutions"][e["estimate"]["event_id"]]
+        err_acc.append(_arr(a["d_srf_um"]) - d_true)
+        err_cal.append(np.asarray(s["d_srf_um"]) - d_true)
+        # the CRB, and the calibration's own errors (K, C: one draw common to all events)
+        bound.append(np.sqrt(_arr(a["crb_srf_um"]) ** 2 + np.square(s["sigma_calibration_srf_um"])
+                             + np.square(s["sigma_coupling_srf_um"])))
+        zs.append(err_cal[-1] / np.asarray(s["sigma_srf_um"]))
+
+    def rms(v):
+        return np.sqrt(np.mean(np.square(v), axis=0))
+
+    # acc_cal: RMS over the six events within the χ² bound (RMS_BOUND, the 1.5) of CRB ⊕ σ_cal
+    assert np.all(rms(err_cal) <= RMS_BOUND * rms(bound)), (rms(err_cal), rms(bound))
+    # its σ (noise, linear scales, K, C) covers every component
+    assert np.all(np.abs(zs) < 3.0), np.array(zs)
+    # the injected errors were there in acc: beyond the bound on SRF X or Z (C: ~5 µm on a roll)
+    assert np.any(rms(err_acc)[[0, 2]] > RMS_BOUND * rms(bound)[[0, 2]]), (rms(err_acc), rms(bound))
+
+
+def test_without_the_dipole_in_filtered_nc_there_is_no_coupling_term(k_events):
+    # k_events' filtered.nc hold no dipole: acc_cal as before, the coupling not estimated
+    res = _mission(k_events)
+    assert res["coupling"] is None
+    s = next(iter(res["solutions"].values()))
+    assert s["sigma_coupling_srf_um"] == [0.0, 0.0, 0.0] and s["coupling_shift_srf_um"] == [0.0, 0.0, 0.0]
+
+
 # --- pure arrays --------------------------------------------------------------------------------
 
 
@@ -265,7 +346,7 @@ def test_acc_cal_rows_from_the_per_event_results(k_events, tmp_path):
     from cmoffset import aggregate as agg
     from cmoffset import timeseries as ts
     from cmoffset.estimate import write_estimate_json
-    from cmoffset.pipeline import write_netcdf_atomic
+    from cmoffset.atomic import write_netcdf_atomic
     from cmoffset.timeutil import gps_to_iso
 
     rows = []

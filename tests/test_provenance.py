@@ -83,7 +83,8 @@ def _all_step_digests():
     ("soe.py", {"events", "aggregate", "simulate_mission"}),   # the simulator writes the SOE
     ("simulate/orbit.py", {"simulate_mission"}),
     ("estimate.py", {"nb_estimate"}),   # the event's solution only: filtered.nc comes from prepare
-    ("prepare.py", {"nb_filter", "nb_estimate", "aggregate"}),   # the calibration uses its config defaults
+    # 02_spectra takes the noise runs from it; the calibration uses its config defaults
+    ("prepare.py", {"nb_filter", "nb_spectra", "nb_estimate", "aggregate"}),
 ])
 def test_a_library_edit_changes_the_code_digest_of_the_steps_that_run_it(tmp_path, monkeypatch, module, expected):
     pkg = _package_copy(tmp_path, monkeypatch)
@@ -106,8 +107,9 @@ def test_lazy_imports_count_only_where_they_are_reached():
 
 def test_notebook_entries_follow_attribute_calls():
     entries = prov.notebook_entries(REPO / "notebooks" / "01_filter.ipynb")
-    assert "cmoffset.pipeline:filter_step" in entries
-    assert "cmoffset.pipeline:aggregate_step" not in entries
+    assert "cmoffset.prepare:prepare_event" in entries and "cmoffset.filters:butterworth_cascade" in entries
+    assert "cmoffset.pipeline:notebook_config" in entries
+    assert not any(e.startswith("cmoffset.estimate") for e in entries)     # 01 prepares, never solves
 
 
 def test_code_version_names_the_code():

@@ -1,59 +1,94 @@
-"""The per-event steps behind the notebooks (01_filter, 02_spectra, 03_estimate, 04_aggregate).
+"""Workflow glue for the per-event notebooks (01_filter, 02_spectra, 03_estimate) and 04_aggregate.
 
-Notebooks stay thin: they load an :class:`EventContext`, call one step, plot. Each step
-writes its output file atomically, so a failed run leaves nothing half-written.
+Nothing here computes the method: the notebooks call the library (:mod:`cmoffset.io`,
+:mod:`cmoffset.filters`, :mod:`cmoffset.prepare`, :mod:`cmoffset.kinematics`,
+:mod:`cmoffset.lsq`, :mod:`cmoffset.estimate`, :mod:`cmoffset.plots`) in their cells. This
+module gives them what the workflow supplies: the config a rule passes
+(:func:`notebook_config`), the event's paths, inputs and windows (:class:`EventContext`,
+with the Level-1 identities checked), the attributes every per-event output carries
+(:func:`event_attrs`), the estimate.json envelope (:func:`event_result`), and a per-event
+failure recorded as data (:func:`failure_reason`).
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
-import xarray as xr
 
-from .atomic import part_file, write_json_atomic
-from .config import load_validated_config
 from .errors import CmoffsetError
 
 log = logging.getLogger(__name__)
 
-AXES = ["x", "y", "z"]
+#: CF attributes of the time coordinate of the netCDF files the notebooks write. GPS seconds
+#: past J2000 are kept as they are (float, units "s"): GPS time runs 13 s (2000) to 18 s
+#: (2017 on) ahead of UTC, and a CF time ("seconds since ...") is read as UTC in the standard
+#: calendar, which has no leap seconds; CF-1.11's calendar "tai" would be exact
+#: ("seconds since 2000-01-01 12:00:19", GPS = TAI - 19 s), but xarray decodes it only with
+#: cftime, which the pinned environment does not carry. :func:`cmoffset.timeutil.gps_to_iso`
+#: converts to UTC.
+GPS_TIME_ATTRS = {
+    "units": "s",
+    "long_name": "GPS time, seconds past 2000-01-01 12:00:00 GPS (J2000)",
+    "comment": ("GPS time scale (no leap seconds; GPS - UTC = 18 s since 2017): not a CF calendar time, "
+                "hence units 's'; cmoffset.timeutil.gps_to_iso gives UTC"),
+}
 
-
-def write_netcdf_atomic(ds: xr.Dataset, path) -> Path:
-    """NetCDF (h5netcdf engine) written to a temp file and renamed."""
-    path = Path(path)
-    tmp = part_file(path)
-    clean = ds.copy()
-    for k, v in list(clean.attrs.items()):  # netCDF attrs: numbers, strings, 1-D arrays
-        if isinstance(v, (dict, list, tuple)) and not (isinstance(v, (list, tuple)) and all(isinstance(i, (int, float)) for i in v)):
-            clean.attrs[k] = json.dumps(v, default=float)
-        elif isinstance(v, bool):
-            clean.attrs[k] = int(v)
-        elif v is None:
-            clean.attrs[k] = ""
-    try:
-        clean.to_netcdf(tmp, engine="h5netcdf")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+#: columns of windows.csv (start and stop in GPS seconds past J2000)
+WINDOW_COLUMNS = ["kind", "axis", "start", "stop", "score"]
 
 
 def load_used_config(config_path) -> dict:
-    """A whole config file (config.yaml, or a run's results/config.used.yaml), validated."""
+    """A whole config file (config.yaml, or a run's results/config.used.yaml), validated.
+
+    Parameters
+    ----------
+    config_path : str or Path
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    cmoffset.errors.ConfigError
+        The file is not valid YAML or fails the schema.
+    """
+    from .config import load_validated_config
+
     return load_validated_config(config_path)
 
 
 def notebook_config(step: str, config_json: str = "", config_file=None, overrides: dict | None = None):
-    """The config a notebook step reads: the JSON its rule passed (exactly what the rule tracks
-    in ``params:``), or, run by hand, the step's subset of ``config_file`` (+ ``overrides``).
-    Either way a :class:`cmoffset.provenance.ScopedConfig` that refuses undeclared keys."""
+    """The config a notebook step reads.
+
+    Parameters
+    ----------
+    step : str
+        The step (``nb_filter``, ``nb_spectra``, ``nb_estimate``, ``aggregate``), a key of
+        :data:`cmoffset.provenance.STEP_CONFIG`.
+    config_json : str
+        The JSON its rule passed (exactly what the rule tracks in ``params:``); empty when the
+        notebook is run by hand.
+    config_file : str or Path, optional
+        Run by hand: the config file whose step subset is used (default: the repository's
+        config.yaml).
+    overrides : dict, optional
+        Run by hand: values merged over ``config_file`` (nested dicts).
+
+    Returns
+    -------
+    cmoffset.provenance.ScopedConfig
+        A dict that refuses keys the step does not declare.
+
+    Raises
+    ------
+    cmoffset.errors.ConfigError
+        Invalid JSON or config file.
+    """
     from .config import load_config
     from .provenance import canonical_json, scoped_config, step_config
 
@@ -64,14 +99,16 @@ def notebook_config(step: str, config_json: str = "", config_file=None, override
 
 
 def failure_reason(exc: BaseException) -> str:
-    """One line for a per-event failure recorded as data (status "failed")."""
+    """One line (at most 500 characters) for a per-event failure recorded as data (status "failed")."""
     return f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
 
 
 @dataclass
 class EventContext:
-    """Everything a per-event notebook needs: config, the event's inputs and windows, where its
-    figures go. Built from the paths its rule passes (:meth:`load`)."""
+    """What the workflow supplies to a per-event notebook: its config, the event's inputs
+    (inputs.json, written by ``cmoffset.cli fetch-event``), its windows (windows.csv and
+    windows.json) and the folder of its figures. Built from the paths its rule passes
+    (:meth:`load`)."""
 
     cfg: dict
     event_id: str
@@ -79,17 +116,39 @@ class EventContext:
     windows: pd.DataFrame
     figures_dir: Path
     windows_status: dict = field(default_factory=dict)
-    _cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def load(cls, cfg, event_id, inputs_json, windows_csv, figures_dir, windows_json=None) -> "EventContext":
+        """Read an event's inputs.json, windows.csv (and windows.json).
+
+        Parameters
+        ----------
+        cfg : dict
+            The step's config (:func:`notebook_config`).
+        event_id : str
+        inputs_json, windows_csv : str or Path
+            The event's inputs and windows (start, stop in GPS seconds past J2000). A missing
+            windows.csv means no windows.
+        figures_dir : str or Path
+            Where the notebook's figures go.
+        windows_json : str or Path, optional
+            Status and reason of the window detection.
+
+        Returns
+        -------
+        EventContext
+
+        Raises
+        ------
+        cmoffset.errors.CmoffsetError
+            inputs.json is missing (the fetch step has not run).
+        """
         inputs_path = Path(inputs_json)
         if not inputs_path.exists():
             raise CmoffsetError(f"{inputs_path}: missing (has the fetch step run for {event_id}?)")
         inputs = json.loads(inputs_path.read_text())
         wpath = Path(windows_csv)
-        windows = (pd.read_csv(wpath) if wpath.exists()
-                   else pd.DataFrame(columns=["kind", "axis", "start", "stop", "score"]))
+        windows = pd.read_csv(wpath) if wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
         wstatus = json.loads(Path(windows_json).read_text()) if windows_json and Path(windows_json).exists() else {}
         return cls(cfg, event_id, inputs, windows, Path(figures_dir), wstatus)
 
@@ -117,24 +176,56 @@ class EventContext:
 
     @property
     def has_data(self) -> bool:
+        """The event has data and windows (:attr:`status` is ok)."""
         return self.status[0] == "ok"
 
+    @property
+    def span_gps(self) -> tuple[float, float]:
+        """(start, stop) GPS seconds past J2000 of the data read for the event: the SOE
+        bracket widened by ``events.pad_s`` each side."""
+        pad = float(self.cfg["events"]["pad_s"])
+        return float(self.inputs["start_gps"]) - pad, float(self.inputs["stop_gps"]) + pad
+
+    @property
+    def epoch_gps(self) -> float:
+        """Mid-event epoch (GPS seconds past J2000) of the SOE bracket."""
+        return 0.5 * (float(self.inputs["start_gps"]) + float(self.inputs["stop_gps"]))
+
+    def level1_files(self, product: str) -> list[str]:
+        """The event's files of ``product`` (ACC1A, SCA1B, MAG1B), each checked against the
+        identity (size, sha256) recorded at fetch.
+
+        Raises
+        ------
+        cmoffset.errors.Level1ChangedError
+            A file changed since it was fetched.
+        """
+        from .provenance import verified_inputs
+
+        return verified_inputs(self.inputs, product)
+
+    def has_product(self, product: str) -> bool:
+        """The fetch step found files of ``product`` for the event."""
+        return bool((self.inputs.get("files") or {}).get(product))
+
     def figure_stem(self, stem) -> Path:
+        """Path (without suffix) of the event figure ``stem`` (e.g. ``fig3``)."""
         return self.figures_dir / stem
 
-    def save_figure(self, fig, stem):
-        """Per-event figure, PNG and PDF (the rule's declared outputs)."""
+    def save_figure(self, fig, stem) -> list[Path]:
+        """Save an event figure as PNG and PDF (the rule's declared outputs), atomically."""
         from .plots import save_figure
 
         return save_figure(fig, self.figure_stem(stem), formats=("png", "pdf"))
 
-    def placeholder_figure(self, stem, why: str):
-        """A declared figure that this event cannot draw: a page that says why."""
+    def placeholder_figure(self, stem, why: str) -> None:
+        """A declared figure this event cannot draw: a page that says why."""
         from .plots import placeholder_figure
 
         placeholder_figure(self.figure_stem(stem), f"{self.event_id} {stem}: {why}")
 
     def describe(self) -> str:
+        """One line: event, span (GPS), days, status, windows, source."""
         from .timeutil import gps_to_iso
 
         kinds = ", ".join(self.windows["kind"]) if len(self.windows) else "none"
@@ -144,217 +235,116 @@ class EventContext:
                 f"{len(self.windows)} windows ({kinds}), source {src}"
                 f"{' [SIMULATED]' if self.simulated else ''}")
 
-    def level1_files(self, product: str) -> list[str]:
-        """The event's files of ``product``, each checked against the identity recorded at fetch."""
-        from .provenance import verified_inputs
-
-        return verified_inputs(self.inputs, product)
-
-    def acc(self) -> xr.Dataset:
-        """ACC1A over the event (bracket ± pad), read once."""
-        if "acc" not in self._cache:
-            from .io import read_acc1a_files
-
-            pad = self.cfg["events"]["pad_s"]
-            self._cache["acc"] = read_acc1a_files(self.level1_files("ACC1A"),
-                                                  self.inputs["start_gps"] - pad, self.inputs["stop_gps"] + pad)
-        return self._cache["acc"]
-
-    def sca(self) -> xr.Dataset | None:
-        """SCA1B over the event, or None when absent or disabled."""
-        if not self.cfg.get("sca1b", {}).get("enabled", True) or not self.inputs["files"].get("SCA1B"):
-            return None
-        if "sca" not in self._cache:
-            from .io import read_sca1b_files
-
-            pad = self.cfg["events"]["pad_s"]
-            self._cache["sca"] = read_sca1b_files(self.level1_files("SCA1B"),
-                                                  self.inputs["start_gps"] - pad, self.inputs["stop_gps"] + pad)
-        return self._cache["sca"]
-
     def provenance(self) -> dict:
-        """Where this event's results come from: source, Level-1 identities, config, code."""
+        """Where this event's results come from: source, Level-1 identities, config digest, code."""
         from .provenance import code_version, digest
 
         return {"source": self.source, "level1": self.inputs.get("identities", {}),
                 "config_digest": digest(self.cfg), "code": code_version()}
 
 
+def event_attrs(ctx: EventContext, status: str, reason: str = "") -> dict:
+    """Global attributes of a per-event netCDF output (filtered.nc, spectra.nc).
+
+    Parameters
+    ----------
+    ctx : EventContext
+    status : str
+        ``ok``, or why the event has no result (``no_data``, ``no_windows``, ``failed``): a
+        failure recorded as data, so that the aggregate marks the event.
+    reason : str
+
+    Returns
+    -------
+    dict
+        ``Conventions``, ``event_id``, ``satellite``, ``status``, ``reason``, ``simulated``
+        (0/1), ``source``.
+    """
+    return {"Conventions": "CF-1.8", "event_id": ctx.event_id, "satellite": str(ctx.inputs.get("satellite", "")),
+            "status": status, "reason": reason, "simulated": int(ctx.simulated),
+            "source": ctx.source.get("source", "")}
+
+
+def with_gps_time(ds):
+    """``ds`` with the CF attributes :data:`GPS_TIME_ATTRS` on its ``time`` coordinate (if any)."""
+    if "time" in ds.coords:
+        ds = ds.assign_coords(time=ds["time"].assign_attrs(**GPS_TIME_ATTRS))
+    return ds
+
+
 def figure_window(ctx: EventContext, kind: str, last: bool = False):
     """The window the paper's figures show: the first high-latitude roll (Fig. 2, 3) and the
     low-latitude pitch (Fig. 4, 5). The ACC alone does not tell latitude; in the GRACE-FO
-    scheme the low-latitude pitch follows the two high-latitude ones, so it is the last pitch."""
+    scheme the low-latitude pitch follows the two high-latitude ones, so it is the last pitch.
+
+    Returns
+    -------
+    pandas.Series or None
+        The window's row of windows.csv, None when the event has no window of ``kind``.
+    """
     w = ctx.windows[ctx.windows["kind"] == kind].sort_values("start")
     if w.empty:
         return None
     return w.iloc[-1 if last else 0]
 
 
-def window_series(ds: xr.Dataset, window, var: str, margin_s: float = 30.0):
-    """(t, detrended raw, filtered) of `var` around a window, for Fig. 3-5."""
-    from .filters import detrend
+def event_result(ctx: EventContext, solution: dict | None, status: str = "ok", reason: str = "") -> dict:
+    """estimate.json: the event's envelope (id, satellite, epoch, simulated, provenance) around
+    the library's solution (:func:`cmoffset.estimate.solve_event`).
 
-    sel = ds.sel(time=slice(window["start"] - margin_s, window["stop"] + margin_s))
-    raw = detrend(sel[var].values, "linear", axis=0)
-    return sel["time"].values, raw, sel[f"{var}_filtered"].values
+    Parameters
+    ----------
+    ctx : EventContext
+    solution : dict or None
+        ``solve_event``'s result; None when the event has none (then ``status`` says why).
+    status, reason : str
+        The event's status when ``solution`` is None.
 
-
-def filter_step(ctx: EventContext, out_path) -> xr.Dataset:
-    """01_filter: the filtered event (paper §2.1) -> ``out_path`` (filtered.nc).
-
-    An event that cannot be filtered gets a filtered.nc with ``status`` and ``reason`` attrs
-    (a failure recorded as data: the aggregate marks the event)."""
-    from .prepare import prepare_event
-
-    status, reason = ctx.status
-    ds = None
-    if status == "ok":
-        try:
-            ds = prepare_event(ctx.acc(), ctx.windows, ctx.cfg)
-        except Exception as exc:   # recorded as data, with the traceback in the log
-            log.exception("%s: filtering failed", ctx.event_id)
-            ds, status, reason = None, "failed", failure_reason(exc)
-    if ds is None:
-        ds = xr.Dataset()
-    ds.attrs.update(event_id=ctx.event_id, status=status, reason=reason, simulated=int(ctx.simulated),
-                    source=ctx.source.get("source", ""))
-    write_netcdf_atomic(ds, out_path)
-    return ds
-
-
-def spectra_step(ctx: EventContext, filtered: xr.Dataset, out_path) -> xr.Dataset:
-    """02_spectra: PSD before/after filtering in the first roll (Fig. 2) and the noise PSD of
-    the linear accelerations outside the windows (for the Cramér–Rao bound) -> spectra.nc."""
-    status, reason = filtered.attrs.get("status", "ok"), filtered.attrs.get("reason", "")
-    out = xr.Dataset(attrs={"event_id": ctx.event_id, "status": status, "reason": reason})
-    if status == "ok" and "lin_acc_filtered" in filtered:
-        try:
-            out = _spectra(ctx, filtered, out)
-        except Exception as exc:
-            log.exception("%s: spectra failed", ctx.event_id)
-            out = xr.Dataset(attrs={"event_id": ctx.event_id, "status": "failed", "reason": failure_reason(exc)})
-    write_netcdf_atomic(out, out_path)
-    return out
-
-
-def _spectra(ctx: EventContext, filtered: xr.Dataset, out: xr.Dataset) -> xr.Dataset:
-    from scipy.signal import welch
-
-    from .filters import detrend
-
-    fs = float(ctx.acc().attrs.get("sampling_hz", 10.0))
-    w = figure_window(ctx, "roll")
-    if w is None:
-        w = ctx.windows.sort_values("start").iloc[0]
-    sel = filtered.sel(time=slice(w["start"], w["stop"]))
-    raw = detrend(sel["lin_acc"].values, "linear", axis=0)
-    flt = sel["lin_acc_filtered"].values
-    ok = np.all(np.isfinite(flt), axis=1)
-    nper = min(1024, int(ok.sum()))
-    f, p_raw = welch(raw[ok], fs=fs, nperseg=nper, axis=0, detrend=False)
-    _, p_flt = welch(flt[ok], fs=fs, nperseg=nper, axis=0, detrend=False)
-    out = out.assign_coords(freq=f, axis=AXES)
-    out["psd_before"] = (("freq", "axis"), p_raw, {"units": "(m/s2)^2/Hz"})
-    out["psd_after"] = (("freq", "axis"), p_flt, {"units": "(m/s2)^2/Hz"})
-    out.attrs["window"] = f"{w['kind']} {w['start']:.1f}–{w['stop']:.1f} GPS s"
-    nf, npsd = noise_psd_outside_windows(ctx.acc(), ctx.windows, ctx.cfg)
-    if nf is not None:
-        out = out.assign_coords(noise_freq=nf)
-        out["noise_psd"] = (("noise_freq", "axis"), npsd, {"units": "(m/s2)^2/Hz",
-                            "long_name": "linear acceleration noise PSD outside the sub-manoeuvres (AF)"})
-    return out
-
-
-def noise_psd_outside_windows(acc: xr.Dataset, windows: pd.DataFrame, cfg: dict, nperseg: int = 2048):
-    """Welch PSD of the detrended linear accelerations in stretches free of any window (± guard)."""
-    from scipy.signal import welch
-
-    t = acc["time"].values
-    guard = cfg["estimate"].get("guard_s", 120.0)
-    free = np.ones(t.size, bool)
-    for _, w in windows.iterrows():
-        free &= ~((t > w["start"] - guard) & (t < w["stop"] + guard))
-    # runs of consecutive free samples without gaps
-    edges = np.flatnonzero(np.diff(np.r_[0, free.astype(int), 0]))
-    psds, weights, f = [], [], None
-    for a, b in zip(edges[::2], edges[1::2]):
-        if b - a < nperseg:
-            continue
-        x = acc["lin_acc"].values[a:b]
-        f, p = welch(x, fs=10.0, nperseg=nperseg, axis=0, detrend="linear")
-        psds.append(p)
-        weights.append(b - a)
-    if not psds:
-        return None, None
-    return f, np.average(np.stack(psds), axis=0, weights=weights)
-
-
-def estimate_step(ctx: EventContext, filtered: xr.Dataset, spectra: xr.Dataset, out_path) -> dict:
-    """03_estimate: the ACC-only and SCA1B solutions of the event -> estimate.json.
-
-    The result records where it comes from (``provenance``: source, the sha256 of every
-    Level-1 file read, config digest, code version); a failure is recorded as data."""
-    from .estimate import solve_event
+    Returns
+    -------
+    dict
+        JSON-serialisable; ``status`` is the solution's (or its ACC solution's) status.
+    """
     from .timeutil import gps_to_iso
 
-    base = {"event_id": ctx.event_id, "satellite": ctx.inputs["satellite"],
-            "epoch": 0.5 * (ctx.inputs["start_gps"] + ctx.inputs["stop_gps"]),
-            "epoch_iso": gps_to_iso(0.5 * (ctx.inputs["start_gps"] + ctx.inputs["stop_gps"])),
-            "simulated": ctx.simulated, "provenance": ctx.provenance()}
-    status = filtered.attrs.get("status", "ok")
-    if status != "ok":
-        result = {**base, "status": status, "reason": filtered.attrs.get("reason", ""),
-                  "missing_days": ctx.inputs.get("missing_days", [])}
-    else:
-        try:
-            noise = None
-            if "noise_psd" in spectra:
-                noise = (spectra["noise_freq"].values, spectra["noise_psd"].values)
-            result = solve_event(filtered, ctx.windows, ctx.cfg, sca_ds=ctx.sca(), event_id=ctx.event_id,
-                                 noise_psd=noise)
-            result = {**base, **result,
-                      "status": result.get("status", result.get("acc", {}).get("status", "ok"))}
-        except Exception as exc:
-            log.exception("%s: estimation failed", ctx.event_id)
-            result = {**base, "status": "failed", "reason": failure_reason(exc)}
-    write_json_atomic(out_path, result)
-    return result
+    base = {"event_id": ctx.event_id, "satellite": ctx.inputs["satellite"], "epoch": ctx.epoch_gps,
+            "epoch_iso": gps_to_iso(ctx.epoch_gps), "simulated": ctx.simulated, "provenance": ctx.provenance()}
+    if solution is None:
+        return {**base, "status": status, "reason": reason, "missing_days": ctx.inputs.get("missing_days", [])}
+    return {**base, **solution,
+            "status": solution.get("status", (solution.get("acc") or {}).get("status", "ok"))}
 
 
-def estimate_summary(result: dict) -> pd.DataFrame:
-    """d and σ of each method (SRF, µm) as a small table."""
+def estimate_summary(result: dict):
+    """d and σ of each method (SRF, µm) as a small table: the reported (HAC) σ beside the
+    paper's σ (eq. 9-10) and the Cramér–Rao bound.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns method, axis, d_um, sigma_um, sigma_paper_um, crb_um, status.
+    """
+    import numpy as np
+
     rows = []
     for m in ("acc", "sca1b"):
         sol = result.get(m)
         if not sol:
             continue
-        d = sol.get("d_srf_um") or [np.nan] * 3
-        s = sol.get("sigma_srf_um") or [np.nan] * 3
-        sp = sol.get("sigma_paper_srf_um") or [np.nan] * 3
-        crb = sol.get("crb_srf_um") or [np.nan] * 3
+        nan3 = [np.nan] * 3
+        d = sol.get("d_srf_um") or nan3
+        s = sol.get("sigma_srf_um") or nan3
+        sp = sol.get("sigma_paper_srf_um") or nan3
+        crb = sol.get("crb_srf_um") or nan3
         for i, a in enumerate("XYZ"):
             rows.append({"method": m, "axis": a, "d_um": d[i], "sigma_um": s[i], "sigma_paper_um": sp[i],
                          "crb_um": crb[i], "status": sol.get("status")})
     return pd.DataFrame(rows)
 
 
-def residual_table(result: dict) -> pd.DataFrame:
-    """Per-window residual RMS and use of each window (acc solution)."""
+def window_table(result: dict):
+    """The ACC solution's windows, used and dropped (with the reason), one row each."""
     sol = result.get("acc") or {}
     rows = [dict(w, used=True) for w in sol.get("windows_used", [])]
     rows += [dict(w, used=False) for w in sol.get("windows_dropped", [])]
     return pd.DataFrame(rows)
-
-
-def angular_acceleration_comparison(ctx: EventContext, filtered: xr.Dataset):
-    """(t, ACC ω̇, SCA1B ω̇) in AF, both filtered alike, over the low-latitude pitch (Fig. 5)."""
-    from .attitude import sca1b_angular_acceleration_af
-
-    sca = ctx.sca()
-    w = figure_window(ctx, "pitch", last=True)
-    if sca is None or w is None or "ang_acc_filtered" not in filtered:
-        return None
-    sel = filtered.sel(time=slice(w["start"] - 30.0, w["stop"] + 30.0))
-    sca_dot = sca1b_angular_acceleration_af(sca, filtered, ctx.cfg, filtered["time"].values)
-    sca_sel = sca_dot.sel(time=sel["time"])
-    return sel["time"].values, sel["ang_acc_filtered"].values, sca_sel.values

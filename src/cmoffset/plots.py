@@ -191,3 +191,137 @@ def placeholder_figure(stem: Path, text: str) -> None:
     ax.axis("off")
     ax.text(0.5, 0.5, text, ha="center", va="center", wrap=True)
     save_figure(fig, stem)
+
+
+def cascade_response(f_hz, gain, delay_s=None, f_mark_hz=1 / 12.0, zero_phase=True, simulated=False, label=""):
+    """The Butterworth cascade of paper §2.1: gain and group delay over frequency.
+
+    Parameters
+    ----------
+    f_hz : array_like
+        Frequencies [Hz].
+    gain : array_like
+        |H(f)| of the cascade as applied (for the zero-phase filter, |H|² of one pass).
+    delay_s : array_like, optional
+        Group delay [s] of the causal cascade; not drawn when None.
+    f_mark_hz : float
+        The manoeuvre frequency marked with a vertical line (83 mHz: 12 s square wave).
+    zero_phase : bool
+        The cascade runs forward and backward (no delay in the data); said in the delay panel.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    n = 1 if delay_s is None else 2
+    fig, axs = plt.subplots(n, 1, figsize=(6.5, 2.6 * n + 0.6), sharex=True, squeeze=False)
+    axs = axs[:, 0]
+    axs[0].semilogx(f_hz, 20 * np.log10(np.maximum(np.abs(gain), 1e-300)), color=COLORS["acc"], lw=1.0)
+    axs[0].set_ylim(-80, 5)
+    axs[0].set_ylabel("gain [dB]")
+    if delay_s is not None:
+        axs[1].semilogx(f_hz, delay_s, color=COLORS["raw"], lw=1.0,
+                        label="causal cascade" + (" (the data: forward-backward, no delay)" if zero_phase else ""))
+        axs[1].set_ylabel("group delay [s]")
+        axs[1].legend(loc="upper right")
+    for ax in axs:
+        ax.axvline(f_mark_hz, color="k", ls=":", lw=0.8)
+    axs[0].text(f_mark_hz, 2, f" {1e3 * f_mark_hz:.0f} mHz", va="top", fontsize=7)
+    axs[-1].set_xlabel("frequency [Hz]")
+    axs[0].set_title(_title(f"Butterworth cascade (paper §2.1) {label}", simulated))
+    return fig
+
+
+def pulses_overview(t_gps, raw, bridged, pulses, channel=0, unit="nm/s²", scale=1e9, margin_s=20.0,
+                    max_panels=4, simulated=False, label=""):
+    """Attitude-thruster pulses: a channel around each of the first pulses, before and after bridging.
+
+    Parameters
+    ----------
+    t_gps : array_like
+        Time [GPS s past J2000].
+    raw, bridged : array_like
+        (time, n) the series before and after the pulses are bridged.
+    pulses : list of (start, stop)
+        The pulse intervals [GPS s].
+    channel : int
+        The column of ``raw`` drawn.
+    unit, scale : str, float
+        Axis unit and the factor from the data's SI unit to it.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    t = np.asarray(t_gps)
+    show = list(pulses)[:max_panels]
+    fig, axs = plt.subplots(max(len(show), 1), 1, figsize=(6.5, 1.9 * max(len(show), 1) + 0.6), squeeze=False)
+    axs = axs[:, 0]
+    if not show:
+        axs[0].axis("off")
+        axs[0].text(0.5, 0.5, "no attitude-thruster pulse found", ha="center", va="center")
+    for ax, (a, b) in zip(axs, show):
+        sel = (t >= a - margin_s) & (t <= b + margin_s)
+        ax.plot(t[sel] - a, np.asarray(raw)[sel, channel] * scale, color=COLORS["raw"], lw=0.7, label="measured")
+        ax.plot(t[sel] - a, np.asarray(bridged)[sel, channel] * scale, color=COLORS["acc"], lw=0.9, label="bridged")
+        ax.axvspan(0.0, b - a, color=COLORS["sca1b"], alpha=0.15, lw=0)
+        ax.set_ylabel(f"[{unit}]")
+        ax.set_title(f"pulse at {a:.1f} GPS s ({b - a:.1f} s)", fontsize=8)
+    axs[0].legend(loc="upper right")
+    axs[-1].set_xlabel("time since the pulse's start [s]")
+    fig.suptitle(_title(f"Attitude-thruster pulses {label}", simulated), fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def window_residuals(t_gps, residuals, window, kinds, frame="AF", unit="nm/s²", scale=1e9, simulated=False, label=""):
+    """Residuals l - A d of eq. 7, one panel per axis, each sub-manoeuvre window in its own colour
+    and labelled with its RMS.
+
+    Parameters
+    ----------
+    t_gps : array_like
+        Time of the observations [GPS s].
+    residuals : array_like
+        (time, 3) residuals [m/s²].
+    window : array_like of int
+        Window index of each observation.
+    kinds : sequence of str
+        Label of each window index (e.g. ``roll``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    t = np.asarray(t_gps)
+    e = np.asarray(residuals)
+    window = np.asarray(window)
+    t0 = t[0] if t.size else 0.0
+    fig, axs = plt.subplots(3, 1, figsize=(7.0, 5.5), sharex=True)
+    for k in (int(i) for i in np.unique(window) if i >= 0):
+        m = window == k
+        for i, ax in enumerate(axs):
+            line, = ax.plot((t[m] - t0) / 60.0, e[m, i] * scale, lw=0.4)
+            rms = np.sqrt(np.mean(e[m, i] ** 2)) * scale
+            ax.text((t[m][0] - t0) / 60.0, 1.0, f"{kinds[k] if k < len(kinds) else k}\nrms {rms:.2g}",
+                    transform=ax.get_xaxis_transform(), va="top", fontsize=6, color=line.get_color())
+    for i, ax in enumerate(axs):
+        ax.set_ylabel(f"{AXES[i]}$_{{{frame}}}$ [{unit}]")
+    axs[-1].set_xlabel("minutes since the first window")
+    axs[0].set_title(_title(f"Residuals of eq. 7 per window {label}", simulated), pad=14)
+    return fig
+
+
+def noise_spectral_density(freq, psd, frame="AF", simulated=False, label=""):
+    """Amplitude spectral density √PSD of the linear accelerations outside the sub-manoeuvres.
+
+    ``psd`` (n_freq, 3) in (m/s²)²/Hz. Returns the figure."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.0))
+    for i, a in enumerate(AXES):
+        ax.loglog(freq[1:], np.sqrt(psd[1:, i]), lw=0.8, label=f"{a}$_{{{frame}}}$")
+    ax.axvline(1 / 12.0, color="k", ls=":", lw=0.8)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("[m/s²/√Hz]")
+    ax.legend(loc="upper right", ncol=3)
+    ax.set_title(_title(f"Linear acceleration noise outside the sub-manoeuvres {label}", simulated))
+    return fig
