@@ -47,7 +47,22 @@ def save_figure(fig, stem, formats=("png", "pdf")) -> list[Path]:
 def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=False, label=""):
     """Fig. 2: amplitude spectral density of the linear accelerations before/after filtering.
 
-    psd_* have shape (n_freq, 3) in (m/s²)²/Hz; the plot shows √PSD.
+    Parameters
+    ----------
+    freq : array_like
+        Frequencies [Hz].
+    psd_before, psd_after : array_like
+        (n_freq, 3) PSD [(m/s²)²/Hz]; the plot shows √PSD.
+    frame : str
+        Frame of the axes' labels.
+    simulated : bool
+        Say SIMULATED DATA in the title.
+    label : str
+        Appended to the title (event, window).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     fig, axs = plt.subplots(3, 1, figsize=(6.5, 6.5), sharex=True)
     for i, ax in enumerate(axs):
@@ -76,21 +91,75 @@ def _time_panels(t_gps, series: dict, ylabel: str, title: str, frame: str, simul
 
 
 def fig3_linear_acceleration(t_gps, raw_detrended, filtered, frame="AF", simulated=False, label=""):
-    """Fig. 3: linear acceleration of a sub-manoeuvre, detrended and filtered (nm/s²)."""
+    """Fig. 3: linear acceleration of a sub-manoeuvre, detrended and filtered (nm/s²).
+
+    Parameters
+    ----------
+    t_gps : array_like
+        Time [GPS s past J2000].
+    raw_detrended, filtered : array_like
+        (time, 3) [m/s²].
+    frame : str
+        Frame of the axes' labels.
+    simulated : bool
+        Say SIMULATED DATA in the title.
+    label : str
+        Appended to the title (event, window).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     return _time_panels(t_gps, {"detrended": (raw_detrended, {"color": COLORS["raw"], "lw": 0.5}),
                                 "filtered": (filtered, {"color": COLORS["acc"], "lw": 0.9})},
                         "nm/s²", f"Fig. 3 Linear acceleration {label}", frame, simulated, 1e9)
 
 
 def fig4_angular_acceleration(t_gps, raw_detrended, filtered, frame="AF", simulated=False, label=""):
-    """Fig. 4: ACC angular acceleration of a sub-manoeuvre, detrended and filtered (µrad/s²)."""
+    """Fig. 4: ACC angular acceleration of a sub-manoeuvre, detrended and filtered (µrad/s²).
+
+    Parameters
+    ----------
+    t_gps : array_like
+        Time [GPS s past J2000].
+    raw_detrended, filtered : array_like
+        (time, 3) [rad/s²].
+    frame : str
+        Frame of the axes' labels.
+    simulated : bool
+        Say SIMULATED DATA in the title.
+    label : str
+        Appended to the title (event, window).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     return _time_panels(t_gps, {"detrended": (raw_detrended, {"color": COLORS["raw"], "lw": 0.5}),
                                 "filtered": (filtered, {"color": COLORS["acc"], "lw": 0.9})},
                         "µrad/s²", f"Fig. 4 Accelerometer angular acceleration {label}", frame, simulated, 1e6)
 
 
 def fig5_angular_acceleration_comparison(t_gps, acc, sca, frame="AF", simulated=False, label=""):
-    """Fig. 5: filtered angular acceleration from the ACC and from SCA1B quaternions."""
+    """Fig. 5: filtered angular acceleration from the ACC and from SCA1B quaternions (µrad/s²).
+
+    Parameters
+    ----------
+    t_gps : array_like
+        Time [GPS s past J2000].
+    acc, sca : array_like
+        (time, 3) band-passed ω̇ [rad/s²] of the ACC and of SCA1B, same frame and grid.
+    frame : str
+        Frame of the axes' labels.
+    simulated : bool
+        Say SIMULATED DATA in the title.
+    label : str
+        Appended to the title (event, window).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     return _time_panels(t_gps, {"ACC1A": (acc, {"color": COLORS["acc"], "lw": 0.9}),
                                 "SCA1B": (sca, {"color": COLORS["sca1b"], "lw": 0.8, "alpha": 0.8})},
                         "µrad/s²", f"Fig. 5 Angular acceleration, ACC1A vs SCA1B {label}", frame, simulated, 1e6)
@@ -120,6 +189,11 @@ def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame | None, simulated
     fig, axs = _panels(axs)
     cm = _satellite_rows(cm, satellite)
     trims = trims if trims is not None else pd.DataFrame(columns=["date", "axis", "amount_um"])
+    shown = cm[cm["method"].isin(methods)]
+    if len(trims) and len(shown):           # the trims within the span of the events shown
+        ep = _epochs(shown)
+        day = pd.to_datetime(trims["date"].astype(str))
+        trims = trims[(day >= ep.min().normalize()) & (day <= ep.max())]
     if series is not None and len(series):
         sr = series[series["satellite"].astype(str) == str(satellite)]
         te = pd.to_datetime(sr["epoch"])
