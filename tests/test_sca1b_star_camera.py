@@ -5,7 +5,8 @@ alone, as during a manoeuvre), the rates differentiated from the quaternions car
 the order of the manoeuvre's own ω̇ in the band, and a least-squares solution that treats
 them as exact shrinks toward zero (errors in variables). The parametric solution fits a
 square-wave attitude model per window to the SCA1B attitude alone and corrects the
-remaining amplitude noise (cmoffset.attitude.eiv_correction). Checked here by Monte Carlo
+remaining amplitude noise, each window weighted by its own attitude and linear noise
+(cmoffset.attitude.amplitude_gls). Checked here by Monte Carlo
 over attitude and accelerometer noise on one event: unbiased, and σ honest."""
 
 from pathlib import Path

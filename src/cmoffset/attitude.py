@@ -252,8 +252,9 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     Steps: the SCA1B time-tag offset from the attitude (:func:`sca_time_lag`); per window the
     square-wave amplitudes α̂ and their covariance C_α (:func:`fit_window_attitude`); the
     weighted least squares of :func:`cmoffset.solution.solve` with the model ω̇ band-passed
-    like the ACC's; the errors-in-variables correction of the remaining noise in α̂
-    (:func:`eiv_correction`; σ = linear-noise sandwich + J C_α Jᵀ). ``crb_srf_um``: the joint
+    like the ACC's (start values, identifiability, scale-factor budget); then d from the
+    windows' square-wave amplitudes, each window weighted by its own attitude and linear
+    noise, errors-in-variables corrected (:func:`amplitude_gls`, via :func:`eiv_correction`). ``crb_srf_um``: the joint
     (ACC linear + SCA1B) Cramér–Rao bound (:func:`joint_crb`); ``crb_linear_noise_srf_um``:
     the bound if α were exact. The ACC-only bound is the acc solution's ``crb_srf_um``."""
     recs = window_records(windows)
@@ -293,6 +294,9 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     used = [u for u in used if u[0]["start"] in in_sol]
     if det.any() and used:
         d_c, _ = eiv_correction(sol, prep, used, ok_recs, model, wd_f, pr_f, det, R, cfg)
+        if d_c is None:  # no noise PSD, or no positive information left: the time-domain least squares stands
+            d_c = np.nan_to_num(d_af)
+            sol["weighting"] = "time-domain least squares, not errors-in-variables corrected"
         cov_j = joint_crb(prep, used, ok_recs, model, pr_f, d_c, det, R, cfg)
         sol["crb_linear_noise_srf_um"] = sol.get("crb_srf_um")  # as if α were exact
         sol["crb_srf_um"] = [None, None, None]
@@ -332,92 +336,151 @@ def _cross_matrix(v) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def eiv_correction(sol, prep, used, recs, model, wd_f, pr_f, det, R, cfg):
-    """Errors-in-variables corrected d and its σ for the parametric SCA1B solution.
+# Levi-Civita symbol: (v × u)_a = ε_acb v_c u_b, i.e. [v×]_ab = ε_acb v_c
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+for _a, _c, _b in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _LEVI_CIVITA[_a, _c, _b] = 1.0
+    _LEVI_CIVITA[_a, _b, _c] = -1.0
 
-    With α̂ = α + δ (covariance C_α from the attitude fits), the normal matrix of the fitted
-    model is biased: E[Âᵀ P Â] = Aᵀ P A + M, M = Σ_(w,i) Σ_(j,j') C_wi[j,j'] (Σ_t b_wj b_wj')
-    [r_i×]ᵀ P [r_i×] (b_wj the band-passed unit shapes of window w on its observations, r_i
-    the AF direction of SRF axis i; ∂A/∂α = -[b r_i ×], the ω̇ part of eq. 5), while
-    E[Âᵀ P l] = Aᵀ P l (δ is independent of the linear-acceleration noise). The corrected
-    least squares d = (N - M)⁻¹ b removes the shrinkage toward zero to first order.
-    σ: the linear-noise sandwich of :func:`cmoffset.solution.solve`, carried over to N - M,
-    plus J C_α Jᵀ with J = ∂d/∂α = -(N - M)⁻¹ Σ Aᵀ P (∂A/∂α_k) d."""
+
+def linear_amplitudes(lin_f, basis_f, sl, valid, psd, fs_hz: float, q_lin=None):
+    """Square-wave amplitudes of the band-passed linear accelerations in one window, per AF axis.
+
+    Least squares of ``lin_f`` (minus ``q_lin``, the ω×(ω×d) part, if given) over the window's
+    usable samples on its two band-passed unit shapes ``basis_f`` (:func:`parametric_model`):
+    c (3 AF axes, 2 shapes), m/s² per unit shape. Covariance E (6, 6; order axis, shape) of
+    that least squares under the noise PSD outside the windows (``psd`` = (f, S (f, 3)), the
+    PSD of the band-passed data): G⁻¹ (Σ_k Re(B̂_kᴴ B̂_k) S_a(f_k) fs / n) G⁻¹, G = BᵀB, the
+    DFT form of Bᵀ Σ_a B for stationary noise of one-sided PSD S_a (axes independent)."""
+    B = np.where(valid[:, None], np.nan_to_num(basis_f[sl]), 0.0)
+    l = np.nan_to_num(lin_f[sl] if q_lin is None else lin_f[sl] - q_lin[sl])
+    l = np.where(valid[:, None], l, 0.0)
+    G = B.T @ B
+    c = np.linalg.solve(G, B.T @ l).T  # (3 axes, 2 shapes)
+    n = B.shape[0]
+    Bh = np.fft.rfft(B, axis=0)
+    fk = np.fft.rfftfreq(n, 1.0 / fs_hz)
+    f_psd, S_psd = psd
+    G_inv = np.linalg.inv(G)
+    E = np.zeros((6, 6))
+    for a in range(3):
+        S = np.interp(fk[1:], f_psd, S_psd[:, a])
+        meat = np.real(np.einsum("ki,kj,k->ij", np.conj(Bh[1:]), Bh[1:], S)) * fs_hz / n
+        E[2 * a: 2 * a + 2, 2 * a: 2 * a + 2] = G_inv @ meat @ G_inv
+    return c, E
+
+
+def attitude_amplitudes_af(fit, R):
+    """A window's SCA1B square-wave amplitudes (:func:`fit_window_attitude`, SRF) as AF vectors,
+    y (3 AF axes, 2 shapes), and their covariance C (6, 6; order axis, shape)."""
+    C_srf = np.zeros((6, 6))
+    for i in range(3):
+        C_srf[2 * i: 2 * i + 2, 2 * i: 2 * i + 2] = fit["cov"][i]
+    T = np.kron(R.T, np.eye(2))  # v_AF = Rᵀ v_SRF, per shape
+    return R.T @ fit["amp"], T @ C_srf @ T.T
+
+
+def amplitude_gls(obs, idx, d0, n_iter: int = 20):
+    """d from the per-window square-wave amplitudes, each window weighted by its own noise.
+
+    The ω̇ part of eq. 5 for ω̇ = Σ_j a_j b_j(t) (a_j the AF amplitude vector of shape j) is
+    l = Σ_j (d × a_j) b_j(t): the linear channels measure c_j = d × a_j + ε_j (ε: the ACC
+    linear noise, covariance E), the attitude y_j = a_j + δ_j (covariance C, from the SCA1B
+    fit alone). The residual r = c + [y_j×] d = ε - d × δ has covariance
+    V(d) = E + (D ⊗ I) C (D ⊗ I)ᵀ, D = [d×]: a window's weight V⁻¹ follows its own attitude
+    and linear noise, so the yaw noise of a weak pitch window no longer counts as much as the
+    strong roll amplitude of a roll window (least squares in time weighs every window by the
+    linear noise alone). Generalised least squares, iterated on V(d), with the errors-in-
+    variables correction of the normal matrix, E[Yᵀ V⁻¹ Y] = Ȳᵀ V⁻¹ Ȳ + M,
+    M_bf = Σ ε_acb ε_edf V⁻¹_(aj)(eJ) C_(cj)(dJ) (δ independent of ε: E[Yᵀ V⁻¹ c] = Ȳᵀ V⁻¹ c̄):
+    d = -(Σ Yᵀ V⁻¹ Y - M)⁻¹ Σ Yᵀ V⁻¹ c. Covariance (Σ Yᵀ V⁻¹ Y - M)⁻¹, the inverse Fisher
+    information of d in this model to first order. ``obs``: per window dict(c, E, y, C);
+    ``idx``: the determined AF components (the others held at zero); ``d0``: start (AF, m).
+    Returns (d (3,), cov (m, m), M-relative size)."""
+    d = np.zeros(3)
+    d[idx] = np.nan_to_num(np.asarray(d0, float))[idx]
+    Hc = None
+    for _ in range(n_iter):
+        D = np.kron(_cross_matrix(d), np.eye(2))
+        H = np.zeros((3, 3))
+        b = np.zeros(3)
+        M = np.zeros((3, 3))
+        for o in obs:
+            Wi = np.linalg.inv(o["E"] + D @ o["C"] @ D.T)
+            Y = np.zeros((6, 3))
+            for j in range(2):
+                Y[j::2, :] = _cross_matrix(o["y"][:, j])
+            H += Y.T @ Wi @ Y
+            b += Y.T @ Wi @ o["c"].reshape(-1)
+            M += np.einsum("acb,edf,ajeJ,cjdJ->bf", _LEVI_CIVITA, _LEVI_CIVITA,
+                           Wi.reshape(3, 2, 3, 2), o["C"].reshape(3, 2, 3, 2))
+        Hc = (H - M)[np.ix_(idx, idx)]
+        if np.linalg.eigvalsh(0.5 * (Hc + Hc.T)).min() <= 0:
+            # the attitude noise accounts for all the apparent information along a direction
+            raise np.linalg.LinAlgError("errors-in-variables corrected normal matrix not positive definite")
+        d_new = np.zeros(3)
+        d_new[idx] = -np.linalg.solve(Hc, b[idx])
+        done = np.allclose(d_new, d, rtol=1e-7, atol=1e-11)
+        d = d_new
+        if done:
+            break
+    rel = np.linalg.eigvalsh(np.linalg.solve(H[np.ix_(idx, idx)], M[np.ix_(idx, idx)]))
+    return d, np.linalg.inv(Hc), float(np.max(np.abs(rel)))
+
+
+def eiv_correction(sol, prep, used, recs, model, wd_f, pr_f, det, R, cfg):
+    """The parametric SCA1B d and its σ: :func:`amplitude_gls` over the used windows.
+
+    Per window (``used``, matched to ``recs`` / ``model`` by start time): the linear
+    amplitudes (:func:`linear_amplitudes`, the ω×(ω×d) part of the model ω taken out at the
+    least-squares d of ``sol``; ~1e-4 of the signal) and the attitude amplitudes
+    (:func:`attitude_amplitudes_af`). Updates ``sol`` (d, σ, cov; the time-domain least
+    squares kept as ``d_uncorrected_srf_um``) and returns (d AF (3,), cov AF (m, m)), or
+    (None, None) when there is no noise PSD or the corrected normal matrix is not positive
+    definite (``sol`` untouched)."""
     ec = estimate_config(cfg)
-    p = np.diag(np.asarray(ec["weights_af"], float))
+    fs = prep["fs"]
     idx = np.nonzero(det)[0]
-    m = idx.size
-    K = 6 * len(recs)
-    N = np.zeros((3, 3))
-    bvec = np.zeros(3)
-    M = np.zeros((3, 3))
-    gram = np.zeros((len(recs), 2, 2))
+    runs = noise_runs(prep, recs, float(ec["guard_s"]))
+    f_psd, S_psd, _ = noise.psd_from_runs(prep["lin_f"], runs, fs, int(ec["psd_nperseg"]))
+    if S_psd is None and prep.get("noise_psd_fallback") is not None:
+        f_psd, S_psd = prep["noise_psd_fallback"]
+    if S_psd is None:
+        return None, None
+    d_ls = np.nan_to_num(np.array([np.nan if v is None else v for v in sol["d_af_um"]], float) * 1e-6)
+    q_lin = np.einsum("kaj,j->ka", design_matrix(None, np.zeros_like(pr_f[:, :3]), np.nan_to_num(pr_f)), d_ls)
+    where = {w["start"]: k for k, w in enumerate(recs)}
     obs = []
     for w, sl, valid in used:
-        A = design_matrix(None, wd_f[sl], pr_f[sl])[valid]
-        lv = prep["lin_f"][sl][valid]
-        N += np.einsum("kai,ab,kbj->ij", A, p, A)
-        bvec += np.einsum("kai,ab,kb->i", A, p, lv)
-        obs.append((sl, valid, A))
-        for wi in range(len(recs)):
-            B = np.nan_to_num(model["basis_f"][wi][sl][valid])
-            gram[wi] += B.T @ B
-    for wi, f in enumerate(model["fits"]):
-        for i in range(3):
-            X = _cross_matrix(R[i, :])
-            M += np.sum(f["cov"][i] * gram[wi]) * (X.T @ p @ X)
-    Ns, Ms = N[np.ix_(idx, idx)], M[np.ix_(idx, idx)]
-    Nc = Ns - Ms
-    d_sub = np.linalg.solve(Nc, bvec[idx])
-    d = np.zeros(3)
-    d[idx] = d_sub
-    # J = -(N - M)^-1 Σ Aᵀ P ∂A/∂α_k d, ∂A/∂α_k d = -(b_k r_i) × d
-    G = np.zeros((m, K))
-    for sl, valid, A in obs:
-        for wi in range(len(recs)):
-            B = np.nan_to_num(model["basis_f"][wi][sl][valid])
-            if not np.any(B):
-                continue
-            for i in range(3):
-                rxd = np.cross(R[i, :], d)
-                for j in range(2):
-                    dl = -np.outer(B[:, j], rxd)  # (n, 3)
-                    G[:, 6 * wi + 2 * i + j] += np.einsum("kai,ab,kb->i", A[:, :, idx], p, dl)
-    J = -np.linalg.solve(Nc, G)
-    cov_att = J @ amplitude_covariance(model["fits"]) @ J.T
-    cov_old = np.array([[np.nan if v is None else v for v in row] for row in sol["cov_srf_um2"]], float) * 1e-12
-    full_old = R.T @ np.nan_to_num(cov_old) @ R  # back to AF
-    T = np.linalg.solve(Nc, Ns)  # (N - M)^-1 N: the sandwich carried over
-    cov_lin = T @ full_old[np.ix_(idx, idx)] @ T.T
+        k = where[w["start"]]
+        c, E = linear_amplitudes(prep["lin_f"], model["basis_f"][k], sl, valid, (f_psd, S_psd), fs, q_lin)
+        y, C = attitude_amplitudes_af(model["fits"][k], R)
+        obs.append({"c": c, "E": E, "y": y, "C": C})
+    try:
+        d, cov, rel = amplitude_gls(obs, idx, d_ls)
+    except np.linalg.LinAlgError as exc:
+        log.warning("SCA1B amplitude least squares: %s; the time-domain least squares is kept", exc)
+        return None, None
 
-    def srf(C):
-        full = np.zeros((3, 3))
-        full[np.ix_(idx, idx)] = C
-        return R @ full @ R.T
-
+    full = np.zeros((3, 3))
+    full[np.ix_(idx, idx)] = cov
     und = ~np.isfinite(np.array([np.nan if v is None else v for v in sol["d_srf_um"]], float))
-    cov_srf = srf(cov_lin + cov_att)
+    cov_srf = R @ full @ R.T
     cov_srf[und, :] = np.nan
     cov_srf[:, und] = np.nan
     sig = np.sqrt(np.diag(cov_srf)) * 1e6
-    sig_att = np.sqrt(np.diag(srf(cov_att))) * 1e6
-    sig_lin = np.sqrt(np.diag(srf(cov_lin))) * 1e6
-    sig_att[und] = np.nan
-    sig_lin[und] = np.nan
     sig_sf = np.array([np.nan if v is None else v for v in sol["sigma_scale_srf_um"]], float)
     d_srf = R @ d
     d_srf[und] = np.nan
     d_af = d.copy()
     d_af[~det] = np.nan
-    rel = np.linalg.eigvalsh(np.linalg.solve(Ns, Ms) + np.linalg.solve(Ns, Ms).T) / 2
     sol.update({
         "d_uncorrected_srf_um": sol["d_srf_um"], "d_srf_um": _fl(d_srf * 1e6), "d_af_um": _fl(d_af * 1e6),
-        "sigma_srf_um": _fl(sig), "sigma_linear_noise_srf_um": _fl(sig_lin), "sigma_attitude_srf_um": _fl(sig_att),
-        "sigma_total_srf_um": _fl(np.sqrt(sig**2 + sig_sf**2)),
+        "sigma_srf_um": _fl(sig), "sigma_total_srf_um": _fl(np.sqrt(sig**2 + sig_sf**2)),
         "cov_srf_um2": [[None if not np.isfinite(v) else float(v) for v in row] for row in cov_srf * 1e12],
-        "eiv_max_relative_correction": _f(float(np.max(np.abs(rel)))),
+        "eiv_max_relative_correction": _f(rel), "weighting": "per-window amplitude noise (generalised least squares)",
     })
-    return d, J
+    return d, cov
 
 
 def _joint_system(prep, used, recs, model, pr_f, d, alpha, R, idx, psd, band):

@@ -13,7 +13,7 @@ residual_rms_per_window (with the residual test against the noise outside the wi
 chi2_over_dof_af, dof_af, p_value), transitions (steps of the linear accelerations: t0,
 duration, amplitude, the bias each would leave if ignored, the action: nuisance regressor,
 windows dropped or none needed; the affected windows_used entries carry them too); sca1b also
-time_lag_s, method, window_fits, the EIV-corrected d with sigma_linear_noise / sigma_attitude,
+time_lag_s, method, window_fits, the per-window weighted, EIV-corrected d (d_uncorrected_srf_um: time-domain LS),
 crb_srf_um (joint ACC linear + SCA1B bound) and convention_check (lag, per AF axis gain,
 correlation, expected correlation, checked). The event: status "convention_mismatch" and a
 reason naming the axis when the ACC angular channels and SCA1B disagree in sign, axis or
