@@ -144,6 +144,9 @@ mission:
   ang_scale_prior_sigma: 0.05   # prior sd of each angular scale (diagonal of K, about 1)
   ang_misalign_prior_rad: 0.005 # prior sd of each off-diagonal entry of K (misalignment, rad)
   determined_variance_ratio: 0.25   # an entry of K counts as determined where its variance < this x the prior's
+  coupling: true                # estimate the torquer-locked coupling C m(t) into the linear channels jointly with the
+                                #   offsets (acc_cal includes it) where filtered.nc holds the filtered dipole (mtq_dipole_filtered)
+  coupling_prior_sigma: 1.0e-12 # prior sd of each entry of C (m/s^2 per A m^2; 2.75e-11 m/s^2 at 27.5 A m^2, ~2.5 um of d on a roll)
   drift: random_walk            # d(t) between events: random_walk | integrated_random_walk
   process_noise_um2_per_day: null   # null = estimated from the events (maximum likelihood); or a number (um^2/day; /day^3 for IRW)
   trim_sigma_um: 100.0          # sd of a realised trim about its commanded amount (diffuse: the events on both sides decide)

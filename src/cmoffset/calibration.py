@@ -43,6 +43,10 @@ from .frames import srf_from_af_matrix
 
 log = logging.getLogger(__name__)
 
+#: filtered.nc variable of the torquer dipole m(t) (A m², SRF; MAG1B torquer currents × gain)
+#: passed through the event's cascade like the accelerations: the coupling's regressor
+DIPOLE_VARIABLE = "mtq_dipole_filtered"
+
 
 def mission_config(cfg: dict) -> dict:
     """The ``mission`` section with defaults (config.yaml, documented in the schema)."""
@@ -52,6 +56,8 @@ def mission_config(cfg: dict) -> dict:
     m.setdefault("ang_scale_prior_sigma", 0.05)
     m.setdefault("ang_misalign_prior_rad", 0.005)
     m.setdefault("determined_variance_ratio", 0.25)
+    m.setdefault("coupling", True)
+    m.setdefault("coupling_prior_sigma", 1e-12)
     m.setdefault("drift", "random_walk")
     m.setdefault("trim_sigma_um", 100.0)
     m.setdefault("process_noise_um2_per_day", None)
@@ -323,19 +329,63 @@ def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigm
 # ---------------------------------------------------------------------------------------
 # the calibrated ACC-only offsets (method acc_cal)
 # ---------------------------------------------------------------------------------------
-def _event_design(filtered, estimate: dict):
-    """(t, l (n, 3), ω̇ (n, 3), P (3,), det_idx) of the samples the ACC solution used."""
+def _used_samples(filtered, estimate: dict) -> np.ndarray:
+    """The samples of filtered.nc the event's ACC solution used (its windows, finite l and ω̇)."""
     acc = estimate["acc"]
-    t = np.asarray(filtered["time"].values, float)
     lin = np.asarray(filtered["lin_acc_filtered"].transpose("time", "axis").values, float)
     wd = np.asarray(filtered["ang_acc_filtered"].transpose("time", "axis").values, float)
     used = np.asarray(filtered["used"].values, bool)
     win = np.asarray(filtered["window"].values, int)
     starts = np.atleast_1d(np.asarray(filtered.attrs.get("windows_start", []), float))
     idx = [int(np.argmin(np.abs(starts - float(w["start"])))) for w in acc.get("windows_used", [])]
-    sel = used & np.isin(win, idx) & np.all(np.isfinite(lin), axis=1) & np.all(np.isfinite(wd), axis=1)
+    return used & np.isin(win, idx) & np.all(np.isfinite(lin), axis=1) & np.all(np.isfinite(wd), axis=1)
+
+
+def _event_design(filtered, estimate: dict):
+    """(t, l (n, 3), ω̇ (n, 3), P (3,), det_idx) of the samples the ACC solution used."""
+    acc = estimate["acc"]
+    t = np.asarray(filtered["time"].values, float)
+    lin = np.asarray(filtered["lin_acc_filtered"].transpose("time", "axis").values, float)
+    wd = np.asarray(filtered["ang_acc_filtered"].transpose("time", "axis").values, float)
+    sel = _used_samples(filtered, estimate)
     d_af = np.array([np.nan if v is None else v for v in acc["d_af_um"]], float)
     return t[sel], lin[sel], wd[sel], np.flatnonzero(np.isfinite(d_af))
+
+
+def coupling_event_block(filtered, estimate: dict, K) -> dict | None:
+    """One event's data of the joint adjustment (:func:`coupling_adjustment`): the design of
+    eq. 5 from the calibrated ω̇ (K⁻¹ ω̇_ACC), l, the filtered dipole m_f (SRF) and the window
+    of each sample the ACC solution used; None where filtered.nc holds no dipole
+    (:data:`DIPOLE_VARIABLE`) or the event has no ACC solution."""
+    acc = (estimate or {}).get("acc") or {}
+    if DIPOLE_VARIABLE not in filtered or acc.get("d_af_um") is None or not acc.get("windows_used"):
+        return None
+    sel = _used_samples(filtered, estimate)
+    m_f = np.asarray(filtered[DIPOLE_VARIABLE].transpose("time", ...).values, float)
+    sel &= np.all(np.isfinite(m_f), axis=1)
+    if sel.sum() < 10:
+        return None
+    lin = np.asarray(filtered["lin_acc_filtered"].transpose("time", "axis").values, float)[sel]
+    wd = np.asarray(filtered["ang_acc_filtered"].transpose("time", "axis").values, float)[sel]
+    Kinv = np.linalg.inv(np.asarray(K, float))
+    return {"A": angular_design_matrix(wd @ Kinv.T), "l": lin, "m_f": m_f[sel],
+            "window": np.asarray(filtered["window"].values, int)[sel], "event_id": estimate.get("event_id")}
+
+
+def coupling_solution_jacobian(omega_dot_f, m_f_srf, p_diag, det_idx, K, R) -> np.ndarray:
+    """∂d/∂C (m per (m/s² per A m²), (m, 9), C row-major, SRF) of the calibrated solution:
+    removing a coupling Rᵀ C m_f(t) from l changes eq. 7 by
+
+        Δd = −N⁻¹ Aᵀ P X_C vec(C),   X_C = ∂l/∂vec(C) (cal-2),   N = Aᵀ P A        (cal-3)
+
+    (linear in C: exact)."""
+    det = np.asarray(det_idx, int)
+    Kinv = np.linalg.inv(np.asarray(K, float))
+    A = angular_design_matrix(np.asarray(omega_dot_f, float) @ Kinv.T)[:, :, det]
+    Pk = np.asarray(p_diag, float)
+    N = np.einsum("kai,a,kaj->ij", A, Pk, A)
+    X = coupling_design_rows(m_f_srf, R)
+    return -np.linalg.solve(N, np.einsum("kai,a,kaj->ij", A, Pk, X))
 
 
 def angular_design_matrix(omega_dot_af) -> np.ndarray:
@@ -396,11 +446,12 @@ def linear_scale_jacobian(lin_f, omega_dot_f, p_diag, det_idx, K, d_af_m) -> np.
     return J
 
 
-def calibrated_offset(filtered, estimate: dict, calibration: dict, cfg: dict) -> dict:
+def calibrated_offset(filtered, estimate: dict, calibration: dict, cfg: dict, coupling: dict | None = None) -> dict:
     """The ``acc_cal`` solution of one event: the ACC-only offset with the angular channels
-    calibrated by K, and its covariance
+    calibrated by K and, with ``coupling`` (:func:`coupling_adjustment` over the satellite's
+    events), the torquer-locked coupling removed (eq. cal-3), and its covariance
 
-        C = C_noise + σ_lin² J_s J_sᵀ + J_K C_K J_Kᵀ                 (SRF, µm²)
+        C = C_noise + σ_lin² J_s J_sᵀ + J_K C_K J_Kᵀ + J_C C_C J_Cᵀ      (SRF, µm²)
 
     C_noise: the event's residual-correlation-aware noise covariance (estimate.json
     ``cov_srf_um2``; K changes it by |K − I| ≲ 3 %), σ_lin = ``estimate.scale_factor_sigma``
@@ -430,11 +481,24 @@ def calibrated_offset(filtered, estimate: dict, calibration: dict, cfg: dict) ->
     C_noise = np.array([[np.nan if v is None else v for v in row] for row in acc["cov_srf_um2"]], float)
     C_K = R @ (JK @ np.asarray(calibration["cov_k"], float) @ JK.T) @ R.T * 1e12
     C_s = R @ (sf**2 * Js @ Js.T) @ R.T * 1e12
-    C = C_noise + C_K + C_s
+    C_C = np.zeros((3, 3))
+    shift_c = np.zeros(3)
+    if coupling is not None and DIPOLE_VARIABLE in filtered:
+        sel = _used_samples(filtered, estimate)
+        m_f = np.asarray(filtered[DIPOLE_VARIABLE].transpose("time", ...).values, float)[sel]
+        JC = np.zeros((3, 9))
+        JC[det] = coupling_solution_jacobian(wd, m_f, p_diag, det, K, R)
+        shift_c = JC @ np.asarray(coupling["C"], float).ravel()
+        cov_c = np.asarray(coupling["cov"], float)[-9:, -9:]
+        C_C = R @ (JC @ cov_c @ JC.T) @ R.T * 1e12
+        d_cal_af = d_cal_af + shift_c
+    C = C_noise + C_K + C_s + C_C
     d_srf = R @ d_cal_af * 1e6
     d_srf[~np.isfinite(np.array([np.nan if v is None else v for v in acc["d_srf_um"]], float))] = np.nan
     return {"d_srf_um": d_srf.tolist(), "sigma_srf_um": np.sqrt(np.diag(C)).tolist(),
             "sigma_calibration_srf_um": np.sqrt(np.diag(C_K)).tolist(),
+            "sigma_coupling_srf_um": np.sqrt(np.diag(C_C)).tolist(),
+            "coupling_shift_srf_um": (R @ shift_c * 1e6).tolist(),
             "cov_srf_um2": C.tolist(), "shift_srf_um": (R @ shift * 1e6).tolist(),
             "n_windows": len(acc.get("windows_used", [])), "status": acc.get("status", "ok")}
 
@@ -454,14 +518,39 @@ def calibrate_mission(events: list[tuple], cfg: dict) -> dict:
             log.warning("event %s: no calibration pairs (%s)", (est or {}).get("event_id"), exc)
     cal = angular_calibration(pairs, float(mc["min_sca_snr"]), float(mc["ang_scale_prior_sigma"]),
                               float(mc["ang_misalign_prior_rad"]), float(mc["determined_variance_ratio"]))
+    coupling = mission_coupling(events, cal, cfg) if bool(mc["coupling"]) else None
     sols = {}
     for filtered, est in events:
         if est is None:
             continue
-        sols[est.get("event_id")] = calibrated_offset(filtered, est, cal, cfg)
+        sols[est.get("event_id")] = calibrated_offset(filtered, est, cal, cfg, coupling)
     log.info("angular calibration K from %d windows (%d below the SCA1B SNR): diag %s, chi2/dof %.2f",
              cal["n_windows"], cal["n_rejected"], np.round(np.diag(cal["K"]), 4), cal["chi2"] / max(cal["dof"], 1))
-    return {"calibration": cal, "pairs": pairs, "solutions": sols}
+    return {"calibration": cal, "pairs": pairs, "solutions": sols, "coupling": coupling}
+
+
+def mission_coupling(events: list[tuple], calibration: dict, cfg: dict) -> dict | None:
+    """The torquer-locked coupling C of one satellite, jointly with its events' offsets
+    (:func:`coupling_adjustment`, prior sd ``mission.coupling_prior_sigma``), from the events
+    whose filtered.nc holds the filtered dipole; None (and a log line saying why) with fewer
+    than two such events: within one event C m(t) has the shape of −ω̇ × d."""
+    mc = mission_config(cfg)
+    blocks = [b for b in (coupling_event_block(f, e, calibration["K"]) for f, e in events if e is not None)
+              if b is not None]
+    if len(blocks) < 2:
+        log.info("coupling: %d event(s) with the filtered dipole (%s) in filtered.nc: not estimated",
+                 len(blocks), DIPOLE_VARIABLE)
+        return None
+    est = cfg.get("estimate", {}) or {}
+    res = coupling_adjustment(blocks, est.get("weights_af", [0.01, 1.0, 1.0]), srf_from_af_matrix(cfg.get("af_to_srf")),
+                              prior_sigma=float(mc["coupling_prior_sigma"]),
+                              determined_ratio=float(mc["determined_variance_ratio"]),
+                              hac_lag_s=float(est.get("hac_lag_s", 60.0)), taper=str(est.get("hac_taper", "parzen")))
+    res["event_ids"] = [b["event_id"] for b in blocks]
+    log.info("coupling C (SRF, m/s² per A m²) from %d events: %s; determined %s; Schur eigenvalues / prior %s",
+             len(blocks), np.array2string(res["C"], precision=2), res["determined"].ravel().astype(int),
+             np.array2string(res["schur_eigenvalues_rel_prior"], precision=2))
+    return res
 
 
 def calibration_table(cal: dict):
@@ -502,7 +591,7 @@ def acc_cal_rows(index, results_dir, cm, cfg: dict):
         if not events:
             continue
         res = calibrate_mission(events, cfg)
-        info[sat] = {"calibration": res["calibration"], "solutions": res["solutions"]}
+        info[sat] = {"calibration": res["calibration"], "solutions": res["solutions"], "coupling": res["coupling"]}
         for _, r in cm[(cm["method"] == "acc") & (cm["satellite"].astype(str) == sat)].iterrows():
             s = res["solutions"].get(r["event_id"])
             if s is None:
@@ -562,6 +651,14 @@ def calibration_summary_lines(info: dict, trims_check: dict | None = None) -> li
         lines.append(f"GRACE-FO {sat}: angular calibration K (AF, diagonal) from {c['n_windows']} windows "
                      f"({c['n_rejected']} below SCA1B SNR {c['min_sca_snr']:g}): " + ", ".join(parts)
                      + f"; σ0² = {c['sigma0_sq']:.2f} ({c['dof']} dof).")
+        cp = i.get("coupling")
+        if cp is not None:
+            det_n = int(np.sum(cp["determined"]))
+            lam = np.asarray(cp["schur_eigenvalues_rel_prior"], float)
+            lines.append(f"GRACE-FO {sat}: torquer coupling C (SRF) from {len(cp['event_ids'])} events: {det_n} of 9 "
+                         f"entries identifiable (information after the offsets / prior: {lam.min():.2g}–{lam.max():.2g}; "
+                         f"max |correlation| with an offset {np.max(cp['max_abs_correlation_with_offsets']):.2f}); "
+                         "the others held at 0 with the prior's σ, which acc_cal's σ includes.")
     for sat, per_axis in (trims_check or {}).items():
         for ax, r in per_axis.items():
             lines.append(f"GRACE-FO {sat}: trims on SRF {ax}: estimated/commanded jump {r['ratio']:.3f} ± "

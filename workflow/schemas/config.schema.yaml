@@ -195,6 +195,8 @@ properties:
       ang_scale_prior_sigma: {type: number, exclusiveMinimum: 0, description: "default 0.05"}
       ang_misalign_prior_rad: {type: number, exclusiveMinimum: 0, description: "default 0.005"}
       determined_variance_ratio: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "default 0.25"}
+      coupling: {type: boolean, description: "default true: the torquer-locked coupling estimated jointly where filtered.nc holds the filtered dipole"}
+      coupling_prior_sigma: {type: number, exclusiveMinimum: 0, description: "default 1e-12 (m/s^2 per A m^2)"}
       drift: {type: string, enum: [random_walk, integrated_random_walk], description: "default random_walk"}
       process_noise_um2_per_day:
         description: "default null (estimated from the events)"
