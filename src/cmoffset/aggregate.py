@@ -299,7 +299,7 @@ def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataF
     for _, ev in index.iterrows():
         eid = ev["event_id"]
         wpath = Path(results_dir) / "events" / eid / "windows.csv"
-        n_win.append(len(pd.read_csv(wpath)) if wpath.exists() else 0)
+        n_win.append(len(pd.read_csv(wpath, comment="#")) if wpath.exists() else 0)
         acc = cm[(cm["event_id"] == eid) & (cm["method"] == "acc")]
         status.append(acc["status"].iloc[0] if len(acc) else "missing")
         est = load_estimate(Path(results_dir) / "events" / eid / "estimate.json") or {}
@@ -370,7 +370,7 @@ def all_windows(index: pd.DataFrame, results_dir) -> pd.DataFrame:
     for eid in index["event_id"]:
         p = Path(results_dir) / "events" / eid / "windows.csv"
         if p.exists():
-            df = pd.read_csv(p)
+            df = pd.read_csv(p, comment="#")   # windows.csv opens with its time-scale note
             for col in ("start", "stop"):   # a broken windows.csv must not break the aggregate
                 df[col] = pd.to_numeric(df[col], errors="coerce")
             bad = df[["start", "stop"]].isna().any(axis=1)

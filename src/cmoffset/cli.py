@@ -27,11 +27,28 @@ log = logging.getLogger("cmoffset")
 
 
 def atomic_write_csv(path, df: pd.DataFrame) -> None:
+    """A table as CSV (no index), written atomically."""
     write_text_atomic(path, df.to_csv(index=False))
 
 
 def event_row(index_csv, event_id: str) -> dict:
-    """One event of the events index (results/events/index.csv)."""
+    """One event of the events index (results/events/index.csv).
+
+    Parameters
+    ----------
+    index_csv : str or Path
+    event_id : str
+
+    Returns
+    -------
+    dict
+        The row, ``brackets`` parsed (list of [start, stop] GPS s).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        No such event in the index.
+    """
     df = pd.read_csv(index_csv)
     rows = df[df["event_id"] == event_id]
     if rows.empty:
@@ -127,7 +144,24 @@ def cmd_fetch_event(args, cfg) -> None:
 
 
 def read_event_acc(inputs: dict, cfg):
-    """The ACC1A of an event, bracket +- pad, from its daily files (identities checked)."""
+    """The ACC1A of an event, bracket ± ``events.pad_s``, from its daily files.
+
+    Parameters
+    ----------
+    inputs : dict
+        The event's inputs.json.
+    cfg : dict
+
+    Returns
+    -------
+    xarray.Dataset
+        :func:`cmoffset.io.read_acc1a_files`.
+
+    Raises
+    ------
+    cmoffset.errors.Level1ChangedError
+        A file changed since it was fetched.
+    """
     from .io import read_acc1a_files
     from .provenance import verified_inputs
 
@@ -138,11 +172,12 @@ def read_event_acc(inputs: dict, cfg):
 def cmd_windows(args, cfg) -> None:
     """Sub-manoeuvre windows of an event from the ACC1A angular accelerations alone.
 
-    Writes windows.csv and windows.json (status, reason). Bad data of one event (an unreadable
+    Writes windows.csv and windows.json (status, reason, n_windows and, with MAG1B, the
+    comparison of its torquer bursts with the windows: ``mag1b``). Bad data of one event (an unreadable
     Level-1 file, say) is recorded as data (status ``failed`` and the reason), so that the
     other steps and the aggregate go on and mark the event."""
     from .errors import Level1ChangedError
-    from .windows import detect_windows
+    from .windows import detect_windows, write_windows_csv
 
     inputs = json.loads(Path(args.inputs).read_text())
     cols = ["kind", "axis", "start", "stop", "score"]
@@ -163,7 +198,10 @@ def cmd_windows(args, cfg) -> None:
                     mag = read_mag1b_files(verified_inputs(inputs, "MAG1B"), inputs["start_gps"], inputs["stop_gps"])
                 except (ImportError, CmoffsetError) as exc:  # optional input: say so, go on without
                     log.warning("MAG1B not used: %s", exc)
-            win = detect_windows(acc, brackets, cfg, mag_ds=mag)[cols]
+            found = detect_windows(acc, brackets, cfg, mag_ds=mag)
+            win = found[cols]
+            if "mag1b" in found.attrs:      # the MAG1B torquer bursts beside the ACC windows: recorded
+                status["mag1b"] = found.attrs["mag1b"]
             log.info("%s: %d windows (%s)", args.event, len(win), ", ".join(win["kind"]))
         except Level1ChangedError:
             raise                       # the cache, not the event: fail loudly
@@ -171,11 +209,24 @@ def cmd_windows(args, cfg) -> None:
             log.exception("%s: windows failed", args.event)
             status = {"status": "failed", "reason": f"{type(exc).__name__}: {exc}".splitlines()[0][:500]}
     status["n_windows"] = int(len(win))
-    atomic_write_csv(args.out, win)
+    write_windows_csv(args.out, win)
     write_json_atomic(args.status, status)
 
 
 def main(argv=None) -> int:
+    """Run one step: ``python -m cmoffset.cli <step> [options]``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, 1 after a :class:`cmoffset.errors.CmoffsetError` (logged, and printed
+        as one line on stderr).
+    """
     parser = argparse.ArgumentParser(prog="cmoffset", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true")
     sub = parser.add_subparsers(dest="step", required=True)

@@ -162,6 +162,21 @@ def source_identity(cfg: dict) -> dict:
     PO.DAAC collections; ``tag`` (``<source>-<12 hex of sha256(location)>``) keys every cache
     (raw archives, extracted Level-1 files), so that bytes of one source are never served
     for another: switching ``source`` or ``local_root`` in one checkout uses fresh caches.
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``local_root``, ``data_root``, ``fetch``).
+
+    Returns
+    -------
+    dict
+        ``{"source", "location", "tag"}``.
+
+    Raises
+    ------
+    cmoffset.errors.ConfigError
+        An unknown source.
     """
     src = source_of(cfg)
     if src in ("local", "synthetic"):
@@ -288,6 +303,17 @@ def check_identity(path, expected: dict | None = None) -> dict | None:
     """The file's identity if its bytes match ``expected`` (default: its sidecar), else None.
 
     Size is compared first (cheap), then the sha256 of the bytes: one changed byte is caught.
+
+    Parameters
+    ----------
+    path : str or Path
+    expected : dict, optional
+        ``{"size", "sha256", ...}``; default: the identity recorded beside the file.
+
+    Returns
+    -------
+    dict or None
+        The identity, or None when the file is absent, has no recorded identity or differs.
     """
     from .provenance import sha256_file
 
@@ -434,6 +460,32 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
     other 4xx (``FetchError``). After the last attempt: ``OfflineError`` if the host never
     answered, else ``FetchError`` naming the URL and each attempt's reason. No part file is
     left behind in any case.
+
+    Parameters
+    ----------
+    session : requests.Session
+    url : str
+    dest : str or Path
+    settings : dict
+        :func:`fetch_settings` (retries, backoff_s, timeout_s, progress).
+    verify : callable
+        Raises :class:`CorruptFileError` on a bad file (default :func:`verify_archive`).
+    cancel : threading.Event, optional
+        Set by another download that found the host unreachable: stop.
+
+    Returns
+    -------
+    Path
+        ``dest``, its identity recorded beside it.
+
+    Raises
+    ------
+    cmoffset.errors.MissingDataError
+        404 or 410: no data for that day.
+    cmoffset.errors.OfflineError
+        The host never answered.
+    cmoffset.errors.FetchError
+        Any other final failure.
     """
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -546,6 +598,26 @@ def ensure_archive(cfg: dict, level: str, day, session=None, cancel=None, eartha
     ``local``/``synthetic``: the file in the tree (``MissingDataError`` if absent). ``isdc``
     and ``podaac``: the cached copy when it exists (verified first if ``fetch.verify_cached``),
     else a fresh download into the cache.
+
+    Parameters
+    ----------
+    cfg : dict
+    level : str
+        ``1A`` or ``1B``.
+    day : datetime.date or str
+    session, cancel, earthaccess : optional
+        A shared HTTP session, a cancel event and the earthaccess module (PO.DAAC).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    cmoffset.errors.MissingDataError
+        No archive for that day.
+    cmoffset.errors.OfflineError, cmoffset.errors.FetchError
+        As :func:`download_to_cache`.
     """
     src = source_of(cfg)
     day = _as_date(day)
@@ -588,6 +660,21 @@ def fetch_archives(cfg: dict, items) -> dict:
     A missing day does not stop the others. Any other failure is raised after the pool is
     stopped; if the host is unreachable, the first ``OfflineError`` stops every download and
     is the one error raised.
+
+    Parameters
+    ----------
+    cfg : dict
+    items : iterable of (str, datetime.date)
+        (level, day) pairs.
+
+    Returns
+    -------
+    dict
+        ``{(level, day): Path or MissingDataError}``.
+
+    Raises
+    ------
+    cmoffset.errors.OfflineError, cmoffset.errors.FetchError
     """
     items = list(dict.fromkeys((lv, _as_date(d)) for lv, d in items))
     src = source_of(cfg)
@@ -768,13 +855,50 @@ def extract_event_inputs(cfg: dict, satellite: str, days, dest_dir=None) -> dict
     not in the tree, member absent); the other days go on. Hard failures (unreachable host,
     repeated corrupt downloads) are raised. ``extract_event_inputs_detailed`` also says
     which product is missing on which day.
+
+    Parameters
+    ----------
+    cfg : dict
+    satellite : str
+        ``C`` or ``D``.
+    days : iterable of datetime.date or str
+    dest_dir : str or Path, optional
+
+    Returns
+    -------
+    dict
+        ``{"ACC1A": [Path], "SCA1B": [Path], "MAG1B": [Path], "missing_days": [date]}``.
+
+    Raises
+    ------
+    cmoffset.errors.OfflineError, cmoffset.errors.FetchError
     """
     result, _missing = extract_event_inputs_detailed(cfg, satellite, days, dest_dir)
     return result
 
 
 def extract_event_inputs_detailed(cfg: dict, satellite: str, days, dest_dir=None) -> tuple[dict, dict]:
-    """``extract_event_inputs`` and {product: [days without it]} (MAG1B included)."""
+    """:func:`extract_event_inputs` and which product is missing on which day.
+
+    Parameters
+    ----------
+    cfg : dict
+    satellite : str
+    days : iterable of datetime.date or str
+    dest_dir : str or Path, optional
+
+    Returns
+    -------
+    dict
+        As :func:`extract_event_inputs`.
+    dict
+        ``{product: [days without it]}`` (MAG1B included).
+
+    Raises
+    ------
+    cmoffset.errors.OfflineError, cmoffset.errors.FetchError
+        Hard failures (unreachable host, repeated corrupt downloads).
+    """
     satellite = str(satellite).upper()
     days = sorted({_as_date(d) for d in days})
     dest_dir = Path(dest_dir) if dest_dir is not None else level1_dir(cfg, satellite)
@@ -856,6 +980,26 @@ def fetch_soe(cfg: dict, refresh: bool = False, session=None) -> Path:
 
     ``soe`` may be a path, a URL or ``auto`` (the source's own copy, see the module doc).
     Downloads are cached in ``<data_root>/raw/`` and reused unless ``refresh``.
+
+    Parameters
+    ----------
+    cfg : dict
+    refresh : bool
+        Download again even if cached.
+    session : requests.Session, optional
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    cmoffset.errors.MissingDataError
+        No SOE in a local or synthetic tree.
+    cmoffset.errors.ConfigError
+        ``soe`` is neither a file, a URL nor ``auto``.
+    cmoffset.errors.FetchError
+        Every copy failed.
     """
     spec = str(cfg.get("soe", "auto")).strip()
     src = source_of(cfg)

@@ -37,29 +37,8 @@ GPS_TIME_ATTRS = {
                 "hence units 's'; cmoffset.timeutil.gps_to_iso gives UTC"),
 }
 
-#: columns of windows.csv (start and stop in GPS seconds past J2000)
+#: columns of windows.csv (start and stop in GPS seconds past J2000), as cmoffset.windows.COLUMNS
 WINDOW_COLUMNS = ["kind", "axis", "start", "stop", "score"]
-
-
-def load_used_config(config_path) -> dict:
-    """A whole config file (config.yaml, or a run's results/config.used.yaml), validated.
-
-    Parameters
-    ----------
-    config_path : str or Path
-
-    Returns
-    -------
-    dict
-
-    Raises
-    ------
-    cmoffset.errors.ConfigError
-        The file is not valid YAML or fails the schema.
-    """
-    from .config import load_validated_config
-
-    return load_validated_config(config_path)
 
 
 def notebook_config(step: str, config_json: str = "", config_file=None, overrides: dict | None = None):
@@ -148,7 +127,8 @@ class EventContext:
             raise CmoffsetError(f"{inputs_path}: missing (has the fetch step run for {event_id}?)")
         inputs = json.loads(inputs_path.read_text())
         wpath = Path(windows_csv)
-        windows = pd.read_csv(wpath) if wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
+        # windows.csv opens with a "#" note on its time scale (cmoffset.windows.write_windows_csv)
+        windows = pd.read_csv(wpath, comment="#") if wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
         wstatus = json.loads(Path(windows_json).read_text()) if windows_json and Path(windows_json).exists() else {}
         return cls(cfg, event_id, inputs, windows, Path(figures_dir), wstatus)
 
@@ -173,11 +153,6 @@ class EventContext:
         if len(self.windows) == 0:
             return "no_windows", "no sub-manoeuvre window found in the ACC1A angular accelerations"
         return "ok", ""
-
-    @property
-    def has_data(self) -> bool:
-        """The event has data and windows (:attr:`status` is ok)."""
-        return self.status[0] == "ok"
 
     @property
     def span_gps(self) -> tuple[float, float]:

@@ -428,3 +428,31 @@ def compare_with_mag1b(windows: pd.DataFrame, bursts, period_s: float) -> dict:
         log.warning("MAG1B and ACC disagree: ACC windows without a torquer burst %s; torquer bursts "
                     "without an ACC window %s", res["acc_only"], res["mag1b_only"])
     return res
+
+
+#: the first line of windows.csv: the time scale of its time columns
+CSV_NOTE = ("# start, stop: GPS time, seconds past 2000-01-01 12:00:00 GPS (J2000; not UTC); "
+            "kind roll|pitch|yaw, axis of the rocking (AF), score: detection strength")
+
+
+def write_windows_csv(path, windows: pd.DataFrame):
+    """windows.csv, atomically: the note :data:`CSV_NOTE` (its time scale), then :data:`COLUMNS`.
+
+    Parameters
+    ----------
+    path : str or Path
+    windows : pandas.DataFrame
+        The sub-manoeuvres (:func:`detect_windows`).
+
+    Returns
+    -------
+    Path
+    """
+    from .atomic import write_text_atomic
+
+    return write_text_atomic(path, CSV_NOTE + "\n" + pd.DataFrame(windows)[COLUMNS].to_csv(index=False))
+
+
+def read_windows_csv(path) -> pd.DataFrame:
+    """windows.csv as a DataFrame (its ``#`` note line skipped; a file without it reads the same)."""
+    return pd.read_csv(path, comment="#")

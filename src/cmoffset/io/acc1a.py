@@ -60,6 +60,27 @@ def read_acc1a(path, start=None, stop=None) -> xr.Dataset:
     (``n_unsorted_repaired``); duplicate epochs dropped (``n_duplicates_dropped``); gaps
     > 0.2 s listed in ``gap_starts``/``gap_stops``. ``start``/``stop`` (GPS s) select
     ``start <= time <= stop`` by bisection; then ``num_records`` is not checked.
+
+    Parameters
+    ----------
+    path : str or Path
+        A plain file or ``"<archive.tgz>::<member>"``.
+    start, stop : float, optional
+        GPS seconds past J2000: only ``start <= time <= stop`` is read (by bisection).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``lin_acc``, ``ang_acc`` (time, axis) in AF [m/s², rad/s²]; repairs counted in ``attrs``.
+
+    Raises
+    ------
+    cmoffset.errors.Level1FormatError
+        The file breaks the format: the error names the file, the line and what was expected.
+    cmoffset.errors.MissingDataError
+        The archive has no such member.
+    FileNotFoundError
+        No such file.
     """
     import pyarrow as pa
 
@@ -204,7 +225,27 @@ _ACC_COUNTS = ("n_flagged_dropped", "n_duplicates_dropped", "n_duplicates_confli
 
 def read_acc1a_files(paths, start=None, stop=None) -> xr.Dataset:
     """Several ACC1A files (e.g. consecutive days) as one Dataset; counts are summed and
-    duplicates across file boundaries dropped (added to ``n_duplicates_dropped``)."""
+    duplicates across file boundaries dropped (added to ``n_duplicates_dropped``).
+
+    Parameters
+    ----------
+    paths : iterable of str or Path
+        Files as :func:`read_acc1a` takes them.
+    start, stop : float, optional
+        GPS seconds past J2000.
+
+    Returns
+    -------
+    xarray.Dataset
+        As :func:`read_acc1a`; ``gap_starts``/``gap_stops`` over the whole span.
+
+    Raises
+    ------
+    ValueError
+        No file given.
+    cmoffset.errors.Level1FormatError
+        As :func:`read_acc1a`.
+    """
     return _concat_files(read_acc1a, list(paths), start, stop, 0.2, _ACC_COUNTS)
 
 

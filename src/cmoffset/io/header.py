@@ -81,14 +81,42 @@ def _as_date(day) -> _dt.date:
 
 
 def product_filename(product: str, day, satellite: str) -> str:
-    """Member name of a daily product, e.g. ``ACC1A_2018-06-06_C_04.txt`` (RL04)."""
+    """Member name of a daily product, e.g. ``ACC1A_2018-06-06_C_04.txt`` (RL04).
+
+    Parameters
+    ----------
+    product : str
+        ``ACC1A``, ``SCA1B`` or ``MAG1B``.
+    day : datetime.date, datetime.datetime or str
+        The day (ISO string: its first 10 characters).
+    satellite : str
+        ``C`` or ``D``.
+
+    Returns
+    -------
+    str
+    """
     return f"{product}_{_as_date(day):%Y-%m-%d}_{satellite}_04.txt"
 
 
 def archive_relpath(level: str, day) -> str:
     """Path of a daily archive below the archive root (ISDC tree, DESIGN.md section 3).
 
-    ``level`` is ``"1A"`` (holds ACC1A) or ``"1B"`` (holds SCA1B, MAG1B).
+    Parameters
+    ----------
+    level : str
+        ``"1A"`` (holds ACC1A) or ``"1B"`` (holds SCA1B, MAG1B).
+    day : datetime.date, datetime.datetime or str
+
+    Returns
+    -------
+    str
+        ``Level-<level>/JPL/INSTRUMENT/RL04/YYYY/gracefo_<level>_YYYY-MM-DD_RL04.ascii.noLRI.tgz``.
+
+    Raises
+    ------
+    ValueError
+        Another level.
     """
     level = str(level).upper().replace("LEVEL-", "")
     if level not in ("1A", "1B"):
@@ -142,8 +170,26 @@ def _read_member(tgz_path, name) -> bytes:
 def extract_members(tgz_path, names, dest_dir) -> dict:
     """Extract the named members of a daily archive into ``dest_dir`` (atomically each).
 
-    Returns ``{name: Path}``. A corrupt archive raises Level1FormatError, a missing member
-    :class:`~cmoffset.errors.MissingDataError`; nothing half-written is left behind.
+    Nothing half-written is left behind.
+
+    Parameters
+    ----------
+    tgz_path : str or Path
+    names : iterable of str
+        Member names (a member is also found by its base name when that is unique).
+    dest_dir : str or Path
+
+    Returns
+    -------
+    dict
+        ``{name: Path}`` of the extracted files.
+
+    Raises
+    ------
+    cmoffset.errors.Level1FormatError
+        A corrupt archive or member.
+    cmoffset.errors.MissingDataError
+        A member is absent.
     """
     dest_dir = Path(dest_dir)
     out = {}
@@ -167,7 +213,18 @@ SIMULATED_TEXT = "cmoffset simulated mission (not GRACE-FO measurements)"
 def marked_simulated(path, max_bytes: int = 1 << 16) -> bool:
     """True when a Level-1 file's YAML header carries the simulator's mark (:data:`SIMULATED_MARK`).
 
-    Reads the header only (up to ``# End of YAML header`` or ``max_bytes``)."""
+    Reads the header only (up to ``# End of YAML header`` or ``max_bytes``).
+
+    Parameters
+    ----------
+    path : str or Path
+        A plain file.
+    max_bytes : int
+
+    Returns
+    -------
+    bool
+    """
     with open(path, "rb") as fh:
         head = fh.read(max_bytes)
     end = head.find(END_OF_HEADER.encode())

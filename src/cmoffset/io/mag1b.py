@@ -21,6 +21,27 @@ def read_mag1b(path, start=None, stop=None) -> xr.Dataset:
 
     Column names follow the GRACE-FO RL04 MAG1B layout as documented to this project; they
     are located by the header's variable names, not by position.
+
+    Parameters
+    ----------
+    path : str or Path
+        A plain file or ``"<archive.tgz>::<member>"``.
+    start, stop : float, optional
+        GPS seconds past J2000: only ``start <= time <= stop`` is read (by bisection).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``mag``, ``mag_cal`` (time, axis), ``mtq_current`` (time, torquer), ``torque_cal``, ``qualflg``.
+
+    Raises
+    ------
+    cmoffset.errors.Level1FormatError
+        The file breaks the format: the error names the file, the line and what was expected.
+    cmoffset.errors.MissingDataError
+        The archive has no such member.
+    FileNotFoundError
+        No such file.
     """
     name, hdr, vattrs, cols, nrows, windowed = _named_table(
         path, start, stop, MAG1B_COLUMNS, str_cols=("GRACEFO_id", "qualflg"))
@@ -65,5 +86,24 @@ _MAG_COUNTS = ("n_duplicates_dropped", "n_duplicates_conflicting", "n_unsorted_r
 
 
 def read_mag1b_files(paths, start=None, stop=None) -> xr.Dataset:
-    """Several MAG1B files as one Dataset (counts summed, boundary duplicates dropped)."""
+    """Several MAG1B files as one Dataset (counts summed, boundary duplicates dropped).
+
+    Parameters
+    ----------
+    paths : iterable of str or Path
+    start, stop : float, optional
+        GPS seconds past J2000.
+
+    Returns
+    -------
+    xarray.Dataset
+        As :func:`read_mag1b`.
+
+    Raises
+    ------
+    ValueError
+        No file given.
+    cmoffset.errors.Level1FormatError
+        As :func:`read_mag1b`.
+    """
     return _concat_files(read_mag1b, list(paths), start, stop, 2.0, _MAG_COUNTS)

@@ -30,6 +30,27 @@ def read_sca1b(path, start=None, stop=None) -> xr.Dataset:
     bitmask and no epoch is dropped because of it (the combined-camera product carries no
     documented "do not use" bit). Sorting, duplicates and gaps (> 2 s, i.e. twice the 1 s
     sampling) as for ACC1A.
+
+    Parameters
+    ----------
+    path : str or Path
+        A plain file or ``"<archive.tgz>::<member>"``.
+    start, stop : float, optional
+        GPS seconds past J2000: only ``start <= time <= stop`` is read (by bisection).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``quat`` (time, q), ``sca_id``, ``qual_rss``, ``qualflg``; counts in ``attrs``.
+
+    Raises
+    ------
+    cmoffset.errors.Level1FormatError
+        The file breaks the format: the error names the file, the line and what was expected.
+    cmoffset.errors.MissingDataError
+        The archive has no such member.
+    FileNotFoundError
+        No such file.
     """
     name, hdr, vattrs, cols, nrows, windowed = _named_table(
         path, start, stop, SCA1B_COLUMNS, int_cols=("sca_id",),
@@ -79,7 +100,19 @@ def sign_continuous(q):
 
     q_i is flipped when its dot product with the (already continuous) q_(i-1) is negative;
     then the whole series is negated if needed so that the first quaternion has w >= 0 (a
-    choice of the global sign, not counted). Returns (quaternions, number of flips).
+    choice of the global sign, not counted).
+
+    Parameters
+    ----------
+    q : array_like
+        (n, 4) quaternions, scalar first.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, 4) quaternions with continuous signs.
+    int
+        The number of flips.
     """
     q = np.array(q, dtype=float, copy=True)
     if q.shape[0] == 0:
@@ -94,7 +127,26 @@ def sign_continuous(q):
 
 
 def read_sca1b_files(paths, start=None, stop=None) -> xr.Dataset:
-    """Several SCA1B files as one Dataset; signs made continuous across file boundaries."""
+    """Several SCA1B files as one Dataset; signs made continuous across file boundaries.
+
+    Parameters
+    ----------
+    paths : iterable of str or Path
+    start, stop : float, optional
+        GPS seconds past J2000.
+
+    Returns
+    -------
+    xarray.Dataset
+        As :func:`read_sca1b`.
+
+    Raises
+    ------
+    ValueError
+        No file given.
+    cmoffset.errors.Level1FormatError
+        As :func:`read_sca1b`.
+    """
     ds = _concat_files(read_sca1b, list(paths), start, stop, 2.0, _SCA_COUNTS)
     q, n = sign_continuous(ds["quat"].values)
     if n:

@@ -399,6 +399,29 @@ def write_acc1a(path, ds, satellite="C", qualflg=None, prod_flag=DEFAULT_PROD_FL
     seconds since the first epoch. ``qualflg``: None (all zero), integer bitmasks or
     8-character strings. Values are printed with 16 significant digits (``%.15e``), times as
     ``rcvtime_intg rcvtime_frac`` (integer microseconds).
+
+    Parameters
+    ----------
+    path : str or Path
+    ds : xarray.Dataset
+        ``time`` [s], ``lin_acc`` [m/s²], ``ang_acc`` [rad/s²] (time, axis) in AF.
+    satellite : str
+        ``GRACEFO_id`` column (C or D).
+    qualflg : array_like, optional
+    prod_flag : str
+        32 characters of 0/1 (bit 0 rightmost): the fields written.
+    time_ref : str
+        ``R`` (OBC time) or ``G`` (GPS).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        Non-finite values (Level-1 files carry none), a malformed ``prod_flag`` or ``qualflg``, or a field it announces that ``ds`` lacks.
     """
     if len(prod_flag) != 32 or set(prod_flag) - {"0", "1"}:
         raise ValueError(f"prod_flag must be 32 characters of 0/1, got {prod_flag!r}")
@@ -439,6 +462,22 @@ def write_sca1b(path, ds, satellite="C"):
     (default 1), ``qual_rss(time)`` (default 0), ``qualflg(time)`` (int bitmask, default 0).
     Quaternion elements are printed with 16 decimals, ``gps_time`` as an integer when every
     time is whole, else with 6 decimals.
+
+    Parameters
+    ----------
+    path : str or Path
+    ds : xarray.Dataset
+    satellite : str
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        Non-finite values (Level-1 files carry none).
     """
     t = np.asarray(ds["time"].values, dtype=np.float64)
     n = t.size
@@ -461,6 +500,22 @@ def write_mag1b(path, ds, satellite="C"):
     ``ds``: ``time``, ``mag(time, axis)``, ``mtq_current(time, torquer)`` (torquer =
     1A, 2A, 1B, 2B, 3A, 3B); optional ``mag_cal(time, axis)`` (default = mag),
     ``torque_cal(time)`` (default 0), ``qualflg(time)``.
+
+    Parameters
+    ----------
+    path : str or Path
+    ds : xarray.Dataset
+    satellite : str
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        Non-finite values (Level-1 files carry none).
     """
     t = np.asarray(ds["time"].values, dtype=np.float64)
     n = t.size
