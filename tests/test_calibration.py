@@ -197,20 +197,51 @@ def test_coupling_recovered_where_identifiable_and_flagged_where_not(k_events):
 C_INJECTED = ((0.0, 2e-12, 0.0), (0.0, 0.0, 0.0), (1e-12, 0.0, 0.0))
 
 
-def _with_filtered_dipole(e: dict) -> dict:
-    """filtered.nc with the torquer dipole m(t) through the event's cascade
-    (calibration.DIPOLE_VARIABLE), as the preparation writes it from the MAG1B torquer currents
-    (here the simulator's own dipole, which its MAG1B currents encode)."""
+def _simulated_mag1b(e: dict):
+    """The event's MAG1B torquer currents as the simulated mission writes them (1 Hz)."""
+    from cmoffset.simulate.mission import _mag1b_dataset
+
+    tr, t_all = e["truth"], e["time_all"]
+    m = dipole_srf(t_all, tr["windows"], 27.5, 12.0, tr["mtq_rise_s"])
+    signals = {"time": t_all, "m_srf": m, "b_srf_T": np.zeros_like(m)}
+    return _mag1b_dataset({"signals": signals}, np.random.default_rng(0))
+
+
+def _truth_filtered_dipole(e: dict) -> np.ndarray:
+    """The simulator's own dipole through the cascade over the whole simulated stretch, on the
+    filtered.nc grid (the reference of the regressor)."""
     fc = flt.filter_config(CFG)
     sos = flt.butterworth_cascade(fc["cascade"], 10.0)
     tr, t_all = e["truth"], e["time_all"]
     m = dipole_srf(t_all, tr["windows"], 27.5, 12.0, tr["mtq_rise_s"])
     m_f = flt.filter_segments(m, [slice(0, t_all.size)], sos, fc["detrend"], True)
-    f = e["filtered"]
-    i = np.searchsorted(t_all, f["time"].values)
-    assert np.allclose(t_all[i], f["time"].values)
-    e["filtered"] = f.assign({cal.DIPOLE_VARIABLE: (("time", "axis_srf"), m_f[i])})
+    i = np.searchsorted(t_all, e["filtered"]["time"].values)
+    assert np.allclose(t_all[i], e["filtered"]["time"].values)
+    return m_f[i]
+
+
+def _with_filtered_dipole(e: dict) -> dict:
+    """filtered.nc with the coupling's regressor (calibration.DIPOLE_VARIABLE) from the event's
+    MAG1B torquer currents on the ACC square wave (calibration.filtered_dipole)."""
+    e["filtered"] = cal.filtered_dipole(e["filtered"], _simulated_mag1b(e), CFG)
     return e
+
+
+def test_the_dipole_regressor_from_mag1b_on_the_acc_square_wave(k_events):
+    e = k_events[0]
+    f = cal.filtered_dipole(e["filtered"], _simulated_mag1b(e), CFG)
+    got = f[cal.DIPOLE_VARIABLE].values
+    ref = _truth_filtered_dipole(e)
+    used = f["used"].values.astype(bool)
+    # the ACC windows' edges are within 0.1 s of the truth (windows.py, the simulated mission)
+    truth_starts = np.array([w["start"] for w in e["truth"]["windows"]])
+    delta = np.max(np.abs(f.attrs["windows_start"][:, None] - truth_starts[None, :]).min(axis=1))
+    assert delta <= 0.1
+    # an edge off by δ: amplitude low by 2δ/(T/2) (cal-4), and the 83 mHz fundamental shifted by
+    # 2π δ/T; relative in-window RMS error at most their sum at δ = 0.1 s (8.5 %)
+    T, d = 12.0, 0.1
+    rel = np.sqrt(np.mean(np.sum((got[used] - ref[used]) ** 2, axis=1)) / np.mean(np.sum(ref[used] ** 2, axis=1)))
+    assert rel <= 2 * d / (T / 2) + 2 * np.pi * d / T, rel
 
 
 @pytest.fixture(scope="module")

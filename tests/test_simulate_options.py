@@ -286,7 +286,7 @@ def test_mag1b_currents_follow_the_same_dipole(ramped):
             end = e[k + 1] if k + 1 < e.size else e[k] + rise
             sel = (t >= e[k]) & (t < end)
             expect[sel, AX[w["m_axis_srf"]]] = prev + (level[k] - prev) * np.minimum((t[sel] - e[k]) / rise, 1.0)
-    cur = mag.mtq_current.values[:, [0, 2, 4]] * MTQ_GAIN_AM2_PER_MA
+    cur = mag.mtq_current.values[:, [0, 1, 4]] * MTQ_GAIN_AM2_PER_MA   # torque1A, torque2A, torque3A
     assert np.max(np.abs(cur - expect)) < 1e-12 * 27.5
     assert np.max(np.abs(cur)) == pytest.approx(27.5)
 

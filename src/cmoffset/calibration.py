@@ -669,6 +669,68 @@ def calibration_summary_lines(info: dict, trims_check: dict | None = None) -> li
 # ---------------------------------------------------------------------------------------
 # torquer-locked coupling into the linear channels, jointly with the per-event offsets
 # ---------------------------------------------------------------------------------------
+#: MAG1B torquer coils -> the SRF axis of their dipole (torquer 1 X, 2 Y, 3 Z; A and B coils
+#: of one torquer along the same axis). Assumed: not confirmed against flight documentation.
+TORQUER_AXIS_SRF = {"1A": 0, "1B": 0, "2A": 1, "2B": 1, "3A": 2, "3B": 2}
+#: A m² of dipole per mA of torquer current (assumed, as the simulator's MAG1B writer)
+MTQ_GAIN_AM2_PER_MA = 0.25
+
+
+def square_wave(t, start: float, stop: float, period_s: float) -> np.ndarray:
+    """The unit square wave of a sub-manoeuvre at times t: +1 in the first half period after
+    ``start``, alternating every T/2, 0 outside [start, stop)."""
+    t = np.asarray(t, float)
+    k = np.floor((t - start) / (0.5 * period_s))
+    return np.where((t >= start) & (t < stop), np.where(k % 2 == 0, 1.0, -1.0), 0.0)
+
+
+def window_dipoles_srf(mag_ds, windows, period_s: float, gain_Am2_per_mA: float = MTQ_GAIN_AM2_PER_MA) -> np.ndarray:
+    """The dipole amplitude vector (A m², SRF) of each sub-manoeuvre, (n_windows, 3): the MAG1B
+    torquer currents (1 Hz) locked in against the window's square wave, whose edges come from
+    the ACC (windows.csv, ±0.1 s):
+
+        m_w = gain Σ_k I(t_k) s_w(t_k) / Σ_k s_w(t_k)²,   per SRF axis (coils summed)    (cal-4)
+
+    A MAG1B sample within δ of a switch has the other sign when the ACC edge is off by δ: the
+    amplitude is then low by 2δ/(T/2), 3 % at δ = 0.1 s."""
+    t = np.asarray(mag_ds["time"].values, float)
+    cur = np.asarray(mag_ds["mtq_current"].values, float)
+    names = [str(n) for n in mag_ds["torquer"].values]
+    cur_srf = np.zeros((t.size, 3))
+    for j, n in enumerate(names):
+        cur_srf[:, TORQUER_AXIS_SRF[n]] += cur[:, j]
+    out = np.zeros((len(windows), 3))
+    for i, (start, stop) in enumerate(windows):
+        s = square_wave(t, start, stop, period_s)
+        if np.sum(s * s) > 0:
+            out[i] = gain_Am2_per_mA * (s @ cur_srf) / np.sum(s * s)
+    return out
+
+
+def filtered_dipole(filtered, mag_ds, cfg: dict, gain_Am2_per_mA: float = MTQ_GAIN_AM2_PER_MA):
+    """The coupling's regressor for filtered.nc (:data:`DIPOLE_VARIABLE`, (time, axis_srf), A m²):
+    m(t) = Σ_w m_w s_w(t) (cal-4; edges from the ACC windows, axis, sign and amplitude from the
+    MAG1B torquer currents), detrended and band-passed segment by segment by the event's own
+    cascade (attrs ``sos``, ``zero_phase``), exactly as the accelerations were."""
+    t = np.asarray(filtered["time"].values, float)
+    starts = np.atleast_1d(np.asarray(filtered.attrs["windows_start"], float))
+    stops = np.atleast_1d(np.asarray(filtered.attrs["windows_stop"], float))
+    period = float(cfg["windows"]["period_s"])
+    amps = window_dipoles_srf(mag_ds, list(zip(starts, stops)), period, gain_Am2_per_mA)
+    m = np.zeros((t.size, 3))
+    for (a, b), mw in zip(zip(starts, stops), amps):
+        m += square_wave(t, a, b, period)[:, None] * mw[None, :]
+    seg = np.asarray(filtered["segment"].values, int)
+    segments = [slice(int(np.flatnonzero(seg == k)[0]), int(np.flatnonzero(seg == k)[-1]) + 1)
+                for k in np.unique(seg[seg >= 0])]
+    sos = np.asarray(filtered.attrs["sos"], float).reshape(-1, 6)
+    detrend = str((cfg.get("filters", {}) or {}).get("detrend", "linear"))
+    m_f = flt.filter_segments(m, segments, sos, detrend, bool(int(filtered.attrs.get("zero_phase", 1))))
+    return filtered.assign({DIPOLE_VARIABLE: (("time", "axis_srf"), m_f,
+                                              {"units": "A m2", "long_name": "band-passed torquer dipole (SRF), "
+                                               "MAG1B currents on the ACC square wave", "frame": "SRF"})})
+
+
 def coupling_design_rows(m_f_srf, R) -> np.ndarray:
     """Columns of the coupling term in the AF linear channels, (n, 3, 9):
 

@@ -234,7 +234,7 @@ def _mag1b_dataset(truth, rng) -> xr.Dataset:
     b_uT = s["b_srf_T"][i1] * 1e6 + rng.normal(0.0, 0.05, (i1.size, 3))
     cur = np.zeros((i1.size, 6))
     m = s["m_srf"][i1]
-    for j, col in enumerate((0, 2, 4)):        # A coils of torquers 1 (X), 2 (Y), 3 (Z)
+    for j, col in enumerate((0, 1, 4)):        # A coils of torquers 1 (X), 2 (Y), 3 (Z): torque1A, 2A, 3A
         cur[:, col] = m[:, j] / MTQ_GAIN_AM2_PER_MA
     return xr.Dataset(
         {"mag": (("time", "axis"), b_uT), "mtq_current": (("time", "torquer"), cur)},
