@@ -565,6 +565,25 @@ def calibration_table(cal: dict):
     return pd.DataFrame(rows)
 
 
+def with_mag1b_dipole(filtered, inputs_json, cfg: dict):
+    """filtered.nc with the coupling's regressor (:func:`filtered_dipole`) from the event's MAG1B
+    files (listed in its inputs.json by the fetch step, like the ACC1A the preparation read);
+    unchanged, with a log line, where the event has no MAG1B (it is optional input)."""
+    import json
+    from pathlib import Path
+
+    from .io import read_mag1b_files
+
+    doc = json.loads(Path(inputs_json).read_text()) if Path(inputs_json).is_file() else {}
+    paths = [p for p in (doc.get("files") or {}).get("MAG1B", []) if Path(p).is_file()]
+    if not paths:
+        log.info("%s: no MAG1B: the coupling has no regressor for this event", inputs_json)
+        return filtered
+    t = filtered["time"].values
+    mag = read_mag1b_files(paths, float(t[0]), float(t[-1]))
+    return filtered_dipole(filtered, mag, cfg)
+
+
 def acc_cal_rows(index, results_dir, cm, cfg: dict):
     """cm_offsets.csv rows of method ``acc_cal`` for every event of ``index``, per satellite,
     from each event's filtered.nc and estimate.json under ``results_dir``/events/<id>/.
@@ -587,7 +606,10 @@ def acc_cal_rows(index, results_dir, cm, cfg: dict):
             if est is None or not (d / "filtered.nc").is_file() or (est.get("acc") or {}).get("d_af_um") is None:
                 continue
             with xr.open_dataset(d / "filtered.nc", engine="h5netcdf") as ds:
-                events.append((ds.load(), est))
+                ds = ds.load()
+            if bool(mission_config(cfg)["coupling"]) and DIPOLE_VARIABLE not in ds:
+                ds = with_mag1b_dipole(ds, d / "inputs.json", cfg)
+            events.append((ds, est))
         if not events:
             continue
         res = calibrate_mission(events, cfg)
@@ -654,7 +676,7 @@ def calibration_summary_lines(info: dict, trims_check: dict | None = None) -> li
         cp = i.get("coupling")
         if cp is not None:
             det_n = int(np.sum(cp["determined"]))
-            lam = np.asarray(cp["schur_eigenvalues_rel_prior"], float)
+            lam = np.clip(np.asarray(cp["schur_eigenvalues_rel_prior"], float), 0.0, None)   # rounding: >= 0
             lines.append(f"GRACE-FO {sat}: torquer coupling C (SRF) from {len(cp['event_ids'])} events: {det_n} of 9 "
                          f"entries identifiable (information after the offsets / prior: {lam.min():.2g}–{lam.max():.2g}; "
                          f"max |correlation| with an offset {np.max(cp['max_abs_correlation_with_offsets']):.2f}); "

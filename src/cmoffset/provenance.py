@@ -52,8 +52,8 @@ STEP_CONFIG = {
     "nb_estimate": ["filters", "estimate", "windows", "sca1b", "events.pad_s", "af_to_srf"],
     # mission: the calibration (acc_cal) re-solves eq. 7 from filtered.nc with the filters,
     # the frames and the weights of the events, and builds the CoM time series
-    "aggregate": ["paper", "windows", "figure_event", "events.jpl_max_age_d", "mission", "filters.cascade",
-                  "filters.zero_phase", "estimate.weights_af", "estimate.scale_factor_sigma", "estimate.hac_lag_s",
+    "aggregate": ["paper", "windows", "figure_event", "events.jpl_max_age_d", "mission", "filters.cascade", "filters.detrend",
+                  "filters.zero_phase", "estimate.weights_af", "estimate.scale_factor_sigma", "estimate.hac_lag_s", "estimate.hac_taper",
                   "af_to_srf"],
 }
 
