@@ -7,6 +7,7 @@ linear scale factors are set to zero in both, so that the only instrument error 
 under test (the linear scales are outside what SCA1B can calibrate; their budget is in σ).
 """
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -407,3 +408,35 @@ def test_acc_cal_rows_from_the_per_event_results(k_events, tmp_path):
     assert sinfo["C"]["method"] == "acc_cal" and sinfo["C"]["n_events"] == N_K
     assert list(series.columns) == ts.TS_COLUMNS and np.all(np.isfinite(series[["x_um", "sigma_x_um"]]))
     assert cal.calibration_summary_lines(info)[0].startswith("GRACE-FO C: angular calibration K")
+
+
+def test_acc_cal_rows_take_the_coupling_regressor_from_the_events_mag1b(coupling_events, tmp_path):
+    """The workflow's path: filtered.nc without the dipole, the event's MAG1B file listed in its
+    inputs.json (as the fetch step records it); the aggregate builds the regressor itself."""
+    from cmoffset import aggregate as agg
+    from cmoffset.atomic import write_netcdf_atomic
+    from cmoffset.estimate import write_estimate_json
+    from cmoffset.simulate.level1 import write_mag1b
+    from cmoffset.timeutil import gps_to_iso
+
+    rows = []
+    for e in coupling_events:
+        eid = e["estimate"]["event_id"]
+        d = tmp_path / "events" / eid
+        d.mkdir(parents=True)
+        write_netcdf_atomic(e["filtered"].drop_vars(cal.DIPOLE_VARIABLE), d / "filtered.nc")
+        write_estimate_json(d / "estimate.json", e["estimate"])
+        mag = write_mag1b(d / "MAG1B.txt", _simulated_mag1b(e), satellite="C")
+        (d / "inputs.json").write_text(json.dumps({"files": {"MAG1B": [str(mag)]}}))
+        rows.append({"event_id": eid, "satellite": "C", "start_gps": e["truth"]["start"],
+                     "stop_gps": e["truth"]["stop"], "start": gps_to_iso(e["truth"]["start"]),
+                     "stop": gps_to_iso(e["truth"]["stop"])})
+    index = pd.DataFrame(rows)
+    out, info = cal.acc_cal_rows(index, tmp_path, agg.cm_offsets_table(index, tmp_path), CFG)
+    assert info["C"]["coupling"] is not None and len(info["C"]["coupling"]["event_ids"]) == N_K
+    # the same numbers as the in-memory adjustment: MAG1B currents are written with 16
+    # significant digits (e15), so only float rounding separates the two
+    mem = _mission(coupling_events)["solutions"]
+    for _, r in out[out["method"] == "acc_cal"].iterrows():
+        assert np.allclose(r[["x_um", "y_um", "z_um"]].to_numpy(float), mem[r["event_id"]]["d_srf_um"], rtol=1e-9)
+    assert any("torquer coupling C" in line for line in cal.calibration_summary_lines(info))
