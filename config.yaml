@@ -83,7 +83,9 @@ estimate:
   min_rel_info: 1.0e-3          # a window "constrains" an SRF component above this relative information
   orbital_rate_srf_y_rad_s: 0.0 # add the orbital rate about SRF Y to omega (paper: ignored, 0)
   psd_nperseg: 2048             # Welch segment of the noise PSD outside the windows (CRB)
-  crb_min_gain: 0.01            # CRB band: where the cascade's (zero-phase) gain >= this
+  crb_min_gain: 0.1             # CRB band: where the cascade's (zero-phase) gain >= this. Below 0.1 lie the skirts and the square
+                                # wave's 3rd harmonic (250 mHz, gain 0.04), whose Whittle information a 180 s window's leakage of the
+                                # in-band noise (~-33 dB) makes unreachable: the bound is the same for any value in 0.1-0.5
   scale_factor_sigma: 0.006     # 1-sigma relative ACC scale-factor error (lin and ang axes), systematic budget
   step_action: regress          # steps of the linear accelerations (eclipse transitions): regress (nuisance) | drop (the window) | none
   step_window_s: 60.0           # step search: level + slope + step fitted over +- this, below the manoeuvre band

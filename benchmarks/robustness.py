@@ -7,8 +7,11 @@ ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
 
 * RMS(acc - truth) on all events and on the clean ones (no shadow transition within `--clean-margin-s` of a
   window) beside the mean Cramér-Rao bound (the target: within 1.5x), raw and with the mission's
-  linear/angular scale-factor ratio divided out (ACC-only data cannot see it: d scales with
-  s_lin / s_ang, see issue 11);
+  scale factors and misalignment removed (ACC-only data cannot see them: d scales with
+  (1 + s_lin_a) / (1 + s_ang_b) for each pair of a linear axis a and an angular axis b that
+  informs it, see issue 11). The removal is exact, not a per-axis ratio: the same event is
+  estimated again from its ACC1A with the true instrument gains divided out (linear channels
+  / (1 + s_lin), angular channels through the inverse of the true gain matrix K);
 * the largest |error| / sigma over all events, and the 3-sigma coverage of all components;
 * RMS(sca1b - truth) (target: <= 10 um per axis);
 * the same for "the paper's method": no pulse or step handling, the paper's sigma (eq. 9-10).
@@ -28,10 +31,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import yaml
+from scipy.stats import chi2
 
 from cmoffset.config import deep_update, load_config
 from cmoffset.estimate import estimate_event
-from cmoffset.frames import af_to_srf_vector
 from cmoffset.simulate.event import simulate_event
 from cmoffset.simulate.mission import plan_mission
 from cmoffset.windows import detect_windows
@@ -55,18 +58,36 @@ def near_transition(truth: dict, margin_s: float) -> bool:
     return any(w["start"] - margin_s <= t <= w["stop"] + margin_s for w in truth["windows"] for t in ts)
 
 
+def instrument_removed(acc, truth):
+    """The ACC1A of an event with the true instrument gains divided out: linear channels / (1 + s_lin),
+    angular channels through K⁻¹ (K = diag(1 + s_ang) with the misalignment, as simulated)."""
+    out = acc.copy(deep=True)
+    s_lin = np.asarray(truth["scale_factors_lin_af"], float)
+    K = np.asarray(truth["ang_gain_matrix_af"], float)
+    out["lin_acc"].values[:] = acc["lin_acc"].values / (1.0 + s_lin)[None, :]
+    out["ang_acc"].values[:] = acc["ang_acc"].values @ np.linalg.inv(K).T
+    return out
+
+
 def one_event(spec, seed_seq, cfgs: dict):
     acc, sca, truth = simulate_event(spec, np.random.default_rng(seed_seq))
     brackets = pd.DataFrame([[truth["start"], truth["stop"]]], columns=["start", "stop"])
     rows = []
+    acc_cal = instrument_removed(acc, truth)
     for name, cfg in cfgs.items():
         win = detect_windows(acc, brackets, cfg)
         t0 = time.perf_counter()
         est = estimate_event(acc, win, cfg, sca_ds=sca)
+        runtime = time.perf_counter() - t0
         d_true = np.asarray(truth["d_srf_m"]) * 1e6
-        # what ACC-only data see: d scaled by (1 + s_lin) / (1 + s_ang) per AF axis
-        ratio_af = (1 + np.asarray(truth["scale_factors_lin_af"])) / (1 + np.asarray(truth["scale_factors_ang_af"]))
-        ratio_srf = np.abs(af_to_srf_vector(ratio_af, cfg.get("af_to_srf")))
+        # what ACC-only data would give with a perfect instrument (the SCA1B solution sees only the
+        # linear scale factors, 0.6 %: its scale-removed error is not computed)
+        cal = estimate_event(acc_cal, win, cfg)["acc"]
+        d_cal = {"acc": np.asarray([np.nan if v is None else v for v in cal["d_srf_um"]], float),
+                 "sca1b": np.full(3, np.nan)}
+        sig_cal = {"acc": np.asarray([np.nan if v is None else v for v in
+                                      (cal["sigma_paper_srf_um"] if name == "paper" else cal["sigma_srf_um"])], float),
+                   "sca1b": np.full(3, np.nan)}
         for method in ("acc", "sca1b"):
             sol = est.get(method) or {}
             usable = sol.get("status") == "ok" or (name == "paper" and sol.get("d_srf_um") is not None)
@@ -81,9 +102,10 @@ def one_event(spec, seed_seq, cfgs: dict):
                 sig = np.asarray(sol.get("sigma_paper_srf_um") or sig, float)
             rows.append({"method": f"{method}:{name}", "event": truth["event_id"],
                          "clean": not near_transition(truth, CLEAN_MARGIN_S),
-                         "n_windows": len(win), "runtime_s": time.perf_counter() - t0,
+                         "n_windows": len(win), "runtime_s": runtime,
                          **{f"err_{a}": d[i] - d_true[i] for i, a in enumerate("xyz")},
-                         **{f"errcal_{a}": d[i] / ratio_srf[i] - d_true[i] for i, a in enumerate("xyz")},
+                         **{f"errcal_{a}": d_cal[method][i] - d_true[i] for i, a in enumerate("xyz")},
+                         **{f"sigcal_{a}": sig_cal[method][i] for i, a in enumerate("xyz")},
                          **{f"sig_{a}": sig[i] for i, a in enumerate("xyz")},
                          **{f"crb_{a}": (sol.get("crb_srf_um") or [np.nan] * 3)[i] for i, a in enumerate("xyz")}})
     return rows
@@ -97,11 +119,21 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
         z = np.concatenate([np.abs(g[f"err_{a}"] / g[f"sig_{a}"]) for a in "xyz"])
         row["max|err|/sigma"] = float(np.nanmax(z)) if z.size else np.nan
         row["3sigma coverage %"] = 100.0 * float(np.mean(z <= 3)) if z.size else np.nan
+        # the same with the instrument's scale factors removed, against the noise-only sigma
+        zc = np.concatenate([np.abs(g[f"errcal_{a}"] / g[f"sigcal_{a}"]) for a in "xyz"])
+        zc = zc[np.isfinite(zc)]
+        row["max|err|/sigma (scale removed)"] = float(np.max(zc)) if zc.size else np.nan
+        row["3sigma coverage % (scale removed)"] = 100.0 * float(np.mean(zc <= 3)) if zc.size else np.nan
         for a in "xyz":
             row[f"RMS {a} (all)"] = float(np.sqrt(np.mean(g[f"err_{a}"] ** 2)))
             row[f"RMS {a} (clean)"] = float(np.sqrt(np.mean(clean[f"err_{a}"] ** 2))) if len(clean) else np.nan
             row[f"RMS {a} (scale removed)"] = float(np.sqrt(np.mean(clean[f"errcal_{a}"] ** 2))) if len(clean) else np.nan
             row[f"CRB {a}"] = float(np.nanmean(clean[f"crb_{a}"])) if len(clean) else np.nan
+            row[f"n {a} (clean)"] = int(clean[f"err_{a}"].notna().sum())
+        # an efficient, unbiased estimator: sum_k (err_k / CRB_k)^2 ~ chi2_n over n clean events, so
+        # RMS / CRB stays below sqrt(chi2_0.95(n) / n) in 95 % of missions (1.39 for n = 8, 1.30 for 12)
+        n = max(int(clean["err_x"].notna().sum()), 1)
+        row["RMS/CRB 95% (efficient)"] = float(np.sqrt(chi2.ppf(0.95, n) / n))
         out.append(row)
     return pd.DataFrame(out)
 

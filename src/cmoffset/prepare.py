@@ -50,7 +50,7 @@ def estimate_config(cfg: dict) -> dict:
     e.setdefault("min_rel_info", 1e-3)
     e.setdefault("orbital_rate_srf_y_rad_s", 0.0)
     e.setdefault("psd_nperseg", 2048)
-    e.setdefault("crb_min_gain", 0.01)
+    e.setdefault("crb_min_gain", 0.1)
     e.setdefault("scale_factor_sigma", 0.006)
     if str(e["sigma"]).lower() not in ("hac", "paper"):
         raise ConfigError(f"estimate.sigma: {e['sigma']!r} (expected hac | paper)")

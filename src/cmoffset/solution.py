@@ -71,6 +71,10 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     if S_psd is None and prep.get("noise_psd_fallback") is not None:
         f_psd, S_psd = prep["noise_psd_fallback"]
         log.info("CRB from the given noise PSD (too little filtered data outside the windows)")
+    # the CRB band: the cascade's passband (gain >= estimate.crb_min_gain). The Whittle information of the
+    # strongly attenuated skirts (the square wave's 3rd harmonic, gain 0.04) is not reachable in a 180 s
+    # window: the rectangular window leaks the in-band noise there (sidelobes ~ -33 dB); a Whittle GLS that
+    # uses it scattered 2x its own bound by Monte Carlo, while the band-passed WLS meets the passband bound
     gain_min = float(ec["crb_min_gain"])
     band_cache = {}
 
