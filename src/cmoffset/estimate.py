@@ -1,7 +1,7 @@
 """Centre-of-mass offset of one calibration event (paper section 3.1, eq. 5-10): the ACC solution.
 
 Result of :func:`estimate_event` (estimate.json), per method ("acc", "sca1b"): d_af_um,
-d_srf_um; sigma_srf_um (honest: sandwich/HAC from the residuals' autocovariance, noise
+d_srf_um; sigma_srf_um (honest: sandwich/HAC from the residuals' autocovariance, raised to the CRB where below it (sigma_hac_srf_um: unraised), noise
 only), sigma_paper_srf_um (eq. 9-10, as in the paper), sigma_scale_srf_um (systematic
 budget of ACC scale-factor errors, ``estimate.scale_factor_sigma``), sigma_total_srf_um
 (both), cov_srf_um2, crb_srf_um (Cramér–Rao bound), chi2 (residuals over the noise variance

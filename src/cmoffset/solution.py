@@ -298,6 +298,17 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
             crb_srf[und_srf] = np.nan
         except np.linalg.LinAlgError:
             pass
+    # no unbiased estimator scatters less than the Cramér–Rao bound, and the band-passed WLS meets
+    # the passband bound (Monte Carlo over noise draws of single events, within 5-15 %), while the
+    # HAC sigma of one realisation scatters by 10-25 % about its expectation (7 windows of ~50
+    # independent values): a HAC sigma below the bound is known to be too small and is raised to
+    # it (the covariance scaled alike, correlations kept); the HAC value is kept beside it
+    sig_hac_srf = sig_srf.copy()
+    if str(ec["sigma"]).lower() == "hac" and np.any(np.isfinite(crb_srf)):
+        g = np.where(np.isfinite(crb_srf) & (sig_srf > 0), np.maximum(crb_srf / np.where(sig_srf > 0, sig_srf, 1.0), 1.0), 1.0)
+        cov_srf = cov_srf * np.outer(g, g)
+        sig_srf = sig_srf * g
+        sig_tot_srf = np.sqrt(sig_srf**2 + sig_sf_srf**2)
     d_srf = R @ np.nan_to_num(d_af)
     d_srf[und_srf] = np.nan
     und_af = np.abs(R).T @ und_srf.astype(float) > 0.5
@@ -307,6 +318,7 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     out.update({
         "d_af_um": _fl(d_af * 1e6), "d_srf_um": _fl(d_srf * 1e6),
         "sigma_srf_um": _fl(sig_srf * 1e6), "sigma_paper_srf_um": _fl(sig_paper_srf * 1e6),
+        "sigma_hac_srf_um": _fl(sig_hac_srf * 1e6),
         "sigma_af_um": _fl(sig_af * 1e6),
         "sigma_scale_srf_um": _fl(sig_sf_srf * 1e6), "sigma_total_srf_um": _fl(sig_tot_srf * 1e6),
         "cov_srf_um2": _fm(cov_srf * 1e12), "crb_srf_um": _fl(crb_srf * 1e6),
