@@ -59,3 +59,38 @@ def test_rates_at_10hz_square_wave_manoeuvre_and_time_lag():
     # 7 samples at 10 Hz; parabolic sub-sample refinement to a tenth of a sample
     lag = time_lag(truth, np.roll(truth, 7), 10.0, max_lag_s=5.0)
     assert abs(lag - 0.7) < 0.01
+
+
+def test_amplitude_gls_is_unbiased_and_its_covariance_honest():
+    """The per-window amplitude GLS (cmoffset.attitude.amplitude_gls) in its own model: c_j = d × a_j + ε,
+    y_j = a_j + δ, with star-camera-like attitude-amplitude noise (2.6e-7 rad/s² about SRF X, Y, 7.6e-7
+    about Z: 12/12/35 µrad over a 180 s window) and a weak yaw/pitch amplitude (SNR ~ 2-40 per window)."""
+    from cmoffset.attitude import amplitude_gls
+
+    rng = np.random.default_rng(3)
+    d = np.array([-99e-6, 45e-6, 97e-6])  # AF
+    A, Cs, Es = [], [], []
+    for ax in (2, 0, 2, 0, 1, 0, 1):  # roll, pitch, roll, pitch, yaw, pitch, yaw (AF axes)
+        a = rng.normal(0.0, 2e-7, (3, 2))
+        a[ax, 0] = rng.uniform(1.5e-6, 1.2e-5) * rng.choice([-1, 1])
+        a[ax, 1] = 0.1 * a[ax, 0]
+        A.append(a)
+        Cs.append(np.diag(np.kron(np.array([2.6e-7, 7.6e-7, 2.6e-7]), [1.0, 1.7]) ** 2))  # AF x, y, z = SRF Y, Z, X
+        Es.append(np.diag(np.kron([1e-10, 1e-11, 1e-11], [1.0, 1.7]) ** 2))
+    n_mc = 400
+    err, sig = [], []
+    for _ in range(n_mc):
+        obs = []
+        for a, C, E in zip(A, Cs, Es):
+            y = a + rng.multivariate_normal(np.zeros(6), C).reshape(3, 2)
+            c = np.column_stack([np.cross(d, a[:, j]) for j in range(2)])
+            obs.append({"c": c + rng.multivariate_normal(np.zeros(6), E).reshape(3, 2), "E": E, "y": y, "C": C})
+        dh, cov, _ = amplitude_gls(obs, np.arange(3), 0.9 * d)
+        err.append(dh - d)
+        sig.append(np.sqrt(np.diag(cov)))
+    err, sig = np.array(err), np.array(sig)
+    sd = err.std(axis=0, ddof=1)
+    # unbiased: the mean of n_mc errors within 3 of its standard error
+    assert np.all(np.abs(err.mean(axis=0)) < 3 * sd / np.sqrt(n_mc))
+    # honest: the sample sd of n_mc values scatters by 1/sqrt(2 (n_mc - 1)) (3.5 %): 3 of it
+    assert np.all(np.abs(sig.mean(axis=0) / sd - 1.0) < 3 / np.sqrt(2 * (n_mc - 1)))
