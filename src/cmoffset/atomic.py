@@ -21,6 +21,16 @@ def part_file(dest) -> Path:
     """A new, empty, uniquely named ``<dest>.<random>.part`` beside ``dest``.
 
     Its mode follows the umask (as an ordinary new file's would), not mkstemp's 0600.
+
+    Parameters
+    ----------
+    dest : str or Path
+        The target; its directory is created when missing.
+
+    Returns
+    -------
+    Path
+        The part file (empty).
     """
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -61,12 +71,34 @@ def write_bytes_atomic(path, chunks) -> Path:
 
 
 def write_text_atomic(path, text: str, encoding: str = "utf-8") -> Path:
-    """Write ``text`` (encoded with ``encoding``) to ``path`` atomically; returns ``path``."""
+    """Write ``text`` (encoded with ``encoding``) to ``path`` atomically; returns ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+    text : str
+    encoding : str
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     return write_bytes_atomic(path, [text.encode(encoding)])
 
 
 def jsonable(obj):
-    """numpy scalars/arrays to Python, NaN/inf to None (JSON has no NaN)."""
+    """numpy scalars/arrays to Python, NaN/inf to None (JSON has no NaN).
+
+    Parameters
+    ----------
+    obj : object
+
+    Returns
+    -------
+    object
+        Dicts (string keys), lists, numbers, strings, bools and None.
+    """
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -107,6 +139,15 @@ def netcdf_attrs(attrs: dict) -> dict:
     """Attributes netCDF can hold: numbers, strings and 1-D numeric sequences.
 
     Dicts and mixed lists become JSON text, booleans 0/1, None the empty string.
+
+    Parameters
+    ----------
+    attrs : dict
+
+    Returns
+    -------
+    dict
+        A new dict.
     """
     clean = {}
     for k, v in attrs.items():

@@ -59,7 +59,20 @@ def event_row(index_csv, event_id: str) -> dict:
 
 
 def cmd_events(args, cfg) -> None:
-    """SOE -> the calibration events of the configured satellites in [start, end]."""
+    """SOE -> the calibration events of the configured satellites in [start, end].
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (paths).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config (``main`` logs it and returns 1).
+    """
     from . import soe as soe_mod
 
     soe = soe_mod.read_soe(args.soe)
@@ -93,7 +106,20 @@ def cmd_events(args, cfg) -> None:
 
 
 def cmd_simulate(args, cfg) -> None:
-    """The simulated mission (source: synthetic): archive tree, SOE and truth.json under --out."""
+    """The simulated mission (source: synthetic): archive tree, SOE and truth.json under --out.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (paths).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config (``main`` logs it and returns 1).
+    """
     from .simulate.mission import generate_mission
 
     truth = generate_mission(cfg, Path(args.out), workers=args.workers)
@@ -102,6 +128,20 @@ def cmd_simulate(args, cfg) -> None:
 
 
 def cmd_fetch_soe(args, cfg) -> None:
+    """TN-01_SOE.txt (downloaded, cached, or the source tree's own) copied to ``--out``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (paths).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config (``main`` logs it and returns 1).
+    """
     from . import fetch
 
     path = fetch.fetch_soe(cfg)
@@ -110,7 +150,20 @@ def cmd_fetch_soe(args, cfg) -> None:
 
 
 def cmd_fetch_event(args, cfg) -> None:
-    """Fetch and extract the Level-1 members of every day an event (with padding) touches."""
+    """Fetch and extract the Level-1 members of every day an event (with padding) touches.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (paths).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config (``main`` logs it and returns 1).
+    """
     from . import fetch
     from .io import marked_simulated
     from .timeutil import days_spanned
@@ -175,7 +228,20 @@ def cmd_windows(args, cfg) -> None:
     Writes windows.csv and windows.json (status, reason, n_windows and, with MAG1B, the
     comparison of its torquer bursts with the windows: ``mag1b``). Bad data of one event (an unreadable
     Level-1 file, say) is recorded as data (status ``failed`` and the reason), so that the
-    other steps and the aggregate go on and mark the event."""
+    other steps and the aggregate go on and mark the event.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (paths).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config (``main`` logs it and returns 1).
+    """
     from .errors import Level1ChangedError
     from .windows import detect_windows, write_windows_csv
 

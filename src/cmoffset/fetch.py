@@ -106,7 +106,23 @@ class CorruptFileError(FetchError):
 
 
 def fetch_settings(cfg: dict) -> dict:
-    """The ``fetch:`` section of the config with defaults filled in and values typed."""
+    """The ``fetch:`` section of the config with defaults filled in and values typed.
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+
+    Returns
+    -------
+    dict
+        retries, backoff_s, timeout_s, workers, progress, verify_cached, URLs.
+
+    Raises
+    ------
+    cmoffset.errors.ConfigError
+        A value of the wrong type or range.
+    """
     f = dict(cfg.get("fetch") or {})
     out = {
         "isdc_url": str(f.get("isdc_url", DEFAULT_ISDC_URL)).rstrip("/"),
@@ -131,7 +147,23 @@ def fetch_settings(cfg: dict) -> dict:
 
 
 def source_of(cfg: dict) -> str:
-    """The configured source, checked against the known ones."""
+    """The configured source, checked against the known ones.
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+
+    Returns
+    -------
+    str
+        One of :data:`SOURCES`.
+
+    Raises
+    ------
+    cmoffset.errors.ConfigError
+        An unknown source.
+    """
     src = str(cfg.get("source", "isdc")).strip().lower()
     if src not in SOURCES:
         raise ConfigError(f"source: '{cfg.get('source')}' (expected one of {', '.join(SOURCES)})")
@@ -139,12 +171,37 @@ def source_of(cfg: dict) -> str:
 
 
 def data_root(cfg: dict) -> Path:
-    """``<data_root>`` (raw cache, synthetic mission, extracted Level-1 files)."""
+    """``<data_root>`` (raw cache, synthetic mission, extracted Level-1 files).
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+
+    Returns
+    -------
+    Path
+    """
     return Path(cfg.get("data_root", "data"))
 
 
 def source_root(cfg: dict) -> Path:
-    """Root of the archive tree for the tree-based sources (``local``, ``synthetic``)."""
+    """Root of the archive tree for the tree-based sources (``local``, ``synthetic``).
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    cmoffset.errors.ConfigError
+        A network source (it has no tree), or ``local_root`` not set.
+    """
     src = source_of(cfg)
     if src == "synthetic":
         return data_root(cfg) / "synthetic"
@@ -191,7 +248,18 @@ def source_identity(cfg: dict) -> dict:
 
 
 def level1_dir(cfg: dict, satellite: str) -> Path:
-    """Default destination of extracted members: ``<data_root>/level1/<source tag>/<sat>``."""
+    """Default destination of extracted members: ``<data_root>/level1/<source tag>/<sat>``.
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+    satellite : str
+
+    Returns
+    -------
+    Path
+    """
     return data_root(cfg) / "level1" / source_identity(cfg)["tag"] / satellite
 
 
@@ -207,23 +275,77 @@ def _as_date(day) -> _dt.date:
 
 
 def url_for(cfg: dict, level: str, day) -> str:
-    """ISDC URL of the daily archive of ``level`` ("1A"/"1B") for a UTC day."""
+    """ISDC URL of the daily archive of ``level`` ("1A"/"1B") for a UTC day.
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+    level : str
+        ``1A`` or ``1B``.
+    day : datetime.date or str
+
+    Returns
+    -------
+    str
+    """
     return f"{fetch_settings(cfg)['isdc_url']}/{archive_relpath(level, _as_date(day))}"
 
 
 def cache_path_for(cfg: dict, level: str, day) -> Path:
     """Where the daily archive lives in the download cache:
-    ``<data_root>/raw/<source tag>/<archive tree>`` (one cache per source and URL)."""
+    ``<data_root>/raw/<source tag>/<archive tree>`` (one cache per source and URL).
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+    level : str
+        ``1A`` or ``1B``.
+    day : datetime.date or str
+
+    Returns
+    -------
+    Path
+    """
     return data_root(cfg) / "raw" / source_identity(cfg)["tag"] / archive_relpath(level, _as_date(day))
 
 
 def local_path_for(cfg: dict, level: str, day) -> Path:
-    """Path of the daily archive in the local/synthetic tree (used in place, never copied)."""
+    """Path of the daily archive in the local/synthetic tree (used in place, never copied).
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+    level : str
+        ``1A`` or ``1B``.
+    day : datetime.date or str
+
+    Returns
+    -------
+    Path
+    """
     return source_root(cfg) / archive_relpath(level, _as_date(day))
 
 
 def member_names(level: str, day, satellite: str) -> tuple[list[str], list[str]]:
-    """(required, optional) member names of one satellite in one daily archive of ``level``."""
+    """(required, optional) member names of one satellite in one daily archive of ``level``.
+
+    Parameters
+    ----------
+    level : str
+        ``1A`` or ``1B``.
+    day : datetime.date or str
+    satellite : str
+
+    Returns
+    -------
+    list of str
+        Required members (ACC1A in 1A, SCA1B in 1B).
+    list of str
+        Optional members (MAG1B).
+    """
     day = _as_date(day)
     req = [product_filename(p, day, satellite) for p, (lv, need) in PRODUCTS.items() if lv == level and need]
     opt = [product_filename(p, day, satellite) for p, (lv, need) in PRODUCTS.items() if lv == level and not need]
@@ -239,6 +361,20 @@ def verify_archive(path) -> list[str]:
     Reads every byte: the gzip CRC-32 and length trailer are checked at the end of the
     stream and every member's data is read, so a truncated or corrupt file cannot pass.
     Raises ``CorruptFileError`` naming the file and what is wrong.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    list of str
+        The member names.
+
+    Raises
+    ------
+    CorruptFileError
+        Not a complete gzip-compressed tar archive (or an HTML page, or empty).
     """
     path = Path(path)
     try:
@@ -262,7 +398,17 @@ def verify_archive(path) -> list[str]:
 
 
 def verify_text(path) -> None:
-    """Check that a downloaded text file (the SOE) is non-empty text, not an HTML error page."""
+    """Check that a downloaded text file (the SOE) is non-empty text, not an HTML error page.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Raises
+    ------
+    CorruptFileError
+        Empty, not text, or an HTML page.
+    """
     path = Path(path)
     head = path.read_bytes()[:4096]
     if not head.strip():
@@ -276,13 +422,34 @@ def verify_text(path) -> None:
 
 
 def identity_path(path) -> Path:
-    """The sidecar ``<file>.id.json`` that records a cached file's identity."""
+    """The sidecar ``<file>.id.json`` that records a cached file's identity.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    Path
+    """
     path = Path(path)
     return path.with_name(path.name + ".id.json")
 
 
 def record_identity(path, **extra) -> dict:
-    """Hash a cached file and write its identity sidecar (size, sha256, ``extra``) atomically."""
+    """Hash a cached file and write its identity sidecar (size, sha256, ``extra``) atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+    **extra
+        Further fields (e.g. ``url``).
+
+    Returns
+    -------
+    dict
+        ``{size, sha256, **extra}``.
+    """
     from .atomic import write_json_atomic as _write
     from .provenance import file_identity
 
@@ -292,7 +459,16 @@ def record_identity(path, **extra) -> dict:
 
 
 def recorded_identity(path) -> dict | None:
-    """The identity recorded beside a cached file, or None when there is none (or unreadable)."""
+    """The identity recorded beside a cached file, or None when there is none (or unreadable).
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    dict or None
+    """
     try:
         return json.loads(identity_path(path).read_text())
     except (OSError, ValueError):
@@ -335,7 +511,12 @@ def _drop_cached(path: Path) -> None:
 
 
 def make_session() -> requests.Session:
-    """A requests Session with the project's User-Agent; content is stored as sent."""
+    """A requests Session with the project's User-Agent; content is stored as sent.
+
+    Returns
+    -------
+    requests.Session
+    """
     s = requests.Session()
     s.headers.update({"User-Agent": f"cmoffset/{__version__}", "Accept-Encoding": "identity"})
     return s
@@ -535,7 +716,18 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
 
 
 def import_earthaccess():
-    """Import the optional ``earthaccess`` package or say clearly how to install it."""
+    """Import the optional ``earthaccess`` package or say clearly how to install it.
+
+    Returns
+    -------
+    module
+        ``earthaccess``.
+
+    Raises
+    ------
+    cmoffset.errors.FetchError
+        The package is not installed (the message says how to install it).
+    """
     try:
         import earthaccess  # noqa: PLC0415 (optional dependency, imported on use)
     except ImportError as exc:
@@ -548,7 +740,22 @@ def import_earthaccess():
 
 
 def podaac_login(earthaccess):
-    """Log in to Earthdata without prompting (environment, then ~/.netrc)."""
+    """Log in to Earthdata without prompting (environment, then ~/.netrc).
+
+    Parameters
+    ----------
+    earthaccess : module
+
+    Returns
+    -------
+    object
+        The Earthdata authentication.
+
+    Raises
+    ------
+    cmoffset.errors.FetchError
+        No credentials in the environment or ~/.netrc, or the login failed.
+    """
     for strategy in ("environment", "netrc"):
         try:
             auth = earthaccess.login(strategy=strategy)
@@ -562,7 +769,30 @@ def podaac_login(earthaccess):
 
 
 def download_podaac(earthaccess, settings: dict, level: str, day, dest) -> Path:
-    """Find the PO.DAAC granule of ``level`` for ``day`` and download it atomically to ``dest``."""
+    """Find the PO.DAAC granule of ``level`` for ``day`` and download it atomically to ``dest``.
+
+    Parameters
+    ----------
+    earthaccess : module
+    settings : dict
+        :func:`fetch_settings`.
+    level : str
+        ``1A`` or ``1B``.
+    day : datetime.date or str
+    dest : str or Path
+
+    Returns
+    -------
+    Path
+        ``dest``.
+
+    Raises
+    ------
+    cmoffset.errors.MissingDataError
+        No granule for that day.
+    cmoffset.errors.FetchError
+        The download failed.
+    """
     day, dest = _as_date(day), Path(dest)
     short_name = settings["podaac_short_names"][f"L{level}"]
     want = PurePosixPath(archive_relpath(level, day)).name
@@ -771,7 +1001,18 @@ def _archive_stamp(tgz: Path) -> dict:
 
 def member_reusable(dest, archive=None) -> bool:
     """An extracted member may be used again: its bytes match its recorded size and sha256 and,
-    when ``archive`` is given, it was extracted from that very archive file (path, size, mtime)."""
+    when ``archive`` is given, it was extracted from that very archive file (path, size, mtime).
+
+    Parameters
+    ----------
+    dest : str or Path
+        The extracted member.
+    archive : str or Path, optional
+
+    Returns
+    -------
+    bool
+    """
     ident = check_identity(dest)
     if ident is None:
         return False
@@ -963,14 +1204,35 @@ def _is_url(text: str) -> bool:
 
 
 def soe_urls(cfg: dict) -> list[str]:
-    """Candidate URLs of TN-01_SOE.txt for ``soe: auto`` and a network source, in order."""
+    """Candidate URLs of TN-01_SOE.txt for ``soe: auto`` and a network source, in order.
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+
+    Returns
+    -------
+    list of str
+    """
     s = fetch_settings(cfg)
     isdc = f"{s['isdc_url']}/{s['soe_isdc_relpath']}"
     return [s["soe_podaac_url"], isdc] if source_of(cfg) == "podaac" else [isdc]
 
 
 def soe_cache_path(cfg: dict, url: str) -> Path:
-    """Cache path of a downloaded SOE, keyed by its URL: ``raw/soe/<12 hex of sha256(url)>/<name>``."""
+    """Cache path of a downloaded SOE, keyed by its URL: ``raw/soe/<12 hex of sha256(url)>/<name>``.
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+    url : str
+
+    Returns
+    -------
+    Path
+    """
     key = hashlib.sha256(url.encode()).hexdigest()[:12]
     return data_root(cfg) / "raw" / "soe" / key / (PurePosixPath(urlsplit(url).path).name or SOE_NAME)
 

@@ -78,7 +78,16 @@ def notebook_config(step: str, config_json: str = "", config_file=None, override
 
 
 def failure_reason(exc: BaseException) -> str:
-    """One line (at most 500 characters) for a per-event failure recorded as data (status "failed")."""
+    """One line (at most 500 characters) for a per-event failure recorded as data (status "failed").
+
+    Parameters
+    ----------
+    exc : BaseException
+
+    Returns
+    -------
+    str
+    """
     return f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
 
 
@@ -241,7 +250,17 @@ def event_attrs(ctx: EventContext, status: str, reason: str = "") -> dict:
 
 
 def with_gps_time(ds):
-    """``ds`` with the CF attributes :data:`GPS_TIME_ATTRS` on its ``time`` coordinate (if any)."""
+    """``ds`` with the CF attributes :data:`GPS_TIME_ATTRS` on its ``time`` coordinate (if any).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+
+    Returns
+    -------
+    xarray.Dataset
+        A new Dataset (``ds`` is not changed).
+    """
     if "time" in ds.coords:
         ds = ds.assign_coords(time=ds["time"].assign_attrs(**GPS_TIME_ATTRS))
     return ds
@@ -318,7 +337,18 @@ def estimate_summary(result: dict):
 
 
 def window_table(result: dict):
-    """The ACC solution's windows, used and dropped (with the reason), one row each."""
+    """The ACC solution's windows, used and dropped (with the reason), one row each.
+
+    Parameters
+    ----------
+    result : dict
+        estimate.json.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The window records with a column ``used`` (dropped ones with their ``reason``).
+    """
     sol = result.get("acc") or {}
     rows = [dict(w, used=True) for w in sol.get("windows_used", [])]
     rows += [dict(w, used=False) for w in sol.get("windows_dropped", [])]
