@@ -118,6 +118,29 @@ def test_acc_cal_removes_the_bias_of_K(k_events):
     assert np.all(np.abs(z) < 3.0)
 
 
+@pytest.fixture(scope="module")
+def k_events_12(k_events):
+    """k_events and six more of the same mission (K injected)."""
+    return k_events + [_event(s, True) for s in range(N_K + 1, 2 * N_K + 1)]
+
+
+def test_acc_cal_with_the_estimated_K_of_twelve_events_meets_the_crb_bound(k_events_12):
+    # the issue's criterion with K estimated from the events themselves: RMS vs truth <= 1.5 x CRB;
+    # 1.48 = sqrt(chi2_99%(12) / 12), the bound of an RMS over 12 efficient errors. K's own error is
+    # one draw common to all events (sd sigma_cal, 0.4-0.6 CRB from 12 events' windows, measured),
+    # inside that margin; from 6 events (sigma_cal ~ CRB on SRF Y) the criterion needs the exact K
+    n = len(k_events_12)
+    bound = float(np.sqrt(chi2.ppf(0.99, n) / n))
+    res = _mission(k_events_12)
+    err, crb = [], []
+    for e in k_events_12:
+        d_true = np.asarray(e["truth"]["d_srf_m"]) * 1e6
+        err.append(np.asarray(res["solutions"][e["estimate"]["event_id"]]["d_srf_um"]) - d_true)
+        crb.append(_arr(e["estimate"]["acc"]["crb_srf_um"]))
+    rms_err, rms_crb = np.sqrt(np.mean(np.square(err), axis=0)), np.sqrt(np.mean(np.square(crb), axis=0))
+    assert np.all(rms_err <= bound * rms_crb), (rms_err, rms_crb)
+
+
 def test_without_injected_error_acc_cal_is_no_worse_than_acc(clean_events):
     res = _mission(clean_events)
     c = res["calibration"]
