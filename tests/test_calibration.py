@@ -439,6 +439,7 @@ def test_acc_cal_rows_take_the_coupling_regressor_from_the_events_mag1b(coupling
     from cmoffset import aggregate as agg
     from cmoffset.atomic import write_netcdf_atomic
     from cmoffset.estimate import write_estimate_json
+    from cmoffset.provenance import file_identity
     from cmoffset.simulate.level1 import write_mag1b
     from cmoffset.timeutil import gps_to_iso
 
@@ -450,7 +451,8 @@ def test_acc_cal_rows_take_the_coupling_regressor_from_the_events_mag1b(coupling
         write_netcdf_atomic(e["filtered"].drop_vars(cal.DIPOLE_VARIABLE), d / "filtered.nc")
         write_estimate_json(d / "estimate.json", e["estimate"])
         mag = write_mag1b(d / "MAG1B.txt", _simulated_mag1b(e), satellite="C")
-        (d / "inputs.json").write_text(json.dumps({"files": {"MAG1B": [str(mag)]}}))
+        (d / "inputs.json").write_text(json.dumps({"files": {"MAG1B": [str(mag)]},
+                                                   "identities": {"MAG1B": [file_identity(mag)]}}))
         rows.append({"event_id": eid, "satellite": "C", "start_gps": e["truth"]["start"],
                      "stop_gps": e["truth"]["stop"], "start": gps_to_iso(e["truth"]["start"]),
                      "stop": gps_to_iso(e["truth"]["stop"])})
@@ -463,3 +465,10 @@ def test_acc_cal_rows_take_the_coupling_regressor_from_the_events_mag1b(coupling
     for _, r in out[out["method"] == "acc_cal"].iterrows():
         assert np.allclose(r[["x_um", "y_um", "z_um"]].to_numpy(float), mem[r["event_id"]]["d_srf_um"], rtol=1e-9)
     assert any("torquer coupling C" in line for line in cal.calibration_summary_lines(info))
+    # a MAG1B file whose bytes changed since the fetch step recorded them is refused, by name
+    from cmoffset.errors import Level1ChangedError
+
+    with open(mag, "a") as fh:
+        fh.write("\n")
+    with pytest.raises(Level1ChangedError, match=mag.name):
+        cal.acc_cal_rows(index, tmp_path, agg.cm_offsets_table(index, tmp_path), CFG)

@@ -573,9 +573,11 @@ def with_mag1b_dipole(filtered, inputs_json, cfg: dict):
     from pathlib import Path
 
     from .io import read_mag1b_files
+    from .provenance import verified_inputs
 
     doc = json.loads(Path(inputs_json).read_text()) if Path(inputs_json).is_file() else {}
-    paths = [p for p in (doc.get("files") or {}).get("MAG1B", []) if Path(p).is_file()]
+    # the bytes the fetch step recorded, or an error naming the file (as for ACC1A and SCA1B)
+    paths = verified_inputs(doc, "MAG1B") if (doc.get("files") or {}).get("MAG1B") else []
     if not paths:
         log.info("%s: no MAG1B: the coupling has no regressor for this event", inputs_json)
         return filtered
