@@ -25,6 +25,10 @@ $(STAMP): requirements.txt requirements-dev.txt pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
 	$(BIN)/python -m pip install --quiet --no-deps -e .
+	@# rfc3987-syntax (pulled in by jupyter-events' jsonschema[format-nongpl]) compiles ~35 Earley
+	@# parsers when jsonschema is imported: 2.2 s in every papermill run and config validation, for an
+	@# IRI format check no schema here uses (python-jsonschema/jsonschema#1428). jsonschema works without it.
+	$(BIN)/python -m pip uninstall --quiet --yes rfc3987-syntax
 	$(BIN)/python -m ipykernel install --sys-prefix --name python3 >/dev/null
 	@touch $(STAMP)
 
