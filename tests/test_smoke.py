@@ -18,7 +18,14 @@ def test_results_contract(smoke_run):
             assert (res / "figures" / f"{fig}.{ext}").stat().st_size > 1000, f"{fig}.{ext}"
     cm = pd.read_csv(res / "cm_offsets.csv")
     assert list(cm.columns) == ["event_id", "satellite", "method", "epoch", "frame", "x_um", "y_um", "z_um",
-                                "sigma_x_um", "sigma_y_um", "sigma_z_um", "n_windows", "status"]
+                                "sigma_x_um", "sigma_y_um", "sigma_z_um", "n_windows", "status", "time_scale"]
+    # every table with time columns names their scale (epochs GPS, trim dates UTC days)
+    assert set(cm["time_scale"]) == {"GPS"}
+    for name, scale in (("events.csv", "GPS"), ("cm_timeseries.csv", "GPS"), ("events/index.csv", "GPS"),
+                        ("trims.csv", "UTC"), ("figures/table2.csv", "UTC")):
+        tab = pd.read_csv(res / name)
+        assert list(tab.columns)[-1] == "time_scale" and set(tab["time_scale"]) <= {scale}, name
+    assert "time_scale" not in pd.read_csv(res / "comparison.csv").columns
     assert set(cm["method"]) == {"acc", "acc_cal", "sca1b", "jpl"}
     eid = cm["event_id"].iloc[0]
     edir = res / "events" / eid

@@ -21,7 +21,7 @@ import pandas as pd
 from .atomic import write_json_atomic, write_text_atomic
 from .config import load_validated_config
 from .errors import CmoffsetError
-from .timeutil import gps_to_iso
+from .timeutil import gps_to_iso, with_time_scale
 
 log = logging.getLogger("cmoffset")
 
@@ -100,7 +100,7 @@ def cmd_events(args, cfg) -> None:
         out = out.iloc[: cfg["max_events"]]
     if out.empty:
         raise CmoffsetError(f"{args.soe}: no CMCAL event of {cfg['satellites']} between {cfg['start']} and {cfg['end']}")
-    atomic_write_csv(args.out, out)
+    atomic_write_csv(args.out, with_time_scale(out, "index.csv"))
     log.info("%d events -> %s (SOE: %d records, %d deleted, %d unparsed lines)", len(out), args.out,
              len(soe.records), soe.n_deleted, len(soe.unparsed))
 

@@ -76,3 +76,32 @@ def gps_to_datetime64(t_gps) -> np.ndarray:
     """GPS seconds -> numpy datetime64[ns] on the GPS scale (for plotting axes)."""
     t = np.asarray(t_gps, dtype=float)
     return np.datetime64("2000-01-01T12:00:00", "ns") + (t * 1e9).astype("timedelta64[ns]")
+
+
+#: the time scale of the time columns of each result table (DESIGN.md §6): the ISO epochs,
+#: starts and stops are on the GPS scale (no leap seconds: 18 s ahead of UTC since 2017); trim
+#: dates (paper Table 2) are UTC calendar days. The written file says so in a last column.
+TIME_SCALES = {"cm_offsets.csv": "GPS", "cm_timeseries.csv": "GPS", "events.csv": "GPS", "index.csv": "GPS",
+               "trims.csv": "UTC", "table2.csv": "UTC"}
+
+
+def with_time_scale(df, name: str):
+    """The table ``name`` as it is written: a last column ``time_scale`` ("GPS" or "UTC",
+    :data:`TIME_SCALES`) names the scale of its time columns in every row, so the file says it
+    without a comment line that would break plain CSV readers. Tables without time columns
+    are returned unchanged.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+    name : str
+        The file name (e.g. ``cm_offsets.csv``).
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    scale = TIME_SCALES.get(str(name))
+    if scale is None:
+        return df
+    return df.assign(time_scale=scale)
