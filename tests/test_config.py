@@ -1,4 +1,7 @@
+from pathlib import Path
+
 import pytest
+import yaml
 
 from cmoffset.config import DEFAULT_CONFIG, deep_update, load_config
 from cmoffset.errors import ConfigError
@@ -31,3 +34,40 @@ def test_bad_values_are_named_in_one_line(override, named):
 
 def test_deep_update_merges_nested():
     assert deep_update({"a": {"b": 1, "c": 2}}, {"a": {"c": 3}}) == {"a": {"b": 1, "c": 3}}
+
+
+SECTIONS = {"filters": ("cmoffset.filters:filter_config", "bridge_max_s"),
+            "estimate": ("cmoffset.prepare:estimate_config", "guard_s"),
+            "sca1b": ("cmoffset.attitude:sca_config", "max_lag_s"),
+            "mission": ("cmoffset.calibration:mission_config", "trim_sigma_um")}
+
+
+@pytest.mark.parametrize("section", sorted(SECTIONS))
+def test_section_defaults_live_in_the_schema_only(section):
+    """The library's defaults are the schema's (one home): every key of the section has a schema
+    default, the section function returns exactly those for an empty config, and a value the
+    config sets wins over it."""
+    import importlib
+
+    from cmoffset.config import SCHEMA_PATH, schema_defaults
+
+    where, key = SECTIONS[section]
+    mod, fn = where.split(":")
+    section_config = getattr(importlib.import_module(mod), fn)
+    props = yaml.safe_load(SCHEMA_PATH.read_text())["properties"][section]["properties"]
+    assert set(schema_defaults(section)) == set(props)
+    assert section_config({}) == schema_defaults(section)
+    assert section_config({section: {key: 33.25}})[key] == 33.25 != schema_defaults(section)[key]
+    # the sources hold no second copy of a section's defaults
+    src = Path(importlib.import_module(mod).__file__).read_text()
+    assert ".setdefault(" not in src.split(f"def {fn}(", 1)[1].split("\ndef ", 1)[0]
+
+
+def test_a_key_left_out_takes_the_schema_default_in_the_validated_config():
+    from cmoffset.config import schema_defaults, validate_config
+
+    cfg = load_config()
+    del cfg["estimate"]["guard_s"]
+    out = validate_config(cfg)
+    assert out["estimate"]["guard_s"] == schema_defaults("estimate")["guard_s"]
+    assert out["estimate"]["weights_af"] == load_config()["estimate"]["weights_af"]

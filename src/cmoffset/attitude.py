@@ -20,6 +20,7 @@ from scipy.interpolate import CubicSpline
 
 from . import filters as flt
 from . import noise
+from .config import with_defaults
 from .frames import AXES, srf_from_af_matrix
 from .jsonable import finite as _f
 from .jsonable import finite_list as _fl
@@ -178,7 +179,7 @@ def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     fs = prep["fs"]
     t = prep["time"]
     max_lag = float(sca_config(cfg)["max_lag_s"])
-    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    period = float(with_defaults(cfg, "windows")["period_s"])
     dt_sca = float(np.median(np.diff(np.asarray(sca_ds["time"].values, float))))
     gain = float(differencing_gain(1.0 / period, dt_sca))
     wd0, _, ok0 = _filtered_sca(prep, sca_ds, cfg, 0.0)
@@ -215,7 +216,7 @@ def sca_time_lag(sca_ds, recs, cfg: dict, step_s: float = 0.05) -> float:
     axis's noise. A 0.5 s grid over ±``sca1b.max_lag_s`` (the score is smooth on the scale
     of the 6 s half-period), then ``step_s`` within ±0.5 s of its best, parabolic refinement."""
     sc = sca_config(cfg)
-    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    period = float(with_defaults(cfg, "windows")["period_s"])
     L = float(sc["max_lag_s"])
     t_sca, theta = integrated_body_rate(sca_ds)
 
@@ -263,7 +264,7 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     lag = sca_time_lag(sca_ds, recs, cfg)
     ok_recs, bad_recs = [], []
     t_sca, theta = integrated_body_rate(sca_ds)
-    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    period = float(with_defaults(cfg, "windows")["period_s"])
     for w in recs:
         try:
             fit_window_attitude(t_sca - lag, theta, w["start"], w["stop"], period, int(sca_config(cfg)["poly_degree"]))
@@ -702,7 +703,7 @@ def parametric_model(prep: dict, sca_ds, recs, cfg: dict, lag_s: float = 0.0) ->
     AF ω̇ basis_f[w][:, j] R[i, :]), fits (per window, :func:`fit_window_attitude`), R."""
     fc = flt.filter_config(cfg)
     sc = sca_config(cfg)
-    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    period = float(with_defaults(cfg, "windows")["period_s"])
     R = srf_from_af_matrix(cfg.get("af_to_srf"))
     t = prep["time"]
     t_sca, theta = integrated_body_rate(sca_ds)
@@ -722,14 +723,10 @@ def parametric_model(prep: dict, sca_ds, recs, cfg: dict, lag_s: float = 0.0) ->
 
 
 def sca_config(cfg: dict) -> dict:
-    """The ``sca1b`` section with defaults."""
-    s = dict(cfg.get("sca1b", {}) or {})
-    s.setdefault("enabled", True)
-    s.setdefault("max_lag_s", 5.0)
-    s.setdefault("method", "parametric")
-    s.setdefault("poly_degree", 3)
-    s.setdefault("min_correlation", 0.9)
-    return s
+    """The ``sca1b`` section, the schema's defaults for the keys it does not set.
+
+    The defaults live in the config schema only (:func:`cmoffset.config.with_defaults`)."""
+    return with_defaults(cfg, "sca1b")
 
 
 def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> dict:

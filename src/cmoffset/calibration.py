@@ -39,6 +39,7 @@ import numpy as np
 
 from . import filters as flt
 from . import noise
+from .config import with_defaults
 from .frames import srf_from_af_matrix
 
 log = logging.getLogger(__name__)
@@ -49,20 +50,10 @@ DIPOLE_VARIABLE = "mtq_dipole_filtered"
 
 
 def mission_config(cfg: dict) -> dict:
-    """The ``mission`` section with defaults (config.yaml, documented in the schema)."""
-    m = dict(cfg.get("mission", {}) or {})
-    m.setdefault("calibrate", True)
-    m.setdefault("min_sca_snr", 10.0)
-    m.setdefault("ang_scale_prior_sigma", 0.05)
-    m.setdefault("ang_misalign_prior_rad", 0.005)
-    m.setdefault("determined_variance_ratio", 0.25)
-    m.setdefault("coupling", True)
-    m.setdefault("coupling_prior_sigma", 1e-12)
-    m.setdefault("drift", "random_walk")
-    m.setdefault("trim_sigma_um", 100.0)
-    m.setdefault("process_noise_um2_per_day", None)
-    m.setdefault("timeseries_method", "acc_cal")
-    return m
+    """The ``mission`` section, the schema's defaults for the keys it does not set.
+
+    The defaults live in the config schema only (:func:`cmoffset.config.with_defaults`)."""
+    return with_defaults(cfg, "mission")
 
 
 # ---------------------------------------------------------------------------------------
@@ -148,8 +139,8 @@ def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
     if not fits or "ang_acc_filtered" not in filtered:
         return []
     fc = flt.filter_config(cfg)
-    ec = cfg.get("estimate", {}) or {}
-    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    ec = with_defaults(cfg, "estimate")
+    period = float(with_defaults(cfg, "windows")["period_s"])
     fs = 10.0
     sos = flt.butterworth_cascade(fc["cascade"], fs)
     zp = bool(fc["zero_phase"])
@@ -167,7 +158,7 @@ def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
     outside = np.ones(t.size, bool)
     for a_, b_ in zip(starts, stops):
         outside &= (t < a_ - response_s) | (t > b_ + response_s)
-    gamma = acc_noise_autocovariance(wd, outside, fs, float(ec.get("hac_lag_s", 60.0)))
+    gamma = acc_noise_autocovariance(wd, outside, fs, float(ec["hac_lag_s"]))
     out = []
     for f in fits:
         i = np.flatnonzero(np.abs(starts - float(f["start"])) < 1e-3)
@@ -464,8 +455,8 @@ def calibrated_offset(filtered, estimate: dict, calibration: dict, cfg: dict, co
     if acc.get("d_af_um") is None or not acc.get("windows_used") or "ang_acc_filtered" not in filtered:
         return {"d_srf_um": nan3, "sigma_srf_um": nan3, "status": acc.get("status", "missing") or "missing"}
     R = srf_from_af_matrix(cfg.get("af_to_srf"))
-    p_diag = np.asarray((cfg.get("estimate", {}) or {}).get("weights_af", [0.01, 1.0, 1.0]), float)
-    sf = float((cfg.get("estimate", {}) or {}).get("scale_factor_sigma", 0.006))
+    p_diag = np.asarray(with_defaults(cfg, "estimate")["weights_af"], float)
+    sf = float(with_defaults(cfg, "estimate")["scale_factor_sigma"])
     t, lin, wd, det = _event_design(filtered, estimate)
     if det.size == 0 or t.size < 10:
         return {"d_srf_um": nan3, "sigma_srf_um": nan3, "status": acc.get("status", "failed")}
@@ -748,7 +739,7 @@ def filtered_dipole(filtered, mag_ds, cfg: dict, gain_Am2_per_mA: float = MTQ_GA
     segments = [slice(int(np.flatnonzero(seg == k)[0]), int(np.flatnonzero(seg == k)[-1]) + 1)
                 for k in np.unique(seg[seg >= 0])]
     sos = np.asarray(filtered.attrs["sos"], float).reshape(-1, 6)
-    detrend = str((cfg.get("filters", {}) or {}).get("detrend", "linear"))
+    detrend = str(with_defaults(cfg, "filters")["detrend"])
     m_f = flt.filter_segments(m, segments, sos, detrend, bool(int(filtered.attrs.get("zero_phase", 1))))
     return filtered.assign({DIPOLE_VARIABLE: (("time", "axis_srf"), m_f,
                                               {"units": "A m2", "long_name": "band-passed torquer dipole (SRF), "

@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from .atomic import write_json_atomic, write_text_atomic
-from .config import load_validated_config
+from .config import load_validated_config, with_defaults
 from .errors import CmoffsetError
 from .timeutil import gps_to_iso, with_time_scale
 
@@ -256,7 +256,7 @@ def cmd_windows(args, cfg) -> None:
             acc = read_event_acc(inputs, cfg)
             brackets = pd.DataFrame(inputs["brackets"], columns=["start", "stop"])
             mag = None
-            if cfg["windows"].get("use_mag1b", "auto") and inputs["files"].get("MAG1B"):
+            if with_defaults(cfg, "windows")["use_mag1b"] and inputs["files"].get("MAG1B"):
                 try:
                     from .io import read_mag1b_files
                     from .provenance import verified_inputs

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import datetime as dt
+import functools
 from pathlib import Path
 
 import yaml
@@ -17,6 +18,57 @@ from .errors import ConfigError
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SCHEMA_PATH = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
 DEFAULT_CONFIG = REPO_ROOT / "config.yaml"
+
+
+@functools.lru_cache(maxsize=None)
+def _schema_defaults(schema_path: str) -> dict:
+    schema = yaml.safe_load(Path(schema_path).read_text())
+    out = {}
+    for name, sec in (schema.get("properties") or {}).items():
+        props = (sec or {}).get("properties") or {}
+        found = {k: v["default"] for k, v in props.items() if isinstance(v, dict) and "default" in v}
+        if found:
+            out[name] = found
+    return out
+
+
+def schema_defaults(section: str, schema_path: Path = SCHEMA_PATH) -> dict:
+    """The defaults of one config section, as the schema states them (their only home).
+
+    Parameters
+    ----------
+    section : str
+        A top-level config key (``filters``, ``estimate``, ``sca1b``, ``mission``).
+    schema_path : Path
+        The config schema (``workflow/schemas/config.schema.yaml``).
+
+    Returns
+    -------
+    dict
+        ``{key: default}`` for every key of the section the schema gives a ``default``
+        (a fresh copy: callers may change it).
+    """
+    return copy.deepcopy(_schema_defaults(str(schema_path)).get(section, {}))
+
+
+def with_defaults(cfg, section: str) -> dict:
+    """``cfg[section]`` with the schema's defaults for the keys it does not set.
+
+    Parameters
+    ----------
+    cfg : mapping
+        A configuration (the parsed config.yaml, a step's scoped config, or a small dict).
+    section : str
+        The top-level key.
+
+    Returns
+    -------
+    dict
+        A new dict: the schema defaults updated with the section's own values.
+    """
+    out = schema_defaults(section)
+    out.update(dict(cfg.get(section, {}) or {}))
+    return out
 
 
 def _plain(value):
@@ -66,6 +118,10 @@ def validate_config(cfg: dict, schema_path: Path = SCHEMA_PATH) -> dict:
     missing = [s for s in cfg["satellites"] if s not in cfg["trims_files"]]
     if missing:
         raise ConfigError(f"config: trims_files: no trims table for satellite(s) {missing} of satellites")
+    # a key the config leaves out takes the schema's default here, so that the rules track the
+    # value a step uses (a changed default reruns what reads it, like a changed config value)
+    for section in _schema_defaults(str(schema_path)):
+        cfg[section] = with_defaults(cfg, section)
     return cfg
 
 

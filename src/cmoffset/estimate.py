@@ -112,8 +112,7 @@ def solve_event(prepared, windows, cfg: dict, sca_ds=None, event_id: str | None 
                if "non-stationary" in d.get("reason", "") or "eclipse" in d.get("reason", "")}
     recs_sca = [w for w in recs if w["start"] not in nonstat]
     result = {"event_id": event_id, "satellite": sat, "epoch": _f(epoch), "acc": acc, "sca1b": None}
-    sca_cfg = cfg.get("sca1b", {}) or {}
-    if sca_ds is not None and sca_cfg.get("enabled", True):
+    if sca_ds is not None and attitude.sca_config(cfg)["enabled"]:
         try:
             result["sca1b"] = attitude.sca1b_solution(prep_sca, sca_ds, recs_sca, cfg)
         except Exception as exc:  # a bad SCA1B stretch must not kill the ACC solution

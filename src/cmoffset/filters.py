@@ -35,6 +35,7 @@ import logging
 import numpy as np
 from scipy import ndimage, signal
 
+from .config import with_defaults
 from .errors import ConfigError
 
 log = logging.getLogger(__name__)
@@ -541,17 +542,7 @@ def edge_mask(time, segments, guard_s: float) -> np.ndarray:
 
 
 def filter_config(cfg: dict) -> dict:
-    """The ``filters`` section with defaults (paper section 2.1)."""
-    f = dict(cfg.get("filters", {}) or {})
-    f.setdefault("detrend", "linear")
-    f.setdefault("zero_phase", True)
-    f.setdefault("cascade", [{"btype": "highpass", "order": 3, "cutoff_hz": 0.030},
-                             {"btype": "highpass", "order": 5, "cutoff_hz": 0.040},
-                             {"btype": "lowpass", "order": 4, "cutoff_hz": 0.166}])
-    f.setdefault("bridge_max_s", 1.0)
-    f.setdefault("pulse_k_mad", 8.0)
-    f.setdefault("pulse_median_s", 2.1)
-    f.setdefault("pulse_margin_s", 0.5)
-    f.setdefault("pulse_edge_span_s", [1.0, 3.0])
-    f.setdefault("pulse_trend_degree", 5)
-    return f
+    """The ``filters`` section (paper section 2.1), the schema's defaults for the keys it does not set.
+
+    The defaults live in the config schema only (:func:`cmoffset.config.with_defaults`)."""
+    return with_defaults(cfg, "filters")

@@ -17,6 +17,7 @@ import xarray as xr
 
 from . import filters as flt
 from . import noise
+from .config import with_defaults
 from .errors import ConfigError
 from .frames import AXES, srf_from_af_matrix
 from .jsonable import finite as _f
@@ -26,32 +27,9 @@ log = logging.getLogger(__name__)
 
 
 def estimate_config(cfg: dict) -> dict:
-    """The ``estimate`` section with defaults."""
-    e = dict(cfg.get("estimate", {}) or {})
-    e.setdefault("weights_af", [0.01, 1.0, 1.0])
-    e.setdefault("sigma", "hac")
-    e.setdefault("robust", False)
-    e.setdefault("huber_k", 1.345)
-    e.setdefault("guard_s", 120.0)
-    e.setdefault("min_windows", 1)
-    e.setdefault("hac_lag_s", 60.0)
-    e.setdefault("hac_taper", "parzen")
-    e.setdefault("pulse_action", "bridge")  # bridge | drop | none
-    e.setdefault("min_window_fraction", 0.5)
-    e.setdefault("min_rel_eig", 1e-6)
-    e.setdefault("max_sigma_um", 100.0)
-    e.setdefault("step_action", "regress")  # regress | drop | none
-    e.setdefault("step_window_s", 60.0)
-    e.setdefault("step_k_sigma", 8.0)
-    e.setdefault("step_max_bias_sigma", 0.1)
-    e.setdefault("step_shape_terms", 3)
-    e.setdefault("residual_test", "drop")  # drop | report
-    e.setdefault("residual_p_value", 1e-3)
-    e.setdefault("min_rel_info", 1e-3)
-    e.setdefault("orbital_rate_srf_y_rad_s", 0.0)
-    e.setdefault("psd_nperseg", 2048)
-    e.setdefault("crb_min_gain", 0.1)
-    e.setdefault("scale_factor_sigma", 0.006)
+    """The ``estimate`` section, the schema's defaults for the keys it does not set (their only
+    home: :func:`cmoffset.config.with_defaults`), its choices checked (``ConfigError``)."""
+    e = with_defaults(cfg, "estimate")
     if str(e["sigma"]).lower() not in ("hac", "paper"):
         raise ConfigError(f"estimate.sigma: {e['sigma']!r} (expected hac | paper)")
     if str(e["pulse_action"]).lower() not in ("bridge", "drop", "none"):

@@ -51,6 +51,7 @@ import pandas as pd
 from scipy import ndimage
 
 from . import filters as flt
+from .config import with_defaults
 from .frames import AXES, srf_from_af_matrix
 
 log = logging.getLogger(__name__)
@@ -246,15 +247,15 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
 
     ``brackets``: DataFrame[start, stop] of the SOE CMCAL brackets (cmoffset.soe); None =
     the whole dataset. ``score`` = median lock-in SNR (envelope / noise σ) in the window."""
-    wc = dict(cfg.get("windows", {}) or {})
-    period = float(wc.get("period_s", 12.0))
-    duration = float(wc.get("duration_s", 180.0))
-    min_snr = float(wc.get("min_snr", 8.0))
+    wc = with_defaults(cfg, "windows")
+    period = float(wc["period_s"])
+    duration = float(wc["duration_s"])
+    min_snr = float(wc["min_snr"])
     # sub-manoeuvres of any length from min_duration_s on (paper Table 1: 180 s; shorter and
     # longer ones must not vanish): the steady level is held over min_duration - 2 periods
     # (the lock-in average of a burst of length L is flat over L - 2T), still longer than
     # the envelope of a pulse or a filter transient (about one average, 2 T)
-    min_duration = float(wc.get("min_duration_s", 60.0))
+    min_duration = float(wc["min_duration_s"])
     steady_n = max(1, int(round(max(min_duration - 2 * period, 2 * period)
                                 * float(acc_ds.attrs.get("sampling_hz", 10.0)))))
     fc = flt.filter_config(cfg)

@@ -59,25 +59,26 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      period_s: {type: number, exclusiveMinimum: 0}
-      duration_s: {type: number, exclusiveMinimum: 0}
-      min_duration_s: {type: number, exclusiveMinimum: 0}
-      min_snr: {type: number, exclusiveMinimum: 0}
-      use_mag1b: {enum: [auto, true, false]}
+      period_s: {default: 12.0, type: number, exclusiveMinimum: 0}
+      duration_s: {default: 180.0, type: number, exclusiveMinimum: 0}
+      min_duration_s: {default: 60.0, type: number, exclusiveMinimum: 0}
+      min_snr: {default: 8.0, type: number, exclusiveMinimum: 0}
+      use_mag1b: {default: "auto", enum: [auto, true, false]}
   filters:
     type: object
     additionalProperties: false
     required: [cascade]
     properties:
-      bridge_max_s: {type: number, minimum: 0}
-      pulse_k_mad: {type: number, exclusiveMinimum: 0}
-      pulse_median_s: {type: number, exclusiveMinimum: 0}
-      pulse_margin_s: {type: number, minimum: 0}
-      pulse_edge_span_s: {type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
-      pulse_trend_degree: {type: integer, minimum: 0, maximum: 12}
-      detrend: {type: string, enum: [linear, constant, none]}
-      zero_phase: {type: boolean}
+      bridge_max_s: {default: 1.0, type: number, minimum: 0}
+      pulse_k_mad: {default: 8.0, type: number, exclusiveMinimum: 0}
+      pulse_median_s: {default: 2.1, type: number, exclusiveMinimum: 0}
+      pulse_margin_s: {default: 0.5, type: number, minimum: 0}
+      pulse_edge_span_s: {default: [1.0, 3.0], type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
+      pulse_trend_degree: {default: 5, type: integer, minimum: 0, maximum: 12}
+      detrend: {default: "linear", type: string, enum: [linear, constant, none]}
+      zero_phase: {default: true, type: boolean}
       cascade:
+        default: [{"btype": "highpass", "order": 3, "cutoff_hz": 0.03}, {"btype": "highpass", "order": 5, "cutoff_hz": 0.04}, {"btype": "lowpass", "order": 4, "cutoff_hz": 0.166}]
         type: array
         minItems: 1
         items:
@@ -95,43 +96,44 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      hac_lag_s: {type: number, minimum: 0}
-      hac_taper: {type: string, enum: [none, bartlett, parzen]}
-      pulse_action: {type: string, enum: [bridge, drop, none]}
-      min_window_fraction: {type: number, minimum: 0, maximum: 1}
-      min_rel_eig: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
-      max_sigma_um: {type: number, exclusiveMinimum: 0, description: "default 100"}
-      step_action: {type: string, enum: [regress, drop, none], description: "default regress"}
-      step_window_s: {type: number, exclusiveMinimum: 0, description: "default 60"}
-      step_k_sigma: {type: number, exclusiveMinimum: 0, description: "default 8"}
-      step_max_bias_sigma: {type: number, exclusiveMinimum: 0, description: "default 0.1"}
-      step_shape_terms: {type: integer, minimum: 1, maximum: 5, description: "default 3"}
-      residual_test: {type: string, enum: [drop, report], description: "default drop"}
-      residual_p_value: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "default 1e-3"}
-      min_rel_info: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
-      orbital_rate_srf_y_rad_s: {type: number}
-      psd_nperseg: {type: integer, minimum: 64}
-      crb_min_gain: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
-      scale_factor_sigma: {type: number, minimum: 0, maximum: 0.1}
+      hac_lag_s: {default: 60.0, type: number, minimum: 0}
+      hac_taper: {default: "parzen", type: string, enum: [none, bartlett, parzen]}
+      pulse_action: {default: "bridge", type: string, enum: [bridge, drop, none]}
+      min_window_fraction: {default: 0.5, type: number, minimum: 0, maximum: 1}
+      min_rel_eig: {default: 1.0e-06, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      max_sigma_um: {default: 100.0, type: number, exclusiveMinimum: 0}
+      step_action: {default: "regress", type: string, enum: [regress, drop, none]}
+      step_window_s: {default: 60.0, type: number, exclusiveMinimum: 0}
+      step_k_sigma: {default: 8.0, type: number, exclusiveMinimum: 0}
+      step_max_bias_sigma: {default: 0.1, type: number, exclusiveMinimum: 0}
+      step_shape_terms: {default: 3, type: integer, minimum: 1, maximum: 5}
+      residual_test: {default: "drop", type: string, enum: [drop, report]}
+      residual_p_value: {default: 0.001, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      min_rel_info: {default: 0.001, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      orbital_rate_srf_y_rad_s: {default: 0.0, type: number}
+      psd_nperseg: {default: 2048, type: integer, minimum: 64}
+      crb_min_gain: {default: 0.1, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      scale_factor_sigma: {default: 0.006, type: number, minimum: 0, maximum: 0.1}
       weights_af:
+        default: [0.01, 1.0, 1.0]
         type: array
         minItems: 3
         maxItems: 3
         items: {type: number, exclusiveMinimum: 0}
-      sigma: {type: string, enum: [hac, paper]}
-      robust: {type: boolean}
-      huber_k: {type: number, exclusiveMinimum: 0}
-      guard_s: {type: number, minimum: 0}
-      min_windows: {type: integer, minimum: 1}
+      sigma: {default: "hac", type: string, enum: [hac, paper]}
+      robust: {default: false, type: boolean}
+      huber_k: {default: 1.345, type: number, exclusiveMinimum: 0}
+      guard_s: {default: 120.0, type: number, minimum: 0}
+      min_windows: {default: 1, type: integer, minimum: 1}
   sca1b:
     type: object
     additionalProperties: false
     properties:
-      enabled: {type: boolean}
-      max_lag_s: {type: number, exclusiveMinimum: 0}
-      method: {type: string, enum: [parametric, differenced], description: "default parametric"}
-      poly_degree: {type: integer, minimum: 0, maximum: 6, description: "default 3"}
-      min_correlation: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "default 0.9"}
+      enabled: {default: true, type: boolean}
+      max_lag_s: {default: 5.0, type: number, exclusiveMinimum: 0}
+      method: {default: "parametric", type: string, enum: [parametric, differenced]}
+      poly_degree: {default: 3, type: integer, minimum: 0, maximum: 6}
+      min_correlation: {default: 0.9, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
   paper:
     type: object
     additionalProperties: false
@@ -143,42 +145,46 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      seed: {type: integer}
-      n_events: {type: integer, minimum: 1, maximum: 25}
-      acc_degraded_noise_scale: {type: number, minimum: 1, description: "default 10: ACC noise multiplier of GRACE-FO D from launch + 30 d (paper 1.1); 1 = not modelled"}
-      pad_s: {type: number, minimum: 0}
-      workers: {type: integer, minimum: 1}
-      noise_scale: {type: number, minimum: 0}
-      jpl_noise_um: {type: number, minimum: 0}
-      d0_um: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
-      drift_um_per_yr: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
-      mag1b: {type: boolean}
-      sca_noise_urad: {type: array, items: {type: number, minimum: 0}, minItems: 3, maxItems: 3}
-      sca_white_urad: {type: array, items: {type: number, minimum: 0}, minItems: 3, maxItems: 3}
-      sca_mode: {type: string, enum: [fused, star_camera], description: "default fused"}
+      seed: {default: 0, type: integer}
+      n_events: {default: 25, type: integer, minimum: 1, maximum: 25}
+      acc_degraded_noise_scale: {default: 10.0, type: number, minimum: 1, description: "default 10: ACC noise multiplier of GRACE-FO D from launch + 30 d (paper 1.1); 1 = not modelled"}
+      pad_s: {default: 3600.0, type: number, minimum: 0}
+      workers: {default: 2, type: integer, minimum: 1}
+      noise_scale: {default: 1.0, type: number, minimum: 0}
+      jpl_noise_um: {default: 3.0, type: number, minimum: 0}
+      d0_um: {default: [97.0, -99.0, 45.0], type: array, items: {type: number}, minItems: 3, maxItems: 3}
+      drift_um_per_yr: {default: [8.0, -2.0, 9.0], type: array, items: {type: number}, minItems: 3, maxItems: 3}
+      mag1b: {default: true, type: boolean}
+      sca_noise_urad: {default: null, type: array, items: {type: number, minimum: 0}, minItems: 3, maxItems: 3}
+      sca_white_urad: {default: null, type: array, items: {type: number, minimum: 0}, minItems: 3, maxItems: 3}
+      sca_mode: {default: "fused", type: string, enum: [fused, star_camera], description: "default fused"}
       span_h:
+        default: null
         description: "default null (compact plan); config/simulation_harsh.yaml: [8, 12]"
         oneOf:
           - {type: "null"}
           - {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 2}
-      mtq_rise_s: {type: number, minimum: 0, maximum: 1.5, description: "default 0 (s)"}
-      eclipse_near_window: {type: boolean, description: "default false"}
-      eclipse_near_window_s: {type: number, minimum: 0, description: "default 300 (s)"}
-      srp_m_s2: {type: number, minimum: 0, description: "default 1.5e-8"}
-      lin_scale_sigma: {type: number, minimum: 0, description: "default 0.006"}
+      mtq_rise_s: {default: 0.0, type: number, minimum: 0, maximum: 1.5, description: "default 0 (s)"}
+      eclipse_near_window: {default: false, type: boolean, description: "default false"}
+      eclipse_near_window_s: {default: 300.0, type: number, minimum: 0, description: "default 300 (s)"}
+      srp_m_s2: {default: 1.5e-08, type: number, minimum: 0, description: "default 1.5e-8"}
+      lin_scale_sigma: {default: 0.006, type: number, minimum: 0, description: "default 0.006"}
       lin_scale:
+        default: null
         description: "default null (drawn)"
         oneOf:
           - {type: "null"}
           - {type: array, items: {type: number}, minItems: 3, maxItems: 3}
-      ang_scale_sigma: {type: number, minimum: 0, description: "default 0.006"}
+      ang_scale_sigma: {default: 0.006, type: number, minimum: 0, description: "default 0.006"}
       ang_scale:
+        default: null
         description: "default null (drawn)"
         oneOf:
           - {type: "null"}
           - {type: array, items: {type: number}, minItems: 3, maxItems: 3}
-      ang_misalign_mrad: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "default [0, 0, 0]"}
+      ang_misalign_mrad: {default: [0.0, 0.0, 0.0], type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "default [0, 0, 0]"}
       coupling_m_s2_per_Am2:
+        default: null
         description: "default null (none); 3x3, SRF"
         oneOf:
           - {type: "null"}
@@ -190,18 +196,19 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      calibrate: {type: boolean, description: "default true"}
-      min_sca_snr: {type: number, minimum: 0, description: "default 10"}
-      ang_scale_prior_sigma: {type: number, exclusiveMinimum: 0, description: "default 0.05"}
-      ang_misalign_prior_rad: {type: number, exclusiveMinimum: 0, description: "default 0.005"}
-      determined_variance_ratio: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "default 0.25"}
-      coupling: {type: boolean, description: "default true: the torquer-locked coupling estimated jointly where filtered.nc holds the filtered dipole"}
-      coupling_prior_sigma: {type: number, exclusiveMinimum: 0, description: "default 1e-12 (m/s^2 per A m^2)"}
-      drift: {type: string, enum: [random_walk, integrated_random_walk], description: "default random_walk"}
+      calibrate: {default: true, type: boolean}
+      min_sca_snr: {default: 10.0, type: number, minimum: 0}
+      ang_scale_prior_sigma: {default: 0.05, type: number, exclusiveMinimum: 0}
+      ang_misalign_prior_rad: {default: 0.005, type: number, exclusiveMinimum: 0}
+      determined_variance_ratio: {default: 0.25, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      coupling: {default: true, type: boolean, description: "the torquer-locked coupling estimated jointly where filtered.nc holds the filtered dipole"}
+      coupling_prior_sigma: {default: 1.0e-12, type: number, exclusiveMinimum: 0, description: "m/s^2 per A m^2"}
+      drift: {default: "random_walk", type: string, enum: [random_walk, integrated_random_walk]}
       process_noise_um2_per_day:
-        description: "default null (estimated from the events)"
+        default: null
+        description: "null: estimated from the events"
         oneOf:
           - {type: "null"}
           - {type: number, minimum: 0}
-      trim_sigma_um: {type: number, exclusiveMinimum: 0, description: "default 100"}
-      timeseries_method: {type: string, enum: [acc_cal, acc], description: "default acc_cal"}
+      trim_sigma_um: {default: 100.0, type: number, exclusiveMinimum: 0}
+      timeseries_method: {default: "acc_cal", type: string, enum: [acc_cal, acc]}

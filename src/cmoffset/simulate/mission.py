@@ -50,6 +50,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from ..config import with_defaults
 from ..timeutil import days_spanned, gps_to_iso, utc_to_gps
 from .event import simulate_event
 
@@ -103,36 +104,38 @@ def mission_instrument(sim: dict, rng) -> dict:
     Scale-factor errors s (measured = (1 + s) true, per AF axis): `lin_scale` / `ang_scale`
     if given, else Gaussian draws of sd `lin_scale_sigma` / `ang_scale_sigma`; the angular
     axes are misaligned by the rotation vector `ang_misalign_mrad` (AF)."""
+    sim = with_defaults({"simulation": sim}, "simulation")
     out = {}
     for kind in ("lin", "ang"):
-        draw = rng.normal(0.0, float(sim.get(f"{kind}_scale_sigma", 0.006)), 3)   # always drawn: stable stream
-        given = sim.get(f"{kind}_scale")
+        draw = rng.normal(0.0, float(sim[f"{kind}_scale_sigma"]), 3)   # always drawn: stable stream
+        given = sim[f"{kind}_scale"]
         out[f"{kind}_scale_af"] = [float(v) for v in (given if given is not None else draw)]
-    out["ang_misalign_af_rad"] = [float(v) * 1e-3 for v in sim.get("ang_misalign_mrad", (0.0, 0.0, 0.0))]
+    out["ang_misalign_af_rad"] = [float(v) * 1e-3 for v in sim["ang_misalign_mrad"]]
     return out
 
 
 def event_options(sim: dict) -> dict:
     """EventSpec fields set from the `simulation:` config section (issue 10 options)."""
+    sim = with_defaults({"simulation": sim}, "simulation")
     opts = {
-        "mtq_rise_s": float(sim.get("mtq_rise_s", 0.0)),
-        "eclipse_near_window": bool(sim.get("eclipse_near_window", False)),
-        "eclipse_near_window_s": float(sim.get("eclipse_near_window_s", 300.0)),
-        "sca_mode": str(sim.get("sca_mode", "fused")),
-        "srp_m_s2": float(sim.get("srp_m_s2", 1.5e-8)),
+        "mtq_rise_s": float(sim["mtq_rise_s"]),
+        "eclipse_near_window": bool(sim["eclipse_near_window"]),
+        "eclipse_near_window_s": float(sim["eclipse_near_window_s"]),
+        "sca_mode": str(sim["sca_mode"]),
+        "srp_m_s2": float(sim["srp_m_s2"]),
     }
-    span = sim.get("span_h")
+    span = sim["span_h"]
     opts["span_h"] = None if span is None else tuple(float(v) for v in span)
-    cpl = sim.get("coupling_m_s2_per_Am2")
+    cpl = sim["coupling_m_s2_per_Am2"]
     opts["coupling_m_s2_per_Am2"] = None if cpl is None else tuple(tuple(float(v) for v in row) for row in cpl)
     return opts
 
 
 def plan_mission(cfg: dict, n_events: int | None = None):
     """Event specs (dicts), per-event seeds and the mission-level random generator."""
-    sim = cfg.get("simulation", {}) or {}
-    seed = int(sim.get("seed", 0))
-    n = int(n_events if n_events is not None else sim.get("n_events", len(NOMINAL_EVENT_DAYS)))
+    sim = with_defaults(cfg, "simulation")
+    seed = int(sim["seed"])
+    n = int(n_events if n_events is not None else sim["n_events"])
     if not 1 <= n <= len(NOMINAL_EVENT_DAYS):
         raise ValueError(f"simulation.n_events: {n} (expected 1..{len(NOMINAL_EVENT_DAYS)})")
     sats = [str(s) for s in cfg.get("satellites", ["C"])]
@@ -146,9 +149,9 @@ def plan_mission(cfg: dict, n_events: int | None = None):
     trims_by_sat = {s: read_trims(resolve_path(cfg["trims_files"][s])) for s in sats}
     # C's calendar is always drawn (D follows it), with C's trims whether or not C is simulated
     trims = trims_by_sat["C"] if "C" in sats else read_trims(resolve_path(cfg["trims_files"].get("C", "")))
-    d0 = sim.get("d0_um", D0_UM)
-    drift = sim.get("drift_um_per_yr", DRIFT_UM_PER_YR)
-    pad = float(sim.get("pad_s", 3600.0))
+    d0 = sim["d0_um"]
+    drift = sim["drift_um_per_yr"]
+    pad = float(sim["pad_s"])
     # start hour: the event (bracket +- pad) within its UTC day; a long event (span_h) needs
     # ~0.5 h before its first window and up to ~1 h of slot search beyond its nominal span
     if options["span_h"] is None:
@@ -173,14 +176,14 @@ def plan_mission(cfg: dict, n_events: int | None = None):
             "start_gps": float(t0), "d_srf_m": tuple(float(v) * 1e-6 for v in d_um), "satellite": "C",
             "gap_inside_window": k == SPECIAL["gap"], "thruster_inside_window": k == SPECIAL["thruster"],
             "pad_s": pad, "af_to_srf": cfg.get("af_to_srf"),
-            "noise_scale": float(sim.get("noise_scale", 1.0)),
+            "noise_scale": float(sim["noise_scale"]),
             "lin_scale_af": tuple(instrument["lin_scale_af"]), "ang_scale_af": tuple(instrument["ang_scale_af"]),
             "ang_misalign_af_rad": tuple(instrument["ang_misalign_af_rad"]),
             **options,
         })
-        if sim.get("sca_noise_urad") is not None:
+        if sim["sca_noise_urad"] is not None:
             specs[-1]["sca_noise_srf_rad"] = tuple(float(v) * 1e-6 for v in sim["sca_noise_urad"])
-        if sim.get("sca_white_urad") is not None:
+        if sim["sca_white_urad"] is not None:
             specs[-1]["sca_white_srf_rad"] = tuple(float(v) * 1e-6 for v in sim["sca_white_urad"])
     seeds = list(event_ss[:n])
     if "D" in sats:
@@ -198,13 +201,13 @@ def plan_satellite_d(c_specs: list[dict], cfg: dict, trims_d: pd.DataFrame, hour
     D's own instrument draw; ACC noise x ``simulation.acc_degraded_noise_scale`` from
     ACC_DEGRADED_FROM_GPS. Random streams of their own (C's plan does not change).
     Returns (specs, seed sequences)."""
-    sim = cfg.get("simulation", {}) or {}
-    seed = int(sim.get("seed", 0))
+    sim = with_defaults(cfg, "simulation")
+    seed = int(sim["seed"])
     ss = np.random.SeedSequence([seed, 0xD])
     plan_ss, inst_ss, *event_ss = ss.spawn(2 + len(c_specs))
     rng = np.random.default_rng(plan_ss)
     instrument = mission_instrument(sim, np.random.default_rng(inst_ss))
-    degraded = float(sim.get("acc_degraded_noise_scale", 10.0))
+    degraded = float(sim["acc_degraded_noise_scale"])
     specs = []
     for k, cs in enumerate(c_specs):
         c_day = _dt.date.fromisoformat(gps_to_iso(cs["start_gps"])[:10])
@@ -433,12 +436,12 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
     marker.unlink(missing_ok=True)          # incomplete until written again, last
     for stale in out.glob(".sim_*"):          # scratch of a run that was killed
         shutil.rmtree(stale, ignore_errors=True)
-    sim = cfg.get("simulation", {}) or {}
+    sim = with_defaults(cfg, "simulation")
     specs, seeds, rng, trims_by_sat = plan_mission(cfg, n_events)
     sats = sorted({s["satellite"] for s in specs})
-    jobs = [{"spec": s, "seed_seq": q, "out_dir": str(out), "mag1b": bool(sim.get("mag1b", True))}
+    jobs = [{"spec": s, "seed_seq": q, "out_dir": str(out), "mag1b": bool(sim["mag1b"])}
             for s, q in zip(specs, seeds)]
-    nw = int(workers if workers is not None else sim.get("workers", 2))
+    nw = int(workers if workers is not None else sim["workers"])
     events = [None] * len(jobs)
     bar = tqdm(total=len(jobs), desc="simulated events", unit="event", disable=not progress)
     if nw <= 1:
@@ -455,10 +458,10 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
     days = [f["day"] for e in events for f in e["files"]]
     if len(days) != len(set(days)):
         raise RuntimeError(f"two simulated events share a UTC day: {sorted(days)}")
-    jpl_noise_um = float(sim.get("jpl_noise_um", 3.0))
+    jpl_noise_um = float(sim["jpl_noise_um"])
     recs = []
     for sat in sats:    # C's records from the mission stream (as a C-only mission), D's from its own
-        srng = rng if sat == "C" else np.random.default_rng(np.random.SeedSequence([int(sim.get("seed", 0)), 0xD, 1]))
+        srng = rng if sat == "C" else np.random.default_rng(np.random.SeedSequence([int(sim["seed"]), 0xD, 1]))
         recs += soe_records([e for e in events if e["satellite"] == sat], trims_by_sat[sat], sat, srng,
                             jpl_noise_um, other_simulated=len(sats) > 1)
     recs.sort(key=lambda r: r["time"])
@@ -467,10 +470,10 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
     first = {sat: next(e for e in events if e["satellite"] == sat) for sat in sats}
     c_events = [e for e in events if e["satellite"] == "C"]       # the special cases are C's
     truth = {
-        "satellite": sats[0], "satellites": sats, "seed": int(sim.get("seed", 0)), "simulated": True,
+        "satellite": sats[0], "satellites": sats, "seed": int(sim["seed"]), "simulated": True,
         "generated_utc": None,  # kept out so that identical seeds give identical files
         "n_events": len(events), "jpl_noise_um": jpl_noise_um,
-        "d0_um": list(sim.get("d0_um", D0_UM)), "d0_epoch_gps": utc_to_gps("2018-06-06"), "drift_um_per_yr": list(sim.get("drift_um_per_yr", DRIFT_UM_PER_YR)),
+        "d0_um": list(sim["d0_um"]), "d0_epoch_gps": utc_to_gps("2018-06-06"), "drift_um_per_yr": list(sim["drift_um_per_yr"]),
         "trims": _trims_truth(trims_by_sat[sats[0]]),
         "trims_by_satellite": {sat: _trims_truth(trims_by_sat[sat]) for sat in sats},
         "special_events": {k: c_events[v]["event_id"] for k, v in SPECIAL.items() if v < len(c_events)},
