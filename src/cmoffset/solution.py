@@ -38,69 +38,32 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     solution): a window whose residual variance on an axis is inconsistent with the noise
     PSD outside the windows (χ²_ν / ν, ν = 2 T (∫S)² / ∫S² independent values, p below
     ``estimate.residual_p_value`` / (3 n_windows)) is dropped and the solution redone once
-    (``estimate.residual_test: drop``) or only reported (``report``)."""
+    (``estimate.residual_test: drop``) or only reported (``report``).
+
+    The steps, each a function of this module: :func:`_windows_in_use`, :func:`_axis_weights`,
+    :func:`_window_blocks` (eq. 5), :func:`_stacked_normal_equations` (eq. 7),
+    :func:`_outside_noise_psd`, :func:`_passband`, :func:`_identifiability`,
+    :func:`_step_bias_tests`, :func:`_huber_wls` (eq. 7), :func:`unit_weight_sigma` and
+    :func:`covariance` (eq. 9-10), :func:`_window_residuals`, :func:`_hac_meat`,
+    :func:`_scale_factor_jacobians`, :func:`_residual_tests`, :func:`_extended_fisher`,
+    :func:`_residual_drops`, :func:`_srf_solution` (with the CRB and the HAC floor at it)."""
     ec = estimate_config(cfg)
     R = srf_from_af_matrix(cfg.get("af_to_srf"))
     fs = prep["fs"]
-    used, dropped, masked = select_windows(prep, windows, cfg)
     _drop = dict(_drop or {})
-    if _drop:
-        for w, sl, valid in [u for u in used if u[0]["start"] in _drop]:
-            dropped.append({**w, "reason": _drop[w["start"]]})
-        used = [u for u in used if u[0]["start"] not in _drop]
-    p_diag = np.asarray(ec["weights_af"], float)
-    if p_diag.shape != (3,) or np.any(p_diag <= 0):
-        raise ConfigError(f"estimate.weights_af: {ec['weights_af']} (expected three positive weights)")
+    used, dropped, masked = _windows_in_use(prep, windows, cfg, _drop)
+    p_diag = _axis_weights(ec)
     out = empty_solution(dropped, masked)
     if len(used) < int(ec["min_windows"]) or not used:
         out["status"] = f"failed: {len(used)} usable window(s) (estimate.min_windows={ec['min_windows']})"
         return out
-    blocks = []
-    for w, sl, valid in used:
-        A = design_matrix(None, omega_dot_f[sl], products_f[sl])
-        blocks.append((w, sl, valid, A, lin_f[sl], omega_dot_f[sl]))
-    A_all = np.concatenate([b[3][b[2]] for b in blocks])
-    l_all = np.concatenate([b[4][b[2]] for b in blocks])
+    blocks = _window_blocks(used, lin_f, omega_dot_f, products_f)
+    A_all, l_all, Pk, N = _stacked_normal_equations(blocks, p_diag)
     n_samples = A_all.shape[0]
-    Pk = np.broadcast_to(np.diag(p_diag), (n_samples, 3, 3)).copy()
-    N = normal_matrix(A_all, Pk)
-    # the noise PSD outside the windows: the information in the data (Whittle Fisher) decides
-    # what is determined, and gives the Cramér–Rao bound
-    runs = noise_runs(prep, [b[0] for b in blocks] + [d for d in dropped], float(ec["guard_s"]))
-    f_psd, S_psd, n_psd_seg = noise.psd_from_runs(lin_f, runs, fs, int(ec["psd_nperseg"]))
-    if S_psd is None and prep.get("noise_psd_fallback") is not None:
-        f_psd, S_psd = prep["noise_psd_fallback"]
-        log.info("CRB from the given noise PSD (too little filtered data outside the windows)")
-    # the CRB band: the cascade's passband (gain >= estimate.crb_min_gain). The Whittle information of the
-    # strongly attenuated skirts (the square wave's 3rd harmonic, gain 0.04) is not reachable in a 180 s
-    # window: the rectangular window leaks the in-band noise there (sidelobes ~ -33 dB); a Whittle GLS that
-    # uses it scattered 2x its own bound by Monte Carlo, while the band-passed WLS meets the passband bound
-    gain_min = float(ec["crb_min_gain"])
-    band_cache = {}
-
-    def band(f):  # the DFT grids repeat (one per window length): cache the cascade's gain
-        key = (f.size, float(f[-1]) if f.size else 0.0)
-        if key not in band_cache:
-            g = np.abs(flt.cascade_response(prep["sos"], np.maximum(f, 1e-6), fs, zero_phase=True))
-            band_cache[key] = g >= gain_min
-        return band_cache[key]
-
-    F = np.zeros((3, 3))
-    if S_psd is not None:
-        # the regressors' own noise (ACC angular channels outside the windows, band-passed)
-        # would count as information: subtract its expectation (errors in variables)
-        F_reg = np.zeros((3, 3))
-        for w, sl, valid, A, l_w, wd_w in blocks:
-            F += noise.whittle_fisher(A, valid, f_psd, S_psd, fs, band)
-            Fr = noise.regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs, band)
-            if Fr is not None:
-                F_reg += Fr
-        lam, V, undet, r_noise = information_identifiability(F, float(ec["max_sigma_um"]) * 1e-6, F_reg)
-        ident_basis = "fisher"
-    else:
-        lam, V, undet = identifiability(N, float(ec["min_rel_eig"]))
-        r_noise = None
-        ident_basis = "relative_eigenvalue"
+    runs, f_psd, S_psd, n_psd_seg = _outside_noise_psd(prep, lin_f, blocks, dropped, ec)
+    band = _passband(prep["sos"], fs, float(ec["crb_min_gain"]))
+    F, lam, V, undet, r_noise, ident_basis = _identifiability(blocks, omega_dot_f, runs, f_psd, S_psd, fs,
+                                                              band, N, ec)
     det_idx = np.nonzero(~undet)[0]
     out["identifiability"] = _identifiability_report(blocks, p_diag, N, lam, V, undet, R,
                                                      float(ec["min_rel_info"]), ident_basis)
@@ -110,218 +73,41 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
         out["status"] = "underdetermined: x, y, z"
         return out
     m = det_idx.size
-    # eclipse transitions: the bias each would leave in d if ignored, per window
-    steps = prep.get("steps") or []
-    step_action = str(ec["step_action"]).lower()
-    nuis, transitions, win_steps = [], [], {}
-    if steps and step_action != "none":
-        Ns = N[np.ix_(det_idx, det_idx)]
-        sig_ref = None
-        if S_psd is not None:
-            try:
-                sig_ref = np.sqrt(np.diag(np.linalg.inv(F[np.ix_(det_idx, det_idx)])))
-            except np.linalg.LinAlgError:
-                sig_ref = None
-        drop_now = {}
-        for st in steps:
-            rec = {"t0": st["t0"], "duration_s": st["duration_s"], "amp_af_m_s2": _fl(st["amp_af_m_s2"]),
-                   "z": st["z"], "windows": []}
-            relevant = False
-            max_ratio = 0.0
-            for w, sl, valid, A, l_w, wd_w in blocks:
-                r_w = np.asarray(st["amp_af_m_s2"])[None, :] * st["shape_f"][sl][:, None]
-                if sig_ref is not None:
-                    Av = A[valid][:, :, det_idx]
-                    bias = np.linalg.solve(Ns, np.einsum("kai,a,ka->i", Av, p_diag, r_w[valid]))
-                    ratio = float(np.max(np.abs(bias) / sig_ref))
-                else:  # no noise PSD: weigh the transient against the window's own signal
-                    ratio = float(np.sqrt(np.mean(r_w[valid] ** 2)) / max(np.sqrt(np.mean(l_w[valid] ** 2)), 1e-300))
-                max_ratio = max(max_ratio, ratio)
-                if ratio > float(ec["step_max_bias_sigma"]):
-                    relevant = True
-                    rec["windows"].append({"start": w["start"], "kind": w["kind"], "bias_if_ignored_sigma": ratio})
-                    if step_action == "drop":
-                        drop_now[w["start"]] = (f"eclipse-like step of the linear accelerations at {st['t0']:.1f} s "
-                                                f"({st['duration_s']:.1f} s): would bias d by {ratio:.1f} sigma, "
-                                                "estimate.step_action=drop")
-            rec["max_bias_if_ignored_sigma"] = _f(max_ratio)
-            rec["action"] = ("none needed (no window within reach)" if not relevant else
-                             "nuisance regressor" if step_action == "regress" else "windows dropped")
-            if relevant and step_action == "regress":
-                # the fitted shape and its first time derivatives (band-passed): their
-                # amplitudes absorb, to first order, errors of the fitted centre and duration
-                # and the real profile's difference from a tanh
-                g = st["shape_f"]
-                for _ in range(int(ec["step_shape_terms"])):
-                    nuis.append(g)
-                    g = np.gradient(g) * fs
-            for wr in rec["windows"]:
-                win_steps.setdefault(wr["start"], []).append({"t0": st["t0"], "action": rec["action"],
-                                                             "bias_if_ignored_sigma": wr["bias_if_ignored_sigma"]})
-            transitions.append(rec)
-        if drop_now:
-            sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, residual_test, {**_drop, **drop_now})
-            sol["transitions"] = transitions
-            return sol
+    transitions, nuis, win_steps, drop_now = _step_bias_tests(prep.get("steps") or [], blocks, N, F, S_psd,
+                                                              det_idx, p_diag, fs, ec)
+    if drop_now:
+        sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, residual_test, {**_drop, **drop_now})
+        sol["transitions"] = transitions
+        return sol
     q = 3 * len(nuis)
-
-    def nuisance(sl):  # (time, 3 axes, q): column 3 j + a is g_f of step j on axis a
-        X = np.zeros((sl.stop - sl.start, 3, q))
-        for j, g in enumerate(nuis):
-            for a in range(3):
-                X[:, a, 3 * j + a] = g[sl]
-        return X
-
-    Ad = np.concatenate([A_all[:, :, det_idx], np.concatenate([nuisance(b[1])[b[2]] for b in blocks])], axis=2)
-    d_sub, N_sub = weighted_least_squares(Ad, l_all, Pk)
-    # optional Huber re-weighting (IRLS on the per-axis residuals)
-    if ec["robust"]:
-        for _ in range(10):
-            e = l_all - np.einsum("kaj,j->ka", Ad, d_sub)
-            scale = 1.4826 * np.median(np.abs(e - np.median(e, axis=0)), axis=0)
-            hw = huber_weights(e, scale[None, :], float(ec["huber_k"]))
-            Pk = np.einsum("ka,ab->kab", hw, np.diag(p_diag))
-            d_new, N_sub = weighted_least_squares(Ad, l_all, Pk)
-            if np.allclose(d_new, d_sub, rtol=1e-8, atol=1e-12):
-                d_sub = d_new
-                break
-            d_sub = d_new
+    Ad = np.concatenate([A_all[:, :, det_idx],
+                         np.concatenate([_nuisance_columns(nuis, b[1])[b[2]] for b in blocks])], axis=2)
+    d_sub, N_sub, Pk = _huber_wls(Ad, l_all, Pk, p_diag, ec)
     sigma0 = unit_weight_sigma(Ad, l_all, Pk, d_sub)
     cov_paper_sub = covariance(N_sub, sigma0)
-    # sandwich (HAC) covariance
-    N_inv = np.linalg.inv(N_sub)
-    meat = np.zeros_like(N_sub)
-    lag = int(round(float(ec["hac_lag_s"]) * fs))
-    res_rms = []
-    chi_num = np.zeros(3)
-    var_out = None
-    if runs:
-        xs = np.concatenate([lin_f[r] for r in runs])
-        if xs.shape[0] > 10:
-            var_out = np.var(xs, axis=0)
-    off = 0
-    J_lin = np.zeros((m + q, 3))
-    J_ang = np.zeros((m + q, 3))
-    zeros6 = None
-    F_ext = np.zeros((m + q, m + q))
-    resid_tests = []
-    for w, sl, valid, A, l, wd in blocks:
-        Aw = np.concatenate([A[:, :, det_idx], nuisance(sl)], axis=2)
-        pw = Pk[off: off + int(valid.sum())]
-        off += int(valid.sum())
-        e = l - np.einsum("kaj,j->ka", Aw, d_sub)
-        e = np.where(valid[:, None], e, 0.0)
-        Pfull = np.zeros((Aw.shape[0], 3, 3))
-        Pfull[valid] = pw
-        B = np.einsum("kai,kab->kbi", Aw, Pfull)  # (time, axis b, m): column b of A^T P
-        meat += noise.sandwich_meat(B, e, valid, lag, ec["hac_taper"])
-        # scale-factor sensitivities: a relative error s_a of the linear axis a scales l_a,
-        # one of the angular axis b scales the ω̇_b terms of A (first order)
-        Av, pv = Aw[valid], Pfull[valid]
-        fit = np.einsum("kaj,j->ka", Av, d_sub)
-        for a in range(3):
-            dl = np.zeros_like(fit)
-            dl[:, a] = fit[:, a]
-            J_lin[:, a] += np.einsum("kai,kab,kb->i", Av, pv, dl)
-            wd_b = np.zeros((int(valid.sum()), 3))
-            wd_b[:, a] = wd[valid, a]
-            if zeros6 is None or zeros6.shape[0] != wd_b.shape[0]:
-                zeros6 = np.zeros((wd_b.shape[0], 6))
-            dA = np.concatenate([design_matrix(None, wd_b, zeros6)[:, :, det_idx],
-                                 np.zeros((wd_b.shape[0], 3, q))], axis=2)
-            J_ang[:, a] -= np.einsum("kai,kab,kbj,j->i", Av, pv, dA, d_sub)
-        rms = np.sqrt(np.sum(e**2, axis=0) / max(valid.sum(), 1))
-        rr = {"kind": w["kind"], "start": w["start"], "stop": w["stop"],
-              "rms_af_m_s2": _fl(rms), "n_samples": int(valid.sum())}
-        if var_out is not None:
-            chi_num += np.sum(e**2, axis=0) / var_out
-            if S_psd is not None:
-                # residual variance against the noise outside the windows: ν = 2 T (∫S)² / ∫S²
-                T_w = valid.sum() / fs
-                nu = 2.0 * T_w * np.trapezoid(S_psd, f_psd, axis=0) ** 2 / np.trapezoid(S_psd**2, f_psd, axis=0)
-                ratio = np.sum(e**2, axis=0) / max(valid.sum(), 1) / var_out
-                from scipy.stats import chi2 as _chi2
-
-                pv = _chi2.sf(nu * ratio, nu)
-                rr.update({"chi2_over_dof_af": _fl(ratio), "dof_af": _fl(nu), "p_value": _f(float(np.min(pv)))})
-                resid_tests.append((w, float(np.min(pv)), ratio, nu))
-        res_rms.append(rr)
-        if S_psd is not None and q:
-            F_ext += noise.whittle_fisher(Aw, valid, f_psd, S_psd, fs, band)
-    # a window inconsistent with the noise (a transient the step search missed): drop, redo once
-    p_thr = float(ec["residual_p_value"]) / max(3 * len(blocks), 1)
-    flagged = [(w, pv, ratio, nu) for w, pv, ratio, nu in resid_tests if pv < p_thr]
-    if (residual_test and flagged and str(ec["residual_test"]).lower() == "drop"
-            and len(blocks) - len(flagged) >= int(ec["min_windows"])):
-        more = {w["start"]: (f"residuals inconsistent with the noise outside the windows (chi2/dof "
-                             f"{', '.join(f'{r:.2f}' for r in ratio)} for dof {', '.join(f'{v:.0f}' for v in nu)}, "
-                             f"p = {pv:.1e} < {p_thr:.1e}): a non-stationary stretch")
-                for w, pv, ratio, nu in flagged}
+    per_window = _window_residuals(blocks, det_idx, nuis, Pk, d_sub)
+    meat = _hac_meat(per_window, N_sub, int(round(float(ec["hac_lag_s"]) * fs)), ec["hac_taper"])
+    J_lin, J_ang = _scale_factor_jacobians(blocks, per_window, det_idx, q, d_sub)
+    var_out = _outside_variance(lin_f, runs)
+    res_rms, chi_num, resid_tests = _residual_tests(blocks, per_window, var_out, f_psd, S_psd, fs)
+    F_ext = (_extended_fisher(blocks, per_window, f_psd, S_psd, fs, band) if S_psd is not None and q
+             else np.zeros((m + q, m + q)))
+    more = _residual_drops(resid_tests, len(blocks), ec) if residual_test else {}
+    if more:
         sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, False, {**_drop, **more})
         sol["transitions"] = transitions or sol.get("transitions", [])
         return sol
+    N_inv = np.linalg.inv(N_sub)
     cov_hac_sub = (N_inv @ meat @ N_inv)[:m, :m]
     cov_paper_sub = cov_paper_sub[:m, :m]
     sf_sig = float(ec["scale_factor_sigma"])
     J_lin, J_ang = (N_inv @ J_lin)[:m], (N_inv @ J_ang)[:m]
     cov_sf_sub = sf_sig**2 * (J_lin @ J_lin.T + J_ang @ J_ang.T)
+    crb_sub = _crb(F, F_ext, det_idx, q) if S_psd is not None else None
+    out.update(_srf_solution(d_sub[:m], cov_paper_sub, cov_hac_sub, cov_sf_sub, crb_sub, det_idx, undet, R,
+                             str(ec["sigma"]).lower()))
     nuis_sub = d_sub[m:]
-    d_sub = d_sub[:m]
-
-    def embed(C):
-        full = np.full((3, 3), np.nan)
-        full[np.ix_(det_idx, det_idx)] = C
-        return full
-
-    d_af = np.full(3, np.nan)
-    d_af[det_idx] = d_sub
-    cov_paper = embed(cov_paper_sub)
-    cov_hac = embed(cov_hac_sub)
-    cov_rep = cov_hac if str(ec["sigma"]).lower() == "hac" else cov_paper
-    to_srf = lambda C: R @ np.nan_to_num(C) @ R.T  # noqa: E731
-    und_srf = np.abs(R) @ undet.astype(float) > 0.5
-    cov_srf = to_srf(cov_rep)
-    cov_srf[und_srf, :] = np.nan
-    cov_srf[:, und_srf] = np.nan
-    sig_srf = np.sqrt(np.diag(cov_srf))
-    sig_sf_srf = np.sqrt(np.diag(to_srf(embed(cov_sf_sub))))
-    sig_sf_srf[und_srf] = np.nan
-    sig_tot_srf = np.sqrt(sig_srf**2 + sig_sf_srf**2)
-    sig_paper_srf = np.sqrt(np.diag(to_srf(cov_paper)))
-    sig_paper_srf[und_srf] = np.nan
-    crb_srf = np.full(3, np.nan)
-    if S_psd is not None:
-        Fs = F[np.ix_(det_idx, det_idx)]
-        try:
-            crb_sub = np.linalg.inv(F_ext)[:m, :m] if q else np.linalg.inv(Fs)
-            crb_srf = np.sqrt(np.diag(to_srf(embed(crb_sub))))
-            crb_srf[und_srf] = np.nan
-        except np.linalg.LinAlgError:
-            pass
-    # no unbiased estimator scatters less than the Cramér–Rao bound, and the band-passed WLS meets
-    # the passband bound (Monte Carlo over noise draws of single events, within 5-15 %), while the
-    # HAC sigma of one realisation scatters by 10-25 % about its expectation (7 windows of ~50
-    # independent values): a HAC sigma below the bound is known to be too small and is raised to
-    # it (the covariance scaled alike, correlations kept); the HAC value is kept beside it
-    sig_hac_srf = sig_srf.copy()
-    if str(ec["sigma"]).lower() == "hac" and np.any(np.isfinite(crb_srf)):
-        g = np.where(np.isfinite(crb_srf) & (sig_srf > 0), np.maximum(crb_srf / np.where(sig_srf > 0, sig_srf, 1.0), 1.0), 1.0)
-        cov_srf = cov_srf * np.outer(g, g)
-        sig_srf = sig_srf * g
-        sig_tot_srf = np.sqrt(sig_srf**2 + sig_sf_srf**2)
-    d_srf = R @ np.nan_to_num(d_af)
-    d_srf[und_srf] = np.nan
-    und_af = np.abs(R).T @ und_srf.astype(float) > 0.5
-    d_af[und_af] = np.nan
-    sig_af = np.sqrt(np.diag(cov_rep))
-    sig_af[und_af] = np.nan
     out.update({
-        "d_af_um": _fl(d_af * 1e6), "d_srf_um": _fl(d_srf * 1e6),
-        "sigma_srf_um": _fl(sig_srf * 1e6), "sigma_paper_srf_um": _fl(sig_paper_srf * 1e6),
-        "sigma_hac_srf_um": _fl(sig_hac_srf * 1e6),
-        "sigma_af_um": _fl(sig_af * 1e6),
-        "sigma_scale_srf_um": _fl(sig_sf_srf * 1e6), "sigma_total_srf_um": _fl(sig_tot_srf * 1e6),
-        "cov_srf_um2": _fm(cov_srf * 1e12), "crb_srf_um": _fl(crb_srf * 1e6),
         "chi2": _f(chi_num.sum()) if var_out is not None else None,
         "dof": int(3 * n_samples - m - q), "sigma0": _f(sigma0), "n_samples": int(n_samples),
         "sigma_method": str(ec["sigma"]).lower(), "n_psd_segments": int(n_psd_seg),
@@ -334,10 +120,362 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
         "_nuisance_fit_f": sum((np.outer(g, nuis_sub[3 * j: 3 * j + 3]) for j, g in enumerate(nuis)),
                                np.zeros_like(lin_f)) if nuis else None,
         "residual_rms_per_window": res_rms,
-        "status": "ok" if not und_srf.any() else
-        "underdetermined: " + ", ".join("XYZ"[i].lower() for i in np.nonzero(und_srf)[0]) + " (SRF)",
     })
     return out
+
+
+def _windows_in_use(prep, windows, cfg, drop):
+    """The windows the solution uses, those it drops (with their reasons) and those masked:
+    :func:`cmoffset.prepare.select_windows`, then the windows ``drop`` names (start → reason)."""
+    used, dropped, masked = select_windows(prep, windows, cfg)
+    if drop:
+        for w, sl, valid in [u for u in used if u[0]["start"] in drop]:
+            dropped.append({**w, "reason": drop[w["start"]]})
+        used = [u for u in used if u[0]["start"] not in drop]
+    return used, dropped, masked
+
+
+def _axis_weights(ec):
+    """The diagonal of the weight matrix P of eq. 7 (per AF axis), ``estimate.weights_af``."""
+    p_diag = np.asarray(ec["weights_af"], float)
+    if p_diag.shape != (3,) or np.any(p_diag <= 0):
+        raise ConfigError(f"estimate.weights_af: {ec['weights_af']} (expected three positive weights)")
+    return p_diag
+
+
+def _window_blocks(used, lin_f, omega_dot_f, products_f):
+    """Per window: (window, slice, valid mask, design matrix A of eq. 5, l, ω̇), all band-passed."""
+    blocks = []
+    for w, sl, valid in used:
+        A = design_matrix(None, omega_dot_f[sl], products_f[sl])
+        blocks.append((w, sl, valid, A, lin_f[sl], omega_dot_f[sl]))
+    return blocks
+
+
+def _stacked_normal_equations(blocks, p_diag):
+    """The valid samples of all windows stacked: A (n, 3, 3), l (n, 3), P (n, 3, 3) and the
+    normal matrix N = Σ Aᵀ P A of eq. 7."""
+    A_all = np.concatenate([b[3][b[2]] for b in blocks])
+    l_all = np.concatenate([b[4][b[2]] for b in blocks])
+    Pk = np.broadcast_to(np.diag(p_diag), (A_all.shape[0], 3, 3)).copy()
+    return A_all, l_all, Pk, normal_matrix(A_all, Pk)
+
+
+def _outside_noise_psd(prep, lin_f, blocks, dropped, ec):
+    """The noise PSD of the band-passed l outside the windows (Welch over the runs at least
+    ``estimate.guard_s`` away from any window), or the given fallback PSD: (runs, f, S, n_segments)."""
+    runs = noise_runs(prep, [b[0] for b in blocks] + [d for d in dropped], float(ec["guard_s"]))
+    f_psd, S_psd, n_psd_seg = noise.psd_from_runs(lin_f, runs, prep["fs"], int(ec["psd_nperseg"]))
+    if S_psd is None and prep.get("noise_psd_fallback") is not None:
+        f_psd, S_psd = prep["noise_psd_fallback"]
+        log.info("CRB from the given noise PSD (too little filtered data outside the windows)")
+    return runs, f_psd, S_psd, n_psd_seg
+
+
+def _passband(sos, fs, gain_min):
+    """The CRB band: a function of the DFT frequencies f (Hz) giving where the cascade's gain is
+    at least ``estimate.crb_min_gain``.
+
+    The Whittle information of the strongly attenuated skirts (the square wave's 3rd harmonic, gain
+    0.04) is not reachable in a 180 s window: the rectangular window leaks the in-band noise there
+    (sidelobes ~ -33 dB); a Whittle GLS that uses it scattered 2x its own bound by Monte Carlo,
+    while the band-passed WLS meets the passband bound."""
+    band_cache = {}
+
+    def band(f):  # the DFT grids repeat (one per window length): cache the cascade's gain
+        key = (f.size, float(f[-1]) if f.size else 0.0)
+        if key not in band_cache:
+            g = np.abs(flt.cascade_response(sos, np.maximum(f, 1e-6), fs, zero_phase=True))
+            band_cache[key] = g >= gain_min
+        return band_cache[key]
+
+    return band
+
+
+def _identifiability(blocks, omega_dot_f, runs, f_psd, S_psd, fs, band, N, ec):
+    """Which components of d the data determine: from the Whittle Fisher information F of the
+    windows in the passband, less the regressors' own noise (errors in variables), against
+    ``estimate.max_sigma_um``; without a noise PSD, from the relative eigenvalues of N (eq. 7).
+    Returns (F, eigenvalues, eigenvectors, undetermined mask, regressor noise fraction, basis)."""
+    F = np.zeros((3, 3))
+    if S_psd is not None:
+        # the regressors' own noise (ACC angular channels outside the windows, band-passed)
+        # would count as information: subtract its expectation (errors in variables)
+        F_reg = np.zeros((3, 3))
+        for w, sl, valid, A, l_w, wd_w in blocks:
+            F += noise.whittle_fisher(A, valid, f_psd, S_psd, fs, band)
+            Fr = noise.regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs, band)
+            if Fr is not None:
+                F_reg += Fr
+        lam, V, undet, r_noise = information_identifiability(F, float(ec["max_sigma_um"]) * 1e-6, F_reg)
+        return F, lam, V, undet, r_noise, "fisher"
+    lam, V, undet = identifiability(N, float(ec["min_rel_eig"]))
+    return F, lam, V, undet, None, "relative_eigenvalue"
+
+
+def _step_bias_tests(steps, blocks, N, F, S_psd, det_idx, p_diag, fs, ec):
+    """The eclipse (step) transitions: the bias each would leave in d if ignored, per window,
+    δd = N⁻¹ Σ Aᵀ P (c g_f) in units of the Cramér–Rao σ (or, without a noise PSD, the
+    transient's RMS over the window's signal RMS). Returns (transition records, the nuisance
+    shapes to regress, the transitions per window start, the windows to drop with reasons)."""
+    step_action = str(ec["step_action"]).lower()
+    nuis, transitions, win_steps, drop_now = [], [], {}, {}
+    if not steps or step_action == "none":
+        return transitions, nuis, win_steps, drop_now
+    Ns = N[np.ix_(det_idx, det_idx)]
+    sig_ref = None
+    if S_psd is not None:
+        try:
+            sig_ref = np.sqrt(np.diag(np.linalg.inv(F[np.ix_(det_idx, det_idx)])))
+        except np.linalg.LinAlgError:
+            sig_ref = None
+    for st in steps:
+        rec = {"t0": st["t0"], "duration_s": st["duration_s"], "amp_af_m_s2": _fl(st["amp_af_m_s2"]),
+               "z": st["z"], "windows": []}
+        relevant = False
+        max_ratio = 0.0
+        for w, sl, valid, A, l_w, wd_w in blocks:
+            r_w = np.asarray(st["amp_af_m_s2"])[None, :] * st["shape_f"][sl][:, None]
+            if sig_ref is not None:
+                Av = A[valid][:, :, det_idx]
+                bias = np.linalg.solve(Ns, np.einsum("kai,a,ka->i", Av, p_diag, r_w[valid]))
+                ratio = float(np.max(np.abs(bias) / sig_ref))
+            else:  # no noise PSD: weigh the transient against the window's own signal
+                ratio = float(np.sqrt(np.mean(r_w[valid] ** 2)) / max(np.sqrt(np.mean(l_w[valid] ** 2)), 1e-300))
+            max_ratio = max(max_ratio, ratio)
+            if ratio > float(ec["step_max_bias_sigma"]):
+                relevant = True
+                rec["windows"].append({"start": w["start"], "kind": w["kind"], "bias_if_ignored_sigma": ratio})
+                if step_action == "drop":
+                    drop_now[w["start"]] = (f"eclipse-like step of the linear accelerations at {st['t0']:.1f} s "
+                                            f"({st['duration_s']:.1f} s): would bias d by {ratio:.1f} sigma, "
+                                            "estimate.step_action=drop")
+        rec["max_bias_if_ignored_sigma"] = _f(max_ratio)
+        rec["action"] = ("none needed (no window within reach)" if not relevant else
+                         "nuisance regressor" if step_action == "regress" else "windows dropped")
+        if relevant and step_action == "regress":
+            # the fitted shape and its first time derivatives (band-passed): their
+            # amplitudes absorb, to first order, errors of the fitted centre and duration
+            # and the real profile's difference from a tanh
+            g = st["shape_f"]
+            for _ in range(int(ec["step_shape_terms"])):
+                nuis.append(g)
+                g = np.gradient(g) * fs
+        for wr in rec["windows"]:
+            win_steps.setdefault(wr["start"], []).append({"t0": st["t0"], "action": rec["action"],
+                                                         "bias_if_ignored_sigma": wr["bias_if_ignored_sigma"]})
+        transitions.append(rec)
+    return transitions, nuis, win_steps, drop_now
+
+
+def _nuisance_columns(nuis, sl):
+    """The step regressors over a slice, (time, 3 axes, q): column 3 j + a is g_f of step j on axis a."""
+    X = np.zeros((sl.stop - sl.start, 3, 3 * len(nuis)))
+    for j, g in enumerate(nuis):
+        for a in range(3):
+            X[:, a, 3 * j + a] = g[sl]
+    return X
+
+
+def _huber_wls(Ad, l_all, Pk, p_diag, ec):
+    """The WLS of eq. 7, then, with ``estimate.robust``, Huber re-weighting (IRLS on the per-axis
+    residuals, scale 1.4826 MAD, at most 10 passes). Returns (x, its normal matrix, the final P)."""
+    d_sub, N_sub = weighted_least_squares(Ad, l_all, Pk)
+    if ec["robust"]:
+        for _ in range(10):
+            e = l_all - np.einsum("kaj,j->ka", Ad, d_sub)
+            scale = 1.4826 * np.median(np.abs(e - np.median(e, axis=0)), axis=0)
+            hw = huber_weights(e, scale[None, :], float(ec["huber_k"]))
+            Pk = np.einsum("ka,ab->kab", hw, np.diag(p_diag))
+            d_new, N_sub = weighted_least_squares(Ad, l_all, Pk)
+            if np.allclose(d_new, d_sub, rtol=1e-8, atol=1e-12):
+                d_sub = d_new
+                break
+            d_sub = d_new
+    return d_sub, N_sub, Pk
+
+
+def _window_residuals(blocks, det_idx, nuis, Pk, d_sub):
+    """Per window: (design matrix with the nuisance columns, P on every sample (0 where invalid),
+    the residuals e = l - A x of eq. 7 (0 where invalid), the valid mask)."""
+    per = []
+    off = 0
+    for w, sl, valid, A, l, wd in blocks:
+        Aw = np.concatenate([A[:, :, det_idx], _nuisance_columns(nuis, sl)], axis=2)
+        pw = Pk[off: off + int(valid.sum())]
+        off += int(valid.sum())
+        e = l - np.einsum("kaj,j->ka", Aw, d_sub)
+        e = np.where(valid[:, None], e, 0.0)
+        Pfull = np.zeros((Aw.shape[0], 3, 3))
+        Pfull[valid] = pw
+        per.append((Aw, Pfull, e, valid))
+    return per
+
+
+def _hac_meat(per_window, N_sub, lag, taper):
+    """The meat Σ Bᵀ Γ B of the HAC sandwich covariance N⁻¹ meat N⁻¹ (B = A^T P per sample),
+    summed over the windows (:func:`cmoffset.noise.sandwich_meat`, ``lag`` in samples)."""
+    meat = np.zeros_like(N_sub)
+    for Aw, Pfull, e, valid in per_window:
+        B = np.einsum("kai,kab->kbi", Aw, Pfull)  # (time, axis b, m): column b of A^T P
+        meat += noise.sandwich_meat(B, e, valid, lag, taper)
+    return meat
+
+
+def _scale_factor_jacobians(blocks, per_window, det_idx, q, d_sub):
+    """The first-order sensitivities Aᵀ P ∂l (before N⁻¹) of x to a relative scale-factor error
+    of each linear axis a (it scales l_a) and of each angular axis b (it scales the ω̇_b terms
+    of A, eq. 5): two (m + q, 3) matrices."""
+    J_lin = np.zeros((d_sub.size, 3))
+    J_ang = np.zeros((d_sub.size, 3))
+    for (w, sl, valid, A, l, wd), (Aw, Pfull, e, _) in zip(blocks, per_window):
+        Av, pv = Aw[valid], Pfull[valid]
+        fit = np.einsum("kaj,j->ka", Av, d_sub)
+        for a in range(3):
+            dl = np.zeros_like(fit)
+            dl[:, a] = fit[:, a]
+            J_lin[:, a] += np.einsum("kai,kab,kb->i", Av, pv, dl)
+            wd_b = np.zeros((int(valid.sum()), 3))
+            wd_b[:, a] = wd[valid, a]
+            zeros6 = np.zeros((wd_b.shape[0], 6))
+            dA = np.concatenate([design_matrix(None, wd_b, zeros6)[:, :, det_idx],
+                                 np.zeros((wd_b.shape[0], 3, q))], axis=2)
+            J_ang[:, a] -= np.einsum("kai,kab,kbj,j->i", Av, pv, dA, d_sub)
+    return J_lin, J_ang
+
+
+def _outside_variance(lin_f, runs):
+    """The per-axis variance of the band-passed l outside the windows (None below 11 samples)."""
+    if runs:
+        xs = np.concatenate([lin_f[r] for r in runs])
+        if xs.shape[0] > 10:
+            return np.var(xs, axis=0)
+    return None
+
+
+def _residual_tests(blocks, per_window, var_out, f_psd, S_psd, fs):
+    """Per window: the residual RMS and, against the noise outside the windows, the residual
+    variance ratio χ²_ν / ν with ν = 2 T (∫S)² / ∫S² independent values and its p-value.
+    Returns (the per-window records, Σ e² / var_out per axis, (window, p, ratio, ν) per window)."""
+    res_rms = []
+    chi_num = np.zeros(3)
+    resid_tests = []
+    for (w, sl, valid, A, l, wd), (Aw, Pfull, e, _) in zip(blocks, per_window):
+        rms = np.sqrt(np.sum(e**2, axis=0) / max(valid.sum(), 1))
+        rr = {"kind": w["kind"], "start": w["start"], "stop": w["stop"],
+              "rms_af_m_s2": _fl(rms), "n_samples": int(valid.sum())}
+        if var_out is not None:
+            chi_num += np.sum(e**2, axis=0) / var_out
+            if S_psd is not None:
+                # residual variance against the noise outside the windows: ν = 2 T (∫S)² / ∫S²
+                T_w = valid.sum() / fs
+                nu = 2.0 * T_w * np.trapezoid(S_psd, f_psd, axis=0) ** 2 / np.trapezoid(S_psd**2, f_psd, axis=0)
+                ratio = np.sum(e**2, axis=0) / max(valid.sum(), 1) / var_out
+                from scipy.stats import chi2 as _chi2  # scipy.stats is slow to import: only here
+
+                pv = _chi2.sf(nu * ratio, nu)
+                rr.update({"chi2_over_dof_af": _fl(ratio), "dof_af": _fl(nu), "p_value": _f(float(np.min(pv)))})
+                resid_tests.append((w, float(np.min(pv)), ratio, nu))
+        res_rms.append(rr)
+    return res_rms, chi_num, resid_tests
+
+
+def _extended_fisher(blocks, per_window, f_psd, S_psd, fs, band):
+    """The Whittle Fisher information in the passband of d and the step amplitudes together."""
+    n = per_window[0][0].shape[2]
+    F_ext = np.zeros((n, n))
+    for (w, sl, valid, A, l, wd), (Aw, Pfull, e, _) in zip(blocks, per_window):
+        F_ext += noise.whittle_fisher(Aw, valid, f_psd, S_psd, fs, band)
+    return F_ext
+
+
+def _residual_drops(resid_tests, n_blocks, ec):
+    """The windows to drop (start → reason) for residuals inconsistent with the noise outside the
+    windows (p below ``estimate.residual_p_value`` / (3 n_windows), ``estimate.residual_test:
+    drop``), if enough windows remain; empty otherwise."""
+    p_thr = float(ec["residual_p_value"]) / max(3 * n_blocks, 1)
+    flagged = [(w, pv, ratio, nu) for w, pv, ratio, nu in resid_tests if pv < p_thr]
+    if not (flagged and str(ec["residual_test"]).lower() == "drop"
+            and n_blocks - len(flagged) >= int(ec["min_windows"])):
+        return {}
+    return {w["start"]: (f"residuals inconsistent with the noise outside the windows (chi2/dof "
+                         f"{', '.join(f'{r:.2f}' for r in ratio)} for dof {', '.join(f'{v:.0f}' for v in nu)}, "
+                         f"p = {pv:.1e} < {p_thr:.1e}): a non-stationary stretch")
+            for w, pv, ratio, nu in flagged}
+
+
+def _crb(F, F_ext, det_idx, q):
+    """The Cramér–Rao bound on the determined components (AF, m²): the inverse Whittle Fisher
+    information, with the step amplitudes as nuisance parameters when there are any; None if singular."""
+    try:
+        return np.linalg.inv(F_ext)[:det_idx.size, :det_idx.size] if q else np.linalg.inv(F[np.ix_(det_idx, det_idx)])
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _embed(C, det_idx):
+    """A covariance of the determined components as a 3×3 matrix (NaN elsewhere)."""
+    full = np.full((3, 3), np.nan)
+    full[np.ix_(det_idx, det_idx)] = C
+    return full
+
+
+def _srf_solution(d_sub, cov_paper_sub, cov_hac_sub, cov_sf_sub, crb_sub, det_idx, undet, R, sigma_method) -> dict:
+    """d and its σ in AF and SRF (µm): the reported covariance (the paper's eq. 9-10 or HAC), the
+    scale-factor σ, the CRB, and the HAC σ raised to the CRB where below it (:func:`_hac_floor`)."""
+    d_af = np.full(3, np.nan)
+    d_af[det_idx] = d_sub
+    cov_paper = _embed(cov_paper_sub, det_idx)
+    cov_hac = _embed(cov_hac_sub, det_idx)
+    cov_rep = cov_hac if sigma_method == "hac" else cov_paper
+    to_srf = lambda C: R @ np.nan_to_num(C) @ R.T  # noqa: E731
+    und_srf = np.abs(R) @ undet.astype(float) > 0.5
+    cov_srf = to_srf(cov_rep)
+    cov_srf[und_srf, :] = np.nan
+    cov_srf[:, und_srf] = np.nan
+    sig_srf = np.sqrt(np.diag(cov_srf))
+    sig_sf_srf = np.sqrt(np.diag(to_srf(_embed(cov_sf_sub, det_idx))))
+    sig_sf_srf[und_srf] = np.nan
+    sig_tot_srf = np.sqrt(sig_srf**2 + sig_sf_srf**2)
+    sig_paper_srf = np.sqrt(np.diag(to_srf(cov_paper)))
+    sig_paper_srf[und_srf] = np.nan
+    crb_srf = np.full(3, np.nan)
+    if crb_sub is not None:
+        crb_srf = np.sqrt(np.diag(to_srf(_embed(crb_sub, det_idx))))
+        crb_srf[und_srf] = np.nan
+    sig_hac_srf = sig_srf.copy()
+    if sigma_method == "hac" and np.any(np.isfinite(crb_srf)):
+        cov_srf, sig_srf = _hac_floor(cov_srf, sig_srf, crb_srf)
+        sig_tot_srf = np.sqrt(sig_srf**2 + sig_sf_srf**2)
+    d_srf = R @ np.nan_to_num(d_af)
+    d_srf[und_srf] = np.nan
+    und_af = np.abs(R).T @ und_srf.astype(float) > 0.5
+    d_af[und_af] = np.nan
+    sig_af = np.sqrt(np.diag(cov_rep))
+    sig_af[und_af] = np.nan
+    return {
+        "d_af_um": _fl(d_af * 1e6), "d_srf_um": _fl(d_srf * 1e6),
+        "sigma_srf_um": _fl(sig_srf * 1e6), "sigma_paper_srf_um": _fl(sig_paper_srf * 1e6),
+        "sigma_hac_srf_um": _fl(sig_hac_srf * 1e6),
+        "sigma_af_um": _fl(sig_af * 1e6),
+        "sigma_scale_srf_um": _fl(sig_sf_srf * 1e6), "sigma_total_srf_um": _fl(sig_tot_srf * 1e6),
+        "cov_srf_um2": _fm(cov_srf * 1e12), "crb_srf_um": _fl(crb_srf * 1e6),
+        "status": "ok" if not und_srf.any() else
+        "underdetermined: " + ", ".join("XYZ"[i].lower() for i in np.nonzero(und_srf)[0]) + " (SRF)",
+    }
+
+
+def _hac_floor(cov_srf, sig_srf, crb_srf):
+    """The HAC σ raised to the Cramér–Rao bound where below it (covariance scaled alike,
+    correlations kept). Returns (covariance, σ).
+
+    No unbiased estimator scatters less than the Cramér–Rao bound, and the band-passed WLS meets
+    the passband bound (Monte Carlo over noise draws of single events, within 5-15 %), while the
+    HAC sigma of one realisation scatters by 10-25 % about its expectation (7 windows of ~50
+    independent values): a HAC sigma below the bound is known to be too small."""
+    g = np.where(np.isfinite(crb_srf) & (sig_srf > 0), np.maximum(crb_srf / np.where(sig_srf > 0, sig_srf, 1.0), 1.0), 1.0)
+    return cov_srf * np.outer(g, g), sig_srf * g
+
 
 def empty_solution(dropped, masked) -> dict:
     nan3 = [None, None, None]
