@@ -46,7 +46,33 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     :func:`_step_bias_tests`, :func:`_huber_wls` (eq. 7), :func:`unit_weight_sigma` and
     :func:`covariance` (eq. 9-10), :func:`_window_residuals`, :func:`_hac_meat`,
     :func:`_scale_factor_jacobians`, :func:`_residual_tests`, :func:`_extended_fisher`,
-    :func:`_residual_drops`, :func:`_srf_solution` (with the CRB and the HAC floor at it)."""
+    :func:`_residual_drops`, :func:`_srf_solution` (with the CRB and the HAC floor at it).
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared event (:func:`cmoffset.prepare.prepared_view`): ``fs`` (Hz), ``sos``, masks, ``steps``.
+    lin_f, omega_dot_f : ndarray, shape (n, 3)
+        Band-passed linear accelerations (m/s²) and angular accelerations (rad/s²), AF.
+    products_f : ndarray, shape (n, 6)
+        Band-passed angular-rate products of eq. 5 (rad²/s²).
+    windows : DataFrame
+        The sub-manoeuvre windows (:func:`cmoffset.windows.detect_windows`).
+    cfg : dict
+        The validated configuration (``estimate`` section, ``af_to_srf``).
+    residual_test : bool, optional
+        Test each window's residuals against the noise outside the windows (the ACC solution).
+
+    Returns
+    -------
+    dict
+        d (µm, AF and SRF), its σ (HAC / paper eq. 9-10 / scale factor / total), covariance,
+        CRB, identifiability, windows used / dropped / masked, transitions, residuals, status.
+
+    Raises
+    ------
+    ConfigError
+        If ``estimate.weights_af`` is not three positive weights."""
     ec = estimate_config(cfg)
     R = srf_from_af_matrix(cfg.get("af_to_srf"))
     fs = prep["fs"]
@@ -478,6 +504,17 @@ def _hac_floor(cov_srf, sig_srf, crb_srf):
 
 
 def empty_solution(dropped, masked) -> dict:
+    """The solution record of a failed solve: every value None, status ``failed``.
+
+    Parameters
+    ----------
+    dropped, masked : list of dict
+        The windows dropped (with a reason) and masked.
+
+    Returns
+    -------
+    dict
+        The keys of :func:`solve`'s result, with no estimate."""
     nan3 = [None, None, None]
     return {"d_af_um": nan3, "d_srf_um": nan3, "sigma_srf_um": nan3, "sigma_paper_srf_um": nan3,
             "sigma_scale_srf_um": nan3, "sigma_total_srf_um": nan3,
