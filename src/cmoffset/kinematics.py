@@ -26,7 +26,22 @@ def angular_rate(omega_dot_filtered, fs_hz: float, detrend_kind: str = "linear")
     Trapezoidal running integral (relative error (π f Δt)²/3 ≈ 2e-4 at 83 mHz, 10 Hz), then
     detrended: the band-passed ω̇ has no power below ~30 mHz, so the integration constant
     and any drift are not part of the manoeuvre signal (ω zero-mean within the band). The
-    ACC's ω̇ carries no orbital rate (see :func:`estimate_event` for the option)."""
+    ACC's ω̇ carries no orbital rate (``estimate.orbital_rate_srf_y_rad_s`` adds it).
+
+    Parameters
+    ----------
+    omega_dot_filtered : array_like, (time, 3)
+        Band-passed angular acceleration (rad/s²) of one contiguous segment.
+    fs_hz : float
+        Sampling rate (Hz).
+    detrend_kind : {"linear", "constant", "none"}
+        Trend removed after the integration.
+
+    Returns
+    -------
+    numpy.ndarray, (time, 3)
+        ω (rad/s).
+    """
     wd = np.asarray(omega_dot_filtered, float)
     dt = 1.0 / fs_hz
     w = np.zeros_like(wd)
@@ -34,17 +49,45 @@ def angular_rate(omega_dot_filtered, fs_hz: float, detrend_kind: str = "linear")
         w[1:] = np.cumsum(0.5 * (wd[1:] + wd[:-1]) * dt, axis=0)
     return flt.detrend(w, detrend_kind, axis=0)
 
+
 def omega_products(omega) -> np.ndarray:
-    """The six products ω_i ω_j (time, 6) in the order xx, yy, zz, xy, xz, yz."""
+    """The six products ω_i ω_j of eq. 5's centripetal term.
+
+    Parameters
+    ----------
+    omega : array_like, (time, 3)
+        Angular rate (rad/s).
+
+    Returns
+    -------
+    numpy.ndarray, (time, 6)
+        ω_i ω_j (rad²/s²) in the order xx, yy, zz, xy, xz, yz (:data:`PRODUCTS`).
+    """
     w = np.asarray(omega, float)
     return np.column_stack([w[:, i] * w[:, j] for (i, j) in _PAIRS])
+
 
 def design_matrix(omega, omega_dot, products=None) -> np.ndarray:
     """Design matrix A of eq. 5 per sample, (time, 3, 3), with l = A d = -ω̇×d - ω×(ω×d).
 
     ``omega``, ``omega_dot``: (time, 3) in one frame. ``products`` (time, 6; xx, yy, zz, xy,
     xz, yz) replaces ω_i ω_j when given — the band-passed products, so that the columns of A
-    are the filtered regressors."""
+    are the filtered regressors.
+
+    Parameters
+    ----------
+    omega : array_like, (time, 3) or None
+        Angular rate (rad/s); may be None when ``products`` is given.
+    omega_dot : array_like, (time, 3)
+        Angular acceleration (rad/s²), in the same frame.
+    products : array_like, (time, 6), optional
+        ω_i ω_j to use in place of those of ``omega``.
+
+    Returns
+    -------
+    numpy.ndarray, (time, 3, 3)
+        A (1/s²): l (m/s²) = A d (m) per sample.
+    """
     wd = np.atleast_2d(np.asarray(omega_dot, float))
     W = omega_products(np.atleast_2d(omega)) if products is None else np.atleast_2d(np.asarray(products, float))
     xx, yy, zz, xy, xz, yz = (W[:, i] for i in range(6))
