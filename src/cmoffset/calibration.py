@@ -786,25 +786,29 @@ def coupling_adjustment(events: list[dict], p_diag, R, prior_sigma: float = 1e-1
     N = np.zeros((p, p))
     b = np.zeros(p)
     cols = []
+    # each event's rows touch only its own three offsets and the nine coupling entries: the
+    # design is kept as those 12 columns (idx) and scattered into N, b and the meat; the other
+    # columns are exact zeros and contribute nothing (the result is unchanged, the cost of the
+    # sandwich falls by (p / 12)^2)
     for e, ev in enumerate(events):
-        X = np.zeros((ev["A"].shape[0], 3, p))
-        X[:, :, 3 * e:3 * e + 3] = ev["A"]
-        X[:, :, 3 * E:] = coupling_design_rows(ev["m_f"], R)
-        N += np.einsum("kai,a,kaj->ij", X, Pk, X)
-        b += np.einsum("kai,a,ka->i", X, Pk, ev["l"])
-        cols.append(X)
+        idx = np.r_[3 * e:3 * e + 3, 3 * E:p]
+        X = np.concatenate([np.asarray(ev["A"], float), coupling_design_rows(ev["m_f"], R)], axis=2)
+        N[np.ix_(idx, idx)] += np.einsum("kai,a,kaj->ij", X, Pk, X)
+        b[idx] += np.einsum("kai,a,ka->i", X, Pk, ev["l"])
+        cols.append((idx, X))
     P0 = np.zeros((p, p))
     P0[3 * E:, 3 * E:] = np.eye(9) / prior_sigma**2
     lag = int(round(hac_lag_s * fs_hz))
 
     def meat(x):
         M = np.zeros((p, p))
-        for ev, X in zip(events, cols):
-            e_res = ev["l"] - np.einsum("kaj,j->ka", X, x)
+        for ev, (idx, X) in zip(events, cols):
+            e_res = ev["l"] - np.einsum("kaj,j->ka", X, x[idx])
             B = X * Pk[None, :, None]
             for w in np.unique(ev["window"]):
                 sel = ev["window"] == w
-                M += noise.sandwich_meat(B[sel], e_res[sel], np.ones(int(sel.sum()), bool), lag, taper)
+                M[np.ix_(idx, idx)] += noise.sandwich_meat(B[sel], e_res[sel], np.ones(int(sel.sum()), bool), lag,
+                                                           taper)
         return M
 
     # N and b carry the relative weights P only: put them in physical units. A first solve
