@@ -26,6 +26,7 @@ dependencies:
   - snakemake==9.27.1
   - pytest==9.2.0
   - ruff==0.14.0
+  - numpydoc==1.11.0
   - pip
   - pip:
       - ppigrf==2.1.0
