@@ -24,7 +24,23 @@ _AF_AXES = ("x", "y", "z")
 
 
 def quat_mul(p, q):
-    """Hamilton product p o q for arrays of shape (..., 4)."""
+    """Hamilton product p o q of quaternions (scalar first).
+
+    The product composes rotations: R(p o q) = R(p) R(q), i.e. q is applied first.
+    Leading dimensions broadcast.
+
+    Parameters
+    ----------
+    p : array_like, shape (..., 4)
+        Left quaternion(s), scalar first (w, x, y, z).
+    q : array_like, shape (..., 4)
+        Right quaternion(s), scalar first.
+
+    Returns
+    -------
+    pq : ndarray, shape (..., 4)
+        The Hamilton product p o q, scalar first (not renormalised).
+    """
     p0, p1, p2, p3 = np.moveaxis(np.asarray(p, dtype=float), -1, 0)
     q0, q1, q2, q3 = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
     return np.stack([
@@ -36,13 +52,40 @@ def quat_mul(p, q):
 
 
 def quat_conj(q):
-    """Conjugate (the inverse of a unit quaternion)."""
+    """Conjugate (w, -x, -y, -z) of quaternions; the inverse of a unit quaternion.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternion(s), scalar first.
+
+    Returns
+    -------
+    q_conj : ndarray, shape (..., 4)
+        The conjugate; equal to the inverse only when ``q`` has unit norm (it is not
+        renormalised).
+    """
     q = np.asarray(q, dtype=float)
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def quat_to_matrix(q) -> np.ndarray:
-    """R(q), shape (..., 3, 3), with v_inertial = R(q) v_body."""
+    """Active rotation matrix R(q) of quaternions, with v_inertial = R(q) v_body.
+
+    For the SCA1B attitude (inertial <- SRF) this is the matrix that maps SRF vectors to
+    inertial ones (DESIGN.md section 3). ``q`` is normalised first, so any non-zero
+    quaternion is accepted; q and -q give the same matrix.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternion(s), scalar first (Hamilton convention).
+
+    Returns
+    -------
+    R : ndarray, shape (..., 3, 3)
+        Rotation matrices, one per quaternion.
+    """
     q = np.asarray(q, dtype=float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     w, x, y, z = np.moveaxis(q, -1, 0)
@@ -54,7 +97,23 @@ def quat_to_matrix(q) -> np.ndarray:
 
 
 def matrix_to_quat(R) -> np.ndarray:
-    """Quaternion (scalar first, w >= 0) of a single rotation matrix (Shepperd's method)."""
+    """Quaternion of a single rotation matrix (Shepperd's method).
+
+    The branch (trace or largest diagonal element) is chosen for numerical stability; the
+    sign is fixed so that the scalar part is non-negative. The inverse of
+    `quat_to_matrix` for one matrix.
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+        A proper rotation matrix (orthonormal, det +1); not checked. Stacks are not
+        supported.
+
+    Returns
+    -------
+    q : ndarray, shape (4,)
+        Unit quaternion, scalar first, with q[0] >= 0.
+    """
     R = np.asarray(R, dtype=float)
     tr = np.trace(R)
     cands = [tr, R[0, 0], R[1, 1], R[2, 2]]
@@ -76,7 +135,22 @@ def matrix_to_quat(R) -> np.ndarray:
 
 
 def small_rotation_quat(theta) -> np.ndarray:
-    """Quaternion of rotation vectors theta (..., 3) (rad; exact exponential map)."""
+    """Quaternion of rotation vectors (the exact exponential map).
+
+    A rotation vector theta = phi e (angle phi about the unit axis e) gives
+    q = (cos(phi/2), sin(phi/2) e). Despite the name it is exact for any angle; the zero
+    vector gives the identity (1, 0, 0, 0).
+
+    Parameters
+    ----------
+    theta : array_like, shape (..., 3)
+        Rotation vector(s), rad.
+
+    Returns
+    -------
+    q : ndarray, shape (..., 4)
+        Unit quaternion(s), scalar first.
+    """
     theta = np.asarray(theta, dtype=float)
     ang = np.linalg.norm(theta, axis=-1, keepdims=True)
     half = 0.5 * ang
@@ -86,13 +160,39 @@ def small_rotation_quat(theta) -> np.ndarray:
 
 
 def rotation_vector_matrix(theta) -> np.ndarray:
-    """Rotation matrix exp([theta x]) of one rotation vector theta (3,), rad (Rodrigues)."""
+    """Rotation matrix exp([theta ×]) of one rotation vector (Rodrigues' formula).
+
+    Computed through `small_rotation_quat` and `quat_to_matrix`.
+
+    Parameters
+    ----------
+    theta : array_like, shape (3,)
+        Rotation vector, rad (angle times unit axis).
+
+    Returns
+    -------
+    R : ndarray, shape (3, 3)
+        The rotation matrix.
+    """
     return quat_to_matrix(small_rotation_quat(np.asarray(theta, dtype=float)))
 
 
 def quat_to_rotation_vector(q) -> np.ndarray:
-    """Rotation vector (..., 3), rad, of unit quaternions (the inverse of small_rotation_quat;
-    q and -q give the same vector)."""
+    """Rotation vector of unit quaternions (the inverse of `small_rotation_quat`).
+
+    q and -q give the same vector: the quaternion is first flipped to a non-negative scalar
+    part, so the angle returned is in [0, pi]. The identity gives the zero vector.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternion(s), scalar first.
+
+    Returns
+    -------
+    theta : ndarray, shape (..., 3)
+        Rotation vector(s), rad (angle times unit axis).
+    """
     q = np.asarray(q, dtype=float)
     q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
     s = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
@@ -106,9 +206,31 @@ def quat_to_rotation_vector(q) -> np.ndarray:
 
 
 def af_axes_in_srf(af_to_srf: dict | None = None) -> np.ndarray:
-    """M with v_SRF = M v_AF: column j is the SRF unit vector of AF axis j.
+    """Matrix M with v_SRF = M v_AF of an AF -> SRF axis mapping.
 
-    The mapping must be a proper signed permutation (each SRF axis once, det +1)."""
+    Column j of M is the SRF unit vector of AF axis j (x, y, z). The mapping must be a
+    proper signed permutation: each SRF axis used once and det M = +1. The GRACE default
+    X_AF = Y_SRF, Y_AF = Z_SRF, Z_AF = X_SRF (DESIGN.md section 4) is used when no mapping
+    is given.
+
+    Parameters
+    ----------
+    af_to_srf : dict, optional
+        Each AF axis name ("x", "y", "z") -> the signed SRF axis it is parallel to, e.g.
+        ``{"x": "+Y", "y": "+Z", "z": "+X"}`` (case and surrounding blanks are ignored).
+        Default None: `GRACE_AF_TO_SRF`.
+
+    Returns
+    -------
+    M : ndarray, shape (3, 3)
+        Signed permutation matrix (entries 0 or ±1), v_SRF = M v_AF.
+
+    Raises
+    ------
+    ValueError
+        If an AF axis is missing, an entry is not a signed SRF axis name, or the mapping
+        is not a proper rotation (an SRF axis used twice, or a left-handed triad).
+    """
     mapping = GRACE_AF_TO_SRF if af_to_srf is None else af_to_srf
     M = np.zeros((3, 3))
     for j, ax in enumerate(_AF_AXES):
@@ -127,16 +249,73 @@ def af_axes_in_srf(af_to_srf: dict | None = None) -> np.ndarray:
 
 
 def vector_srf_to_af(v_srf, af_to_srf: dict | None = None) -> np.ndarray:
-    """Vector(s) (..., 3) from SRF to AF: v_AF = M^T v_SRF."""
+    """Rotate vector(s) from SRF to AF: v_AF = M^T v_SRF.
+
+    Parameters
+    ----------
+    v_srf : array_like, shape (..., 3)
+        Vector(s) in SRF (any unit; the unit is kept).
+    af_to_srf : dict, optional
+        AF -> SRF axis mapping, as in `af_axes_in_srf`; default None: the GRACE mapping.
+
+    Returns
+    -------
+    v_af : ndarray, shape (..., 3)
+        The same vector(s) in AF.
+
+    Raises
+    ------
+    ValueError
+        If ``af_to_srf`` is not a proper signed permutation (from `af_axes_in_srf`).
+    """
     return np.asarray(v_srf, dtype=float) @ af_axes_in_srf(af_to_srf)
 
 
 def vector_af_to_srf(v_af, af_to_srf: dict | None = None) -> np.ndarray:
-    """Vector(s) (..., 3) from AF to SRF: v_SRF = M v_AF."""
+    """Rotate vector(s) from AF to SRF: v_SRF = M v_AF.
+
+    Parameters
+    ----------
+    v_af : array_like, shape (..., 3)
+        Vector(s) in AF (any unit; the unit is kept).
+    af_to_srf : dict, optional
+        AF -> SRF axis mapping, as in `af_axes_in_srf`; default None: the GRACE mapping.
+
+    Returns
+    -------
+    v_srf : ndarray, shape (..., 3)
+        The same vector(s) in SRF.
+
+    Raises
+    ------
+    ValueError
+        If ``af_to_srf`` is not a proper signed permutation (from `af_axes_in_srf`).
+    """
     return np.asarray(v_af, dtype=float) @ af_axes_in_srf(af_to_srf).T
 
 
 def srf_axis_in_af(axis_srf: str, af_to_srf: dict | None = None) -> str:
-    """The AF axis name parallel to an SRF axis ("X" -> "z" for the GRACE mapping)."""
+    """The AF axis name parallel to an SRF axis ("X" -> "z" for the GRACE mapping).
+
+    The sign of the mapping is dropped: only the parallel axis is returned.
+
+    Parameters
+    ----------
+    axis_srf : str
+        SRF axis name, "X", "Y" or "Z" (case-insensitive).
+    af_to_srf : dict, optional
+        AF -> SRF axis mapping, as in `af_axes_in_srf`; default None: the GRACE mapping.
+
+    Returns
+    -------
+    axis_af : str
+        The AF axis name, "x", "y" or "z".
+
+    Raises
+    ------
+    ValueError
+        If ``axis_srf`` is not one of X, Y, Z, or ``af_to_srf`` is not a proper signed
+        permutation (from `af_axes_in_srf`).
+    """
     M = af_axes_in_srf(af_to_srf)
     return _AF_AXES[int(np.argmax(np.abs(M["XYZ".index(axis_srf.upper())])))]
