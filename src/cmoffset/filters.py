@@ -46,9 +46,29 @@ _BTYPES = ("highpass", "lowpass", "bandpass", "bandstop")
 def butterworth_cascade(cascade_cfg, fs_hz: float) -> np.ndarray:
     """Second-order sections of the Butterworth cascade of paper section 2.1.
 
-    ``cascade_cfg`` is the list ``filters.cascade`` of config.yaml, each item
-    ``{btype, order, cutoff_hz}``; ``fs_hz`` the sampling rate (10 Hz for ACC1A).
-    Returns the stacked ``sos`` array (n_sections, 6).
+    The paper's cascade is a 3rd-order high-pass at 30 mHz, a 5th-order high-pass at 40 mHz and
+    a 4th-order low-pass at 166 mHz; each stage is designed by ``scipy.signal.butter(...,
+    output="sos", fs=fs_hz)`` and the stages are stacked in the order given.
+
+    Parameters
+    ----------
+    cascade_cfg : list of dict
+        The list ``filters.cascade`` of config.yaml, each item ``{btype, order, cutoff_hz}``:
+        ``btype`` one of highpass, lowpass, bandpass, bandstop; ``order`` >= 1; ``cutoff_hz``
+        a frequency (Hz), or a pair for bandpass / bandstop.
+    fs_hz : float
+        Sampling rate (Hz; 10 Hz for ACC1A).
+
+    Returns
+    -------
+    sos : ndarray, shape (n_sections, 6)
+        The stacked second-order sections of all stages.
+
+    Raises
+    ------
+    ConfigError
+        When ``cascade_cfg`` is empty, an item lacks a key or has a non-integer order, ``btype``
+        is unknown or ``order`` < 1, or a cutoff is not within 0 < f < fs/2.
     """
     if not cascade_cfg:
         raise ConfigError("filters.cascade: empty (expected a list of {btype, order, cutoff_hz})")
@@ -72,14 +92,49 @@ def butterworth_cascade(cascade_cfg, fs_hz: float) -> np.ndarray:
 
 
 def cascade_response(sos: np.ndarray, f_hz, fs_hz: float, zero_phase: bool = True) -> np.ndarray:
-    """Complex frequency response of the cascade at ``f_hz``; zero-phase = |H|^2 (real)."""
+    """Complex frequency response of the cascade at ``f_hz``.
+
+    Parameters
+    ----------
+    sos : ndarray, shape (n_sections, 6)
+        The cascade (:func:`butterworth_cascade`).
+    f_hz : float or array_like
+        Frequencies (Hz).
+    fs_hz : float
+        Sampling rate (Hz).
+    zero_phase : bool, optional
+        True (default) for the response of ``sosfiltfilt``, |H|², real; False for the causal
+        ``sosfilt`` response H.
+
+    Returns
+    -------
+    h : ndarray of complex, shape (n_f,)
+        The response at each frequency (|H|² + 0j when ``zero_phase``).
+    """
     f = np.atleast_1d(np.asarray(f_hz, dtype=float))
     _, h = signal.sosfreqz(sos, worN=f, fs=fs_hz)
     return np.abs(h) ** 2 + 0j if zero_phase else h
 
 
 def group_delay_s(sos: np.ndarray, f_hz: float, fs_hz: float) -> float:
-    """Group delay (s) of the causal cascade at ``f_hz``: -dφ/dω by a central difference."""
+    """Group delay of the causal cascade at ``f_hz``: -dφ/dω by a central difference.
+
+    The phase is differenced over f ± 1e-4 f (the zero-phase cascade has no delay).
+
+    Parameters
+    ----------
+    sos : ndarray, shape (n_sections, 6)
+        The cascade (:func:`butterworth_cascade`).
+    f_hz : float
+        Frequency (Hz), e.g. the 83 mHz manoeuvre line.
+    fs_hz : float
+        Sampling rate (Hz).
+
+    Returns
+    -------
+    float
+        Group delay (s) of ``sosfilt`` at ``f_hz``.
+    """
     df = 1e-4 * f_hz
     _, h = signal.sosfreqz(sos, worN=np.array([f_hz - df, f_hz + df]), fs=fs_hz)
     dphi = np.angle(h[1] / h[0])
@@ -87,7 +142,30 @@ def group_delay_s(sos: np.ndarray, f_hz: float, fs_hz: float) -> float:
 
 
 def detrend(x, kind: str = "linear", axis: int = 0) -> np.ndarray:
-    """Remove a trend before filtering: ``linear`` | ``constant`` | ``none``."""
+    """Remove a trend before filtering: ``linear`` | ``constant`` | ``none``.
+
+    The linear trend is the least-squares line per column, in closed form; a series of fewer
+    than 2 samples along ``axis`` only loses its mean.
+
+    Parameters
+    ----------
+    x : array_like
+        Data, any shape (e.g. (time, 3) accelerations in m/s²).
+    kind : {"linear", "constant", "none"}, optional
+        Trend to remove (``filters.detrend``); "false" and "off" mean "none". Case-insensitive.
+    axis : int, optional
+        The time axis (default 0).
+
+    Returns
+    -------
+    ndarray
+        ``x`` as float, same shape, without its trend (a copy for "none").
+
+    Raises
+    ------
+    ConfigError
+        When ``kind`` is none of the above.
+    """
     x = np.asarray(x, dtype=float)
     kind = str(kind).lower()
     if kind in ("none", "false", "off"):
@@ -107,7 +185,27 @@ def detrend(x, kind: str = "linear", axis: int = 0) -> np.ndarray:
 
 
 def apply_cascade(x, sos: np.ndarray, zero_phase: bool = True, axis: int = 0) -> np.ndarray:
-    """Filter ``x`` along ``axis``: ``sosfiltfilt`` (zero phase) or causal ``sosfilt``."""
+    """Filter ``x`` along ``axis``: ``sosfiltfilt`` (zero phase) or causal ``sosfilt``.
+
+    The zero-phase filter pads by min(n - 1, 3 (2 n_sections + 1)) samples, so that short
+    segments can still be filtered.
+
+    Parameters
+    ----------
+    x : array_like
+        Data, any shape, sampled uniformly along ``axis``.
+    sos : ndarray, shape (n_sections, 6)
+        The cascade (:func:`butterworth_cascade`).
+    zero_phase : bool, optional
+        True (default) for ``sosfiltfilt`` (response |H|²), False for ``sosfilt``.
+    axis : int, optional
+        The time axis (default 0).
+
+    Returns
+    -------
+    ndarray
+        The filtered data, same shape as ``x``.
+    """
     x = np.asarray(x, dtype=float)
     if zero_phase:
         padlen = min(x.shape[axis] - 1, 3 * (2 * len(sos) + 1))
@@ -120,6 +218,22 @@ def contiguous_segments(time, fs_hz: float = 10.0, gap_starts=(), gap_stops=(), 
 
     A gap is a step larger than ``(1 + tol) / fs_hz`` or an interval recorded in the ACC1A
     attrs ``gap_starts``/``gap_stops`` (either suffices).
+
+    Parameters
+    ----------
+    time : array_like, shape (n,)
+        Sample times (GPS s), increasing.
+    fs_hz : float, optional
+        Sampling rate (Hz; default 10).
+    gap_starts, gap_stops : array_like, optional
+        Recorded gaps (GPS s): the last sample before and the first sample after each gap.
+    tol : float, optional
+        Relative tolerance on the sampling step (default 0.5: a step > 1.5 / fs is a gap).
+
+    Returns
+    -------
+    list of slice
+        The non-empty segments, in time order, covering all samples (empty for empty ``time``).
     """
     t = np.asarray(time, dtype=float)
     if t.size == 0:
@@ -136,9 +250,29 @@ def contiguous_segments(time, fs_hz: float = 10.0, gap_starts=(), gap_stops=(), 
 def bridge_short_gaps(time, values, fs_hz: float = 10.0, max_gap_s: float = 1.0):
     """Fill gaps up to ``max_gap_s`` with linearly interpolated samples on the 1/fs grid.
 
-    Returns ``(time_new, values_new, bridged)`` where ``bridged`` flags the inserted samples
-    (never to be used as observations). Longer gaps are left as they are (they split the
-    series into segments, see :func:`contiguous_segments`).
+    A step longer than 1.5 / fs and at most ``max_gap_s`` + 1.5 / fs is filled with
+    round(step fs) - 1 samples. Longer gaps are left as they are (they split the series into
+    segments, see :func:`contiguous_segments`).
+
+    Parameters
+    ----------
+    time : array_like, shape (n,)
+        Sample times (GPS s), increasing.
+    values : array_like, shape (n, ...)
+        Data at ``time`` (e.g. (n, 3) accelerations in m/s²).
+    fs_hz : float, optional
+        Sampling rate (Hz; default 10).
+    max_gap_s : float, optional
+        Longest gap bridged (s; ``filters.bridge_max_s``).
+
+    Returns
+    -------
+    time_new : ndarray, shape (m,)
+        ``time`` with the inserted samples, sorted.
+    values_new : ndarray, shape (m, ...)
+        The original values unchanged and the inserted ones interpolated per column.
+    bridged : ndarray of bool, shape (m,)
+        True for the inserted samples (never to be used as observations).
     """
     t = np.asarray(time, dtype=float)
     v = np.asarray(values, dtype=float)
@@ -167,20 +301,38 @@ def detect_pulses(x, fs_hz: float = 10.0, k_mad: float = 8.0, median_s: float = 
                   margin_s: float = 0.5) -> np.ndarray:
     """Flag attitude-thruster pulses: robust outliers of ``x`` minus its running median.
 
-    ``x`` is (time, n). A running median over ``median_s`` (2m + 1 samples) keeps pure steps
-    and everything slow but not spikes shorter than half of it; a sample is flagged when the
-    remainder exceeds ``k_mad`` robust standard deviations on any column. The scale is
-    1.4826 MAD of the remainder against the median of the sample's 2m neighbours alone
+    A running median over ``median_s`` (2m + 1 samples) keeps pure steps and everything slow
+    but not spikes shorter than half of it; a sample is flagged when the remainder exceeds
+    ``k_mad`` robust standard deviations on any column. The scale is 1.4826 MAD of the
+    remainder against the median of the sample's 2m neighbours alone
     (:func:`median_remainders`), which for Gaussian noise of sd σ is Gaussian with sd
     σ (1 + π / (4 m))^½ (the median's variance π σ² / (4 m)); a sample far out in a tail is
     above (below) the 2m others, so the centred median is then their upper (lower) median
     and the tested remainder has that same distribution, up to the ~0.06 σ offset of the
     upper median, which only lowers the rate. Hence the false-alarm probability per sample
     and column under Gaussian noise is at most erfc(k / √2)
-    (:func:`pulse_false_alarm_probability`). The flags are widened by ``margin_s`` on each
-    side. Returns a boolean (time,) mask. Square-wave edges with sloping plateaus or
-    overshoot are not steps: take the MTQ square wave out first
+    (:func:`pulse_false_alarm_probability`). Noise-free data (MAD below 1e-6 of the 99.9 %
+    level of |x - median|) are scaled by 1 % of that level instead. Square-wave edges with
+    sloping plateaus or overshoot are not steps: take the MTQ square wave out first
     (:func:`detect_pulses_against_mtq`).
+
+    Parameters
+    ----------
+    x : array_like, shape (time,) or (time, n)
+        Data on a uniform grid (e.g. ACC1A linear accelerations, m/s²).
+    fs_hz : float, optional
+        Sampling rate (Hz; default 10).
+    k_mad : float, optional
+        Threshold in robust standard deviations (default 8).
+    median_s : float, optional
+        Length of the running median (s; rounded to an odd number of samples, at least 3).
+    margin_s : float, optional
+        The flags are widened by this much on each side (s).
+
+    Returns
+    -------
+    flag : ndarray of bool, shape (time,)
+        True for the samples of a pulse (all False for fewer than 5 samples).
     """
     x = np.asarray(x, dtype=float)
     if x.ndim == 1:
@@ -196,9 +348,26 @@ def _median_size(median_s: float, fs_hz: float) -> int:
 
 
 def median_remainders(x, size: int):
-    """``x`` minus its centred running median over ``size`` (odd) samples, and ``x`` minus
-    the median of each sample's ``size - 1`` neighbours without the sample itself (an even
-    count: the upper of the two middle values), per column, ends padded by the nearest value."""
+    """``x`` minus its centred running median, and ``x`` minus the median of its neighbours alone.
+
+    The second median is over each sample's ``size - 1`` neighbours without the sample itself
+    (an even count: the upper of the two middle values). Both run per column, ends padded by
+    the nearest value (``scipy.ndimage.median_filter``, mode "nearest").
+
+    Parameters
+    ----------
+    x : array_like, shape (time,) or (time, n)
+        Data on a uniform grid.
+    size : int
+        Length of the running median (samples, odd).
+
+    Returns
+    -------
+    centred : ndarray, same shape as ``x``
+        ``x`` minus the centred running median over ``size`` samples (the tested remainder).
+    leave_one_out : ndarray, same shape as ``x``
+        ``x`` minus the median of the ``size - 1`` neighbours (the remainder for the scale).
+    """
     x = np.asarray(x, dtype=float)
     fp = np.ones(int(size), bool)
     fp[int(size) // 2] = False
@@ -226,16 +395,44 @@ def _flag_outliers(hp, hp_loo, x, fs_hz: float, k_mad: float, margin_s: float, t
 
 
 def pulse_false_alarm_probability(k_mad: float) -> float:
-    """Probability that one sample of one column exceeds ``k_mad`` robust sd in
-    :func:`detect_pulses` under Gaussian noise: P(|z| > k) = erfc(k / √2)."""
+    """False-alarm probability of :func:`detect_pulses` per sample and column.
+
+    The probability that one sample of one column exceeds ``k_mad`` robust sd under Gaussian
+    noise: P(|z| > k) = erfc(k / √2).
+
+    Parameters
+    ----------
+    k_mad : float
+        Threshold in robust standard deviations.
+
+    Returns
+    -------
+    float
+        erfc(k_mad / √2).
+    """
     from scipy.special import erfc
 
     return float(erfc(float(k_mad) / np.sqrt(2.0)))
 
 
 def mtq_edges(start: float, stop: float, period_s: float) -> np.ndarray:
-    """Switching instants of the MTQ square wave of a sub-manoeuvre (GPS s): the window's
-    edges lie on the grid start + k T/2 (:func:`cmoffset.windows.refine_edges`), k = 0..K."""
+    """Switching instants of the MTQ square wave of a sub-manoeuvre.
+
+    The window's edges lie on the grid start + k T/2 (:func:`cmoffset.windows.refine_edges`),
+    k = 0..K with K = round((stop - start) / (T/2)), at least 1.
+
+    Parameters
+    ----------
+    start, stop : float
+        The sub-manoeuvre's first and last switch (GPS s).
+    period_s : float
+        Period T of the square wave (s; 12 s for the 83 mHz line).
+
+    Returns
+    -------
+    ndarray, shape (K + 1,)
+        The switching instants (GPS s), from ``start`` in steps of T/2.
+    """
     half = 0.5 * float(period_s)
     k_last = max(1, int(round((float(stop) - float(start)) / half)))
     return float(start) + half * np.arange(k_last + 1)
@@ -272,14 +469,33 @@ def _least_squares(D, y) -> np.ndarray:
 
 
 def edge_template(Y, C, sigma: float, outlier_k: float = 8.0):
-    """Common shape g of the square wave's edges from their profiles ``Y`` (edges, grid) and
-    steps ``C`` (edges, grid): y_k = c_k g + noise of sd ``sigma``.
+    """Common shape g of the square wave's edges: y_k = c_k g + noise of sd ``sigma``.
 
     A first, robust stack is the weighted median of y_k / c_k with weights |c_k| (the L1
     fit of y_k = c_k g, indifferent to one edge spoiled by a pulse); edges whose profile
-    departs from it by more than ``outlier_k`` sigma anywhere are left out, and g is the
-    least-squares stack Σ c_k y_k / Σ c_k² of the others (efficient under Gaussian noise).
-    Returns (g, number of edges used)."""
+    departs from it by more than ``outlier_k`` sigma anywhere are left out (all are kept if
+    none is left), and g is the least-squares stack Σ c_k y_k / Σ c_k² of the others
+    (efficient under Gaussian noise).
+
+    Parameters
+    ----------
+    Y : array_like, shape (edges, grid)
+        The edges' profiles y_k on the template grid (one data column).
+    C : array_like, shape (edges, grid)
+        The edges' steps c_k at the same samples (the square wave's local amplitude times the
+        level change).
+    sigma : float
+        Noise standard deviation (same unit as ``Y``).
+    outlier_k : float, optional
+        Outlier threshold in ``sigma`` (default 8).
+
+    Returns
+    -------
+    g : ndarray, shape (grid,)
+        The edge template (0 long before the edge, 1 long after).
+    n_used : int
+        Number of edges in the least-squares stack.
+    """
     Y = np.atleast_2d(np.asarray(Y, float))
     C = np.atleast_2d(np.asarray(C, float))
     w = np.abs(C)
@@ -302,7 +518,7 @@ def edge_template(Y, C, sigma: float, outlier_k: float = 8.0):
 def mtq_square_wave_model(t, x, start: float, stop: float, period_s: float, fs_hz: float = 10.0,
                           edge_span_s=(1.0, 3.0), trend_degree: int = 5, exclude=None, n_rounds: int = 2,
                           outlier_k: float = 8.0):
-    """The MTQ square wave of one sub-manoeuvre in ``x`` (time, n), with edges of any shape.
+    """The MTQ square wave of one sub-manoeuvre in ``x``, with edges of any shape.
 
     Model per column over [start - T/2, stop + T/2) (T = ``period_s``), u the scaled time:
 
@@ -315,17 +531,45 @@ def mtq_square_wave_model(t, x, start: float, stop: float, period_s: float, fs_h
     the extra steps at the burst's start and stop (e.g. pointing control switched off/on).
     Every edge of a sub-manoeuvre has the same shape (same torquers, same instrument
     response; with T/2 a whole number of samples also the same sampling phase), so g is the
-    stack of the ~2 duration/T edges, each weighted by its step c_k (:func:`edge_template`:
-    g = Σ c_k y_k / Σ c_k² over the edges that hold no outlier beyond ``outlier_k`` noise sd
-    of a first, robust stack). b, A, E and g are found by alternating least squares
-    (``n_rounds``; the first round fits b, A, E with ideal edges on the samples outside the
-    edge spans). ``exclude`` (time,) masks samples (pulses) from the fit; an edge with an
-    excluded sample in its span is left out of the template.
+    stack of the ~2 duration/T edges, each weighted by its step c_k (:func:`edge_template`).
+    b, A, E and g are found by alternating least squares (the first round fits b, A, E with
+    ideal edges on the samples outside the edge spans). An edge with a gap or an excluded
+    sample in its span is left out of the template.
 
-    Returns ``(model, info)``: ``model`` (time, n) is A w + E_0 (G - U)(t - e_0) + E_K (G - U)(t - e_K)
-    (U the ideal step) inside the region and 0 outside -- the square wave and the shape of
-    the end steps; b and the ideal end steps stay in the data (a running median follows
-    them). ``info``: edges, template grid (s from the edge) and g (grid, n), edges used.
+    Parameters
+    ----------
+    t : array_like, shape (time,)
+        Sample times (GPS s).
+    x : array_like, shape (time,) or (time, n)
+        Data (e.g. ACC1A accelerations, m/s², or angular accelerations, rad/s²).
+    start, stop : float
+        The sub-manoeuvre's first and last switch (GPS s; ``windows.csv``).
+    period_s : float
+        Period T of the square wave (s).
+    fs_hz : float, optional
+        Sampling rate (Hz; default 10).
+    edge_span_s : tuple of float, optional
+        (pre, post): the template spans [-pre, post) s around each edge (default (1, 3)).
+    trend_degree : int, optional
+        Degree of the Legendre polynomials b and A (default 5).
+    exclude : array_like of bool, shape (time,), optional
+        Samples left out of the fit (pulses).
+    n_rounds : int, optional
+        Rounds of template learning (at least 1; default 2).
+    outlier_k : float, optional
+        Outlier threshold of :func:`edge_template`, in noise sd (default 8).
+
+    Returns
+    -------
+    model : ndarray, same shape as ``x``
+        A w + E_0 (G - U)(t - e_0) + E_K (G - U)(t - e_K) (U the ideal step) inside the region
+        and 0 outside -- the square wave and the shape of the end steps; b and the ideal end
+        steps stay in the data (a running median follows them). All 0 when the region holds
+        too few samples for the fit.
+    info : dict
+        ``edges`` (the switching instants, GPS s), ``grid`` (the template's times from the
+        edge, s, or None), ``g`` (the template, (grid, n), or None) and ``edges_used`` (the
+        largest number of edges stacked in a column).
     """
     t = np.asarray(t, float)
     x = np.asarray(x, float)
@@ -411,18 +655,53 @@ def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: f
                               k_mad: float = 8.0, median_s: float = 2.1, margin_s: float = 0.5,
                               edge_span_s=(1.0, 3.0), trend_degree: int = 5, max_iter: int = 4,
                               linear_columns=None):
-    """Thruster pulses in data holding MTQ sub-manoeuvres (``windows``: records or a
-    DataFrame with start, stop in GPS s, edges on the square-wave grid).
+    """Thruster pulses in data holding MTQ sub-manoeuvres.
 
     The square wave of every window is modelled (:func:`mtq_square_wave_model`) and taken
     out; pulses are the outliers of the remainder (:func:`detect_pulses`, its false-alarm
     rate erfc(k/√2) per sample and column under Gaussian noise). A pulse would bias the
     model, so the two are iterated: the pulses found are left out of the next fit (first
     guess: :func:`detect_pulses` on the data, its flags at the edges ignored) until the flags
-    no longer change (at most ``max_iter`` rounds). Returns ``(flag, model)``: the boolean
-    (time,) mask and the square-wave model (time, n) -- zero outside the windows -- so that
-    flagged samples can be bridged on the remainder (:func:`bridge_flagged`) and the model
-    added back.
+    no longer change (at most ``max_iter`` rounds).
+
+    Parameters
+    ----------
+    time : array_like, shape (time,)
+        Sample times (GPS s).
+    x : array_like, shape (time,) or (time, n)
+        Data on a uniform grid (e.g. linear accelerations, m/s², and angular accelerations,
+        rad/s², side by side).
+    windows : pandas.DataFrame or list of dict or None
+        The sub-manoeuvres: records with ``start``, ``stop`` (GPS s), edges on the
+        square-wave grid (``windows.csv``). None or empty: plain :func:`detect_pulses`.
+    fs_hz : float, optional
+        Sampling rate (Hz; default 10).
+    period_s : float, optional
+        Period of the square wave (s; default 12).
+    k_mad : float, optional
+        Threshold in robust standard deviations (default 8).
+    median_s : float, optional
+        Length of the running median (s).
+    margin_s : float, optional
+        The flags are widened by this much on each side (s).
+    edge_span_s : tuple of float, optional
+        (pre, post) of the edge template (s; :func:`mtq_square_wave_model`).
+    trend_degree : int, optional
+        Degree of the model's polynomials.
+    max_iter : int, optional
+        Most rounds of model and detection (at least 1; default 4).
+    linear_columns : sequence of int, optional
+        Columns of ``x`` holding linear accelerations: around each burst's first and last
+        switch (where the pointing control switches too) only these are tested. None: all
+        columns everywhere.
+
+    Returns
+    -------
+    flag : ndarray of bool, shape (time,)
+        True for the samples of a pulse.
+    model : ndarray, same shape as ``x``
+        The square-wave model, zero outside the windows, so that flagged samples can be
+        bridged on the remainder (:func:`bridge_flagged`) and the model added back.
     """
     t = np.asarray(time, float)
     x = np.asarray(x, float)
@@ -487,7 +766,20 @@ def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: f
 
 
 def pulse_intervals(time, flag) -> list[tuple[float, float]]:
-    """Contiguous flagged stretches as (start, stop) times."""
+    """Contiguous flagged stretches as (start, stop) times.
+
+    Parameters
+    ----------
+    time : array_like, shape (n,)
+        Sample times (GPS s).
+    flag : array_like of bool, shape (n,)
+        The flags (e.g. of :func:`detect_pulses`).
+
+    Returns
+    -------
+    list of tuple of float
+        (time of the first, time of the last flagged sample) of each stretch (GPS s).
+    """
     t = np.asarray(time, dtype=float)
     f = np.asarray(flag, bool)
     if not f.any():
@@ -499,8 +791,27 @@ def pulse_intervals(time, flag) -> list[tuple[float, float]]:
 
 
 def bridge_flagged(values, flag, segments=None) -> np.ndarray:
-    """Replace flagged samples by linear interpolation between their unflagged neighbours
-    (per segment and column); used to remove thruster pulses before filtering."""
+    """Replace flagged samples by linear interpolation between their unflagged neighbours.
+
+    Per segment and column; used to remove thruster pulses before filtering. A segment with
+    no unflagged sample is left as it is; flagged samples at a segment's ends take the nearest
+    unflagged value.
+
+    Parameters
+    ----------
+    values : array_like, shape (n, ...)
+        Data on the sample grid.
+    flag : array_like of bool, shape (n,)
+        Samples to replace.
+    segments : list of slice, optional
+        Contiguous segments (:func:`contiguous_segments`) interpolated separately; default the
+        whole series.
+
+    Returns
+    -------
+    ndarray, shape (n, ...)
+        A copy of ``values`` with the flagged samples replaced.
+    """
     v = np.array(values, dtype=float, copy=True)
     f = np.asarray(flag, bool)
     v2 = v.reshape(v.shape[0], -1)
@@ -519,7 +830,31 @@ def bridge_flagged(values, flag, segments=None) -> np.ndarray:
 
 def filter_segments(x, segments, sos: np.ndarray, detrend_kind: str = "linear",
                     zero_phase: bool = True) -> np.ndarray:
-    """Detrend and filter each contiguous segment of ``x`` (time, ...) separately."""
+    """Detrend and filter each contiguous segment of ``x`` separately.
+
+    Parameters
+    ----------
+    x : array_like, shape (time, ...)
+        Data (e.g. linear accelerations, m/s², or a regressor of eq. 5).
+    segments : list of slice
+        Contiguous segments (:func:`contiguous_segments`).
+    sos : ndarray, shape (n_sections, 6)
+        The cascade (:func:`butterworth_cascade`).
+    detrend_kind : {"linear", "constant", "none"}, optional
+        Trend removed from each segment first (:func:`detrend`).
+    zero_phase : bool, optional
+        ``sosfiltfilt`` (default) or causal ``sosfilt`` (:func:`apply_cascade`).
+
+    Returns
+    -------
+    ndarray, same shape as ``x``
+        The filtered data; NaN outside the segments and in segments of fewer than 2 samples.
+
+    Raises
+    ------
+    ConfigError
+        From :func:`detrend`, for an unknown ``detrend_kind``.
+    """
     x = np.asarray(x, dtype=float)
     out = np.full_like(x, np.nan)
     for seg in segments:
@@ -530,7 +865,22 @@ def filter_segments(x, segments, sos: np.ndarray, detrend_kind: str = "linear",
 
 
 def edge_mask(time, segments, guard_s: float) -> np.ndarray:
-    """True for samples within ``guard_s`` of a segment's first or last sample (filter transients)."""
+    """True for samples within ``guard_s`` of a segment's first or last sample (filter transients).
+
+    Parameters
+    ----------
+    time : array_like, shape (n,)
+        Sample times (GPS s).
+    segments : list of slice
+        Contiguous segments (:func:`contiguous_segments`).
+    guard_s : float
+        Guard length (s; ``estimate.guard_s``).
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+        The transient mask (False outside the segments).
+    """
     t = np.asarray(time, dtype=float)
     m = np.zeros(t.size, bool)
     for seg in segments:
@@ -544,5 +894,16 @@ def edge_mask(time, segments, guard_s: float) -> np.ndarray:
 def filter_config(cfg: dict) -> dict:
     """The ``filters`` section (paper section 2.1), the schema's defaults for the keys it does not set.
 
-    The defaults live in the config schema only (:func:`cmoffset.config.with_defaults`)."""
+    The defaults live in the config schema only (:func:`cmoffset.config.with_defaults`).
+
+    Parameters
+    ----------
+    cfg : dict
+        A configuration holding (or not) a ``filters`` section.
+
+    Returns
+    -------
+    dict
+        A new dict: the schema's ``filters`` defaults updated with ``cfg["filters"]``.
+    """
     return with_defaults(cfg, "filters")
