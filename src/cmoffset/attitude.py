@@ -32,7 +32,20 @@ log = logging.getLogger(__name__)
 
 
 def quat_multiply(p, q) -> np.ndarray:
-    """Hamilton product p ∘ q of (..., 4) scalar-first quaternions."""
+    """Hamilton product p ∘ q of scalar-first quaternions.
+
+    With R(q) the matrix of :func:`quat_to_matrix`, R(p ∘ q) = R(p) R(q).
+
+    Parameters
+    ----------
+    p, q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z), scalar first; the leading axes broadcast.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        p ∘ q, scalar first (not renormalised).
+    """
     p = np.asarray(p, float)
     q = np.asarray(q, float)
     pw, px, py, pz = np.moveaxis(p, -1, 0)
@@ -44,12 +57,39 @@ def quat_multiply(p, q) -> np.ndarray:
 
 
 def quat_conjugate(q) -> np.ndarray:
+    """Conjugate q* = (w, -x, -y, -z) of scalar-first quaternions.
+
+    For a unit quaternion the conjugate is the inverse rotation: R(q*) = R(q)ᵀ.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z), scalar first.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        q*, scalar first.
+    """
     q = np.asarray(q, float)
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def quat_to_matrix(q) -> np.ndarray:
-    """R(q) (..., 3, 3) with v_inertial = R(q) v_SRF."""
+    """Rotation matrix R(q) of scalar-first quaternions, with v_inertial = R(q) v_SRF.
+
+    The quaternions are normalised first (DESIGN.md §3: Hamilton, scalar first, SRF -> inertial).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z), scalar first, not necessarily of unit norm.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        R(q).
+    """
     q = np.asarray(q, float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     w, x, y, z = np.moveaxis(q, -1, 0)
@@ -60,7 +100,22 @@ def quat_to_matrix(q) -> np.ndarray:
 
 
 def rotation_vector(q) -> np.ndarray:
-    """Rotation vector Δθ (rad) of unit quaternion(s) q (shortest rotation)."""
+    """Rotation vector Δθ of unit quaternion(s): the shortest rotation, |Δθ| ≤ π.
+
+    q is normalised and taken with w ≥ 0 (q and -q are the same rotation); then
+    Δθ = 2 atan2(|v|, w) v / |v| with v the vector part, and Δθ = 2 v where |v| ≤ 1e-12
+    (the small-angle limit).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z), scalar first.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Δθ (rad), in the frame of the vector part (for the increment q(t0)* ∘ q(t1): SRF at t0).
+    """
     q = np.asarray(q, float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     q = np.where(q[..., :1] < 0, -q, q)
@@ -73,7 +128,26 @@ def rotation_vector(q) -> np.ndarray:
 
 
 def body_rate(time, quat):
-    """Body rate in SRF from consecutive quaternions (eq. 6): returns (t_mid, ω (n-1, 3))."""
+    """Body rate in SRF from consecutive quaternions (eq. 6).
+
+    Per pair of epochs the attitude increment Q_1^0 = q(t0)* ∘ q(t1) (R(q1) = R(q0) R(Q_1^0)), its
+    rotation vector Δθ (:func:`rotation_vector`), and ω = Δθ / Δt at the mid-epoch: the SRF body
+    rate of [ω×] = R(q)ᵀ dR(q)/dt.
+
+    Parameters
+    ----------
+    time : array_like, shape (n,)
+        Epochs (GPS s), strictly increasing (a repeated epoch divides by Δt = 0).
+    quat : array_like, shape (n, 4)
+        Unit quaternions (w, x, y, z), SRF -> inertial, at ``time``.
+
+    Returns
+    -------
+    t_mid : ndarray, shape (n - 1,)
+        Mid-epochs (t_k + t_(k+1)) / 2 (GPS s).
+    omega : ndarray, shape (n - 1, 3)
+        ω (rad/s) in SRF at ``t_mid``.
+    """
     t = np.asarray(time, float)
     q = np.asarray(quat, float)
     dq = quat_multiply(quat_conjugate(q[:-1]), q[1:])
@@ -82,8 +156,21 @@ def body_rate(time, quat):
 
 
 def sca_quaternions(sca_ds):
-    """(t, q) of an SCA1B dataset: GPS s and scalar-first quaternions (n, 4), in time order,
-    repeated epochs dropped."""
+    """Epochs and quaternions of an SCA1B dataset, in time order, repeated epochs dropped.
+
+    Parameters
+    ----------
+    sca_ds : xarray.Dataset
+        SCA1B (:func:`cmoffset.io.read_sca1b`): ``time`` and ``quat`` (time, q); with a ``q``
+        coordinate the components are taken by name (w, x, y, z), otherwise in stored order.
+
+    Returns
+    -------
+    t : ndarray, shape (n,)
+        Epochs (GPS s), strictly increasing (the first of each repeated epoch kept).
+    q : ndarray, shape (n, 4)
+        Quaternions (w, x, y, z), scalar first, SRF -> inertial.
+    """
     ds = sca_ds.transpose("time", "q") if "q" in sca_ds.dims else sca_ds
     t = np.asarray(ds["time"].values, float)
     q = np.asarray(ds["quat"].sel(q=["w", "x", "y", "z"]).values if "q" in ds.coords else ds["quat"].values, float)
@@ -94,8 +181,26 @@ def sca_quaternions(sca_ds):
 
 
 def rates_at(time_out, sca_ds):
-    """ω and ω̇ in SRF at ``time_out`` from an SCA1B dataset (cubic spline of the mid-epoch
-    rates and its derivative). Epochs outside the SCA1B span get NaN."""
+    """ω and ω̇ in SRF at ``time_out`` from an SCA1B dataset.
+
+    The mid-epoch rates of :func:`body_rate` (eq. 6) are interpolated by a cubic spline, and ω̇ is
+    the spline's derivative. Epochs outside the span of the mid-epoch rates (half an SCA1B sample
+    inside the SCA1B span) get NaN.
+
+    Parameters
+    ----------
+    time_out : array_like, shape (m,)
+        Output epochs (GPS s), e.g. the ACC's 10 Hz epochs.
+    sca_ds : xarray.Dataset
+        SCA1B quaternions (:func:`sca_quaternions`).
+
+    Returns
+    -------
+    omega : ndarray, shape (m, 3)
+        ω (rad/s), SRF.
+    omega_dot : ndarray, shape (m, 3)
+        ω̇ (rad/s²), SRF.
+    """
     t, q = sca_quaternions(sca_ds)
     tm, w = body_rate(t, q)
     cs = CubicSpline(tm, w, axis=0)
@@ -109,8 +214,26 @@ def rates_at(time_out, sca_ds):
 
 
 def time_lag(x, y, fs_hz: float, max_lag_s: float = 5.0) -> float:
-    """Lag τ (s) maximising sum x(t) y(t + τ) (so y is x delayed by τ), from the cross-
-    correlation of the columns summed, with parabolic sub-sample refinement."""
+    """Lag τ maximising Σ x(t) y(t + τ): y is x delayed by τ.
+
+    The cross-correlation (by FFT, zero padded) of each column pair is summed over the columns, its
+    maximum is searched over integer lags within ±round(``max_lag_s`` fs) samples and refined by a
+    parabola through its neighbours (not at the limits of the search). NaN counts as zero.
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,) or (n, k)
+        Two series on the same epochs (e.g. the band-passed ACC and SCA1B ω̇, rad/s²).
+    fs_hz : float
+        Sampling rate (Hz).
+    max_lag_s : float, optional
+        Search range ± (s).
+
+    Returns
+    -------
+    float
+        τ (s); positive when y lags x.
+    """
     x = np.nan_to_num(np.asarray(x, float))
     y = np.nan_to_num(np.asarray(y, float))
     if x.ndim == 1:
@@ -135,7 +258,29 @@ def time_lag(x, y, fs_hz: float, max_lag_s: float = 5.0) -> float:
 
 
 def sca1b_rates_af(sca_ds, time_acc, cfg: dict, lag_s: float = 0.0):
-    """ω and ω̇ in AF at the ACC epochs shifted by ``lag_s`` (SCA time = ACC time - lag)."""
+    """SCA1B ω and ω̇ in AF at the ACC epochs, the SCA1B time scale shifted by ``lag_s``.
+
+    :func:`rates_at` at SCA time = ACC time - ``lag_s``, rotated SRF -> AF (v_AF = Rᵀ v_SRF,
+    R of ``af_to_srf``).
+
+    Parameters
+    ----------
+    sca_ds : xarray.Dataset
+        SCA1B quaternions (:func:`cmoffset.io.read_sca1b`).
+    time_acc : array_like, shape (n,)
+        ACC epochs (GPS s).
+    cfg : dict
+        The configuration (``af_to_srf``, DESIGN.md §4).
+    lag_s : float, optional
+        Time-tag offset (s) subtracted from ``time_acc`` before the SCA1B rates are evaluated.
+
+    Returns
+    -------
+    omega : ndarray, shape (n, 3)
+        ω (rad/s), AF; NaN outside the SCA1B span.
+    omega_dot : ndarray, shape (n, 3)
+        ω̇ (rad/s²), AF; NaN outside the SCA1B span.
+    """
     om, omd = rates_at(np.asarray(time_acc, float) - lag_s, sca_ds)
     R = srf_from_af_matrix(cfg.get("af_to_srf"))
     return om @ R, omd @ R  # v_AF = Rᵀ v_SRF, row-wise
@@ -153,28 +298,87 @@ def _filtered_sca(prep, sca_ds, cfg, lag_s):
 
 
 def differencing_gain(f_hz, dt_s: float = 1.0) -> np.ndarray:
-    """Amplitude gain sinc(f Δt) = sin(π f Δt) / (π f Δt) of a rate formed from attitude
-    differences over Δt at the mid-epoch (eq. 6): 1 - 1.1 % at 83 mHz and Δt = 1 s."""
+    """Amplitude gain of a rate formed from attitude differences over Δt at the mid-epoch (eq. 6).
+
+    sinc(f Δt) = sin(π f Δt) / (π f Δt): 1 - 1.1 % at 83 mHz and Δt = 1 s.
+
+    Parameters
+    ----------
+    f_hz : float or array_like
+        Frequency (Hz).
+    dt_s : float, optional
+        Differencing interval Δt (s), the SCA1B sampling (1 s).
+
+    Returns
+    -------
+    ndarray
+        The gain (dimensionless), shape of ``f_hz``.
+    """
     return np.sinc(np.asarray(f_hz, float) * dt_s)
 
 
 def sca1b_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
-    """The attitude-based solution (paper §2.2): SCA1B ω̇ + ACC linear accelerations.
+    """The attitude-based solution (paper §2.2): SCA1B ω̇ with the ACC linear accelerations.
 
-    ``sca1b.method``: ``parametric`` (default; :func:`parametric_solution`, unbiased with a
-    noisy star camera) or ``differenced`` (the paper's eq. 6 rates differentiated, corrected
-    for the 1 s differencing gain at the manoeuvre frequency; errors in variables make it
-    shrink toward zero when the attitude noise is tens of µrad)."""
+    ``sca1b.method`` chooses the estimator: ``parametric`` (default; :func:`parametric_solution`,
+    unbiased with a noisy star camera) or ``differenced`` (:func:`differenced_solution`: the
+    paper's eq. 6 rates differentiated, corrected for the 1 s differencing gain at the manoeuvre
+    frequency; errors in variables make it shrink toward zero when the attitude noise is tens of
+    µrad).
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared event (:func:`cmoffset.prepare.prepared_view`): time, lin_f (m/s², AF), masks,
+        segments, fs, sos; optionally ``steps`` and ``noise_psd_fallback``.
+    sca_ds : xarray.Dataset
+        SCA1B quaternions (:func:`cmoffset.io.read_sca1b`).
+    windows : pandas.DataFrame or list of dict
+        The sub-manoeuvres (kind, axis, start, stop in GPS s; :func:`cmoffset.windows.detect_windows`).
+    cfg : dict
+        The configuration (``sca1b``, ``estimate``, ``filters``, ``windows``, ``af_to_srf``).
+
+    Returns
+    -------
+    dict
+        The solution of :func:`cmoffset.solution.solve` (d in µm, AF and SRF, σ, covariance,
+        status, ...) plus ``time_lag_s``, ``method`` and ``convention_check``, and the keys of the
+        chosen method.
+    """
     if str(sca_config(cfg)["method"]).lower() == "differenced":
         return differenced_solution(prep, sca_ds, windows, cfg)
     return parametric_solution(prep, sca_ds, windows, cfg)
 
 
 def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
-    """SCA1B ω, ω̇ from 1 s quaternion differences (eq. 6), splined to 10 Hz, time-aligned to
-    the ACC by cross-correlation, filtered like the ACC, divided by the differencing gain
-    sinc(f0 Δt) at f0 = 1 / period (the band-passed ω̇ is the fundamental to within the
-    cascade's suppression of the 3rd harmonic)."""
+    """SCA1B solution from the rates of 1 s quaternion differences (eq. 6).
+
+    ω and ω̇ from :func:`rates_at` (splined to the ACC's 10 Hz epochs), time-aligned to the ACC by
+    cross-correlation of the band-passed ω̇ over the windows (:func:`time_lag` within
+    ± ``sca1b.max_lag_s``; zero lag when fewer than 100 samples are usable), filtered like the ACC,
+    ω̇ divided by the differencing gain sinc(f0 Δt) at f0 = 1 / ``windows.period_s`` (the
+    band-passed ω̇ is the fundamental to within the cascade's suppression of the 3rd harmonic)
+    and the ω products by its square; SCA1B coverage gaps are masked with ± ``estimate.guard_s``
+    around them; then :func:`cmoffset.solution.solve`.
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared event (:func:`cmoffset.prepare.prepared_view`).
+    sca_ds : xarray.Dataset
+        SCA1B quaternions (:func:`cmoffset.io.read_sca1b`).
+    windows : pandas.DataFrame or list of dict
+        The sub-manoeuvres (:func:`cmoffset.prepare.window_records`).
+    cfg : dict
+        The configuration (``sca1b``, ``estimate``, ``filters``, ``windows``, ``af_to_srf``).
+
+    Returns
+    -------
+    dict
+        The solution of :func:`cmoffset.solution.solve` plus ``time_lag_s`` (s, SCA1B behind ACC),
+        ``method`` ("differenced"), ``differencing_gain`` and ``convention_check``
+        (:func:`convention_check`).
+    """
     recs = window_records(windows)
     fs = prep["fs"]
     t = prep["time"]
@@ -210,11 +414,32 @@ def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
 
 
 def sca_time_lag(sca_ds, recs, cfg: dict, step_s: float = 0.05) -> float:
-    """SCA1B time-tag offset τ (s; SCA time = ACC time + τ) from the attitude alone: the shift
-    of the SCA1B epochs that best fits the square-wave model with the window timing (edges
-    from windows.csv, i.e. ACC1A time), summed over windows and axes in units of each
-    axis's noise. A 0.5 s grid over ±``sca1b.max_lag_s`` (the score is smooth on the scale
-    of the 6 s half-period), then ``step_s`` within ±0.5 s of its best, parabolic refinement."""
+    """SCA1B time-tag offset τ from the attitude alone (SCA time = ACC time + τ).
+
+    The shift of the SCA1B epochs that best fits the square-wave model (:func:`fit_window_attitude`)
+    with the window timing (edges from windows.csv, i.e. ACC1A time): the score is the explained
+    sum of squares of the square-wave part, α̂ᵀ C_α⁻¹ α̂, summed over windows and SRF axes (in
+    units of each axis's noise); windows too short for a fit are left out. A 0.5 s grid over
+    ± ``sca1b.max_lag_s`` (the score is smooth on the scale of the 6 s half-period), then
+    ``step_s`` within ±0.5 s of its best, and a parabolic refinement where the best is not at
+    the end of the fine grid.
+
+    Parameters
+    ----------
+    sca_ds : xarray.Dataset
+        SCA1B quaternions (:func:`cmoffset.io.read_sca1b`).
+    recs : list of dict
+        The windows (:func:`cmoffset.prepare.window_records`): start, stop (GPS s, ACC time).
+    cfg : dict
+        The configuration (``sca1b.max_lag_s``, ``sca1b.poly_degree``, ``windows.period_s``).
+    step_s : float, optional
+        Step of the fine grid (s).
+
+    Returns
+    -------
+    float
+        τ (s).
+    """
     sc = sca_config(cfg)
     period = float(with_defaults(cfg, "windows")["period_s"])
     L = float(sc["max_lag_s"])
@@ -248,16 +473,39 @@ def sca_time_lag(sca_ds, recs, cfg: dict, step_s: float = 0.05) -> float:
 def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     """SCA1B solution from a per-window square-wave attitude model (:func:`parametric_model`).
 
-    Uses the SCA1B attitude, the window timing (windows.csv) and the ACC linear
-    accelerations; never the ACC angular channels (those enter only the convention check).
-    Steps: the SCA1B time-tag offset from the attitude (:func:`sca_time_lag`); per window the
-    square-wave amplitudes α̂ and their covariance C_α (:func:`fit_window_attitude`); the
-    weighted least squares of :func:`cmoffset.solution.solve` with the model ω̇ band-passed
-    like the ACC's (start values, identifiability, scale-factor budget); then d from the
-    windows' square-wave amplitudes, each window weighted by its own attitude and linear
-    noise, errors-in-variables corrected (:func:`amplitude_gls`, via :func:`eiv_correction`). ``crb_srf_um``: the joint
-    (ACC linear + SCA1B) Cramér–Rao bound (:func:`joint_crb`); ``crb_linear_noise_srf_um``:
-    the bound if α were exact. The ACC-only bound is the acc solution's ``crb_srf_um``."""
+    Uses the SCA1B attitude, the window timing (windows.csv) and the ACC linear accelerations;
+    never the ACC angular channels (those enter only the convention check). Steps: the SCA1B
+    time-tag offset from the attitude (:func:`sca_time_lag`); per window the square-wave
+    amplitudes α̂ and their covariance C_α (:func:`fit_window_attitude`; a window too short for
+    the fit is dropped with its reason); the weighted least squares of
+    :func:`cmoffset.solution.solve` with the model ω̇ band-passed like the ACC's (start values,
+    identifiability, scale-factor budget); then d from the windows' square-wave amplitudes, each
+    window weighted by its own attitude and linear noise, errors-in-variables corrected
+    (:func:`amplitude_gls`, via :func:`eiv_correction`).
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared event (:func:`cmoffset.prepare.prepared_view`).
+    sca_ds : xarray.Dataset
+        SCA1B quaternions (:func:`cmoffset.io.read_sca1b`).
+    windows : pandas.DataFrame or list of dict
+        The sub-manoeuvres (:func:`cmoffset.prepare.window_records`).
+    cfg : dict
+        The configuration (``sca1b``, ``estimate``, ``filters``, ``windows``, ``af_to_srf``).
+
+    Returns
+    -------
+    dict
+        The solution of :func:`cmoffset.solution.solve`, its d and σ replaced by the EIV-corrected
+        ones (:func:`eiv_correction`; the least squares kept as ``d_uncorrected_srf_um``) when a
+        noise PSD is available, plus ``time_lag_s`` (s), ``method`` ("parametric"),
+        ``window_fits`` (per window: amplitude and drift in rad/s², SRF, their σ, σ_θ in rad,
+        epochs), ``crb_srf_um`` (the joint ACC linear + SCA1B Cramér–Rao bound, :func:`joint_crb`),
+        ``crb_linear_noise_srf_um`` (the bound if α were exact), ``convention_check``
+        (:func:`convention_check`); ``windows_dropped`` includes the windows the SCA1B fit could not
+        take. The ACC-only bound is the acc solution's ``crb_srf_um``.
+    """
     recs = window_records(windows)
     fc = flt.filter_config(cfg)
     fs = prep["fs"]
@@ -321,8 +569,18 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
 
 
 def amplitude_covariance(fits) -> np.ndarray:
-    """Block-diagonal covariance C_α (K, K) of every window's fitted amplitudes, in the order
-    (window, SRF axis i, shape j): K = 6 per window."""
+    """Block-diagonal covariance C_α of every window's fitted square-wave amplitudes.
+
+    Parameters
+    ----------
+    fits : list of dict
+        Per window, :func:`fit_window_attitude` (``cov`` (3, 2, 2), SRF).
+
+    Returns
+    -------
+    ndarray, shape (K, K)
+        C_α ((rad/s²)²), K = 6 per window, in the order (window, SRF axis i, shape j).
+    """
     K = 6 * len(fits)
     C = np.zeros((K, K))
     for wi, f in enumerate(fits):
@@ -348,11 +606,36 @@ def linear_amplitudes(lin_f, basis_f, sl, valid, psd, fs_hz: float, q_lin=None):
     """Square-wave amplitudes of the band-passed linear accelerations in one window, per AF axis.
 
     Least squares of ``lin_f`` (minus ``q_lin``, the ω×(ω×d) part, if given) over the window's
-    usable samples on its two band-passed unit shapes ``basis_f`` (:func:`parametric_model`):
-    c (3 AF axes, 2 shapes), m/s² per unit shape. Covariance E (6, 6; order axis, shape) of
-    that least squares under the noise PSD outside the windows (``psd`` = (f, S (f, 3)), the
-    PSD of the band-passed data): G⁻¹ (Σ_k Re(B̂_kᴴ B̂_k) S_a(f_k) fs / n) G⁻¹, G = BᵀB, the
-    DFT form of Bᵀ Σ_a B for stationary noise of one-sided PSD S_a (axes independent)."""
+    usable samples on its two band-passed unit shapes ``basis_f`` (:func:`parametric_model`). The
+    covariance E of that least squares under the noise PSD outside the windows is
+    G⁻¹ (Σ_k Re(B̂_kᴴ B̂_k) S_a(f_k) fs / n) G⁻¹ with G = BᵀB, the DFT form of Bᵀ Σ_a B for
+    stationary noise of one-sided PSD S_a (axes independent; the k = 0 term left out).
+
+    Parameters
+    ----------
+    lin_f : ndarray, shape (time, 3)
+        Band-passed linear accelerations (m/s², AF) of the event.
+    basis_f : ndarray, shape (time, 2)
+        The window's band-passed unit shapes (square wave, its linear drift; dimensionless).
+    sl : slice
+        The window's samples (:func:`cmoffset.prepare.select_windows`).
+    valid : ndarray of bool, shape (sl.stop - sl.start,)
+        Usable samples of the window; the others are set to zero.
+    psd : tuple of ndarray
+        (f (Hz), S (f, 3)): one-sided PSD ((m/s²)²/Hz) of the band-passed linear accelerations
+        outside the windows, per AF axis.
+    fs_hz : float
+        Sampling rate (Hz).
+    q_lin : ndarray, shape (time, 3), optional
+        The ω×(ω×d) part of the linear accelerations (m/s², AF) to take out first.
+
+    Returns
+    -------
+    c : ndarray, shape (3, 2)
+        Amplitudes (m/s² per unit shape), (AF axis, shape).
+    E : ndarray, shape (6, 6)
+        Their covariance ((m/s²)²), order (axis, shape).
+    """
     B = np.where(valid[:, None], np.nan_to_num(basis_f[sl]), 0.0)
     l = np.nan_to_num(lin_f[sl] if q_lin is None else lin_f[sl] - q_lin[sl])
     l = np.where(valid[:, None], l, 0.0)
@@ -372,8 +655,22 @@ def linear_amplitudes(lin_f, basis_f, sl, valid, psd, fs_hz: float, q_lin=None):
 
 
 def attitude_amplitudes_af(fit, R):
-    """A window's SCA1B square-wave amplitudes (:func:`fit_window_attitude`, SRF) as AF vectors,
-    y (3 AF axes, 2 shapes), and their covariance C (6, 6; order axis, shape)."""
+    """A window's SCA1B square-wave amplitudes as AF vectors, and their covariance.
+
+    Parameters
+    ----------
+    fit : dict
+        :func:`fit_window_attitude`: ``amp`` (3, 2) and ``cov`` (3, 2, 2), SRF.
+    R : ndarray, shape (3, 3)
+        v_SRF = R v_AF (:func:`cmoffset.frames.srf_from_af_matrix`).
+
+    Returns
+    -------
+    y : ndarray, shape (3, 2)
+        Amplitudes (rad/s²), (AF axis, shape): v_AF = Rᵀ v_SRF per shape.
+    C : ndarray, shape (6, 6)
+        Their covariance ((rad/s²)²), order (AF axis, shape).
+    """
     C_srf = np.zeros((6, 6))
     for i in range(3):
         C_srf[2 * i: 2 * i + 2, 2 * i: 2 * i + 2] = fit["cov"][i]
@@ -385,19 +682,46 @@ def amplitude_gls(obs, idx, d0, n_iter: int = 20):
     """d from the per-window square-wave amplitudes, each window weighted by its own noise.
 
     The ω̇ part of eq. 5 for ω̇ = Σ_j a_j b_j(t) (a_j the AF amplitude vector of shape j) is
-    l = Σ_j (d × a_j) b_j(t): the linear channels measure c_j = d × a_j + ε_j (ε: the ACC
-    linear noise, covariance E), the attitude y_j = a_j + δ_j (covariance C, from the SCA1B
-    fit alone). The residual r = c + [y_j×] d = ε - d × δ has covariance
-    V(d) = E + (D ⊗ I) C (D ⊗ I)ᵀ, D = [d×]: a window's weight V⁻¹ follows its own attitude
-    and linear noise, so the yaw noise of a weak pitch window no longer counts as much as the
-    strong roll amplitude of a roll window (least squares in time weighs every window by the
-    linear noise alone). Generalised least squares, iterated on V(d), with the errors-in-
-    variables correction of the normal matrix, E[Yᵀ V⁻¹ Y] = Ȳᵀ V⁻¹ Ȳ + M,
-    M_bf = Σ ε_acb ε_edf V⁻¹_(aj)(eJ) C_(cj)(dJ) (δ independent of ε: E[Yᵀ V⁻¹ c] = Ȳᵀ V⁻¹ c̄):
-    d = -(Σ Yᵀ V⁻¹ Y - M)⁻¹ Σ Yᵀ V⁻¹ c. Covariance (Σ Yᵀ V⁻¹ Y - M)⁻¹, the inverse Fisher
-    information of d in this model to first order. ``obs``: per window dict(c, E, y, C);
-    ``idx``: the determined AF components (the others held at zero); ``d0``: start (AF, m).
-    Returns (d (3,), cov (m, m), M-relative size)."""
+    l = Σ_j (d × a_j) b_j(t): the linear channels measure c_j = d × a_j + ε_j (ε: the ACC linear
+    noise, covariance E), the attitude y_j = a_j + δ_j (covariance C, from the SCA1B fit alone).
+    The residual r = c + [y_j×] d = ε - d × δ has covariance V(d) = E + (D ⊗ I) C (D ⊗ I)ᵀ,
+    D = [d×]: a window's weight V⁻¹ follows its own attitude and linear noise, so the yaw noise of
+    a weak pitch window no longer counts as much as the strong roll amplitude of a roll window
+    (least squares in time weighs every window by the linear noise alone). Generalised least
+    squares, iterated on V(d), with the errors-in-variables correction of the normal matrix,
+    E[Yᵀ V⁻¹ Y] = Ȳᵀ V⁻¹ Ȳ + M, M_bf = Σ ε_acb ε_edf V⁻¹_(aj)(eJ) C_(cj)(dJ) (δ independent of ε:
+    E[Yᵀ V⁻¹ c] = Ȳᵀ V⁻¹ c̄): d = -(Σ Yᵀ V⁻¹ Y - M)⁻¹ Σ Yᵀ V⁻¹ c. Covariance
+    (Σ Yᵀ V⁻¹ Y - M)⁻¹, the inverse Fisher information of d in this model to first order.
+    The iteration stops when d changes by less than rtol 1e-7 / atol 1e-11 m.
+
+    Parameters
+    ----------
+    obs : list of dict
+        Per window: ``c`` (3, 2) linear amplitudes (m/s², :func:`linear_amplitudes`), ``E`` (6, 6)
+        their covariance, ``y`` (3, 2) attitude amplitudes (rad/s², :func:`attitude_amplitudes_af`),
+        ``C`` (6, 6) theirs; AF, order (axis, shape).
+    idx : array_like of int
+        The determined AF components (the others held at zero).
+    d0 : array_like, shape (3,)
+        Start value of d (m, AF); NaN counts as zero.
+    n_iter : int, optional
+        Maximum number of GLS iterations.
+
+    Returns
+    -------
+    d : ndarray, shape (3,)
+        d (m, AF), zero outside ``idx``.
+    cov : ndarray, shape (m, m)
+        Its covariance (m²) over the components ``idx``.
+    rel : float
+        Size of the EIV correction: the largest |eigenvalue| of (Σ Yᵀ V⁻¹ Y)⁻¹ M.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If the errors-in-variables corrected normal matrix is not positive definite (the attitude
+        noise accounts for all the apparent information along a direction).
+    """
     d = np.zeros(3)
     d[idx] = np.nan_to_num(np.asarray(d0, float))[idx]
     Hc = None
@@ -432,13 +756,46 @@ def amplitude_gls(obs, idx, d0, n_iter: int = 20):
 def eiv_correction(sol, prep, used, recs, model, wd_f, pr_f, det, R, cfg):
     """The parametric SCA1B d and its σ: :func:`amplitude_gls` over the used windows.
 
-    Per window (``used``, matched to ``recs`` / ``model`` by start time): the linear
-    amplitudes (:func:`linear_amplitudes`, the ω×(ω×d) part of the model ω taken out at the
-    least-squares d of ``sol``; ~1e-4 of the signal) and the attitude amplitudes
-    (:func:`attitude_amplitudes_af`). Updates ``sol`` (d, σ, cov; the time-domain least
-    squares kept as ``d_uncorrected_srf_um``) and returns (d AF (3,), cov AF (m, m)), or
-    (None, None) when there is no noise PSD or the corrected normal matrix is not positive
-    definite (``sol`` untouched)."""
+    Per window (``used``, matched to ``recs`` / ``model`` by start time): the linear amplitudes
+    (:func:`linear_amplitudes`, the ω×(ω×d) part of the model ω taken out at the least-squares d of
+    ``sol``; ~1e-4 of the signal) and the attitude amplitudes (:func:`attitude_amplitudes_af`),
+    under the noise PSD of the linear accelerations outside the windows (Welch,
+    ``estimate.psd_nperseg``; ``prep["noise_psd_fallback"]`` when the data outside are too short).
+
+    Parameters
+    ----------
+    sol : dict
+        The time-domain least-squares solution (:func:`cmoffset.solution.solve`); updated in place.
+    prep : dict
+        The prepared event (:func:`cmoffset.prepare.prepared_view`).
+    used : list of tuple
+        (record, slice, valid) of the windows in the solution (:func:`cmoffset.prepare.select_windows`).
+    recs : list of dict
+        The windows fitted by :func:`parametric_model`, in its order.
+    model : dict
+        :func:`parametric_model`: ``basis_f``, ``fits``.
+    wd_f : ndarray, shape (time, 3)
+        The band-passed model ω̇ (rad/s², AF); not used.
+    pr_f : ndarray, shape (time, 6)
+        The band-passed ω products of the model (rad²/s²).
+    det : ndarray of bool, shape (3,)
+        The determined AF components.
+    R : ndarray, shape (3, 3)
+        v_SRF = R v_AF.
+    cfg : dict
+        The configuration (``estimate``).
+
+    Returns
+    -------
+    d : ndarray, shape (3,) or None
+        d (m, AF).
+    cov : ndarray, shape (m, m) or None
+        Its covariance (m², AF) over the determined components. Both None when there is no noise
+        PSD or the corrected normal matrix is not positive definite; ``sol`` is then untouched.
+        Otherwise ``sol`` gets d, σ and the covariance (µm, µm²) of the correction, the time-domain
+        least squares kept as ``d_uncorrected_srf_um``, ``eiv_max_relative_correction`` and
+        ``weighting``.
+    """
     ec = estimate_config(cfg)
     fs = prep["fs"]
     idx = np.nonzero(det)[0]
@@ -516,17 +873,45 @@ def _joint_system(prep, used, recs, model, pr_f, d, alpha, R, idx, psd, band):
 
 
 def joint_crb(prep, used, recs, model, pr_f, d_af, det, R, cfg):
-    """Cramér–Rao bound (AF covariance of the determined components) of d from the ACC linear
-    channels and the SCA1B attitude jointly, under the square-wave attitude model.
+    """Cramér–Rao bound of d from the ACC linear channels and the SCA1B attitude jointly.
 
-    Parameters (d, α): the Whittle information of the band-passed linear accelerations (noise
-    PSD outside the windows) with regressors [A(α̂), -(b_k r_i) × d] at the solution, plus the
-    attitude information C_α⁻¹ of the fits; the bound is the d block of the inverse. The linear
-    channels know α × d far better than the attitude knows α, so the bound is well below the
-    two-step σ; an estimator that reaches it must trust the square-wave shapes to the level of
-    the linear-acceleration noise (~0.1 % of the signal), which a real sub-manoeuvre (turning
-    field, gyroscopic terms: 0.2-2 % shape residuals on the simulated mission) does not
-    honour, so the two-step EIV estimate is reported and this bound beside it."""
+    Under the square-wave attitude model, parameters (d, α): the Whittle information of the
+    band-passed linear accelerations (noise PSD outside the windows; frequencies where the
+    cascade's zero-phase gain ≥ ``estimate.crb_min_gain``) with regressors [A(α̂), -(b_k r_i) × d]
+    at the solution, plus the attitude information C_α⁻¹ of the fits; the bound is the d block of
+    the inverse. The linear channels know α × d far better than the attitude knows α, so the bound
+    is well below the two-step σ; an estimator that reaches it must trust the square-wave shapes
+    to the level of the linear-acceleration noise (~0.1 % of the signal), which a real
+    sub-manoeuvre (turning field, gyroscopic terms: 0.2-2 % shape residuals on the simulated
+    mission) does not honour, so the two-step EIV estimate is reported and this bound beside it.
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared event (:func:`cmoffset.prepare.prepared_view`).
+    used : list of tuple
+        (record, slice, valid) of the windows in the solution (:func:`cmoffset.prepare.select_windows`).
+    recs : list of dict
+        The windows fitted by :func:`parametric_model`, in its order.
+    model : dict
+        :func:`parametric_model`: ``basis_f``, ``fits``.
+    pr_f : ndarray, shape (time, 6)
+        The band-passed ω products of the model (rad²/s²).
+    d_af : array_like, shape (3,)
+        d (m, AF) at which the information is evaluated; NaN counts as zero.
+    det : ndarray of bool, shape (3,)
+        The determined AF components.
+    R : ndarray, shape (3, 3)
+        v_SRF = R v_AF.
+    cfg : dict
+        The configuration (``estimate``).
+
+    Returns
+    -------
+    ndarray, shape (m, m) or None
+        The bound (m², AF covariance of the determined components), or None when there is no
+        noise PSD or the information matrix is singular.
+    """
     ec = estimate_config(cfg)
     fs = prep["fs"]
     idx = np.nonzero(det)[0]
@@ -591,14 +976,26 @@ def sca1b_angular_acceleration_af(sca_ds, prepared, cfg: dict, times=None) -> xr
 # parametric attitude model of a sub-manoeuvre (noisy star camera)
 # ---------------------------------------------------------------------------------------
 def integrated_body_rate(sca_ds):
-    """(t, θ (n, 3) SRF): the running integral of the body rate at the SCA1B epochs,
-    θ_k = Σ_{j<k} Δθ_j with Δθ_j the rotation vector of q(t_j)* ∘ q(t_(j+1)) (eq. 6), θ_0 = 0.
+    """Running integral θ of the body rate at the SCA1B epochs (eq. 6).
 
-    The sum telescopes: an attitude error n_k at epoch k enters θ_k as n_k - n_0, so white
-    attitude noise stays white in θ (no differencing, hence no 1 - sinc attenuation), and
-    d²θ/dt² is the body-frame ω̇ that the accelerometer senses. The second-order terms of
-    composing 1 s increments, ~ |ω_orb| |ω_man| Δt² / 2 ~ 2e-8 rad, are far below any
-    star-camera noise."""
+    θ_k = Σ_(j<k) Δθ_j with Δθ_j the rotation vector of q(t_j)* ∘ q(t_(j+1)), θ_0 = 0. The sum
+    telescopes: an attitude error n_k at epoch k enters θ_k as n_k - n_0, so white attitude noise
+    stays white in θ (no differencing, hence no 1 - sinc attenuation), and d²θ/dt² is the
+    body-frame ω̇ that the accelerometer senses. The second-order terms of composing 1 s
+    increments, ~ |ω_orb| |ω_man| Δt² / 2 ~ 2e-8 rad, are far below any star-camera noise.
+
+    Parameters
+    ----------
+    sca_ds : xarray.Dataset
+        SCA1B quaternions (:func:`sca_quaternions`).
+
+    Returns
+    -------
+    t : ndarray, shape (n,)
+        SCA1B epochs (GPS s).
+    theta : ndarray, shape (n, 3)
+        θ (rad), SRF.
+    """
     t, q = sca_quaternions(sca_ds)
     dq = quat_multiply(quat_conjugate(q[:-1]), q[1:])
     theta = np.zeros((t.size, 3))
@@ -618,16 +1015,50 @@ def _ramp3(x, e_minus_tc):
 
 
 def square_wave_edges(start: float, stop: float, period_s: float) -> np.ndarray:
-    """Switching epochs of the MTQ square wave: start + k T/2, k = 0 .. n (the last = stop)."""
+    """Switching epochs of the MTQ square wave: start + k T/2, k = 0 .. n.
+
+    n = round((stop - start) / (T/2)), at least 1, so the last edge is the half-period closest
+    to ``stop``.
+
+    Parameters
+    ----------
+    start, stop : float
+        The window (GPS s).
+    period_s : float
+        Square-wave period T (s).
+
+    Returns
+    -------
+    ndarray, shape (n + 1,)
+        Edge epochs (GPS s).
+    """
     half = 0.5 * period_s
     n = max(int(round((stop - start) / half)), 1)
     return start + half * np.arange(n + 1)
 
 
 def square_wave_torque_basis(t, start: float, stop: float, period_s: float) -> np.ndarray:
-    """The two ω̇ shapes of a sub-manoeuvre, (n, 2) at epochs ``t``: the unit square wave
-    s(t) (+1 in the first half-cycle, zero outside [start, stop)) and s(t) (t - tc) / (T_w/2),
-    its linear amplitude drift (the field turns slowly along the orbit), tc the window centre."""
+    """The two ω̇ shapes of a sub-manoeuvre at epochs ``t``.
+
+    The unit square wave s(t) (+1 in the first half-cycle, zero outside the edges
+    [start, last edge) of :func:`square_wave_edges`) and s(t) (t - tc) / (T_w/2), its linear
+    amplitude drift (the field turns slowly along the orbit), tc the window centre and T_w the
+    window length between the first and last edge.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Epochs (GPS s).
+    start, stop : float
+        The window (GPS s).
+    period_s : float
+        Square-wave period (s).
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        s(t) and its drift shape (dimensionless; times an amplitude in rad/s² gives ω̇).
+    """
     t = np.asarray(t, float)
     e = square_wave_edges(start, stop, period_s)
     k = np.searchsorted(e, t, side="right") - 1
@@ -639,8 +1070,25 @@ def square_wave_torque_basis(t, start: float, stop: float, period_s: float) -> n
 
 
 def square_wave_attitude_basis(t, start: float, stop: float, period_s: float) -> np.ndarray:
-    """Exact double time integrals (from ``start``) of :func:`square_wave_torque_basis`, (n, 2):
-    the attitude angle that each ω̇ shape produces (rad per rad/s²)."""
+    """Exact double time integrals (from ``start``) of :func:`square_wave_torque_basis`.
+
+    The attitude angle that each ω̇ shape produces, zero before ``start`` and continued past
+    the last edge with the rate the square wave leaves.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Epochs (GPS s).
+    start, stop : float
+        The window (GPS s).
+    period_s : float
+        Square-wave period (s).
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        B0, B1 (rad per rad/s², i.e. s²).
+    """
     t = np.asarray(t, float)
     e = square_wave_edges(start, stop, period_s)
     tc = 0.5 * (e[0] + e[-1])
@@ -658,16 +1106,42 @@ def fit_window_attitude(t_sca, theta, start: float, stop: float, period_s: float
     """Square-wave ω̇ amplitudes of one sub-manoeuvre fitted to the SCA1B attitude alone.
 
     Per SRF axis, least squares over the SCA1B epochs inside [start, stop] of
-    θ(t) = α0 B0(t) + α1 B1(t) + polynomial(t) (degree ``poly_degree``: the slow attitude
-    motion, gravity-gradient and gyroscopic torques, the long-period star-camera error),
-    with B0, B1 the double integrals of the square wave and of its linear drift
-    (:func:`square_wave_attitude_basis`; edges from the window timing, period known).
-    Only the samples inside the window: the mean rate that the first half-cycle leaves
-    (3 α0 s) would inform α0 far more than the oscillation, but only if the attitude motion
-    across the window edges were polynomial — the attitude control resumes there (fitting
-    ±60 s beyond the edges biased the simulated amplitudes by tens of per cent).
-    Returns amp (3, 2) rad/s² (SRF), cov (3, 2, 2), sigma_theta_rad (3,) from the residuals
-    (white noise), n (samples) and dof."""
+    θ(t) = α0 B0(t) + α1 B1(t) + polynomial(t) (degree ``poly_degree`` in the window's normalised
+    time: the slow attitude motion, gravity-gradient and gyroscopic torques, the long-period
+    star-camera error), with B0, B1 the double integrals of the square wave and of its linear
+    drift (:func:`square_wave_attitude_basis`; edges from the window timing, period known).
+    Only the samples inside the window: the mean rate that the first half-cycle leaves (3 α0 s)
+    would inform α0 far more than the oscillation, but only if the attitude motion across the
+    window edges were polynomial — the attitude control resumes there (fitting ±60 s beyond the
+    edges biased the simulated amplitudes by tens of per cent). The covariance assumes white
+    residuals.
+
+    Parameters
+    ----------
+    t_sca : array_like, shape (n,)
+        SCA1B epochs (GPS s) on the time scale of ``start`` and ``stop``.
+    theta : array_like, shape (n, 3)
+        Integrated body rate θ (rad, SRF; :func:`integrated_body_rate`); epochs with a non-finite
+        component are left out.
+    start, stop : float
+        The window (GPS s).
+    period_s : float
+        Square-wave period (s).
+    poly_degree : int, optional
+        Degree of the polynomial.
+
+    Returns
+    -------
+    dict
+        ``amp`` (3, 2): α0, α1 per SRF axis (rad/s²); ``cov`` (3, 2, 2) their covariance
+        ((rad/s²)²); ``sigma_theta_rad`` (3,) the residuals' rms (rad); ``n`` the epochs used;
+        ``dof`` = n - (3 + ``poly_degree``).
+
+    Raises
+    ------
+    ValueError
+        If the window holds fewer than 6 + ``poly_degree`` usable SCA1B epochs.
+    """
     t_sca = np.asarray(t_sca, float)
     sel = (t_sca >= start) & (t_sca <= stop) & np.all(np.isfinite(theta), axis=1)
     ts, th = t_sca[sel], np.asarray(theta, float)[sel]
@@ -693,14 +1167,38 @@ def fit_window_attitude(t_sca, theta, start: float, stop: float, period_s: float
 
 
 def parametric_model(prep: dict, sca_ds, recs, cfg: dict, lag_s: float = 0.0) -> dict:
-    """ω̇ of every sub-manoeuvre from the SCA1B attitude alone (square-wave model), in AF at
-    the ACC epochs, and its filtered basis.
+    """ω̇ of every sub-manoeuvre from the SCA1B attitude alone (square-wave model), and its basis.
 
-    Per window: :func:`fit_window_attitude` (SRF) on the SCA1B epochs shifted onto the ACC's
-    time scale (SCA time - ``lag_s`` = ACC time); the model ω̇ is α0 s(t) + α1 s(t) (t - tc)/(T_w/2)
-    inside the window and zero outside. Returns omega_dot_af (time, 3), basis_f (per window the
-    filtered unit shapes (time, 2); parameter (window, SRF axis i, shape j) has the filtered
-    AF ω̇ basis_f[w][:, j] R[i, :]), fits (per window, :func:`fit_window_attitude`), R."""
+    Per window: :func:`fit_window_attitude` (SRF) on the SCA1B epochs shifted onto the ACC's time
+    scale (SCA time - ``lag_s`` = ACC time); the model ω̇ is α0 s(t) + α1 s(t) (t - tc)/(T_w/2)
+    inside the window and zero outside, rotated to AF. Parameter (window, SRF axis i, shape j) has
+    the filtered AF ω̇ basis_f[w][:, j] R[i, :].
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared event (:func:`cmoffset.prepare.prepared_view`): time, segments, sos, zero_phase.
+    sca_ds : xarray.Dataset
+        SCA1B quaternions (:func:`cmoffset.io.read_sca1b`).
+    recs : list of dict
+        The windows (:func:`cmoffset.prepare.window_records`).
+    cfg : dict
+        The configuration (``sca1b.poly_degree``, ``windows.period_s``, ``filters``, ``af_to_srf``).
+    lag_s : float, optional
+        SCA1B time-tag offset (s; :func:`sca_time_lag`).
+
+    Returns
+    -------
+    dict
+        ``omega_dot_af`` (time, 3): the model ω̇ (rad/s², AF) at the ACC epochs, unfiltered;
+        ``basis_f``: per window the band-passed unit shapes (time, 2); ``fits``: per window
+        :func:`fit_window_attitude`; ``R`` (3, 3): v_SRF = R v_AF.
+
+    Raises
+    ------
+    ValueError
+        If a window has too few SCA1B epochs for :func:`fit_window_attitude`.
+    """
     fc = flt.filter_config(cfg)
     sc = sca_config(cfg)
     period = float(with_defaults(cfg, "windows")["period_s"])
@@ -725,28 +1223,61 @@ def parametric_model(prep: dict, sca_ds, recs, cfg: dict, lag_s: float = 0.0) ->
 def sca_config(cfg: dict) -> dict:
     """The ``sca1b`` section, the schema's defaults for the keys it does not set.
 
-    The defaults live in the config schema only (:func:`cmoffset.config.with_defaults`)."""
+    The defaults live in the config schema only (:func:`cmoffset.config.with_defaults`).
+
+    Parameters
+    ----------
+    cfg : dict
+        The configuration.
+
+    Returns
+    -------
+    dict
+        ``enabled``, ``method``, ``max_lag_s``, ``poly_degree``, ``min_correlation``, ...
+    """
     return with_defaults(cfg, "sca1b")
 
 
 def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> dict:
-    """Frames and signs checked on the data (ACC angular channels against SCA1B).
+    """Frames and signs checked on the data: the ACC angular channels against SCA1B.
 
-    Over the windows' usable samples, per AF axis a: the in-band gain g_a = Σ x y / Σ y²
-    (ACC ω̇ x over SCA1B ω̇ y, both band-passed alike; 1 when scales and signs agree) and the
-    correlation ρ_a; and the lag maximising the cross-correlation summed over the axes
-    (± ``sca1b.max_lag_s``; a sign error moves it by half a period, 6 s, to the limit).
+    Over the windows' usable samples, per AF axis a: the in-band gain g_a = Σ x y / Σ y² (ACC ω̇ x
+    over SCA1B ω̇ y, both band-passed alike; 1 when scales and signs agree) and the correlation ρ_a;
+    and the lag maximising the cross-correlation summed over the axes (± ``sca1b.max_lag_s``; a
+    sign error moves it by half a period, 6 s, to the limit).
 
-    A correlation can only reach 0.9 where both series' in-band SNR allow it: with noise
-    variances N_x (ACC: the filtered ω̇ outside the windows) and N_y (SCA1B: ``var_sca_noise``
-    per sample, or, when None, the same estimate from the SCA1B series outside the windows)
-    and signal variances S = var - N, the expected correlation is
-    ρ_exp = sqrt(S_x/(S_x+N_x) · S_y/(S_y+N_y)). The estimate scatters (Fisher z) by
-    1/sqrt(ν - 3), ν = 2 T (∫g²)² / ∫g⁴ the independent in-band values in T seconds (g the
-    zero-phase power gain of the cascade). An axis is checked when z(ρ_exp) - 3/sqrt(ν - 3) >
-    z(``sca1b.min_correlation``); it fails when its ρ is below that, or when its gain is
-    negative while ρ differs from zero (|z(ρ)| > 3/sqrt(ν - 3)). Returns a dict with
-    ``mismatch`` (list of reasons naming the axis)."""
+    A correlation can only reach 0.9 where both series' in-band SNR allow it: with noise variances
+    N_x (ACC: the filtered ω̇ outside the windows) and N_y (SCA1B: ``var_sca_noise`` per sample,
+    or, when None, the same estimate from the SCA1B series outside the windows) and signal
+    variances S = var - N, the expected correlation is ρ_exp = sqrt(S_x/(S_x+N_x) · S_y/(S_y+N_y)).
+    The estimate scatters (Fisher z) by 1/sqrt(ν - 3), ν = 2 T (∫g²)² / ∫g⁴ the independent
+    in-band values in T seconds (g the zero-phase power gain of the cascade). An axis is checked
+    when z(ρ_exp) - 3/sqrt(ν - 3) > z(``sca1b.min_correlation``); it fails when its ρ is below
+    that, or when its gain is negative while ρ differs from zero (|z(ρ)| > 3/sqrt(ν - 3)).
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared event (:func:`cmoffset.prepare.prepared_view`): ``omega_dot_f`` (the ACC's
+        band-passed ω̇, rad/s², AF), masks, segments, sos, fs.
+    wd_sca_f : ndarray, shape (time, 3)
+        SCA1B ω̇ (rad/s², AF) band-passed like the ACC's, on the ACC epochs.
+    var_sca_noise : ndarray, shape (time, 3) or None
+        Noise variance ((rad/s²)²) of ``wd_sca_f`` per sample, or None to estimate it outside
+        the windows.
+    recs : list of dict
+        The windows (:func:`cmoffset.prepare.window_records`).
+    cfg : dict
+        The configuration (``sca1b``, ``estimate``, ``af_to_srf``).
+
+    Returns
+    -------
+    dict
+        ``mismatch`` (list of reasons naming the axis; empty when the conventions agree),
+        ``per_axis`` (axis_af, axis_srf, gain, correlation, expected_correlation, checked),
+        ``max_lag_s``, ``min_correlation``, and either ``lag_s`` (s), ``lag_at_limit`` and
+        ``independent_values`` (ν), or ``note`` when fewer than 100 samples are usable.
+    """
     sc = sca_config(cfg)
     ec = estimate_config(cfg)
     fs = prep["fs"]
