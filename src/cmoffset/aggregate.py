@@ -39,8 +39,19 @@ def _nan3(values):
 
 
 def trims_paths(value) -> dict[str, str]:
-    """The trims table of each satellite, from a mapping or its JSON text (the aggregate rule
-    passes ``{"C": path, "D": path}`` as one notebook parameter).
+    """The trims table of each satellite, from a mapping or its JSON text.
+
+    The aggregate rule passes ``{"C": path, "D": path}`` as one notebook parameter.
+
+    Parameters
+    ----------
+    value : dict or str
+        A mapping of satellite (C, D) to the path of its trims table, or its JSON text.
+
+    Returns
+    -------
+    dict of str to str
+        {satellite: path}.
 
     Raises
     ------
@@ -55,28 +66,87 @@ def trims_paths(value) -> dict[str, str]:
 
 
 def read_trims_by_satellite(paths) -> dict[str, pd.DataFrame]:
-    """Paper Table 2 per satellite: {satellite: :func:`read_trims`} from :func:`trims_paths`."""
+    """Paper Table 2 per satellite: {satellite: :func:`read_trims`} from :func:`trims_paths`.
+
+    Parameters
+    ----------
+    paths : dict or str
+        {satellite: path of its trims table}, or its JSON text (:func:`trims_paths`).
+
+    Returns
+    -------
+    dict of str to pandas.DataFrame
+        Each satellite's trims table (:func:`read_trims`).
+
+    Raises
+    ------
+    ValueError
+        From :func:`trims_paths`: not a mapping of satellite to path.
+    Level1FormatError
+        From :func:`read_trims`: a table lacks a column.
+    """
     return {sat: read_trims(p) for sat, p in trims_paths(paths).items()}
 
 
 def trims_of(trims, satellite: str) -> pd.DataFrame | None:
-    """One satellite's trims from a per-satellite mapping (a satellite without a table has
-    none), or a single table (used for every satellite: constructed tests)."""
+    """One satellite's trims from a per-satellite mapping, or a single table.
+
+    A satellite without a table in the mapping has none; a single table is used for every
+    satellite (constructed tests).
+
+    Parameters
+    ----------
+    trims : dict of str to pandas.DataFrame, or pandas.DataFrame, or None
+        {satellite: trims table} (:func:`read_trims_by_satellite`), or one table.
+    satellite : str
+        "C" or "D".
+
+    Returns
+    -------
+    pandas.DataFrame or None
+        The satellite's trims table, or None when it has none.
+    """
     if isinstance(trims, dict):
         return trims.get(str(satellite))
     return trims
 
 
 def satellites_of(table: pd.DataFrame) -> list[str]:
-    """The satellites a results table holds, in order C, D."""
+    """The satellites a results table holds, in order C, D.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame or None
+        A table with a column ``satellite`` (e.g. cm_offsets.csv, index.csv).
+
+    Returns
+    -------
+    list of str
+        The distinct satellites, sorted; empty for None, an empty table or one without the column.
+    """
     if table is None or not len(table) or "satellite" not in table:
         return []
     return sorted(table["satellite"].astype(str).unique())
 
 
 def acc_degradation_warning(satellite: str, epoch_gps: float) -> str:
-    """The warning for an event whose accelerometer is degraded (GRACE-FO D from
-    :data:`ACC_DEGRADED_FROM` on, paper §1.1), else ''."""
+    """The warning for an event whose accelerometer is degraded, else ''.
+
+    GRACE-FO D's accelerometer is degraded from :data:`ACC_DEGRADED_FROM` (UTC) on (paper §1.1,
+    Behzadpour et al. 2021).
+
+    Parameters
+    ----------
+    satellite : str
+        "C" or "D".
+    epoch_gps : float
+        The event's time (GPS s past J2000).
+
+    Returns
+    -------
+    str
+        The warning text, or '' when the satellite's accelerometer is not degraded at that time.
+    """
     since = ACC_DEGRADED_FROM.get(str(satellite))
     if since is None or float(epoch_gps) < utc_to_gps(since):
         return ""
@@ -85,7 +155,18 @@ def acc_degradation_warning(satellite: str, epoch_gps: float) -> str:
 
 
 def load_estimate(path) -> dict | None:
-    """An event's estimate.json, or None when it is absent (failed or not run)."""
+    """An event's estimate.json, or None when it is absent (failed or not run).
+
+    Parameters
+    ----------
+    path : str or Path
+        Path of the event's ``estimate.json``.
+
+    Returns
+    -------
+    dict or None
+        The parsed JSON, or None when the file does not exist.
+    """
     path = Path(path)
     if not path.exists():
         return None
@@ -93,7 +174,30 @@ def load_estimate(path) -> dict | None:
 
 
 def cm_offset_rows(event: dict, estimate: dict | None, jpl: tuple | None) -> list[dict]:
-    """Rows of cm_offsets.csv for one event: methods acc, sca1b (from estimate.json) and jpl."""
+    """Rows of cm_offsets.csv for one event: methods acc, sca1b (from estimate.json) and jpl.
+
+    The reported 1σ of acc and sca1b is ``sigma_total_srf_um`` (the residual-correlation-aware
+    noise σ combined with the ACC scale-factor budget) where the estimate gives it, else
+    ``sigma_srf_um``. The epoch is the middle of the event (ISO, GPS scale); the frame SRF.
+
+    Parameters
+    ----------
+    event : dict
+        The event's row of index.csv (``event_id``, ``satellite``, ``start_gps``, ``stop_gps``).
+    estimate : dict or None
+        The event's estimate.json (:func:`load_estimate`); None: acc and sca1b rows with status
+        ``missing``.
+    jpl : JplPairing or tuple or None
+        The JPL VCM: a :class:`cmoffset.soe.JplPairing` (an unpaired one gives a jpl row with
+        status ``unpaired: <reason>``), or a ``(t_gps, d_srf_m)`` pair (d in m, SRF); None: no
+        jpl row.
+
+    Returns
+    -------
+    list of dict
+        Two or three rows with the columns :data:`CM_COLUMNS` (offsets and σ in µm, SRF; NaN
+        where a solution is missing).
+    """
     epoch = gps_to_iso(0.5 * (event["start_gps"] + event["stop_gps"]))
     base = {"event_id": event["event_id"], "satellite": event["satellite"], "epoch": epoch, "frame": "SRF"}
     rows = []
@@ -129,12 +233,31 @@ def cm_offsets_table(index: pd.DataFrame, results_dir, soe=None, trims=None,
                      jpl_max_age_d: float | None = None) -> pd.DataFrame:
     """cm_offsets.csv: one row per event and method (acc | sca1b | jpl).
 
-    ``trims``: {satellite: trims table} (:func:`read_trims_by_satellite`), or one table.
-
     The JPL row is the VCM paired by :func:`cmoffset.soe.pair_jpl_vcm` (within
     ``jpl_max_age_d`` of the bracket's stop, no trim of ``trims`` in between, before the
     satellite's next event); an event without a pairing gets a jpl row with status
-    ``unpaired: <reason>``."""
+    ``unpaired: <reason>``.
+
+    Parameters
+    ----------
+    index : pandas.DataFrame
+        The events index (results/events/index.csv: ``event_id``, ``satellite``,
+        ``start_gps``, ``stop_gps``).
+    results_dir : str or Path
+        The results folder; each event's estimate is ``events/<event_id>/estimate.json`` in it.
+    soe : Soe, optional
+        The parsed SOE (:func:`cmoffset.soe.read_soe`); None: no jpl rows.
+    trims : dict of str to pandas.DataFrame, or pandas.DataFrame, optional
+        {satellite: trims table} (:func:`read_trims_by_satellite`), or one table.
+    jpl_max_age_d : float, optional
+        Largest delay of the VCM after the bracket's stop (days); default
+        :data:`cmoffset.soe.JPL_MAX_AGE_D`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`CM_COLUMNS`, offsets and σ in µm (SRF).
+    """
     from .soe import JPL_MAX_AGE_D, pair_jpl_vcm
 
     max_age = JPL_MAX_AGE_D if jpl_max_age_d is None else float(jpl_max_age_d)
@@ -155,7 +278,22 @@ def cm_offsets_table(index: pd.DataFrame, results_dir, soe=None, trims=None,
 
 
 def truth_rows(index: pd.DataFrame, truth: dict) -> pd.DataFrame:
-    """The simulated truth as cm_offsets rows (method 'truth'); only for source=synthetic."""
+    """The simulated truth as cm_offsets rows (method 'truth'); only for source=synthetic.
+
+    Parameters
+    ----------
+    index : pandas.DataFrame
+        The events index (``event_id``, ``satellite``, ``start_gps``, ``stop_gps``).
+    truth : dict
+        The simulation's truth: ``events``, a list of {``event_id``, ``d_srf_m`` (m, SRF),
+        ``windows``}.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`CM_COLUMNS`, one row per event of ``index`` with a truth (µm, σ = 0,
+        status ``truth``).
+    """
     by_id = {e["event_id"]: e for e in truth["events"]}
     rows = []
     for _, ev in index.iterrows():
@@ -171,13 +309,43 @@ def truth_rows(index: pd.DataFrame, truth: dict) -> pd.DataFrame:
 
 
 def wide(cm: pd.DataFrame, method: str) -> pd.DataFrame:
-    """One method's offsets indexed by event, usable rows only (status ok, finite)."""
+    """One method's offsets indexed by event, usable rows only (status ok or truth).
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets rows (:func:`cm_offsets_table`, :func:`truth_rows`).
+    method : str
+        acc, sca1b, jpl or truth.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by ``event_id``: ``x_um``, ``y_um``, ``z_um``, ``sigma_x_um``, ``sigma_y_um``,
+        ``sigma_z_um``, ``epoch``.
+    """
     sub = cm[(cm["method"] == method) & cm["status"].isin(["ok", "truth"])]
     return sub.set_index("event_id")[[f"{a}_um" for a in AXES] + [f"sigma_{a}_um" for a in AXES] + ["epoch"]]
 
 
 def rms_difference(cm: pd.DataFrame, a: str, b: str, before_gps: float | None = None) -> list[dict]:
-    """RMS of (a - b) per SRF axis over the events where both exist (the paper's 'RMS')."""
+    """RMS of (a - b) per SRF axis over the events where both exist (the paper's 'RMS').
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets rows (:func:`cm_offsets_table`).
+    a, b : str
+        The two methods (acc, sca1b, jpl, truth).
+    before_gps : float, optional
+        Only the events whose epoch (ISO, GPS scale) is before this GPS time.
+
+    Returns
+    -------
+    list of dict
+        One per axis x, y, z: ``axis``, ``rms_um`` and ``mean_um`` of a - b (µm; NaN without a
+        common event) and ``n_events``.
+    """
     wa, wb = wide(cm, a), wide(cm, b)
     common = wa.index.intersection(wb.index)
     if before_gps is not None:
@@ -196,6 +364,21 @@ def comparison_table(cm: pd.DataFrame, cfg: dict, with_truth: bool = False) -> p
     acc-jpl is given over the events before ``paper.jpl_before`` (2021-10, as in the paper)
     and over all events. Per satellite (column ``satellite``); the paper's RMS (GRACE-FO C)
     stand beside C's rows only.
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets rows (:func:`cm_offsets_table`, with :func:`truth_rows` for synthetic data).
+    cfg : dict
+        The configuration; its ``paper`` section gives ``jpl_before`` (UTC date, default
+        2021-10-01), ``rms_acc_sca1b_um`` and ``rms_acc_jpl_um`` (µm per axis).
+    with_truth : bool, optional
+        Add the pairs acc-truth, sca1b-truth and jpl-truth.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`COMPARISON_COLUMNS` (RMS and mean in µm).
     """
     return pd.concat([_comparison_one(cm[cm["satellite"].astype(str) == sat], cfg, with_truth, sat)
                       for sat in satellites_of(cm) or ["C"]], ignore_index=True)
@@ -225,7 +408,24 @@ def _comparison_one(cm: pd.DataFrame, cfg: dict, with_truth: bool, satellite: st
 
 
 def read_trims(path) -> pd.DataFrame:
-    """Paper Table 2: date, axis, amount_um, frame (SRF)."""
+    """Paper Table 2: date, axis, amount_um, frame (SRF).
+
+    Parameters
+    ----------
+    path : str or Path
+        A trims table (CSV, ``#`` comments), e.g. ``config/trims_gracefo_c.csv``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The table with ``axis`` stripped and lower-cased and a column ``gps``: the start of the
+        trim's UTC day (GPS s).
+
+    Raises
+    ------
+    Level1FormatError
+        When a column date, axis, amount_um or frame is missing.
+    """
     trims = pd.read_csv(path, comment="#")
     missing = {"date", "axis", "amount_um", "frame"} - set(trims.columns)
     if missing:
@@ -238,12 +438,28 @@ def read_trims(path) -> pd.DataFrame:
 
 
 def trims_table(cm: pd.DataFrame, trims, method: str = "acc") -> pd.DataFrame:
-    """trims.csv: commanded vs estimated jump across each trim, per satellite (its own trims
-    against its own events; ``trims``: {satellite: table}, or one table).
+    """trims.csv: commanded vs estimated jump across each trim, per satellite.
 
-    The jump is the estimate of the first event after the trim minus that of the last event
-    before it. Trims that fall between the same two events (e.g. 2018-07-18 and 2018-07-24)
+    Each satellite's own trims are compared against its own events. The jump is the estimate of
+    the first event after the trim minus that of the last event before it, its σ the two σ in
+    quadrature. Trims that fall between the same two events (e.g. 2018-07-18 and 2018-07-24)
     are compared together: the commanded jump on an axis is the sum of their amounts.
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets rows (:func:`cm_offsets_table`).
+    trims : dict of str to pandas.DataFrame, or pandas.DataFrame
+        {satellite: trims table} (:func:`read_trims_by_satellite`), or one table.
+    method : str, optional
+        The estimate compared (default acc).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per trim: satellite, date, axis, commanded_um, commanded_interval_um,
+        estimated_um, sigma_um, difference_um, event_before, event_after, note (µm); empty
+        when no satellite has trims.
     """
     tabs = []
     for sat in satellites_of(cm):
@@ -290,10 +506,27 @@ def _trims_one(cm: pd.DataFrame, trims: pd.DataFrame, method: str) -> pd.DataFra
 
 
 def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataFrame:
-    """events.csv (DESIGN §6): event_id, satellite, start, stop (ISO, GPS), n_windows, status,
-    and the reason of a status other than ok (recorded by the event's own steps). An event
-    solved with a degraded accelerometer (:func:`acc_degradation_warning`) has status
-    ``degraded`` and the warning as its reason."""
+    """events.csv (DESIGN §6): one row per event with its windows, status and reason.
+
+    The status is the acc solution's; the reason of a status other than ok is the one recorded
+    by the event's own steps (estimate.json). An event solved with a degraded accelerometer
+    (:func:`acc_degradation_warning`) has status ``degraded`` and the warning in its reason.
+
+    Parameters
+    ----------
+    index : pandas.DataFrame
+        The events index (``event_id``, ``satellite``, ``start``, ``stop`` ISO on the GPS
+        scale, optionally ``start_gps``).
+    results_dir : str or Path
+        The results folder holding ``events/<event_id>/windows.csv`` and ``estimate.json``.
+    cm : pandas.DataFrame
+        cm_offsets rows (:func:`cm_offsets_table`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns event_id, satellite, start, stop, n_windows, status, reason.
+    """
     out = index[["event_id", "satellite", "start", "stop"]].copy()
     n_win, status, reason = [], [], []
     for _, ev in index.iterrows():
@@ -316,8 +549,20 @@ def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataF
 
 
 def table2(trims: dict) -> pd.DataFrame:
-    """Paper Table 2 (the CoM trim events) of every satellite: satellite, date, axis, trim_um,
-    frame. A satellite whose table is empty has no row (the paper lists C's only)."""
+    """Paper Table 2 (the CoM trim events) of every satellite.
+
+    A satellite whose table is empty or None has no row (the paper lists C's only).
+
+    Parameters
+    ----------
+    trims : dict of str to pandas.DataFrame
+        {satellite: trims table} (:func:`read_trims_by_satellite`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns satellite, date, axis, trim_um (µm), frame.
+    """
     rows = [tr[["date", "axis", "amount_um", "frame"]].assign(satellite=sat)
             for sat, tr in sorted(trims.items()) if tr is not None and len(tr)]
     if not rows:
@@ -327,8 +572,24 @@ def table2(trims: dict) -> pd.DataFrame:
 
 
 def table1(cfg: dict, windows: pd.DataFrame | None = None, index: pd.DataFrame | None = None) -> pd.DataFrame:
-    """Paper Table 1 (the manoeuvre scheme), from the config, with what the data of each
-    satellite showed beside (columns ``this_run_<satellite>``)."""
+    """Paper Table 1 (the manoeuvre scheme), from the config, with what each satellite's data showed.
+
+    Parameters
+    ----------
+    cfg : dict
+        The configuration; its ``windows`` section gives ``period_s`` and ``duration_s``.
+    windows : pandas.DataFrame, optional
+        All detected windows (:func:`all_windows`: event_id, kind, start, stop).
+    index : pandas.DataFrame, optional
+        The events index (``event_id``, ``satellite``, ``start_gps``, ``stop_gps``); without it
+        one column for C.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns item, paper and ``this_run_<satellite>`` per satellite (the median sub-manoeuvre
+        duration, the windows per kind and the events' durations seen in the data).
+    """
     sats = satellites_of(index) or ["C"]
     df = None
     for sat in sats:
@@ -366,6 +627,24 @@ def _table1_one(cfg: dict, windows: pd.DataFrame | None = None, index: pd.DataFr
 
 
 def all_windows(index: pd.DataFrame, results_dir) -> pd.DataFrame:
+    """The detected windows of every event, one table.
+
+    A windows.csv row whose start or stop is not a number is left out (logged), so that a broken
+    file does not break the aggregate; an event without windows.csv has no row.
+
+    Parameters
+    ----------
+    index : pandas.DataFrame
+        The events index (``event_id``).
+    results_dir : str or Path
+        The results folder holding ``events/<event_id>/windows.csv``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The windows (GPS s) with a first column ``event_id``; an empty table with columns
+        event_id, kind, axis, start, stop, score when there are none.
+    """
     frames = []
     for eid in index["event_id"]:
         p = Path(results_dir) / "events" / eid / "windows.csv"
