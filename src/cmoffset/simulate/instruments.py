@@ -32,11 +32,33 @@ SCA_CORNER_HZ = 0.005                        # fusion crossover: star cameras be
 
 
 def coloured_noise(n: int, fs_hz: float, asd_white: float, corner_hz: float, rng) -> np.ndarray:
-    """Noise with one-sided ASD asd_white * sqrt(1 + (corner/f)^2), by FFT shaping.
+    """Noise with the one-sided ASD asd_white * sqrt(1 + (corner/f)^2), by FFT shaping.
 
-    White noise of standard deviation sqrt(S fs / 2) per sample has the flat one-sided PSD S;
-    its spectrum is multiplied by the amplitude shape. The DC bin takes the value of the
+    White noise of standard deviation sqrt(S fs / 2) per sample has the flat one-sided PSD
+    S = asd_white^2; its spectrum is multiplied by the amplitude shape sqrt(1 + (corner/f)^2)
+    (flat above ``corner_hz``, rising as 1/f in amplitude below). The record is generated
+    at the next fast FFT length >= n and cut to n samples. The DC bin takes the value of the
     lowest resolved frequency (the record's own mean is then of that size).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+    fs_hz : float
+        Sampling frequency, Hz (10 for ACC1A).
+    asd_white : float
+        One-sided amplitude spectral density of the flat part, in the unit of the signal per
+        sqrt(Hz) (e.g. m/s^2/sqrt(Hz), `LIN_ASD_AF`; rad/s^2/sqrt(Hz), `ANG_ASD_AF`).
+    corner_hz : float
+        Frequency below which the amplitude rises as 1/f, Hz (`NOISE_CORNER_HZ`, 1 mHz).
+    rng : numpy.random.Generator
+        Random generator.
+
+    Returns
+    -------
+    noise : ndarray, shape (n,)
+        The noise samples, in the unit of ``asd_white`` times sqrt(Hz); zeros when n == 0 or
+        asd_white == 0 (the generator is then not advanced).
     """
     if n == 0 or asd_white == 0:
         return np.zeros(n)
@@ -50,16 +72,50 @@ def coloured_noise(n: int, fs_hz: float, asd_white: float, corner_hz: float, rng
 
 
 def rotational_acceleration(omega, omega_dot, d):
-    """-omega_dot x d - omega x (omega x d)  (paper eq. 1), arrays (..., 3), same frame."""
+    """Rotational part of the measured acceleration, -omega_dot x d - omega x (omega x d).
+
+    The acceleration the accelerometer sees when its proof mass is not at the centre of mass
+    (paper eq. 1), with d the CoM position relative to the proof mass (DESIGN.md
+    section 4). All three arguments must be in the same frame.
+
+    Parameters
+    ----------
+    omega : array_like, shape (..., 3)
+        Angular rate of the body w.r.t. inertial space, rad/s.
+    omega_dot : array_like, shape (..., 3)
+        Angular acceleration, rad/s^2.
+    d : array_like, shape (3,) or (..., 3)
+        CoM offset relative to the proof mass, m; broadcast to the shape of ``omega``.
+
+    Returns
+    -------
+    a_rot : ndarray, shape (..., 3)
+        Acceleration, m/s^2, in the frame of the inputs.
+    """
     d = np.broadcast_to(np.asarray(d, dtype=float), np.shape(omega))
     return -np.cross(omega_dot, d) - np.cross(omega, np.cross(omega, d))
 
 
 def gravity_gradient_acceleration(r_srf_m, d, gm: float):
-    """T d with T = GM/r^3 (3 r^ r^T - I), the point-mass gravity gradient in the body frame.
+    """Gravity-gradient acceleration T d, T = GM/r^3 (3 r^ r^T - I), in the body frame.
 
-    The proof mass sits at -d from the centre of mass; its gravity differs from the CoM's
-    by -T d, so the accelerometer (which measures non-gravitational acceleration) sees +T d.
+    The point-mass gravity gradient (no J2). The proof mass sits at -d from the centre of
+    mass; its gravity differs from the CoM's by -T d, so the accelerometer (which measures
+    non-gravitational acceleration) sees +T d.
+
+    Parameters
+    ----------
+    r_srf_m : array_like, shape (..., 3)
+        Geocentric position of the satellite expressed in the body frame (SRF), m.
+    d : array_like, shape (3,) or (..., 3)
+        CoM offset relative to the proof mass, m, in the same frame.
+    gm : float
+        Gravitational parameter of the Earth, m^3/s^2 (e.g. `GM_EARTH_M3_S2`).
+
+    Returns
+    -------
+    a_gg : ndarray, shape (..., 3)
+        Acceleration sensed by the accelerometer, m/s^2, in the frame of ``r_srf_m``.
     """
     r = np.asarray(r_srf_m, dtype=float)
     rn = np.linalg.norm(r, axis=-1, keepdims=True)
@@ -69,11 +125,30 @@ def gravity_gradient_acceleration(r_srf_m, d, gm: float):
 
 
 def star_camera_white_quat(n: int, rng, white_srf, scale: float = 1.0) -> np.ndarray:
-    """Attitude errors of a star-camera-only SCA1B (no gyro fusion), as quaternions (body
-    side): white, ``white_srf`` rms per SRF axis and 1 Hz sample (10-35 µrad for the
-    GRACE-FO cameras, the largest about the boresight-near SRF Z). Twice differenced at 1 Hz,
-    12 µrad gives sqrt(6) x 12e-6 = 2.9e-5 rad/s² of white angular-acceleration noise per
-    sample, more than the ~1e-5 rad/s² of a roll: the paper's "nearly blind" star camera."""
+    """Attitude errors of a star-camera-only SCA1B (no gyro fusion), as quaternions.
+
+    The errors are white, ``white_srf`` rms per SRF axis and 1 Hz sample (10-35 µrad for
+    the GRACE-FO cameras, the largest about the boresight-near SRF Z), and apply on the body
+    side (q_meas = q o dq). Twice differenced at 1 Hz, 12 µrad gives
+    sqrt(6) x 12e-6 = 2.9e-5 rad/s² of white angular-acceleration noise per sample, more
+    than the ~1e-5 rad/s² of a roll: the paper's "nearly blind" star camera.
+
+    Parameters
+    ----------
+    n : int
+        Number of 1 Hz samples.
+    rng : numpy.random.Generator
+        Random generator.
+    white_srf : array_like, shape (3,)
+        Rms error per SRF axis X, Y, Z and sample, rad.
+    scale : float, optional
+        Factor on ``white_srf`` (0 gives a perfect star camera); default 1.
+
+    Returns
+    -------
+    dq : ndarray, shape (n, 4)
+        Error quaternions, scalar first.
+    """
     theta = rng.standard_normal((n, 3)) * (np.asarray(white_srf, dtype=float) * scale)
     return small_rotation_quat(theta)
 
@@ -81,16 +156,42 @@ def star_camera_white_quat(n: int, rng, white_srf, scale: float = 1.0) -> np.nda
 def star_camera_noise_quat(n: int, rng, sigma_srf=SCA_NOISE_SRF_RAD, scale: float = 1.0,
                            white_srf=SCA_WHITE_SRF_RAD, corner_hz: float = SCA_CORNER_HZ,
                            fs_hz: float = 1.0) -> np.ndarray:
-    """Attitude errors of the fused SCA1B product (as quaternions, body side).
+    """Attitude errors of the fused SCA1B product, as quaternions (body side, q_meas = q o dq).
 
     SCA1B RL04 combines the star cameras with the IMU gyros. Its error has two parts here:
     the star cameras' tens of µrad (``sigma_srf``, rms per SRF axis), which the fusion keeps
-    only at long periods (below ``corner_hz``, a 2nd-order Butterworth-shaped spectrum), and
-    a white part ``white_srf`` (rms per 1 Hz sample) standing for the gyro-propagated noise
-    that dominates in the 30-166 mHz manoeuvre band. With pure star-camera white noise of
-    tens of µrad, the twice-differentiated attitude would carry ~5e-6 rad/s² of noise in the
-    band, as much as the manoeuvre signal itself, which is not what the fused product shows
-    (the paper's SCA1B solution agrees with the ACC one to ~9 µm).
+    only at long periods (below ``corner_hz``, a 2nd-order Butterworth-shaped spectrum,
+    scaled so that its expected rms is sigma), and a white part ``white_srf`` (rms per 1 Hz
+    sample) standing for the gyro-propagated noise that dominates in the 30-166 mHz
+    manoeuvre band. With pure star-camera white noise of tens of µrad, the
+    twice-differentiated attitude would carry ~5e-6 rad/s² of noise in the band, as much as
+    the manoeuvre signal itself, which is not what the fused product shows (the paper's
+    SCA1B solution agrees with the ACC one to ~9 µm).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+    rng : numpy.random.Generator
+        Random generator.
+    sigma_srf : array_like, shape (3,), optional
+        Rms of the long-period star-camera error per SRF axis, rad; default
+        `SCA_NOISE_SRF_RAD` (20, 20, 100 µrad).
+    scale : float, optional
+        Factor on both parts (0 gives a perfect attitude); default 1.
+    white_srf : array_like, shape (3,), optional
+        Rms of the white part per SRF axis and sample, rad; default `SCA_WHITE_SRF_RAD`
+        (1, 1, 3 µrad).
+    corner_hz : float, optional
+        Fusion crossover, Hz: star cameras below, gyros above; default `SCA_CORNER_HZ`
+        (5 mHz).
+    fs_hz : float, optional
+        Sampling frequency, Hz; default 1 (SCA1B).
+
+    Returns
+    -------
+    dq : ndarray, shape (n, 4)
+        Error quaternions, scalar first.
     """
     sigma = np.asarray(sigma_srf, dtype=float) * scale
     white = np.asarray(white_srf, dtype=float) * scale
