@@ -52,7 +52,19 @@ DIPOLE_VARIABLE = "mtq_dipole_filtered"
 def mission_config(cfg: dict) -> dict:
     """The ``mission`` section, the schema's defaults for the keys it does not set.
 
-    The defaults live in the config schema only (:func:`cmoffset.config.with_defaults`)."""
+    The defaults live in the config schema only (:func:`cmoffset.config.with_defaults`).
+
+    Parameters
+    ----------
+    cfg : dict
+        The configuration.
+
+    Returns
+    -------
+    dict
+        ``calibrate``, ``min_sca_snr``, ``ang_scale_prior_sigma``, ``ang_misalign_prior_rad``,
+        ``determined_variance_ratio``, ``coupling``, ``coupling_prior_sigma``, ...
+    """
     return with_defaults(cfg, "mission")
 
 
@@ -61,13 +73,36 @@ def mission_config(cfg: dict) -> dict:
 # ---------------------------------------------------------------------------------------
 def filtered_square_wave_basis(t, start: float, stop: float, period_s: float, sos, fs_hz: float,
                                zero_phase: bool = True, pad_s: float = 600.0) -> np.ndarray:
-    """The two square-wave ω̇ shapes of a sub-manoeuvre (unit square wave and its linear
-    amplitude drift, :func:`cmoffset.attitude.square_wave_torque_basis`) band-passed by the
-    cascade, (n, 2) at epochs ``t`` (s).
+    """The two square-wave ω̇ shapes of a sub-manoeuvre band-passed by the cascade.
 
-    Filtered on a grid of its own (``fs_hz``, the window ± ``pad_s``): the shapes vanish
-    outside the window, so any support that holds the cascade's impulse response (≈ 100 s at
-    a 30 mHz high-pass) gives the response the event's filtering gives."""
+    The unit square wave and its linear amplitude drift
+    (:func:`cmoffset.attitude.square_wave_torque_basis`), filtered on a grid of its own
+    (``fs_hz``, the window ± ``pad_s``, no detrending) and interpolated to ``t``: the shapes
+    vanish outside the window, so any support that holds the cascade's impulse response
+    (≈ 100 s at a 30 mHz high-pass) gives the response the event's filtering gives.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Output epochs (GPS s).
+    start, stop : float
+        The window (GPS s).
+    period_s : float
+        Square-wave period (s).
+    sos : ndarray, shape (n_sections, 6)
+        The Butterworth cascade (:func:`cmoffset.filters.butterworth_cascade`).
+    fs_hz : float
+        Sampling rate of the filtering grid (Hz), the ACC's.
+    zero_phase : bool, optional
+        Forward-backward filtering, as the event's.
+    pad_s : float, optional
+        Support of the filtering grid on each side of the window (s).
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        The band-passed unit shapes (dimensionless).
+    """
     from .attitude import square_wave_torque_basis
 
     tg = np.arange(start - pad_s, stop + pad_s, 1.0 / fs_hz)
@@ -78,8 +113,27 @@ def filtered_square_wave_basis(t, start: float, stop: float, period_s: float, so
 
 
 def acc_noise_autocovariance(omega_dot_f, outside, fs_hz: float, max_lag_s: float = 60.0) -> np.ndarray:
-    """Autocovariance γ_a(τ), τ = 0 .. ``max_lag_s`` (per AF axis, (L+1, 3)), of the band-passed
-    ACC ω̇ noise from the samples ``outside`` every window's response (rad²/s⁴)."""
+    """Autocovariance γ_a(τ) of the band-passed ACC ω̇ noise, per AF axis.
+
+    From the samples ``outside`` every window's response (:func:`cmoffset.noise.residual_autocovariance`),
+    τ = 0 .. ``max_lag_s``.
+
+    Parameters
+    ----------
+    omega_dot_f : array_like, shape (n, 3)
+        Band-passed ACC ω̇ (rad/s², AF); non-finite samples are left out.
+    outside : array_like of bool, shape (n,)
+        Samples away from every window's response.
+    fs_hz : float
+        Sampling rate (Hz).
+    max_lag_s : float, optional
+        Largest lag (s).
+
+    Returns
+    -------
+    ndarray, shape (L + 1, 3)
+        γ_a(τ) (rad²/s⁴), L = round(``max_lag_s`` fs).
+    """
     wd = np.asarray(omega_dot_f, float)
     out = np.asarray(outside, bool) & np.all(np.isfinite(wd), axis=1)
     L = int(round(max_lag_s * fs_hz))
@@ -88,17 +142,34 @@ def acc_noise_autocovariance(omega_dot_f, outside, fs_hz: float, max_lag_s: floa
 
 
 def acc_window_amplitudes(omega_dot_f, valid, basis_f, gamma):
-    """Square-wave amplitude β (rad/s², per AF axis) of the band-passed ACC ω̇ in one window
-    and its noise variance.
+    """Square-wave amplitude β of the band-passed ACC ω̇ in one window, per AF axis, and its variance.
 
-    Least squares ω̇_f,a(t) = β_a0 b0(t) + β_a1 b1(t) over the usable samples (``basis_f``
-    from :func:`filtered_square_wave_basis`). Var(β) = (XᵀX)⁻¹ M (XᵀX)⁻¹ with
-    M = Σ_τ γ_a(τ) Σ_k X_k X_(k+τ)ᵀ and γ_a the noise autocovariance measured outside the
-    windows (:func:`acc_noise_autocovariance`): the band-passed noise is correlated over
-    ~1/(2 · 0.14 Hz). Not the in-window residuals: they hold the part of the true ω̇ that the
-    two shapes do not describe (slowly turning field, gyroscopic and gravity-gradient
-    torques), ~0.7 % of the signal, deterministic and orthogonal to the basis, which does
-    not scatter β. Returns (β0 (3,), var β0 (3,))."""
+    Least squares ω̇_f,a(t) = β_a0 b0(t) + β_a1 b1(t) over the usable samples (``basis_f`` from
+    :func:`filtered_square_wave_basis`). Var(β) = (XᵀX)⁻¹ M (XᵀX)⁻¹ with
+    M = Σ_τ γ_a(τ) Σ_k X_k X_(k+τ)ᵀ and γ_a the noise autocovariance measured outside the windows
+    (:func:`acc_noise_autocovariance`): the band-passed noise is correlated over ~1/(2 · 0.14 Hz).
+    Not the in-window residuals: they hold the part of the true ω̇ that the two shapes do not
+    describe (slowly turning field, gyroscopic and gravity-gradient torques), ~0.7 % of the
+    signal, deterministic and orthogonal to the basis, which does not scatter β.
+
+    Parameters
+    ----------
+    omega_dot_f : array_like, shape (n, 3)
+        Band-passed ACC ω̇ of the window's samples (rad/s², AF).
+    valid : array_like of bool, shape (n,)
+        Usable samples (the others are set to zero).
+    basis_f : array_like, shape (n, 2)
+        The band-passed unit shapes at those samples.
+    gamma : array_like, shape (L + 1, 3)
+        Noise autocovariance per AF axis (rad²/s⁴), lags 0 .. L samples.
+
+    Returns
+    -------
+    beta : ndarray, shape (3,)
+        β0, the square-wave amplitude (rad/s², AF).
+    var_beta : ndarray, shape (3,)
+        Its variance (rad²/s⁴).
+    """
     X = np.asarray(basis_f, float)
     wd = np.asarray(omega_dot_f, float)
     v = np.asarray(valid, bool)
@@ -118,9 +189,26 @@ def acc_window_amplitudes(omega_dot_f, valid, basis_f, gamma):
 
 
 def sca_window_amplitudes_af(window_fit: dict, R) -> tuple[np.ndarray, np.ndarray]:
-    """SCA1B square-wave amplitude of one window (``sca1b.window_fits`` of estimate.json, SRF)
-    in AF: y_AF = Rᵀ α_SRF and its variance (independent per SRF axis: the attitude fit is
-    per axis)."""
+    """SCA1B square-wave amplitude of one window in AF, and its variance.
+
+    y_AF = Rᵀ α_SRF, its variance (R²)ᵀ σ²_SRF (independent per SRF axis: the attitude fit is per
+    axis). A ``None`` amplitude or σ becomes NaN.
+
+    Parameters
+    ----------
+    window_fit : dict
+        One entry of ``sca1b.window_fits`` of estimate.json: ``amp_srf_rad_s2``,
+        ``sigma_amp_srf_rad_s2`` (3 values each, SRF).
+    R : array_like, shape (3, 3)
+        v_SRF = R v_AF (:func:`cmoffset.frames.srf_from_af_matrix`).
+
+    Returns
+    -------
+    y : ndarray, shape (3,)
+        Amplitude (rad/s², AF).
+    var_y : ndarray, shape (3,)
+        Its variance (rad²/s⁴).
+    """
     a = np.array([np.nan if v is None else v for v in window_fit["amp_srf_rad_s2"]], float)
     s = np.array([np.nan if v is None else v for v in window_fit["sigma_amp_srf_rad_s2"]], float)
     R = np.asarray(R, float)
@@ -128,11 +216,31 @@ def sca_window_amplitudes_af(window_fit: dict, R) -> tuple[np.ndarray, np.ndarra
 
 
 def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
-    """(β_w, C_β, y_w, C_y) of every window of one event that both the ACC solution and the
-    SCA1B attitude model used: the data of eq. cal-1.
+    """(β_w, C_β, y_w, C_y) of every window of one event: the data of eq. cal-1.
 
-    ``filtered``: the event's filtered.nc dataset (:func:`cmoffset.prepare.prepare_event`);
-    ``estimate``: its estimate.json dict."""
+    Only the windows that both the ACC solution (``acc.windows_used``) and the SCA1B attitude model
+    (``sca1b.window_fits``) used, with at least 100 samples and a finite, positive SCA1B variance.
+    The ACC noise autocovariance comes from the samples more than 90 s from every window, up to
+    ``estimate.hac_lag_s``; the cascade is rebuilt from ``filters`` at 10 Hz.
+
+    Parameters
+    ----------
+    filtered : xarray.Dataset
+        The event's filtered.nc (:func:`cmoffset.prepare.prepare_event`): ``ang_acc_filtered``,
+        ``used``, ``window``, attrs ``windows_start`` / ``windows_stop``.
+    estimate : dict
+        Its estimate.json.
+    cfg : dict
+        The configuration (``filters``, ``estimate``, ``windows``, ``af_to_srf``).
+
+    Returns
+    -------
+    list of dict
+        Per window: ``event_id``, ``start`` (GPS s), ``kind``, ``beta_af`` (3,) and
+        ``var_beta_af`` (3,) (rad/s², rad²/s⁴), ``y_af`` and ``var_y_af`` (SCA1B, AF), ``snr_sca``
+        (max over the axes of |y|/σ_y). Empty when the event has no SCA1B window fits or no
+        ``ang_acc_filtered``.
+    """
     sca = (estimate or {}).get("sca1b") or {}
     acc = (estimate or {}).get("acc") or {}
     fits = sca.get("window_fits") or []
@@ -184,14 +292,35 @@ def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
 # the calibration matrix K
 # ---------------------------------------------------------------------------------------
 def angular_calibration_normal_equations(beta, var_beta, y, var_y, K_weights):
-    """Normal equations of eq. cal-1 for k = vec(K) (row-major: k[3a + b] = K_ab), corrected
-    for the noise of the regressor y.
+    """Normal equations of eq. cal-1 for k = vec(K), corrected for the noise of the regressor y.
 
-    With Y_w = I₃ ⊗ y_wᵀ (β_w = Y_w k) and W_w = (C_β + K C_y Kᵀ)⁻¹ (``K_weights``: the K of
-    the weights), YᵀWY = W ⊗ y yᵀ and YᵀWβ = (W β) ⊗ y. Since E[y yᵀ] = ỹ ỹᵀ + C_y, the
-    corrected normal matrix Σ W ⊗ (y yᵀ − C_y) makes E[N_c k − b] = 0 at the true K (no
-    errors-in-variables attenuation). Returns (N_c, b, N) with N the uncorrected matrix
-    (the information, for the covariance)."""
+    k is row-major: k[3a + b] = K_ab. With Y_w = I₃ ⊗ y_wᵀ (β_w = Y_w k) and
+    W_w = (C_β + K C_y Kᵀ)⁻¹, YᵀWY = W ⊗ y yᵀ and YᵀWβ = (W β) ⊗ y. Since E[y yᵀ] = ỹ ỹᵀ + C_y,
+    the corrected normal matrix Σ W ⊗ (y yᵀ − C_y) makes E[N_c k − b] = 0 at the true K (no
+    errors-in-variables attenuation). C_β and C_y are diagonal.
+
+    Parameters
+    ----------
+    beta : array_like, shape (n, 3)
+        ACC square-wave amplitudes β_w (rad/s², AF), one row per window.
+    var_beta : array_like, shape (n, 3)
+        Their variances (rad²/s⁴).
+    y : array_like, shape (n, 3)
+        SCA1B square-wave amplitudes y_w (rad/s², AF).
+    var_y : array_like, shape (n, 3)
+        Their variances (rad²/s⁴).
+    K_weights : array_like, shape (3, 3)
+        The K of the weights W_w.
+
+    Returns
+    -------
+    Nc : ndarray, shape (9, 9)
+        The corrected normal matrix Σ W ⊗ (y yᵀ − C_y).
+    b : ndarray, shape (9,)
+        Σ (W β) ⊗ y.
+    N : ndarray, shape (9, 9)
+        The uncorrected matrix Σ W ⊗ y yᵀ (the information, for the covariance).
+    """
     beta, var_beta = np.atleast_2d(beta), np.atleast_2d(var_beta)
     y, var_y = np.atleast_2d(y), np.atleast_2d(var_y)
     K = np.asarray(K_weights, float)
@@ -209,24 +338,63 @@ def angular_calibration_normal_equations(beta, var_beta, y, var_y, K_weights):
 
 
 def angular_calibration_prior(scale_sigma: float, misalign_sigma_rad: float):
-    """Prior K ~ I: (k0 (9,), information P0 (9, 9)); diagonal entries (1 + s) of sd
-    ``scale_sigma``, off-diagonal (misalignment, rad) of sd ``misalign_sigma_rad``."""
+    """The prior K ~ I of the angular calibration.
+
+    Diagonal entries (1 + s) of sd ``scale_sigma``, off-diagonal entries (misalignment, rad) of sd
+    ``misalign_sigma_rad``, all independent.
+
+    Parameters
+    ----------
+    scale_sigma : float
+        Prior sd of each angular scale (``mission.ang_scale_prior_sigma``).
+    misalign_sigma_rad : float
+        Prior sd of each off-diagonal entry (rad; ``mission.ang_misalign_prior_rad``).
+
+    Returns
+    -------
+    k0 : ndarray, shape (9,)
+        Prior mean vec(I), row-major.
+    P0 : ndarray, shape (9, 9)
+        Prior information, diag(1 / sd²).
+    """
     k0 = np.eye(3).ravel()
     sd = np.where(np.eye(3, dtype=bool).ravel(), scale_sigma, misalign_sigma_rad)
     return k0, np.diag(1.0 / sd**2)
 
 
 def calibration_fixing_undetermined(Nc, b, N, P0, k0, determined):
-    """k and its covariance with the entries the data do not determine held at the prior
-    mean k0 (no correction there) and the others re-solved.
+    """k and its covariance with the undetermined entries held at the prior mean.
 
     With F the undetermined and D the determined entries: k_D = A_DD⁻¹ (b_D + P0_DD k0_D −
-    Nc_DF k0_F), A = Nc + P0. The method-of-moments correction is unstable where a
-    regressor's SNR is low (Nc_FF ≈ N_FF − Σ C_y ≈ 0: the estimate of such an entry is
-    pulled by noise beyond its prior), so those entries are not estimated. Their error
-    e_F = k0_F − k_F has the prior's covariance Σ_F and reaches k_D through
+    Nc_DF k0_F), A = Nc + P0, and k_F = k0_F (no correction there). The method-of-moments
+    correction is unstable where a regressor's SNR is low (Nc_FF ≈ N_FF − Σ C_y ≈ 0: the estimate
+    of such an entry is pulled by noise beyond its prior), so those entries are not estimated.
+    Their error e_F = k0_F − k_F has the prior's covariance Σ_F and reaches k_D through
     G = A_DD⁻¹ Nc_DF: cov_DD = A_DD⁻¹ (N + P0)_DD A_DD⁻¹ + G Σ_F Gᵀ, cov_DF = −G Σ_F,
-    cov_FF = Σ_F."""
+    cov_FF = Σ_F.
+
+    Parameters
+    ----------
+    Nc : ndarray, shape (9, 9)
+        Corrected normal matrix (:func:`angular_calibration_normal_equations`).
+    b : ndarray, shape (9,)
+        Right-hand side.
+    N : ndarray, shape (9, 9)
+        Uncorrected normal matrix (the information).
+    P0 : ndarray, shape (9, 9)
+        Prior information (diagonal; :func:`angular_calibration_prior`).
+    k0 : ndarray, shape (9,)
+        Prior mean.
+    determined : array_like of bool, shape (9,)
+        The entries the data determine.
+
+    Returns
+    -------
+    k : ndarray, shape (9,)
+        vec(K), row-major.
+    cov : ndarray, shape (9, 9)
+        Its covariance.
+    """
     D = np.flatnonzero(determined)
     F = np.flatnonzero(~np.asarray(determined, bool))
     k = np.asarray(k0, float).copy()
@@ -247,26 +415,45 @@ def calibration_fixing_undetermined(Nc, b, N, P0, k0, determined):
 def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigma: float = 0.05,
                         misalign_sigma_rad: float = 0.005, determined_ratio: float = 0.25,
                         n_iter: int = 5) -> dict:
-    """The 3x3 angular calibration K of the ACC angular channels (AF) against SCA1B, over all
-    windows of a satellite's events (eq. cal-1).
+    """The 3x3 angular calibration K of the ACC angular channels (AF) against SCA1B (eq. cal-1).
 
-    ``pairs``: :func:`window_amplitude_pairs` of every event. Windows whose SCA1B amplitude
-    has |y|/σ_y < ``min_sca_snr`` on every axis are left out (their y would carry more noise
-    than signal). k̂ = (N_c + P0)⁻¹ (b + P0 k0), iterated ``n_iter`` times for the weights'
-    dependence on K. The stated variances of β and y are then scaled by the a posteriori
-    variance of unit weight max(1, χ²/dof) (as the paper's eq. 10) of the windows' residuals
-    r_w = β_w − K y_w against C_β + K C_y Kᵀ (3 n_w − 9 degrees of freedom), which is
-    reported as ``sigma0_sq`` = χ²/dof (below 1: the stated σ are conservative).
-    Covariance (N_c + P0)⁻¹ (N + P0) (N_c + P0)⁻¹ (the sandwich of the corrected estimator;
-    N_c ≈ N when the SNR is high).
+    Over all windows of a satellite's events. Windows whose SCA1B amplitude has
+    |y|/σ_y < ``min_sca_snr`` on every axis are left out (their y would carry more noise than
+    signal). k̂ = (N_c + P0)⁻¹ (b + P0 k0), iterated ``n_iter`` times for the weights' dependence
+    on K. The stated variances of β and y are then scaled by the a posteriori variance of unit
+    weight max(1, χ²/dof) (as the paper's eq. 10) of the windows' residuals r_w = β_w − K y_w
+    against C_β + K C_y Kᵀ (3 n_w − 9 degrees of freedom), which is reported as ``sigma0_sq`` =
+    χ²/dof (below 1: the stated σ are conservative), and K is iterated again. Covariance
+    (N_c + P0)⁻¹ (N + P0) (N_c + P0)⁻¹ (the sandwich of the corrected estimator; N_c ≈ N when the
+    SNR is high). Entries whose posterior variance stays above ``determined_ratio`` times the
+    prior's are then held at the prior (:func:`calibration_fixing_undetermined`).
 
-    Entries whose posterior variance stays above ``determined_ratio`` times the prior's are
-    then held at the prior (:func:`calibration_fixing_undetermined`).
+    Parameters
+    ----------
+    pairs : list of dict
+        :func:`window_amplitude_pairs` of every event.
+    min_sca_snr : float, optional
+        Smallest SCA1B SNR max_a |y_a|/σ_a of a window that enters (``mission.min_sca_snr``).
+    scale_sigma : float, optional
+        Prior sd of the angular scales (``mission.ang_scale_prior_sigma``).
+    misalign_sigma_rad : float, optional
+        Prior sd of the misalignments (rad; ``mission.ang_misalign_prior_rad``).
+    determined_ratio : float, optional
+        Posterior / prior variance below which an entry counts as determined
+        (``mission.determined_variance_ratio``).
+    n_iter : int, optional
+        Iterations for the weights' dependence on K.
 
-    Returns K (3, 3), cov_k (9, 9), sigma_K (3, 3), determined (3, 3 bool: posterior variance
-    below ``determined_ratio`` times the prior's; the others are K = I there with the prior's σ), chi2, dof, sigma0_sq (= χ²/dof), n_windows, n_rejected,
-    eigenvalues of the data information N (in units of the prior information: > 1 means the
-    data dominate), correlation (9, 9)."""
+    Returns
+    -------
+    dict
+        ``K`` (3, 3), ``cov_k`` (9, 9; row-major vec(K)), ``sigma_K`` (3, 3), ``determined``
+        (3, 3 bool; the others are K = I there with the prior's σ), ``chi2``, ``dof``,
+        ``sigma0_sq`` (χ²/dof), ``n_windows``, ``n_rejected``, ``min_sca_snr``,
+        ``prior_scale_sigma``, ``prior_misalign_sigma_rad``, ``information_eigenvalues_rel_prior``
+        (eigenvalues of the data information N in units of the prior information: > 1 means the
+        data dominate), ``correlation`` (9, 9). Without windows: K = I with the prior covariance.
+    """
     k0, P0 = angular_calibration_prior(scale_sigma, misalign_sigma_rad)
     keep = [p for p in pairs if p["snr_sca"] >= min_sca_snr]
     out = {"n_windows": len(keep), "n_rejected": len(pairs) - len(keep), "min_sca_snr": float(min_sca_snr),
@@ -344,10 +531,27 @@ def _event_design(filtered, estimate: dict):
 
 
 def coupling_event_block(filtered, estimate: dict, K) -> dict | None:
-    """One event's data of the joint adjustment (:func:`coupling_adjustment`): the design of
-    eq. 5 from the calibrated ω̇ (K⁻¹ ω̇_ACC), l, the filtered dipole m_f (SRF) and the window
-    of each sample the ACC solution used; None where filtered.nc holds no dipole
-    (:data:`DIPOLE_VARIABLE`) or the event has no ACC solution."""
+    """One event's data of the joint coupling adjustment (:func:`coupling_adjustment`).
+
+    The ω̇ part of the design of eq. 5 from the calibrated ω̇ (K⁻¹ ω̇_ACC), l, the filtered dipole
+    m_f (SRF) and the window of each sample the ACC solution used.
+
+    Parameters
+    ----------
+    filtered : xarray.Dataset
+        The event's filtered.nc, with :data:`DIPOLE_VARIABLE`.
+    estimate : dict
+        Its estimate.json (``acc``: ``d_af_um``, ``windows_used``).
+    K : array_like, shape (3, 3)
+        The angular calibration (:func:`angular_calibration`).
+
+    Returns
+    -------
+    dict or None
+        ``A`` (n, 3, 3; 1/s², AF), ``l`` (n, 3; m/s², AF), ``m_f`` (n, 3; A m², SRF), ``window``
+        (n,), ``event_id``; None where filtered.nc holds no dipole, the event has no ACC solution,
+        or fewer than 10 samples are usable.
+    """
     acc = (estimate or {}).get("acc") or {}
     if DIPOLE_VARIABLE not in filtered or acc.get("d_af_um") is None or not acc.get("windows_used"):
         return None
@@ -364,12 +568,34 @@ def coupling_event_block(filtered, estimate: dict, K) -> dict | None:
 
 
 def coupling_solution_jacobian(omega_dot_f, m_f_srf, p_diag, det_idx, K, R) -> np.ndarray:
-    """∂d/∂C (m per (m/s² per A m²), (m, 9), C row-major, SRF) of the calibrated solution:
-    removing a coupling Rᵀ C m_f(t) from l changes eq. 7 by
+    """∂d/∂C of the calibrated solution (eq. cal-3).
+
+    Removing a coupling Rᵀ C m_f(t) from l changes eq. 7 by
 
         Δd = −N⁻¹ Aᵀ P X_C vec(C),   X_C = ∂l/∂vec(C) (cal-2),   N = Aᵀ P A        (cal-3)
 
-    (linear in C: exact)."""
+    (linear in C: exact), with A the ω̇ part of eq. 5 from K⁻¹ ω̇ (:func:`angular_design_matrix`).
+
+    Parameters
+    ----------
+    omega_dot_f : array_like, shape (n, 3)
+        Band-passed ACC ω̇ (rad/s², AF) of the used samples.
+    m_f_srf : array_like, shape (n, 3)
+        Band-passed torquer dipole (A m², SRF) at those samples.
+    p_diag : array_like, shape (3,)
+        Axis weights P (``estimate.weights_af``, eq. 8).
+    det_idx : array_like of int
+        The determined AF components of d.
+    K : array_like, shape (3, 3)
+        The angular calibration.
+    R : array_like, shape (3, 3)
+        v_SRF = R v_AF.
+
+    Returns
+    -------
+    ndarray, shape (m, 9)
+        ∂d/∂vec(C) (m per (m/s² per A m²)), C row-major, SRF; m = len(det_idx).
+    """
     det = np.asarray(det_idx, int)
     Kinv = np.linalg.inv(np.asarray(K, float))
     A = angular_design_matrix(np.asarray(omega_dot_f, float) @ Kinv.T)[:, :, det]
@@ -380,11 +606,22 @@ def coupling_solution_jacobian(omega_dot_f, m_f_srf, p_diag, det_idx, K, R) -> n
 
 
 def angular_design_matrix(omega_dot_af) -> np.ndarray:
-    """The ω̇ part of eq. 5, A(ω̇) d = −ω̇ × d, (n, 3, 3).
+    """The ω̇ part of eq. 5, A(ω̇) d = −ω̇ × d.
 
-    The ω-quadratic terms are left out: with ω ≈ ω̇ T/4 inside a square wave of period T they
-    are |ω|²/|ω̇| ≈ |ω̇| T²/16 ≈ 1.4e-5 · 9 ≈ 1e-4 of the ω̇ terms, and enter the calibration
-    change ``d(K) − d(I)`` (a few µm) only at that relative level (< 1e-3 µm)."""
+    The ω-quadratic terms are left out: with ω ≈ ω̇ T/4 inside a square wave of period T they are
+    |ω|²/|ω̇| ≈ |ω̇| T²/16 ≈ 1.4e-5 · 9 ≈ 1e-4 of the ω̇ terms, and enter the calibration change
+    ``d(K) − d(I)`` (a few µm) only at that relative level (< 1e-3 µm).
+
+    Parameters
+    ----------
+    omega_dot_af : array_like, shape (n, 3)
+        Angular acceleration (rad/s², AF).
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 3)
+        A (1/s²): l (m/s²) = A d (m) per sample.
+    """
     from .kinematics import design_matrix
 
     wd = np.asarray(omega_dot_af, float)
@@ -392,8 +629,29 @@ def angular_design_matrix(omega_dot_af) -> np.ndarray:
 
 
 def calibrated_solution_change(lin_f, omega_dot_f, p_diag, det_idx, K) -> np.ndarray:
-    """d(K) − d(I) (m, AF, the determined components): the change of the weighted least
-    squares of eq. 7 when the ACC ω̇ is replaced by K⁻¹ ω̇ (the calibrated angular channels)."""
+    """d(K) − d(I): the change of eq. 7 when the ACC ω̇ is replaced by K⁻¹ ω̇.
+
+    Both weighted least squares over the same samples, with the ω̇ part of eq. 5 only
+    (:func:`angular_design_matrix`).
+
+    Parameters
+    ----------
+    lin_f : array_like, shape (n, 3)
+        Band-passed linear accelerations (m/s², AF) of the used samples.
+    omega_dot_f : array_like, shape (n, 3)
+        Band-passed ACC ω̇ (rad/s², AF) at those samples.
+    p_diag : array_like, shape (3,)
+        Axis weights P (eq. 8).
+    det_idx : array_like of int
+        The determined AF components.
+    K : array_like, shape (3, 3)
+        The angular calibration.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        d(K) − d(I) (m, AF), the determined components.
+    """
     det = np.asarray(det_idx, int)
     Pk = np.asarray(p_diag, float)
 
@@ -407,8 +665,30 @@ def calibrated_solution_change(lin_f, omega_dot_f, p_diag, det_idx, K) -> np.nda
 
 
 def calibration_jacobian(lin_f, omega_dot_f, p_diag, det_idx, K, step: float = 1e-5) -> np.ndarray:
-    """∂d/∂k (m per unit of K_ab, (m, 9)) of the calibrated solution, central differences
-    (d is smooth in K: second-order error ~ step² |d| ≈ 1e-8 µm)."""
+    """∂d/∂k of the calibrated solution, by central differences.
+
+    d is smooth in K: the second-order error is ~ step² |d| ≈ 1e-8 µm.
+
+    Parameters
+    ----------
+    lin_f : array_like, shape (n, 3)
+        Band-passed linear accelerations (m/s², AF).
+    omega_dot_f : array_like, shape (n, 3)
+        Band-passed ACC ω̇ (rad/s², AF).
+    p_diag : array_like, shape (3,)
+        Axis weights P (eq. 8).
+    det_idx : array_like of int
+        The determined AF components.
+    K : array_like, shape (3, 3)
+        The angular calibration at which the derivative is taken.
+    step : float, optional
+        Difference step in each entry of K.
+
+    Returns
+    -------
+    ndarray, shape (m, 9)
+        ∂d/∂K_ab (m per unit of K_ab), k row-major.
+    """
     K = np.asarray(K, float)
     J = np.zeros((len(det_idx), 9))
     for j in range(9):
@@ -421,8 +701,30 @@ def calibration_jacobian(lin_f, omega_dot_f, p_diag, det_idx, K, step: float = 1
 
 
 def linear_scale_jacobian(lin_f, omega_dot_f, p_diag, det_idx, K, d_af_m) -> np.ndarray:
-    """∂d/∂s_a (m, (m, 3)) for relative scale errors s_a of the linear axes a (AF): a linear
-    scale error scales l_a, Δd = N⁻¹ Aᵀ P (e_a ⊙ A d) to first order."""
+    """∂d/∂s_a for relative scale errors s_a of the linear axes a (AF).
+
+    A linear scale error scales l_a: Δd = N⁻¹ Aᵀ P (e_a ⊙ A d) to first order, A from K⁻¹ ω̇.
+
+    Parameters
+    ----------
+    lin_f : array_like, shape (n, 3)
+        Band-passed linear accelerations (m/s², AF); not used (the fit A d stands for them).
+    omega_dot_f : array_like, shape (n, 3)
+        Band-passed ACC ω̇ (rad/s², AF).
+    p_diag : array_like, shape (3,)
+        Axis weights P (eq. 8).
+    det_idx : array_like of int
+        The determined AF components.
+    K : array_like, shape (3, 3)
+        The angular calibration.
+    d_af_m : array_like, shape (3,)
+        d (m, AF).
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+        ∂d/∂s_a (m).
+    """
     det = np.asarray(det_idx, int)
     Kinv = np.linalg.inv(np.asarray(K, float))
     A = angular_design_matrix(omega_dot_f @ Kinv.T)[:, :, det]
@@ -438,18 +740,41 @@ def linear_scale_jacobian(lin_f, omega_dot_f, p_diag, det_idx, K, d_af_m) -> np.
 
 
 def calibrated_offset(filtered, estimate: dict, calibration: dict, cfg: dict, coupling: dict | None = None) -> dict:
-    """The ``acc_cal`` solution of one event: the ACC-only offset with the angular channels
-    calibrated by K and, with ``coupling`` (:func:`coupling_adjustment` over the satellite's
-    events), the torquer-locked coupling removed (eq. cal-3), and its covariance
+    """The ``acc_cal`` solution of one event.
+
+    The ACC-only offset with the angular channels calibrated by K and, with ``coupling``
+    (:func:`coupling_adjustment` over the satellite's events), the torquer-locked coupling removed
+    (eq. cal-3), and its covariance
 
         C = C_noise + σ_lin² J_s J_sᵀ + J_K C_K J_Kᵀ + J_C C_C J_Cᵀ      (SRF, µm²)
 
     C_noise: the event's residual-correlation-aware noise covariance (estimate.json
-    ``cov_srf_um2``; K changes it by |K − I| ≲ 3 %), σ_lin = ``estimate.scale_factor_sigma``
-    (the linear channels' scale errors, which SCA1B cannot calibrate), J_K C_K J_Kᵀ the
-    calibration's own uncertainty. d_cal = d_acc + [d(K) − d(I)] keeps everything the
-    event's solution did (pulses, gaps, nuisance regressors) and changes only the angular
-    scale. Returns d_srf_um, sigma_srf_um, cov_srf_um2, shift_srf_um, status."""
+    ``cov_srf_um2``; K changes it by |K − I| ≲ 3 %), σ_lin = ``estimate.scale_factor_sigma`` (the
+    linear channels' scale errors, which SCA1B cannot calibrate), J_K C_K J_Kᵀ the calibration's
+    own uncertainty. d_cal = d_acc + [d(K) − d(I)] keeps everything the event's solution did
+    (pulses, gaps, nuisance regressors) and changes only the angular scale.
+
+    Parameters
+    ----------
+    filtered : xarray.Dataset
+        The event's filtered.nc.
+    estimate : dict
+        Its estimate.json (``acc``: ``d_af_um``, ``d_srf_um``, ``cov_srf_um2``, ``windows_used``).
+    calibration : dict
+        :func:`angular_calibration`: ``K``, ``cov_k``.
+    cfg : dict
+        The configuration (``estimate``, ``af_to_srf``).
+    coupling : dict, optional
+        :func:`coupling_adjustment` (``C``, ``cov``); used where filtered.nc holds the dipole.
+
+    Returns
+    -------
+    dict
+        ``d_srf_um``, ``sigma_srf_um``, ``cov_srf_um2``, ``shift_srf_um`` (d(K) − d(I)),
+        ``sigma_calibration_srf_um``, ``sigma_coupling_srf_um``, ``coupling_shift_srf_um``,
+        ``n_windows``, ``status`` (the ACC solution's); only ``d_srf_um``, ``sigma_srf_um`` (NaN)
+        and ``status`` when the event has no usable ACC solution.
+    """
     acc = (estimate or {}).get("acc") or {}
     nan3 = [float("nan")] * 3
     if acc.get("d_af_um") is None or not acc.get("windows_used") or "ang_acc_filtered" not in filtered:
@@ -497,9 +822,22 @@ def calibrated_offset(filtered, estimate: dict, calibration: dict, cfg: dict, co
 def calibrate_mission(events: list[tuple], cfg: dict) -> dict:
     """K from every event's windows, then ``acc_cal`` per event.
 
-    ``events``: (filtered dataset, estimate dict) per event of one satellite. Returns
-    calibration (:func:`angular_calibration`), pairs (the window data) and solutions
-    (event_id -> :func:`calibrated_offset`)."""
+    An event whose window pairs fail (ValueError, LinAlgError) is logged and left out of K.
+
+    Parameters
+    ----------
+    events : list of tuple
+        (filtered dataset, estimate dict) per event of one satellite.
+    cfg : dict
+        The configuration (``mission``, ``estimate``, ``filters``, ``windows``, ``af_to_srf``).
+
+    Returns
+    -------
+    dict
+        ``calibration`` (:func:`angular_calibration`), ``pairs`` (the window data,
+        :func:`window_amplitude_pairs`), ``solutions`` (event_id -> :func:`calibrated_offset`),
+        ``coupling`` (:func:`mission_coupling`, or None when ``mission.coupling`` is off).
+    """
     mc = mission_config(cfg)
     pairs = []
     for filtered, est in events:
@@ -521,10 +859,27 @@ def calibrate_mission(events: list[tuple], cfg: dict) -> dict:
 
 
 def mission_coupling(events: list[tuple], calibration: dict, cfg: dict) -> dict | None:
-    """The torquer-locked coupling C of one satellite, jointly with its events' offsets
-    (:func:`coupling_adjustment`, prior sd ``mission.coupling_prior_sigma``), from the events
-    whose filtered.nc holds the filtered dipole; None (and a log line saying why) with fewer
-    than two such events: within one event C m(t) has the shape of −ω̇ × d."""
+    """The torquer-locked coupling C of one satellite, jointly with its events' offsets.
+
+    :func:`coupling_adjustment` (prior sd ``mission.coupling_prior_sigma``) over the events whose
+    filtered.nc holds the filtered dipole (:func:`coupling_event_block`); within one event C m(t)
+    has the shape of −ω̇ × d, so at least two such events are needed.
+
+    Parameters
+    ----------
+    events : list of tuple
+        (filtered dataset, estimate dict) per event of one satellite.
+    calibration : dict
+        :func:`angular_calibration` (``K``).
+    cfg : dict
+        The configuration (``mission``, ``estimate``, ``af_to_srf``).
+
+    Returns
+    -------
+    dict or None
+        :func:`coupling_adjustment`'s result plus ``event_ids``; None (and a log line saying why)
+        with fewer than two events holding the dipole.
+    """
     mc = mission_config(cfg)
     blocks = [b for b in (coupling_event_block(f, e, calibration["K"]) for f, e in events if e is not None)
               if b is not None]
@@ -545,7 +900,18 @@ def mission_coupling(events: list[tuple], calibration: dict, cfg: dict) -> dict 
 
 
 def calibration_table(cal: dict):
-    """The nine entries of K with σ and whether the data determine them (calibration.csv)."""
+    """The nine entries of K with σ and whether the data determine them (calibration.csv).
+
+    Parameters
+    ----------
+    cal : dict
+        :func:`angular_calibration`: ``K``, ``sigma_K``, ``determined``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per entry: ``row_af``, ``col_af``, ``K``, ``sigma``, ``determined``.
+    """
     import pandas as pd
 
     rows = []
@@ -557,9 +923,32 @@ def calibration_table(cal: dict):
 
 
 def with_mag1b_dipole(filtered, inputs_json, cfg: dict):
-    """filtered.nc with the coupling's regressor (:func:`filtered_dipole`) from the event's MAG1B
-    files (listed in its inputs.json by the fetch step, like the ACC1A the preparation read);
-    unchanged, with a log line, where the event has no MAG1B (it is optional input)."""
+    """filtered.nc with the coupling's regressor from the event's MAG1B files.
+
+    The MAG1B files are those listed in the event's inputs.json by the fetch step (their bytes
+    verified, like the ACC1A the preparation read); :func:`filtered_dipole` over the span of
+    filtered.nc. Unchanged, with a log line, where the event has no MAG1B (it is optional input).
+
+    Parameters
+    ----------
+    filtered : xarray.Dataset
+        The event's filtered.nc.
+    inputs_json : str or Path
+        The event's inputs.json (a missing file counts as no MAG1B).
+    cfg : dict
+        The configuration (``windows``, ``filters``).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``filtered`` with :data:`DIPOLE_VARIABLE`, or ``filtered`` itself.
+
+    Raises
+    ------
+    cmoffset.errors.Level1ChangedError
+        If a recorded MAG1B file is missing or its bytes differ from those recorded at fetch
+        (:func:`cmoffset.provenance.verified_inputs`).
+    """
     import json
     from pathlib import Path
 
@@ -578,10 +967,32 @@ def with_mag1b_dipole(filtered, inputs_json, cfg: dict):
 
 
 def acc_cal_rows(index, results_dir, cm, cfg: dict):
-    """cm_offsets.csv rows of method ``acc_cal`` for every event of ``index``, per satellite,
-    from each event's filtered.nc and estimate.json under ``results_dir``/events/<id>/.
-    Returns (cm with the rows added, {satellite: calibrate_mission result without the
-    per-window data})."""
+    """cm_offsets.csv rows of method ``acc_cal`` for every event of ``index``, per satellite.
+
+    From each event's filtered.nc and estimate.json under ``results_dir``/events/<id>/ (events
+    without them or without an ACC solution are skipped; the dipole is added from MAG1B where
+    ``mission.coupling`` asks for it and filtered.nc lacks it), :func:`calibrate_mission` per
+    satellite. Nothing is done when ``mission.calibrate`` is off.
+
+    Parameters
+    ----------
+    index : pandas.DataFrame
+        events.csv (``event_id``, ``satellite``).
+    results_dir : str or Path
+        Root of the run's results.
+    cm : pandas.DataFrame
+        cm_offsets.csv rows (the ``acc`` rows are the template of the ``acc_cal`` ones).
+    cfg : dict
+        The configuration.
+
+    Returns
+    -------
+    cm : pandas.DataFrame
+        ``cm`` with the ``acc_cal`` rows added, in event order and acc, acc_cal, sca1b, jpl
+        within an event.
+    info : dict
+        {satellite: :func:`calibrate_mission` result without the per-window data}.
+    """
     import json
     from pathlib import Path
 
@@ -625,8 +1036,27 @@ def acc_cal_rows(index, results_dir, cm, cfg: dict):
 
 
 def acc_cal_comparison(cm, cfg: dict, with_truth: bool = False):
-    """comparison.csv rows of the calibrated solution, per satellite: acc_cal−sca1b, acc_cal−jpl
-    (before ``paper.jpl_before`` and all) and, on simulated data, acc_cal−truth."""
+    """comparison.csv rows of the calibrated solution, per satellite.
+
+    The pairs acc_cal−sca1b, acc_cal−jpl (before ``paper.jpl_before`` and all) and, on simulated
+    data, acc_cal−truth (:func:`cmoffset.aggregate.rms_difference`); the paper's RMS beside them
+    for GRACE-FO C only.
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets.csv rows, with the ``acc_cal`` ones.
+    cfg : dict
+        The configuration (``paper``).
+    with_truth : bool, optional
+        Also compare with the ``truth`` rows (simulated data).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``satellite``, ``pair``, ``subset``, ``axis``, ``rms_um``, ``mean_um``, ``n_events``,
+        ``paper_rms_um``; empty when ``cm`` has no ``acc_cal`` rows.
+    """
     import pandas as pd
 
     from .aggregate import rms_difference
@@ -653,9 +1083,23 @@ def acc_cal_comparison(cm, cfg: dict, with_truth: bool = False):
 
 
 def calibration_summary_lines(info: dict, trims_check: dict | None = None) -> list[str]:
-    """Report lines: K per satellite with σ, which entries the data determine, σ0², and the
-    trims' estimated/commanded ratios (1 + s_lin − s_ang); ``trims_check``: {satellite:
-    per-axis summary of :func:`trim_scale_check`}."""
+    """Report lines on the mission calibration.
+
+    K per satellite with σ, which entries the data determine, σ0², the torquer coupling's
+    identifiability, and the trims' estimated/commanded ratios (1 + s_lin − s_ang).
+
+    Parameters
+    ----------
+    info : dict
+        {satellite: {``calibration``, ``coupling``, ...}} (:func:`acc_cal_rows`).
+    trims_check : dict, optional
+        {satellite: per-axis summary of :func:`trim_scale_check`}.
+
+    Returns
+    -------
+    list of str
+        One sentence per line.
+    """
     lines = []
     for sat, i in info.items():
         c = i["calibration"]
@@ -692,22 +1136,58 @@ MTQ_GAIN_AM2_PER_MA = 0.25
 
 
 def square_wave(t, start: float, stop: float, period_s: float) -> np.ndarray:
-    """The unit square wave of a sub-manoeuvre at times t: +1 in the first half period after
-    ``start``, alternating every T/2, 0 outside [start, stop)."""
+    """The unit square wave of a sub-manoeuvre at times ``t``.
+
+    +1 in the first half period after ``start``, alternating every T/2, 0 outside [start, stop).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Epochs (GPS s).
+    start, stop : float
+        The window (GPS s).
+    period_s : float
+        Square-wave period T (s).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        s(t) in {−1, 0, +1}.
+    """
     t = np.asarray(t, float)
     k = np.floor((t - start) / (0.5 * period_s))
     return np.where((t >= start) & (t < stop), np.where(k % 2 == 0, 1.0, -1.0), 0.0)
 
 
 def window_dipoles_srf(mag_ds, windows, period_s: float, gain_Am2_per_mA: float = MTQ_GAIN_AM2_PER_MA) -> np.ndarray:
-    """The dipole amplitude vector (A m², SRF) of each sub-manoeuvre, (n_windows, 3): the MAG1B
-    torquer currents (1 Hz) locked in against the window's square wave, whose edges come from
-    the ACC (windows.csv, ±0.1 s):
+    """The dipole amplitude vector of each sub-manoeuvre from the MAG1B torquer currents.
+
+    The currents (1 Hz) locked in against the window's square wave, whose edges come from the ACC
+    (windows.csv, ±0.1 s):
 
         m_w = gain Σ_k I(t_k) s_w(t_k) / Σ_k s_w(t_k)²,   per SRF axis (coils summed)    (cal-4)
 
     A MAG1B sample within δ of a switch has the other sign when the ACC edge is off by δ: the
-    amplitude is then low by 2δ/(T/2), 3 % at δ = 0.1 s."""
+    amplitude is then low by 2δ/(T/2), 3 % at δ = 0.1 s. The coils map to SRF axes by
+    :data:`TORQUER_AXIS_SRF` (assumed); a window without MAG1B samples gets zero.
+
+    Parameters
+    ----------
+    mag_ds : xarray.Dataset
+        MAG1B (:func:`cmoffset.io.read_mag1b`): ``time``, ``mtq_current`` (time, torquer; mA),
+        ``torquer`` names 1A .. 3B.
+    windows : sequence of (float, float)
+        (start, stop) of each window (GPS s).
+    period_s : float
+        Square-wave period (s).
+    gain_Am2_per_mA : float, optional
+        Dipole per torquer current (A m² per mA; assumed).
+
+    Returns
+    -------
+    ndarray, shape (n_windows, 3)
+        m_w (A m², SRF).
+    """
     t = np.asarray(mag_ds["time"].values, float)
     cur = np.asarray(mag_ds["mtq_current"].values, float)
     names = [str(n) for n in mag_ds["torquer"].values]
@@ -723,10 +1203,30 @@ def window_dipoles_srf(mag_ds, windows, period_s: float, gain_Am2_per_mA: float 
 
 
 def filtered_dipole(filtered, mag_ds, cfg: dict, gain_Am2_per_mA: float = MTQ_GAIN_AM2_PER_MA):
-    """The coupling's regressor for filtered.nc (:data:`DIPOLE_VARIABLE`, (time, axis_srf), A m²):
+    """The coupling's regressor for filtered.nc (:data:`DIPOLE_VARIABLE`).
+
     m(t) = Σ_w m_w s_w(t) (cal-4; edges from the ACC windows, axis, sign and amplitude from the
-    MAG1B torquer currents), detrended and band-passed segment by segment by the event's own
-    cascade (attrs ``sos``, ``zero_phase``), exactly as the accelerations were."""
+    MAG1B torquer currents, :func:`window_dipoles_srf`), detrended and band-passed segment by
+    segment by the event's own cascade (attrs ``sos``, ``zero_phase``), exactly as the
+    accelerations were.
+
+    Parameters
+    ----------
+    filtered : xarray.Dataset
+        The event's filtered.nc (``time``, ``segment``, attrs ``windows_start``, ``windows_stop``,
+        ``sos``, ``zero_phase``).
+    mag_ds : xarray.Dataset
+        MAG1B over the event (:func:`cmoffset.io.read_mag1b_files`).
+    cfg : dict
+        The configuration (``windows.period_s``, ``filters.detrend``).
+    gain_Am2_per_mA : float, optional
+        Dipole per torquer current (A m² per mA; assumed).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``filtered`` with :data:`DIPOLE_VARIABLE` (time, axis_srf; A m², SRF) added.
+    """
     t = np.asarray(filtered["time"].values, float)
     starts = np.atleast_1d(np.asarray(filtered.attrs["windows_start"], float))
     stops = np.atleast_1d(np.asarray(filtered.attrs["windows_stop"], float))
@@ -747,12 +1247,23 @@ def filtered_dipole(filtered, mag_ds, cfg: dict, gain_Am2_per_mA: float = MTQ_GA
 
 
 def coupling_design_rows(m_f_srf, R) -> np.ndarray:
-    """Columns of the coupling term in the AF linear channels, (n, 3, 9):
+    """Columns of the coupling term in the AF linear channels (eq. cal-2).
 
         l_AF = Rᵀ C m(t)   ⇒   ∂l_a/∂C_ij = R_ia m_j(t)                          (cal-2)
 
-    ``m_f_srf`` (n, 3): the torquer dipole (A m², SRF; MAG1B currents × torquer gain) passed
-    through the same cascade as the accelerations; C (m/s² per A m², SRF) row-major."""
+    Parameters
+    ----------
+    m_f_srf : array_like, shape (n, 3)
+        The torquer dipole (A m², SRF; MAG1B currents × torquer gain) passed through the same
+        cascade as the accelerations.
+    R : array_like, shape (3, 3)
+        v_SRF = R v_AF.
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 9)
+        ∂l_a/∂vec(C) (A m²), C (m/s² per A m², SRF) row-major.
+    """
     m = np.asarray(m_f_srf, float)
     R = np.asarray(R, float)
     return np.einsum("ia,kj->kaij", R, m).reshape(m.shape[0], 3, 9)
@@ -761,25 +1272,52 @@ def coupling_design_rows(m_f_srf, R) -> np.ndarray:
 def coupling_adjustment(events: list[dict], p_diag, R, prior_sigma: float = 1e-11,
                         determined_ratio: float = 0.25, hac_lag_s: float = 60.0, fs_hz: float = 10.0,
                         taper: str = "parzen") -> dict:
-    """Per-event offsets d_e and one coupling matrix C, jointly (eq. 5 + cal-2):
+    """Per-event offsets d_e and one coupling matrix C, jointly (eq. 5 + cal-2).
 
         l_e(t) = A_e(t) d_e + Rᵀ C m_e(t)
 
-    ``events``: per event a dict with A (n, 3, 3) AF (calibrated ω̇), l (n, 3) AF, m_f (n, 3)
-    SRF (:func:`coupling_design_rows`), window (n,) int (samples of one window share the
-    residual autocovariance). Within one window C m has the shape of −ω̇ × d; C is separable
-    only because ω̇ = I⁻¹ (m × B) turns with B from window to window while the coupling
-    follows m. Identifiability: the Schur complement S = N_CC − Σ_e N_Ce N_ee⁻¹ N_eC (the
-    information on C left after the offsets), its eigenvalues in units of the prior
-    information 1/``prior_sigma``², and the correlations of C with the offsets. Every entry
-    carries the prior C ~ N(0, prior_sigma²); an entry counts as estimated where its
-    posterior variance is below ``determined_ratio`` times the prior's, else it is flagged
-    (and stays near 0 with about the prior's σ). Covariance: sandwich
-    (N + P0)⁻¹ (M + P0) (N + P0)⁻¹ with M from each window's residual autocovariance up to
-    ``hac_lag_s`` (:func:`cmoffset.noise.sandwich_meat`).
+    Within one window C m has the shape of −ω̇ × d; C is separable only because ω̇ = I⁻¹ (m × B)
+    turns with B from window to window while the coupling follows m. N and b carry the relative
+    weights P only; a first solve with C held at 0 by a stiff ridge gives the offsets' sandwich
+    covariance, whose ratio κ to the weights' inverse (the noise variance per unit weight,
+    band-pass correlation included) puts N, b in information units in which the prior is added.
+    Identifiability: the Schur complement S = N_CC − Σ_e N_Ce N_ee⁻¹ N_eC (the information on C
+    left after the offsets), its eigenvalues in units of the prior information 1/``prior_sigma``²,
+    and the correlations of C with the offsets. Every entry carries the prior C ~ N(0,
+    prior_sigma²); an entry counts as estimated where its posterior variance is below
+    ``determined_ratio`` times the prior's, else it is flagged (and stays near 0 with about the
+    prior's σ). Covariance: sandwich (N + P0)⁻¹ (M + P0) (N + P0)⁻¹ with M from each window's
+    residual autocovariance up to ``hac_lag_s`` (:func:`cmoffset.noise.sandwich_meat`).
 
-    Returns C (3, 3), sigma_C (3, 3), determined (3, 3), d_af_m (E, 3), cov (p, p),
-    schur_eigenvalues_rel_prior (9,), max_abs_correlation_with_offsets (3, 3)."""
+    Parameters
+    ----------
+    events : list of dict
+        Per event (:func:`coupling_event_block`): ``A`` (n, 3, 3; 1/s², AF, calibrated ω̇), ``l``
+        (n, 3; m/s², AF), ``m_f`` (n, 3; A m², SRF, :func:`coupling_design_rows`), ``window`` (n,)
+        int (samples of one window share the residual autocovariance).
+    p_diag : array_like, shape (3,)
+        Axis weights P (``estimate.weights_af``, eq. 8).
+    R : array_like, shape (3, 3)
+        v_SRF = R v_AF.
+    prior_sigma : float, optional
+        Prior sd of each entry of C (m/s² per A m²).
+    determined_ratio : float, optional
+        Posterior / prior variance below which an entry counts as estimated.
+    hac_lag_s : float, optional
+        Largest lag of the residual autocovariance (s).
+    fs_hz : float, optional
+        Sampling rate (Hz).
+    taper : str, optional
+        Lag window of the sandwich (:data:`cmoffset.noise.TAPERS`).
+
+    Returns
+    -------
+    dict
+        ``C`` (3, 3; m/s² per A m², SRF), ``sigma_C`` (3, 3), ``determined`` (3, 3 bool),
+        ``d_af_m`` (E, 3) and ``sigma_d_af_m`` (E, 3) (m, AF), ``cov`` (p, p; p = 3 E + 9, the
+        offsets first), ``kappa_m2_s4`` (κ), ``schur_eigenvalues_rel_prior`` (9,),
+        ``max_abs_correlation_with_offsets`` (3, 3).
+    """
     E = len(events)
     p = 3 * E + 9
     Pk = np.asarray(p_diag, float)
@@ -846,9 +1384,27 @@ def coupling_adjustment(events: list[dict], p_diag, R, prior_sigma: float = 1e-1
 # trims as an external check of s_lin / s_ang
 # ---------------------------------------------------------------------------------------
 def trim_scale_ratio(estimated_um, sigma_um, commanded_um) -> tuple[float, float]:
-    """(ratio, σ) of an estimated jump over the commanded trim: 1 + s_lin − s_ang to first
-    order (d ∝ (1 + s_lin)/(1 + s_ang)), if the trim moved the CoM by exactly the commanded
-    amount. σ = σ_jump / |commanded| (the commanded amount taken as exact)."""
+    """Ratio of an estimated jump to the commanded trim, and its σ.
+
+    1 + s_lin − s_ang to first order (d ∝ (1 + s_lin)/(1 + s_ang)), if the trim moved the CoM by
+    exactly the commanded amount. σ = σ_jump / |commanded| (the commanded amount taken as exact).
+
+    Parameters
+    ----------
+    estimated_um : float
+        Estimated jump across the trim (µm).
+    sigma_um : float
+        Its σ (µm).
+    commanded_um : float
+        Commanded trim (µm).
+
+    Returns
+    -------
+    ratio : float
+        estimated / commanded; NaN when the commanded amount is zero or not finite.
+    sigma : float
+        Its σ; NaN likewise.
+    """
     c = float(commanded_um)
     if not math.isfinite(c) or c == 0.0:
         return float("nan"), float("nan")
@@ -856,10 +1412,24 @@ def trim_scale_ratio(estimated_um, sigma_um, commanded_um) -> tuple[float, float
 
 
 def trim_scale_check(trims_tab) -> tuple:
-    """Per trim (trims.csv rows of :func:`cmoffset.aggregate.trims_table`): the ratio
-    estimated/commanded and its σ, and their weighted mean per axis (a scale check of the
-    calibrated solution that owes nothing to SCA1B). Returns (table with ratio, ratio_sigma;
-    per-axis summary dict)."""
+    """The trims as an external scale check of the calibrated solution.
+
+    Per trim (trims.csv rows of :func:`cmoffset.aggregate.trims_table`): the ratio
+    estimated/commanded and its σ (:func:`trim_scale_ratio`), and their inverse-variance weighted
+    mean per axis (a scale check that owes nothing to SCA1B).
+
+    Parameters
+    ----------
+    trims_tab : pandas.DataFrame or None
+        trims.csv rows: ``axis``, ``estimated_um``, ``sigma_um``, ``commanded_interval_um``.
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        ``trims_tab`` with ``ratio`` and ``ratio_sigma`` (empty when there are no trims).
+    summary : dict
+        {axis: {``ratio``, ``sigma``, ``n_trims``}} over the trims with a finite, positive σ.
+    """
     import pandas as pd
 
     df = trims_tab.copy() if trims_tab is not None and len(trims_tab) else pd.DataFrame()
