@@ -41,13 +41,24 @@ from .rotations import (matrix_to_quat, quat_conj, quat_mul, quat_to_matrix,  # 
 
 @dataclass(frozen=True)
 class PointingReference:
-    """Reference SRF: X towards the other satellite (the chord, i.e. the flight direction
-    pitched by half the separation angle), Z towards the Earth (nadir pitched by the same
-    angle), Y = Z x X.
+    """Earth-pointing reference attitude of the SRF along a circular orbit.
+
+    X towards the other satellite (the chord, i.e. the flight direction pitched by half the
+    separation angle), Z towards the Earth (nadir pitched by the same angle), Y = Z x X.
 
     x_sign = +1: X along the flight direction (trailing satellite) -> Y = -orbit normal and
     the frame rotates at the orbital rate n about SRF -Y, omega_ref = (0, -n, 0).
     x_sign = -1: X against the flight direction (leading satellite) -> omega_ref = (0, +n, 0).
+
+    Parameters
+    ----------
+    orbit : CircularOrbit
+        The orbit (its plane at t0 and argument of latitude).
+    x_sign : int, optional
+        +1 (X along the flight direction) or -1 (against it); default 1.
+    half_separation_rad : float, optional
+        Half the angle between the two satellites seen from the Earth's centre, rad;
+        default 0.016 (220 km / 6868 km / 2).
     """
 
     orbit: CircularOrbit
@@ -56,13 +67,35 @@ class PointingReference:
 
     @property
     def y_rate_sign(self) -> float:
+        """Sign s of the reference rate about SRF Y: omega_ref = (0, s n, 0), s = -x_sign."""
         return -float(self.x_sign)
 
     def u_prime(self, t):
+        """Argument of latitude of the chord direction, u' = u(t) + x_sign * half_separation.
+
+        Parameters
+        ----------
+        t : array_like
+            Time(s), GPS seconds past J2000.
+
+        Returns
+        -------
+        u_prime : ndarray
+            Angle, rad, same shape as ``t``.
+        """
         return self.orbit.argument_of_latitude(t) + self.x_sign * self.half_separation_rad
 
     def q_base(self) -> np.ndarray:
-        """The reference attitude at u' = 0 (inertial <- SRF)."""
+        """The reference attitude at u' = 0 (inertial <- SRF).
+
+        At u' = 0 the flight direction is Q and nadir is -P (see `CircularOrbit.plane_vectors`):
+        X = x_sign Q, Z = -P, Y = Z x X.
+
+        Returns
+        -------
+        q_base : ndarray, shape (4,)
+            Unit quaternion, scalar first, with v_inertial = R(q_base) v_SRF.
+        """
         P, Q, h = self.orbit.plane_vectors()
         X = self.x_sign * Q            # flight direction at u' = 0 is Q
         Z = -P                          # nadir at u' = 0
@@ -70,7 +103,19 @@ class PointingReference:
         return matrix_to_quat(np.column_stack([X, Y, Z]))
 
     def quaternion(self, t) -> np.ndarray:
-        """q_ref(t) = q_base o rot(SRF Y, y_rate_sign * u'(t))."""
+        """Reference attitude q_ref(t) = q_base o rot(SRF Y, y_rate_sign * u'(t)).
+
+        Parameters
+        ----------
+        t : array_like
+            Time(s), GPS seconds past J2000.
+
+        Returns
+        -------
+        q_ref : ndarray, shape (..., 4)
+            Unit quaternion(s), scalar first, inertial <- SRF (v_inertial = R(q_ref) v_SRF);
+            leading shape that of ``t``.
+        """
         up = self.u_prime(t)
         s = self.y_rate_sign
         rot = np.stack([np.cos(up / 2), np.zeros_like(up), s * np.sin(up / 2), np.zeros_like(up)], axis=-1)
@@ -82,7 +127,32 @@ class PointingReference:
 
 @dataclass
 class DynamicsContext:
-    """Everything the right-hand side needs, as plain floats/arrays (fast in Python)."""
+    """Everything the right-hand side `body_dynamics` needs, as plain floats/arrays.
+
+    ``__post_init__`` flattens the inertia and its inverse to Python lists, derives the
+    pointing-control gains per SRF axis (kp = I_ii wn^2, kd = 2 zeta I_ii wn with
+    wn = 2 pi / pd_period_s) and copies the orbit and reference constants, so that the
+    scalar right-hand side runs on Python floats (fast in the integrator).
+
+    Parameters
+    ----------
+    inertia : ndarray, shape (3, 3)
+        Inertia tensor about the centre of mass, kg m^2, in SRF.
+    reference : PointingReference
+        The reference attitude the pointing control holds (and its orbit).
+    field_t0 : float
+        Time of the first sample of ``field_eci_nT``, GPS seconds past J2000.
+    field_dt : float
+        Spacing of the field grid, s (uniform; 1 s in the simulator).
+    field_eci_nT : ndarray, shape (N, 3)
+        Geomagnetic field along the orbit on that grid, in ECI, nT.
+    pd_period_s : float, optional
+        Natural period of the proportional-derivative pointing control, s; default 600.
+    pd_damping : float, optional
+        Damping ratio of the control; default 0.7.
+    _cache : dict, optional
+        A scratch dictionary (not read by this module); default empty.
+    """
 
     inertia: np.ndarray                 # 3x3 kg m^2 (SRF)
     reference: PointingReference
@@ -119,7 +189,21 @@ class DynamicsContext:
         self.fxa, self.fya, self.fza = (np.asarray(self.field_eci_nT[:, i]) for i in range(3))
 
     def field_inertial_T(self, t):
-        """Linear interpolation on the 1 s grid (scalar or array t), tesla."""
+        """Geomagnetic field in ECI at time(s) t, by linear interpolation on the field grid.
+
+        Outside the grid the first or last interval is extended linearly.
+
+        Parameters
+        ----------
+        t : float or ndarray
+            Time(s), GPS seconds past J2000. A scalar takes a pure-Python path (for the
+            integrator).
+
+        Returns
+        -------
+        bx, by, bz : tuple of 3 floats or 3 ndarrays
+            ECI components of the field, T (tesla), each of the shape of ``t``.
+        """
         x = (t - self.field_t0) / self.field_dt
         if np.ndim(t) == 0:
             k = int(x)
@@ -141,10 +225,45 @@ def body_dynamics(t, q0, q1, q2, q3, wx, wy, wz, ctx: DynamicsContext, m, tau_th
                   want_terms: bool = False):
     """Euler's equations and the quaternion kinematics, component-wise.
 
-    m: MTQ dipole (A m^2, SRF, 3 scalars or arrays); tau_thr: thruster torque (N m, SRF);
-    pd_on: 1 where the pointing control acts, 0 inside sub-manoeuvres.
-    Returns (dq0, dq1, dq2, dq3, dwx, dwy, dwz) and, if want_terms, a dict of the torques,
-    the field and the position in SRF.
+        q' = 1/2 q o (0, omega)
+        I omega' = tau_mtq + tau_gg + tau_pd + tau_thr - omega x I omega
+
+    with tau_mtq = m x B (field B rotated to SRF), tau_gg = 3 GM/r^5 r x I r (r the
+    geocentric position in SRF, |r| = a), tau_pd = -pd_on (kp 2 sgn(e0) e + kd (omega -
+    omega_ref)) for the error quaternion e = q_ref* o q, and tau_thr the thruster torque.
+    Written on scalars so that one function serves the integrator (Python floats, ``math``)
+    and the vectorised evaluation at the samples (numpy arrays).
+
+    Parameters
+    ----------
+    t : float or ndarray
+        Time(s), GPS seconds past J2000. A Python float selects the scalar path.
+    q0, q1, q2, q3 : float or ndarray
+        Attitude quaternion, scalar first, inertial <- SRF (normalised internally for the
+        rotation; the kinematics use it as given).
+    wx, wy, wz : float or ndarray
+        Body rate w.r.t. inertial space, in SRF, rad/s.
+    ctx : DynamicsContext
+        Inertia, field, orbit, reference and control gains.
+    m : tuple of 3 floats or ndarrays
+        MTQ dipole in SRF, A m^2.
+    tau_thr : tuple of 3 floats or ndarrays
+        Thruster torque in SRF, N m.
+    pd_on : float or ndarray
+        1 where the pointing control acts, 0 inside sub-manoeuvres.
+    want_terms : bool, optional
+        Also return the individual terms; default False.
+
+    Returns
+    -------
+    derivative : tuple of 7 floats or ndarrays
+        (dq0, dq1, dq2, dq3, dwx, dwy, dwz): the quaternion rate (1/s) and the angular
+        acceleration omega' in SRF (rad/s^2).
+    terms : dict
+        Only if ``want_terms``: 3-tuples of SRF components, ``tau_mtq``, ``tau_gg``,
+        ``tau_pd`` (N m), ``gyro`` (omega x I omega, N m), ``b_srf_T`` (field, T),
+        ``r_srf_m`` (geocentric position, m) and ``att_err_rad`` (attitude error w.r.t. the
+        reference, rad).
     """
     if isinstance(t, float):   # the integrator: Python floats, math is ~10x faster than numpy
         sqrt, cos, sin = math.sqrt, math.cos, math.sin
@@ -229,14 +348,41 @@ def body_dynamics(t, q0, q1, q2, q3, wx, wy, wz, ctx: DynamicsContext, m, tau_th
 
 def integrate_attitude(ctx: DynamicsContext, t_samples: np.ndarray, y0: np.ndarray,
                        breakpoints: np.ndarray, drivers) -> np.ndarray:
-    """Integrate over t_samples[0] .. t_samples[-1], restarting at every breakpoint.
+    """Integrate the attitude over t_samples[0] .. t_samples[-1], restarting at every breakpoint.
 
-    drivers(a, b) -> (m_a (3,), dm_dt (3,), tau_thr (3,), pd_on float): the drive of the
-    segment [a, b]: the MTQ dipole is linear in time within it, m(t) = m_a + dm_dt (t - a)
-    (constant between square-wave edges, a ramp across an edge of finite rise time, see
-    `event.dipole_srf`); thruster torque and control switch are constant. Every kink of the
-    drive must be a breakpoint, so that the right-hand side is smooth within each segment.
-    Returns the state (N, 7) at the samples (right-continuous at breakpoints).
+    Each smooth segment between breakpoints is integrated with scipy's DOP853 (rtol 1e-9,
+    atol 1e-12 on q and 1e-14 rad/s on omega) and the output is taken at the samples inside
+    it; the quaternion is renormalised at each restart.
+
+    Parameters
+    ----------
+    ctx : DynamicsContext
+        The right-hand side's context (see `body_dynamics`).
+    t_samples : ndarray, shape (N,)
+        Output times, GPS seconds past J2000, increasing (10 Hz in the simulator).
+    y0 : ndarray, shape (7,)
+        State at t_samples[0]: quaternion (scalar first, inertial <- SRF) and body rate
+        (SRF, rad/s).
+    breakpoints : ndarray
+        Times where the drive has a kink or jump, s; those outside the open interval
+        (t_samples[0], t_samples[-1]) are ignored. Every kink of the drive must be a
+        breakpoint, so that the right-hand side is smooth within each segment.
+    drivers : callable
+        ``drivers(a, b) -> (m_a (3,), dm_dt (3,), tau_thr (3,), pd_on float)``: the drive
+        of the segment [a, b]. The MTQ dipole is linear in time within it,
+        m(t) = m_a + dm_dt (t - a) (A m^2, constant between square-wave edges, a ramp across
+        an edge of finite rise time, see `event.dipole_srf`); thruster torque (N m) and
+        control switch are constant.
+
+    Returns
+    -------
+    Y : ndarray, shape (N, 7)
+        The state at the samples (right-continuous at breakpoints).
+
+    Raises
+    ------
+    RuntimeError
+        If the solver fails on a segment.
     """
     t_samples = np.asarray(t_samples, dtype=float)
     t_end = float(t_samples[-1])
