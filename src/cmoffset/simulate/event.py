@@ -79,10 +79,114 @@ LOW_KINDS = ("pitch", "yaw", "yaw")
 
 @dataclass
 class EventSpec:
-    """What to simulate. Only start_gps and d_srf_m are required.
+    """What to simulate for one CoM-calibration event. Only start_gps is required.
 
-    start_gps: earliest GPS time of the event (the CMCAL bracket starts ~10 min before the
-    first sub-manoeuvre, which is the first suitable orbit position after start_gps + 10 min).
+    A spec is usually built from a dict (`from_any`) by `cmoffset.simulate.mission`; the
+    defaults give the compact, gentle event (seven windows in the first suitable slots,
+    ideal square wave, fused SCA1B); the options of issue 10 add what real data hold.
+    Frames: SRF for d, the inertia, the torquer coupling and the SCA1B errors; AF for the
+    accelerometer's scale factors and misalignment.
+
+    Parameters
+    ----------
+    start_gps : float
+        Earliest GPS time of the event, GPS seconds past J2000 (the CMCAL bracket starts
+        ~10 min before the first sub-manoeuvre, which is the first suitable orbit position
+        after start_gps + bracket_margin_s).
+    d_srf_m : tuple of 3 float, optional
+        True CoM offset relative to the proof mass, SRF X, Y, Z, m; default
+        (97e-6, -99e-6, 45e-6).
+    satellite : str, optional
+        GRACE-FO satellite letter ("C" or "D"); default "C".
+    gap_inside_window : bool, optional
+        Drop 2-6 s of ACC epochs inside one window; default False.
+    thruster_inside_window : bool, optional
+        Put one attitude-thruster pulse inside one window; default False.
+    thrusters : bool, optional
+        Attitude-thruster pulses between the sub-manoeuvres; default True.
+    thruster_rate_per_s : float, optional
+        Mean rate of those pulses, 1/s; default 1/900 (one per 15 min).
+    nongrav : bool, optional
+        Non-gravitational accelerations: drag, solar radiation pressure and Earth radiation;
+        default True.
+    noise_scale : float, optional
+        Factor on every instrument noise (ACC and SCA1B); default 1.
+    acc_noise_scale : float, optional
+        Factor on the ACC noise only (GRACE-FO D's degraded accelerometer); default 1.
+    ideal_instrument : bool, optional
+        No noise, no bias, unit scale factors, no misalignment; default False.
+    pad_s : float, optional
+        Simulated data beyond each side of the bracket, s; default 3600.
+    bracket_margin_s : float, optional
+        The bracket opens / closes about this long before the first / after the last window
+        (plus up to ±60 s at random), s; default 600.
+    keep_signals : bool, optional
+        Put the noise-free signals into truth["signals"]; default False.
+    af_to_srf : dict, optional
+        AF -> SRF axis mapping (see `rotations.af_axes_in_srf`); default None: the GRACE
+        mapping.
+    x_direction : str, optional
+        "flight" (SRF X along the flight direction, trailing satellite) or "anti-flight"
+        (leading satellite); default "flight".
+    altitude_km : float, optional
+        Orbit altitude above the equatorial radius, km; default 490.
+    inclination_deg : float, optional
+        Orbit inclination, deg; default 89.
+    raan_ref_deg : float, optional
+        Right ascension of the node at raan_ref_gps, deg (J2 drift applied from there);
+        default 0.
+    raan_ref_gps : float, optional
+        Epoch of raan_ref_deg, GPS seconds past J2000; default 581 400 000 (~2018-06-04).
+    inertia_kgm2 : tuple of 3 tuples of 3 float, optional
+        Inertia tensor, SRF, kg m^2; default `DEFAULT_INERTIA_KGM2` (an assumption).
+    dipole_Am2 : float, optional
+        Amplitude of the MTQ square-wave dipole, A m^2; default 27.5.
+    period_s : float, optional
+        Period of the square wave, s; default 12 (83 mHz).
+    duration_s : float, optional
+        Length of one sub-manoeuvre, s; default 180.
+    pd_period_s : float, optional
+        Natural period of the pointing control acting outside the windows, s; default 600.
+    window_jitter_s : float, optional
+        Maximum shift of a window centre from its pole / node slot, s; default 250.
+    drag_m_s2 : float, optional
+        Mean along-track drag, m/s^2; default None: `default_drag_m_s2` of the date.
+    srp_m_s2 : float, optional
+        Solar radiation pressure acceleration in sunlight, m/s^2; default 1.5e-8.
+    sca_noise_srf_rad : tuple of 3 float, optional
+        SCA1B long-period (star-camera) error, rms per SRF axis, rad; default
+        `instruments.SCA_NOISE_SRF_RAD`.
+    sca_white_srf_rad : tuple of 3 float, optional
+        SCA1B white error in the manoeuvre band, rms per SRF axis and sample, rad; default
+        `instruments.SCA_WHITE_SRF_RAD`.
+    event_id : str, optional
+        Event identifier; default None: "<satellite>_<UTC day of the bracket start>".
+    span_h : tuple of 2 float, optional
+        (lo, hi): the first-to-last sub-manoeuvre span is drawn uniformly in [lo, hi] h
+        (paper Table 1: about 8-12 h); default None: the first suitable slots.
+    mtq_rise_s : float, optional
+        Torquer dipole rise time at each square-wave edge (linear ramp), s; must be below a
+        quarter period; default 0 (ideal square wave).
+    eclipse_near_window : bool, optional
+        The plan prefers window times next to a shadow entry / exit (only with nongrav);
+        default False.
+    eclipse_near_window_s : float, optional
+        ... within this distance of the window, s; default 300.
+    sca_mode : str, optional
+        "fused" (star cameras + IMU, `instruments.star_camera_noise_quat`) or
+        "star_camera" (white noise sca_white_srf_rad only,
+        `instruments.star_camera_white_quat`); default "fused".
+    coupling_m_s2_per_Am2 : array_like, shape (3, 3), optional
+        SRF matrix C of a torquer-locked linear signal a += C m(t), m/s^2 per A m^2;
+        default None (no coupling).
+    lin_scale_af : tuple of 3 float, optional
+        ACC linear scale-factor errors s per AF axis (measured = (1 + s) a); default None:
+        drawn uniformly in ±1 %.
+    ang_scale_af : tuple of 3 float, optional
+        ACC angular scale-factor errors per AF axis; default None: drawn uniformly in ±1 %.
+    ang_misalign_af_rad : tuple of 3 float, optional
+        Rotation vector (AF, rad) applied to omega' before the angular channels; default
+        (0, 0, 0).
     """
 
     start_gps: float
@@ -130,6 +234,25 @@ class EventSpec:
 
     @classmethod
     def from_any(cls, spec) -> "EventSpec":
+        """An EventSpec from an EventSpec (returned as is) or a dict of its fields.
+
+        Parameters
+        ----------
+        spec : EventSpec or dict
+            The spec, or a dict whose keys are field names.
+
+        Returns
+        -------
+        spec : EventSpec
+            The spec.
+
+        Raises
+        ------
+        ValueError
+            If the dict has keys that are not fields of EventSpec.
+        TypeError
+            If ``spec`` is neither an EventSpec nor a dict.
+        """
         if isinstance(spec, cls):
             return spec
         if isinstance(spec, dict):
@@ -150,26 +273,70 @@ def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inerti
     """Seven sub-manoeuvres at the poles (high latitude) and nodes (low latitude).
 
     Slots come every quarter orbit (u = 90, 180, 270, 360 deg: N pole, descending node,
-    S pole, ascending node); high-latitude kinds (roll, roll, pitch, pitch) go to pole slots,
-    low-latitude kinds (pitch, yaw, yaw) to node slots, in that order of preference.
-    As an operator would, a slot is used for a kind only where the commanded dipole turns
-    the intended axis: the predicted angular acceleration I^-1 (m x B) (nominal attitude,
-    field `field_srf(t)` in SRF, nT) must have the RMS over the window of each off-axis
-    component below `max_ratio` times that of the intended one. With Ixx ~ Iyy/5 the roll coupling of the
-    low-latitude manoeuvres (tau_x = -m_z B_y for pitch, m_y B_z for yaw) needs a small
-    declination and a crossing near the dip equator, so some node crossings are passed over.
-    The window centre is drawn at random among the acceptable shifts within +-max_shift_s
-    of the slot (10 s steps), so the times are irregular. |u - slot| <= 250 + 90 s = 21 deg
-    keeps the high windows above 60 deg and the low ones below 30 deg of latitude
-    (+-30 deg of argument of latitude = +-472 s).
+    S pole, ascending node), the first at the first u = 90 deg after ``t_from``;
+    high-latitude kinds (roll, roll, pitch, pitch) go to pole slots, low-latitude kinds
+    (pitch, yaw, yaw) to node slots, in that order of preference. As an operator would, a
+    slot is used for a kind only where the commanded dipole turns the intended axis: the
+    predicted angular acceleration I^-1 (m x B) (nominal attitude, field ``field_srf(t)`` in
+    SRF) must have the RMS over the window of each off-axis component below ``max_ratio``
+    times that of the intended one. With Ixx ~ Iyy/5 the roll coupling of the low-latitude
+    manoeuvres (tau_x = -m_z B_y for pitch, m_y B_z for yaw) needs a small declination and a
+    crossing near the dip equator, so some node crossings are passed over. The window centre
+    is drawn at random among the acceptable shifts within ±max_shift_s of the slot (10 s
+    steps, plus ±5 s), so the times are irregular. |u - slot| <= 250 + 90 s = 21 deg keeps
+    the high windows above 60 deg and the low ones below 30 deg of latitude (±30 deg of
+    argument of latitude = ±472 s).
 
-    span_s: the long events of paper Table 1 spread the seven sub-manoeuvres over 8-12 h:
-    each window centre comes at least (end - previous centre) / (windows left) after the
-    previous one, end = first centre + span_s - SPAN_OVERSHOOT_S, so that the waits for a
-    slot of the right region and field geometry (on average about half an hour over the
-    event) are absorbed by the later gaps and the span ends near span_s.
-    transitions: times (GPS s) of shadow entries/exits; where given, the acceptable shifts
-    that put a transition inside the window or within near_s of its edges are preferred.
+    Parameters
+    ----------
+    orbit : CircularOrbit
+        The event's orbit.
+    t_from : float
+        Earliest time of the first slot, GPS seconds past J2000.
+    rng : numpy.random.Generator
+        Random generator (shifts, the +-5 s jitter and the first sign of each square wave).
+    duration_s : float
+        Length of a sub-manoeuvre, s.
+    field_srf : callable
+        ``field_srf(t) -> B``: the geomagnetic field in SRF on the reference attitude at
+        times t (ndarray, shape (n,)), shape (n, 3); any unit (only ratios are used; nT in
+        the simulator).
+    inertia : array_like, shape (3, 3)
+        Inertia tensor, SRF, kg m^2.
+    max_shift_s : float, optional
+        Maximum shift of a window centre from its slot, s; default 250.
+    max_ratio : float, optional
+        Largest accepted ratio of the off-axis to the intended angular-acceleration RMS;
+        default 0.8.
+    max_slots : int, optional
+        Number of quarter-orbit slots tried; default 32.
+    span_s : float, optional
+        The long events of paper Table 1 spread the seven sub-manoeuvres over 8-12 h: each
+        window centre comes at least (end - previous centre) / (windows left) after the
+        previous one, end = first centre + span_s - `SPAN_OVERSHOOT_S`, so that the waits for
+        a slot of the right region and field geometry (on average about half an hour over the
+        event) are absorbed by the later gaps and the span ends near span_s (s). Default
+        None: no spacing, the first suitable slots.
+    transitions : array_like, optional
+        Times of shadow entries / exits, GPS seconds past J2000; where given, the acceptable
+        shifts that put a transition inside the window or within ``near_s`` of its edges are
+        preferred. Default None.
+    near_s : float, optional
+        Distance of a preferred transition from the window, s; default 300.
+
+    Returns
+    -------
+    windows : list of dict
+        The seven windows in time order, each with ``kind`` (roll | pitch | yaw),
+        ``region`` (high | low), ``axis_srf`` (rotation axis, "X" | "Y" | "Z"),
+        ``m_axis_srf`` (dipole axis), ``m_first_sign`` (±1.0, the sign of the first
+        half-period), ``start`` and ``stop`` (GPS s).
+
+    Raises
+    ------
+    RuntimeError
+        If the seven sub-manoeuvres cannot all be placed within ``max_slots`` quarter
+        orbits (field geometry).
     """
     quarter = 0.5 * np.pi / orbit.mean_motion_rad_s
     t_first = orbit.time_of_argument(0.5 * np.pi, t_from)
@@ -227,12 +394,32 @@ def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inerti
 
 
 def dipole_srf(t, windows, dipole_Am2: float, period_s: float, rise_s: float = 0.0) -> np.ndarray:
-    """MTQ dipole (A m^2, SRF) at times t: the square wave inside the windows.
+    """MTQ dipole in SRF at times t: the square wave inside the windows, zero outside.
 
-    The command switches at the edges e_k = start + k T/2 (k = 0 .. n, e_n = stop, zero after
-    it); the dipole follows each switch as a linear ramp over rise_s (the coil current's
-    rise), m(t) = c_{k-1} + (c_k - c_{k-1}) min(1, (t - e_k) / rise_s) for e_k <= t < e_{k+1}
-    (c_k the commanded level, c_{-1} = c_n = 0). rise_s = 0 gives the ideal square wave.
+    The command switches at the edges e_k = start + k T/2 (k = 0 .. n, e_n = stop, zero
+    after it); the dipole follows each switch as a linear ramp over rise_s (the coil
+    current's rise), m(t) = c_{k-1} + (c_k - c_{k-1}) min(1, (t - e_k) / rise_s) for
+    e_k <= t < e_{k+1} (c_k the commanded level, c_{-1} = c_n = 0). rise_s = 0 gives the
+    ideal square wave.
+
+    Parameters
+    ----------
+    t : array_like
+        Time(s), GPS seconds past J2000 (a scalar is treated as shape (1,)).
+    windows : list of dict
+        Windows as returned by `plan_windows` (``start``, ``stop``, ``m_axis_srf``,
+        ``m_first_sign``).
+    dipole_Am2 : float
+        Amplitude of the square wave, A m^2.
+    period_s : float
+        Period T of the square wave, s.
+    rise_s : float, optional
+        Duration of the linear ramp at each switch, s; default 0.
+
+    Returns
+    -------
+    m : ndarray, shape (n, 3)
+        Dipole, A m^2, SRF.
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     m = np.zeros(t.shape + (3,))
@@ -253,8 +440,24 @@ def dipole_srf(t, windows, dipole_Am2: float, period_s: float, rise_s: float = 0
 
 
 def dipole_edges(windows, period_s: float, rise_s: float = 0.0) -> np.ndarray:
-    """Times (GPS s) where the dipole of `dipole_srf` has a kink: every switch and, for a
-    finite rise time, the end of its ramp."""
+    """Times where the dipole of `dipole_srf` has a kink: every switch and, for a finite rise
+    time, the end of its ramp.
+
+    Parameters
+    ----------
+    windows : list of dict
+        Windows as returned by `plan_windows` (``start``, ``stop``).
+    period_s : float
+        Period of the square wave, s.
+    rise_s : float, optional
+        Duration of the linear ramp at each switch, s; default 0.
+
+    Returns
+    -------
+    edges : ndarray, shape (k,)
+        GPS seconds past J2000: start + j T/2 for j = 0 .. n per window (the last one is
+        the stop), and with rise_s > 0 also each plus rise_s (sorted, unique).
+    """
     half = period_s / 2
     e = np.concatenate([w["start"] + half * np.arange(int(round((w["stop"] - w["start"]) / half)) + 1)
                         for w in windows]) if windows else np.zeros(0)
@@ -262,6 +465,24 @@ def dipole_edges(windows, period_s: float, rise_s: float = 0.0) -> np.ndarray:
 
 
 def thruster_drive(t, pulses, key: str) -> np.ndarray:
+    """A thruster-pulse quantity at times t: the value of the pulse in force, zero between pulses.
+
+    Parameters
+    ----------
+    t : array_like
+        Time(s), GPS seconds past J2000 (a scalar is treated as shape (1,)).
+    pulses : list of dict
+        Pulses as returned by `plan_thruster_pulses` (``start``, ``stop`` and ``key``);
+        a pulse acts on start <= t < stop.
+    key : str
+        The quantity: "torque_srf_Nm" (torque, SRF, N m) or "lin_acc_srf_m_s2" (linear
+        acceleration, SRF, m/s^2).
+
+    Returns
+    -------
+    drive : ndarray, shape (n, 3)
+        The quantity at the times, in the unit of ``key``.
+    """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     out = np.zeros(t.shape + (3,))
     for p in pulses:
@@ -273,9 +494,32 @@ def thruster_drive(t, pulses, key: str) -> np.ndarray:
 def plan_thruster_pulses(span, windows, spec: EventSpec, rng):
     """Attitude-thruster pulses: Poisson between the windows, optionally one inside a window.
 
-    A pulse lasts 0.1-1 s, gives a torque of 2-10 mN m about one axis (a 10 mN thruster pair
-    on a ~0.5-1 m arm) and a residual linear acceleration of 1e-7..1e-6 m/s^2 (imbalance of
-    the pair)."""
+    A pulse lasts 0.1-1 s, gives a torque of 2-10 mN m about one SRF axis (a 10 mN
+    thruster pair on a ~0.5-1 m arm) and a residual linear acceleration of 1e-7..1e-6 m/s^2
+    in a random direction (imbalance of the pair). Pulses between the windows come at the
+    rate ``spec.thruster_rate_per_s`` from 60 s after the start to 60 s before the end of
+    ``span`` and never within 30 s of a window; with ``spec.thruster_inside_window`` one
+    more comes 40-140 s after the start of a random window. A pulse that starts less than
+    1 s after the end of the previous one is dropped.
+
+    Parameters
+    ----------
+    span : tuple of 2 float
+        (start, stop) of the simulated data, GPS seconds past J2000.
+    windows : list of dict
+        Windows as returned by `plan_windows`.
+    spec : EventSpec
+        Reads ``thrusters``, ``thruster_rate_per_s`` and ``thruster_inside_window``.
+    rng : numpy.random.Generator
+        Random generator.
+
+    Returns
+    -------
+    pulses : list of dict
+        In time order, each with ``start``, ``stop`` (GPS s), ``torque_srf_Nm`` (list of 3,
+        N m), ``lin_acc_srf_m_s2`` (list of 3, m/s^2) and ``inside_window`` (the index of
+        the window, or None).
+    """
     pulses = []
 
     def one(t0, inside):
@@ -309,8 +553,21 @@ def plan_thruster_pulses(span, windows, spec: EventSpec, rng):
 
 
 def default_drag_m_s2(t_gps: float) -> float:
-    """Mean along-track drag by date: ~1e-8 m/s^2 at the 2019-2020 solar minimum, rising to
-    ~5e-8 m/s^2 towards the 2024 maximum (GRACE-FO at ~490 km)."""
+    """Mean along-track drag of GRACE-FO (~490 km) by date.
+
+    ~1e-8 m/s^2 at the 2019-2020 solar minimum, rising quadratically to ~5e-8 m/s^2 at
+    the 2024 maximum (1e-8 + 4e-8 x^2, x = (year - 2020) / 3.5 clipped to [0, 1]).
+
+    Parameters
+    ----------
+    t_gps : float
+        Time, GPS seconds past J2000.
+
+    Returns
+    -------
+    drag : float
+        Mean drag acceleration, m/s^2.
+    """
     year = 2000.0 + t_gps / (365.25 * 86400.0)
     act = float(np.clip((year - 2020.0) / 3.5, 0.0, 1.0))
     return 1e-8 + 4e-8 * act**2
@@ -336,8 +593,23 @@ def _validate(spec: EventSpec) -> None:
 
 
 def angular_gain_matrix(ang_scale_af, ang_misalign_af_rad) -> np.ndarray:
-    """K with measured w'_AF = K w'_AF(true) + bias: diag(1 + s) R(theta), the per-axis
-    scale errors s after a small rotation theta (rotation vector, AF, rad) of the axes."""
+    """K with measured w'_AF = K w'_AF(true) + bias: K = diag(1 + s) R(theta).
+
+    The per-axis scale errors s applied after a small rotation theta of the axes
+    (`rotations.rotation_vector_matrix`).
+
+    Parameters
+    ----------
+    ang_scale_af : array_like, shape (3,)
+        Angular scale-factor errors s per AF axis (dimensionless).
+    ang_misalign_af_rad : array_like, shape (3,)
+        Rotation vector theta of the misalignment, AF, rad.
+
+    Returns
+    -------
+    K : ndarray, shape (3, 3)
+        The angular gain matrix (dimensionless), AF.
+    """
     return np.diag(1.0 + np.asarray(ang_scale_af, dtype=float)) @ rotation_vector_matrix(ang_misalign_af_rad)
 
 
@@ -356,7 +628,51 @@ def _shadow_transitions_near_windows(t, nu, windows, srp_m_s2, sun_srf):
 
 
 def simulate_event(spec, rng: np.random.Generator):
-    """Simulate one CoM-calibration event; returns (acc_ds, sca_ds, truth). See module doc."""
+    """Simulate one CoM-calibration event.
+
+    Plans the windows, integrates the rigid-body attitude under the torquer, gravity-gradient,
+    pointing-control and thruster torques (`dynamics`), forms the accelerometer's linear
+    acceleration (paper eq. 1-2: rotational, gravity gradient, non-gravitational, thrusters,
+    torquer coupling) and angular acceleration with the instrument errors (`instruments`),
+    and the SCA1B attitude with its errors. See the module docstring for the conventions.
+
+    Parameters
+    ----------
+    spec : EventSpec or dict
+        What to simulate (a dict is turned into an EventSpec by `EventSpec.from_any`).
+    rng : numpy.random.Generator
+        Random generator (orbit phase, windows, pulses, instrument errors and noise).
+
+    Returns
+    -------
+    acc_ds : xarray.Dataset
+        Like `cmoffset.io.read_acc1a` output: ``lin_acc`` (m/s^2) and ``ang_acc``
+        (rad/s^2) on (time, axis), AF, 10 Hz, time in GPS seconds past J2000 (gap epochs
+        removed; ``gap_starts`` / ``gap_stops`` in attrs).
+    sca_ds : xarray.Dataset
+        Like `cmoffset.io.read_sca1b` output: ``quat`` (inertial <- SRF, scalar first,
+        sign-continuous), ``sca_id`` and ``qual_rss`` at 1 Hz; the sign flips of real files
+        are added by the mission writer.
+    truth : dict
+        The true CoM offset (``d_srf_m``, ``d_af_m``, m), the bracket (``start``, ``stop``),
+        the windows, thruster pulses, gaps, instrument parameters (scale factors, biases,
+        gain matrix, coupling, noise levels), orbit, shadow transitions, the spec, and with
+        ``spec.keep_signals`` the noise-free signals under ``signals``.
+
+    Raises
+    ------
+    ValueError
+        If the spec has unknown keys or an invalid option (mtq_rise_s, sca_mode, span_h,
+        the shape of coupling_m_s2_per_Am2, lin_scale_af, ang_scale_af,
+        ang_misalign_af_rad or d_srf_m).
+    TypeError
+        If ``spec`` is neither an EventSpec nor a dict.
+    KeyError
+        If ``spec.x_direction`` is neither "flight" nor "anti-flight".
+    RuntimeError
+        If the sub-manoeuvres cannot be placed (`plan_windows`) or the attitude
+        integration fails.
+    """
     spec = EventSpec.from_any(spec)
     _validate(spec)
     d_srf = np.asarray(spec.d_srf_m, dtype=float)
