@@ -36,15 +36,44 @@ DIFFUSE_UM = 1e4     # prior sd of the initial state: two orders above any CoM o
 
 
 def transition(dt_days: float, model: str) -> np.ndarray:
-    """State transition F over Δt (days): 1x1 for the random walk, 2x2 for the integrated
-    random walk (eq. ts-1, ts-2)."""
+    """State transition F over one step (eq. ts-1, ts-2).
+
+    Parameters
+    ----------
+    dt_days : float
+        The step Δt (days).
+    model : {"random_walk", "integrated_random_walk"}
+        The drift model (``mission.drift``); any other value is taken as the integrated random
+        walk (the callers check it first).
+
+    Returns
+    -------
+    ndarray, shape (1, 1) or (2, 2)
+        [[1]] for the random walk, [[1, Δt], [0, 1]] for the integrated random walk (state
+        [d, ḋ], µm and µm/day).
+    """
     if model == "random_walk":
         return np.eye(1)
     return np.array([[1.0, dt_days], [0.0, 1.0]])
 
 
 def process_noise(dt_days: float, q: float, model: str) -> np.ndarray:
-    """Process-noise covariance of one step (eq. ts-1, ts-2), µm²."""
+    """Process-noise covariance of one step (eq. ts-1, ts-2).
+
+    Parameters
+    ----------
+    dt_days : float
+        The step Δt (days).
+    q : float
+        Process-noise density: µm² per day (random walk) or µm² per day³ (integrated random walk).
+    model : {"random_walk", "integrated_random_walk"}
+        The drift model; any other value is taken as the integrated random walk.
+
+    Returns
+    -------
+    ndarray, shape (1, 1) or (2, 2)
+        [[q Δt]] (µm²), or q [[Δt³/3, Δt²/2], [Δt²/2, Δt]] for the state [d, ḋ].
+    """
     if model == "random_walk":
         return np.array([[q * dt_days]])
     return q * np.array([[dt_days**3 / 3.0, dt_days**2 / 2.0], [dt_days**2 / 2.0, dt_days]])
@@ -60,11 +89,42 @@ def _check_model(model: str) -> str:
 def kalman_rts(t_days, z, r, q: float, model: str = "random_walk", jumps=None, jump_var=None):
     """Kalman filter and RTS smoother of one axis on the node epochs ``t_days`` (sorted).
 
-    ``z`` (n,): measurements (NaN where a node is an output epoch only), ``r`` (n,): their
-    variances; ``jumps`` (n,): the known input u added on the step into node k (trims in
-    [t_(k-1), t_k)), ``jump_var`` (n,): its variance. Returns (x_smoothed (n,), var (n,),
-    log_likelihood over the innovations after the state is determined (the first
-    measurement for ts-1, the first two for ts-2))."""
+    The initial state is diffuse (sd :data:`DIFFUSE_UM`, and DIFFUSE_UM / 365.25 per day for
+    the drift rate of ts-2). The known input u_k and its variance are added to d on the step
+    into node k.
+
+    Parameters
+    ----------
+    t_days : array_like, shape (n,)
+        Node epochs (days), sorted.
+    z : array_like, shape (n,)
+        Measurements of d (µm); NaN where a node is an output epoch only.
+    r : array_like, shape (n,)
+        Their variances (µm²).
+    q : float
+        Process-noise density (µm²/day for ts-1, µm²/day³ for ts-2; :func:`process_noise`).
+    model : {"random_walk", "integrated_random_walk"}, optional
+        The drift model (eq. ts-1 or ts-2).
+    jumps : array_like, shape (n,), optional
+        The known input u added on the step into node k (trims in [t_(k-1), t_k)), µm.
+    jump_var : array_like, shape (n,), optional
+        Its variance (µm²).
+
+    Returns
+    -------
+    x_smoothed : ndarray, shape (n,)
+        The smoothed d at each node (µm).
+    var : ndarray, shape (n,)
+        Its variance (µm²).
+    log_likelihood : float
+        The Gaussian log-likelihood of the innovations after the state is determined (all but
+        the first measurement for ts-1, the first two for ts-2).
+
+    Raises
+    ------
+    ValueError
+        When ``model`` is neither random_walk nor integrated_random_walk.
+    """
     model = _check_model(model)
     t = np.asarray(t_days, float)
     z = np.asarray(z, float)
@@ -111,8 +171,39 @@ def kalman_rts(t_days, z, r, q: float, model: str = "random_walk", jumps=None, j
 
 def estimate_process_noise(t_days, z, r, model: str = "random_walk", jumps=None, jump_var=None,
                            bounds_log10=(-8.0, 4.0)) -> float:
-    """q (µm²/day for ts-1, µm²/day³ for ts-2) maximising the innovations likelihood of the
-    events (:func:`kalman_rts`), searched in log10 q within ``bounds_log10``."""
+    """Process-noise density q maximising the innovations likelihood of the events.
+
+    The likelihood is that of :func:`kalman_rts` on the measured nodes only (each gets the inputs
+    since the previous measured node), maximised by a bounded search in log10 q (tolerance 1e-3
+    in log10 q).
+
+    Parameters
+    ----------
+    t_days : array_like, shape (n,)
+        Node epochs (days), sorted.
+    z : array_like, shape (n,)
+        Measurements of d (µm); NaN nodes are left out.
+    r : array_like, shape (n,)
+        Their variances (µm²).
+    model : {"random_walk", "integrated_random_walk"}, optional
+        The drift model (eq. ts-1 or ts-2).
+    jumps : array_like, shape (n,), optional
+        Known inputs (trims) on the step into each node (µm).
+    jump_var : array_like, shape (n,), optional
+        Their variances (µm²).
+    bounds_log10 : tuple of float, optional
+        Search interval of log10 q (default (-8, 4)).
+
+    Returns
+    -------
+    float
+        q (µm²/day for ts-1, µm²/day³ for ts-2).
+
+    Raises
+    ------
+    ValueError
+        From :func:`kalman_rts`, for an unknown ``model``.
+    """
     sel = np.isfinite(np.asarray(z, float))
     t, zz, rr = np.asarray(t_days, float)[sel], np.asarray(z, float)[sel], np.asarray(r, float)[sel]
     uu = None if jumps is None else _collapse(np.asarray(jumps, float), sel)
@@ -134,8 +225,28 @@ def _collapse(v, sel):
 
 
 def trims_on_nodes(t_nodes_gps, trims: pd.DataFrame | None, sigma_um: float):
-    """(u (n, 3) µm, var (n, 3) µm²): every trim at t_trim lands on the first node with
-    t > t_trim (the CoM moves at the trim; the trims table gives its day)."""
+    """The trims as inputs on the nodes of the state-space model.
+
+    Every trim at t_trim lands on the first node with t > t_trim (the CoM moves at the trim; the
+    trims table gives its day); trims before the first node or after the last are left out.
+
+    Parameters
+    ----------
+    t_nodes_gps : array_like, shape (n,)
+        Node epochs (GPS s), sorted.
+    trims : pandas.DataFrame or None
+        Trims table with ``gps``, ``axis`` (x, y, z) and ``amount_um``
+        (:func:`cmoffset.aggregate.read_trims`).
+    sigma_um : float
+        1σ of a realised trim about its commanded amount (µm; ``mission.trim_sigma_um``).
+
+    Returns
+    -------
+    u : ndarray, shape (n, 3)
+        The commanded jumps per node and SRF axis (µm).
+    var : ndarray, shape (n, 3)
+        Their variances (µm²).
+    """
     t = np.asarray(t_nodes_gps, float)
     u = np.zeros((t.size, 3))
     v = np.zeros((t.size, 3))
@@ -152,7 +263,18 @@ def trims_on_nodes(t_nodes_gps, trims: pd.DataFrame | None, sigma_um: float):
 
 
 def daily_epochs(t_first_gps: float, t_last_gps: float) -> np.ndarray:
-    """00:00 (GPS time scale) of every day from the first event's day to the last event's."""
+    """00:00 (GPS time scale) of every day from the first event's day to the last event's.
+
+    Parameters
+    ----------
+    t_first_gps, t_last_gps : float
+        The first and last event epochs (GPS s past J2000).
+
+    Returns
+    -------
+    ndarray
+        The daily epochs (GPS s), in order, both days included.
+    """
     d0 = pd.Timestamp(gps_to_iso(t_first_gps)).normalize()
     d1 = pd.Timestamp(gps_to_iso(t_last_gps)).normalize()
     return np.array([iso_to_gps(d.strftime("%Y-%m-%dT%H:%M:%S")) for d in pd.date_range(d0, d1, freq="D")])
@@ -162,11 +284,45 @@ def com_time_series(event_t_gps, d_um, sigma_um, trims=None, model: str = "rando
                     q_um2_per_day=None, trim_sigma_um: float = 100.0, output_t_gps=None):
     """Smoothed d(t) per SRF axis on the event epochs and the output epochs.
 
-    ``event_t_gps`` (n,), ``d_um`` (n, 3), ``sigma_um`` (n, 3): the events (non-finite rows
-    per axis skipped); ``trims``: table with gps, axis, amount_um
-    (:func:`cmoffset.aggregate.read_trims`); ``q_um2_per_day``: None (estimated per axis), a
-    number or three. Returns (t_gps (m,), x (m, 3), sigma (m, 3), q (3,)) on the sorted union
-    of the event and output epochs."""
+    Per axis, q is estimated (:func:`estimate_process_noise`) unless given; it is set to 0
+    when the axis has at most 2 (ts-1) or 3 (ts-2) usable events, and an axis with fewer than
+    1 (ts-1) or 2 (ts-2) is left NaN.
+
+    Parameters
+    ----------
+    event_t_gps : array_like, shape (n,)
+        The events' epochs (GPS s).
+    d_um : array_like, shape (n, 3)
+        The events' offsets (µm, SRF); non-finite values are skipped per axis.
+    sigma_um : array_like, shape (n, 3)
+        Their 1σ (µm); rows with a non-finite or non-positive σ are skipped per axis.
+    trims : pandas.DataFrame, optional
+        Trims table with gps, axis, amount_um (:func:`cmoffset.aggregate.read_trims`).
+    model : {"random_walk", "integrated_random_walk"}, optional
+        The drift model (eq. ts-1 or ts-2; ``mission.drift``).
+    q_um2_per_day : float or sequence of 3 floats, optional
+        The process-noise density per axis (µm²/day, or µm²/day³ for ts-2); None: estimated.
+    trim_sigma_um : float, optional
+        1σ of a realised trim about its commanded amount (µm).
+    output_t_gps : array_like, optional
+        Output epochs (GPS s); default one per day (:func:`daily_epochs`).
+
+    Returns
+    -------
+    t_gps : ndarray, shape (m,)
+        The sorted union of the event and output epochs (GPS s).
+    x : ndarray, shape (m, 3)
+        The smoothed offset (µm, SRF).
+    sigma : ndarray, shape (m, 3)
+        Its 1σ (µm).
+    q : ndarray, shape (3,)
+        The process-noise density used per axis (NaN for an axis not solved).
+
+    Raises
+    ------
+    ValueError
+        When ``model`` is neither random_walk nor integrated_random_walk.
+    """
     model = _check_model(model)
     te = np.asarray(event_t_gps, float)
     d = np.atleast_2d(np.asarray(d_um, float))
@@ -199,7 +355,24 @@ def com_time_series(event_t_gps, d_um, sigma_um, trims=None, model: str = "rando
 
 
 def time_series_table(satellite: str, t_gps, x_um, sigma_um) -> pd.DataFrame:
-    """cm_timeseries.csv rows (DESIGN.md §6)."""
+    """cm_timeseries.csv rows (DESIGN.md §6).
+
+    Parameters
+    ----------
+    satellite : str
+        "C" or "D".
+    t_gps : array_like, shape (m,)
+        Epochs (GPS s), written as ISO on the GPS time scale.
+    x_um : array_like, shape (m, 3)
+        Offset (µm, SRF).
+    sigma_um : array_like, shape (m, 3)
+        Its 1σ (µm).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`TS_COLUMNS`.
+    """
     x = np.asarray(x_um, float)
     s = np.asarray(sigma_um, float)
     return pd.DataFrame({"satellite": satellite, "epoch": [gps_to_iso(v) for v in t_gps],
@@ -209,10 +382,31 @@ def time_series_table(satellite: str, t_gps, x_um, sigma_um) -> pd.DataFrame:
 
 
 def cm_timeseries_table(cm: pd.DataFrame, trims, cfg: dict, method: str = "acc_cal"):
-    """cm_timeseries.csv for every satellite of cm_offsets.csv, each from its own events and
-    its own trims (``trims``: {satellite: table} of :func:`cmoffset.aggregate.read_trims_by_satellite`,
-    one table for every satellite, or None), from ``method`` (falling back to ``acc`` when
-    ``method`` has no usable row). Returns (table, per-satellite info with q)."""
+    """cm_timeseries.csv for every satellite of cm_offsets.csv, each from its own events and trims.
+
+    Only rows with status ok are used, of ``method``, falling back to ``acc`` when ``method``
+    has no usable row of a satellite. The model, q and the trims' σ come from the ``mission``
+    section (:func:`cmoffset.calibration.mission_config`).
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets rows (:func:`cmoffset.aggregate.cm_offsets_table`).
+    trims : dict of str to pandas.DataFrame, or pandas.DataFrame, or None
+        {satellite: table} of :func:`cmoffset.aggregate.read_trims_by_satellite`, one table for
+        every satellite, or None.
+    cfg : dict
+        The configuration.
+    method : str, optional
+        The estimate the series is built from (default acc_cal).
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        Columns :data:`TS_COLUMNS` (µm, SRF).
+    info : dict
+        Per satellite: ``method`` used, ``model``, ``q_per_axis`` and ``n_events``.
+    """
     from .calibration import mission_config
 
     mc = mission_config(cfg)
@@ -236,15 +430,34 @@ def cm_timeseries_table(cm: pd.DataFrame, trims, cfg: dict, method: str = "acc_c
 
 
 def cm_offset_at(epochs, satellite: str = "C", path="results/cm_timeseries.csv") -> pd.DataFrame:
-    """The CoM offset (SRF, µm) and its 1σ at ``epochs`` (GPS seconds past J2000, or ISO
-    strings on the GPS time scale) from ``cm_timeseries.csv``.
+    """The CoM offset (SRF, µm) and its 1σ at ``epochs`` from ``cm_timeseries.csv``.
 
     Linear interpolation between the series' rows (at most a day apart): exact for the
     smoothed mean of the random walk between events; for σ it misses the smoothed variance's
     bulge between two nodes, at most q Δt / 4 in variance (Δt ≤ 1 day). Across a trim the
     jump is spread over the day that holds it (the trims table gives the day, not the time).
-    Epochs outside the series (beyond the 1 s of its ISO truncation) raise ValueError (no
-    extrapolation)."""
+
+    Parameters
+    ----------
+    epochs : float, str or sequence of them
+        GPS seconds past J2000, or ISO strings on the GPS time scale.
+    satellite : str, optional
+        "C" (default) or "D".
+    path : str or Path, optional
+        The series (``results/cm_timeseries.csv``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns epoch_gps, x_um, y_um, z_um, sigma_x_um, sigma_y_um, sigma_z_um, one row per
+        epoch.
+
+    Raises
+    ------
+    ValueError
+        When the file has no row of ``satellite``, or an epoch lies outside the series (beyond
+        the 1 s of its ISO truncation; no extrapolation).
+    """
     ts = pd.read_csv(path)
     ts = ts[ts["satellite"].astype(str) == str(satellite)]
     if ts.empty:
