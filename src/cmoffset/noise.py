@@ -23,7 +23,23 @@ TAPERS = ("none", "bartlett", "parzen")
 
 
 def lag_taper(n_lags: int, kind: str = "none") -> np.ndarray:
-    """Weights w(tau), tau = 0..n_lags, of the lag sum (none | bartlett | parzen)."""
+    """Weights w(τ), τ = 0 .. ``n_lags``, of the lag sum of the sandwich covariance.
+
+    With x = τ / (n_lags + 1): ``bartlett`` 1 − x; ``parzen`` 1 − 6 x² + 6 x³ (x ≤ 1/2),
+    2 (1 − x)³ (x > 1/2); ``none`` (or any other name) 1.
+
+    Parameters
+    ----------
+    n_lags : int
+        Largest lag (samples).
+    kind : {"none", "bartlett", "parzen"}, optional
+        The lag window (:data:`TAPERS`; case-insensitive).
+
+    Returns
+    -------
+    ndarray, shape (n_lags + 1,)
+        w(τ), w(0) = 1.
+    """
     x = np.arange(n_lags + 1) / (n_lags + 1.0)
     kind = str(kind).lower()
     if kind == "bartlett":
@@ -34,8 +50,26 @@ def lag_taper(n_lags: int, kind: str = "none") -> np.ndarray:
 
 
 def residual_autocovariance(e, valid, max_lag: int) -> np.ndarray:
-    """Biased autocovariance gamma(tau), tau = 0..max_lag, of residuals ``e`` (time,) with
-    invalid samples counted as missing (zeroed, normalised by the number of valid samples)."""
+    """Biased autocovariance γ(τ), τ = 0 .. ``max_lag``, of residuals with missing samples.
+
+    Invalid samples are counted as missing: zeroed, and the sums normalised by the number of valid
+    samples (not per lag), γ(τ) = Σ_k e_k e_(k+τ) / n_valid (by FFT, zero padded). The mean is
+    not removed.
+
+    Parameters
+    ----------
+    e : array_like, shape (time,)
+        Residuals (e.g. m/s²).
+    valid : array_like of bool, shape (time,)
+        Usable samples.
+    max_lag : int
+        Largest lag (samples); at most time − 1 is returned.
+
+    Returns
+    -------
+    ndarray, shape (L + 1,)
+        γ(τ) (units of e squared), L = min(max_lag, time − 1).
+    """
     e = np.where(valid, np.asarray(e, float), 0.0)
     n = max(int(np.count_nonzero(valid)), 1)
     m = e.size
@@ -47,7 +81,22 @@ def residual_autocovariance(e, valid, max_lag: int) -> np.ndarray:
 
 
 def lagged_gram(B, max_lag: int) -> np.ndarray:
-    """G[tau] = sum_k B_k B_(k+tau)^T for tau = 0..max_lag; B is (time, p)."""
+    """Lagged Gram matrices G[τ] = Σ_k B_k B_(k+τ)ᵀ, τ = 0 .. ``max_lag``.
+
+    Computed by FFT (zero padded, so the sums do not wrap).
+
+    Parameters
+    ----------
+    B : array_like, shape (time, p)
+        Rows B_k.
+    max_lag : int
+        Largest lag (samples); at most time − 1 is returned.
+
+    Returns
+    -------
+    ndarray, shape (L + 1, p, p)
+        G[τ], L = min(max_lag, time − 1); G[τ]_ij = Σ_k B_ki B_(k+τ)j.
+    """
     B = np.asarray(B, float)
     m, p = B.shape
     L = min(max_lag, m - 1)
@@ -59,10 +108,31 @@ def lagged_gram(B, max_lag: int) -> np.ndarray:
 
 
 def sandwich_meat(B_axes, e_axes, valid, max_lag: int, taper: str = "none") -> np.ndarray:
-    """sum_a sum_tau w(tau) gamma_a(tau) G_a(tau) (+ transpose for tau > 0) for one window.
+    """The meat of the sandwich covariance for one window (module docstring).
 
-    ``B_axes`` (time, 3 axes a, p) holds B_ka; ``e_axes`` (time, 3) the residuals; ``valid``
-    (time,) the usable samples (others enter as zero)."""
+    Σ_a Σ_τ w(τ) γ_a(τ) G_a(τ), the τ > 0 terms with their transposes: γ_a the residual
+    autocovariance of AF axis a (:func:`residual_autocovariance`), G_a the lagged Gram matrices of
+    B_ka (:func:`lagged_gram`), w the lag window (:func:`lag_taper`), τ up to
+    min(``max_lag``, time − 1). Symmetrised.
+
+    Parameters
+    ----------
+    B_axes : ndarray, shape (time, 3, p)
+        B_ka = (A_kᵀ P_k)[:, a] per sample k and AF axis a.
+    e_axes : ndarray, shape (time, 3)
+        Residuals (m/s², AF).
+    valid : ndarray of bool, shape (time,)
+        Usable samples (the others enter as zero).
+    max_lag : int
+        Largest lag (samples), e.g. round(``estimate.hac_lag_s`` fs).
+    taper : {"none", "bartlett", "parzen"}, optional
+        Lag window (``estimate.hac_taper``).
+
+    Returns
+    -------
+    ndarray, shape (p, p)
+        The meat M (units of (B e)²); the covariance is N⁻¹ M N⁻¹ summed over windows.
+    """
     m = B_axes.shape[0]
     L = min(max_lag, m - 1)
     w = lag_taper(L, taper)
@@ -79,15 +149,54 @@ def sandwich_meat(B_axes, e_axes, valid, max_lag: int, taper: str = "none") -> n
 
 
 def welch_psd(x, fs_hz: float, nperseg: int):
-    """One-sided PSD (units^2/Hz) per column of ``x`` (time, n) by Welch (Hann, 50 %)."""
+    """One-sided PSD per column by Welch's method (Hann, 50 % overlap, mean removed per segment).
+
+    Parameters
+    ----------
+    x : array_like, shape (time, n)
+        Samples, along axis 0.
+    fs_hz : float
+        Sampling rate (Hz).
+    nperseg : int
+        Segment length (samples).
+
+    Returns
+    -------
+    f : ndarray, shape (nperseg // 2 + 1,)
+        Frequencies (Hz).
+    S : ndarray, shape (nperseg // 2 + 1, n)
+        PSD (units of x squared per Hz).
+    """
     f, S = signal.welch(x, fs=fs_hz, nperseg=nperseg, axis=0, detrend="constant")
     return f, S
 
 
 def psd_from_runs(x, runs, fs_hz: float, nperseg: int):
-    """Welch PSD averaged over contiguous runs (list of slices) of ``x`` (time, n), each run
-    contributing in proportion to its number of Welch segments. Returns (f, S, n_segments);
-    S is None when no run is long enough."""
+    """Welch PSD averaged over contiguous runs of ``x``.
+
+    Each run contributes in proportion to its number of Welch segments, 1 + (n − nperseg) //
+    (nperseg // 2); runs shorter than ``nperseg`` are skipped.
+
+    Parameters
+    ----------
+    x : ndarray, shape (time, n)
+        Samples (e.g. the band-passed linear accelerations, m/s², AF).
+    runs : list of slice
+        Contiguous stretches of good samples (:func:`cmoffset.prepare.noise_runs`).
+    fs_hz : float
+        Sampling rate (Hz).
+    nperseg : int
+        Welch segment length (samples; ``estimate.psd_nperseg``).
+
+    Returns
+    -------
+    f : ndarray, shape (nperseg // 2 + 1,) or None
+        Frequencies (Hz).
+    S : ndarray, shape (nperseg // 2 + 1, n) or None
+        One-sided PSD (units of x squared per Hz).
+    n_segments : int
+        Number of Welch segments averaged. (None, None, 0) when no run is long enough.
+    """
     acc = None
     total = 0
     f = None
@@ -105,12 +214,32 @@ def psd_from_runs(x, runs, fs_hz: float, nperseg: int):
 
 
 def whittle_fisher(A_win, valid, f_psd, S_psd, fs_hz: float, band_mask_fn) -> np.ndarray:
-    """Whittle Fisher information of d for one window (paper's model l = A d + noise).
+    """Whittle Fisher information of d for one window (the paper's model l = A d + noise).
 
-    ``A_win`` (time, 3 axes, p) regressors of the window (invalid samples zeroed),
-    ``S_psd`` (f, 3) the one-sided noise PSD per AF axis on ``f_psd``. With the DFT
-    Â(f_k) and V_a(f_k) = n fs S_a(f_k) / 2, F = sum_k sum_a 2 Re(Â_ka^H Â_ka) / V_a(f_k)
-    over the positive frequencies in the band (``band_mask_fn(f) -> bool``)."""
+    With the DFT Â(f_k) of the regressors and V_a(f_k) = n fs S_a(f_k) / 2,
+    F = Σ_k Σ_a 2 Re(Â_kaᴴ Â_ka) / V_a(f_k) over the positive frequencies below Nyquist in the
+    band (``band_mask_fn``); the PSD is interpolated linearly to the DFT bins. Symmetrised.
+
+    Parameters
+    ----------
+    A_win : ndarray, shape (time, 3, p)
+        Regressors of the window (1/s² for d in m), per AF axis.
+    valid : ndarray of bool, shape (time,)
+        Usable samples (the others are zeroed).
+    f_psd : ndarray, shape (nf,)
+        Frequencies of the PSD (Hz).
+    S_psd : ndarray, shape (nf, 3)
+        One-sided noise PSD per AF axis ((m/s²)²/Hz).
+    fs_hz : float
+        Sampling rate (Hz).
+    band_mask_fn : callable
+        ``band_mask_fn(f)`` -> bool array: the frequencies that count.
+
+    Returns
+    -------
+    ndarray, shape (p, p)
+        F (1/m² for the units above); F⁻¹ is the Cramér–Rao bound.
+    """
     Aw = np.where(valid[:, None, None], A_win, 0.0)
     n = Aw.shape[0]
     Ah = np.fft.rfft(Aw, axis=0)  # (f, 3, p)
@@ -127,10 +256,33 @@ def whittle_fisher(A_win, valid, f_psd, S_psd, fs_hz: float, band_mask_fn) -> np
 
 
 def whittle_score(X_win, e_win, valid, f_psd, S_psd, fs_hz: float, band_mask_fn) -> np.ndarray:
-    """Whittle score (gradient of the log-likelihood) of a linear(ised) model for one window:
-    sum_k sum_a 2 Re(X̂_ka^H ê_ka) / V_a(f_k), the companion of :func:`whittle_fisher` (same
-    bins, same V_a). ``X_win`` (time, 3, p) regressors, ``e_win`` (time, 3) residuals. A
-    Gauss-Newton step of the frequency-domain GLS is F⁻¹ times this."""
+    """Whittle score (gradient of the log-likelihood) of a linear(ised) model for one window.
+
+    Σ_k Σ_a 2 Re(X̂_kaᴴ ê_ka) / V_a(f_k), the companion of :func:`whittle_fisher` (same bins, same
+    V_a). A Gauss-Newton step of the frequency-domain GLS is F⁻¹ times this.
+
+    Parameters
+    ----------
+    X_win : ndarray, shape (time, 3, p)
+        Regressors, per AF axis.
+    e_win : ndarray, shape (time, 3)
+        Residuals (m/s², AF).
+    valid : ndarray of bool, shape (time,)
+        Usable samples (the others are zeroed).
+    f_psd : ndarray, shape (nf,)
+        Frequencies of the PSD (Hz).
+    S_psd : ndarray, shape (nf, 3)
+        One-sided noise PSD per AF axis ((m/s²)²/Hz).
+    fs_hz : float
+        Sampling rate (Hz).
+    band_mask_fn : callable
+        ``band_mask_fn(f)`` -> bool array: the frequencies that count.
+
+    Returns
+    -------
+    ndarray, shape (p,)
+        The score.
+    """
     Xw = np.where(valid[:, None, None], X_win, 0.0)
     ew = np.where(valid[:, None], e_win, 0.0)
     n = Xw.shape[0]
@@ -148,16 +300,44 @@ def whittle_score(X_win, e_win, valid, f_psd, S_psd, fs_hz: float, band_mask_fn)
 
 def regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs_hz: float, band_mask_fn,
                            design=None, max_stretches: int = 24):
-    """Expected Whittle information (p, p) that the noise of the ω̇ regressors alone gives
-    :func:`whittle_fisher` for a window of ``n`` samples — information that is not in the data.
+    """Expected Whittle information that the noise of the ω̇ regressors alone gives a window.
 
-    Measured, not modelled: stretches of the window's length of the band-passed ω̇ outside the
-    windows (``runs``) are turned into design matrices (eq. 5, ``design``; products left out:
-    ~1e-4 of the ω̇ terms) and passed through :func:`whittle_fisher` with the window's own
-    ``valid`` mask, so that the DFT leakage of the window and of its masked samples into the
-    band edges (where the noise PSD is small) counts alike. Returns the mean over at most
-    ``max_stretches`` stretches (each holds ~30 independent in-band bins per axis, so 24 of
-    them give the expectation to ~4 %), or None when there are none."""
+    The information :func:`whittle_fisher` would find for a window of ``n`` = len(``valid``)
+    samples from the ω̇ noise only — information that is not in the data. Measured, not modelled:
+    stretches of the window's length of the band-passed ω̇ outside the windows (``runs``, finite
+    samples only) are turned into design matrices (eq. 5, ``design``; products left out: ~1e-4 of
+    the ω̇ terms) and passed through :func:`whittle_fisher` with the window's own ``valid`` mask,
+    so that the DFT leakage of the window and of its masked samples into the band edges (where the
+    noise PSD is small) counts alike. At most ``max_stretches`` stretches (each holds ~30
+    independent in-band bins per axis, so 24 of them give the expectation to ~4 %).
+
+    Parameters
+    ----------
+    omega_dot_f : array_like, shape (time, 3)
+        Band-passed ACC ω̇ (rad/s², AF).
+    runs : list of slice
+        Stretches outside the windows (:func:`cmoffset.prepare.noise_runs`).
+    valid : array_like of bool, shape (n,)
+        The window's usable samples.
+    f_psd : ndarray, shape (nf,)
+        Frequencies of the PSD (Hz).
+    S_psd : ndarray, shape (nf, 3)
+        One-sided noise PSD of the linear accelerations per AF axis ((m/s²)²/Hz).
+    fs_hz : float
+        Sampling rate (Hz).
+    band_mask_fn : callable
+        ``band_mask_fn(f)`` -> bool array: the frequencies that count.
+    design : callable, optional
+        ``design(omega, omega_dot, products)`` -> (n, 3, p); default
+        :func:`cmoffset.kinematics.design_matrix`.
+    max_stretches : int, optional
+        Largest number of stretches averaged.
+
+    Returns
+    -------
+    ndarray, shape (p, p) or None
+        The mean information, or None when no stretch is long enough.
+    """
     n = int(np.asarray(valid).size)
     if design is None:
         design = design_matrix
