@@ -136,8 +136,32 @@ def solve_event(prepared, windows, cfg: dict, sca_ds=None, event_id: str | None 
 
 def estimate_event(acc_ds, windows, cfg: dict, sca_ds=None, event_id: str | None = None,
                    noise_psd=None) -> dict:
-    """CoM offset of one calibration event from its ACC1A (and SCA1B): :func:`cmoffset.prepare.prepare_event`
-    then :func:`solve_event`. Arguments as there; ``acc_ds`` is the ACC1A Dataset."""
+    """CoM offset of one calibration event from its ACC1A (and SCA1B).
+
+    :func:`cmoffset.prepare.prepare_event` then :func:`solve_event`.
+
+    Parameters
+    ----------
+    acc_ds : xarray.Dataset
+        The event's ACC1A (:func:`cmoffset.io.read_acc1a`); its ``event_id`` attribute is used when
+        ``event_id`` is None.
+    windows : pandas.DataFrame or list of dict
+        The sub-manoeuvres [kind, axis, start, stop, score] (:func:`cmoffset.windows.detect_windows`).
+    cfg : dict
+        The parsed configuration.
+    sca_ds : xarray.Dataset, optional
+        SCA1B, for the attitude-based solution (paper §2.2).
+    event_id : str, optional
+        As in :func:`solve_event`.
+    noise_psd : tuple of arrays, optional
+        (f_hz, S (f, 3)) one-sided PSD of the unfiltered linear accelerations (AF) outside the
+        windows, as in :func:`solve_event`.
+
+    Returns
+    -------
+    dict
+        JSON-serialisable (see the module docstring and DESIGN.md §6).
+    """
     if event_id is None:
         event_id = acc_ds.attrs.get("event_id")
     return solve_event(prepare_event(acc_ds, windows, cfg), windows, cfg, sca_ds=sca_ds, event_id=event_id,
@@ -145,7 +169,20 @@ def estimate_event(acc_ds, windows, cfg: dict, sca_ds=None, event_id: str | None
 
 
 def write_estimate_json(path, result: dict) -> Path:
-    """Write an event's result as JSON atomically; NaN becomes null."""
+    """Write an event's result as JSON atomically; NaN becomes null.
+
+    Parameters
+    ----------
+    path : str or Path
+        Target file (estimate.json).
+    result : dict
+        :func:`estimate_event` / :func:`solve_event`.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     from .atomic import write_json_atomic
 
     return write_json_atomic(path, result)

@@ -62,6 +62,9 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
         The validated configuration (``estimate`` section, ``af_to_srf``).
     residual_test : bool, optional
         Test each window's residuals against the noise outside the windows (the ACC solution).
+    _drop : dict, optional
+        Internal: {window start (GPS s): reason} of the windows a previous pass dropped (a step
+        that would bias d, a failed residual test); the solution recurses with them left out.
 
     Returns
     -------
