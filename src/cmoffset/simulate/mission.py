@@ -75,7 +75,26 @@ ACC_DEGRADED_FROM_GPS = LAUNCH_GPS + 30 * 86400.0   # D's ACC: degraded a month 
 
 
 def read_trims(path) -> pd.DataFrame:
-    """Trims table (date, axis, amount_um, frame) with GPS times (start of the UTC day)."""
+    """The CoM trims table (paper Table 2 format) with GPS times.
+
+    Parameters
+    ----------
+    path : str or path-like
+        CSV with the columns date, axis, amount_um, frame (``#`` lines are comments); axis
+        X, Y or Z, frame SRF, amount_um the commanded change of d (µm).
+
+    Returns
+    -------
+    trims : pandas.DataFrame
+        The table, axis upper-cased, with a column ``t_gps``: the start of the UTC day of
+        ``date``, GPS seconds past J2000.
+
+    Raises
+    ------
+    ValueError
+        If a column is missing, or a row has an axis other than X/Y/Z or a frame other
+        than SRF.
+    """
     df = pd.read_csv(path, comment="#", skipinitialspace=True)
     need = {"date", "axis", "amount_um", "frame"}
     if not need <= set(df.columns):
@@ -90,7 +109,26 @@ def read_trims(path) -> pd.DataFrame:
 
 def com_offset_um(t_gps: float, t_first: float, trims: pd.DataFrame, d0_um=D0_UM,
                   drift_um_per_yr=DRIFT_UM_PER_YR) -> np.ndarray:
-    """True CoM offset (um, SRF) at t: d0 + drift (t - t_first) + every trim before t."""
+    """True CoM offset at t: d0 + drift (t - t_first) + every trim at or before t.
+
+    Parameters
+    ----------
+    t_gps : float
+        Time, GPS seconds past J2000.
+    t_first : float
+        Epoch of ``d0_um`` (the first event), GPS seconds past J2000.
+    trims : pandas.DataFrame
+        Trims as returned by `read_trims` (``t_gps``, ``axis``, ``amount_um``).
+    d0_um : array_like, shape (3,), optional
+        Offset at ``t_first``, SRF, µm; default `D0_UM` (GRACE-FO C).
+    drift_um_per_yr : array_like, shape (3,), optional
+        Linear drift, SRF, µm per year of 365.25 days; default `DRIFT_UM_PER_YR`.
+
+    Returns
+    -------
+    d_um : ndarray, shape (3,)
+        CoM offset relative to the proof mass, SRF X, Y, Z, µm.
+    """
     d = np.asarray(d0_um, float) + np.asarray(drift_um_per_yr, float) * (t_gps - t_first) / YEAR_S
     for _, tr in trims.iterrows():
         if tr["t_gps"] <= t_gps:
@@ -101,9 +139,24 @@ def com_offset_um(t_gps: float, t_first: float, trims: pd.DataFrame, d0_um=D0_UM
 def mission_instrument(sim: dict, rng) -> dict:
     """The accelerometer's constant instrument errors, drawn once per mission (not per event).
 
-    Scale-factor errors s (measured = (1 + s) true, per AF axis): `lin_scale` / `ang_scale`
-    if given, else Gaussian draws of sd `lin_scale_sigma` / `ang_scale_sigma`; the angular
-    axes are misaligned by the rotation vector `ang_misalign_mrad` (AF)."""
+    Scale-factor errors s (measured = (1 + s) true, per AF axis): `lin_scale` /
+    `ang_scale` if given, else Gaussian draws of sd `lin_scale_sigma` / `ang_scale_sigma`
+    (drawn either way, so the random stream does not depend on the config); the angular
+    axes are misaligned by the rotation vector `ang_misalign_mrad` (AF).
+
+    Parameters
+    ----------
+    sim : dict
+        The ``simulation:`` config section (missing keys take the schema's defaults).
+    rng : numpy.random.Generator
+        Random generator of the mission's instrument.
+
+    Returns
+    -------
+    instrument : dict
+        ``lin_scale_af`` and ``ang_scale_af`` (lists of 3, dimensionless, AF x, y, z) and
+        ``ang_misalign_af_rad`` (list of 3, rad, AF).
+    """
     sim = with_defaults({"simulation": sim}, "simulation")
     out = {}
     for kind in ("lin", "ang"):
@@ -115,7 +168,20 @@ def mission_instrument(sim: dict, rng) -> dict:
 
 
 def event_options(sim: dict) -> dict:
-    """EventSpec fields set from the `simulation:` config section (issue 10 options)."""
+    """EventSpec fields set from the ``simulation:`` config section (issue 10 options).
+
+    Parameters
+    ----------
+    sim : dict
+        The ``simulation:`` config section (missing keys take the schema's defaults).
+
+    Returns
+    -------
+    options : dict
+        ``mtq_rise_s``, ``eclipse_near_window``, ``eclipse_near_window_s``, ``sca_mode``,
+        ``srp_m_s2``, ``span_h`` (tuple or None) and ``coupling_m_s2_per_Am2`` (3x3 tuple or
+        None), as `EventSpec` takes them.
+    """
     sim = with_defaults({"simulation": sim}, "simulation")
     opts = {
         "mtq_rise_s": float(sim["mtq_rise_s"]),
@@ -132,7 +198,41 @@ def event_options(sim: dict) -> dict:
 
 
 def plan_mission(cfg: dict, n_events: int | None = None):
-    """Event specs (dicts), per-event seeds and the mission-level random generator."""
+    """Event specs, per-event seeds and the mission-level random generator.
+
+    GRACE-FO C's calendar follows `NOMINAL_EVENT_DAYS` (the first day fixed, the others
+    moved by -3..+3 days), each event starting at a random hour that keeps the bracket and
+    its padding within the UTC day (except the event of ``SPECIAL["midnight"]``, started
+    at 22:00-22:30 UTC); its CoM follows `com_offset_um` with C's trims. When
+    ``cfg["satellites"]`` holds D, D's events follow (`plan_satellite_d`); C's plan is drawn
+    whether or not C is simulated.
+
+    Parameters
+    ----------
+    cfg : dict
+        The configuration: ``simulation`` (seed, n_events, pad_s, d0_um, drift_um_per_yr,
+        noise levels and the issue 10 options), ``satellites``, ``trims_files`` and
+        ``af_to_srf``.
+    n_events : int, optional
+        Number of events per satellite; default None: ``simulation.n_events``.
+
+    Returns
+    -------
+    specs : list of dict
+        `EventSpec` fields per event, C's events first then D's.
+    seeds : list of numpy.random.SeedSequence
+        One seed sequence per spec.
+    rng : numpy.random.Generator
+        The mission-level generator (C's SOE records draw from it).
+    trims_by_sat : dict
+        Satellite letter -> trims table (`read_trims`).
+
+    Raises
+    ------
+    ValueError
+        If n_events is not in 1..25, if ``simulation.span_h`` with ``pad_s`` does not fit in
+        one UTC day, or a trims file is malformed (`read_trims`).
+    """
     sim = with_defaults(cfg, "simulation")
     seed = int(sim["seed"])
     n = int(n_events if n_events is not None else sim["n_events"])
@@ -196,11 +296,36 @@ def plan_mission(cfg: dict, n_events: int | None = None):
 
 
 def plan_satellite_d(c_specs: list[dict], cfg: dict, trims_d: pd.DataFrame, hours, t_first: float, drift):
-    """GRACE-FO D's events: one per event of C, 1 or 2 UTC days after it (2 after C's event that
-    runs past midnight), at a random hour like C's; D's CoM history D0_UM_D + drift + D's trims;
-    D's own instrument draw; ACC noise x ``simulation.acc_degraded_noise_scale`` from
-    ACC_DEGRADED_FROM_GPS. Random streams of their own (C's plan does not change).
-    Returns (specs, seed sequences)."""
+    """GRACE-FO D's events: one per event of C, 1 or 2 UTC days after it.
+
+    2 days after C's event that runs past midnight, at a random hour like C's; D's CoM
+    history `D0_UM_D` + drift + D's trims; D's own instrument draw; ACC noise times
+    ``simulation.acc_degraded_noise_scale`` from `ACC_DEGRADED_FROM_GPS` on. Random
+    streams of their own (seeded by (seed, 0xD)), so C's plan does not change. No gap or
+    thruster pulse inside a window is simulated for D.
+
+    Parameters
+    ----------
+    c_specs : list of dict
+        C's event specs (from `plan_mission`); D's copy their other fields.
+    cfg : dict
+        The configuration (its ``simulation`` section).
+    trims_d : pandas.DataFrame
+        D's trims (`read_trims`).
+    hours : tuple of 2 float
+        Range of the start hour within the UTC day, h.
+    t_first : float
+        Epoch of `D0_UM_D`, GPS seconds past J2000.
+    drift : array_like, shape (3,)
+        CoM drift, SRF, µm per year.
+
+    Returns
+    -------
+    specs : list of dict
+        D's event specs, in C's order.
+    seeds : list of numpy.random.SeedSequence
+        One seed sequence per spec.
+    """
     sim = with_defaults(cfg, "simulation")
     seed = int(sim["seed"])
     ss = np.random.SeedSequence([seed, 0xD])
@@ -262,7 +387,26 @@ def _sign_flipped(q: np.ndarray, rng) -> tuple[np.ndarray, int]:
 
 
 def simulate_and_write(job: dict) -> dict:
-    """Simulate one event and write its daily ACC1A / SCA1B (/ MAG1B) archives."""
+    """Simulate one event and write its daily ACC1A / SCA1B (/ MAG1B) archives.
+
+    Each UTC day the simulated data touch gets its Level-1A and Level-1B archive (ACC1A;
+    SCA1B with a few sign-flipped quaternion blocks and qual_rss in arcsec; MAG1B unless
+    ``job["mag1b"]`` is false), built in a scratch directory under ``out_dir`` that is
+    removed afterwards. Runs in a worker process of `generate_mission`.
+
+    Parameters
+    ----------
+    job : dict
+        ``spec`` (EventSpec fields), ``seed_seq`` (numpy.random.SeedSequence), ``out_dir``
+        (the mission directory) and optionally ``mag1b`` (bool, default True).
+
+    Returns
+    -------
+    truth : dict
+        The event's truth from `simulate_event` (without the signals), plus ``files`` (per
+        day: archive paths relative to out_dir, member names, coverage in GPS s, sample
+        counts, sizes in bytes), ``n_sca_sign_flip_blocks`` and ``timing_s`` (s).
+    """
     from . import level1 as l1
 
     t_start = _time.perf_counter()
@@ -321,10 +465,37 @@ def simulate_and_write(job: dict) -> dict:
 
 def soe_records(events: list[dict], trims: pd.DataFrame, sat: str, rng, jpl_noise_um: float,
                 other_simulated: bool = False):
-    """SOE records of satellite ``sat``: CMCAL brackets (split for one event), VCM after each
-    event (truth + JPL noise), placeholder calibrations of the other satellite (left out when
-    ``other_simulated``: its own records are written; the random draws are made either way),
-    trims, other event types, deleted lines."""
+    """SOE records of satellite ``sat`` for its simulated events.
+
+    CMCAL brackets (split in two for the event of ``SPECIAL["split_bracket"]``), a VCM
+    2-30 h after each event (truth + JPL noise), placeholder calibrations of the other
+    satellite (left out when ``other_simulated``: its own records are written; the random
+    draws are made either way), the trims (13:00 UTC on their day), other event types
+    (KBRCAL, OCM) and deleted lines. Records ``soe_brackets`` and ``jpl_vcm`` into each
+    event dict.
+
+    Parameters
+    ----------
+    events : list of dict
+        The satellite's event truths (from `simulate_and_write`), in time order; updated in
+        place.
+    trims : pandas.DataFrame
+        The satellite's trims (`read_trims`).
+    sat : str
+        Satellite letter, "C" or "D".
+    rng : numpy.random.Generator
+        Random generator of the records.
+    jpl_noise_um : float
+        Standard deviation of the noise on JPL's VCM values, µm per axis.
+    other_simulated : bool, optional
+        The other satellite is simulated too (no placeholders); default False.
+
+    Returns
+    -------
+    records : list of dict
+        Sorted by time, each with ``time`` (GPS s), ``spacecraft``, ``event``, ``values``,
+        ``comment`` and optionally ``deleted``, as `cmoffset.soe.write_soe` takes them.
+    """
     sc = f"GRACE{sat}"
     other = "GRACED" if sat == "C" else "GRACEC"
     recs = [{"time": utc_to_gps("2018-05-22T20:00:00"), "spacecraft": sc, "event": "VCM",
@@ -424,7 +595,39 @@ def _instrument_truth(ev: dict) -> dict:
 
 def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: int | None = None,
                      progress: bool = True) -> dict:
-    """Write the simulated mission under out_dir; returns the truth (also in truth.json)."""
+    """Write the simulated mission under out_dir.
+
+    The archive tree, TN-01_SOE.txt and, last, truth.json (its presence marks a complete
+    mission; an existing one is removed first, and so is the scratch of a killed run).
+
+    Parameters
+    ----------
+    cfg : dict
+        The configuration (see `plan_mission`; ``simulation.workers``,
+        ``simulation.mag1b`` and ``simulation.jpl_noise_um`` are read here).
+    out_dir : str or path-like
+        The mission directory (created if missing).
+    n_events : int, optional
+        Number of events per satellite; default None: ``simulation.n_events``.
+    workers : int, optional
+        Number of worker processes (<= 1: in this process); default None:
+        ``simulation.workers``.
+    progress : bool, optional
+        Show a tqdm progress bar; default True.
+
+    Returns
+    -------
+    truth : dict
+        The mission's truth, as written to truth.json: seed, satellites, CoM history, trims,
+        special events, instrument, and every event's truth.
+
+    Raises
+    ------
+    ValueError
+        If the plan is invalid (`plan_mission`).
+    RuntimeError
+        If two simulated events share a UTC day.
+    """
     from tqdm import tqdm
 
     from ..soe import write_soe
@@ -494,6 +697,21 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
 
 
 def main(argv=None) -> int:
+    """Command line of ``python -m cmoffset.simulate``: write the simulated mission.
+
+    Options: ``--config`` (config.yaml, then overlays merged over it in order), ``--out``
+    (default ``<data_root>/synthetic``), ``--n-events`` and ``--workers``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments; default None: ``sys.argv[1:]``.
+
+    Returns
+    -------
+    status : int
+        Exit status, 0.
+    """
     p = argparse.ArgumentParser(prog="python -m cmoffset.simulate",
                                 description="Write the simulated GRACE-FO CoM-calibration mission.")
     p.add_argument("--config", nargs="+", default=["config.yaml"],
