@@ -27,8 +27,27 @@ log = logging.getLogger(__name__)
 
 
 def estimate_config(cfg: dict) -> dict:
-    """The ``estimate`` section, the schema's defaults for the keys it does not set (their only
-    home: :func:`cmoffset.config.with_defaults`), its choices checked (``ConfigError``)."""
+    """The ``estimate`` section, the schema's defaults for the keys it does not set, its choices checked.
+
+    The defaults' only home is the schema (:func:`cmoffset.config.with_defaults`).
+
+    Parameters
+    ----------
+    cfg : dict
+        A configuration holding (or not) an ``estimate`` section.
+
+    Returns
+    -------
+    dict
+        A new dict: the schema's ``estimate`` defaults updated with ``cfg["estimate"]``.
+
+    Raises
+    ------
+    ConfigError
+        When ``sigma`` is not hac | paper, ``pulse_action`` not bridge | drop | none,
+        ``step_action`` not regress | drop | none, ``residual_test`` not drop | report, or
+        ``hac_taper`` not one of :data:`cmoffset.noise.TAPERS`.
+    """
     e = with_defaults(cfg, "estimate")
     if str(e["sigma"]).lower() not in ("hac", "paper"):
         raise ConfigError(f"estimate.sigma: {e['sigma']!r} (expected hac | paper)")
@@ -50,7 +69,20 @@ def _acc_arrays(acc_ds):
     return t, np.asarray(ds["lin_acc"].values, float), np.asarray(ds["ang_acc"].values, float)
 
 def window_records(windows) -> list[dict]:
-    """Windows (DataFrame or records) as sorted dicts: kind, axis, start, stop, score."""
+    """Windows (DataFrame or records) as dicts sorted by start: kind, axis, start, stop, score.
+
+    Parameters
+    ----------
+    windows : pandas.DataFrame or iterable of dict or None
+        The sub-manoeuvres (``start``, ``stop`` in GPS s; optional ``kind``, ``axis``,
+        ``score``), as in windows.csv.
+
+    Returns
+    -------
+    list of dict
+        One per window: ``kind`` and ``axis`` as str ('' when absent), ``start`` and ``stop``
+        as float (GPS s), ``score`` (None when absent or not finite); empty for None.
+    """
     if windows is None:
         return []
     if hasattr(windows, "to_dict"):
@@ -190,10 +222,24 @@ def prepare_event(acc_ds, windows, cfg: dict) -> xr.Dataset:
 
 
 def prepared_view(prepared) -> dict:
-    """The arrays of a prepared event (:func:`prepare_event`, or filtered.nc read back) as the
-    solutions use them: time, lin_f, omega_dot_f, omega, products_f, bad, bridged, pulse,
-    segments (list of slices), pulses (list of intervals), fs, sos, zero_phase, delay_s,
-    lin_raw. A dict is returned unchanged."""
+    """The arrays of a prepared event as the solutions use them.
+
+    Parameters
+    ----------
+    prepared : xarray.Dataset or dict
+        A prepared event (:func:`prepare_event`, or filtered.nc read back); a dict is returned
+        unchanged.
+
+    Returns
+    -------
+    dict
+        ``time`` (n,) GPS s; ``lin_f`` (n, 3) m/s², ``omega_dot_f`` (n, 3) rad/s², ``omega``
+        (n, 3) rad/s and ``products_f`` (n, 6) rad²/s², all in AF; the flags ``bad``,
+        ``bridged``, ``pulse`` (n,) bool; ``segments`` (list of slice, from the ``segment`` ids);
+        ``pulses`` (list of (start, stop) GPS s); ``fs`` (Hz); ``sos`` (n_sections, 6);
+        ``zero_phase`` (bool); ``delay_s`` (s); ``lin_raw`` (n, 3) m/s² and ``ang_raw`` (n, 3)
+        rad/s² (gaps bridged, not filtered).
+    """
     if isinstance(prepared, dict):
         return prepared
     ds = prepared.transpose("time", "axis", "product")
@@ -221,9 +267,39 @@ def prepared_view(prepared) -> dict:
             "lin_raw": arr("lin_acc"), "ang_raw": arr("ang_acc")}
 
 def select_windows(prep: dict, windows, cfg: dict):
-    """Per window: its sample slice and usable mask, or a drop reason; masked notes.
+    """Per window: its sample slice and usable mask, or a drop reason; notes on masked samples.
 
-    Returns (used, dropped, masked): used = list of (record, slice, valid)."""
+    A causal filter delays the manoeuvre's response by its group delay at f0: the samples are
+    taken from the window shifted by ``prep["delay_s"]`` (zero phase: no shift). A window is
+    dropped when it has fewer than 2 samples, when a thruster pulse lies within
+    ``estimate.guard_s`` of it and ``estimate.pulse_action`` is drop, or when its usable
+    fraction of the nominal (stop - start) fs samples is below
+    ``estimate.min_window_fraction``.
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared arrays (:func:`prepared_view`).
+    windows : pandas.DataFrame or iterable of dict
+        The sub-manoeuvres (:func:`window_records`).
+    cfg : dict
+        The configuration (the ``estimate`` section).
+
+    Returns
+    -------
+    used : list of tuple
+        (record, slice into ``prep``'s arrays, valid mask over the slice) per usable window.
+    dropped : list of dict
+        The records of the dropped windows with a ``reason``.
+    masked : list of dict
+        The records of used windows with pulses nearby or masked samples, with a ``reason``
+        and ``n_masked``.
+
+    Raises
+    ------
+    ConfigError
+        From :func:`estimate_config`, for an invalid ``estimate`` section.
+    """
     ec = estimate_config(cfg)
     t = prep["time"]
     guard = float(ec["guard_s"])
@@ -286,25 +362,76 @@ def select_windows(prep: dict, windows, cfg: dict):
 # non-stationary stretches: steps of the linear accelerations (eclipse transitions)
 # ---------------------------------------------------------------------------------------
 def step_kernel(half_width: int) -> np.ndarray:
-    """Least-squares step amplitude over ±``half_width`` samples: the row of (XᵀX)⁻¹Xᵀ for the
-    step H(u) (H(0) = 1/2) in the local model a + b u + c H(u), u = -n..n (a level and a slope
-    removed: a smooth drag or gravity-gradient variation, even with curvature, projects
-    nothing onto the antisymmetric H - 1/2). Applied as a correlation, it gives c at every sample."""
+    """Least-squares step amplitude over ±``half_width`` samples, as a correlation kernel.
+
+    The row of (XᵀX)⁻¹Xᵀ for the step H(u) (H(0) = 1/2) in the local model a + b u + c H(u),
+    u = -n..n (a level and a slope removed: a smooth drag or gravity-gradient variation, even
+    with curvature, projects nothing onto the antisymmetric H - 1/2). Applied as a correlation,
+    it gives c at every sample.
+
+    Parameters
+    ----------
+    half_width : int
+        n, the half-width of the fit (samples).
+
+    Returns
+    -------
+    ndarray, shape (2 n + 1,)
+        The kernel; its dot product with 2n + 1 samples is the step amplitude c (their unit).
+    """
     u = np.arange(-half_width, half_width + 1, dtype=float)
     X = np.column_stack([np.ones_like(u), u / half_width, 0.5 * (1.0 + np.sign(u))])  # H(0) = 1/2
     return np.linalg.solve(X.T @ X, X.T)[2]
 
 def transition_shape(t, t0: float, duration_s: float) -> np.ndarray:
-    """A smoothed unit step centred on ``t0``: 0.5 (1 + tanh(2 (t - t0) / duration)) (10-90 %
-    in 1.1 x duration). The sunlit fraction across the penumbra has this form: the solar disk
-    is occulted progressively by the Earth's limb; entry and exit differ only in sign."""
+    """A smoothed unit step centred on ``t0``: 0.5 (1 + tanh(2 (t - t0) / duration)).
+
+    The 10-90 % rise takes 1.1 x duration. The sunlit fraction across the penumbra has this
+    form: the solar disk is occulted progressively by the Earth's limb; entry and exit differ
+    only in sign.
+
+    Parameters
+    ----------
+    t : array_like
+        Times (s, e.g. GPS s).
+    t0 : float
+        Centre of the step (same scale as ``t``).
+    duration_s : float
+        Duration (s; floored at 1 ms).
+
+    Returns
+    -------
+    ndarray
+        The step, from 0 to 1, same shape as ``t``.
+    """
     return 0.5 * (1.0 + np.tanh(2.0 * (np.asarray(t, float) - t0) / max(duration_s, 1e-3)))
 
 def fit_transition(t, x, t_peak: float, half_s: float, noise_sd) -> dict:
-    """Centre, duration and per-axis amplitude of a step of the raw linear accelerations ``x``
-    (time, 3) near ``t_peak``: least squares of a + b (t - t_peak) + c transition_shape(t; t0, τ)
-    per axis over ±``half_s``, (t0, τ) on a grid (t0 within ±15 s by 0.1 s, τ 0.1-40 s),
-    minimising the residual sum of squares weighted by each axis's white noise."""
+    """Centre, duration and per-axis amplitude of a step of the raw linear accelerations near ``t_peak``.
+
+    Least squares of a + b (t - t_peak) + c transition_shape(t; t0, τ) per axis over
+    ±``half_s``, with (t0, τ) on a grid minimising the residual sum of squares weighted by each
+    axis's white noise: t0 within ±15 s of ``t_peak`` by 0.5 s and τ from 0.1 to 40 s, then t0
+    refined by 0.1 s within ±0.5 s and τ by factors 0.7-1.4.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times (GPS s).
+    x : ndarray, shape (n, 3)
+        Raw linear accelerations (m/s², AF).
+    t_peak : float
+        Where the step statistic peaks (GPS s).
+    half_s : float
+        Half-length of the fit (s; ``estimate.step_window_s``).
+    noise_sd : array_like, shape (3,)
+        White-noise sd per axis (m/s²), for the weights.
+
+    Returns
+    -------
+    dict
+        ``t0`` (GPS s), ``duration_s`` (s) and ``amp_af_m_s2`` (3,), the step per AF axis (m/s²).
+    """
     sel = (t >= t_peak - half_s) & (t <= t_peak + half_s)
     ts, xs = t[sel], x[sel]
     u = (ts - t_peak) / half_s
@@ -332,16 +459,39 @@ def fit_transition(t, x, t_peak: float, half_s: float, noise_sd) -> dict:
     return {"t0": float(t0), "duration_s": float(tau), "amp_af_m_s2": np.asarray(c, float)}
 
 def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
-    """Steps or ramps of the raw linear accelerations (eclipse entry/exit: SRP changes by a few
-    1e-8 m/s² within ~10 s), found on the data the filters see (gaps and pulses bridged).
+    """Steps or ramps of the raw linear accelerations (eclipse entry/exit).
 
-    Per segment the step statistic c(t) (:func:`step_kernel` over ±``estimate.step_window_s``,
-    on the data low-passed below the manoeuvre band) is scaled per axis by its robust spread (1.4826 MAD over the segment: steps are rare); a
-    transition is a local maximum of z(t) = sqrt(Σ_a (c_a / s_a)²) above
-    ``estimate.step_k_sigma`` (a Gaussian z of 3 axes exceeds 8 with probability ~1e-13 per
-    independent value, ~ T / (2 step_window_s) of them per segment). Each is then fitted for
-    centre, duration and amplitude (:func:`fit_transition`) and its band-passed shape (the
-    same detrend and cascade as the data) is kept for the nuisance regressor."""
+    SRP changes by a few 1e-8 m/s² within ~10 s at an eclipse transition. The search runs on
+    the data the filters see (gaps and pulses bridged), low-passed below 1 / (4 T) (21 mHz for
+    the 12 s square wave), where the sub-manoeuvres' linear signal has nothing and a step keeps
+    its 1/f spectrum. Per segment the step statistic c(t) (:func:`step_kernel` over
+    ±``estimate.step_window_s``) is scaled per axis by its robust spread (1.4826 MAD over the
+    segment: steps are rare); a transition is a local maximum of z(t) = sqrt(Σ_a (c_a / s_a)²)
+    above ``estimate.step_k_sigma`` (a Gaussian z of 3 axes exceeds 8 with probability ~1e-13
+    per independent value, ~ T / (2 step_window_s) of them per segment). Each is then fitted for
+    centre, duration and amplitude (:func:`fit_transition`) and its band-passed shape (the same
+    detrend and cascade as the data) is kept for the nuisance regressor. Segments shorter than
+    4 step windows are not searched.
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared arrays (:func:`prepared_view`).
+    cfg : dict
+        The configuration (``estimate``, ``filters``, ``windows.period_s``).
+
+    Returns
+    -------
+    list of dict
+        Sorted by ``t0``: the fit of :func:`fit_transition` with ``z`` (the statistic at the
+        peak) and ``shape_f`` (n,), the band-passed unit transition on ``prep["time"]``.
+
+    Raises
+    ------
+    ConfigError
+        From :func:`estimate_config` or :func:`cmoffset.filters.detrend`, for an invalid
+        configuration.
+    """
     ec = estimate_config(cfg)
     fc = flt.filter_config(cfg)
     fs = prep["fs"]
@@ -390,9 +540,27 @@ def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
     return sorted(out, key=lambda o: o["t0"])
 
 def noise_runs(prep, windows, guard):
-    """Contiguous runs of good filtered samples away from all windows (± guard) and from every
-    step of the linear accelerations (± guard + its duration: its band-passed transient is
-    not noise)."""
+    """Contiguous runs of good filtered samples away from all windows and steps.
+
+    A sample is left out within ± ``guard`` of a window, and within ± (guard + duration) of a
+    step of the linear accelerations (``prep["steps"]``: its band-passed transient is not
+    noise), or when it is bad or its filtered value is not finite.
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared arrays (:func:`prepared_view`), optionally with ``steps``
+        (:func:`detect_transitions`).
+    windows : pandas.DataFrame or iterable of dict
+        The sub-manoeuvres (:func:`window_records`).
+    guard : float
+        Guard (s).
+
+    Returns
+    -------
+    list of slice
+        The runs, segment by segment.
+    """
     t = prep["time"]
     ok = ~prep["bad"] & np.all(np.isfinite(prep["lin_f"]), axis=1)
     for w in window_records(windows):
