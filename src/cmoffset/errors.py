@@ -13,7 +13,19 @@ class Level1FormatError(CmoffsetError, ValueError):
     """A Level-1 (or SOE) file does not match its format.
 
     The message always reads ``<file>:<line>: <what is wrong> (expected <what>)``, so that
-    a user can open the file at the offending line.
+    a user can open the file at the offending line. Also a `ValueError`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file (kept as ``self.path``, a str).
+    line : int or None
+        1-based line number of the problem, or None for the file as a whole (then the
+        message starts with ``<file>:``).
+    problem : str
+        What is wrong.
+    expected : str, optional
+        What was expected; default None (no "(expected ...)" part).
     """
 
     def __init__(self, path, line: int | None, problem: str, expected: str | None = None):
@@ -53,5 +65,16 @@ class EstimationError(CmoffsetError, RuntimeError):
 
 
 def short_path(path) -> str:
-    """A path as the user gave it, for messages."""
+    """A path as the user gave it, for messages.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The path.
+
+    Returns
+    -------
+    text : str
+        ``str(Path(path))`` (normalised separators, no resolution).
+    """
     return str(Path(path))

@@ -81,7 +81,23 @@ class ScopedConfig(dict):
 
     ``cfg[key]`` and ``cfg.get(key, default)`` raise :class:`ConfigError` for a key that is not
     in the declared subset, so that no step can read config that its rule does not track.
-    A declared key that is absent from the config (an optional key) reads as absent.
+    A declared key that is absent from the config (an optional key) reads as absent
+    (``KeyError`` from ``cfg[key]``, the default from ``get``). Nested dicts are wrapped as
+    ScopedConfigs of the same step. Built without a step (``ScopedConfig(pairs)``, as
+    ``type(obj)(...)`` copies in dataclasses/copy do) it is an unscoped copy that refuses
+    nothing.
+
+    Parameters
+    ----------
+    data : mapping or iterable of pairs, optional
+        The config (section); default empty.
+    step : str, optional
+        The workflow step (a key of :data:`STEP_CONFIG`); default "": unscoped.
+    where : str, optional
+        Dotted prefix of this section for messages (e.g. ``"filters."``); default "".
+    absent : iterable of str, optional
+        Declared keys (dotted below this level) that the config does not hold; default
+        none.
     """
 
     def __init__(self, data=(), step: str = "", where: str = "", absent=()):
@@ -111,6 +127,26 @@ class ScopedConfig(dict):
         raise self._undeclared(key)
 
     def get(self, key, default=None):
+        """``cfg[key]`` if the key is present, else ``default`` if it may be absent.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        default : object, optional
+            Returned for a declared key that is absent, or any absent key of an unscoped
+            config; default None.
+
+        Returns
+        -------
+        value : object
+            The value, or ``default``.
+
+        Raises
+        ------
+        ConfigError
+            If the key is absent and not declared for the step (:data:`STEP_CONFIG`).
+        """
         if dict.__contains__(self, key):
             return dict.__getitem__(self, key)
         if key in self._absent or not self._step:
@@ -128,7 +164,19 @@ class ScopedConfig(dict):
 
 
 def plain(cfg):
-    """A plain dict/list copy of a (scoped) config, for JSON and for hashing."""
+    """A plain dict/list copy of a (scoped) config, for JSON and for hashing.
+
+    Parameters
+    ----------
+    cfg : object
+        A config: dicts (ScopedConfig included) and lists/tuples are copied recursively,
+        anything else is returned as is. Reads bypass the scope check.
+
+    Returns
+    -------
+    data : object
+        The same data with plain ``dict`` and ``list`` containers (tuples become lists).
+    """
     if isinstance(cfg, dict):
         return {k: plain(dict.__getitem__(cfg, k)) for k in cfg}
     if isinstance(cfg, (list, tuple)):
@@ -159,37 +207,127 @@ def _pick(cfg: dict, keys) -> tuple[dict, set]:
 
 
 def step_config(cfg: dict, step: str) -> dict:
-    """The config subset that ``step`` reads (:data:`STEP_CONFIG`), as plain data."""
+    """The config subset that ``step`` reads (:data:`STEP_CONFIG`), as plain data.
+
+    Parameters
+    ----------
+    cfg : dict
+        The full configuration.
+    step : str
+        A workflow step, a key of :data:`STEP_CONFIG`.
+
+    Returns
+    -------
+    subset : dict
+        The declared sections and keys that ``cfg`` holds (deep copies); a declared
+        ``section.key`` keeps an (empty) section even when the key is absent.
+
+    Raises
+    ------
+    ConfigError
+        If ``step`` is not a known workflow step.
+    """
     if step not in STEP_CONFIG:
         raise ConfigError(f"unknown workflow step '{step}' (expected one of {', '.join(STEP_CONFIG)})")
     return _pick(plain(cfg), STEP_CONFIG[step])[0]
 
 
 def run_config(cfg: dict) -> dict:
-    """Every key some step reads (the union of :data:`STEP_CONFIG`): the configuration that
-    determines a run's results. Operational keys are not in it, so its digest (recorded in
-    provenance.json and config.used.yaml) changes exactly when a result may change."""
+    """Every key some step reads (the union of :data:`STEP_CONFIG`).
+
+    The configuration that determines a run's results. Operational keys are not in it, so
+    its digest (recorded in provenance.json and config.used.yaml) changes exactly when a
+    result may change.
+
+    Parameters
+    ----------
+    cfg : dict
+        The full configuration.
+
+    Returns
+    -------
+    subset : dict
+        Those keys of ``cfg`` (deep copies, plain data).
+    """
     keys = sorted({k for ks in STEP_CONFIG.values() for k in ks})
     return _pick(plain(cfg), keys)[0]
 
 
 def operational_config(cfg: dict, step: str) -> dict:
-    """The untracked operational keys of ``step`` (:data:`OPERATIONAL`), as plain data."""
+    """The untracked operational keys of ``step`` (:data:`OPERATIONAL`), as plain data.
+
+    Parameters
+    ----------
+    cfg : dict
+        The full configuration.
+    step : str
+        A workflow step; a step without operational keys gives an empty dict.
+
+    Returns
+    -------
+    subset : dict
+        Those keys of ``cfg`` (deep copies, plain data).
+    """
     return _pick(plain(cfg), OPERATIONAL.get(step, []))[0]
 
 
 def canonical_json(obj) -> str:
-    """JSON with sorted keys and no whitespace: equal configs give equal text and digests."""
+    """JSON with sorted keys and no whitespace: equal configs give equal text and digests.
+
+    Parameters
+    ----------
+    obj : object
+        JSON-able data (a ScopedConfig is read through `plain`); other objects are
+        written as their ``str``.
+
+    Returns
+    -------
+    text : str
+        The canonical JSON text.
+    """
     return json.dumps(plain(obj), sort_keys=True, separators=(",", ":"), default=str)
 
 
 def digest(obj) -> str:
-    """sha256 of the canonical JSON of ``obj``."""
+    """sha256 of the canonical JSON of ``obj`` (`canonical_json`).
+
+    Parameters
+    ----------
+    obj : object
+        JSON-able data, e.g. a config.
+
+    Returns
+    -------
+    hexdigest : str
+        64 hexadecimal characters.
+    """
     return hashlib.sha256(canonical_json(obj).encode()).hexdigest()
 
 
 def scoped_config(step: str, config_json: str, operational_json: str = "") -> ScopedConfig:
-    """The config a step received from its rule (JSON), merged with its operational keys."""
+    """The config a step received from its rule (JSON), merged with its operational keys.
+
+    Parameters
+    ----------
+    step : str
+        The workflow step (a key of :data:`STEP_CONFIG`).
+    config_json : str
+        The step's tracked config subset, as JSON (the rule's ``params``).
+    operational_json : str, optional
+        Its operational keys (:data:`OPERATIONAL`), as JSON, merged section by section into
+        the config; default "": none.
+
+    Returns
+    -------
+    cfg : ScopedConfig
+        The merged config, refusing keys the step did not declare; declared keys the JSON
+        lacks read as absent.
+
+    Raises
+    ------
+    ConfigError
+        If either JSON text does not parse.
+    """
     try:
         data = json.loads(config_json)
         ops = json.loads(operational_json) if operational_json else {}
@@ -278,8 +416,24 @@ def module_closure(entries) -> set[str]:
 
     An entry is ``"pkg.module"`` (all of it) or ``"pkg.module:name"`` (one function or class:
     the module's import-time code, that definition, and the same module's definitions it names).
-    Imports are followed the same way, function by function; parent packages are included
-    (importing ``a.b`` runs ``a/__init__.py``).
+    Imports are followed the same way, function by function, statically (from the source,
+    without importing); parent packages are included (importing ``a.b`` runs
+    ``a/__init__.py``).
+
+    Parameters
+    ----------
+    entries : iterable of str
+        Entry points, ``"cmoffset.x"`` or ``"cmoffset.x:function"``.
+
+    Returns
+    -------
+    modules : set of str
+        Dotted module names.
+
+    Raises
+    ------
+    ValueError
+        If an entry does not name a module of the ``cmoffset`` package.
     """
     seen_entries: set = set()
     modules: set[str] = set()
@@ -317,7 +471,26 @@ def module_closure(entries) -> set[str]:
 
 
 def code_digest(entries) -> str:
-    """sha256 over the source files of :func:`module_closure` (``entries``), path by path."""
+    """sha256 over the source files of :func:`module_closure` (``entries``), path by path.
+
+    Modules are taken in sorted order; each contributes its dotted name and the sha256 of
+    its file's bytes, so renaming or editing any reached module changes the digest.
+
+    Parameters
+    ----------
+    entries : iterable of str
+        Entry points, as for `module_closure`.
+
+    Returns
+    -------
+    hexdigest : str
+        64 hexadecimal characters.
+
+    Raises
+    ------
+    ValueError
+        If an entry does not name a module of the ``cmoffset`` package.
+    """
     h = hashlib.sha256()
     for mod in sorted(module_closure(entries)):
         f = _module_file(mod)
@@ -327,9 +500,23 @@ def code_digest(entries) -> str:
 
 
 def notebook_entries(notebook) -> list[str]:
-    """The ``cmoffset`` entry points a notebook calls, from the imports and attribute uses of its
-    code cells (``from cmoffset import pipeline`` then ``pipeline.filter_step(...)`` gives
-    ``cmoffset.pipeline:filter_step``; a module used other than through attributes counts whole)."""
+    """The ``cmoffset`` entry points a notebook calls.
+
+    From the imports and attribute uses of its code cells (IPython ``%`` and ``!`` lines
+    left out): ``from cmoffset import pipeline`` then ``pipeline.filter_step(...)`` gives
+    ``cmoffset.pipeline:filter_step``; ``from cmoffset.x import f`` gives ``cmoffset.x:f``; a
+    module used other than through attributes, or imported with ``import``, counts whole.
+
+    Parameters
+    ----------
+    notebook : str or path-like
+        The ``.ipynb`` file (JSON).
+
+    Returns
+    -------
+    entries : list of str
+        Sorted entry points, as `module_closure` takes them.
+    """
     nb = json.loads(Path(notebook).read_text())
     lines = []
     for cell in nb.get("cells", []):
@@ -366,15 +553,42 @@ def notebook_entries(notebook) -> list[str]:
 
 
 def step_code_digest(step: str, notebook=None) -> str:
-    """Digest of the code a workflow step runs (its notebook's calls, or :data:`STEP_CODE`)."""
+    """Digest of the code a workflow step runs (its notebook's calls, or :data:`STEP_CODE`).
+
+    Parameters
+    ----------
+    step : str
+        The workflow step; used only when ``notebook`` is None, then a key of
+        :data:`STEP_CODE`.
+    notebook : str or path-like, optional
+        The step's notebook; default None.
+
+    Returns
+    -------
+    hexdigest : str
+        The `code_digest` of the entry points.
+
+    Raises
+    ------
+    KeyError
+        If ``notebook`` is None and ``step`` is not in :data:`STEP_CODE`.
+    """
     entries = notebook_entries(notebook) if notebook is not None else STEP_CODE[step]
     return code_digest(entries)
 
 
 @functools.lru_cache(maxsize=1)
 def code_version() -> dict:
-    """The code that made a result: package version, ``git describe --dirty`` where the package
-    is a git checkout, and the digest of every ``cmoffset`` source file."""
+    """The code that made a result.
+
+    Returns
+    -------
+    version : dict
+        ``package``, ``version`` (``cmoffset.__version__``), ``code_digest`` (of every
+        ``cmoffset`` source file but ``__main__`` modules) and, where the package is a git
+        checkout, ``git_describe`` (``git describe --always --dirty --abbrev=12``). Cached for
+        the life of the process.
+    """
     from . import __version__
 
     out = {"package": PACKAGE, "version": __version__,
@@ -408,7 +622,18 @@ _CHUNK = 1 << 20
 
 
 def sha256_file(path) -> str:
-    """sha256 (hex) of a file's bytes."""
+    """sha256 (hex) of a file's bytes, read in 1 MiB chunks.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+
+    Returns
+    -------
+    hexdigest : str
+        64 hexadecimal characters.
+    """
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         while chunk := fh.read(_CHUNK):
@@ -417,15 +642,48 @@ def sha256_file(path) -> str:
 
 
 def file_identity(path) -> dict:
-    """``{"name", "size", "sha256"}`` of a file: what its bytes are, wherever it lies."""
+    """``{"name", "size", "sha256"}`` of a file: what its bytes are, wherever it lies.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+
+    Returns
+    -------
+    identity : dict
+        ``name`` (the file name, no directory), ``size`` (bytes) and ``sha256`` (hex).
+    """
     p = Path(path)
     return {"name": p.name, "size": p.stat().st_size, "sha256": sha256_file(p)}
 
 
 def verified_inputs(inputs: dict, product: str) -> list[str]:
-    """The files of ``product`` an event's ``inputs.json`` lists, each checked (size, sha256)
-    against the identity the fetch step recorded. A file that changed since is an error naming
-    it: the fetch step extracts it again when rerun (``--forcerun fetch_event``)."""
+    """The files of ``product`` an event's ``inputs.json`` lists, each checked.
+
+    Each file's size and sha256 are compared with the identity the fetch step recorded. A
+    file that changed since is an error naming it: the fetch step extracts it again when
+    rerun (``--forcerun fetch_event``).
+
+    Parameters
+    ----------
+    inputs : dict
+        The event's ``inputs.json``: ``files`` (product -> list of paths) and
+        ``identities`` (product -> list of `file_identity` dicts, in the same order).
+    product : str
+        The Level-1 product, e.g. "ACC1A" or "SCA1B".
+
+    Returns
+    -------
+    files : list of str
+        The product's paths, in the order of ``inputs.json`` (empty if none are listed).
+
+    Raises
+    ------
+    Level1ChangedError
+        If the identities are missing or do not match the files in number, a file is
+        missing, or its size or sha256 differs from the recorded one.
+    """
     from .errors import Level1ChangedError
 
     files = inputs.get("files", {}).get(product, [])
