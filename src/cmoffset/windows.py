@@ -61,14 +61,52 @@ COLUMNS = ["kind", "axis", "start", "stop", "score"]
 
 
 def kind_of_af_axis(af_axis: str, af_to_srf: dict | None = None) -> str:
-    """roll | pitch | yaw for a rotation about the given AF axis (via the frame mapping)."""
+    """roll | pitch | yaw for a rotation about the given AF axis (via the frame mapping).
+
+    The kind is that of the SRF axis (X roll, Y pitch, Z yaw) the AF axis maps to.
+
+    Parameters
+    ----------
+    af_axis : {"x", "y", "z"}
+        The AF axis of the rotation.
+    af_to_srf : dict, optional
+        The AF->SRF mapping (config ``af_to_srf``, :func:`cmoffset.frames.srf_from_af_matrix`);
+        default the GRACE convention (X_AF = Y_SRF: AF x is pitch).
+
+    Returns
+    -------
+    str
+        "roll", "pitch" or "yaw".
+    """
     R = srf_from_af_matrix(af_to_srf)
     j = AXES.index(af_axis)
     return KINDS_SRF[int(np.argmax(np.abs(R[:, j])))]
 
 
 def lockin_envelope(x, t, f0_hz: float, fs_hz: float, avg_s: float) -> np.ndarray:
-    """Amplitude of the f0 component of ``x`` (time, n): 2 |moving average of x e^(-2πi f0 t)|."""
+    """Amplitude of the f0 component of ``x``: 2 |moving average of x e^(-2πi f0 t)|.
+
+    The phase is taken from ``t[0]``; the moving average runs over round(avg_s fs) samples,
+    ends padded by the nearest value.
+
+    Parameters
+    ----------
+    x : array_like, shape (time, n)
+        Data on a uniform grid (e.g. band-passed angular accelerations, rad/s²).
+    t : array_like, shape (time,)
+        Sample times (s).
+    f0_hz : float
+        Demodulation frequency (Hz; 1/period, 83 mHz).
+    fs_hz : float
+        Sampling rate (Hz).
+    avg_s : float
+        Length of the moving average (s; two periods in :func:`detect_windows`).
+
+    Returns
+    -------
+    ndarray, shape (time, n)
+        The envelope: the amplitude of a sinusoid at f0 (unit of ``x``).
+    """
     ph = np.exp(-2j * np.pi * f0_hz * (np.asarray(t) - t[0]))[:, None]
     z = np.asarray(x) * ph
     n = max(1, int(round(avg_s * fs_hz)))
@@ -83,7 +121,22 @@ def _runs(mask):
 
 
 def square_wave(t, t0: float, period_s: float) -> np.ndarray:
-    """+1/-1 square wave with a rising edge at t0 (+1 on [t0, t0 + T/2))."""
+    """+1/-1 square wave with a rising edge at t0 (+1 on [t0, t0 + T/2)).
+
+    Parameters
+    ----------
+    t : array_like
+        Times (s).
+    t0 : float
+        A rising edge (s).
+    period_s : float
+        Period T (s).
+
+    Returns
+    -------
+    ndarray
+        +1 or -1 at each time, same shape as ``t``.
+    """
     ph = np.mod(np.asarray(t) - t0, period_s)
     return np.where(ph < period_s / 2, 1.0, -1.0)
 
@@ -93,14 +146,44 @@ def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: f
     """Onset and end of a square-wave burst in ``x`` near the coarse [start0, stop0].
 
     The MTQ square wave switches sharply, and the burst begins and ends with a switch, so
-    its edges lie on the grid t0 + k T/2 of the square wave's switching times. The phase t0
-    is found by a 0.02 s grid search of Σ x·sq over the burst's interior (matched filter);
-    then every half-cycle of the grid gets its mean amplitude h_k = mean(x·sq), and the
-    burst is the contiguous run of half-cycles with h_k above half the interior's median.
-    When the run's length is within two half-cycles of ``duration_s``, the run of exactly
-    that length with the largest summed amplitude is taken. With ``min_snr``, a run whose
-    median amplitude is not ``min_snr`` noise sd above the half-cycles outside it is no
-    burst (amplitude NaN). Returns (start, stop, amplitude)."""
+    its edges lie on the grid t0 + k T/2 of the square wave's switching times. A local cubic
+    trend (slow torques, biases) over the stretch ± (search_s + T) is removed first. The phase t0
+    is found by a 0.02 s grid search of Σ (x·sq)² over the burst's interior (matched filter, all
+    axes together: insensitive to an axis changing sign within the window); then every
+    half-cycle of the grid gets its mean amplitude h_k = |mean(x·sq)|, and the burst is the
+    contiguous run of half-cycles with h_k above half the interior's median (a half-cycle
+    emptied by a data gap does not end it). When the run's length is within two half-cycles of
+    ``duration_s``, the run of exactly that length with the largest summed amplitude is taken.
+    With ``min_snr``, a run is no burst (amplitude NaN) when the median over it of |d_k|, d_k the
+    mean of two neighbouring sign-corrected half-cycle means (a level alternating with the square
+    wave's sign cancels in it), is not above ``min_snr`` / 2 times that of noise, 1.54 σ_h / √2
+    (σ_h from the lower quartile of the half-cycles outside the run).
+
+    Parameters
+    ----------
+    t : array_like, shape (time,)
+        Sample times (GPS s).
+    x : array_like, shape (time,) or (time, n)
+        Data holding the burst (e.g. raw angular accelerations, rad/s², or MAG1B currents).
+    start0, stop0 : float
+        Coarse start and stop of the burst (GPS s).
+    period_s : float
+        Period T of the square wave (s).
+    search_s : float, optional
+        How far beyond [start0, stop0] the edges are searched (s; default 30).
+    duration_s : float, optional
+        Nominal burst length (s; ``windows.duration_s``); None: no snapping to it.
+    min_snr : float, optional
+        The square-wave test above; None: no test.
+
+    Returns
+    -------
+    start, stop : float
+        The burst's first and last switch (GPS s); ``start0``, ``stop0`` when no burst is found.
+    amplitude : float
+        The median half-cycle amplitude over the interior (unit of ``x``); NaN when there is no
+        burst.
+    """
     t = np.asarray(t, float)
     x = np.asarray(x, float)
     if x.ndim == 1:
@@ -212,7 +295,24 @@ def envelope_steadiness(t, env, start: float, stop: float, period_s: float) -> f
 
     The envelope of a square-wave burst is flat over the burst (lock-in ramps of one average
     = 2 periods at each end): ≈ 1. A pulse or a filter transient is a peak on its own
-    skirts: ≪ 1. NaN when the interior holds no finite sample."""
+    skirts: ≪ 1.
+
+    Parameters
+    ----------
+    t : array_like, shape (time,)
+        Sample times (GPS s).
+    env : array_like, shape (time,)
+        The envelope or its SNR (:func:`lockin_envelope`).
+    start, stop : float
+        The window (GPS s).
+    period_s : float
+        Period of the square wave (s).
+
+    Returns
+    -------
+    float
+        The ratio in [0, 1]; NaN when the interior holds no finite sample or q75 is not positive.
+    """
     t = np.asarray(t, float)
     m = (t >= start + 2 * period_s) & (t < stop - 2 * period_s)
     e = np.asarray(env, float)[m]
@@ -243,10 +343,41 @@ def _merge_short_pieces(pieces, t, min_len_s: float):
 
 
 def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
-    """Sub-manoeuvre windows -> DataFrame[kind, axis, start, stop, score] (GPS s).
+    """Sub-manoeuvre windows from the ACC1A angular accelerations alone (module docstring, steps 1-4).
 
-    ``brackets``: DataFrame[start, stop] of the SOE CMCAL brackets (cmoffset.soe); None =
-    the whole dataset. ``score`` = median lock-in SNR (envelope / noise σ) in the window."""
+    Short gaps are bridged, the angular accelerations band-passed per segment (zero phase) and
+    demodulated at 1/period; the candidates of each bracket are refined
+    (:func:`refine_edges`) and rejected as transients when too short, not a square wave, or
+    not steady (:func:`envelope_steadiness` < 1/2).
+
+    Parameters
+    ----------
+    acc_ds : xarray.Dataset
+        ACC1A (``ang_acc`` (time, axis) in AF, rad/s²; ``time`` GPS s; attrs ``sampling_hz``,
+        ``gap_starts``, ``gap_stops``).
+    brackets : pandas.DataFrame or sequence of (start, stop) or None
+        The SOE CMCAL brackets (GPS s; :func:`cmoffset.soe.cmcal_brackets`); None = the whole
+        dataset.
+    cfg : dict
+        The configuration (``windows``: period_s, duration_s, min_snr, min_duration_s;
+        ``filters``; ``af_to_srf``).
+    mag_ds : xarray.Dataset, optional
+        MAG1B (``time``, ``mtq_current``) for the cross-check of :func:`compare_with_mag1b`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`COLUMNS`: kind (roll | pitch | yaw), axis (AF axis of the dominant
+        angular acceleration), start, stop (GPS s) and score (median lock-in SNR, envelope /
+        noise σ, in the window), sorted by start; empty when there is too little data. attrs
+        ``windows_per_bracket`` (list of int) and, with ``mag_ds``, ``mag1b``.
+
+    Raises
+    ------
+    ConfigError
+        From :func:`cmoffset.filters.butterworth_cascade` or :func:`cmoffset.filters.detrend`,
+        for an invalid ``filters`` section.
+    """
     wc = with_defaults(cfg, "windows")
     period = float(wc["period_s"])
     duration = float(wc["duration_s"])
@@ -367,12 +498,34 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
 
 def mag1b_bursts(mag_ds, brackets, period_s: float, duration_s: float, min_snr: float,
                  min_duration_s: float) -> list[tuple[float, float]]:
-    """The MTQ square-wave bursts in the MAG1B torquer currents (1 Hz): (start, stop) GPS s.
+    """The MTQ square-wave bursts in the MAG1B torquer currents (1 Hz).
 
     The currents carry the commanded square wave itself, so the same two steps as for the
     ACC serve: the lock-in envelope at 1/period (noise from its lower quartile, a Rayleigh
     variable) over ``min_snr`` and half its maximum within ± 4 periods, then the edges on the
-    switching grid (:func:`refine_edges`, to within the 1 s sampling)."""
+    switching grid (:func:`refine_edges`, to within the 1 s sampling).
+
+    Parameters
+    ----------
+    mag_ds : xarray.Dataset
+        MAG1B: ``time`` (GPS s), ``mtq_current`` (time, torquer; mA).
+    brackets : sequence of (start, stop)
+        The SOE CMCAL brackets (GPS s); only bursts within ± one period of them count.
+    period_s : float
+        Period of the square wave (s).
+    duration_s : float
+        Nominal burst length (s).
+    min_snr : float
+        Detection threshold (envelope / noise σ).
+    min_duration_s : float
+        Shortest burst (s): a run shorter than half of it is not refined, a refined burst
+        shorter than it less half a period is left out.
+
+    Returns
+    -------
+    list of tuple of float
+        (start, stop) of each burst (GPS s), sorted; empty for fewer than 10 periods of data.
+    """
     t = np.asarray(mag_ds["time"].values, float)
     cur = np.asarray(mag_ds["mtq_current"].values, float)
     if t.size < 10 * period_s:
@@ -401,8 +554,27 @@ def mag1b_bursts(mag_ds, brackets, period_s: float, duration_s: float, min_snr: 
 
 
 def compare_with_mag1b(windows: pd.DataFrame, bursts, period_s: float) -> dict:
-    """ACC windows against the MAG1B bursts: counts, matched pairs (overlapping) with the
-    start/stop differences ACC - MAG1B (s), and the unmatched ones on either side (logged)."""
+    """ACC windows against the MAG1B bursts (logged; a warning when they disagree).
+
+    A window and a burst are matched when they overlap by more than one period, each burst at
+    most once, the largest overlap first.
+
+    Parameters
+    ----------
+    windows : pandas.DataFrame
+        The ACC windows (:func:`detect_windows`: start, stop in GPS s).
+    bursts : list of tuple of float
+        The MAG1B bursts (:func:`mag1b_bursts`: (start, stop) GPS s).
+    period_s : float
+        Period of the square wave (s).
+
+    Returns
+    -------
+    dict
+        ``n_windows``, ``n_mag1b``; ``matched``: list of {window, mag1b_start, mag1b_stop,
+        d_start_s, d_stop_s} (ACC - MAG1B, s); ``acc_only``: the unmatched window positions;
+        ``mag1b_only``: the unmatched bursts as [start, stop].
+    """
     pairs, used = [], set()
     for i, w in windows.iterrows():
         best = None
@@ -455,5 +627,16 @@ def write_windows_csv(path, windows: pd.DataFrame):
 
 
 def read_windows_csv(path) -> pd.DataFrame:
-    """windows.csv as a DataFrame (its ``#`` note line skipped; a file without it reads the same)."""
+    """windows.csv as a DataFrame (its ``#`` note line skipped; a file without it reads the same).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (:func:`write_windows_csv`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`COLUMNS` (start, stop in GPS s).
+    """
     return pd.read_csv(path, comment="#")
