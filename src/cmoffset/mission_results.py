@@ -28,9 +28,25 @@ EVENT_FIGURES = ("fig2", "fig3", "fig4", "fig5")
 
 
 def recorded_sources(index: pd.DataFrame, results_dir) -> list[dict]:
-    """The distinct sources recorded in the events' inputs.json (where their bytes came from),
-    each with ``simulated``: the source is the simulated mission or a file read carries the
-    simulator's header mark."""
+    """The distinct sources recorded in the events' inputs.json (where their bytes came from).
+
+    Sources are told apart by their ``tag``; an event without inputs.json (or without a
+    recorded source) counts as the source "unrecorded".
+
+    Parameters
+    ----------
+    index : pandas.DataFrame
+        The events index, with an ``event_id`` column.
+    results_dir : str or path-like
+        The results directory holding ``events/<event_id>/inputs.json``.
+
+    Returns
+    -------
+    sources : list of dict
+        One per distinct source: its recorded fields (``source``, ``location``, ``tag``, ...)
+        and ``simulated`` (bool): the source is the simulated mission or a file read carries
+        the simulator's header mark.
+    """
     seen: dict = {}
     for eid in index["event_id"]:
         p = Path(results_dir) / "events" / eid / "inputs.json"
@@ -43,8 +59,21 @@ def recorded_sources(index: pd.DataFrame, results_dir) -> list[dict]:
 
 
 def single_source(sources: list[dict], index_csv) -> bool:
-    """Whether the results are simulated, from the sources recorded in the events' inputs (never
-    the config).
+    """Whether the results are simulated, from the sources recorded in the events' inputs.
+
+    Never from the config: what counts is where the bytes came from.
+
+    Parameters
+    ----------
+    sources : list of dict
+        The sources, as returned by `recorded_sources`.
+    index_csv : str or path-like
+        The events index file, named in the error message.
+
+    Returns
+    -------
+    simulated : bool
+        True if the (single) source is simulated; False for no source at all.
 
     Raises
     ------
@@ -60,9 +89,31 @@ def single_source(sources: list[dict], index_csv) -> bool:
 
 
 def run_provenance(index: pd.DataFrame, results_dir, config_digest: str, inputs: dict) -> dict:
-    """provenance.json: the companion of cm_offsets.csv. Sources, every Level-1 file read (sha256),
-    the other inputs (SOE, the trims table of each satellite, truth), the run's config digest
-    and the code version. ``inputs``: name -> path, or name -> {satellite: path}."""
+    """provenance.json: the companion of cm_offsets.csv.
+
+    Sources, every Level-1 file read (sha256), the other inputs (SOE, the trims table of
+    each satellite, truth), the run's config digest and the code version.
+
+    Parameters
+    ----------
+    index : pandas.DataFrame
+        The events index, with an ``event_id`` column.
+    results_dir : str or path-like
+        The results directory holding ``events/<event_id>/inputs.json``.
+    config_digest : str
+        Digest of the run's config (`provenance.digest` of `provenance.run_config`).
+    inputs : dict
+        Name -> path, or name -> {satellite: path}; paths that are empty or not files are
+        left out.
+
+    Returns
+    -------
+    provenance : dict
+        ``sources`` (`recorded_sources`), ``config_digest``, ``code``
+        (`provenance.code_version`), ``inputs`` (name -> `provenance.file_identity`, or
+        name -> {satellite: identity}) and ``events`` (event id -> its recorded ``source`` and
+        ``level1`` identities).
+    """
     from .provenance import code_version, file_identity
 
     def ident(v):
@@ -83,22 +134,69 @@ def run_provenance(index: pd.DataFrame, results_dir, config_digest: str, inputs:
 
 
 def load_truth(truth_json, simulated: bool) -> dict | None:
-    """The simulated mission's truth.json, only when the results are simulated (else None)."""
+    """The simulated mission's truth.json, only when the results are simulated.
+
+    Parameters
+    ----------
+    truth_json : str or path-like or None
+        Path of truth.json.
+    simulated : bool
+        Whether the results are simulated (`single_source`).
+
+    Returns
+    -------
+    truth : dict or None
+        The parsed truth, or None when the results are not simulated or the file does not
+        exist.
+    """
     if simulated and truth_json and Path(truth_json).is_file():
         return json.loads(Path(truth_json).read_text())
     return None
 
 
 def figure_event(cfg: dict, index: pd.DataFrame) -> str:
-    """The event whose Fig. 2-5 the report shows: config ``figure_event`` (the paper's is
-    2018-06-06), else the first event (the aggregate rule's choice of inputs)."""
+    """The event whose Fig. 2-5 the report shows.
+
+    Config ``figure_event`` (the paper's is 2018-06-06) when it is one of the events, else
+    the first event (the aggregate rule's choice of inputs).
+
+    Parameters
+    ----------
+    cfg : dict
+        The configuration (reads ``figure_event``).
+    index : pandas.DataFrame
+        The events index, with an ``event_id`` column (at least one row).
+
+    Returns
+    -------
+    event_id : str
+        The event id.
+    """
     ids = list(index["event_id"])
     return cfg.get("figure_event") if cfg.get("figure_event") in ids else ids[0]
 
 
 def copy_event_figures(events_dir, event_id: str, figures_dir) -> list[str]:
-    """Fig. 2-5 of ``event_id`` into the run's figures (a page saying why where the event drew
-    none). Returns the figures copied."""
+    """Fig. 2-5 of ``event_id`` into the run's figures.
+
+    A page saying why is drawn in place of a figure the event did not make
+    (`plots.placeholder_figure`).
+
+    Parameters
+    ----------
+    events_dir : str or path-like
+        The results directory that holds ``events/<event_id>/figures/`` (not the
+        ``events`` directory itself).
+    event_id : str
+        The figure event (`figure_event`).
+    figures_dir : str or path-like
+        The run's figures directory.
+
+    Returns
+    -------
+    copied : list of str
+        The stems (of `EVENT_FIGURES`) that were copied, not replaced by a placeholder.
+    """
     done = []
     for stem in EVENT_FIGURES:
         if copy_figure(Path(events_dir) / "events" / event_id / "figures" / stem, Path(figures_dir) / stem):
@@ -109,7 +207,20 @@ def copy_event_figures(events_dir, event_id: str, figures_dir) -> list[str]:
 
 
 def fig6_methods(cm: pd.DataFrame, truth) -> tuple:
-    """The methods Fig. 6 shows: acc (and acc_cal when calibrated), truth on simulated data."""
+    """The methods Fig. 6 shows: acc (and acc_cal when calibrated), truth on simulated data.
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets.csv, with a ``method`` column.
+    truth : dict or None
+        The simulated truth (`load_truth`); falsy on real data.
+
+    Returns
+    -------
+    methods : tuple of str
+        ("acc_cal",) if any acc_cal row, then "acc", then "truth" if ``truth``.
+    """
     methods = ("acc", "truth") if truth else ("acc",)
     if (cm["method"] == "acc_cal").any():
         methods = ("acc_cal",) + methods
@@ -117,14 +228,38 @@ def fig6_methods(cm: pd.DataFrame, truth) -> tuple:
 
 
 def degraded_satellites(events: pd.DataFrame) -> dict[str, list[str]]:
-    """{satellite: event ids} of the events solved with a degraded accelerometer (events.csv
-    status ``degraded``)."""
+    """The events solved with a degraded accelerometer, per satellite.
+
+    Parameters
+    ----------
+    events : pandas.DataFrame
+        events.csv, with ``event_id``, ``satellite`` and ``status`` columns.
+
+    Returns
+    -------
+    degraded : dict
+        Satellite (str) -> list of the event ids with status ``degraded``; satellites
+        without such events are left out.
+    """
     deg = events[events["status"] == "degraded"]
     return {str(s): list(g["event_id"]) for s, g in deg.groupby(deg["satellite"].astype(str))}
 
 
 def degradation_warnings(events: pd.DataFrame) -> list[str]:
-    """The report's banners: one per satellite with events on a degraded accelerometer."""
+    """The report's banners: one per satellite with events on a degraded accelerometer.
+
+    Parameters
+    ----------
+    events : pandas.DataFrame
+        events.csv, with ``event_id``, ``satellite``, ``start`` (ISO, GPS) and ``status``
+        columns.
+
+    Returns
+    -------
+    warnings : list of str
+        One line per such satellite: how many of its events are degraded and why
+        (`aggregate.acc_degradation_warning` at its first degraded event).
+    """
     from .aggregate import acc_degradation_warning
     from .timeutil import iso_to_gps
 
@@ -139,7 +274,19 @@ def degradation_warnings(events: pd.DataFrame) -> list[str]:
 
 
 def missing_events_note(events: pd.DataFrame) -> list[str]:
-    """A note on the events without a usable ACC solution (status other than ok / degraded)."""
+    """A note on the events without a usable ACC solution (status other than ok / degraded).
+
+    Parameters
+    ----------
+    events : pandas.DataFrame
+        events.csv, with ``event_id``, ``status`` and ``reason`` columns.
+
+    Returns
+    -------
+    notes : list of str
+        Empty when every event is usable; else one line listing the others with their
+        status and reason.
+    """
     bad = events[~events["status"].isin(["ok", "degraded"])]
     if bad.empty:
         return []
@@ -149,8 +296,29 @@ def missing_events_note(events: pd.DataFrame) -> list[str]:
 
 
 def summary_lines(cm, comparison, events) -> list[str]:
-    """The report's summary, per satellite: events solved, mean 1σ, the RMS of acc against
-    SCA1B, JPL (before the paper's cut) and the truth, beside the paper's (C's)."""
+    """The report's summary, per satellite.
+
+    Events solved, the mean 1σ of the acc solutions (status ok), and the RMS of acc
+    against SCA1B (all events), JPL (the subset before the paper's cut) and the truth (all
+    events), beside the paper's values (C's) where the table has them.
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets.csv (``method``, ``status``, ``satellite``, ``sigma_x_um`` ...,
+        µm).
+    comparison : pandas.DataFrame
+        comparison.csv (``pair``, ``subset``, ``rms_um``, ``paper_rms_um``,
+        ``n_events`` and, for several satellites, ``satellite``), three rows (x, y, z) per
+        pair and subset.
+    events : pandas.DataFrame
+        events.csv (``satellite``, ``status``).
+
+    Returns
+    -------
+    lines : list of str
+        The summary lines, satellites in sorted order.
+    """
     lines = []
     for sat in sorted(events["satellite"].astype(str).unique()):
         ev = events[events["satellite"].astype(str) == sat]
