@@ -36,7 +36,23 @@ RECORD_COLUMNS = ["time", "spacecraft", "event", "values", "comment", "line"]
 
 @dataclass
 class Soe:
-    """A parsed SOE file."""
+    """A parsed SOE file (:func:`read_soe`).
+
+    Parameters
+    ----------
+    records : pandas.DataFrame
+        The records, sorted by time (stable), columns :data:`RECORD_COLUMNS`: time (GPS s past
+        J2000), spacecraft (GRACEC | GRACED | GRACEX), event (e.g. CMCAL, VCM), values (tuple of
+        float), comment (str), line (1-based line number in the file).
+    n_deleted : int, optional
+        Number of deleted records (lines whose first field is ``x``).
+    unparsed : list of tuple, optional
+        ``(line_no, text)`` of every non-blank line that does not parse as a record.
+    unparsed_reasons : list of str, optional
+        Why each of ``unparsed`` did not parse.
+    source : str, optional
+        The file's path.
+    """
 
     records: pd.DataFrame
     n_deleted: int = 0
@@ -81,7 +97,21 @@ def _parse_record(text):
 
 
 def read_soe(path) -> Soe:
-    """Parse an SOE file (see the module docstring); records sorted by time (stable)."""
+    """Parse an SOE file (see the module docstring); records sorted by time (stable).
+
+    Lines that do not parse are kept in :attr:`Soe.unparsed` with their reasons and reported
+    with one ``logging.warning``; the file is read as UTF-8, undecodable bytes replaced.
+
+    Parameters
+    ----------
+    path : str or Path
+        The SOE file (TN-01_SOE.txt).
+
+    Returns
+    -------
+    Soe
+        The records, the deleted count and the unparsed lines.
+    """
     path = Path(path)
     rows, unparsed, reasons = [], [], []
     n_deleted = 0
@@ -126,9 +156,28 @@ def _fmt_time(t):
 def write_soe(path, records, preamble_lines=()):
     """Write an SOE file atomically: the preamble (free text) then one record a line.
 
-    ``records``: a DataFrame with columns time, spacecraft, event, values (sequence of
-    floats), comment (optional), or an iterable of such mappings / 5-tuples. A record with
-    ``deleted`` true is written as a deleted line (``x`` first).
+    Times are written with one decimal when that is exact, values as integers when they are
+    whole; a record with ``deleted`` true is written as a deleted line (``x`` first).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+    records : pandas.DataFrame or iterable of dict or of tuple
+        Columns / keys time (GPS s), spacecraft, event, values (sequence of floats), comment
+        (optional), deleted (optional); or 5-tuples (time, spacecraft, event, values, comment).
+    preamble_lines : iterable of str, optional
+        Free text written before the records.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        When a record's spacecraft is not one of :data:`SPACECRAFT`.
     """
     if isinstance(records, pd.DataFrame):
         recs = records.to_dict("records")
@@ -181,6 +230,23 @@ def cmcal_brackets(soe: Soe, satellite) -> pd.DataFrame:
     ``logging.warning`` and counted in ``attrs["n_unmatched_starts"]`` /
     ``attrs["n_unmatched_stops"]``; the later start is kept. A final start without a stop
     is also counted and reported. A CMCAL record without values is counted as unmatched.
+
+    Parameters
+    ----------
+    soe : Soe
+        The parsed SOE (:func:`read_soe`).
+    satellite : str
+        "C" or "D" (or "GRACEC", "GRACED").
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns start, stop (GPS s, float); attrs ``n_unmatched_starts``, ``n_unmatched_stops``.
+
+    Raises
+    ------
+    ValueError
+        When ``satellite`` is not C or D.
     """
     s = _sat_code(satellite)
     recs = _records_of(soe, s, "CMCAL")
@@ -224,14 +290,33 @@ def _day_bound(d):
 
 
 def group_events(soe: Soe, satellites, start=None, stop=None, merge_gap_h=24) -> pd.DataFrame:
-    """CoM calibration events: brackets of one satellite closer than ``merge_gap_h`` hours
-    (stop of one to start of the next) form one event.
+    """CoM calibration events: brackets of one satellite closer than ``merge_gap_h`` hours form one.
 
-    Returns DataFrame[event_id, satellite, start, stop, n_brackets] sorted by start;
-    ``event_id = f"{sat}_{YYYY-MM-DD}"`` of the UTC day of the first start. ``start``/``stop``
-    are UTC dates (date or ISO string); an event is kept when its first start lies in
-    [start 00:00 UTC, stop + 1 day 00:00 UTC). Two events of one satellite starting on the
-    same UTC day get ids suffixed ``_2``, ``_3`` ... (reported).
+    The gap is measured from the stop of one bracket to the start of the next. ``event_id =
+    f"{sat}_{YYYY-MM-DD}"`` of the UTC day of the first start; two events of one satellite
+    starting on the same UTC day get ids suffixed ``_2``, ``_3`` ... (reported).
+
+    Parameters
+    ----------
+    soe : Soe
+        The parsed SOE (:func:`read_soe`).
+    satellites : str or sequence of str
+        "C", "D" or both.
+    start, stop : datetime.date or str, optional
+        UTC dates (date or ISO string); an event is kept when its first start lies in
+        [start 00:00 UTC, stop + 1 day 00:00 UTC). None: no bound.
+    merge_gap_h : float, optional
+        Largest gap between the brackets of one event (hours; default 24).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns event_id, satellite, start, stop (GPS s), n_brackets, sorted by start.
+
+    Raises
+    ------
+    ValueError
+        When a satellite is not C or D.
     """
     if isinstance(satellites, str):
         satellites = [satellites]
@@ -265,9 +350,30 @@ def group_events(soe: Soe, satellites, start=None, stop=None, merge_gap_h=24) ->
 
 
 def jpl_vcm_after(soe: Soe, satellite, t):
-    """The first VCM record of a satellite (GRACE<sat> or GRACEX) at or after GPS time ``t``:
-    ``(t_vcm, np.ndarray(3) metres SRF)``, or None. VCM records without 3 values are skipped
-    (reported)."""
+    """The first VCM record of a satellite (GRACE<sat> or GRACEX) at or after GPS time ``t``.
+
+    VCM records without 3 values are skipped (reported).
+
+    Parameters
+    ----------
+    soe : Soe
+        The parsed SOE (:func:`read_soe`).
+    satellite : str
+        "C" or "D".
+    t : float
+        GPS seconds past J2000.
+
+    Returns
+    -------
+    tuple of (float, ndarray) or None
+        ``(t_vcm, d)``: the record's time (GPS s) and JPL's CoM position, shape (3,), in m
+        (SRF); None when there is no such record.
+
+    Raises
+    ------
+    ValueError
+        When ``satellite`` is not C or D.
+    """
     recs = _records_of(soe, satellite, "VCM")
     recs = recs[recs["time"] >= float(t)]
     for tv, vals, line in zip(recs["time"], recs["values"], recs["line"]):
@@ -284,11 +390,21 @@ JPL_MAX_AGE_D = 7.0  # default of events.jpl_max_age_d (see pair_jpl_vcm)
 
 @dataclass
 class JplPairing:
-    """The JPL VCM paired with one calibration event, or why there is none.
+    """The JPL VCM paired with one calibration event, or why there is none (:func:`pair_jpl_vcm`).
 
-    ``time`` (GPS s) and ``d_srf_m`` (m, SRF) are None when ``paired`` is false;
-    ``age_d`` is the VCM's delay after the bracket's stop (days), when a VCM was found;
-    ``reason`` says why the VCM was (not) taken, for the record."""
+    Parameters
+    ----------
+    paired : bool
+        Whether the VCM is the event's.
+    time : float or None
+        The VCM's time (GPS s); None when ``paired`` is false.
+    d_srf_m : ndarray, shape (3,), or None
+        JPL's CoM position (m, SRF); None when ``paired`` is false.
+    age_d : float or None
+        The VCM's delay after the bracket's stop (days), when a VCM was found.
+    reason : str
+        Why the VCM was (not) taken, for the record.
+    """
 
     paired: bool
     time: float | None
@@ -307,14 +423,40 @@ def pair_jpl_vcm(soe: Soe, satellite, bracket_stop_gps: float, max_age_d: float 
     - it follows the stop by at most ``max_age_d`` days (an older one cannot be told from a
       routine update unrelated to the calibration);
     - no CoM trim lies between the stop and the VCM: a trim moves the CoM, so a VCM issued
-      after it describes the trimmed spacecraft, not the calibrated one. ``trim_times_gps``
-      are the trims' times; a trim known only by its UTC day (the trims table,
-      ``config/trims_gracefo_c.csv``) is given as the start of that day and counts as
-      between when its day [t, t + 1 d) overlaps (stop, VCM] (the trim's hour is unknown);
+      after it describes the trimmed spacecraft, not the calibrated one. A trim known only by
+      its UTC day (the trims table, ``config/trims_gracefo_c.csv``) is given as the start of
+      that day and counts as between when its day [t, t + 1 d) overlaps (stop, VCM] (the
+      trim's hour is unknown);
     - it comes before the next calibration's start (``next_start_gps``), if given: a VCM
       after that belongs to the later event.
 
     Otherwise there is no pairing; ``reason`` says which rule refused it.
+
+    Parameters
+    ----------
+    soe : Soe
+        The parsed SOE (:func:`read_soe`).
+    satellite : str
+        "C" or "D".
+    bracket_stop_gps : float
+        Stop of the event's (last) CMCAL bracket (GPS s).
+    max_age_d : float, optional
+        Largest delay of the VCM after the stop (days; ``events.jpl_max_age_d``, default
+        :data:`JPL_MAX_AGE_D`).
+    trim_times_gps : array_like, optional
+        The trims' times (GPS s; a trim's UTC day as its 00:00).
+    next_start_gps : float, optional
+        Start of the satellite's next calibration event (GPS s).
+
+    Returns
+    -------
+    JplPairing
+        The pairing, or why there is none.
+
+    Raises
+    ------
+    ValueError
+        When ``satellite`` is not C or D.
     """
     stop = float(bracket_stop_gps)
     found = jpl_vcm_after(soe, satellite, stop)
