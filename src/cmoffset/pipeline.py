@@ -83,20 +83,43 @@ def failure_reason(exc: BaseException) -> str:
     Parameters
     ----------
     exc : BaseException
+        The exception that ended the event's step.
 
     Returns
     -------
-    str
+    reason : str
+        ``"<ExceptionType>: <first line of the message>"``, cut to 500 characters.
     """
     return f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
 
 
 @dataclass
 class EventContext:
-    """What the workflow supplies to a per-event notebook: its config, the event's inputs
-    (inputs.json, written by ``cmoffset.cli fetch-event``), its windows (windows.csv and
-    windows.json) and the folder of its figures. Built from the paths its rule passes
-    (:meth:`load`)."""
+    """What the workflow supplies to a per-event notebook.
+
+    Its config, the event's inputs (inputs.json, written by ``cmoffset.cli fetch-event``),
+    its windows (windows.csv and windows.json) and the folder of its figures. Built from
+    the paths its rule passes (:meth:`load`).
+
+    Parameters
+    ----------
+    cfg : dict
+        The step's config (:func:`notebook_config`); ``events.pad_s`` is read by `span_gps`.
+    event_id : str
+        The event id.
+    inputs : dict
+        The parsed inputs.json: ``source``, ``status``, ``satellite``, ``start_gps`` and
+        ``stop_gps`` (the SOE bracket, GPS seconds past J2000), ``days``, ``missing_days``,
+        ``files`` and ``identities`` per product.
+    windows : pandas.DataFrame
+        windows.csv (columns :data:`WINDOW_COLUMNS`; start and stop in GPS seconds past
+        J2000).
+    figures_dir : pathlib.Path
+        Where the notebook's figures go.
+    windows_status : dict, optional
+        windows.json: ``status`` and ``reason`` of the window detection; default empty
+        (status ok).
+    """
 
     cfg: dict
     event_id: str
@@ -114,17 +137,20 @@ class EventContext:
         cfg : dict
             The step's config (:func:`notebook_config`).
         event_id : str
+            The event id.
         inputs_json, windows_csv : str or Path
             The event's inputs and windows (start, stop in GPS seconds past J2000). A missing
             windows.csv means no windows.
         figures_dir : str or Path
             Where the notebook's figures go.
         windows_json : str or Path, optional
-            Status and reason of the window detection.
+            Status and reason of the window detection; default None (or a missing file):
+            status ok.
 
         Returns
         -------
         EventContext
+            The context.
 
         Raises
         ------
@@ -176,40 +202,101 @@ class EventContext:
         return 0.5 * (float(self.inputs["start_gps"]) + float(self.inputs["stop_gps"]))
 
     def level1_files(self, product: str) -> list[str]:
-        """The event's files of ``product`` (ACC1A, SCA1B, MAG1B), each checked against the
-        identity (size, sha256) recorded at fetch.
+        """The event's files of ``product``, each checked against the identity recorded at fetch.
+
+        Parameters
+        ----------
+        product : str
+            The Level-1 product: "ACC1A", "SCA1B" or "MAG1B".
+
+        Returns
+        -------
+        files : list of str
+            Paths of the product's files (empty if the fetch step found none).
 
         Raises
         ------
         cmoffset.errors.Level1ChangedError
-            A file changed since it was fetched.
+            A file changed (size or sha256) or disappeared since it was fetched, or its
+            identity was not recorded.
         """
         from .provenance import verified_inputs
 
         return verified_inputs(self.inputs, product)
 
     def has_product(self, product: str) -> bool:
-        """The fetch step found files of ``product`` for the event."""
+        """Whether the fetch step found files of ``product`` for the event.
+
+        Parameters
+        ----------
+        product : str
+            The Level-1 product, e.g. "MAG1B".
+
+        Returns
+        -------
+        found : bool
+            True if inputs.json lists at least one file of it.
+        """
         return bool((self.inputs.get("files") or {}).get(product))
 
     def figure_stem(self, stem) -> Path:
-        """Path (without suffix) of the event figure ``stem`` (e.g. ``fig3``)."""
+        """Path (without suffix) of the event figure ``stem``.
+
+        Parameters
+        ----------
+        stem : str
+            Figure name, e.g. ``fig3``.
+
+        Returns
+        -------
+        path : pathlib.Path
+            ``figures_dir / stem``.
+        """
         return self.figures_dir / stem
 
     def save_figure(self, fig, stem) -> list[Path]:
-        """Save an event figure as PNG and PDF (the rule's declared outputs), atomically."""
+        """Save an event figure as PNG and PDF (the rule's declared outputs), atomically.
+
+        The figure is closed afterwards (`plots.save_figure`).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure
+            The figure.
+        stem : str
+            Figure name, e.g. ``fig3``.
+
+        Returns
+        -------
+        paths : list of pathlib.Path
+            The files written.
+        """
         from .plots import save_figure
 
         return save_figure(fig, self.figure_stem(stem), formats=("png", "pdf"))
 
     def placeholder_figure(self, stem, why: str) -> None:
-        """A declared figure this event cannot draw: a page that says why."""
+        """A declared figure this event cannot draw: a page (PNG and PDF) that says why.
+
+        Parameters
+        ----------
+        stem : str
+            Figure name, e.g. ``fig5``.
+        why : str
+            The reason, shown after the event id and the figure name.
+        """
         from .plots import placeholder_figure
 
         placeholder_figure(self.figure_stem(stem), f"{self.event_id} {stem}: {why}")
 
     def describe(self) -> str:
-        """One line: event, span (GPS), days, status, windows, source."""
+        """One line describing the event: id, span (GPS), days, status, windows, source.
+
+        Returns
+        -------
+        line : str
+            The description, marked ``[SIMULATED]`` for simulated inputs.
+        """
         from .timeutil import gps_to_iso
 
         kinds = ", ".join(self.windows["kind"]) if len(self.windows) else "none"
@@ -220,7 +307,15 @@ class EventContext:
                 f"{' [SIMULATED]' if self.simulated else ''}")
 
     def provenance(self) -> dict:
-        """Where this event's results come from: source, Level-1 identities, config digest, code."""
+        """Where this event's results come from: source, Level-1 identities, config digest, code.
+
+        Returns
+        -------
+        provenance : dict
+            ``source`` (as recorded by the fetch step), ``level1`` (product -> file identities),
+            ``config_digest`` (`provenance.digest` of the step's config) and ``code``
+            (`provenance.code_version`).
+        """
         from .provenance import code_version, digest
 
         return {"source": self.source, "level1": self.inputs.get("identities", {}),
@@ -233,10 +328,12 @@ def event_attrs(ctx: EventContext, status: str, reason: str = "") -> dict:
     Parameters
     ----------
     ctx : EventContext
+        The event.
     status : str
         ``ok``, or why the event has no result (``no_data``, ``no_windows``, ``failed``): a
         failure recorded as data, so that the aggregate marks the event.
-    reason : str
+    reason : str, optional
+        Why, in one line; default "".
 
     Returns
     -------
@@ -255,11 +352,13 @@ def with_gps_time(ds):
     Parameters
     ----------
     ds : xarray.Dataset
+        A dataset whose ``time`` coordinate is in GPS seconds past J2000.
 
     Returns
     -------
     xarray.Dataset
-        A new Dataset (``ds`` is not changed).
+        A new Dataset (``ds`` is not changed); ``ds`` itself when it has no ``time``
+        coordinate.
     """
     if "time" in ds.coords:
         ds = ds.assign_coords(time=ds["time"].assign_attrs(**GPS_TIME_ATTRS))
@@ -267,9 +366,20 @@ def with_gps_time(ds):
 
 
 def figure_window(ctx: EventContext, kind: str, last: bool = False):
-    """The window the paper's figures show: the first high-latitude roll (Fig. 2, 3) and the
-    low-latitude pitch (Fig. 4, 5). The ACC alone does not tell latitude; in the GRACE-FO
-    scheme the low-latitude pitch follows the two high-latitude ones, so it is the last pitch.
+    """The window the paper's figures show.
+
+    The first high-latitude roll (Fig. 2, 3) and the low-latitude pitch (Fig. 4, 5). The
+    ACC alone does not tell latitude; in the GRACE-FO scheme the low-latitude pitch follows
+    the two high-latitude ones, so it is the last pitch.
+
+    Parameters
+    ----------
+    ctx : EventContext
+        The event (its windows).
+    kind : str
+        Window kind: "roll", "pitch" or "yaw".
+    last : bool, optional
+        Take the last window of ``kind`` in time instead of the first; default False.
 
     Returns
     -------
@@ -283,21 +393,25 @@ def figure_window(ctx: EventContext, kind: str, last: bool = False):
 
 
 def event_result(ctx: EventContext, solution: dict | None, status: str = "ok", reason: str = "") -> dict:
-    """estimate.json: the event's envelope (id, satellite, epoch, simulated, provenance) around
-    the library's solution (:func:`cmoffset.estimate.solve_event`).
+    """estimate.json: the event's envelope around the library's solution.
+
+    The envelope (id, satellite, epoch, simulated, provenance) around the result of
+    :func:`cmoffset.estimate.solve_event`.
 
     Parameters
     ----------
     ctx : EventContext
+        The event.
     solution : dict or None
         ``solve_event``'s result; None when the event has none (then ``status`` says why).
-    status, reason : str
-        The event's status when ``solution`` is None.
+    status, reason : str, optional
+        The event's status and reason when ``solution`` is None; default "ok" and "".
 
     Returns
     -------
     dict
-        JSON-serialisable; ``status`` is the solution's (or its ACC solution's) status.
+        JSON-serialisable; ``epoch`` is the mid-bracket epoch (GPS seconds past J2000) with
+        ``epoch_iso``; ``status`` is the solution's (or its ACC solution's) status.
     """
     from .timeutil import gps_to_iso
 
@@ -310,13 +424,23 @@ def event_result(ctx: EventContext, solution: dict | None, status: str = "ok", r
 
 
 def estimate_summary(result: dict):
-    """d and σ of each method (SRF, µm) as a small table: the reported (HAC) σ beside the
-    paper's σ (eq. 9-10) and the Cramér–Rao bound.
+    """d and σ of each method (SRF, µm) as a small table.
+
+    The reported (HAC) σ beside the paper's σ (eq. 9-10) and the Cramér–Rao bound; missing
+    values are NaN.
+
+    Parameters
+    ----------
+    result : dict
+        estimate.json (`event_result`); its ``acc`` and ``sca1b`` solutions are read
+        (``d_srf_um``, ``sigma_srf_um``, ``sigma_paper_srf_um``, ``crb_srf_um``,
+        ``status``).
 
     Returns
     -------
     pandas.DataFrame
-        Columns method, axis, d_um, sigma_um, sigma_paper_um, crb_um, status.
+        Columns method, axis, d_um, sigma_um, sigma_paper_um, crb_um, status; three rows
+        (X, Y, Z) per method present.
     """
     import numpy as np
 
@@ -347,7 +471,8 @@ def window_table(result: dict):
     Returns
     -------
     pandas.DataFrame
-        The window records with a column ``used`` (dropped ones with their ``reason``).
+        The window records with a column ``used`` (dropped ones with their ``reason``);
+        empty when the result has no ACC solution.
     """
     sol = result.get("acc") or {}
     rows = [dict(w, used=True) for w in sol.get("windows_used", [])]
