@@ -92,7 +92,29 @@ def _where(error) -> str:
 def validate_config(cfg: dict, schema_path: Path = SCHEMA_PATH) -> dict:
     """Validate a config dict against the schema; return it with dates as ISO strings.
 
-    Raises ConfigError with one line naming the first offending key.
+    Besides the JSON schema (Draft 2020-12): the retired key ``trims_file`` is refused with
+    what replaced it, ``start`` and ``end`` must be dates with end >= start, and every
+    satellite of ``satellites`` needs a ``trims_files`` table. A key the config leaves out
+    takes the schema's default, so that the rules track the value a step uses (a changed
+    default reruns what reads it, like a changed config value).
+
+    Parameters
+    ----------
+    cfg : dict
+        The parsed configuration (not changed: a deep copy is validated and returned).
+    schema_path : Path, optional
+        The config schema; default ``workflow/schemas/config.schema.yaml``.
+
+    Returns
+    -------
+    cfg : dict
+        The validated config: YAML dates as ISO strings, every section the schema gives
+        defaults for filled with them.
+
+    Raises
+    ------
+    ConfigError
+        With one line naming the first offending key (schema errors sorted by their path).
     """
     import jsonschema  # imported here: it takes ~1 s to import, and only validation needs it
 
@@ -126,7 +148,21 @@ def validate_config(cfg: dict, schema_path: Path = SCHEMA_PATH) -> dict:
 
 
 def deep_update(base: dict, override: dict) -> dict:
-    """Recursive dict merge (override wins), as snakemake --config does."""
+    """Recursive dict merge (override wins), as snakemake --config does.
+
+    Parameters
+    ----------
+    base : dict
+        The config to update (not changed).
+    override : dict
+        Values merged over it: nested dicts are merged key by key, anything else replaces
+        the base value.
+
+    Returns
+    -------
+    merged : dict
+        A new dict (deep copies of both).
+    """
     out = copy.deepcopy(base)
     for k, v in override.items():
         if isinstance(v, dict) and isinstance(out.get(k), dict):
@@ -137,7 +173,28 @@ def deep_update(base: dict, override: dict) -> dict:
 
 
 def load_config(path=DEFAULT_CONFIG, overrides: dict | None = None) -> dict:
-    """Read config.yaml, merge overrides, validate."""
+    """Read config.yaml, merge overrides, validate.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The YAML file; default the repository's config.yaml.
+    overrides : dict, optional
+        Values merged over the file (`deep_update`) before validation; default None.
+
+    Returns
+    -------
+    cfg : dict
+        The validated config (`validate_config`).
+
+    Raises
+    ------
+    ConfigError
+        If the file is not valid YAML (the message names the line), is not a mapping, or
+        the config does not validate.
+    FileNotFoundError
+        If the file does not exist.
+    """
     path = Path(path)
     try:
         cfg = yaml.safe_load(path.read_text())
@@ -153,8 +210,24 @@ def load_config(path=DEFAULT_CONFIG, overrides: dict | None = None) -> dict:
 
 
 def resolve_path(cfg_path: str, base: Path | None = None) -> Path:
-    """A path from the config: absolute as given, else relative to the working directory
-    when it exists there, else relative to the repository."""
+    """A path from the config, resolved.
+
+    Absolute as given; else relative to the working directory when it exists there; else
+    relative to ``base`` (default the repository root).
+
+    Parameters
+    ----------
+    cfg_path : str or path-like
+        The path as written in the config.
+    base : Path, optional
+        Directory for relative paths that do not exist in the working directory; default
+        None: the repository root.
+
+    Returns
+    -------
+    path : Path
+        The resolved path (it need not exist).
+    """
     p = Path(cfg_path)
     if p.is_absolute() or p.exists():
         return p
@@ -162,9 +235,28 @@ def resolve_path(cfg_path: str, base: Path | None = None) -> Path:
 
 
 def load_validated_config(path) -> dict:
-    """The configuration a workflow run has already validated and written
-    (``results/config.used.yaml``): read, not validated again (the rules' steps and the
-    notebooks start faster). Any other file goes through :func:`load_config`."""
+    """The configuration a workflow run has already validated and written.
+
+    A file named ``*.used.yaml`` (``results/config.used.yaml``) is read, not validated again
+    (the rules' steps and the notebooks start faster). Any other file goes through
+    :func:`load_config`.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``config.used.yaml`` of a run, or a config file.
+
+    Returns
+    -------
+    cfg : dict
+        The configuration.
+
+    Raises
+    ------
+    ConfigError
+        If a ``*.used.yaml`` file does not exist, or another file does not load or
+        validate (`load_config`).
+    """
     path = Path(path)
     if path.name.endswith(".used.yaml"):
         try:
