@@ -182,10 +182,38 @@ def _panels(axs):
 
 def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame | None, simulated=False, satellite="C",
                          methods=("acc",), series: pd.DataFrame | None = None, axs=None, warning: str = ""):
-    """Fig. 6: CoM offset per SRF axis over the mission of one satellite (rows of ``cm`` and
-    ``series`` of other satellites are left out), 1σ bars, its trims marked; with ``series``
-    (cm_timeseries.csv rows) the smoothed d(t) and its 1σ band. ``axs``: three axes to draw
-    into (a column of a figure with one column per satellite); ``warning`` goes under the title."""
+    """Fig. 6: CoM offset per SRF axis over the mission of one satellite.
+
+    Rows of ``cm`` and ``series`` of other satellites are left out; the estimates carry 1σ bars
+    (acc and acc_cal as circles with caps, other methods as squares), the trims within the
+    span of the events shown are dashed lines, each annotated with its amount on its own axis.
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets rows (:func:`cmoffset.aggregate.cm_offsets_table`; µm, SRF); only rows with
+        status ok or truth are drawn.
+    trims : pandas.DataFrame or None
+        The satellite's trims table (date, axis, amount_um; :func:`cmoffset.aggregate.read_trims`).
+    simulated : bool, optional
+        Say SIMULATED DATA in the title.
+    satellite : str, optional
+        "C" (default) or "D".
+    methods : sequence of str, optional
+        The methods drawn (default acc only).
+    series : pandas.DataFrame, optional
+        cm_timeseries.csv rows (:func:`cmoffset.timeseries.time_series_table`): the smoothed
+        d(t) and its 1σ band.
+    axs : sequence of 3 matplotlib.axes.Axes, optional
+        Axes to draw into (a column of :func:`per_satellite_figure`); default a new figure.
+    warning : str, optional
+        Shown under the title, in red (e.g. :func:`cmoffset.aggregate.acc_degradation_warning`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure holding the axes.
+    """
     fig, axs = _panels(axs)
     cm = _satellite_rows(cm, satellite)
     trims = trims if trims is not None else pd.DataFrame(columns=["date", "axis", "amount_um"])
@@ -227,8 +255,31 @@ def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame | None, simulated
 
 def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, simulated=False, satellite="C",
                               axs=None, warning: str = ""):
-    """Fig. 7: ACC1A, SCA1B and JPL offsets per SRF axis of one satellite (events before
-    `before_iso`); ``axs``, ``warning`` as in :func:`fig6_com_time_series`."""
+    """Fig. 7: ACC1A, SCA1B and JPL offsets per SRF axis of one satellite.
+
+    Rows with status ok of acc, acc_cal (when present), sca1b and jpl are drawn.
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets rows (:func:`cmoffset.aggregate.cm_offsets_table`; µm, SRF).
+    before_iso : str, optional
+        A date ``YYYY-MM-DD``: only the events whose epoch is before its 00:00 (GPS scale) are
+        drawn (the paper's comparison ends 2021-10); None: all.
+    simulated : bool, optional
+        Say SIMULATED DATA in the title.
+    satellite : str, optional
+        "C" (default) or "D".
+    axs : sequence of 3 matplotlib.axes.Axes, optional
+        Axes to draw into, as in :func:`fig6_com_time_series`.
+    warning : str, optional
+        Shown under the title, in red.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure holding the axes.
+    """
     fig, axs = _panels(axs)
     cm = _satellite_rows(cm, satellite)
     for m, marker in (("acc", "o"), ("acc_cal", "D"), ("sca1b", "^"), ("jpl", "s")):
@@ -252,15 +303,39 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
 
 
 def per_satellite_figure(satellites, width_in: float = 7.0, height_in: float = 6.5):
-    """A figure with one column of three stacked SRF-axis panels per satellite (Fig. 6, 7):
-    (figure, axes array (3, n))."""
+    """A figure with one column of three stacked SRF-axis panels per satellite (Fig. 6, 7).
+
+    Parameters
+    ----------
+    satellites : sequence of str
+        The satellites, one column each (at least one column).
+    width_in : float, optional
+        Width of one column (inches).
+    height_in : float, optional
+        Height of the figure (inches).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure.
+    axs : ndarray of matplotlib.axes.Axes, shape (3, n)
+        The panels; column j is satellite j (pass ``axs[:, j]`` to :func:`fig6_com_time_series`).
+    """
     n = max(len(satellites), 1)
     fig, axs = plt.subplots(3, n, figsize=(width_in * n, height_in), sharex="col", squeeze=False)
     return fig, axs
 
 
 def placeholder_figure(stem: Path, text: str) -> None:
-    """A declared figure that cannot be drawn: a page (PNG and PDF) that says why."""
+    """A declared figure that cannot be drawn: a page (PNG and PDF) that says why.
+
+    Parameters
+    ----------
+    stem : Path
+        Target path without suffix (:func:`save_figure`).
+    text : str
+        Why the figure could not be drawn.
+    """
     fig, ax = plt.subplots(figsize=(6, 2))
     ax.axis("off")
     ax.text(0.5, 0.5, text, ha="center", va="center", wrap=True)
@@ -275,13 +350,18 @@ def cascade_response(f_hz, gain, delay_s=None, f_mark_hz=1 / 12.0, zero_phase=Tr
     f_hz : array_like
         Frequencies [Hz].
     gain : array_like
-        |H(f)| of the cascade as applied (for the zero-phase filter, |H|² of one pass).
+        |H(f)| of the cascade as applied (for the zero-phase filter, |H|² of one pass); drawn
+        in dB.
     delay_s : array_like, optional
         Group delay [s] of the causal cascade; not drawn when None.
     f_mark_hz : float
         The manoeuvre frequency marked with a vertical line (83 mHz: 12 s square wave).
     zero_phase : bool
         The cascade runs forward and backward (no delay in the data); said in the delay panel.
+    simulated : bool, optional
+        Say SIMULATED DATA in the title.
+    label : str, optional
+        Appended to the title (event).
 
     Returns
     -------
@@ -322,6 +402,14 @@ def pulses_overview(t_gps, raw, bridged, pulses, channel=0, unit="nm/s²", scale
         The column of ``raw`` drawn.
     unit, scale : str, float
         Axis unit and the factor from the data's SI unit to it.
+    margin_s : float, optional
+        Time shown on either side of a pulse [s].
+    max_panels : int, optional
+        The first this many pulses are drawn, one panel each.
+    simulated : bool, optional
+        Say SIMULATED DATA in the title.
+    label : str, optional
+        Appended to the title (event).
 
     Returns
     -------
@@ -349,8 +437,9 @@ def pulses_overview(t_gps, raw, bridged, pulses, channel=0, unit="nm/s²", scale
 
 
 def window_residuals(t_gps, residuals, window, kinds, frame="AF", unit="nm/s²", scale=1e9, simulated=False, label=""):
-    """Residuals l - A d of eq. 7, one panel per axis, each sub-manoeuvre window in its own colour
-    and labelled with its RMS.
+    """Residuals l - A d of eq. 7, one panel per axis, each sub-manoeuvre window in its own colour.
+
+    Each window is labelled with its kind and its RMS (in ``unit``).
 
     Parameters
     ----------
@@ -359,9 +448,17 @@ def window_residuals(t_gps, residuals, window, kinds, frame="AF", unit="nm/s²",
     residuals : array_like
         (time, 3) residuals [m/s²].
     window : array_like of int
-        Window index of each observation.
+        Window index of each observation (negative: not drawn).
     kinds : sequence of str
         Label of each window index (e.g. ``roll``).
+    frame : str, optional
+        Frame of the axes' labels.
+    unit, scale : str, float
+        Axis unit and the factor from m/s² to it (default nm/s², 1e9).
+    simulated : bool, optional
+        Say SIMULATED DATA in the title.
+    label : str, optional
+        Appended to the title (event).
 
     Returns
     -------
@@ -389,7 +486,25 @@ def window_residuals(t_gps, residuals, window, kinds, frame="AF", unit="nm/s²",
 def noise_spectral_density(freq, psd, frame="AF", simulated=False, label=""):
     """Amplitude spectral density √PSD of the linear accelerations outside the sub-manoeuvres.
 
-    ``psd`` (n_freq, 3) in (m/s²)²/Hz. Returns the figure."""
+    The first frequency (0 Hz) is left out; the 83 mHz manoeuvre line is marked.
+
+    Parameters
+    ----------
+    freq : array_like
+        Frequencies [Hz] (n_freq,).
+    psd : array_like
+        (n_freq, 3) PSD [(m/s²)²/Hz].
+    frame : str, optional
+        Frame of the axes' labels.
+    simulated : bool, optional
+        Say SIMULATED DATA in the title.
+    label : str, optional
+        Appended to the title (event).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, ax = plt.subplots(figsize=(6.5, 3.0))
     for i, a in enumerate(AXES):
         ax.loglog(freq[1:], np.sqrt(psd[1:, i]), lw=0.8, label=f"{a}$_{{{frame}}}$")
