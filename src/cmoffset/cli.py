@@ -27,7 +27,15 @@ log = logging.getLogger("cmoffset")
 
 
 def atomic_write_csv(path, df: pd.DataFrame) -> None:
-    """A table as CSV (no index), written atomically."""
+    """A table as CSV (no index), written atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+    df : pandas.DataFrame
+        The table.
+    """
     write_text_atomic(path, df.to_csv(index=False))
 
 

@@ -1026,12 +1026,36 @@ def extract_members_needed(tgz, required, dest_dir, optional=()) -> dict[str, Pa
     """Extract only the named members of a daily archive into ``dest_dir`` (atomic, idempotent).
 
     A member already extracted is used again only when its bytes still match the identity
-    recorded at extraction (size, sha256) and it came from this archive file; otherwise it is
-    extracted anew. Each extracted member gets an identity sidecar (:func:`identity_path`).
-    Members are matched by file name (archives hold them at top level; a leading ``./`` is
-    tolerated). Optional members that are absent are left out of the result. A required member
-    that is absent raises ``MissingDataError``; a corrupt archive raises ``CorruptFileError``.
-    Returns {name: path}.
+    recorded at extraction (size, sha256) and it came from this archive file
+    (`member_reusable`); otherwise it is extracted anew. Each extracted member gets an
+    identity sidecar (:func:`identity_path`). Members are matched by file name (archives hold
+    them at top level; a leading ``./`` is tolerated).
+
+    Parameters
+    ----------
+    tgz : str or Path
+        The daily archive (``gracefo_1A_YYYY-MM-DD_RL04.ascii.noLRI.tgz`` or its 1B
+        counterpart).
+    required : iterable of str
+        File names of the members that must be there (e.g. ``ACC1A_2018-06-06_C_04.txt``).
+    dest_dir : str or Path
+        Directory of the extracted files (created if missing).
+    optional : iterable of str, optional
+        File names of members used when present (e.g. MAG1B); default none.
+
+    Returns
+    -------
+    paths : dict
+        Member name -> path of the extracted file; optional members that are absent are
+        left out.
+
+    Raises
+    ------
+    MissingDataError
+        If a required member is not in the archive.
+    CorruptFileError
+        If the archive cannot be read (or a member cannot be written: any ``OSError``
+        while extracting is reported so).
     """
     tgz, dest_dir = Path(tgz), Path(dest_dir)
     wanted = list(required) + [n for n in optional if n not in required]

@@ -76,7 +76,41 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
                  notes: list[str] = (), summary: list[str] = (), title="cmoffset report",
                  provenance: dict | None = None, warnings: list[str] = ()) -> Path:
     """Write the one-page HTML report atomically; figures are embedded (self-contained).
-    ``warnings``: banners under the title (e.g. a satellite's degraded accelerometer)."""
+
+    The page: a SIMULATED DATA banner when ``simulated``, the title, the ``warnings``
+    banners, a line on the code version and the method, the notes, the summary, the tables
+    (comparison, trims, table2, table1, cm_offsets, events, those given), the provenance,
+    and Fig. 2-7 (PNG embedded as base64, with their `CAPTIONS`; a missing one is said to
+    be missing).
+
+    Parameters
+    ----------
+    path : str or Path
+        The HTML file to write (``results/report.html``).
+    figures_dir : str or Path
+        Directory of the figures ``fig2.png`` ... ``fig7.png``.
+    tables : dict of pandas.DataFrame
+        Table name -> table; the names shown are comparison, trims, table2, table1,
+        cm_offsets and events (others are ignored).
+    simulated : bool
+        The results come from simulated data (the banner).
+    notes : list of str, optional
+        Notes shown as warnings under the method line; default none.
+    summary : list of str, optional
+        The summary bullet points; default none.
+    title : str, optional
+        Page title; default "cmoffset report".
+    provenance : dict, optional
+        provenance.json (`mission_results.run_provenance`); default None: no provenance
+        section.
+    warnings : list of str, optional
+        Banners under the title (e.g. a satellite's degraded accelerometer); default none.
+
+    Returns
+    -------
+    path : Path
+        The file written.
+    """
     path = Path(path)
     figures_dir = Path(figures_dir)
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
@@ -117,7 +151,22 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
 
 
 def copy_figure(src_stem: Path, dst_stem: Path) -> bool:
-    """Copy an event's figure (PNG, and PDF when it was made; else the PNG is put in a PDF)."""
+    """Copy an event's figure: PNG, and PDF when it was made (else the PNG is put in a PDF).
+
+    Each file is written to a temporary name beside the target and renamed (atomic).
+
+    Parameters
+    ----------
+    src_stem : Path
+        Source path without suffix (``.../figures/fig3``).
+    dst_stem : Path
+        Target path without suffix; its directory must exist.
+
+    Returns
+    -------
+    copied : bool
+        False (nothing written) when the source PNG does not exist, else True.
+    """
     import shutil
 
     png = src_stem.with_suffix(".png")
