@@ -181,6 +181,7 @@ def data_root(cfg: dict) -> Path:
     Returns
     -------
     Path
+        ``cfg["data_root"]``, default ``data`` (relative to the working directory).
     """
     return Path(cfg.get("data_root", "data"))
 
@@ -196,11 +197,12 @@ def source_root(cfg: dict) -> Path:
     Returns
     -------
     Path
+        ``<data_root>/synthetic`` for ``synthetic``, ``local_root`` for ``local``.
 
     Raises
     ------
     cmoffset.errors.ConfigError
-        A network source (it has no tree), or ``local_root`` not set.
+        A network source (it has no tree), ``local_root`` not set, or an unknown source.
     """
     src = source_of(cfg)
     if src == "synthetic":
@@ -255,10 +257,12 @@ def level1_dir(cfg: dict, satellite: str) -> Path:
     cfg : dict
         The config (``source``, ``data_root``, ``local_root``, ``fetch``).
     satellite : str
+        ``C`` or ``D``.
 
     Returns
     -------
     Path
+        The directory (not created here); the source tag is that of :func:`source_identity`.
     """
     return data_root(cfg) / "level1" / source_identity(cfg)["tag"] / satellite
 
@@ -284,16 +288,20 @@ def url_for(cfg: dict, level: str, day) -> str:
     level : str
         ``1A`` or ``1B``.
     day : datetime.date or str
+        The UTC day (a ``YYYY-MM-DD`` string is accepted).
 
     Returns
     -------
     str
+        ``<fetch.isdc_url>/Level-1A/JPL/INSTRUMENT/RL04/YYYY/gracefo_1A_YYYY-MM-DD_RL04.ascii.noLRI.tgz``
+        (or the 1B counterpart).
     """
     return f"{fetch_settings(cfg)['isdc_url']}/{archive_relpath(level, _as_date(day))}"
 
 
 def cache_path_for(cfg: dict, level: str, day) -> Path:
-    """Where the daily archive lives in the download cache:
+    """Where the daily archive lives in the download cache.
+
     ``<data_root>/raw/<source tag>/<archive tree>`` (one cache per source and URL).
 
     Parameters
@@ -303,10 +311,12 @@ def cache_path_for(cfg: dict, level: str, day) -> Path:
     level : str
         ``1A`` or ``1B``.
     day : datetime.date or str
+        The UTC day (a ``YYYY-MM-DD`` string is accepted).
 
     Returns
     -------
     Path
+        The cache path (it need not exist).
     """
     return data_root(cfg) / "raw" / source_identity(cfg)["tag"] / archive_relpath(level, _as_date(day))
 
@@ -321,10 +331,17 @@ def local_path_for(cfg: dict, level: str, day) -> Path:
     level : str
         ``1A`` or ``1B``.
     day : datetime.date or str
+        The UTC day (a ``YYYY-MM-DD`` string is accepted).
 
     Returns
     -------
     Path
+        ``<source root>/<archive tree>`` (it need not exist).
+
+    Raises
+    ------
+    cmoffset.errors.ConfigError
+        As :func:`source_root` (a network source, or ``local_root`` not set).
     """
     return source_root(cfg) / archive_relpath(level, _as_date(day))
 
@@ -337,14 +354,16 @@ def member_names(level: str, day, satellite: str) -> tuple[list[str], list[str]]
     level : str
         ``1A`` or ``1B``.
     day : datetime.date or str
+        The UTC day (a ``YYYY-MM-DD`` string is accepted).
     satellite : str
+        ``C`` or ``D``.
 
     Returns
     -------
     list of str
         Required members (ACC1A in 1A, SCA1B in 1B).
     list of str
-        Optional members (MAG1B).
+        Optional members (MAG1B in 1B; none in 1A).
     """
     day = _as_date(day)
     req = [product_filename(p, day, satellite) for p, (lv, need) in PRODUCTS.items() if lv == level and need]
@@ -365,11 +384,12 @@ def verify_archive(path) -> list[str]:
     Parameters
     ----------
     path : str or Path
+        The archive.
 
     Returns
     -------
     list of str
-        The member names.
+        The member names (directories included), in archive order.
 
     Raises
     ------
@@ -400,14 +420,17 @@ def verify_archive(path) -> list[str]:
 def verify_text(path) -> None:
     """Check that a downloaded text file (the SOE) is non-empty text, not an HTML error page.
 
+    Only the first 4096 bytes are inspected.
+
     Parameters
     ----------
     path : str or Path
+        The downloaded file.
 
     Raises
     ------
     CorruptFileError
-        Empty, not text, or an HTML page.
+        Empty, not text (a NUL byte), or an HTML page.
     """
     path = Path(path)
     head = path.read_bytes()[:4096]
@@ -427,10 +450,12 @@ def identity_path(path) -> Path:
     Parameters
     ----------
     path : str or Path
+        The cached file.
 
     Returns
     -------
     Path
+        ``<path>.id.json``, beside it.
     """
     path = Path(path)
     return path.with_name(path.name + ".id.json")
@@ -442,13 +467,15 @@ def record_identity(path, **extra) -> dict:
     Parameters
     ----------
     path : str or Path
+        The cached file.
     **extra
         Further fields (e.g. ``url``).
 
     Returns
     -------
     dict
-        ``{size, sha256, **extra}``.
+        ``{name, size, sha256, **extra}`` (:func:`cmoffset.provenance.file_identity`), as
+        written to :func:`identity_path`.
     """
     from .atomic import write_json_atomic as _write
     from .provenance import file_identity
@@ -464,10 +491,12 @@ def recorded_identity(path) -> dict | None:
     Parameters
     ----------
     path : str or Path
+        The cached file.
 
     Returns
     -------
     dict or None
+        The parsed sidecar (:func:`identity_path`), or None.
     """
     try:
         return json.loads(identity_path(path).read_text())
@@ -483,13 +512,15 @@ def check_identity(path, expected: dict | None = None) -> dict | None:
     Parameters
     ----------
     path : str or Path
+        The file.
     expected : dict, optional
         ``{"size", "sha256", ...}``; default: the identity recorded beside the file.
 
     Returns
     -------
     dict or None
-        The identity, or None when the file is absent, has no recorded identity or differs.
+        The identity (``expected``), or None when the file is absent, has no recorded
+        identity or differs.
     """
     from .provenance import sha256_file
 
@@ -516,6 +547,8 @@ def make_session() -> requests.Session:
     Returns
     -------
     requests.Session
+        With ``User-Agent: cmoffset/<version>`` and ``Accept-Encoding: identity`` (no
+        transfer compression, so the bytes on disk are the archive's).
     """
     s = requests.Session()
     s.headers.update({"User-Agent": f"cmoffset/{__version__}", "Accept-Encoding": "identity"})
@@ -645,11 +678,14 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
     Parameters
     ----------
     session : requests.Session
+        The HTTP session (`make_session`).
     url : str
+        The file's URL.
     dest : str or Path
+        The cache path (its directory is created).
     settings : dict
         :func:`fetch_settings` (retries, backoff_s, timeout_s, progress).
-    verify : callable
+    verify : callable, optional
         Raises :class:`CorruptFileError` on a bad file (default :func:`verify_archive`).
     cancel : threading.Event, optional
         Set by another download that found the host unreachable: stop.
@@ -666,7 +702,7 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
     cmoffset.errors.OfflineError
         The host never answered.
     cmoffset.errors.FetchError
-        Any other final failure.
+        Any other final failure, or cancelled.
     """
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -745,6 +781,7 @@ def podaac_login(earthaccess):
     Parameters
     ----------
     earthaccess : module
+        The ``earthaccess`` package (:func:`import_earthaccess`).
 
     Returns
     -------
@@ -771,15 +808,21 @@ def podaac_login(earthaccess):
 def download_podaac(earthaccess, settings: dict, level: str, day, dest) -> Path:
     """Find the PO.DAAC granule of ``level`` for ``day`` and download it atomically to ``dest``.
 
+    The granule is downloaded into a temporary directory beside ``dest``, verified
+    (:func:`verify_archive`) and moved into place; its identity is recorded beside it.
+
     Parameters
     ----------
     earthaccess : module
+        The ``earthaccess`` package, logged in (:func:`podaac_login`).
     settings : dict
-        :func:`fetch_settings`.
+        :func:`fetch_settings` (``podaac_short_names``).
     level : str
         ``1A`` or ``1B``.
     day : datetime.date or str
+        The UTC day (a ``YYYY-MM-DD`` string is accepted).
     dest : str or Path
+        The cache path.
 
     Returns
     -------
@@ -791,7 +834,9 @@ def download_podaac(earthaccess, settings: dict, level: str, day, dest) -> Path:
     cmoffset.errors.MissingDataError
         No granule for that day.
     cmoffset.errors.FetchError
-        The download failed.
+        The search or the download failed.
+    CorruptFileError
+        The delivered file is not a complete archive.
     """
     day, dest = _as_date(day), Path(dest)
     short_name = settings["podaac_short_names"][f"L{level}"]
@@ -826,21 +871,25 @@ def ensure_archive(cfg: dict, level: str, day, session=None, cancel=None, eartha
     """Path of the daily archive of ``level`` for ``day``, downloading it if needed.
 
     ``local``/``synthetic``: the file in the tree (``MissingDataError`` if absent). ``isdc``
-    and ``podaac``: the cached copy when it exists (verified first if ``fetch.verify_cached``),
-    else a fresh download into the cache.
+    and ``podaac``: the cached copy when it matches its recorded identity (verified as an
+    archive too if ``fetch.verify_cached``), else a fresh download into the cache.
 
     Parameters
     ----------
     cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
     level : str
         ``1A`` or ``1B``.
     day : datetime.date or str
+        The UTC day (a ``YYYY-MM-DD`` string is accepted).
     session, cancel, earthaccess : optional
-        A shared HTTP session, a cancel event and the earthaccess module (PO.DAAC).
+        A shared HTTP session (default: a session of its own, closed afterwards), a cancel
+        event and the earthaccess module (PO.DAAC; default: imported here).
 
     Returns
     -------
     Path
+        The archive (in the tree, or in the download cache).
 
     Raises
     ------
@@ -886,16 +935,16 @@ def ensure_archive(cfg: dict, level: str, day, session=None, cancel=None, eartha
 def fetch_archives(cfg: dict, items) -> dict:
     """Make many daily archives available, with at most ``fetch.workers`` downloads at once.
 
-    ``items``: iterable of (level, day). Returns {(level, day): Path or MissingDataError}.
     A missing day does not stop the others. Any other failure is raised after the pool is
     stopped; if the host is unreachable, the first ``OfflineError`` stops every download and
-    is the one error raised.
+    is the one error raised. For PO.DAAC the Earthdata login is done once, first.
 
     Parameters
     ----------
     cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
     items : iterable of (str, datetime.date)
-        (level, day) pairs.
+        (level, day) pairs (duplicates are fetched once; days may be ISO strings).
 
     Returns
     -------
@@ -905,6 +954,7 @@ def fetch_archives(cfg: dict, items) -> dict:
     Raises
     ------
     cmoffset.errors.OfflineError, cmoffset.errors.FetchError
+        The host is unreachable, or a download failed for good.
     """
     items = list(dict.fromkeys((lv, _as_date(d)) for lv, d in items))
     src = source_of(cfg)
@@ -1000,18 +1050,22 @@ def _archive_stamp(tgz: Path) -> dict:
 
 
 def member_reusable(dest, archive=None) -> bool:
-    """An extracted member may be used again: its bytes match its recorded size and sha256 and,
-    when ``archive`` is given, it was extracted from that very archive file (path, size, mtime).
+    """Whether an extracted member may be used again.
+
+    Its bytes match its recorded size and sha256 and, when ``archive`` is given, it was
+    extracted from that very archive file (path, size, mtime).
 
     Parameters
     ----------
     dest : str or Path
         The extracted member.
     archive : str or Path, optional
+        The archive it should come from; default None: not checked.
 
     Returns
     -------
     bool
+        True if the member can be used as it is.
     """
     ident = check_identity(dest)
     if ident is None:
@@ -1114,29 +1168,33 @@ def extract_event_inputs(cfg: dict, satellite: str, days, dest_dir=None) -> dict
     """Fetch and extract ACC1A and SCA1B (and MAG1B when present) of ``satellite`` for ``days``.
 
     Files go to ``<dest_dir>/<YYYY-MM-DD>/<member>`` (default ``dest_dir``:
-    ``<data_root>/level1/<sat>``); a day whose files are all extracted needs no archive.
-    Returns ``{"ACC1A": [paths], "SCA1B": [paths], "MAG1B": [paths], "missing_days": [dates]}``.
-    A day is in ``missing_days`` when a required product (ACC1A or SCA1B) cannot be had (404,
-    not in the tree, member absent); the other days go on. Hard failures (unreachable host,
-    repeated corrupt downloads) are raised. ``extract_event_inputs_detailed`` also says
-    which product is missing on which day.
+    ``<data_root>/level1/<source tag>/<sat>``, :func:`level1_dir`); a day whose files are all
+    extracted needs no archive. A day is in ``missing_days`` when a required product (ACC1A
+    or SCA1B) cannot be had (404, not in the tree, member absent); the other days go on.
+    Hard failures (unreachable host, repeated corrupt downloads) are raised.
+    ``extract_event_inputs_detailed`` also says which product is missing on which day.
 
     Parameters
     ----------
     cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
     satellite : str
-        ``C`` or ``D``.
+        ``C`` or ``D`` (case-insensitive).
     days : iterable of datetime.date or str
+        The UTC days the event touches.
     dest_dir : str or Path, optional
+        Where the members go; default None: :func:`level1_dir`.
 
     Returns
     -------
     dict
-        ``{"ACC1A": [Path], "SCA1B": [Path], "MAG1B": [Path], "missing_days": [date]}``.
+        ``{"ACC1A": [Path], "SCA1B": [Path], "MAG1B": [Path], "missing_days": [date]}``,
+        the paths in day order.
 
     Raises
     ------
     cmoffset.errors.OfflineError, cmoffset.errors.FetchError
+        Hard failures (unreachable host, repeated corrupt downloads).
     """
     result, _missing = extract_event_inputs_detailed(cfg, satellite, days, dest_dir)
     return result
@@ -1148,9 +1206,13 @@ def extract_event_inputs_detailed(cfg: dict, satellite: str, days, dest_dir=None
     Parameters
     ----------
     cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
     satellite : str
+        ``C`` or ``D`` (case-insensitive).
     days : iterable of datetime.date or str
+        The UTC days the event touches.
     dest_dir : str or Path, optional
+        Where the members go; default None: :func:`level1_dir`.
 
     Returns
     -------
@@ -1238,6 +1300,8 @@ def soe_urls(cfg: dict) -> list[str]:
     Returns
     -------
     list of str
+        ``podaac``: the PO.DAAC copy (``fetch.soe_podaac_url``), then the ISDC one; else the
+        ISDC copy (``<fetch.isdc_url>/<fetch.soe_isdc_relpath>``) alone.
     """
     s = fetch_settings(cfg)
     isdc = f"{s['isdc_url']}/{s['soe_isdc_relpath']}"
@@ -1245,17 +1309,22 @@ def soe_urls(cfg: dict) -> list[str]:
 
 
 def soe_cache_path(cfg: dict, url: str) -> Path:
-    """Cache path of a downloaded SOE, keyed by its URL: ``raw/soe/<12 hex of sha256(url)>/<name>``.
+    """Cache path of a downloaded SOE, keyed by its URL.
+
+    ``<data_root>/raw/soe/<12 hex of sha256(url)>/<name>``, the name being the URL's last
+    path component (default ``TN-01_SOE.txt``).
 
     Parameters
     ----------
     cfg : dict
         The config (``source``, ``data_root``, ``local_root``, ``fetch``).
     url : str
+        The SOE's URL.
 
     Returns
     -------
     Path
+        The cache path (it need not exist).
     """
     key = hashlib.sha256(url.encode()).hexdigest()[:12]
     return data_root(cfg) / "raw" / "soe" / key / (PurePosixPath(urlsplit(url).path).name or SOE_NAME)
@@ -1270,13 +1339,16 @@ def fetch_soe(cfg: dict, refresh: bool = False, session=None) -> Path:
     Parameters
     ----------
     cfg : dict
-    refresh : bool
-        Download again even if cached.
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``). and ``soe``.
+    refresh : bool, optional
+        Download again even if cached; default False.
     session : requests.Session, optional
+        A shared HTTP session; default None: one of its own, closed afterwards.
 
     Returns
     -------
     Path
+        The SOE file (in the tree, at the configured path, or in the download cache).
 
     Raises
     ------
