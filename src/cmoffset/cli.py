@@ -45,12 +45,14 @@ def event_row(index_csv, event_id: str) -> dict:
     Parameters
     ----------
     index_csv : str or Path
+        The events index.
     event_id : str
+        The event id.
 
     Returns
     -------
     dict
-        The row, ``brackets`` parsed (list of [start, stop] GPS s).
+        The row (its first match), ``brackets`` parsed (list of [start, stop] GPS s).
 
     Raises
     ------
@@ -210,13 +212,14 @@ def read_event_acc(inputs: dict, cfg):
     Parameters
     ----------
     inputs : dict
-        The event's inputs.json.
+        The event's inputs.json (``files``, ``identities``, ``start_gps``, ``stop_gps``).
     cfg : dict
+        The step's config (reads ``events.pad_s``, s).
 
     Returns
     -------
     xarray.Dataset
-        :func:`cmoffset.io.read_acc1a_files`.
+        :func:`cmoffset.io.read_acc1a_files` over [start - pad, stop + pad], GPS s.
 
     Raises
     ------
