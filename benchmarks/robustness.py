@@ -13,6 +13,10 @@ ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
   estimated again from its ACC1A with the true instrument gains divided out (linear channels
   / (1 + s_lin), angular channels through the inverse of the true gain matrix K);
 * the largest |error| / sigma over all events, and the 3-sigma coverage of all components;
+* the same for ``acc_cal``: the angular calibration K estimated from all N events at once from the
+  SCA1B window amplitudes (cmoffset.calibration.calibrate_mission, as the workflow's aggregate
+  does), each event's offset re-solved with it; its sigma includes K's own uncertainty. This is
+  the project's answer to per-mission angular scale factors, without knowing the truth;
 * RMS(sca1b - truth) (target: <= 10 um per axis);
 * the same for "the paper's method": no pulse or step handling, the paper's sigma (eq. 9-10).
 
@@ -34,7 +38,9 @@ import yaml
 from scipy.stats import chi2
 
 from cmoffset.config import deep_update, load_config
-from cmoffset.estimate import estimate_event
+from cmoffset.calibration import calibrate_mission
+from cmoffset.estimate import estimate_event, solve_event
+from cmoffset.prepare import prepare_event
 from cmoffset.simulate.event import simulate_event
 from cmoffset.simulate.mission import plan_mission
 from cmoffset.windows import detect_windows
@@ -69,7 +75,9 @@ def instrument_removed(acc, truth):
     return out
 
 
-def one_event(spec, seed_seq, cfgs: dict):
+def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None):
+    """The rows of one simulated event; with ``keep``, (prepared event, estimate, truth, clean) of
+    "ours" is appended to it for the mission-level calibration (:func:`acc_cal_rows`)."""
     acc, sca, truth = simulate_event(spec, np.random.default_rng(seed_seq))
     brackets = pd.DataFrame([[truth["start"], truth["stop"]]], columns=["start", "stop"])
     rows = []
@@ -77,8 +85,11 @@ def one_event(spec, seed_seq, cfgs: dict):
     for name, cfg in cfgs.items():
         win = detect_windows(acc, brackets, cfg)
         t0 = time.perf_counter()
-        est = estimate_event(acc, win, cfg, sca_ds=sca)
+        prepared = prepare_event(acc, win, cfg)
+        est = solve_event(prepared, win, cfg, sca_ds=sca, event_id=truth["event_id"])
         runtime = time.perf_counter() - t0
+        if keep is not None and name == "ours":
+            keep.append((prepared, est, truth, not near_transition(truth, CLEAN_MARGIN_S)))
         d_true = np.asarray(truth["d_srf_m"]) * 1e6
         # what ACC-only data would give with a perfect instrument (the SCA1B solution sees only the
         # linear scale factors, 0.6 %: its scale-removed error is not computed)
@@ -108,6 +119,34 @@ def one_event(spec, seed_seq, cfgs: dict):
                          **{f"sigcal_{a}": sig_cal[method][i] for i, a in enumerate("xyz")},
                          **{f"sig_{a}": sig[i] for i, a in enumerate("xyz")},
                          **{f"crb_{a}": (sol.get("crb_srf_um") or [np.nan] * 3)[i] for i, a in enumerate("xyz")}})
+    return rows
+
+
+def acc_cal_rows(kept: list, cfg: dict) -> list[dict]:
+    """``acc_cal:ours`` rows: K (and the coupling, where the events hold the dipole) estimated from
+    all the events of the mission at once (:func:`cmoffset.calibration.calibrate_mission`, as the
+    workflow's aggregate does), then each event's offset with the angular channels calibrated.
+    Its σ includes K's own uncertainty; the scale-removed columns are left empty (K is the removal)."""
+    res = calibrate_mission([(prep, est) for prep, est, _, _ in kept], cfg)
+    cal = res["calibration"]
+    print(f"  mission K from {cal['n_windows']} windows ({cal['n_rejected']} below the SCA1B SNR): "
+          f"diag {np.round(np.diag(cal['K']), 4)} +- {np.round(np.sqrt(np.diag(cal['cov_k']))[[0, 4, 8]], 4)}")
+    rows = []
+    for prep, est, truth, clean in kept:
+        sol = res["solutions"].get(truth["event_id"]) or {}
+        if sol.get("status") != "ok":
+            print(f"  {truth['event_id']} acc_cal:ours: status {sol.get('status')}")
+            continue
+        d_true = np.asarray(truth["d_srf_m"]) * 1e6
+        d = np.asarray(sol["d_srf_um"], float)
+        sig = np.asarray(sol["sigma_srf_um"], float)
+        crb = est["acc"].get("crb_srf_um") or [np.nan] * 3
+        rows.append({"method": "acc_cal:ours", "event": truth["event_id"], "clean": clean,
+                     "n_windows": int(sol.get("n_windows", 0)), "runtime_s": np.nan,
+                     **{f"err_{a}": d[i] - d_true[i] for i, a in enumerate("xyz")},
+                     **{f"errcal_{a}": np.nan for a in "xyz"}, **{f"sigcal_{a}": np.nan for a in "xyz"},
+                     **{f"sig_{a}": sig[i] for i, a in enumerate("xyz")},
+                     **{f"crb_{a}": crb[i] for i, a in enumerate("xyz")}})
     return rows
 
 
@@ -161,9 +200,11 @@ def main(argv=None) -> int:
         cfg = load_config(REPO / "config.yaml", over)
         specs, seeds, _rng, _trims = plan_mission(cfg, a.n_events)
         t0 = time.perf_counter()
-        rows = []
+        rows, kept = [], []
         for spec, seed in zip(specs, seeds):
-            rows += one_event(spec, seed, {"ours": cfg, "paper": paper_method(cfg)})
+            rows += one_event(spec, seed, {"ours": cfg, "paper": paper_method(cfg)}, kept)
+        rows += acc_cal_rows(kept, cfg)
+        del kept
         df = pd.DataFrame(rows)
         df.insert(0, "config", name)
         all_rows.append(df)

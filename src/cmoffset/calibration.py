@@ -246,12 +246,12 @@ def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
     fits = sca.get("window_fits") or []
     if not fits or "ang_acc_filtered" not in filtered:
         return []
-    fc = flt.filter_config(cfg)
     ec = with_defaults(cfg, "estimate")
     period = float(with_defaults(cfg, "windows")["period_s"])
-    fs = 10.0
-    sos = flt.butterworth_cascade(fc["cascade"], fs)
-    zp = bool(fc["zero_phase"])
+    # the filter the event was prepared with (filtered.nc's attrs), not one rebuilt from cfg
+    fs = float(filtered.attrs["sampling_hz"])
+    sos = np.asarray(filtered.attrs["sos"], float).reshape(-1, 6)
+    zp = bool(int(filtered.attrs["zero_phase"]))
     R = srf_from_af_matrix(cfg.get("af_to_srf"))
     t = np.asarray(filtered["time"].values, float)
     wd = np.asarray(filtered["ang_acc_filtered"].transpose("time", "axis").values, float)
@@ -549,7 +549,7 @@ def coupling_event_block(filtered, estimate: dict, K) -> dict | None:
     -------
     dict or None
         ``A`` (n, 3, 3; 1/s², AF), ``l`` (n, 3; m/s², AF), ``m_f`` (n, 3; A m², SRF), ``window``
-        (n,), ``event_id``; None where filtered.nc holds no dipole, the event has no ACC solution,
+        (n,), ``event_id``, ``fs_hz`` (the rate filtered.nc was prepared at); None where filtered.nc holds no dipole, the event has no ACC solution,
         or fewer than 10 samples are usable.
     """
     acc = (estimate or {}).get("acc") or {}
@@ -564,7 +564,8 @@ def coupling_event_block(filtered, estimate: dict, K) -> dict | None:
     wd = np.asarray(filtered["ang_acc_filtered"].transpose("time", "axis").values, float)[sel]
     Kinv = np.linalg.inv(np.asarray(K, float))
     return {"A": angular_design_matrix(wd @ Kinv.T), "l": lin, "m_f": m_f[sel],
-            "window": np.asarray(filtered["window"].values, int)[sel], "event_id": estimate.get("event_id")}
+            "window": np.asarray(filtered["window"].values, int)[sel], "event_id": estimate.get("event_id"),
+            "fs_hz": float(filtered.attrs["sampling_hz"])}
 
 
 def coupling_solution_jacobian(omega_dot_f, m_f_srf, p_diag, det_idx, K, R) -> np.ndarray:
@@ -879,6 +880,11 @@ def mission_coupling(events: list[tuple], calibration: dict, cfg: dict) -> dict 
     dict or None
         :func:`coupling_adjustment`'s result plus ``event_ids``; None (and a log line saying why)
         with fewer than two events holding the dipole.
+
+    Raises
+    ------
+    ValueError
+        When the events' filtered.nc were prepared at different sampling rates.
     """
     mc = mission_config(cfg)
     blocks = [b for b in (coupling_event_block(f, e, calibration["K"]) for f, e in events if e is not None)
@@ -887,11 +893,15 @@ def mission_coupling(events: list[tuple], calibration: dict, cfg: dict) -> dict 
         log.info("coupling: %d event(s) with the filtered dipole (%s) in filtered.nc: not estimated",
                  len(blocks), DIPOLE_VARIABLE)
         return None
-    est = cfg.get("estimate", {}) or {}
-    res = coupling_adjustment(blocks, est.get("weights_af", [0.01, 1.0, 1.0]), srf_from_af_matrix(cfg.get("af_to_srf")),
+    est = with_defaults(cfg, "estimate")
+    rates = {b["fs_hz"] for b in blocks}
+    if len(rates) != 1:
+        raise ValueError(f"coupling: the events were prepared at different rates {sorted(rates)} Hz "
+                         "(one joint adjustment needs one rate)")
+    res = coupling_adjustment(blocks, est["weights_af"], srf_from_af_matrix(cfg.get("af_to_srf")),
                               prior_sigma=float(mc["coupling_prior_sigma"]),
                               determined_ratio=float(mc["determined_variance_ratio"]),
-                              hac_lag_s=float(est.get("hac_lag_s", 60.0)), taper=str(est.get("hac_taper", "parzen")))
+                              hac_lag_s=float(est["hac_lag_s"]), fs_hz=rates.pop(), taper=str(est["hac_taper"]))
     res["event_ids"] = [b["event_id"] for b in blocks]
     log.info("coupling C (SRF, m/s² per A m²) from %d events: %s; determined %s; Schur eigenvalues / prior %s",
              len(blocks), np.array2string(res["C"], precision=2), res["determined"].ravel().astype(int),
@@ -1062,10 +1072,10 @@ def acc_cal_comparison(cm, cfg: dict, with_truth: bool = False):
     from .aggregate import rms_difference
     from .timeutil import utc_to_gps
 
-    paper = cfg.get("paper", {}) or {}
-    before = utc_to_gps(str(paper.get("jpl_before", "2021-10-01")))
+    paper = with_defaults(cfg, "paper")
+    before = utc_to_gps(str(paper["jpl_before"]))
     pairs = [("acc_cal-sca1b", "sca1b", None, "all", paper.get("rms_acc_sca1b_um")),
-             ("acc_cal-jpl", "jpl", before, f"before {paper.get('jpl_before', '2021-10-01')}", paper.get("rms_acc_jpl_um")),
+             ("acc_cal-jpl", "jpl", before, f"before {paper['jpl_before']}", paper.get("rms_acc_jpl_um")),
              ("acc_cal-jpl", "jpl", None, "all", None)]
     if with_truth:
         pairs.append(("acc_cal-truth", "truth", None, "all", None))
@@ -1230,7 +1240,7 @@ def filtered_dipole(filtered, mag_ds, cfg: dict, gain_Am2_per_mA: float = MTQ_GA
     t = np.asarray(filtered["time"].values, float)
     starts = np.atleast_1d(np.asarray(filtered.attrs["windows_start"], float))
     stops = np.atleast_1d(np.asarray(filtered.attrs["windows_stop"], float))
-    period = float(cfg["windows"]["period_s"])
+    period = float(with_defaults(cfg, "windows")["period_s"])
     amps = window_dipoles_srf(mag_ds, list(zip(starts, stops)), period, gain_Am2_per_mA)
     m = np.zeros((t.size, 3))
     for (a, b), mw in zip(zip(starts, stops), amps):

@@ -140,7 +140,7 @@ properties:
     properties:
       rms_acc_sca1b_um: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
       rms_acc_jpl_um: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
-      jpl_before: {type: [string, object]}
+      jpl_before: {default: "2021-10-01", type: [string, object], description: "default 2021-10-01: acc-jpl RMS over the events before this UTC date (paper section 3)"}
   simulation:
     type: object
     additionalProperties: false
