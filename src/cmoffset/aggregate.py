@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .config import with_defaults
 from .timeutil import gps_to_iso, iso_to_gps, utc_to_gps
 
 log = logging.getLogger(__name__)
@@ -389,9 +390,10 @@ COMPARISON_COLUMNS = ["satellite", "pair", "subset", "axis", "rms_um", "mean_um"
 
 def _comparison_one(cm: pd.DataFrame, cfg: dict, with_truth: bool, satellite: str) -> pd.DataFrame:
     """comparison.csv rows of one satellite; the paper's numbers are GRACE-FO C's."""
-    paper = cfg.get("paper", {}) if satellite == "C" else {}
-    before = utc_to_gps(str(cfg.get("paper", {}).get("jpl_before", "2021-10-01")))
-    jpl_before = cfg.get("paper", {}).get("jpl_before", "2021-10-01")
+    paper_all = with_defaults(cfg, "paper")
+    paper = paper_all if satellite == "C" else {}
+    jpl_before = paper_all["jpl_before"]
+    before = utc_to_gps(str(jpl_before))
     pairs = [("acc-sca1b", "acc", "sca1b", None, "all", paper.get("rms_acc_sca1b_um")),
              ("acc-jpl", "acc", "jpl", before, f"before {jpl_before}", paper.get("rms_acc_jpl_um")),
              ("acc-jpl", "acc", "jpl", None, "all", None)]

@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .atomic import write_figure_atomic  # noqa: E402
-from .timeutil import iso_to_gps, gps_to_datetime64  # noqa: E402
+from .timeutil import iso_to_gps, gps_to_datetime64, utc_to_gps  # noqa: E402
 
 AXES = ("x", "y", "z")
 COLORS = {"acc": "#1f77b4", "acc_cal": "#9467bd", "series": "#9467bd", "sca1b": "#d62728", "jpl": "#2ca02c", "truth": "0.3", "raw": "0.65"}
@@ -264,7 +264,7 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
     cm : pandas.DataFrame
         cm_offsets rows (:func:`cmoffset.aggregate.cm_offsets_table`; µm, SRF).
     before_iso : str, optional
-        A date ``YYYY-MM-DD``: only the events whose epoch is before its 00:00 (GPS scale) are
+        A date ``YYYY-MM-DD``: only the events whose epoch is before its 00:00 UTC (as comparison.csv) are
         drawn (the paper's comparison ends 2021-10); None: all.
     simulated : bool, optional
         Say SIMULATED DATA in the title.
@@ -287,7 +287,7 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
         if m == "acc_cal" and sub.empty:
             continue
         if before_iso:
-            keep = np.array([iso_to_gps(e) < iso_to_gps(before_iso + "T00:00:00") for e in sub["epoch"]], bool)
+            keep = np.array([iso_to_gps(e) < utc_to_gps(before_iso) for e in sub["epoch"]], bool)
             sub = sub.loc[keep]     # (a boolean list on an empty frame would select columns)
         for i, ax in enumerate(axs):
             ax.plot(_epochs(sub), sub[f"{AXES[i]}_um"], marker, ms=3.5, color=COLORS[m], label={"acc": "ACC1A", "acc_cal": "ACC1A calibrated", "sca1b": "SCA1B", "jpl": "JPL"}[m],
