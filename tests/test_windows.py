@@ -142,6 +142,13 @@ def test_envelope_steadiness_burst_versus_pulse():
     assert envelope_steadiness(t, env, 200.0, 380.0, T) == pytest.approx(0.0, abs=1e-12)
 
 
+def test_lockin_envelope_refuses_a_one_dimensional_signal():
+    # a (time,) signal would broadcast against the (time, 1) phasor into (time, time)
+    t = np.arange(0.0, 60.0, 0.1)
+    with pytest.raises(ValueError, match="expected \\(time, n\\)"):
+        lockin_envelope(np.sin(t), t, 1 / 12.0, 10.0, 24.0)
+
+
 def test_refine_edges_across_a_data_gap():
     t = np.arange(0.0, 600.0, 0.1)
     x = 1e-5 * square_wave(t, 100.3, 12.0) * ((t >= 100.3) & (t < 280.3))

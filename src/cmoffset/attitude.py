@@ -950,7 +950,7 @@ def sca1b_angular_acceleration_af(sca_ds, prepared, cfg: dict, times=None) -> xr
         The prepared event (:func:`cmoffset.prepare.prepare_event`, filtered.nc): its time
         grid, segments and filter.
     cfg : dict
-        The configuration (``filters``, ``af_to_srf``).
+        The configuration (``filters``, ``af_to_srf``, ``sca1b.max_lag_s``).
     times : array_like, optional
         Output epochs (nearest samples).
 
@@ -962,7 +962,8 @@ def sca1b_angular_acceleration_af(sca_ds, prepared, cfg: dict, times=None) -> xr
     prep = prepared_view(prepared)
     wd0, _, ok = _filtered_sca(prep, sca_ds, cfg, 0.0)
     sel = ok & ~prep["bad"]
-    lag = time_lag(prep["omega_dot_f"][sel], wd0[sel], prep["fs"], 5.0) if sel.sum() > 100 else 0.0
+    max_lag = float(sca_config(cfg)["max_lag_s"])
+    lag = time_lag(prep["omega_dot_f"][sel], wd0[sel], prep["fs"], max_lag) if sel.sum() > 100 else 0.0
     wd_f, _, ok = _filtered_sca(prep, sca_ds, cfg, -lag)
     wd_f[~ok] = np.nan
     da = xr.DataArray(wd_f, dims=("time", "axis"), coords={"time": prep["time"], "axis": list(AXES)},
@@ -1148,7 +1149,7 @@ def fit_window_attitude(t_sca, theta, start: float, stop: float, period_s: float
     n = ts.size
     n_par = 2 + poly_degree + 1
     if n < n_par + 3:
-        raise ValueError(f"{n} SCA1B epochs in the window {start:.1f}-{stop:.1f} (need > {n_par + 3})")
+        raise ValueError(f"{n} SCA1B epochs in the window {start:.1f}-{stop:.1f} (need at least {n_par + 3})")
     tc = 0.5 * (start + stop)
     u = (ts - tc) / (0.5 * (stop - start))
     X = np.column_stack([square_wave_attitude_basis(ts, start, stop, period_s),

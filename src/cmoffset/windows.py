@@ -106,9 +106,17 @@ def lockin_envelope(x, t, f0_hz: float, fs_hz: float, avg_s: float) -> np.ndarra
     -------
     ndarray, shape (time, n)
         The envelope: the amplitude of a sinusoid at f0 (unit of ``x``).
+
+    Raises
+    ------
+    ValueError
+        When ``x`` is not two-dimensional with one row per epoch of ``t``.
     """
+    x = np.asarray(x)
+    if x.ndim != 2 or x.shape[0] != np.size(t):
+        raise ValueError(f"lockin_envelope: x has shape {x.shape}; expected (time, n) with time = {np.size(t)}")
     ph = np.exp(-2j * np.pi * f0_hz * (np.asarray(t) - t[0]))[:, None]
-    z = np.asarray(x) * ph
+    z = x * ph
     n = max(1, int(round(avg_s * fs_hz)))
     zr = ndimage.uniform_filter1d(z.real, n, axis=0, mode="nearest")
     zi = ndimage.uniform_filter1d(z.imag, n, axis=0, mode="nearest")
@@ -528,7 +536,7 @@ def mag1b_bursts(mag_ds, brackets, period_s: float, duration_s: float, min_snr: 
     """
     t = np.asarray(mag_ds["time"].values, float)
     cur = np.asarray(mag_ds["mtq_current"].values, float)
-    if t.size < 10 * period_s:
+    if t.size < 2 or t[-1] - t[0] < 10 * period_s:
         return []
     fs = 1.0 / float(np.median(np.diff(t)))
     cur = cur - np.median(cur, axis=0)
