@@ -2,7 +2,8 @@
 
 For each simulated configuration (the demo's, and the `harsh` overlay: sharp torquer edges,
 eclipse transitions near windows, star-camera-only SCA1B, per-mission scale factors of a few per
-cent) this simulates N events in memory with the project's simulator, finds the windows from the
+cent; and `star_camera`: the demo's with star-camera-only SCA1B, the configuration of the
+issue's SCA1B target) this simulates N events in memory with the project's simulator, finds the windows from the
 ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
 
 * RMS(acc - truth) on all events and on the clean ones (no shadow transition within `--clean-margin-s` of a
@@ -46,7 +47,8 @@ from cmoffset.simulate.mission import plan_mission
 from cmoffset.windows import detect_windows
 
 REPO = Path(__file__).resolve().parents[1]
-CONFIGS = {"demo": None, "harsh": REPO / "config" / "simulation_harsh.yaml"}
+CONFIGS = {"demo": None, "harsh": REPO / "config" / "simulation_harsh.yaml",
+           "star_camera": REPO / "config" / "simulation_star_camera.yaml"}
 
 
 def paper_method(cfg: dict) -> dict:

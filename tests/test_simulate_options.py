@@ -445,3 +445,25 @@ def test_harsh_overlay_is_valid_and_sets_what_it_says():
     bad = deep_update(base, {"simulation": {"sca_modus": "fused"}})
     with pytest.raises(Exception, match="sca_modus"):
         validate_config(bad)
+
+
+def test_star_camera_overlay_changes_only_the_sca1b_of_the_demo():
+    import yaml
+
+    from cmoffset.config import REPO_ROOT, deep_update, validate_config
+    from cmoffset.simulate.mission import plan_mission
+
+    over = yaml.safe_load((REPO_ROOT / "config" / "simulation_star_camera.yaml").read_text())
+    assert list(over) == ["simulation"]
+    base = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
+    demo = validate_config(base)
+    cfg = validate_config(deep_update(base, over))
+    for c in (demo, cfg):
+        c["trims_files"] = {s: str(REPO_ROOT / p) for s, p in c["trims_files"].items()}
+    a, _, _, _ = plan_mission(demo, 3)
+    b, _, _, _ = plan_mission(cfg, 3)
+    for sa, sb in zip(a, b):
+        assert sb["sca_mode"] == "star_camera" and sb["sca_white_srf_rad"] == pytest.approx((12e-6, 12e-6, 35e-6))
+        # everything else of the event plan is the demo's
+        keep = set(sa) - {"sca_mode", "sca_white_srf_rad"}
+        assert {k: sa[k] for k in keep} == {k: sb[k] for k in keep}
