@@ -90,11 +90,35 @@ def test_a_library_edit_changes_the_code_digest_of_the_steps_that_run_it(tmp_pat
     pkg = _package_copy(tmp_path, monkeypatch)
     before = _all_step_digests()
     with open(pkg / module, "a") as fh:
-        fh.write("\n# an edit\n")
+        fh.write("\n_AN_EDIT = 1\n")
     prov._parse.cache_clear()
     after = _all_step_digests()
     prov._parse.cache_clear()
     assert {s for s in before if before[s] != after[s]} == expected
+
+
+def test_docstring_comment_and_layout_edits_keep_the_code_digest_and_code_edits_change_it(tmp_path, monkeypatch):
+    pkg = _package_copy(tmp_path, monkeypatch)
+    before = _all_step_digests()
+    src = (pkg / "lsq.py").read_text()
+    # a docstring reworded, a comment and blank lines added: the code that runs is the same
+    edited = src.replace('"""', '"""Reworded. ', 1).replace("\nimport ", "\n# a comment\n\n\nimport ", 1)
+    assert edited != src
+    (pkg / "lsq.py").write_text(edited)
+    prov._parse.cache_clear()
+    assert _all_step_digests() == before
+    # one literal changed inside a function: every step that runs lsq reruns
+    i = edited.index("def weighted_least_squares")
+    j = edited.index("return", i)
+    (pkg / "lsq.py").write_text(edited[:j] + "_unused = 0.5\n    " + edited[j:])
+    prov._parse.cache_clear()
+    after = _all_step_digests()
+    prov._parse.cache_clear()
+    assert {s for s in before if before[s] != after[s]} >= {"nb_estimate"}
+    # a string statement after the first one of a body is not a docstring: it counts
+    (tmp_path / "x.py").write_text(edited[:j] + "'not a docstring'\n    " + edited[j:])
+    (tmp_path / "y.py").write_text(edited)
+    assert prov.code_text(tmp_path / "x.py") != prov.code_text(tmp_path / "y.py")
 
 
 def test_lazy_imports_count_only_where_they_are_reached():

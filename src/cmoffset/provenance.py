@@ -470,11 +470,47 @@ def module_closure(entries) -> set[str]:
     return modules
 
 
+def code_text(path) -> str:
+    """The code of a Python source file as it runs: its syntax tree without docstrings.
+
+    ``ast.dump`` of the parsed module with every module, class and function docstring removed
+    and no line or column numbers, so comments, docstrings, blank lines and layout do not
+    count, while any change to a statement, expression, name or literal does. (Nothing in the
+    package reads ``__doc__`` to compute a result; the CLI uses it for ``--help`` text only.)
+
+    Parameters
+    ----------
+    path : str or path-like
+        A ``.py`` file.
+
+    Returns
+    -------
+    str
+        The dump, stable for one Python version (a new Python may dump differently: the
+        digest then changes and the steps rerun, which is the safe direction).
+
+    Raises
+    ------
+    SyntaxError
+        When the file does not parse.
+    """
+    tree = ast.parse(Path(path).read_text(), filename=str(path))
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                    and isinstance(body[0].value.value, str):
+                node.body = body[1:]
+    return ast.dump(tree, annotate_fields=True, include_attributes=False)
+
+
 def code_digest(entries) -> str:
-    """sha256 over the source files of :func:`module_closure` (``entries``), path by path.
+    """sha256 over the code of :func:`module_closure` (``entries``), module by module.
 
     Modules are taken in sorted order; each contributes its dotted name and the sha256 of
-    its file's bytes, so renaming or editing any reached module changes the digest.
+    :func:`code_text` (its syntax tree without docstrings), so renaming any reached module or
+    changing any of its code changes the digest, and a docstring, comment or layout edit does
+    not (such an edit cannot change a result, and rerunning every notebook for it was noise).
 
     Parameters
     ----------
@@ -495,7 +531,7 @@ def code_digest(entries) -> str:
     for mod in sorted(module_closure(entries)):
         f = _module_file(mod)
         h.update(f"{mod}\0".encode())
-        h.update(hashlib.sha256(f.read_bytes()).digest())
+        h.update(hashlib.sha256(code_text(f).encode()).digest())
     return h.hexdigest()
 
 
