@@ -249,6 +249,28 @@ def test_corrupt_cached_archive_is_fetched_again_at_extraction(tmp_path, mirror)
     assert mirror.count(rel("1A", D1)) == 1
 
 
+def test_a_write_failure_while_extracting_keeps_the_cached_archive(tmp_path, mirror, monkeypatch):
+    import errno
+
+    cfg = net_cfg(tmp_path, mirror.base_url)
+    fetch.extract_event_inputs(cfg, "C", [D1])             # the archive is now in the cache
+    archive = fetch.cache_path_for(cfg, "1A", D1)
+    cached = archive.read_bytes()
+    for f in fetch.level1_dir(cfg, "C").rglob("*"):
+        if f.is_file():
+            f.unlink()                                     # the extracts are gone: extract again
+
+    def disk_full(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(fetch, "_write_atomic_from", disk_full)
+    with pytest.raises(FetchError, match="No space left on device") as info:
+        fetch.extract_event_inputs(cfg, "C", [D1])
+    assert not isinstance(info.value, fetch.CorruptFileError)
+    # the good download was not blamed: still cached, byte for byte, and not fetched again
+    assert archive.read_bytes() == cached and mirror.count(rel("1A", D1)) == 1
+
+
 def test_podaac_without_earthaccess_says_how_to_install(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "earthaccess", None)  # import earthaccess -> ImportError
     cfg = net_cfg(tmp_path, "http://127.0.0.1:9/grace-fo")

@@ -1108,8 +1108,10 @@ def extract_members_needed(tgz, required, dest_dir, optional=()) -> dict[str, Pa
     MissingDataError
         If a required member is not in the archive.
     CorruptFileError
-        If the archive cannot be read (or a member cannot be written: any ``OSError``
-        while extracting is reported so).
+        If the archive's bytes cannot be read as a .tgz (bad gzip, truncated, bad tar).
+    cmoffset.errors.FetchError
+        On an operating-system error while extracting (disk full, permissions): the archive
+        is not blamed, so the caller does not drop a good cached download.
     """
     tgz, dest_dir = Path(tgz), Path(dest_dir)
     wanted = list(required) + [n for n in optional if n not in required]
@@ -1142,7 +1144,15 @@ def extract_members_needed(tgz, required, dest_dir, optional=()) -> dict[str, Pa
                                                          "sha256": sha, "member_of": PurePosixPath(tgz.name).name,
                                                          **stamp})
                     out[n] = dest_dir / n
-    except (OSError, EOFError, tarfile.TarError, zlib.error) as exc:
+    except OSError as exc:
+        if exc.errno is not None:
+            # an operating-system error (disk full, permissions, a vanished file) says nothing
+            # about the archive's bytes: never treated as corrupt, so a good cache is not dropped
+            raise FetchError(f"{tgz}: cannot extract {', '.join(todo)} into {dest_dir} "
+                             f"({type(exc).__name__}: {exc})") from exc
+        raise CorruptFileError(f"{tgz}: cannot extract {', '.join(todo)} ({type(exc).__name__}: {exc}) "
+                               f"(expected a readable .tgz)") from exc
+    except (EOFError, tarfile.TarError, zlib.error) as exc:
         raise CorruptFileError(f"{tgz}: cannot extract {', '.join(todo)} ({type(exc).__name__}: {exc}) "
                                f"(expected a readable .tgz)") from exc
     return out
