@@ -39,7 +39,8 @@ def test_deep_update_merges_nested():
 SECTIONS = {"filters": ("cmoffset.filters:filter_config", "bridge_max_s"),
             "estimate": ("cmoffset.prepare:estimate_config", "guard_s"),
             "sca1b": ("cmoffset.attitude:sca_config", "max_lag_s"),
-            "mission": ("cmoffset.calibration:mission_config", "trim_sigma_um")}
+            "mission": ("cmoffset.calibration:mission_config", "trim_sigma_um"),
+            "fetch": ("cmoffset.fetch:fetch_settings", "backoff_s")}
 
 
 @pytest.mark.parametrize("section", sorted(SECTIONS))

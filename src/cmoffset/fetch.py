@@ -69,6 +69,7 @@ import urllib3
 from tqdm import tqdm
 
 from . import __version__
+from .config import schema_defaults, with_defaults
 from .errors import ConfigError, FetchError, MissingDataError, OfflineError
 from .io import archive_relpath, product_filename
 
@@ -82,11 +83,6 @@ PRODUCTS = {"ACC1A": ("1A", True), "SCA1B": ("1B", True), "MAG1B": ("1B", False)
 LEVELS = ("1A", "1B")
 
 SOE_NAME = "TN-01_SOE.txt"
-DEFAULT_SOE_ISDC_RELPATH = "DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt"
-DEFAULT_SOE_PODAAC_URL = (
-    "https://archive.podaac.earthdata.nasa.gov/podaac-ops-cumulus-docs/gracefo/open/docs/TN-01_SOE.txt"
-)
-DEFAULT_ISDC_URL = "https://isdc-data.gfz.de/grace-fo"
 
 OFFLINE_HINT = (
     "Without a network: `make demo` runs the simulated mission offline, or set "
@@ -123,19 +119,18 @@ def fetch_settings(cfg: dict) -> dict:
     cmoffset.errors.ConfigError
         A value of the wrong type or range.
     """
-    f = dict(cfg.get("fetch") or {})
+    f = with_defaults(cfg, "fetch")           # the defaults live in the config schema only
     out = {
-        "isdc_url": str(f.get("isdc_url", DEFAULT_ISDC_URL)).rstrip("/"),
-        "podaac_short_names": dict(f.get("podaac_short_names") or {
-            "L1A": "GRACEFO_L1A_ASCII_GRAV_JPL_RL04", "L1B": "GRACEFO_L1B_ASCII_GRAV_JPL_RL04"}),
-        "soe_isdc_relpath": str(f.get("soe_isdc_relpath", DEFAULT_SOE_ISDC_RELPATH)).strip("/"),
-        "soe_podaac_url": str(f.get("soe_podaac_url", DEFAULT_SOE_PODAAC_URL)),
-        "retries": int(f.get("retries", 5)),
-        "backoff_s": float(f.get("backoff_s", 2.0)),
-        "timeout_s": float(f.get("timeout_s", 60)),
-        "workers": int(f.get("workers", 4)),
-        "verify_cached": bool(f.get("verify_cached", False)),
-        "progress": bool(f.get("progress", True)),
+        "isdc_url": str(f["isdc_url"]).rstrip("/"),
+        "podaac_short_names": dict(f["podaac_short_names"] or schema_defaults("fetch")["podaac_short_names"]),
+        "soe_isdc_relpath": str(f["soe_isdc_relpath"]).strip("/"),
+        "soe_podaac_url": str(f["soe_podaac_url"]),
+        "retries": int(f["retries"]),
+        "backoff_s": float(f["backoff_s"]),
+        "timeout_s": float(f["timeout_s"]),
+        "workers": int(f["workers"]),
+        "verify_cached": bool(f["verify_cached"]),
+        "progress": bool(f["progress"]),
     }
     if out["retries"] < 1:
         raise ConfigError(f"fetch.retries: {out['retries']} (expected an integer >= 1)")

@@ -30,16 +30,21 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      isdc_url: {type: string, pattern: "^https?://"}
-      podaac_short_names: {type: object}
-      retries: {type: integer, minimum: 1}
-      backoff_s: {type: number, minimum: 0}
-      timeout_s: {type: number, exclusiveMinimum: 0}
-      workers: {type: integer, minimum: 1}
-      verify_cached: {type: boolean}
-      progress: {type: boolean}
-      soe_isdc_relpath: {type: string}
-      soe_podaac_url: {type: string, pattern: "^https?://"}
+      isdc_url: {default: "https://isdc-data.gfz.de/grace-fo", type: string, pattern: "^https?://"}
+      podaac_short_names:
+        default: {L1A: GRACEFO_L1A_ASCII_GRAV_JPL_RL04, L1B: GRACEFO_L1B_ASCII_GRAV_JPL_RL04}
+        type: object
+      retries: {default: 5, type: integer, minimum: 1}
+      backoff_s: {default: 2.0, type: number, minimum: 0}
+      timeout_s: {default: 60.0, type: number, exclusiveMinimum: 0}
+      workers: {default: 4, type: integer, minimum: 1}
+      verify_cached: {default: false, type: boolean}
+      progress: {default: true, type: boolean}
+      soe_isdc_relpath: {default: "DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt", type: string}
+      soe_podaac_url:
+        default: "https://archive.podaac.earthdata.nasa.gov/podaac-ops-cumulus-docs/gracefo/open/docs/TN-01_SOE.txt"
+        type: string
+        pattern: "^https?://"
   af_to_srf:
     type: object
     additionalProperties: false
