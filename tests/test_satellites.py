@@ -198,3 +198,21 @@ def test_simulated_d_follows_c_with_its_own_history_and_degraded_acc():
     jump_c = (np.array(c[2]["d_srf_m"]) - np.array(c[1]["d_srf_m"])) * 1e6
     jump_d = (np.array(d[2]["d_srf_m"]) - np.array(d[1]["d_srf_m"])) * 1e6
     assert jump_c[1] > 100.0 and abs(jump_d[1]) < 1.0      # C: +103 um Y trim; D: drift only
+
+
+def test_a_d_only_mission_without_c_trims_names_the_missing_key():
+    from cmoffset.errors import ConfigError
+    from cmoffset.simulate.mission import plan_mission
+
+    cfg = load_config(DEFAULT_CONFIG)
+    cfg["satellites"], cfg["trims_files"] = ["D"], {"D": "config/trims_gracefo_d.csv"}
+    with pytest.raises(ConfigError, match=r"trims_files\.C"):
+        plan_mission(cfg, 2)
+
+
+@pytest.mark.parametrize("value", ["3", "null", "[1, 2]", 5])
+def test_trims_paths_that_are_not_a_mapping_are_a_value_error(value):
+    from cmoffset.aggregate import trims_paths
+
+    with pytest.raises(ValueError, match="expected a mapping of satellite"):
+        trims_paths(value)

@@ -157,3 +157,10 @@ def test_cm_offset_at_reads_the_series(tmp_path):
         ts.cm_offset_at([te[0] - 10 * DAY], "C", path=p)
     with pytest.raises(ValueError):
         ts.cm_offset_at([te[0]], "D", path=p)
+
+
+def test_no_event_and_no_epoch_is_a_clear_error():
+    from cmoffset.timeseries import com_time_series
+
+    with pytest.raises(ValueError, match="no event and no output epoch"):
+        com_time_series(np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), None)

@@ -59,8 +59,11 @@ def trims_paths(value) -> dict[str, str]:
     ValueError
         Not a mapping of satellite (C, D) to path.
     """
-    m = json.loads(value) if isinstance(value, str) else dict(value)
-    bad = [k for k in m if k not in SATELLITES]
+    try:
+        m = json.loads(value) if isinstance(value, str) else dict(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"trims tables: expected a mapping of satellite {SATELLITES} to path, got {value!r}") from exc
+    bad = [k for k in m if k not in SATELLITES] if isinstance(m, dict) else []
     if not isinstance(m, dict) or bad:
         raise ValueError(f"trims tables: expected a mapping of satellite {SATELLITES} to path, got {value!r}")
     return {str(k): str(v) for k, v in m.items()}

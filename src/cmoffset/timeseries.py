@@ -321,7 +321,8 @@ def com_time_series(event_t_gps, d_um, sigma_um, trims=None, model: str = "rando
     Raises
     ------
     ValueError
-        When ``model`` is neither random_walk nor integrated_random_walk.
+        When ``model`` is neither random_walk nor integrated_random_walk, or there is neither an
+        event nor an output epoch.
     """
     model = _check_model(model)
     te = np.asarray(event_t_gps, float)
@@ -330,6 +331,8 @@ def com_time_series(event_t_gps, d_um, sigma_um, trims=None, model: str = "rando
     if output_t_gps is None:
         output_t_gps = daily_epochs(te.min(), te.max()) if te.size else np.zeros(0)
     nodes = np.unique(np.concatenate([te, np.asarray(output_t_gps, float)]))
+    if nodes.size == 0:
+        raise ValueError("com_time_series: no event and no output epoch (nothing to estimate or report)")
     u, uv = trims_on_nodes(nodes, trims, trim_sigma_um)
     tdays = (nodes - nodes[0]) / DAY_S
     x = np.full((nodes.size, 3), np.nan)

@@ -51,6 +51,7 @@ import pandas as pd
 import xarray as xr
 
 from ..config import with_defaults
+from ..errors import ConfigError
 from ..timeutil import days_spanned, gps_to_iso, utc_to_gps
 from .event import simulate_event
 
@@ -232,6 +233,8 @@ def plan_mission(cfg: dict, n_events: int | None = None):
     ValueError
         If n_events is not in 1..25, if ``simulation.span_h`` with ``pad_s`` does not fit in
         one UTC day, or a trims file is malformed (`read_trims`).
+    cmoffset.errors.ConfigError
+        If ``trims_files`` has no ``C`` entry (the calendar follows C's trims).
     """
     sim = with_defaults(cfg, "simulation")
     seed = int(sim["seed"])
@@ -248,7 +251,10 @@ def plan_mission(cfg: dict, n_events: int | None = None):
 
     trims_by_sat = {s: read_trims(resolve_path(cfg["trims_files"][s])) for s in sats}
     # C's calendar is always drawn (D follows it), with C's trims whether or not C is simulated
-    trims = trims_by_sat["C"] if "C" in sats else read_trims(resolve_path(cfg["trims_files"].get("C", "")))
+    if "C" not in cfg["trims_files"]:
+        raise ConfigError("trims_files.C: missing (the simulated calendar follows GRACE-FO C's trims, "
+                          "paper Table 2, even when only D is simulated; e.g. config/trims_gracefo_c.csv)")
+    trims = trims_by_sat["C"] if "C" in sats else read_trims(resolve_path(cfg["trims_files"]["C"]))
     d0 = sim["d0_um"]
     drift = sim["drift_um_per_yr"]
     pad = float(sim["pad_s"])
