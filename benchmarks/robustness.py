@@ -128,7 +128,8 @@ def acc_cal_rows(kept: list, cfg: dict) -> list[dict]:
     """``acc_cal:ours`` rows: K (and the coupling, where the events hold the dipole) estimated from
     all the events of the mission at once (:func:`cmoffset.calibration.calibrate_mission`, as the
     workflow's aggregate does), then each event's offset with the angular channels calibrated.
-    Its σ includes K's own uncertainty; the scale-removed columns are left empty (K is the removal)."""
+    Its σ includes K's own uncertainty, and so does its bound (the ``crb`` columns of these rows:
+    the noise CRB and K's σ in quadrature); the scale-removed columns are left empty (K is the removal)."""
     res = calibrate_mission([(prep, est) for prep, est, _, _ in kept], cfg)
     cal = res["calibration"]
     print(f"  mission K from {cal['n_windows']} windows ({cal['n_rejected']} below the SCA1B SNR): "
@@ -142,7 +143,11 @@ def acc_cal_rows(kept: list, cfg: dict) -> list[dict]:
         d_true = np.asarray(truth["d_srf_m"]) * 1e6
         d = np.asarray(sol["d_srf_um"], float)
         sig = np.asarray(sol["sigma_srf_um"], float)
-        crb = est["acc"].get("crb_srf_um") or [np.nan] * 3
+        # its bound: the event's noise CRB and K's own uncertainty (one draw common to every event
+        # of the mission, from the SCA1B window amplitudes), added in quadrature
+        crb_noise = np.asarray(est["acc"].get("crb_srf_um") or [np.nan] * 3, float)
+        sig_k = np.asarray(sol.get("sigma_calibration_srf_um") or [0.0] * 3, float)
+        crb = np.sqrt(crb_noise**2 + sig_k**2)
         rows.append({"method": "acc_cal:ours", "event": truth["event_id"], "clean": clean,
                      "n_windows": int(sol.get("n_windows", 0)), "runtime_s": np.nan,
                      **{f"err_{a}": d[i] - d_true[i] for i, a in enumerate("xyz")},

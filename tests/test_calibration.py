@@ -347,7 +347,8 @@ def _synthetic_pairs(rng, K, n_windows=40, snr=(8.0, 40.0)):
         y = y_true + rng.normal(0.0, sd_y)
         beta = K @ y_true + rng.normal(0.0, sd_b)
         pairs.append({"beta_af": beta, "var_beta_af": sd_b**2, "y_af": y, "var_y_af": sd_y**2,
-                      "snr_sca": float(np.max(np.abs(y) / sd_y)), "kind": "x"})
+                      "snr_sca": float(np.max(np.abs(y) / sd_y)),
+                      "snr_sca_expected": cal.sca_snr_expected(beta, sd_y**2), "kind": "x"})
     return pairs
 
 

@@ -17,7 +17,8 @@ the same filtered square-wave basis as the SCA1B model); y_w: the square-wave am
 the SCA1B attitude model of the same window (:func:`cmoffset.attitude.fit_window_attitude`,
 stored in estimate.json as ``sca1b.window_fits``), mapped SRF → AF. Both are noisy: y_w is
 the errors-in-variables side. Windows enter only where the SCA1B amplitude has an in-band
-SNR |y|/σ_y ≥ ``mission.min_sca_snr`` on its main axis. Weights W_w = (C_β + K C_y Kᵀ)⁻¹
+SNR ≥ ``mission.min_sca_snr`` on its main axis, judged from the ACC amplitude
+(|β|/σ_y, :func:`sca_snr_expected`) so that the selection does not bias y. Weights W_w = (C_β + K C_y Kᵀ)⁻¹
 from the measured noise of both (ACC: sandwich over the in-window residual autocovariance;
 SCA1B: the attitude fit's residual noise). The normal equations are corrected for the noise
 in y (method of moments, E[y yᵀ] = ỹ ỹᵀ + C_y, :func:`angular_calibration_normal_equations`)
@@ -238,7 +239,8 @@ def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
     list of dict
         Per window: ``event_id``, ``start`` (GPS s), ``kind``, ``beta_af`` (3,) and
         ``var_beta_af`` (3,) (rad/s², rad²/s⁴), ``y_af`` and ``var_y_af`` (SCA1B, AF), ``snr_sca``
-        (max over the axes of |y|/σ_y). Empty when the event has no SCA1B window fits or no
+        (max over the axes of |y|/σ_y, observed) and ``snr_sca_expected``
+        (:func:`sca_snr_expected`, the selection's). Empty when the event has no SCA1B window fits or no
         ``ang_acc_filtered``.
     """
     sca = (estimate or {}).get("sca1b") or {}
@@ -284,7 +286,8 @@ def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
             continue
         out.append({"event_id": estimate.get("event_id"), "start": starts[i], "kind": f.get("kind"),
                     "beta_af": beta, "var_beta_af": var_beta, "y_af": y, "var_y_af": var_y,
-                    "snr_sca": float(np.max(np.abs(y) / np.sqrt(var_y)))})
+                    "snr_sca": float(np.max(np.abs(y) / np.sqrt(var_y))),
+                    "snr_sca_expected": sca_snr_expected(beta, var_y)})
     return out
 
 
@@ -412,14 +415,45 @@ def calibration_fixing_undetermined(Nc, b, N, P0, k0, determined):
     return k, cov
 
 
+def sca_snr_expected(beta_af, var_y_af) -> float:
+    """The SCA1B SNR a window would have without the SCA1B's own noise: max_a |β_a| / σ_y,a.
+
+    The window selection of :func:`angular_calibration` uses it instead of the observed
+    |y|/σ_y. Selecting on the noisy y itself keeps the windows whose noise happened to add to
+    the amplitude (a truncated normal: the kept |y| are too large, K = β/y too small). β (the
+    ACC amplitude, K ≈ I, SNR ~10³) is noise-free on that scale and independent of the SCA1B
+    noise, so selecting on it does not bias y. Measured on windows of true SNR 4-25 around a
+    threshold of 10 (tests/test_calibration_selection.py), the old rule's bias was small, about
+    −0.1 % on the diagonal of K (1 standard error of 150 draws), against σ_K of 0.4-2 %; the
+    rule is kept for being right by construction, not for a large effect.
+
+    Parameters
+    ----------
+    beta_af : array_like, shape (3,)
+        The window's ACC square-wave amplitudes (rad/s², AF).
+    var_y_af : array_like, shape (3,)
+        The variances of its SCA1B amplitudes (rad²/s⁴, AF).
+
+    Returns
+    -------
+    float
+        The expected SNR (dimensionless); 0 where a variance is not positive and finite.
+    """
+    b = np.abs(np.asarray(beta_af, float))
+    v = np.asarray(var_y_af, float)
+    ok = np.isfinite(v) & (v > 0) & np.isfinite(b)
+    return float(np.max(b[ok] / np.sqrt(v[ok]))) if ok.any() else 0.0
+
+
 def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigma: float = 0.05,
                         misalign_sigma_rad: float = 0.005, determined_ratio: float = 0.25,
                         n_iter: int = 5) -> dict:
     """The 3x3 angular calibration K of the ACC angular channels (AF) against SCA1B (eq. cal-1).
 
-    Over all windows of a satellite's events. Windows whose SCA1B amplitude has
-    |y|/σ_y < ``min_sca_snr`` on every axis are left out (their y would carry more noise than
-    signal). k̂ = (N_c + P0)⁻¹ (b + P0 k0), iterated ``n_iter`` times for the weights' dependence
+    Over all windows of a satellite's events. Windows whose expected SCA1B SNR
+    (:func:`sca_snr_expected`, max |β_a|/σ_y,a) is below ``min_sca_snr`` are left out (their y
+    would carry more noise than signal); the selection is on β, not on the noisy y, so that it
+    does not bias the y it keeps. k̂ = (N_c + P0)⁻¹ (b + P0 k0), iterated ``n_iter`` times for the weights' dependence
     on K. The stated variances of β and y are then scaled by the a posteriori variance of unit
     weight max(1, χ²/dof) (as the paper's eq. 10) of the windows' residuals r_w = β_w − K y_w
     against C_β + K C_y Kᵀ (3 n_w − 9 degrees of freedom), which is reported as ``sigma0_sq`` =
@@ -433,7 +467,8 @@ def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigm
     pairs : list of dict
         :func:`window_amplitude_pairs` of every event.
     min_sca_snr : float, optional
-        Smallest SCA1B SNR max_a |y_a|/σ_a of a window that enters (``mission.min_sca_snr``).
+        Smallest expected SCA1B SNR max_a |β_a|/σ_y,a of a window that enters
+        (``mission.min_sca_snr``).
     scale_sigma : float, optional
         Prior sd of the angular scales (``mission.ang_scale_prior_sigma``).
     misalign_sigma_rad : float, optional
@@ -455,7 +490,7 @@ def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigm
         data dominate), ``correlation`` (9, 9). Without windows: K = I with the prior covariance.
     """
     k0, P0 = angular_calibration_prior(scale_sigma, misalign_sigma_rad)
-    keep = [p for p in pairs if p["snr_sca"] >= min_sca_snr]
+    keep = [p for p in pairs if p["snr_sca_expected"] >= min_sca_snr]
     out = {"n_windows": len(keep), "n_rejected": len(pairs) - len(keep), "min_sca_snr": float(min_sca_snr),
            "prior_scale_sigma": float(scale_sigma), "prior_misalign_sigma_rad": float(misalign_sigma_rad)}
     K = np.eye(3)
