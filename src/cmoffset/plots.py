@@ -44,7 +44,7 @@ def save_figure(fig, stem, formats=("png", "pdf")) -> list[Path]:
     return write_figure_atomic(fig, stem, formats)
 
 
-def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=False, label=""):
+def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=False, label="", f_mark_hz=1 / 12.0):
     """Fig. 2: amplitude spectral density of the linear accelerations before/after filtering.
 
     Parameters
@@ -59,6 +59,9 @@ def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=Fal
         Say SIMULATED DATA in the title.
     label : str
         Appended to the title (event, window).
+    f_mark_hz : float, optional
+        The manoeuvre frequency marked with a vertical line (Hz; 1 / ``windows.period_s``,
+        83 mHz for the 12 s square wave).
 
     Returns
     -------
@@ -68,10 +71,10 @@ def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=Fal
     for i, ax in enumerate(axs):
         ax.loglog(freq[1:], np.sqrt(psd_before[1:, i]), color=COLORS["raw"], lw=0.8, label="before filtering")
         ax.loglog(freq[1:], np.sqrt(psd_after[1:, i]), color=COLORS["acc"], lw=0.9, label="after filtering")
-        ax.axvline(1 / 12.0, color="k", ls=":", lw=0.8)
+        ax.axvline(f_mark_hz, color="k", ls=":", lw=0.8)
         ax.set_ylabel(f"{AXES[i]}$_{{{frame}}}$ [m/s²/√Hz]")
     axs[0].legend(loc="upper right")
-    axs[0].text(1 / 12.0, axs[0].get_ylim()[1], " 83 mHz", va="top", fontsize=7)
+    axs[0].text(f_mark_hz, axs[0].get_ylim()[1], f" {1e3 * f_mark_hz:.0f} mHz", va="top", fontsize=7)
     axs[-1].set_xlabel("frequency [Hz]")
     axs[0].set_title(_title(f"Fig. 2 Linear acceleration spectral density {label}", simulated))
     return fig
@@ -483,7 +486,7 @@ def window_residuals(t_gps, residuals, window, kinds, frame="AF", unit="nm/s²",
     return fig
 
 
-def noise_spectral_density(freq, psd, frame="AF", simulated=False, label=""):
+def noise_spectral_density(freq, psd, frame="AF", simulated=False, label="", f_mark_hz=1 / 12.0):
     """Amplitude spectral density √PSD of the linear accelerations outside the sub-manoeuvres.
 
     The first frequency (0 Hz) is left out; the 83 mHz manoeuvre line is marked.
@@ -500,6 +503,8 @@ def noise_spectral_density(freq, psd, frame="AF", simulated=False, label=""):
         Say SIMULATED DATA in the title.
     label : str, optional
         Appended to the title (event).
+    f_mark_hz : float, optional
+        The manoeuvre frequency marked with a vertical line (Hz; 1 / ``windows.period_s``).
 
     Returns
     -------
@@ -508,7 +513,7 @@ def noise_spectral_density(freq, psd, frame="AF", simulated=False, label=""):
     fig, ax = plt.subplots(figsize=(6.5, 3.0))
     for i, a in enumerate(AXES):
         ax.loglog(freq[1:], np.sqrt(psd[1:, i]), lw=0.8, label=f"{a}$_{{{frame}}}$")
-    ax.axvline(1 / 12.0, color="k", ls=":", lw=0.8)
+    ax.axvline(f_mark_hz, color="k", ls=":", lw=0.8)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("[m/s²/√Hz]")
     ax.legend(loc="upper right", ncol=3)

@@ -112,7 +112,7 @@ def _prepare_arrays(acc_ds, cfg: dict, windows=None) -> dict:
     pulse = np.zeros(t.size, bool)
     mtq = np.zeros_like(both)   # the MTQ square-wave model inside the windows (pulses are found on the rest)
     action = str(ec["pulse_action"]).lower()
-    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    period = float(with_defaults(cfg, "windows")["period_s"])
     if action != "none":
         for seg in segments:
             pulse[seg], mtq[seg] = flt.detect_pulses_against_mtq(
@@ -170,7 +170,8 @@ def prepare_event(acc_ds, windows, cfg: dict) -> xr.Dataset:
         ``omega_products_filtered`` (time, product), the flags ``bridged``, ``pulse``, ``bad``
         (bridged | pulse | filter edge), ``used`` (in a window and not bad), ``segment``
         (contiguous stretch id) and ``window`` (index into ``windows`` or -1); the filter
-        (``sos``, ``zero_phase``, ``delay_s``, ``cascade``) in attrs.
+        (``sos``, ``zero_phase``, ``delay_s``, ``cascade``) and the torquer period
+        ``period_s`` (s, ``windows.period_s``) in attrs.
     """
     recs = window_records(windows)
     ec = estimate_config(cfg)
@@ -214,6 +215,7 @@ def prepare_event(acc_ds, windows, cfg: dict) -> xr.Dataset:
                "sampling_hz": float(p["fs"]), "zero_phase": int(p["zero_phase"]), "delay_s": float(p["delay_s"]),
                "guard_s": float(ec["guard_s"]), "sos": np.asarray(p["sos"], float).ravel(),
                "cascade": json.dumps(fc["cascade"]), "pulse_action": str(ec["pulse_action"]),
+               "period_s": float(with_defaults(cfg, "windows")["period_s"]),
                "windows_start": np.array([w["start"] for w in recs], float),
                "windows_stop": np.array([w["stop"] for w in recs], float)})
     if acc_ds.attrs.get("event_id") is not None:
@@ -506,7 +508,7 @@ def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
     # 1/180 s from them) has nothing there, a step keeps its 1/f spectrum
     from scipy.signal import butter, fftconvolve, sosfiltfilt
 
-    period = float((cfg.get("windows", {}) or {}).get("period_s", 12.0))
+    period = float(with_defaults(cfg, "windows")["period_s"])
     lp = butter(4, 1.0 / (4.0 * period), btype="lowpass", output="sos", fs=fs)
     out = []
     for seg in prep["segments"]:
