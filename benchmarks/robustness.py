@@ -195,6 +195,8 @@ def main(argv=None) -> int:
     p.add_argument("--clean-margin-s", type=float, default=60.0,
                    help="an event is clean when no shadow transition lies within this of a window")
     p.add_argument("--csv", default=None, help="also write every event's errors here")
+    p.add_argument("--seed", type=int, default=None,
+                   help="simulation.seed (another mission: noise, instrument and plan drawn anew)")
     a = p.parse_args(argv)
     CLEAN_MARGIN_S = a.clean_margin_s
     pd.set_option("display.width", 250)
@@ -204,6 +206,8 @@ def main(argv=None) -> int:
         over = {"source": "synthetic"}
         if CONFIGS[name] is not None:
             over = deep_update(over, yaml.safe_load(CONFIGS[name].read_text()))
+        if a.seed is not None:
+            over = deep_update(over, {"simulation": {"seed": a.seed}})
         cfg = load_config(REPO / "config.yaml", over)
         specs, seeds, _rng, _trims = plan_mission(cfg, a.n_events)
         t0 = time.perf_counter()
@@ -215,7 +219,8 @@ def main(argv=None) -> int:
         df = pd.DataFrame(rows)
         df.insert(0, "config", name)
         all_rows.append(df)
-        print(f"\n=== {name}: {a.n_events} events, {time.perf_counter() - t0:.0f} s ===")
+        print(f"\n=== {name} (seed {cfg['simulation'].get('seed', 0)}): {a.n_events} events, "
+              f"{time.perf_counter() - t0:.0f} s ===")
         print(summary(df).round(2).to_string(index=False))
     if a.csv:
         pd.concat(all_rows).to_csv(a.csv, index=False)
