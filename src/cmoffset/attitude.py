@@ -26,7 +26,7 @@ from .jsonable import finite as _f
 from .jsonable import finite_list as _fl
 from .kinematics import angular_rate, design_matrix, omega_products
 from .prepare import estimate_config, noise_runs, prepared_view, select_windows, window_records
-from .solution import solve
+from .solution import raise_to_bound, solve
 
 log = logging.getLogger(__name__)
 
@@ -501,7 +501,8 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
         ones (:func:`eiv_correction`; the least squares kept as ``d_uncorrected_srf_um``) when a
         noise PSD is available, plus ``time_lag_s`` (s), ``method`` ("parametric"),
         ``window_fits`` (per window: amplitude and drift in rad/s², SRF, their σ, σ_θ in rad,
-        epochs), ``crb_srf_um`` (the joint ACC linear + SCA1B Cramér–Rao bound, :func:`joint_crb`),
+        epochs), ``crb_srf_um`` (the joint ACC linear + SCA1B Cramér–Rao bound, :func:`joint_crb`;
+        σ is raised to it where below it, ``sigma_raised_to_crb``, :func:`sigma_raised_to_joint_crb`),
         ``crb_linear_noise_srf_um`` (the bound if α were exact), ``convention_check``
         (:func:`convention_check`); ``windows_dropped`` includes the windows the SCA1B fit could not
         take. The ACC-only bound is the acc solution's ``crb_srf_um``.
@@ -543,9 +544,10 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     used = [u for u in used if u[0]["start"] in in_sol]
     if det.any() and used:
         d_c, _ = eiv_correction(sol, prep, used, ok_recs, model, wd_f, pr_f, det, R, cfg)
-        if d_c is None:  # no noise PSD, or no positive information left: the time-domain least squares stands
+        if d_c is None:  # the bound at the time-domain least squares
             d_c = np.nan_to_num(d_af)
-            sol["weighting"] = "time-domain least squares, not errors-in-variables corrected"
+            if sol.get("d_uncorrected_srf_um") is None:  # no noise PSD: the time-domain least squares stands
+                sol["weighting"] = "time-domain least squares, not errors-in-variables corrected"
         cov_j = joint_crb(prep, used, ok_recs, model, pr_f, d_c, det, R, cfg)
         sol["crb_linear_noise_srf_um"] = sol.get("crb_srf_um")  # as if α were exact
         sol["crb_srf_um"] = [None, None, None]
@@ -556,6 +558,7 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
             cj = np.sqrt(np.diag(R @ full @ R.T)) * 1e6
             cj[~np.isfinite(np.array([np.nan if v is None else v for v in sol["d_srf_um"]], float))] = np.nan
             sol["crb_srf_um"] = _fl(cj)
+            sigma_raised_to_joint_crb(sol)
     # noise of the model ω̇ per AF axis at the observations: Σ_i R_ia² Bf C_wi Bfᵀ
     var_model = np.zeros((prep["time"].size, 3))
     for wi, f in enumerate(model["fits"]):
@@ -565,6 +568,41 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
             var_model += v[:, None] * (R[i, :] ** 2)[None, :]
     sol["convention_check"] = convention_check(prep, wd_f, var_model, ok_recs, cfg)
     log.info("SCA1B time-tag offset %.3f s (from the attitude and the window timing)", lag)
+    return sol
+
+
+def sigma_raised_to_joint_crb(sol: dict) -> dict:
+    """The SCA1B σ raised to its joint Cramér–Rao bound where below it (:func:`raise_to_bound`).
+
+    Over noise draws of the harsh simulated mission the errors-in-variables σ sits about 5 % above
+    the joint bound; it falls below it when a draw's attitude amplitudes came out large (σ and
+    error are then anti-correlated), and far below it (0.3-0.6 ×) when the errors-in-variables
+    normal matrix was not positive definite and the time-domain least squares was kept, whose σ
+    holds the linear-acceleration noise only. Raising σ to the bound keeps it honest in both cases.
+
+    Parameters
+    ----------
+    sol : dict
+        The SCA1B solution with ``sigma_srf_um``, ``cov_srf_um2``, ``sigma_scale_srf_um`` and the
+        joint bound ``crb_srf_um`` (µm, SRF); updated in place.
+
+    Returns
+    -------
+    dict
+        ``sol``, with σ, its covariance and ``sigma_total_srf_um`` (σ and the scale-factor σ in
+        quadrature) raised where σ was below the bound, and ``sigma_raised_to_crb`` (per SRF axis,
+        bool) saying where.
+    """
+    arr = lambda v: np.array([np.nan if x is None else x for x in v], float)  # noqa: E731
+    sig = arr(sol["sigma_srf_um"])
+    cov = np.array([arr(row) for row in sol["cov_srf_um2"]], float)
+    cov_r, sig_r = raise_to_bound(cov, sig, arr(sol["crb_srf_um"]))
+    raised = np.isfinite(sig) & (sig_r > sig)
+    sig_sf = arr(sol["sigma_scale_srf_um"])
+    sol["sigma_srf_um"] = _fl(sig_r)
+    sol["cov_srf_um2"] = [[None if not np.isfinite(v) else float(v) for v in row] for row in cov_r]
+    sol["sigma_total_srf_um"] = _fl(np.sqrt(sig_r**2 + sig_sf**2))
+    sol["sigma_raised_to_crb"] = [bool(v) for v in raised]
     return sol
 
 
@@ -791,8 +829,9 @@ def eiv_correction(sol, prep, used, recs, model, wd_f, pr_f, det, R, cfg):
         d (m, AF).
     cov : ndarray, shape (m, m) or None
         Its covariance (m², AF) over the determined components. Both None when there is no noise
-        PSD or the corrected normal matrix is not positive definite; ``sol`` is then untouched.
-        Otherwise ``sol`` gets d, σ and the covariance (µm, µm²) of the correction, the time-domain
+        PSD (``sol`` is then untouched) or the corrected normal matrix is not positive definite
+        (``sol`` then gets status ``underdetermined: x, y, z (SRF; errors in variables ...)``, d
+        None, the time-domain least squares kept as ``d_uncorrected_srf_um``). Otherwise ``sol`` gets d, σ and the covariance (µm, µm²) of the correction, the time-domain
         least squares kept as ``d_uncorrected_srf_um``, ``eiv_max_relative_correction`` and
         ``weighting``.
     """
@@ -817,7 +856,19 @@ def eiv_correction(sol, prep, used, recs, model, wd_f, pr_f, det, R, cfg):
     try:
         d, cov, rel = amplitude_gls(obs, idx, d_ls)
     except np.linalg.LinAlgError as exc:
-        log.warning("SCA1B amplitude least squares: %s; the time-domain least squares is kept", exc)
+        # H - M not positive definite: after the attitude noise's share is taken out no information
+        # is left along a direction. The time-domain least squares would be shrunk toward zero
+        # there, with a σ that holds the linear noise only (0.3-0.6 x the joint bound on the harsh
+        # mission): no SCA1B solution from this event.
+        log.warning("SCA1B amplitude least squares: %s; the SCA1B solution of this event is underdetermined "
+                    "(its time-domain least squares kept as d_uncorrected_srf_um)", exc)
+        none3 = [None, None, None]
+        sol.update({"d_uncorrected_srf_um": sol["d_srf_um"], "d_srf_um": none3, "d_af_um": none3,
+                    "sigma_srf_um": none3, "sigma_total_srf_um": none3, "sigma_af_um": none3,
+                    "cov_srf_um2": [none3, none3, none3],
+                    "status": "underdetermined: x, y, z (SRF; errors in variables: the star-camera noise "
+                              "accounts for the apparent information)",
+                    "weighting": "none: errors-in-variables normal matrix not positive definite"})
         return None, None
 
     full = np.zeros((3, 3))

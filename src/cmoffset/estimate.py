@@ -14,7 +14,7 @@ chi2_over_dof_af, dof_af, p_value), transitions (steps of the linear acceleratio
 duration, amplitude, the bias each would leave if ignored, the action: nuisance regressor,
 windows dropped or none needed; the affected windows_used entries carry them too); sca1b also
 time_lag_s, method, window_fits, the per-window weighted, EIV-corrected d (d_uncorrected_srf_um: time-domain LS),
-crb_srf_um (joint ACC linear + SCA1B bound) and convention_check (lag, per AF axis gain,
+crb_srf_um (joint ACC linear + SCA1B bound; σ raised to it where below, sigma_raised_to_crb) and convention_check (lag, per AF axis gain,
 correlation, expected correlation, checked). The event: status "convention_mismatch" and a
 reason naming the axis when the ACC angular channels and SCA1B disagree in sign, axis or
 timing; angular_gain_acc_over_sca1b per AF axis.

@@ -46,7 +46,7 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     :func:`_step_bias_tests`, :func:`_huber_wls` (eq. 7), :func:`unit_weight_sigma` and
     :func:`covariance` (eq. 9-10), :func:`_window_residuals`, :func:`_hac_meat`,
     :func:`_scale_factor_jacobians`, :func:`_residual_tests`, :func:`_extended_fisher`,
-    :func:`_residual_drops`, :func:`_srf_solution` (with the CRB and the HAC floor at it).
+    :func:`_residual_drops`, :func:`_srf_solution` (with the CRB and the HAC σ raised to it, :func:`raise_to_bound`).
 
     Parameters
     ----------
@@ -451,7 +451,7 @@ def _embed(C, det_idx):
 
 def _srf_solution(d_sub, cov_paper_sub, cov_hac_sub, cov_sf_sub, crb_sub, det_idx, undet, R, sigma_method) -> dict:
     """d and its σ in AF and SRF (µm): the reported covariance (the paper's eq. 9-10 or HAC), the
-    scale-factor σ, the CRB, and the HAC σ raised to the CRB where below it (:func:`_hac_floor`)."""
+    scale-factor σ, the CRB, and the HAC σ raised to the CRB where below it (:func:`raise_to_bound`)."""
     d_af = np.full(3, np.nan)
     d_af[det_idx] = d_sub
     cov_paper = _embed(cov_paper_sub, det_idx)
@@ -474,7 +474,7 @@ def _srf_solution(d_sub, cov_paper_sub, cov_hac_sub, cov_sf_sub, crb_sub, det_id
         crb_srf[und_srf] = np.nan
     sig_hac_srf = sig_srf.copy()
     if sigma_method == "hac" and np.any(np.isfinite(crb_srf)):
-        cov_srf, sig_srf = _hac_floor(cov_srf, sig_srf, crb_srf)
+        cov_srf, sig_srf = raise_to_bound(cov_srf, sig_srf, crb_srf)
         sig_tot_srf = np.sqrt(sig_srf**2 + sig_sf_srf**2)
     d_srf = R @ np.nan_to_num(d_af)
     d_srf[und_srf] = np.nan
@@ -494,15 +494,40 @@ def _srf_solution(d_sub, cov_paper_sub, cov_hac_sub, cov_sf_sub, crb_sub, det_id
     }
 
 
-def _hac_floor(cov_srf, sig_srf, crb_srf):
-    """The HAC σ raised to the Cramér–Rao bound where below it (covariance scaled alike,
-    correlations kept). Returns (covariance, σ).
+def raise_to_bound(cov_srf, sig_srf, crb_srf):
+    """σ raised to the Cramér–Rao bound where below it, the covariance scaled alike.
 
-    No unbiased estimator scatters less than the Cramér–Rao bound, and the band-passed WLS meets
-    the passband bound (Monte Carlo over noise draws of single events, within 5-15 %), while the
-    HAC sigma of one realisation scatters by 10-25 % about its expectation (7 windows of ~50
-    independent values): a HAC sigma below the bound is known to be too small."""
-    g = np.where(np.isfinite(crb_srf) & (sig_srf > 0), np.maximum(crb_srf / np.where(sig_srf > 0, sig_srf, 1.0), 1.0), 1.0)
+    No unbiased estimator scatters less than the Cramér–Rao bound. The ACC's band-passed WLS meets
+    its passband bound (Monte Carlo over noise draws of single events, within 5-15 %), while the
+    HAC σ of one realisation scatters by 10-25 % about its expectation (7 windows of ~50
+    independent values): a HAC σ below the bound is known to be too small. The SCA1B
+    solution's σ is raised to the joint ACC-linear + SCA1B bound alike: a σ below it comes from a
+    draw whose attitude amplitudes came out large, or from the time-domain least squares kept when
+    the errors-in-variables correction was not positive definite (that σ holds the linear noise
+    only).
+
+    Parameters
+    ----------
+    cov_srf : ndarray, shape (3, 3)
+        The covariance (m², SRF); NaN rows and columns for undetermined components.
+    sig_srf : ndarray, shape (3,)
+        Its σ (m, SRF).
+    crb_srf : ndarray, shape (3,)
+        The Cramér–Rao bound (m, SRF); NaN where there is none (that component is left as is).
+
+    Returns
+    -------
+    cov : ndarray, shape (3, 3)
+        The covariance with row and column i scaled by g_i = max(crb_i / σ_i, 1) (correlations
+        kept).
+    sig : ndarray, shape (3,)
+        σ_i g_i.
+    """
+    cov_srf = np.asarray(cov_srf, float)
+    sig_srf = np.asarray(sig_srf, float)
+    crb_srf = np.asarray(crb_srf, float)
+    ok = np.isfinite(crb_srf) & np.isfinite(sig_srf) & (sig_srf > 0)
+    g = np.where(ok, np.maximum(crb_srf / np.where(ok, sig_srf, 1.0), 1.0), 1.0)
     return cov_srf * np.outer(g, g), sig_srf * g
 
 
