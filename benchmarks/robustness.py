@@ -51,6 +51,17 @@ CONFIGS = {"demo": None, "harsh": REPO / "config" / "simulation_harsh.yaml",
            "star_camera": REPO / "config" / "simulation_star_camera.yaml"}
 
 
+def mission_config(name: str, seed: int | None = None) -> dict:
+    """config.yaml with ``source: synthetic`` and the named overlay (``CONFIGS``); with ``seed``,
+    ``simulation.seed`` (another mission: noise, instrument and plan drawn anew)."""
+    over = {"source": "synthetic"}
+    if CONFIGS[name] is not None:
+        over = deep_update(over, yaml.safe_load(CONFIGS[name].read_text()))
+    if seed is not None:
+        over = deep_update(over, {"simulation": {"seed": seed}})
+    return load_config(REPO / "config.yaml", over)
+
+
 def paper_method(cfg: dict) -> dict:
     """The paper's method: the same cascade and WLS, no pulse or step handling, eq. 9-10 sigma."""
     out = copy.deepcopy(cfg)
@@ -203,12 +214,7 @@ def main(argv=None) -> int:
     pd.set_option("display.max_columns", 40)
     all_rows = []
     for name in a.configs:
-        over = {"source": "synthetic"}
-        if CONFIGS[name] is not None:
-            over = deep_update(over, yaml.safe_load(CONFIGS[name].read_text()))
-        if a.seed is not None:
-            over = deep_update(over, {"simulation": {"seed": a.seed}})
-        cfg = load_config(REPO / "config.yaml", over)
+        cfg = mission_config(name, a.seed)
         specs, seeds, _rng, _trims = plan_mission(cfg, a.n_events)
         t0 = time.perf_counter()
         rows, kept = [], []

@@ -1,0 +1,153 @@
+"""Is σ honest over a whole simulated mission? A pooled noise Monte Carlo (issue 10).
+
+`robustness.py` runs one noise realisation per event, so its tail counts (components beyond 3σ)
+rest on 72 numbers per mission: an honest Gaussian σ puts one or more of 72 beyond 3σ in 18 % of
+missions. This script separates the question "is the reported σ right for the noise?" from the
+instrument's systematic errors and from that one realisation. Per event of the mission:
+
+1. the event is simulated as the workflow sees it, and its windows are found from its ACC1A
+   alone (`detect_windows`), as in the workflow;
+2. the same event is simulated again without noise (same plan, same random stream:
+   ``noise_scale: 0``), and its true instrument gains are divided out (`instrument_removed`:
+   ACC-only data cannot see a per-mission scale factor, issue 11);
+3. ``--draws`` times: fresh ACC noise (the simulator's coloured noise, the event's noise levels)
+   and fresh SCA1B attitude noise (star-camera white noise, or the fused product's, as the event
+   was simulated) are added, and the estimator runs as the workflow does (`estimate_event`).
+
+It prints, per method (acc, sca1b) and SRF axis, over all draws of all events: the mean of
+z² = (error / σ)² (1 for an honest σ; its standard error sqrt(2 / N)), the sd and mean of z, the
+counts beyond 2σ and 3σ beside what a Gaussian gives, and how often σ sat below the CRB (the ACC
+σ is raised to it; the SCA1B σ to the joint bound). SCA1B draws without a solution (status
+underdetermined) are counted, not scored.
+
+    .venv/bin/python benchmarks/noise_mc.py --config harsh --seed 1 --n-events 24 --draws 4
+
+Everything here is measured, nothing is asserted: the numbers go into the issue's note.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import pandas as pd
+from scipy.stats import norm
+
+from robustness import CONFIGS, instrument_removed, mission_config
+
+from cmoffset.simulate import instruments as ins
+from cmoffset.simulate.event import EventSpec, simulate_event
+from cmoffset.simulate.mission import plan_mission
+from cmoffset.simulate.rotations import quat_mul
+from cmoffset.estimate import estimate_event
+from cmoffset.windows import detect_windows
+
+
+def fresh_acc_noise(acc0, spec: EventSpec, rng):
+    """The noise-free ACC1A with a new draw of the simulator's coloured noise at the event's levels."""
+    out = acc0.copy(deep=True)
+    n = out.sizes["time"]
+    k = float(spec.noise_scale) * float(spec.acc_noise_scale)
+    lin, ang = out["lin_acc"].values, out["ang_acc"].values
+    for i in range(3):
+        lin[:, i] += k * ins.coloured_noise(n, 10.0, ins.LIN_ASD_AF[i], ins.NOISE_CORNER_HZ, rng)
+        ang[:, i] += k * ins.coloured_noise(n, 10.0, ins.ANG_ASD_AF[i], ins.NOISE_CORNER_HZ, rng)
+    return out
+
+
+def fresh_sca_noise(sca0, spec: EventSpec, rng):
+    """The noise-free SCA1B with a new draw of the event's attitude noise (body side, q ∘ dq)."""
+    q0 = sca0["quat"].values
+    if spec.sca_mode == "star_camera":
+        dq = ins.star_camera_white_quat(q0.shape[0], rng, white_srf=spec.sca_white_srf_rad, scale=spec.noise_scale)
+    else:
+        dq = ins.star_camera_noise_quat(q0.shape[0], rng, sigma_srf=spec.sca_noise_srf_rad,
+                                        scale=spec.noise_scale, white_srf=spec.sca_white_srf_rad)
+    q = quat_mul(q0, dq)
+    q *= np.where(q[:1, 0] < 0, -1.0, 1.0)
+    flips = np.sum(q[1:] * q[:-1], axis=1) < 0  # sign-continuous, as the simulator writes it
+    q *= np.where(np.cumsum(np.r_[False, flips]) % 2 == 1, -1.0, 1.0)[:, None]
+    out = sca0.copy(deep=True)
+    out["quat"].values[:] = q
+    return out
+
+
+def _vec(v):
+    return np.full(3, np.nan) if v is None else np.array([np.nan if x is None else x for x in v], float)
+
+
+def event_draws(spec: dict, seed_seq, cfg: dict, draws: int, rng) -> list[dict]:
+    """The rows (one per draw and method) of one event: error, σ and CRB per SRF axis (µm)."""
+    acc, _sca, truth = simulate_event(spec, np.random.default_rng(seed_seq))
+    win = detect_windows(acc, pd.DataFrame([[truth["start"], truth["stop"]]], columns=["start", "stop"]), cfg)
+    quiet = dict(spec, noise_scale=0.0)
+    acc0, sca0, _ = simulate_event(quiet, np.random.default_rng(seed_seq))
+    acc0 = instrument_removed(acc0, truth)
+    es = EventSpec.from_any(spec)
+    d_true = np.asarray(truth["d_srf_m"]) * 1e6
+    rows = []
+    for r in range(draws):
+        res = estimate_event(fresh_acc_noise(acc0, es, rng), win, cfg, sca_ds=fresh_sca_noise(sca0, es, rng))
+        for method in ("acc", "sca1b"):
+            sol = res[method] or {}
+            err = _vec(sol.get("d_srf_um")) - d_true
+            rows.append({"event": truth["event_id"], "draw": r, "method": method, "status": sol.get("status"),
+                         **{f"err_{a}": err[i] for i, a in enumerate("xyz")},
+                         **{f"sig_{a}": _vec(sol.get("sigma_srf_um"))[i] for i, a in enumerate("xyz")},
+                         **{f"crb_{a}": _vec(sol.get("crb_srf_um"))[i] for i, a in enumerate("xyz")}})
+    return rows
+
+
+def summary(df: pd.DataFrame) -> pd.DataFrame:
+    """Per method and SRF axis: mean z² ± its standard error, sd and mean of z, tail counts."""
+    out = []
+    for method, g in df.groupby("method", sort=False):
+        for a in "xyz":
+            z = (g[f"err_{a}"] / g[f"sig_{a}"]).to_numpy(float)
+            z = z[np.isfinite(z)]
+            n = z.size
+            if n == 0:
+                continue
+            below = (g[f"sig_{a}"] < g[f"crb_{a}"] * (1 - 1e-9)).sum()
+            out.append({"method": method, "axis": a, "n": n,
+                        "n_no_solution": int((~g["status"].astype(str).str.startswith("ok")).sum()),
+                        "mean_z2": np.mean(z**2), "se_mean_z2": np.sqrt(2.0 / n),
+                        "sd_z": np.std(z, ddof=1), "mean_z": np.mean(z), "se_mean_z": 1 / np.sqrt(n),
+                        "n_gt2": int((np.abs(z) > 2).sum()), "exp_gt2": n * 2 * norm.sf(2),
+                        "n_gt3": int((np.abs(z) > 3).sum()), "exp_gt3": n * 2 * norm.sf(3),
+                        "n_sigma_below_crb": int(below)})
+    return pd.DataFrame(out)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--config", default="harsh", choices=list(CONFIGS))
+    p.add_argument("--seed", type=int, default=None, help="simulation.seed (another mission)")
+    p.add_argument("--n-events", type=int, default=24, help="the mission's events (its plan depends on it)")
+    p.add_argument("--events", default=None, help="comma-separated event indices (default: all)")
+    p.add_argument("--draws", type=int, default=4, help="noise draws per event")
+    p.add_argument("--csv", default=None, help="also write every draw's errors here")
+    a = p.parse_args(argv)
+    cfg = mission_config(a.config, a.seed)
+    specs, seeds, _rng, _trims = plan_mission(cfg, a.n_events)
+    ks = range(len(specs)) if a.events is None else [int(k) for k in a.events.split(",")]
+    rng = np.random.default_rng([int(cfg["simulation"].get("seed", 0)), 0x4D43])
+    t0 = time.perf_counter()
+    rows = []
+    for k in ks:
+        t1 = time.perf_counter()
+        rows += event_draws(specs[k], seeds[k], cfg, a.draws, rng)
+        print(f"event {k} {rows[-1]['event']}: {a.draws} draws, {time.perf_counter() - t1:.0f} s", flush=True)
+    df = pd.DataFrame(rows)
+    if a.csv:
+        df.to_csv(a.csv, index=False)
+    pd.set_option("display.width", 250)
+    print(f"\n=== {a.config} (seed {cfg['simulation'].get('seed', 0)}): {len(ks)} events x {a.draws} draws, "
+          f"{time.perf_counter() - t0:.0f} s ===")
+    print(summary(df).round(3).to_string(index=False))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
