@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import yaml
-from scipy.stats import chi2
+from scipy.stats import binom, chi2, norm
 
 from cmoffset.config import deep_update, load_config
 from cmoffset.calibration import calibrate_mission
@@ -181,6 +181,13 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
         zc = zc[np.isfinite(zc)]
         row["max|err|/sigma (scale removed)"] = float(np.max(zc)) if zc.size else np.nan
         row["3sigma coverage % (scale removed)"] = 100.0 * float(np.mean(zc <= 3)) if zc.size else np.nan
+        # "no component beyond 3 sigma" fails for an honest Gaussian sigma too: with N components,
+        # P(at least k beyond 3 sigma) = binom.sf(k - 1, N, 0.0027) (k = 1, N = 72: 18 %)
+        zf = z[np.isfinite(z)]
+        k3 = int(np.sum(zf > 3))
+        row["n>3sigma"] = k3
+        row["P(>=n>3sigma | honest)"] = float(binom.sf(k3 - 1, zf.size, 2 * norm.sf(3))) if zf.size else np.nan
+        row["mean z2 (scale removed)"] = float(np.mean(zc**2)) if zc.size else np.nan
         for a in "xyz":
             row[f"RMS {a} (all)"] = float(np.sqrt(np.mean(g[f"err_{a}"] ** 2)))
             row[f"RMS {a} (clean)"] = float(np.sqrt(np.mean(clean[f"err_{a}"] ** 2))) if len(clean) else np.nan
