@@ -18,6 +18,7 @@ import yaml
 from cmoffset.attitude import quat_multiply, sigma_raised_to_joint_crb
 from cmoffset.estimate import estimate_event
 from cmoffset.simulate import simulate_event
+from cmoffset.simulate.rotations import small_rotation_quat
 from cmoffset.solution import raise_to_bound
 
 CFG = yaml.safe_load((Path(__file__).resolve().parents[1] / "config.yaml").read_text())
@@ -47,12 +48,6 @@ def test_sca1b_sigma_raised_to_joint_bound_with_total_in_quadrature():
     np.testing.assert_allclose(sol["cov_srf_um2"][0][1], 0.1 * 2.36 / 0.73)
 
 
-def _exp(theta):
-    a = np.linalg.norm(theta, axis=-1, keepdims=True)
-    k = np.where(a > 0, np.sin(a / 2) / np.where(a > 0, a, 1), 0.5)
-    return np.concatenate([np.cos(a / 2), theta * k], axis=-1)
-
-
 @pytest.fixture(scope="module")
 def event():
     acc, sca, truth = simulate_event({"start_gps": 581_500_000.0 + 4 * 86400 * 37, "thrusters": False},
@@ -73,7 +68,7 @@ def test_sca1b_sigma_never_below_bound_or_no_solution(event, noise_factor):
     sca = sca0.copy(deep=True)
     q0 = sca0["quat"].values
     rng = np.random.default_rng(0)
-    sca["quat"].values[:] = quat_multiply(q0, _exp(rng.standard_normal((q0.shape[0], 3)) * WHITE_SRF_RAD * noise_factor))
+    sca["quat"].values[:] = quat_multiply(q0, small_rotation_quat(rng.standard_normal((q0.shape[0], 3)) * WHITE_SRF_RAD * noise_factor))
     r = estimate_event(acc, ws, CFG, sca_ds=sca)
     s = r["sca1b"]
     assert r["acc"]["status"] == "ok"
