@@ -69,3 +69,20 @@ def test_wrong_af_to_srf_is_a_convention_mismatch(event):
     r = estimate_event(acc, win, cfg, sca_ds=sca)
     assert r["status"] == "convention_mismatch"
     assert "AF x" in r["reason"]
+
+
+@pytest.mark.parametrize("gain, rho, rho_exp, checked, sd_z, expect", [
+    # measured on the simulated missions (sd_z = 1/sqrt(nu - 3) of each event)
+    (-1.01, -0.998, 0.997, True, 0.074, "negative"),   # demo event, ACC AF x sign flipped
+    (-0.83, -0.976, 0.0, False, 0.15, "negative"),     # the same event, AF z flipped (its rho_exp unknown)
+    (-0.03, -0.361, 0.129, False, 0.067, None),        # harsh, consistent: a roll leaking in through
+                                                       # the ACC misalignment on a weak yaw axis
+    (0.90, 0.8999, 0.954, True, 0.061, None),          # harsh, consistent: just below 0.9, far above 0
+    (0.30, 0.20, 0.99, True, 0.07, "correlation"),     # a driven axis that SCA1B does not see: an axis error
+    (0.95, 0.95, 0.99, True, 0.07, None),
+])
+def test_axis_verdict_tells_convention_errors_from_what_is_none(gain, rho, rho_exp, checked, sd_z, expect):
+    from cmoffset.attitude import axis_convention_verdict
+    v = axis_convention_verdict(gain, rho, rho_exp, checked, sd_z, 0.9)
+    assert (v is None) if expect is None else (v is not None and v.startswith({"negative": "negative ACC/SCA1B angular gain",
+                                                                               "correlation": "in-band"}[expect]))

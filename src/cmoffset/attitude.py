@@ -1304,8 +1304,16 @@ def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> di
     variances S = var - N, the expected correlation is ρ_exp = sqrt(S_x/(S_x+N_x) · S_y/(S_y+N_y)).
     The estimate scatters (Fisher z) by 1/sqrt(ν - 3), ν = 2 T (∫g²)² / ∫g⁴ the independent
     in-band values in T seconds (g the zero-phase power gain of the cascade). An axis is checked
-    when z(ρ_exp) - 3/sqrt(ν - 3) > z(``sca1b.min_correlation``); it fails when its ρ is below
-    that, or when its gain is negative while ρ differs from zero (|z(ρ)| > 3/sqrt(ν - 3)).
+    when z(ρ_exp) - 3/sqrt(ν - 3) > z(``sca1b.min_correlation``). An axis fails when its gain is
+    below -0.5 while ρ differs from zero (|z(ρ)| > 3/sqrt(ν - 3)): nearer the -1 of a sign error
+    than the 0 of an axis the SCA1B does not see. A checked axis also fails when ρ is below
+    ``sca1b.min_correlation`` and nearer, in z, to an unrelated axis (ρ = 0: an axis error) than
+    to ρ_exp (z(ρ) < z(ρ_exp) / 2). Both spare what is no convention error. The SCA1B ω̇ here is
+    the parametric square-wave model, whose shape errors (turning field, gyroscopic terms) the
+    noise-only ρ_exp leaves out: the harsh simulated mission gave ρ = 0.90 at ρ_exp = 0.95 on a
+    consistent event. On a weak axis of a star-camera-only SCA1B, the ACC's angular
+    misalignment (~0.5 mrad) leaks a strong roll in: ρ = -0.36 at ρ_exp = 0.13 with a gain of
+    -0.03 on a consistent event.
 
     Parameters
     ----------
@@ -1385,10 +1393,45 @@ def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> di
         rec = {"axis_af": AXES[a], "axis_srf": srf, "gain": gain, "correlation": rho,
                "expected_correlation": rho_exp, "checked": checked}
         out["per_axis"].append(rec)
-        name = f"AF {AXES[a]} (SRF {srf})"
-        if checked and not rho >= float(sc["min_correlation"]):
-            out["mismatch"].append(f"{name}: in-band ACC/SCA1B correlation {rho:.2f} < {sc['min_correlation']:g} "
-                                   f"(expected {rho_exp:.2f} from the SNR)")
-        elif np.isfinite(rho) and gain < 0 and abs(np.arctanh(max(min(rho, 1 - 1e-12), -1 + 1e-12))) > 3 * sd_z:
-            out["mismatch"].append(f"{name}: negative ACC/SCA1B angular gain {gain:.2f}")
+        verdict = axis_convention_verdict(gain, rho, rho_exp, checked, sd_z, float(sc["min_correlation"]))
+        if verdict:
+            out["mismatch"].append(f"AF {AXES[a]} (SRF {srf}): {verdict}")
     return out
+
+
+def axis_convention_verdict(gain: float, rho: float, rho_exp: float, checked: bool, sd_z: float,
+                            min_correlation: float) -> str | None:
+    """One AF axis of :func:`convention_check`: a sign or axis error, or none.
+
+    A sign error: gain < -0.5 (nearer the -1 of a flipped axis than the 0 of an axis the SCA1B
+    does not see) while ρ differs from zero (|z(ρ)| > 3 sd_z). An axis error, on a checked axis
+    only: ρ below ``min_correlation`` and nearer, in Fisher z, to an unrelated axis (ρ = 0) than
+    to the SNR's expectation (z(ρ) < z(ρ_exp) / 2).
+
+    Parameters
+    ----------
+    gain : float
+        In-band ACC/SCA1B angular gain Σxy/Σy².
+    rho : float
+        Their in-band correlation (NaN: none).
+    rho_exp : float
+        The correlation the two series' SNR allows (NaN: unknown).
+    checked : bool
+        Whether the SNR lets the axis reach ``min_correlation`` (see :func:`convention_check`).
+    sd_z : float
+        Standard deviation of the Fisher z of ρ, 1/sqrt(ν - 3).
+    min_correlation : float
+        ``sca1b.min_correlation``.
+
+    Returns
+    -------
+    str or None
+        The reason (without the axis name), or None when the axis shows no convention error.
+    """
+    z_rho = np.arctanh(max(min(rho, 1 - 1e-12), -1 + 1e-12)) if np.isfinite(rho) else -np.inf
+    if np.isfinite(rho) and gain < -0.5 and abs(z_rho) > 3 * sd_z:
+        return f"negative ACC/SCA1B angular gain {gain:.2f} (correlation {rho:.2f})"
+    if checked and not rho >= min_correlation and z_rho < 0.5 * np.arctanh(min(rho_exp, 1 - 1e-12)):
+        return (f"in-band ACC/SCA1B correlation {rho:.2f} < {min_correlation:g} (expected {rho_exp:.2f} "
+                f"from the SNR), nearer an unrelated axis (0) than that")
+    return None
