@@ -574,11 +574,11 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
 def sigma_raised_to_joint_crb(sol: dict) -> dict:
     """The SCA1B σ raised to its joint Cramér–Rao bound where below it (:func:`raise_to_bound`).
 
-    Over noise draws of the harsh simulated mission the errors-in-variables σ sits about 5 % above
-    the joint bound; it falls below it when a draw's attitude amplitudes came out large (σ and
-    error are then anti-correlated), and far below it (0.3-0.6 ×) when the errors-in-variables
-    normal matrix was not positive definite and the time-domain least squares was kept, whose σ
-    holds the linear-acceleration noise only. Raising σ to the bound keeps it honest in both cases.
+    No unbiased estimator scatters less than the bound. In a pooled noise Monte Carlo of the harsh
+    simulated mission (24 events × 4 draws) the errors-in-variables σ sat above it in 95 draws
+    (median 1.05 ×); the one below (0.3-0.6 ×) was the time-domain least squares then kept when
+    the errors-in-variables normal matrix was not positive definite, which now gives no solution
+    (:func:`eiv_correction`). The raise guards σ against what remains.
 
     Parameters
     ----------
@@ -831,8 +831,9 @@ def eiv_correction(sol, prep, used, recs, model, wd_f, pr_f, det, R, cfg):
         Its covariance (m², AF) over the determined components. Both None when there is no noise
         PSD (``sol`` is then untouched) or the corrected normal matrix is not positive definite
         (``sol`` then gets status ``underdetermined: x, y, z (SRF; errors in variables ...)``, d
-        None, the time-domain least squares kept as ``d_uncorrected_srf_um``). Otherwise ``sol`` gets d, σ and the covariance (µm, µm²) of the correction, the time-domain
-        least squares kept as ``d_uncorrected_srf_um``, ``eiv_max_relative_correction`` and
+        and σ None, the time-domain least squares kept as ``d_uncorrected_srf_um``). Otherwise
+        ``sol`` gets d, σ and the covariance (µm, µm²) of the correction, the time-domain least
+        squares kept as ``d_uncorrected_srf_um``, ``eiv_max_relative_correction`` and
         ``weighting``.
     """
     ec = estimate_config(cfg)
