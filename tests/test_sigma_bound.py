@@ -74,7 +74,9 @@ def test_sca1b_sigma_never_below_bound_or_no_solution(event, noise_factor):
     assert r["acc"]["status"] == "ok"
     if noise_factor == 1.0:
         assert s["status"] == "ok" and s["weighting"].startswith("per-window amplitude noise")
-        assert np.all(np.array(s["sigma_srf_um"]) >= np.array(s["crb_srf_um"]) * (1 - 1e-12))
+        # the errors-in-variables σ itself respects the bound (no estimator beats it): not raised
+        assert s["sigma_raised_to_crb"] == [False, False, False]
+        assert np.all(np.array(s["sigma_srf_um"]) >= np.array(s["crb_srf_um"]))
     else:
         assert s["status"].startswith("underdetermined: x, y, z (SRF; errors in variables")
         assert s["d_srf_um"] == [None, None, None] and s["sigma_srf_um"] == [None, None, None]
