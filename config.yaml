@@ -4,12 +4,16 @@
 
 # ---- what to process -------------------------------------------------------------
 satellites: [C]                 # GRACE-FO C (and/or D)
-start: 2018-05-22               # events whose CMCAL bracket starts in [start, end] (UTC dates)
+start: 2018-05-22               # events (SCE campaigns) that start in [start, end] (UTC dates)
 end: 2023-10-31
 source: isdc                    # isdc | podaac | local | synthetic
 local_root: data/mirror         # source=local: a copy of the archive tree (DESIGN.md section 3)
-soe: auto                       # TN-01_SOE.txt: URL or path; auto = the source's own copy
-trims_files:                    # CoM trims per satellite (date, axis, amount_um, frame SRF); C: paper Table 2
+soe: auto                       # TN-01_SOE.txt: URL or path; auto = the source's own copy (MTEA trim moves; no CMCAL in GRACE-FO's)
+sce: auto                       # TN-01a_SCE.txt: URL or path; auto = the source's own copy. The CoM calibration campaigns
+                                #   and the CoM change of each trim are written only here (operators' free text)
+jpl_file: auto                  # CSV of JPL's CoM values (satellite, date, x_um, y_um, z_um, frame[, sigma_*_um]), see README;
+                                #   auto = the simulated mission's table with source synthetic, none otherwise (the archive has none)
+trims_files:                    # CoM trims per satellite (date, axis, amount_um, frame SRF); C: paper Table 2 (a cross-check of the SCE)
   C: config/trims_gracefo_c.csv
   D: config/trims_gracefo_d.csv #   (the paper lists none for D: an empty table)
 results: results                # every output goes under here (DESIGN.md section 6)
@@ -32,6 +36,8 @@ fetch:
   # soe: auto -> <isdc_url>/<soe_isdc_relpath> (isdc); PO.DAAC docs copy, then ISDC (podaac)
   soe_isdc_relpath: DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt
   soe_podaac_url: https://archive.podaac.earthdata.nasa.gov/podaac-ops-cumulus-docs/gracefo/open/docs/TN-01_SOE.txt
+  sce_isdc_relpath: DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt   # the SCE, beside the SOE
+  sce_podaac_url: https://archive.podaac.earthdata.nasa.gov/podaac-ops-cumulus-docs/gracefo/open/docs/TN-01a_SCE.txt
 
 # ---- frames and signs (DESIGN.md section 4) ---------------------------------------------
 # AF axis -> SRF axis it is parallel to (GRACE convention X_AF = Y_SRF, Y_AF = Z_SRF, Z_AF = X_SRF)
@@ -39,9 +45,12 @@ af_to_srf: {x: "+Y", y: "+Z", z: "+X"}
 
 # ---- events and sub-manoeuvres ----------------------------------------------------------
 events:
-  merge_gap_h: 24               # CMCAL brackets closer than this form one event
-  pad_s: 1800                   # data read beyond each bracket (filter transients, noise PSD)
-  jpl_max_age_d: 7.0            # a JPL VCM is the event's only if it follows the bracket within this (and no trim lies between)
+  merge_gap_h: 24               # SCE campaigns of one satellite closer than this form one event
+  pad_s: 1800                   # data read beyond each campaign (filter transients, noise PSD)
+  jpl_max_age_d: 7.0            # a jpl_file value is the event's only if its validity starts within this after the event (no trim between)
+  include_tests: true           # also the SCE's "CoM calibration test" campaigns (2018-06-04: one roll, pitch, yaw), flagged in events.csv
+  trims_from: sce               # sce (the SCE's "change in CoM of ... microns", checked against trims_files and SOE MTEA) | trims_files
+  match_tolerance_s: 300.0      # a window agrees with an SCE manoeuvre time (UTC minutes) / a MAG1B burst within this
 windows:
   period_s: 12.0                # MTQ square-wave period (paper Table 1)
   duration_s: 180.0             # one sub-manoeuvre (paper Table 1)

@@ -70,23 +70,34 @@ def test_missing_estimate_gives_missing_rows():
 
 
 def test_unpaired_jpl_row_carries_the_reason(tmp_path):
-    from cmoffset import soe
+    from cmoffset import jpl as jpl_mod
 
     t0 = utc_to_gps("2020-02-01T00:00:00")
-    s = soe.read_soe(soe.write_soe(tmp_path / "s.txt", [
-        {"time": t0 + 3600.0 * 30, "spacecraft": "GRACEC", "event": "VCM", "values": (1e-4, 0.0, 0.0)},
-        {"time": t0 + 86400.0 * 9, "spacecraft": "GRACEC", "event": "VCM", "values": (2e-4, 0.0, 0.0)}]))
+    table = jpl_mod.read_jpl_table(jpl_mod.write_jpl_table(tmp_path / "jpl.csv", [
+        {"satellite": "C", "date": "2020-02-02", "x_um": 100.0, "y_um": 0.0, "z_um": 0.0, "frame": "SRF"},
+        {"satellite": "C", "date": "2020-02-10", "x_um": 200.0, "y_um": 0.0, "z_um": 0.0, "frame": "SRF"}]))
     index = pd.DataFrame([{"event_id": "C_a", "satellite": "C", "start_gps": t0, "stop_gps": t0 + 3600.0 * 8},
                           {"event_id": "C_b", "satellite": "C", "start_gps": t0 + 86400.0 * 4,
                            "stop_gps": t0 + 86400.0 * 4 + 3600.0 * 8}])
     trims = pd.DataFrame({"date": ["2020-02-06"], "axis": ["x"], "amount_um": [-113.0], "frame": ["SRF"],
                           "gps": [utc_to_gps("2020-02-06")]})
-    cm = agg.cm_offsets_table(index, tmp_path, s, trims=trims, jpl_max_age_d=7.0)
+    cm = agg.cm_offsets_table(index, tmp_path, table, trims=trims, jpl_max_age_d=7.0)
     jpl = cm[cm["method"] == "jpl"].set_index("event_id")
-    # C_a: its VCM 22 h after the stop, no trim in between
+    # C_a: the value valid from the next day (16 h after its stop), no trim in between
     assert jpl.loc["C_a", "status"] == "ok" and jpl.loc["C_a", "x_um"] == pytest.approx(100.0)
-    # C_b: the next VCM is 4.7 d after the stop but the 2020-02-06 trim lies between
+    # C_b: the next value is valid 4.7 d after the stop but the 2020-02-06 trim lies between
     assert jpl.loc["C_b", "status"].startswith("unpaired: a CoM trim (2020-02-06)")
     assert np.isnan(jpl.loc["C_b", "x_um"])
     # unpaired rows never enter the comparisons
     assert list(agg.wide(cm, "jpl").index) == ["C_a"]
+
+
+def test_without_a_jpl_table_the_jpl_rows_say_unavailable_and_why(tmp_path):
+    t0 = utc_to_gps("2020-02-01T00:00:00")
+    index = pd.DataFrame([{"event_id": "C_a", "satellite": "C", "start_gps": t0, "stop_gps": t0 + 3600.0 * 8}])
+    cm = agg.cm_offsets_table(index, tmp_path, None)
+    row = cm[cm["method"] == "jpl"].iloc[0]
+    assert row["status"].startswith("unavailable: no jpl_file given") and "all-zero default" in row["status"]
+    assert np.isnan(row[["x_um", "y_um", "z_um"]].astype(float)).all()
+    comp = agg.comparison_table(cm, {})
+    assert (comp[comp["pair"] == "acc-jpl"]["n_events"] == 0).all()

@@ -49,9 +49,9 @@ def test_the_paper_lists_no_trim_of_d():
 # --- a constructed two-satellite results tree ----------------------------------------------
 
 # (event id, satellite, day, acc d, sca1b d) in um, SRF. C's events lie on either side of C's
-# 2018-07-18 Y trim (+103 um); D's second event is after the 2018-06-21 degradation and its VCM
-# (30 h after the bracket) follows C's 2018-07-24 Z trim, which must not unpair it (C's trims
-# are not D's).
+# 2018-07-18 Y trim (+103 um); D's second event is after the 2018-06-21 degradation and its JPL
+# value (valid from the day 30 h after the event) falls on C's 2018-07-24 Z trim, which must not
+# unpair it (C's trims are not D's).
 EVENTS = [
     ("C_2018-06-06", "C", "2018-06-06", [97.0, -99.0, 45.0], [96.0, -100.0, 44.0]),     # acc - sca1b = +1
     ("D_2018-06-08", "D", "2018-06-08", [-60.0, 50.0, 80.0], [-70.0, 40.0, 70.0]),      # acc - sca1b = +10
@@ -59,7 +59,7 @@ EVENTS = [
     ("C_2018-08-10", "C", "2018-08-10", [98.0, 4.0, 16.0], [95.0, 1.0, 13.0]),          # acc - sca1b = +3
 ]
 SIGMA_UM = 2.0
-JPL_OFFSET_UM = {"C": 0.5, "D": 5.0}      # VCM = acc d - this (so acc - jpl = this per axis)
+JPL_OFFSET_UM = {"C": 0.5, "D": 5.0}      # JPL value = acc d - this (so acc - jpl = this per axis)
 
 
 def _two_satellite_tree(root):
@@ -80,14 +80,17 @@ def _two_satellite_tree(root):
                                                       "sca1b": sol(d_sca)}))
         (ev / "inputs.json").write_text(json.dumps({"source": {"source": "synthetic", "location": str(root),
                                                                "tag": "synthetic-test"}, "identities": {}}))
-        vcm = (np.asarray(d_acc) - JPL_OFFSET_UM[sat]) * 1e-6
-        soe_recs.append({"time": t1 + 30.0 * 3600.0, "spacecraft": f"GRACE{sat}", "event": "VCM",
-                         "values": tuple(float(v) for v in vcm)})
+        vcm = np.asarray(d_acc) - JPL_OFFSET_UM[sat]
+        soe_recs.append({"satellite": sat, "date": gps_to_iso(t1 + 30.0 * 3600.0)[:10], "x_um": vcm[0],
+                         "y_um": vcm[1], "z_um": vcm[2], "frame": "SRF"})
     (root / "events").mkdir(exist_ok=True)
     pd.DataFrame(rows).to_csv(root / "events" / "index.csv", index=False)
-    from cmoffset import soe
+    from cmoffset import jpl
 
-    soe.write_soe(root / "TN-01_SOE.txt", sorted(soe_recs, key=lambda r: r["time"]))
+    jpl.write_jpl_table(root / "jpl.csv", soe_recs)
+    # the trims as the events step writes them from the SCE: here, the shipped tables
+    agg.read_trims_by_satellite(TRIMS)["C"].assign(satellite="C")[["satellite", "date", "axis", "amount_um", "frame"]] \
+        .to_csv(root / "events" / "trims_sce.csv", index=False)
     return root
 
 
@@ -102,7 +105,9 @@ def aggregated(tmp_path_factory):
         str(NOTEBOOK), str(root / "04_aggregate.ipynb"), kernel_name="python3", progress_bar=False,
         cwd=str(NOTEBOOK.parent),
         parameters={"config_file": str(DEFAULT_CONFIG), "source_results": str(root),
-                    "index_csv": str(root / "events" / "index.csv"), "soe_path": str(root / "TN-01_SOE.txt"),
+                    "index_csv": str(root / "events" / "index.csv"), "soe_path": "",
+                    "jpl_csv": str(root / "jpl.csv"), "sce_trims_csv": str(root / "events" / "trims_sce.csv"),
+                    "sce_report": "",
                     "trims_csvs": json.dumps(TRIMS), "truth_json": "", "results_dir": str(out)})
     return out
 
@@ -123,14 +128,14 @@ def test_comparisons_never_pool_the_satellites(aggregated):
 def test_jpl_pairing_uses_each_satellites_own_trims(aggregated):
     cm = pd.read_csv(aggregated / "cm_offsets.csv")
     jpl = cm[cm["method"] == "jpl"].set_index("event_id")
-    # D_2018-07-23's VCM follows C's 2018-07-24 trim: still D's (C's trims do not move D's CoM)
+    # D_2018-07-23's JPL value is valid from 2018-07-24, the day of C's Z trim: still D's (C's trims do not move D's CoM)
     assert jpl.loc["D_2018-07-23", "status"] == "ok"
-    assert jpl.loc["D_2018-07-23", "x_um"] == pytest.approx(-58.0 - JPL_OFFSET_UM["D"], abs=1e-6)
+    assert jpl.loc["D_2018-07-23", "x_um"] == pytest.approx(-58.0 - JPL_OFFSET_UM["D"], abs=5e-4)   # the table is written to 1e-3 um
     comp = pd.read_csv(aggregated / "comparison.csv")
     allj = comp[(comp["pair"] == "acc-jpl") & (comp["subset"] == "all")].set_index(["satellite", "axis"])
-    # per satellite the acc - jpl difference is its own constant offset (VCMs written to 1e-12 m)
-    assert allj.loc[("C", "y"), "rms_um"] == pytest.approx(JPL_OFFSET_UM["C"], abs=1e-5)
-    assert allj.loc[("D", "y"), "rms_um"] == pytest.approx(JPL_OFFSET_UM["D"], abs=1e-5)
+    # per satellite the acc - jpl difference is its own constant offset (the table written to 1e-3 um)
+    assert allj.loc[("C", "y"), "rms_um"] == pytest.approx(JPL_OFFSET_UM["C"], abs=5e-4)   # the table is written to 1e-3 um
+    assert allj.loc[("D", "y"), "rms_um"] == pytest.approx(JPL_OFFSET_UM["D"], abs=5e-4)   # the table is written to 1e-3 um
 
 
 def test_trims_are_compared_with_their_own_satellites_events(aggregated):

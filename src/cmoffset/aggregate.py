@@ -1,9 +1,10 @@
 """All events together: the CoM time series, the comparisons and the trims (paper §3.4),
 per satellite.
 
-Input: ``results/events/index.csv`` and each event's ``estimate.json``; the JPL values
-come from the SOE's VCM records that follow each event; the trims from one table per
-satellite (config ``trims_files``). Output tables follow the results contract of DESIGN.md
+Input: ``results/events/index.csv`` and each event's ``estimate.json``; the JPL values from
+the table the user gives (config ``jpl_file``, :mod:`cmoffset.jpl`: GRACE-FO's archive holds
+none); the trims from the SCE (``results/events/trims_sce.csv``, written by the events step) or,
+with ``events.trims_from: trims_files``, from one table per satellite (config ``trims_files``). Output tables follow the results contract of DESIGN.md
 section 6; every table that pools events says which satellite (column ``satellite``):
 the events of GRACE-FO C and D are never mixed in one RMS, jump or figure panel.
 
@@ -177,6 +178,55 @@ def load_estimate(path) -> dict | None:
     return json.loads(path.read_text())
 
 
+def sce_trims_by_satellite(path, satellites=None) -> dict[str, pd.DataFrame]:
+    """The trims the SCE states (``results/events/trims_sce.csv``), per satellite, as :func:`read_trims` gives them.
+
+    Parameters
+    ----------
+    path : str or Path
+        The events step's trims table (columns satellite, date, axis, amount_um, frame, ...).
+    satellites : iterable of str, optional
+        The satellites to return (each gets a table, empty when the SCE states no trim of it);
+        default: those in the file.
+
+    Returns
+    -------
+    dict of str to pandas.DataFrame
+        {satellite: trims table with ``gps``}.
+    """
+    tab = read_trims(path)
+    tab["satellite"] = tab["satellite"].astype(str)
+    sats = sorted(tab["satellite"].unique()) if satellites is None else list(satellites)
+    return {s: tab[tab["satellite"] == s].drop(columns="satellite").reset_index(drop=True) for s in sats}
+
+
+def run_trims(cfg: dict, sce_trims_csv, trims_csvs, satellites) -> tuple[dict[str, pd.DataFrame], str]:
+    """The trims a run uses, from where ``events.trims_from`` says (default: the SCE).
+
+    Parameters
+    ----------
+    cfg : dict
+        The configuration (``events.trims_from``: ``sce`` or ``trims_files``).
+    sce_trims_csv : str or Path
+        The trims the SCE states (:func:`sce_trims_by_satellite`).
+    trims_csvs : dict or str
+        {satellite: trims table}, or its JSON (:func:`trims_paths`).
+    satellites : iterable of str
+        The run's satellites.
+
+    Returns
+    -------
+    trims : dict of str to pandas.DataFrame
+        {satellite: trims table}.
+    source : str
+        Where they came from, for the record (``SCE (...)`` or ``trims_files``).
+    """
+    src = with_defaults(cfg, "events")["trims_from"]
+    if src == "trims_files":
+        return read_trims_by_satellite(trims_csvs), "trims_files (config)"
+    return sce_trims_by_satellite(sce_trims_csv, satellites), f"SCE ({sce_trims_csv})"
+
+
 def cm_offset_rows(event: dict, estimate: dict | None, jpl: tuple | None) -> list[dict]:
     """Rows of cm_offsets.csv for one event: methods acc, sca1b (from estimate.json) and jpl.
 
@@ -192,9 +242,9 @@ def cm_offset_rows(event: dict, estimate: dict | None, jpl: tuple | None) -> lis
         The event's estimate.json (:func:`load_estimate`); None: acc and sca1b rows with status
         ``missing``.
     jpl : JplPairing or tuple or None
-        The JPL VCM: a :class:`cmoffset.soe.JplPairing` (an unpaired one gives a jpl row with
-        status ``unpaired: <reason>``), or a ``(t_gps, d_srf_m)`` pair (d in m, SRF); None: no
-        jpl row.
+        The JPL value: a :class:`cmoffset.jpl.JplPairing` (one without a value gives a jpl row
+        with status ``unpaired: <reason>`` or ``unavailable: <reason>``), or a ``(t_gps,
+        d_srf_m)`` pair (d in m, SRF); None: no jpl row.
 
     Returns
     -------
@@ -220,27 +270,31 @@ def cm_offset_rows(event: dict, estimate: dict | None, jpl: tuple | None) -> lis
                      "sigma_x_um": s[0], "sigma_y_um": s[1], "sigma_z_um": s[2],
                      "n_windows": n, "status": status})
     if jpl is not None and getattr(jpl, "paired", True) is False:
-        # no VCM may be paired with this event (cmoffset.soe.pair_jpl_vcm): say why
+        # no JPL value for this event (cmoffset.jpl.pair_jpl): say why
+        reason = str(jpl.reason)
+        status = reason if reason.startswith("unavailable:") else f"unpaired: {reason}"
         rows.append({**base, "method": "jpl", "x_um": np.nan, "y_um": np.nan, "z_um": np.nan,
                      "sigma_x_um": np.nan, "sigma_y_um": np.nan, "sigma_z_um": np.nan,
-                     "n_windows": 0, "status": f"unpaired: {jpl.reason}"})
+                     "n_windows": 0, "status": status})
     elif jpl is not None:
         d_m = jpl.d_srf_m if hasattr(jpl, "d_srf_m") else jpl[1]
         d = np.asarray(d_m, dtype=float) * 1e6
+        sig = getattr(jpl, "sigma_srf_m", None)
+        s = [np.nan] * 3 if sig is None else list(np.asarray(sig, float) * 1e6)
         rows.append({**base, "method": "jpl", "x_um": d[0], "y_um": d[1], "z_um": d[2],
-                     "sigma_x_um": np.nan, "sigma_y_um": np.nan, "sigma_z_um": np.nan,
+                     "sigma_x_um": s[0], "sigma_y_um": s[1], "sigma_z_um": s[2],
                      "n_windows": 0, "status": "ok"})
     return rows
 
 
-def cm_offsets_table(index: pd.DataFrame, results_dir, soe=None, trims=None,
+def cm_offsets_table(index: pd.DataFrame, results_dir, jpl=None, trims=None,
                      jpl_max_age_d: float | None = None) -> pd.DataFrame:
     """cm_offsets.csv: one row per event and method (acc | sca1b | jpl).
 
-    The JPL row is the VCM paired by :func:`cmoffset.soe.pair_jpl_vcm` (within
-    ``jpl_max_age_d`` of the bracket's stop, no trim of ``trims`` in between, before the
-    satellite's next event); an event without a pairing gets a jpl row with status
-    ``unpaired: <reason>``.
+    The JPL row is the jpl_file value paired by :func:`cmoffset.jpl.pair_jpl` (valid from
+    within ``jpl_max_age_d`` of the event's stop, no trim of ``trims`` in between, before the
+    satellite's next event); an event without one gets a jpl row with status ``unpaired:
+    <reason>``, or ``unavailable: <reason>`` when no table was given.
 
     Parameters
     ----------
@@ -249,35 +303,35 @@ def cm_offsets_table(index: pd.DataFrame, results_dir, soe=None, trims=None,
         ``start_gps``, ``stop_gps``).
     results_dir : str or Path
         The results folder; each event's estimate is ``events/<event_id>/estimate.json`` in it.
-    soe : Soe, optional
-        The parsed SOE (:func:`cmoffset.soe.read_soe`); None: no jpl rows.
+    jpl : pandas.DataFrame or None, optional
+        The jpl_file (:func:`cmoffset.jpl.read_jpl_table`); None: the jpl rows say
+        ``unavailable: ...``.
     trims : dict of str to pandas.DataFrame, or pandas.DataFrame, optional
         {satellite: trims table} (:func:`read_trims_by_satellite`), or one table.
     jpl_max_age_d : float, optional
-        Largest delay of the VCM after the bracket's stop (days); default
-        :data:`cmoffset.soe.JPL_MAX_AGE_D`.
+        Largest delay of the value's validity start after the event's stop (days); default
+        :data:`cmoffset.jpl.JPL_MAX_AGE_D`.
 
     Returns
     -------
     pandas.DataFrame
         Columns :data:`CM_COLUMNS`, offsets and σ in µm (SRF).
     """
-    from .soe import JPL_MAX_AGE_D, pair_jpl_vcm
+    from .jpl import JPL_MAX_AGE_D, pair_jpl
 
     max_age = JPL_MAX_AGE_D if jpl_max_age_d is None else float(jpl_max_age_d)
     rows = []
     for _, ev in index.iterrows():
         est = load_estimate(Path(results_dir) / "events" / ev["event_id"] / "estimate.json")
-        jpl = None
         tr = trims_of(trims, ev["satellite"])
         trim_gps = [] if tr is None or not len(tr) else list(tr["gps"])
-        if soe is not None:
-            later = index[(index["satellite"] == ev["satellite"]) & (index["start_gps"] > ev["start_gps"])]
-            nxt = float(later["start_gps"].min()) if len(later) else None
-            jpl = pair_jpl_vcm(soe, ev["satellite"], ev["stop_gps"], max_age, trim_gps, nxt)
-            if not jpl.paired:
-                log.info("%s: no JPL VCM paired (%s)", ev["event_id"], jpl.reason)
-        rows += cm_offset_rows(ev.to_dict(), est, jpl)
+        later = index[(index["satellite"] == ev["satellite"]) & (index["start_gps"] > ev["start_gps"])]
+        nxt = float(later["start_gps"].min()) if len(later) else None
+        pairing = pair_jpl(jpl, ev["satellite"], ev["stop_gps"], max_age, trim_gps, nxt,
+                           event_start_gps=ev["start_gps"])
+        if not pairing.paired and jpl is not None:
+            log.info("%s: no JPL value paired (%s)", ev["event_id"], pairing.reason)
+        rows += cm_offset_rows(ev.to_dict(), est, pairing)
     return pd.DataFrame(rows, columns=CM_COLUMNS)
 
 

@@ -69,33 +69,43 @@ def event_row(index_csv, event_id: str) -> dict:
 
 
 def cmd_events(args, cfg) -> None:
-    """SOE -> the calibration events of the configured satellites in [start, end].
+    """SCE -> the CoM calibration events of the configured satellites in [start, end], and the trims.
+
+    GRACE-FO's CoM calibrations are written only in the operators' log TN-01a_SCE.txt (its SOE has
+    no CMCAL records): the campaigns are read from its prose (:mod:`cmoffset.sce`), those of one
+    satellite closer than ``events.merge_gap_h`` joined into one event. Writes
+
+    - ``--out``: the events index (event_id, satellite, start, stop, the campaigns' spans as
+      ``brackets``, the SCE's manoeuvres and line numbers, ``test``);
+    - ``--trims-out``: the trims of every configured satellite from the SCE, one row per UTC day and
+      axis with the day's moves summed (paper Table 2), with the moves' count and SCE lines;
+    - ``--report``: what the SCE gave and what it did not: paragraphs about a CoM calibration or a
+      trim that could not be read (with their lines), the checks of the trims against
+      ``trims_files`` (paper Table 2) and against the SOE's ``MTEA`` trim-mass moves, the ACC
+      large-range-mode spans it states.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The step's options (paths).
+        The step's options (paths: ``sce``, ``soe`` (optional), ``trims`` (JSON {satellite: path},
+        optional), ``out``, ``trims_out``, ``report``).
     cfg : dict
         The step's config (``--config-json``, or ``--config`` validated).
 
     Raises
     ------
     cmoffset.errors.CmoffsetError
-        Bad input or config (``main`` logs it and returns 1).
+        Bad input or config, or no event at all (``main`` logs it and returns 1).
     """
-    from . import soe as soe_mod
+    from . import sce as sce_mod
+    from .aggregate import read_trims
 
-    soe = soe_mod.read_soe(args.soe)
-    if soe.unparsed:
-        log.warning("%s: %d line(s) did not parse (first: line %d: %r)", args.soe, len(soe.unparsed),
-                    soe.unparsed[0][0], soe.unparsed[0][1][:80])
-    events = soe_mod.group_events(soe, cfg["satellites"], cfg["start"], cfg["end"],
-                                  merge_gap_h=cfg["events"]["merge_gap_h"])
-    brackets = []
-    for _, ev in events.iterrows():
-        br = soe_mod.cmcal_brackets(soe, ev["satellite"])
-        inside = br[(br["start"] >= ev["start"]) & (br["stop"] <= ev["stop"])]
-        brackets.append(json.dumps([[float(a), float(b)] for a, b in zip(inside["start"], inside["stop"])]))
+    sce = sce_mod.read_sce(args.sce)
+    ev_cfg = with_defaults(cfg, "events")
+    events = sce_mod.sce_events(sce, cfg["satellites"], cfg["start"], cfg["end"],
+                                merge_gap_h=ev_cfg["merge_gap_h"])
+    if not ev_cfg["include_tests"] and len(events):
+        events = events[~events["test"].astype(bool)].reset_index(drop=True)
     out = pd.DataFrame({
         "event_id": events["event_id"],
         "satellite": events["satellite"],
@@ -104,15 +114,56 @@ def cmd_events(args, cfg) -> None:
         "start_gps": events["start"].astype(float),
         "stop_gps": events["stop"].astype(float),
         "n_brackets": events["n_brackets"],
-        "brackets": brackets,
+        "brackets": [json.dumps([[float(a), float(b)]]) for a, b in zip(events["start"], events["stop"])],
+        "test": events["test"].astype(bool),
+        "n_manoeuvres": [len(m) for m in events["manoeuvres"]],
+        "n_unknown_times": events["n_unknown_times"],
+        "manoeuvres": [json.dumps(m) for m in events["manoeuvres"]],
+        "sce_lines": [json.dumps([int(x) for x in ln]) for ln in events["sce_lines"]],
     })
     if cfg.get("max_events"):
         out = out.iloc[: cfg["max_events"]]
     if out.empty:
-        raise CmoffsetError(f"{args.soe}: no CMCAL event of {cfg['satellites']} between {cfg['start']} and {cfg['end']}")
+        raise CmoffsetError(f"{args.sce}: no CoM calibration campaign of {list(cfg['satellites'])} between "
+                            f"{cfg['start']} and {cfg['end']} ({len(sce.campaigns)} campaigns in the file, "
+                            f"{len(sce.unparsed)} paragraphs about one that could not be read)")
+    # the trims: from the SCE, checked against the shipped tables and the SOE's MTEA moves
+    report = {"sce": str(args.sce), "n_campaigns": int(len(sce.campaigns)),
+              "unparsed": [{"line": int(n), "text": str(t), "reason": str(r)} for n, t, r in sce.unparsed],
+              "trims": {}, "acc_large_range_mode": []}
+    soe = None
+    if args.soe:
+        from .soe import read_soe
+
+        soe = read_soe(args.soe)
+    tables = json.loads(args.trims) if args.trims else {}
+    trims_rows = []
+    for sat in cfg["satellites"]:
+        table = sce_mod.trims_table(sce, sat)
+        table.insert(0, "satellite", sat)
+        trims_rows.append(table)
+        checks = {"n_trims": int(len(table))}
+        if sat in tables:
+            checks["against_trims_files"] = sce_mod.compare_trims(table, read_trims(tables[sat]))
+            checks["trims_file"] = str(tables[sat])
+        if soe is not None:
+            moves = sce.trims[sce.trims["satellite"] == sat]
+            checks["against_soe_mtea"] = sce_mod.check_trims_against_soe(moves, soe)
+        for k in ("against_trims_files", "against_soe_mtea"):
+            for msg in checks.get(k, []):
+                log.warning("GRACE-FO %s trims, %s: %s", sat, k.replace("_", " "), msg)
+        report["trims"][sat] = checks
+    modes = getattr(sce, "acc_modes", None)
+    if modes is not None and len(modes):
+        report["acc_large_range_mode"] = json.loads(modes.to_json(orient="records"))
+    if sce.unparsed:
+        log.warning("%s: %d paragraph(s) about a CoM calibration or a trim could not be read (lines %s)",
+                    args.sce, len(sce.unparsed), ", ".join(str(n) for n, _, _ in sce.unparsed[:10]))
     atomic_write_csv(args.out, with_time_scale(out, "index.csv"))
-    log.info("%d events -> %s (SOE: %d records, %d deleted, %d unparsed lines)", len(out), args.out,
-             len(soe.records), soe.n_deleted, len(soe.unparsed))
+    atomic_write_csv(args.trims_out, pd.concat(trims_rows, ignore_index=True))
+    write_json_atomic(args.report, report)
+    log.info("%d events -> %s (SCE: %d campaigns, %d unreadable CoM paragraphs)", len(out), args.out,
+             len(sce.campaigns), len(sce.unparsed))
 
 
 def cmd_simulate(args, cfg) -> None:
@@ -135,6 +186,28 @@ def cmd_simulate(args, cfg) -> None:
     truth = generate_mission(cfg, Path(args.out), workers=args.workers)
     log.info("%d simulated events, %.1f MB, %.1f s -> %s", truth["n_events"], truth["bytes_total"] / 1e6,
              truth["generation_s"], args.out)
+
+
+def cmd_fetch_sce(args, cfg) -> None:
+    """TN-01a_SCE.txt (downloaded, cached, or the source tree's own) copied to ``--out``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (paths).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config (``main`` logs it and returns 1).
+    """
+    from . import fetch
+
+    path = fetch.fetch_sce(cfg)
+    if Path(path).resolve() != Path(args.out).resolve():
+        write_text_atomic(args.out, Path(path).read_text(encoding="utf-8", errors="replace"))
 
 
 def cmd_fetch_soe(args, cfg) -> None:
@@ -279,6 +352,13 @@ def cmd_windows(args, cfg) -> None:
             win = found[cols]
             if "mag1b" in found.attrs:      # the MAG1B torquer bursts beside the ACC windows: recorded
                 status["mag1b"] = found.attrs["mag1b"]
+            # the windows against the SCE's manoeuvre times and the MAG1B bursts, per window
+            from .crosscheck import window_crosscheck
+
+            ev = event_row(args.index, args.event)
+            mans = json.loads(ev["manoeuvres"]) if isinstance(ev.get("manoeuvres"), str) else []
+            status["crosscheck"] = window_crosscheck(win, mans, status.get("mag1b"), acc,
+                                                     with_defaults(cfg, "events")["match_tolerance_s"])
             log.info("%s: %d windows (%s)", args.event, len(win), ", ".join(win["kind"]))
         except Level1ChangedError:
             raise                       # the cache, not the event: fail loudly
@@ -313,14 +393,22 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=None, help="processes (default simulation.workers)")
     p.set_defaults(func=cmd_simulate, step="simulate_mission")
 
-    p = sub.add_parser("events", help="SOE -> events index")
-    p.add_argument("--soe", required=True)
+    p = sub.add_parser("events", help="SCE -> events index and trims")
+    p.add_argument("--sce", required=True, help="TN-01a_SCE.txt")
+    p.add_argument("--soe", default=None, help="TN-01_SOE.txt (its MTEA records check the trims)")
+    p.add_argument("--trims", default=None, help="JSON {satellite: trims table}: the cross-check of the SCE's trims")
     p.add_argument("--out", required=True)
+    p.add_argument("--trims-out", required=True, help="the trims from the SCE (CSV)")
+    p.add_argument("--report", required=True, help="sce.json: what the SCE gave, checks")
     p.set_defaults(func=cmd_events, step="events")
 
     p = sub.add_parser("fetch-soe", help="download / locate TN-01_SOE.txt")
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_fetch_soe, step="fetch_soe")
+
+    p = sub.add_parser("fetch-sce", help="download / locate TN-01a_SCE.txt")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_fetch_sce, step="fetch_sce")
 
     p = sub.add_parser("fetch-event", help="Level-1 inputs of one event")
     p.add_argument("--index", required=True)

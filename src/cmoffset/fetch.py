@@ -42,9 +42,13 @@ Where the SOE file (TN-01_SOE.txt) lives (``soe: auto``):
   (``fetch.soe_podaac_url``; the bucket that serves the GRACE-FO technical notes), falling
   back on the ISDC copy when that fails.
 
-A cached SOE is reused; pass ``refresh=True`` to fetch the newest one.
+The spacecraft-events log TN-01a_SCE.txt (``sce: auto``), published beside the SOE and the only
+place where GRACE-FO's CoM calibration campaigns and the CoM change of each trim are written,
+lives in the same places under its own name (``fetch.sce_isdc_relpath``, ``fetch.sce_podaac_url``).
 
-The command line of these steps is :mod:`cmoffset.cli` (``fetch-soe``, ``fetch-event``).
+A cached document is reused; pass ``refresh=True`` to fetch the newest one.
+
+The command line of these steps is :mod:`cmoffset.cli` (``fetch-soe``, ``fetch-sce``, ``fetch-event``).
 """
 
 from __future__ import annotations
@@ -83,6 +87,9 @@ PRODUCTS = {"ACC1A": ("1A", True), "SCA1B": ("1B", True), "MAG1B": ("1B", False)
 LEVELS = ("1A", "1B")
 
 SOE_NAME = "TN-01_SOE.txt"
+SCE_NAME = "TN-01a_SCE.txt"
+#: the two mission documents the workflow reads: config key -> (file name, what it is)
+DOCUMENTS = {"soe": (SOE_NAME, "the SOE"), "sce": (SCE_NAME, "the spacecraft-events log (SCE)")}
 
 OFFLINE_HINT = (
     "Without a network: `make demo` runs the simulated mission offline, or set "
@@ -125,6 +132,8 @@ def fetch_settings(cfg: dict) -> dict:
         "podaac_short_names": dict(f["podaac_short_names"] or schema_defaults("fetch")["podaac_short_names"]),
         "soe_isdc_relpath": str(f["soe_isdc_relpath"]).strip("/"),
         "soe_podaac_url": str(f["soe_podaac_url"]),
+        "sce_isdc_relpath": str(f["sce_isdc_relpath"]).strip("/"),
+        "sce_podaac_url": str(f["sce_podaac_url"]),
         "retries": int(f["retries"]),
         "backoff_s": float(f["backoff_s"]),
         "timeout_s": float(f["timeout_s"]),
@@ -413,7 +422,7 @@ def verify_archive(path) -> list[str]:
 
 
 def verify_text(path) -> None:
-    """Check that a downloaded text file (the SOE) is non-empty text, not an HTML error page.
+    """Check that a downloaded text file (the SOE, the SCE) is non-empty text, not an HTML error page.
 
     Only the first 4096 bytes are inspected.
 
@@ -430,10 +439,11 @@ def verify_text(path) -> None:
     path = Path(path)
     head = path.read_bytes()[:4096]
     if not head.strip():
-        raise CorruptFileError(f"{path}: empty file (expected the SOE text)")
+        raise CorruptFileError(f"{path}: empty file (expected the text of {SOE_NAME} or {SCE_NAME})")
     low = head.lstrip().lower()
     if low.startswith(b"<!doctype html") or low.startswith(b"<html") or b"\x00" in head:
-        raise CorruptFileError(f"{path}: an HTML page or binary data (expected the SOE text, {SOE_NAME})")
+        raise CorruptFileError(f"{path}: an HTML page or binary data (expected the text of {SOE_NAME} "
+                               f"or {SCE_NAME})")
 
 
 # ---- recorded identities of cached files -----------------------------------------------------
@@ -1294,6 +1304,28 @@ def _is_url(text: str) -> bool:
     return text.startswith(("http://", "https://"))
 
 
+def document_urls(cfg: dict, doc: str = "soe") -> list[str]:
+    """Candidate URLs of a mission document for ``<doc>: auto`` and a network source, in order.
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``).
+    doc : str, optional
+        ``soe`` (TN-01_SOE.txt) or ``sce`` (TN-01a_SCE.txt, published beside it); default soe.
+
+    Returns
+    -------
+    list of str
+        ``podaac``: the PO.DAAC copy (``fetch.<doc>_podaac_url``), then the ISDC one; else the
+        ISDC copy (``<fetch.isdc_url>/<fetch.<doc>_isdc_relpath>``) alone.
+    """
+    _document(doc)
+    s = fetch_settings(cfg)
+    isdc = f"{s['isdc_url']}/{s[f'{doc}_isdc_relpath']}"
+    return [s[f"{doc}_podaac_url"], isdc] if source_of(cfg) == "podaac" else [isdc]
+
+
 def soe_urls(cfg: dict) -> list[str]:
     """Candidate URLs of TN-01_SOE.txt for ``soe: auto`` and a network source, in order.
 
@@ -1305,16 +1337,19 @@ def soe_urls(cfg: dict) -> list[str]:
     Returns
     -------
     list of str
-        ``podaac``: the PO.DAAC copy (``fetch.soe_podaac_url``), then the ISDC one; else the
-        ISDC copy (``<fetch.isdc_url>/<fetch.soe_isdc_relpath>``) alone.
+        As :func:`document_urls` for ``soe``.
     """
-    s = fetch_settings(cfg)
-    isdc = f"{s['isdc_url']}/{s['soe_isdc_relpath']}"
-    return [s["soe_podaac_url"], isdc] if source_of(cfg) == "podaac" else [isdc]
+    return document_urls(cfg, "soe")
+
+
+def _document(doc: str):
+    if doc not in DOCUMENTS:
+        raise ValueError(f"document {doc!r}: expected one of {', '.join(DOCUMENTS)}")
+    return DOCUMENTS[doc]
 
 
 def soe_cache_path(cfg: dict, url: str) -> Path:
-    """Cache path of a downloaded SOE, keyed by its URL.
+    """Cache path of a downloaded mission document (SOE or SCE), keyed by its URL.
 
     ``<data_root>/raw/soe/<12 hex of sha256(url)>/<name>``, the name being the URL's last
     path component (default ``TN-01_SOE.txt``).
@@ -1324,7 +1359,7 @@ def soe_cache_path(cfg: dict, url: str) -> Path:
     cfg : dict
         The config (``source``, ``data_root``, ``local_root``, ``fetch``).
     url : str
-        The SOE's URL.
+        The document's URL.
 
     Returns
     -------
@@ -1338,13 +1373,12 @@ def soe_cache_path(cfg: dict, url: str) -> Path:
 def fetch_soe(cfg: dict, refresh: bool = False, session=None) -> Path:
     """Path of the SOE file (TN-01_SOE.txt) that ``cfg["soe"]`` names, downloading it if needed.
 
-    ``soe`` may be a path, a URL or ``auto`` (the source's own copy, see the module doc).
-    Downloads are cached in ``<data_root>/raw/`` and reused unless ``refresh``.
+    As :func:`fetch_document` for ``soe``.
 
     Parameters
     ----------
     cfg : dict
-        The config (``source``, ``data_root``, ``local_root``, ``fetch``). and ``soe``.
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``) and ``soe``.
     refresh : bool, optional
         Download again even if cached; default False.
     session : requests.Session, optional
@@ -1353,32 +1387,81 @@ def fetch_soe(cfg: dict, refresh: bool = False, session=None) -> Path:
     Returns
     -------
     Path
-        The SOE file (in the tree, at the configured path, or in the download cache).
+        The SOE file.
+    """
+    return fetch_document(cfg, "soe", refresh, session)
+
+
+def fetch_sce(cfg: dict, refresh: bool = False, session=None) -> Path:
+    """Path of the spacecraft-events log (TN-01a_SCE.txt) that ``cfg["sce"]`` names, downloading it if needed.
+
+    GRACE-FO's CoM calibration campaigns and the CoM change of each mass trim are written only
+    in this file (free text), not in the SOE. As :func:`fetch_document` for ``sce``.
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``) and ``sce``.
+    refresh : bool, optional
+        Download again even if cached; default False.
+    session : requests.Session, optional
+        A shared HTTP session; default None: one of its own, closed afterwards.
+
+    Returns
+    -------
+    Path
+        The SCE file.
+    """
+    return fetch_document(cfg, "sce", refresh, session)
+
+
+def fetch_document(cfg: dict, doc: str = "soe", refresh: bool = False, session=None) -> Path:
+    """Path of a mission document (``soe`` or ``sce``) that ``cfg[doc]`` names, downloading it if needed.
+
+    ``cfg[doc]`` may be a path, a URL or ``auto`` (the source's own copy, see the module doc).
+    Downloads are cached in ``<data_root>/raw/`` and reused unless ``refresh``.
+
+    Parameters
+    ----------
+    cfg : dict
+        The config (``source``, ``data_root``, ``local_root``, ``fetch``) and ``doc``.
+    doc : str, optional
+        ``soe`` or ``sce``; default soe.
+    refresh : bool, optional
+        Download again even if cached; default False.
+    session : requests.Session, optional
+        A shared HTTP session; default None: one of its own, closed afterwards.
+
+    Returns
+    -------
+    Path
+        The document (in the tree, at the configured path, or in the download cache).
 
     Raises
     ------
     cmoffset.errors.MissingDataError
-        No SOE in a local or synthetic tree.
+        No such document in a local or synthetic tree.
     cmoffset.errors.ConfigError
-        ``soe`` is neither a file, a URL nor ``auto``.
+        ``cfg[doc]`` is neither a file, a URL nor ``auto``.
     cmoffset.errors.FetchError
         Every copy failed.
     """
-    spec = str(cfg.get("soe", "auto")).strip()
+    name, what = _document(doc)
+    spec = str(cfg.get(doc, "auto")).strip()
     src = source_of(cfg)
     if spec.lower() == "auto" and src in ("local", "synthetic"):
-        path = source_root(cfg) / SOE_NAME
+        path = source_root(cfg) / name
         if not path.is_file():
-            raise MissingDataError(f"{path}: no {SOE_NAME} in the {src} tree"
+            raise MissingDataError(f"{path}: no {name} ({what}) in the {src} tree"
                                    + (" (run `make demo` or generate the simulated mission first)"
                                       if src == "synthetic" else ""))
         return path
     if spec.lower() != "auto" and not _is_url(spec):
         path = Path(spec)
         if not path.is_file():
-            raise ConfigError(f"soe: {spec} is neither an existing file, a URL nor 'auto'")
+            raise ConfigError(f"{doc}: {spec} is neither an existing file, a URL nor 'auto'")
         return path
-    urls = [spec] if _is_url(spec) else soe_urls(cfg)
+    urls = [spec] if _is_url(spec) else document_urls(cfg, doc)
     settings = fetch_settings(cfg)
     own = session is None
     session = session or make_session()
@@ -1389,14 +1472,14 @@ def fetch_soe(cfg: dict, refresh: bool = False, session=None) -> Path:
             if dest.is_file() and not refresh:
                 if check_identity(dest) is not None:
                     return dest
-                log.warning("%s: cached SOE does not match its recorded sha256: fetching it again", dest)
+                log.warning("%s: cached %s does not match its recorded sha256: fetching it again", dest, name)
                 _drop_cached(dest)
             try:
                 return download_to_cache(session, url, dest, settings, verify=verify_text)
             except FetchError as exc:
                 errors.append(exc)
                 if len(urls) > 1:
-                    log.warning("SOE from %s failed (%s)%s", url, exc,
+                    log.warning("%s from %s failed (%s)%s", name, url, exc,
                                 ", trying the next copy" if url != urls[-1] else "")
     finally:
         if own:

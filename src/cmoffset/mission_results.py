@@ -295,6 +295,56 @@ def missing_events_note(events: pd.DataFrame) -> list[str]:
                         for e, s, r in zip(bad["event_id"], bad["status"], bad["reason"]))]
 
 
+def reference_notes(sce_report, jpl_file, trims_source: str) -> list[str]:
+    """The report's notes on where the events, the trims and the JPL values came from, and what failed.
+
+    Parameters
+    ----------
+    sce_report : str or path-like or dict or None
+        The events step's ``sce.json`` (or its contents): unreadable CoM paragraphs of the SCE,
+        the checks of its trims against ``trims_files`` and the SOE's MTEA records.
+    jpl_file : str or path-like or None
+        The jpl_file used; None or '' when none was given.
+    trims_source : str
+        Where the run's trims came from (:func:`cmoffset.aggregate.run_trims`).
+
+    Returns
+    -------
+    notes : list of str
+        One line each: the events' source, the trims' source and each disagreement found, the
+        SCE paragraphs that could not be read (with their lines), the JPL reference (or that it
+        is left out).
+    """
+    doc = sce_report
+    if doc is not None and not isinstance(doc, dict):
+        p = Path(doc)
+        doc = json.loads(p.read_text()) if p.is_file() else None
+    notes = []
+    if doc is not None:
+        notes.append(f"Events: the CoM calibration campaigns of the spacecraft-events log ({doc.get('sce')}, "
+                     f"{doc.get('n_campaigns', 0)} campaign paragraphs); GRACE-FO's SOE has no calibration records.")
+        bad = doc.get("unparsed") or []
+        if bad:
+            notes.append(f"{len(bad)} SCE paragraph(s) about a CoM calibration or a trim could not be read and are not "
+                         "used: " + "; ".join(f"line {u['line']}: {str(u['reason'])[:120]}" for u in bad[:10])
+                         + (" ..." if len(bad) > 10 else ""))
+        for sat, chk in sorted((doc.get("trims") or {}).items()):
+            for key, what in (("against_trims_files", "the trims table"), ("against_soe_mtea", "the SOE's MTEA records")):
+                msgs = chk.get(key)
+                if msgs:
+                    notes.append(f"GRACE-FO {sat}: the SCE's trims disagree with {what}: " + "; ".join(msgs[:10]))
+                elif msgs is not None:
+                    notes.append(f"GRACE-FO {sat}: the SCE's {chk.get('n_trims', 0)} trim day(s) agree with {what}.")
+    notes.append(f"Trims: {trims_source}.")
+    if jpl_file:
+        notes.append(f"JPL reference: the user's table {jpl_file}.")
+    else:
+        notes.append("JPL reference: none given (config jpl_file). GRACE-FO's archive publishes no JPL CoM values "
+                     "(the SOE's only VCM record is the all-zero default), so the acc-jpl comparison and the JPL "
+                     "series of Fig. 7 are left out; the jpl rows of cm_offsets.csv say 'unavailable'.")
+    return notes
+
+
 def summary_lines(cm, comparison, events) -> list[str]:
     """The report's summary, per satellite.
 

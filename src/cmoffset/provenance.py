@@ -41,18 +41,20 @@ STEP_CONFIG = {
     "simulate_mission": ["simulation", "af_to_srf", "trims_files", "satellites"],
     "fetch_soe": ["source", "soe", "local_root", "data_root",
                   "fetch.isdc_url", "fetch.soe_isdc_relpath", "fetch.soe_podaac_url"],
-    "events": ["satellites", "start", "end", "max_events", "events.merge_gap_h"],
+    "fetch_sce": ["source", "sce", "local_root", "data_root",
+                  "fetch.isdc_url", "fetch.sce_isdc_relpath", "fetch.sce_podaac_url"],
+    "events": ["satellites", "start", "end", "max_events", "events.merge_gap_h", "events.include_tests"],
     "fetch_event": ["source", "local_root", "data_root", "events.pad_s",
                     "fetch.isdc_url", "fetch.podaac_short_names"],
     # window detection band-passes the angular accelerations with the same cascade
     "windows": ["windows", "filters.cascade", "filters.detrend", "filters.bridge_max_s", "events.pad_s",
-                "af_to_srf"],
+                "events.match_tolerance_s", "af_to_srf"],
     "nb_filter": ["filters", "estimate", "windows", "events.pad_s", "af_to_srf"],
     "nb_spectra": ["estimate", "events.pad_s"],
     "nb_estimate": ["filters", "estimate", "windows", "sca1b", "events.pad_s", "af_to_srf"],
     # mission: the calibration (acc_cal) re-solves eq. 7 from filtered.nc with the filters,
     # the frames and the weights of the events, and builds the CoM time series
-    "aggregate": ["paper", "windows", "figure_event", "events.jpl_max_age_d", "mission", "filters.cascade", "filters.detrend",
+    "aggregate": ["paper", "windows", "figure_event", "events.jpl_max_age_d", "events.trims_from", "mission", "filters.cascade", "filters.detrend",
                   "filters.zero_phase", "estimate.weights_af", "estimate.scale_factor_sigma", "estimate.hac_lag_s", "estimate.hac_taper",
                   "af_to_srf"],
 }
@@ -60,6 +62,7 @@ STEP_CONFIG = {
 #: Operational keys (how, not what): handed to the steps that need them, never tracked.
 OPERATIONAL = {
     "fetch_soe": ["fetch.retries", "fetch.backoff_s", "fetch.timeout_s", "fetch.progress"],
+    "fetch_sce": ["fetch.retries", "fetch.backoff_s", "fetch.timeout_s", "fetch.progress"],
     "fetch_event": ["fetch.retries", "fetch.backoff_s", "fetch.timeout_s", "fetch.workers",
                     "fetch.verify_cached", "fetch.progress"],
     "simulate_mission": ["simulation.workers"],
@@ -70,6 +73,7 @@ OPERATIONAL = {
 STEP_CODE = {
     "simulate_mission": ["cmoffset.cli:cmd_simulate"],
     "fetch_soe": ["cmoffset.cli:cmd_fetch_soe"],
+    "fetch_sce": ["cmoffset.cli:cmd_fetch_sce"],
     "events": ["cmoffset.cli:cmd_events"],
     "fetch_event": ["cmoffset.cli:cmd_fetch_event"],
     "windows": ["cmoffset.cli:cmd_windows"],

@@ -18,6 +18,9 @@ rule aggregate:
         filtered=per_event("filtered.nc"),     # the mission-level calibration (acc_cal) reads them
         figures=figure_event_figures,
         soe=soe_path(),
+        sce_trims=str(RES / "events" / "trims_sce.csv"),
+        sce_report=str(RES / "events" / "sce.json"),
+        jpl=[jpl_path()] if jpl_path() else [],
         trims=list(TRIMS.values()),
         truth=mission_marker(),
     output:
@@ -40,6 +43,9 @@ rule aggregate:
                   {"results_dir": shlex.quote(str(RES)), "source_results": shlex.quote(str(RES)),
                    "index_csv": "{input.index:q}",
                    "soe_path": "{input.soe:q}",
+                   "sce_trims_csv": "{input.sce_trims:q}",
+                   "sce_report": "{input.sce_report:q}",
+                   "jpl_csv": "{input.jpl:q}" if jpl_path() else "''",
                    "truth_json": shlex.quote(str(SYN / "truth.json")) if config["source"] == "synthetic" else "''",
 },
                   raw=[("config_json", "{params.cfg:q}"), ("trims_csvs", "{params.trims:q}"), ("config_digest", "{params.run_digest}")])

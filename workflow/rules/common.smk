@@ -75,16 +75,39 @@ def mission_marker():
     return [str(SYN / "truth.json")] if config["source"] == "synthetic" else []
 
 
-def soe_path():
-    """The SOE the events come from: the source's own copy, or the run's download of it."""
-    if config.get("soe", "auto") == "auto":
+def document_path(key, name):
+    """A mission document (config key soe or sce): the source's own copy, the configured file,
+    or the run's download of it (results/inputs/<name>)."""
+    spec = str(config.get(key, "auto"))
+    if spec == "auto":
         if config["source"] == "synthetic":
-            return str(SYN / "TN-01_SOE.txt")
+            return str(SYN / name)
         if config["source"] == "local":
-            return str(Path(config["local_root"]) / "TN-01_SOE.txt")
-    elif "://" not in config["soe"]:
-        return config["soe"]
-    return str(RES / "inputs" / "TN-01_SOE.txt")
+            return str(Path(config["local_root"]) / name)
+    elif "://" not in spec:
+        return spec
+    return str(RES / "inputs" / name)
+
+
+def soe_path():
+    """The SOE (its MTEA records check the trims): the source's own copy, or the run's download of it."""
+    return document_path("soe", "TN-01_SOE.txt")
+
+
+def sce_path():
+    """The SCE the events and the trims come from: the source's own copy, or the run's download of it."""
+    return document_path("sce", "TN-01a_SCE.txt")
+
+
+def jpl_path():
+    """The jpl_file (JPL's CoM values) the comparison uses, or None: ``auto`` is the simulated mission's
+    table with source synthetic and none otherwise (GRACE-FO's archive publishes no such values)."""
+    spec = config.get("jpl_file", "auto")
+    if spec in (None, "", "none", "null"):
+        return None
+    if spec == "auto":
+        return str(SYN / "jpl_reference.csv") if config["source"] == "synthetic" else None
+    return spec if Path(spec).is_absolute() or Path(spec).exists() else str(REPO / spec)
 
 
 def event_ids(wildcards=None):

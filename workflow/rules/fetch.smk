@@ -9,6 +9,8 @@ rule simulate_mission:
         l1a=directory(str(SYN / "Level-1A")),
         l1b=directory(str(SYN / "Level-1B")),
         soe=str(SYN / "TN-01_SOE.txt"),
+        sce=str(SYN / "TN-01a_SCE.txt"),
+        jpl=str(SYN / "jpl_reference.csv"),
         truth=str(SYN / "truth.json"),
     params:
         **step_params("simulate_mission"),
@@ -38,6 +40,23 @@ if soe_path() == str(RES / "inputs" / "TN-01_SOE.txt"):
             CONDA_ENV
         shell:
             cli("fetch-soe", "--out {output:q}")
+
+
+if sce_path() == str(RES / "inputs" / "TN-01a_SCE.txt"):
+
+    rule fetch_sce:
+        output:
+            sce_path(),
+        params:
+            **step_params("fetch_sce"),
+        log:
+            str(RES / "logs" / "fetch_sce.log"),
+        localrule: True
+        retries: 1
+        conda:
+            CONDA_ENV
+        shell:
+            cli("fetch-sce", "--out {output:q}")
 
 
 rule fetch_event:

@@ -1,21 +1,27 @@
-# Events from the SOE (a checkpoint: the per-event DAG depends on it) and sub-manoeuvre
-# windows from the ACC1A angular accelerations.
+# Events from the SCE (a checkpoint: the per-event DAG depends on it), the trims it states, and
+# sub-manoeuvre windows from the ACC1A angular accelerations.
 
 
 checkpoint events:
     input:
+        sce=sce_path(),
         soe=soe_path(),
+        trims=list(TRIMS.values()),
         mission=mission_marker(),
     output:
         index=reported(str(RES / "events" / "index.csv")),
+        trims=str(RES / "events" / "trims_sce.csv"),
+        report=str(RES / "events" / "sce.json"),
     params:
         **step_params("events"),
+        trims=json.dumps(TRIMS),
     log:
         str(RES / "logs" / "events.log"),
     conda:
         CONDA_ENV
     shell:
-        cli("events", "--soe {input.soe:q} --out {output.index:q}")
+        cli("events", "--sce {input.sce:q} --soe {input.soe:q} --trims {params.trims:q} --out {output.index:q} "
+            "--trims-out {output.trims:q} --report {output.report:q}")
 
 
 rule windows:

@@ -13,7 +13,12 @@ properties:
   end: {type: [string, object], description: "UTC date YYYY-MM-DD"}
   source: {type: string, enum: [isdc, podaac, local, synthetic]}
   local_root: {type: string}
-  soe: {type: string, description: "URL, path, or auto"}
+  soe: {type: string, description: "TN-01_SOE.txt: URL, path, or auto (the source's own copy)"}
+  sce: {default: auto, type: string, description: "TN-01a_SCE.txt (the CoM calibration campaigns and trims): URL, path, or auto (the source's own copy)"}
+  jpl_file:
+    default: auto
+    type: [string, "null"]
+    description: "CSV of JPL's CoM values (satellite, date (validity start, UTC), x_um, y_um, z_um, frame SRF, optional sigma_*_um); auto = the simulated mission's table with source synthetic, none otherwise; null = none"
   trims_files:
     description: "CoM trim table (paper Table 2 format) per satellite; every satellite of `satellites` needs one (replaces trims_file)"
     type: object
@@ -45,6 +50,11 @@ properties:
         default: "https://archive.podaac.earthdata.nasa.gov/podaac-ops-cumulus-docs/gracefo/open/docs/TN-01_SOE.txt"
         type: string
         pattern: "^https?://"
+      sce_isdc_relpath: {default: "DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt", type: string}
+      sce_podaac_url:
+        default: "https://archive.podaac.earthdata.nasa.gov/podaac-ops-cumulus-docs/gracefo/open/docs/TN-01a_SCE.txt"
+        type: string
+        pattern: "^https?://"
   af_to_srf:
     type: object
     additionalProperties: false
@@ -59,7 +69,10 @@ properties:
     properties:
       merge_gap_h: {type: number, exclusiveMinimum: 0}
       pad_s: {type: number, minimum: 0}
-      jpl_max_age_d: {type: number, exclusiveMinimum: 0, description: "max delay (days) of a JPL VCM after the bracket to pair it"}
+      jpl_max_age_d: {type: number, exclusiveMinimum: 0, description: "max delay (days) of a JPL value's validity start after the event's stop to pair it"}
+      include_tests: {default: true, type: boolean, description: "also process the SCE's 'CoM calibration test' campaigns (flagged test in events.csv)"}
+      trims_from: {default: sce, type: string, enum: [sce, trims_files], description: "where the trims come from: the SCE (checked against trims_files and the SOE MTEA records) or the trims_files tables"}
+      match_tolerance_s: {default: 300.0, type: number, exclusiveMinimum: 0, description: "a window and an SCE manoeuvre (minute resolution, UTC) or a MAG1B torquer burst agree when their starts differ by less than this"}
   windows:
     type: object
     additionalProperties: false

@@ -1,13 +1,15 @@
 """The simulated GRACE-FO mission (`source: synthetic`): 25 CoM-calibration events per
-satellite of `satellites` (C, and D if configured) written as the real archive tree, an SOE
-file and the truth.
+satellite of `satellites` (C, and D if configured) written as the real archive tree, the two
+mission documents (SOE, SCE), a table of "JPL" values and the truth.
 
     out_dir/Level-1A/JPL/INSTRUMENT/RL04/YYYY/gracefo_1A_YYYY-MM-DD_RL04.ascii.noLRI.tgz  (ACC1A)
     out_dir/Level-1B/JPL/INSTRUMENT/RL04/YYYY/gracefo_1B_YYYY-MM-DD_RL04.ascii.noLRI.tgz  (SCA1B, MAG1B)
-    out_dir/TN-01_SOE.txt
+    out_dir/TN-01_SOE.txt       (as GRACE-FO's: defaults, MTEA trim-mass moves, MANV, IPU; no CMCAL, no VCM)
+    out_dir/TN-01a_SCE.txt      (the operators' log: the CoM calibration campaigns and the trims, in prose)
+    out_dir/jpl_reference.csv   (the simulated mission's jpl_file: truth + simulation.jpl_noise_um)
     out_dir/truth.json          (written last: its presence marks a complete mission)
 
-Each daily file holds only the data the events need (CMCAL bracket +- simulation.pad_s),
+Each daily file holds only the data the events need (calibration span +- simulation.pad_s),
 and its header's time_coverage says so. Files are written with the `cmoffset.io` and
 `cmoffset.soe` writers only, each atomically.
 
@@ -17,7 +19,7 @@ history: d0 = (+97, -99, +45) um SRF at the first event, a slow linear drift (si
 drift_um_per_yr) and the trims of paper Table 2 (cfg["trims_files"]["C"], amount = change of d).
 Special cases: one event spans midnight UTC (two daily files), one has a gap of a few
 seconds of ACC1A epochs inside a sub-manoeuvre, one an attitude-thruster pulse inside a
-sub-manoeuvre, one is split into two CMCAL brackets in the SOE.
+sub-manoeuvre, one is logged as two campaigns in the SCE.
 
 Instrument: the ACC scale factors (and the angular axes' misalignment) are drawn once for
 the mission (mission_instrument) and recorded in truth.json "instrument"; the other options
@@ -29,8 +31,8 @@ later (a later UTC day: the daily archives hold one event each), with D's own Co
 (D0_UM_D, the drift, cfg["trims_files"]["D"]), its own instrument draw and random streams (C's
 events are the same with or without D). D's accelerometer degraded about a month after launch
 (paper section 1.1): from ACC_DEGRADED_FROM_GPS on, its ACC noise is multiplied by
-simulation.acc_degraded_noise_scale (the paper gives no level; 1 = not modelled). The SOE then
-holds D's brackets, VCMs and trims in place of the placeholder calibrations of "the other
+simulation.acc_degraded_noise_scale (the paper gives no level; 1 = not modelled). The SCE then
+holds D's campaigns and trims in place of the placeholder calibrations of "the other
 satellite" that a C-only mission lists.
 """
 
@@ -68,6 +70,7 @@ NOMINAL_EVENT_DAYS = (
 D0_UM = (97.0, -99.0, 45.0)            # SRF, at the first event (before the 2018-07 trims)
 DRIFT_UM_PER_YR = (8.0, -2.0, 9.0)     # brings x, z back to ~113 / ~32 um before the 2020 trims
 SPECIAL = {"midnight": 2, "gap": 4, "thruster": 6, "split_bracket": 9}
+JPL_TABLE_NAME = "jpl_reference.csv"   # the simulated mission's jpl_file
 MTQ_GAIN_AM2_PER_MA = 0.25             # MAG1B torquer current = dipole / gain (assumed)
 YEAR_S = 365.25 * 86400.0
 D0_UM_D = (-62.0, 48.0, 85.0)          # GRACE-FO D, SRF, at its first event (assumed: no published value)
@@ -469,32 +472,146 @@ def simulate_and_write(job: dict) -> dict:
 # --- SOE --------------------------------------------------------------------------------------
 
 
-def soe_records(events: list[dict], trims: pd.DataFrame, sat: str, rng, jpl_noise_um: float,
-                other_simulated: bool = False):
-    """SOE records of satellite ``sat`` for its simulated events.
+#: the trim mass moves against the CoM change they cause, from TN-01a (GRACE-FO C, 2018-07):
+#: 2487 steps = 6.2 mm for +51.5 um (Y), 725 steps = -1.8 mm for -15.0 um (Z); taken the same on every axis
+TRIM_UM_PER_MM = 8.3
+TRIM_STEPS_PER_MM = 401.6
 
-    CMCAL brackets (split in two for the event of ``SPECIAL["split_bracket"]``), a VCM
-    2-30 h after each event (truth + JPL noise), placeholder calibrations of the other
-    satellite (left out when ``other_simulated``: its own records are written; the random
-    draws are made either way), the trims (13:00 UTC on their day), other event types
-    (KBRCAL, OCM) and deleted lines. Records ``soe_brackets`` and ``jpl_vcm`` into each
-    event dict.
+
+def trim_moves(trims: pd.DataFrame, sat: str) -> list[dict]:
+    """The trim-mass moves of one satellite: each trim of the table (a day's sum, as paper Table 2)
+    as two equal moves eleven minutes apart (13:00 and 13:11 UTC), as the operators did them.
+
+    Parameters
+    ----------
+    trims : pandas.DataFrame
+        The satellite's trims (`read_trims`: ``t_gps`` = 00:00 UTC of the day, ``axis``, ``amount_um``).
+    sat : str
+        "C" or "D".
+
+    Returns
+    -------
+    list of dict
+        ``satellite``, ``time_gps``, ``axis`` (x, y, z of SRF), ``amount_um`` (the CoM change of
+        the move), ``mm`` (the trim mass's move), ``steps``.
+    """
+    moves = []
+    for _, tr in trims.iterrows():
+        half = float(tr["amount_um"]) / 2.0
+        mm = round(half / TRIM_UM_PER_MM, 1)
+        for k, minute in enumerate((0, 11)):
+            moves.append({"satellite": sat, "time_gps": float(tr["t_gps"]) + 13 * 3600.0 + 60.0 * minute,
+                          "axis": str(tr["axis"]).lower(), "amount_um": half, "mm": mm,
+                          "steps": int(round(abs(half) / TRIM_UM_PER_MM * TRIM_STEPS_PER_MM)) + k})
+    return moves
+
+
+def sce_campaigns(events: list[dict], sat: str, rng, other_simulated: bool = False) -> list[dict]:
+    """The CoM calibration campaigns of one satellite as the operators' log (TN-01a_SCE) states them.
+
+    One campaign per event, its span the simulated calibration (``start``, ``stop``) and its
+    manoeuvres the sub-manoeuvres (kind and start; the SCE gives minutes, UTC). The event of
+    ``SPECIAL["split_bracket"]`` is logged as two campaigns split at its longest pause (the
+    workflow must join them into one event). Unless ``other_simulated``, the other satellite's
+    campaigns, a day or two later and without data, are logged too (the workflow must leave them
+    out when only this satellite is configured); the random draws are made either way.
 
     Parameters
     ----------
     events : list of dict
-        The satellite's event truths (from `simulate_and_write`), in time order; updated in
-        place.
-    trims : pandas.DataFrame
-        The satellite's trims (`read_trims`).
+        The satellite's event truths (from `simulate_and_write`), in time order; each gets
+        ``sce_campaigns`` (the spans written).
+    sat : str
+        "C" or "D".
+    rng : numpy.random.Generator
+        Random generator (the other satellite's placeholder times).
+    other_simulated : bool, optional
+        The other satellite is simulated too (no placeholders); default False.
+
+    Returns
+    -------
+    list of dict
+        ``satellite``, ``start_gps``, ``stop_gps``, ``manoeuvres`` (list of ``kind``, ``start_gps``,
+        ``stop_gps``), as `cmoffset.sce.write_sce` takes them.
+    """
+    other = "D" if sat == "C" else "C"
+    out = []
+    for k, ev in enumerate(events):
+        mans = [{"kind": w["kind"], "start_gps": float(w["start"]), "stop_gps": float(w["stop"])}
+                for w in ev["windows"]]
+        parts = [(float(ev["start"]), float(ev["stop"]), mans)]
+        if k == SPECIAL["split_bracket"] and len(mans) > 1:
+            w = ev["windows"]
+            g, i = max((w[i + 1]["start"] - w[i]["stop"], i) for i in range(len(w) - 1))
+            if g > 900.0:
+                mid_a = float(np.floor(w[i]["stop"] + 300.0))
+                mid_b = float(np.ceil(w[i + 1]["start"] - 300.0))
+                parts = [(float(ev["start"]), mid_a, mans[:i + 1]), (mid_b, float(ev["stop"]), mans[i + 1:])]
+        ev["sce_campaigns"] = [[a, b] for a, b, _ in parts]
+        out += [{"satellite": sat, "start_gps": a, "stop_gps": b, "manoeuvres": m} for a, b, m in parts]
+        # the other satellite calibrates a day or two later (no data simulated for it)
+        t_o = float(np.round((ev["start"] + rng.uniform(1.2, 2.5) * 86400.0) / 60.0) * 60.0)
+        if not other_simulated:
+            kinds = ["yaw", "roll", "pitch"]
+            out.append({"satellite": other, "start_gps": t_o, "stop_gps": t_o + 3 * 3600.0,
+                        "manoeuvres": [{"kind": kd, "start_gps": t_o + 600.0 + 3600.0 * n, "stop_gps": t_o + 780.0 + 3600.0 * n}
+                                       for n, kd in enumerate(kinds)]})
+    return out
+
+
+def jpl_rows(events: list[dict], sat: str, rng, jpl_noise_um: float) -> list[dict]:
+    """The simulated "JPL" CoM values (the jpl_file of the simulated mission): the truth plus noise,
+    valid from the UTC day 2-30 h after each event.
+
+    Parameters
+    ----------
+    events : list of dict
+        The satellite's event truths, in time order; each gets ``jpl`` (date, values, noise).
+    sat : str
+        "C" or "D".
+    rng : numpy.random.Generator
+        Random generator of the delays and the noise.
+    jpl_noise_um : float
+        Standard deviation of the noise, µm per axis.
+
+    Returns
+    -------
+    list of dict
+        Rows of a jpl_file (`cmoffset.jpl.read_jpl_table`): satellite, date, x_um, y_um, z_um, frame.
+    """
+    rows = []
+    for ev in events:
+        t_valid = float(ev["stop"] + rng.uniform(2.0, 30.0) * 3600.0)
+        noise = rng.normal(0.0, jpl_noise_um, 3)
+        d_um = np.asarray(ev["d_srf_m"]) * 1e6 + noise
+        date = gps_to_iso(t_valid)[:10]
+        ev["jpl"] = {"date": date, "d_srf_m": (d_um * 1e-6).tolist(), "noise_um": noise.tolist()}
+        rows.append({"satellite": sat, "date": date, "x_um": d_um[0], "y_um": d_um[1], "z_um": d_um[2],
+                     "frame": "SRF"})
+    return rows
+
+
+def soe_records(events: list[dict], moves: list[dict], sat: str, rng, other_simulated: bool = False):
+    """SOE records of satellite ``sat`` as GRACE-FO's SOE holds them.
+
+    GRACE-FO's SOE has no CoM calibration records (those are in the SCE, :func:`sce_campaigns`) and
+    its only VCM record is the all-zero default. What it holds: the initial defaults, the trim-mass
+    moves (``MTEA 3 dX dY dZ``, mm, at the moves' times), thruster manoeuvres (``MANV``, between
+    some events), IPU resets and deleted (superseded) lines.
+
+    Parameters
+    ----------
+    events : list of dict
+        The satellite's event truths (from `simulate_and_write`), in time order.
+    moves : list of dict
+        The satellite's trim-mass moves (:func:`trim_moves`).
     sat : str
         Satellite letter, "C" or "D".
     rng : numpy.random.Generator
         Random generator of the records.
-    jpl_noise_um : float
-        Standard deviation of the noise on JPL's VCM values, µm per axis.
     other_simulated : bool, optional
-        The other satellite is simulated too (no placeholders); default False.
+        The other satellite is simulated too (its defaults are written with its own records);
+        default False.
 
     Returns
     -------
@@ -503,70 +620,36 @@ def soe_records(events: list[dict], trims: pd.DataFrame, sat: str, rng, jpl_nois
         ``comment`` and optionally ``deleted``, as `cmoffset.soe.write_soe` takes them.
     """
     sc = f"GRACE{sat}"
-    other = "GRACED" if sat == "C" else "GRACEC"
-    recs = [{"time": utc_to_gps("2018-05-22T20:00:00"), "spacecraft": sc, "event": "VCM",
-             "values": [0.0, 0.0, 0.0], "comment": "pre-launch CoM in SRF"}]
-    if not other_simulated:
-        recs.append({"time": utc_to_gps("2018-05-22T20:00:00"), "spacecraft": other, "event": "VCM",
-                     "values": [0.0, 0.0, 0.0], "comment": "pre-launch CoM in SRF"})
-    placeholders = []
+    crafts = [sc] if other_simulated else [sc, "GRACED" if sat == "C" else "GRACEC"]
+    recs = []
+    for c in crafts:
+        recs += [{"time": 0.0, "spacecraft": c, "event": "VCM", "values": [0.0, 0.0, 0.0], "comment": "Initial default"},
+                 {"time": 0.0, "spacecraft": c, "event": "MTEA", "values": [0.0, 0.0, 0.0], "comment": "Initial default"},
+                 {"time": 0.0, "spacecraft": c, "event": "IPU", "values": [1], "comment": "Initial default"}]
     for k, ev in enumerate(events):
-        brackets = [(ev["start"], ev["stop"])]
-        if k == SPECIAL["split_bracket"]:
-            w = ev["windows"]
-            gaps = [(w[i + 1]["start"] - w[i]["stop"], i) for i in range(len(w) - 1)]
-            g, i = max(gaps)
-            if g > 900.0:
-                mid_a = float(np.floor(w[i]["stop"] + 300.0))
-                mid_b = float(np.ceil(w[i + 1]["start"] - 300.0))
-                brackets = [(ev["start"], mid_a), (mid_b, ev["stop"])]
-        ev["soe_brackets"] = [list(b) for b in brackets]
-        for a, b in brackets:
-            recs.append({"time": a, "spacecraft": sc, "event": "CMCAL", "values": [1], "comment": "CoM calibration start"})
-            recs.append({"time": b, "spacecraft": sc, "event": "CMCAL", "values": [0], "comment": "CoM calibration stop"})
-        t_vcm = float(np.round(ev["stop"] + rng.uniform(2.0, 30.0) * 3600.0))
-        noise = rng.normal(0.0, jpl_noise_um, 3)
-        d_jpl = np.asarray(ev["d_srf_m"]) + noise * 1e-6
-        ev["jpl_vcm"] = {"time": t_vcm, "d_srf_m": d_jpl.tolist(), "noise_um": noise.tolist()}
-        recs.append({"time": t_vcm, "spacecraft": sc, "event": "VCM", "values": [float(f"{v:.7g}") for v in d_jpl],
-                     "comment": "CoM in SRF after the calibration"})
-        # the other satellite calibrates a day or two later (no data simulated for it)
-        t_o = float(np.round(ev["start"] + rng.uniform(1.2, 2.5) * 86400.0))
-        placeholders.append({"time": t_o, "spacecraft": other, "event": "CMCAL", "values": [1], "comment": "CoM calibration start"})
-        placeholders.append({"time": t_o + 3 * 3600.0, "spacecraft": other, "event": "CMCAL", "values": [0], "comment": "CoM calibration stop"})
-        placeholders.append({"time": t_o + 20 * 3600.0, "spacecraft": other, "event": "VCM",
-                             "values": [float(f"{v:.7g}") for v in rng.normal(0, 40e-6, 3)], "comment": "CoM in SRF"})
-        # unrelated events: orbit manoeuvres, ranging-system calibrations on both satellites
-        if k % 3 == 1:
-            t_x = float(np.round(ev["start"] - rng.uniform(3.0, 9.0) * 86400.0))
-            recs.append({"time": t_x, "spacecraft": "GRACEX", "event": "KBRCAL", "values": [1], "comment": "KBR calibration"})
+        if k % 3 == 1:      # a thruster manoeuvre between calibrations (duration s, dv m/s, ...)
+            t_x = float(np.round(ev["start"] - rng.uniform(3.0, 9.0) * 86400.0, 6))
+            recs.append({"time": t_x, "spacecraft": sc, "event": "MANV", "values": [127.0, 0.0988, 0, 0.0],
+                         "comment": "simulated orbit manoeuvre"})
         if k % 4 == 2:
             t_x = float(np.round(ev["stop"] + rng.uniform(4.0, 9.0) * 86400.0))
-            recs.append({"time": t_x, "spacecraft": sc, "event": "OCM", "values": [2, 0.0123],
-                         "comment": "orbit control manoeuvre, delta-v m/s"})
+            recs.append({"time": t_x, "spacecraft": sc, "event": "IPU", "values": [3, 1, 0, 1],
+                         "comment": "simulated IPU reset"})
         if k in (1, 7, 15):  # a deleted (superseded) record
-            recs.append({"time": float(ev["start"] - 3600.0), "spacecraft": sc, "event": "CMCAL",
-                         "values": [1], "comment": "superseded by a later entry", "deleted": True})
-    for _, tr in trims.iterrows():
-        t = float(tr["t_gps"]) + 13 * 3600.0
-        recs.append({"time": t, "spacecraft": sc, "event": "CMTRIM", "values": ["XYZ".index(tr["axis"]) + 1, float(tr["amount_um"])],
-                     "comment": f"CoM trim {tr['axis']} {float(tr['amount_um']):+.1f} um (axis 1=X 2=Y 3=Z)"})
-    recs.append({"time": float(events[0]["start"] - 2 * 86400.0), "spacecraft": sc, "event": "VCM",
-                 "values": [1.0, 2.0, 3.0], "comment": "erroneous entry", "deleted": True})
-    if not other_simulated:
-        recs += placeholders
+            recs.append({"time": float(ev["start"] - 3600.0), "spacecraft": sc, "event": "IPUR",
+                         "values": [3, 1, 0, 1], "comment": "superseded by a later entry", "deleted": True})
+    for mv in moves:
+        vals = [0.0, 0.0, 0.0]
+        vals["xyz".index(mv["axis"])] = float(mv["mm"])
+        recs.append({"time": float(mv["time_gps"]), "spacecraft": sc, "event": "MTEA", "values": vals,
+                     "comment": f"trim mass moved {mv['steps']} steps ({mv['mm']:+.1f} mm {mv['axis'].upper()})"})
     recs.sort(key=lambda r: r["time"])
     return recs
 
 
-SOE_PREAMBLE = (
-    "GRACE-FO Sequence of Events  (TN-01_SOE.txt)  -- SIMULATED MISSION, not flight data",
-    "Generated by cmoffset.simulate for the synthetic demonstration of the workflow.",
-    "Record format: GPS seconds past 2000-01-01 12:00:00 GPS, spacecraft (GRACEC, GRACED, GRACEX = both),",
-    "event, N, N values, comment.  CMCAL 1 = CoM calibration start, CMCAL 0 = stop;",
-    "VCM 3 values = CoM position in SRF (m).  Lines starting with x are deleted records.",
-    "----------------------------------------------------------------------------------",
-)
+SOE_PREAMBLE = ()   # GRACE-FO's SOE starts with its records
+
+SCE_NOTE = "SIMULATED MISSION (cmoffset.simulate), not flight data"
 
 
 # --- the mission ------------------------------------------------------------------------------
@@ -636,6 +719,8 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
     """
     from tqdm import tqdm
 
+    from ..jpl import write_jpl_table
+    from ..sce import write_sce
     from ..soe import write_soe
 
     t0 = _time.perf_counter()
@@ -668,13 +753,21 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
     if len(days) != len(set(days)):
         raise RuntimeError(f"two simulated events share a UTC day: {sorted(days)}")
     jpl_noise_um = float(sim["jpl_noise_um"])
-    recs = []
+    recs, campaigns, moves, jpl = [], [], [], []
     for sat in sats:    # C's records from the mission stream (as a C-only mission), D's from its own
         srng = rng if sat == "C" else np.random.default_rng(np.random.SeedSequence([int(sim["seed"]), 0xD, 1]))
-        recs += soe_records([e for e in events if e["satellite"] == sat], trims_by_sat[sat], sat, srng,
-                            jpl_noise_um, other_simulated=len(sats) > 1)
+        evs = [e for e in events if e["satellite"] == sat]
+        mv = trim_moves(trims_by_sat[sat], sat)
+        campaigns += sce_campaigns(evs, sat, srng, other_simulated=len(sats) > 1)
+        jpl += jpl_rows(evs, sat, srng, jpl_noise_um)
+        recs += soe_records(evs, mv, sat, srng, other_simulated=len(sats) > 1)
+        moves += mv
     recs.sort(key=lambda r: r["time"])
     write_soe(out / "TN-01_SOE.txt", recs, preamble_lines=SOE_PREAMBLE)
+    write_sce(out / "TN-01a_SCE.txt", campaigns, moves, wording_seed=int(sim["seed"]), note=SCE_NOTE)
+    write_jpl_table(out / JPL_TABLE_NAME, jpl, comment_lines=[
+        "SIMULATED MISSION (cmoffset.simulate): the true CoM offset plus "
+        f"{jpl_noise_um:g} um of noise per axis, not JPL's values"])
     elapsed = _time.perf_counter() - t0
     first = {sat: next(e for e in events if e["satellite"] == sat) for sat in sats}
     c_events = [e for e in events if e["satellite"] == "C"]       # the special cases are C's
