@@ -868,6 +868,11 @@ def _test_word(c):
     return " test" if c.get("test") else ""
 
 
+def _signed(lines):
+    """The paragraph's lines with the operator's signature on the last, as in the real file."""
+    return lines[:-1] + [f"{lines[-1]} - {_AUTHOR}"]
+
+
 def _campaign_paragraphs(c, wording):
     """{utc date: [paragraph lines]} of one campaign in one wording (not 'cmcal')."""
     sat = c["satellite"]
@@ -877,18 +882,18 @@ def _campaign_paragraphs(c, wording):
         head = f"GRACE-{sat} performed CoM calibration{tw} - NOM-AH from {u0:%H:%M} - {u1:%H:%M}"
         body = _list_form_lines(c)
         pad = " " * (len(f"GRACE-{sat} performed CoM calibration{tw} "))
-        return {u0.date(): [head] + [pad + b for b in body]}
+        return {u0.date(): _signed([head] + [pad + b for b in body])}
     if wording == "fromto":
         head = f"GRACE-{sat} performed a CoM calibration{tw} from {u0:%H:%M} to {u1:%H:%M}"
-        return {u0.date(): [head] + ["        " + b for b in _stop_form_lines(c)]}
+        return {u0.date(): _signed([head] + ["        " + b for b in _stop_form_lines(c)])}
     if wording == "until":
         head = f"Until {u1:%Y-%m-%d} GRACE-{sat} performed CoM calibration{tw}"
         body = [f"- NOM-AH {u0:%Y-%m-%d %H:%M} - {u1:%Y-%m-%d %H:%M}"] + _list_form_lines(c)
-        return {u0.date(): [head] + body}
+        return {u0.date(): _signed([head] + body)}
     if wording == "twoentry":
         head = (f"GRACE-{sat} performed a CoM calibration{tw} from {u0:%Y-%m-%d %H:%M} to "
                 f"{u1:%Y-%m-%d %H:%M}")
-        first = [head] + ["        " + b for b in _stop_form_lines(c)]
+        first = _signed([head] + ["        " + b for b in _stop_form_lines(c)])
         second = [f"GRACE-{sat} continued CoM calibration until {u1:%H:%M} - {_AUTHOR}"]
         return {u0.date(): first, u1.date(): second}
     raise ValueError(f"unknown SCE wording {wording!r}")
