@@ -56,7 +56,7 @@ def write_tgz(path: Path, members: dict[str, bytes]) -> Path:
 
 def build_mirror(root, days, satellites=("C", "D"), with_mag=True, soe_text=None,
                  skip: dict | None = None) -> dict:
-    """Write the daily 1A/1B archives of ``days`` and TN-01_SOE.txt under ``root``.
+    """Write the daily 1A/1B archives of ``days``, TN-01_SOE.txt and TN-01a_SCE.txt under ``root``.
 
     ``skip`` maps (level, day) -> products to leave out of that archive (absent members).
     Returns {(level, day): path of the archive}.
@@ -75,11 +75,23 @@ def build_mirror(root, days, satellites=("C", "D"), with_mag=True, soe_text=None
                 for sat in satellites:
                     members[member_name(product, day, sat)] = member_text(product, day, sat)
             out[(level, day)] = write_tgz(root / archive_relpath(level, day), members)
-    soe = soe_text or "580000000.0 GRACEC CMCAL 1 1.0 test start\n580030000.0 GRACEC CMCAL 1 0.0 test stop\n"
-    (root / "TN-01_SOE.txt").write_text(soe)
+    soe = soe_text or "0.0  GRACEC MTEA 3  0.0 0.0 0.0  Initial default\n580030000.0 GRACEC IPU 1 1 test record\n"
+    docs = {"TN-01_SOE.txt": soe, "TN-01a_SCE.txt": SCE_TEXT}
     (root / "DOCUMENTS" / "TECHNICAL_NOTES").mkdir(parents=True, exist_ok=True)
-    (root / "DOCUMENTS" / "TECHNICAL_NOTES" / "TN-01_SOE.txt").write_text(soe)
+    for name, text in docs.items():
+        (root / name).write_text(text)
+        (root / "DOCUMENTS" / "TECHNICAL_NOTES" / name).write_text(text)
     return out
+
+
+#: the mirror's TN-01a_SCE.txt: one GRACE-C campaign in the real wording (2018-06-04, a test) and a look-alike
+SCE_TEXT = """# GRACE-FO SPACECRAFT_EVENTS (test mirror)
+2018-05-24 GRACE-C performed a calibration maneuver from 06:19:26 to 06:21:33 (2.0 cm/sec) using both OCT thrusters
+2018-06-04 GRACE-C performed CoM calibration test - NOM-AH from 11:31 - 14:48
+                                                  - Roll maneuver at 11:44
+                                                  - Pitch maneuver at 13:19
+                                                  - Yaw maneuver at 14:40 - cmccullo
+"""
 
 
 def free_port() -> int:

@@ -414,6 +414,37 @@ def test_soe_as_url_or_path(tmp_path, mirror):
         fetch.fetch_soe(cfg)
 
 
+def test_sce_is_fetched_beside_the_soe(tmp_path, mirror):
+    """TN-01a_SCE.txt: the ISDC documents directory (auto), PO.DAAC's docs copy first for podaac, a
+    URL, a path; cached; an HTML error page refused; the local tree's own copy."""
+    cfg = net_cfg(tmp_path, mirror.base_url)
+    path = fetch.fetch_sce(cfg)
+    assert path == fetch.soe_cache_path(cfg, mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt")
+    assert path.name == "TN-01a_SCE.txt" and path.read_text() == (tmp_path / "www/TN-01a_SCE.txt").read_text()
+    assert fetch.fetch_sce(cfg) == path and mirror.count("DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt") == 1
+    pod = net_cfg(tmp_path / "p", mirror.base_url, sce_podaac_url=mirror.base_url + "/podaac/TN-01a_SCE.txt")
+    pod["source"] = "podaac"
+    assert fetch.document_urls(pod, "sce") == [mirror.base_url + "/podaac/TN-01a_SCE.txt",
+                                               mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt"]
+    assert fetch.fetch_sce(pod).read_text() == path.read_text()      # the podaac copy 404s: ISDC's
+    assert mirror.count("podaac/TN-01a_SCE.txt") == 1
+    cfg["sce"] = mirror.base_url + "/TN-01a_SCE.txt"
+    assert fetch.fetch_sce(cfg).read_text() == path.read_text()
+    mirror.set_fault("TN-01a_SCE.txt", "corrupt")
+    with pytest.raises(FetchError, match="corrupt"):
+        fetch.fetch_sce(cfg, refresh=True)
+    cfg["sce"] = str(tmp_path / "www/TN-01a_SCE.txt")
+    assert fetch.fetch_sce(cfg) == tmp_path / "www/TN-01a_SCE.txt"
+    cfg["sce"] = str(tmp_path / "nope.txt")
+    with pytest.raises(ConfigError, match="sce: .*nope.txt"):
+        fetch.fetch_sce(cfg)
+    local = {"source": "local", "local_root": str(tmp_path / "www"), "data_root": str(tmp_path / "d"),
+             "sce": "auto", "fetch": {"progress": False}}
+    assert fetch.fetch_sce(local) == tmp_path / "www" / "TN-01a_SCE.txt"
+    with pytest.raises(ValueError, match="document 'vcm'"):
+        fetch.fetch_document(local, "vcm")
+
+
 # ---- caches keyed by source, identities checked before use (provenance) ----------------------
 
 

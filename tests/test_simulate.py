@@ -315,30 +315,52 @@ def test_midnight_event_spans_two_daily_files(mission):
     assert ds.time.values[-1] == ev["files"][1]["coverage_stop"]
 
 
-def test_soe_brackets_hold_every_window_and_vcm_follows(mission):
-    from cmoffset import soe
+def test_sce_campaigns_hold_every_window_and_the_trims_come_back(mission):
+    """The simulated SCE, read as the real one is, gives the simulated events (to the log's minute)
+    with every sub-manoeuvre, and the trims of the shipped Table 2; the SOE is GRACE-FO's (no CMCAL,
+    the default VCM only) and its MTEA moves agree with the SCE's."""
+    from cmoffset import sce, soe
+    from cmoffset.aggregate import read_trims
 
     cfg, out, truth = mission
-    s = soe.read_soe(out / "TN-01_SOE.txt")
-    assert s.n_deleted >= 2
-    events = soe.group_events(s, ["C"])
+    log = sce.read_sce(out / "TN-01a_SCE.txt")
+    assert log.unparsed == []
+    events = sce.sce_events(log, ["C"])
     assert list(events["event_id"]) == [e["event_id"] for e in truth["events"]]
-    br = soe.cmcal_brackets(s, "C")
     for k, e in enumerate(truth["events"]):
         row = events.iloc[k]
-        assert row["start"] == e["start"] and row["stop"] == e["stop"]
-        for w in e["windows"]:
-            assert np.any((br["start"] <= w["start"]) & (br["stop"] >= w["stop"]))
-            assert w["start"] - e["start"] >= 300.0 and e["stop"] - w["stop"] >= 300.0
-        t_vcm, d = soe.jpl_vcm_after(s, "C", e["stop"])
-        nxt = truth["events"][k + 1]["start"] if k + 1 < len(truth["events"]) else np.inf
-        assert e["stop"] < t_vcm < nxt
-        assert np.allclose(d, e["jpl_vcm"]["d_srf_m"], rtol=1e-6, atol=0)   # 7 digits printed
-        assert np.allclose(d - np.array(e["d_srf_m"]), np.array(e["jpl_vcm"]["noise_um"]) * 1e-6,
-                           atol=1e-10)
-    # the other satellite's events are there too but are not C's
-    assert (s.records["spacecraft"] == "GRACED").any()
-    assert len(soe.cmcal_brackets(s, "D")) == len(truth["events"])
+        # the SCE writes UTC minutes: within 30 s (rounding) of the simulated span, on the GPS scale
+        assert abs(row["start"] - e["start"]) <= 30.0 and abs(row["stop"] - e["stop"]) <= 30.0
+        mans = row["manoeuvres"]
+        assert [m["kind"] for m in mans] == [w["kind"] for w in e["windows"]]
+        for m, w in zip(mans, e["windows"]):
+            assert abs(m["start_gps"] - w["start"]) <= 30.0
+            assert row["start"] - 30.0 <= w["start"] and w["stop"] <= row["stop"] + 30.0
+    # the other satellite's campaigns are logged too, and are not C's
+    assert len(sce.sce_events(log, ["D"])) == len(truth["events"])
+    # the trims the SCE states are the table the mission was simulated with (paper Table 2)
+    table2 = read_trims(cfg["trims_files"]["C"])
+    assert sce.compare_trims(sce.trims_table(log, "C"), table2) == []
+    s = soe.read_soe(out / "TN-01_SOE.txt")
+    assert "CMCAL" not in set(s.records["event"]) and s.n_deleted >= 1      # a superseded line (event 1)
+    vcm = s.records[s.records["event"] == "VCM"]
+    assert {tuple(v) for v in vcm["values"]} == {(0.0, 0.0, 0.0)}
+    assert sce.check_trims_against_soe(log.trims[log.trims["satellite"] == "C"], s) == []
+
+
+def test_simulated_jpl_table_is_the_truth_plus_its_noise(mission):
+    from cmoffset import jpl
+
+    cfg, out, truth = mission
+    tab = jpl.read_jpl_table(out / "jpl_reference.csv")
+    assert len(tab) == len(truth["events"]) and set(tab["satellite"]) == {"C"}
+    for (_, r), e in zip(tab.iterrows(), truth["events"]):
+        d = np.array([r["x_um"], r["y_um"], r["z_um"]])
+        assert r["date"] == e["jpl"]["date"]
+        # written to 1e-3 um
+        assert np.allclose(d - np.asarray(e["d_srf_m"]) * 1e6, e["jpl"]["noise_um"], atol=5e-4)
+        assert e["stop"] < r["gps"] + 86400.0 and r["gps"] <= e["stop"] + 30 * 3600.0
+    assert "SIMULATED" in (out / "jpl_reference.csv").read_text().splitlines()[0]
 
 
 def test_truth_com_history_follows_the_trims(mission):

@@ -53,7 +53,7 @@ def test_results_say_where_they_come_from(smoke_run):
     run = json.loads((res / "provenance.json").read_text())
     assert [s["source"] for s in run["sources"]] == ["synthetic"] and run["sources"][0]["simulated"]
     assert run["events"][eid]["level1"] == p["level1"]
-    assert set(run["inputs"]) == {"soe", "trims", "truth"}
+    assert set(run["inputs"]) == {"soe", "sce_trims", "sce_report", "jpl_file", "trims", "truth"}
     html = (res / "report.html").read_text()
     assert run["config_digest"] in html and p["level1"]["ACC1A"][0]["sha256"] in html
     assert p["source"]["location"] in html

@@ -649,7 +649,6 @@ def soe_records(events: list[dict], moves: list[dict], sat: str, rng, other_simu
 
 SOE_PREAMBLE = ()   # GRACE-FO's SOE starts with its records
 
-SCE_NOTE = "SIMULATED MISSION (cmoffset.simulate), not flight data"
 
 
 # --- the mission ------------------------------------------------------------------------------
@@ -764,7 +763,7 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
         moves += mv
     recs.sort(key=lambda r: r["time"])
     write_soe(out / "TN-01_SOE.txt", recs, preamble_lines=SOE_PREAMBLE)
-    write_sce(out / "TN-01a_SCE.txt", campaigns, moves, wording_seed=int(sim["seed"]), note=SCE_NOTE)
+    write_sce(out / "TN-01a_SCE.txt", campaigns, moves, wording_seed=int(sim["seed"]))
     write_jpl_table(out / JPL_TABLE_NAME, jpl, comment_lines=[
         "SIMULATED MISSION (cmoffset.simulate): the true CoM offset plus "
         f"{jpl_noise_um:g} um of noise per axis, not JPL's values"])
