@@ -159,7 +159,8 @@ def test_real_grace_d_campaigns(real):
         [("pitch", "2019-06-22 20:54", None), ("pitch", "2019-06-22 22:52", None),
          ("pitch", "2019-06-23 02:02", None)])
     # line 161: "Roll: 03:12, 04:45," (trailing comma)
-    assert [m["kind"] for m in d.loc["2019-05-24", "manoeuvres"]] == ["pitch"] * 3 + ["roll"] * 2 + ["yaw"] * 2
+    kinds = [m["kind"] for m in d.loc["2019-05-24", "manoeuvres"]]
+    assert kinds == ["pitch"] * 3 + ["roll"] * 2 + ["yaw"] * 2
 
 
 def test_look_alikes_are_not_campaigns(real):
@@ -263,7 +264,8 @@ def test_unparseable_com_paragraph_is_reported(tmp_path, caplog):
         "2020-01-02 CoM calibration times to be confirmed",
         "           GRACE-C trim mass moved a little in Y",
         "2020-01-03 GRACE-C, GRACE-D CoM calibration continued See 2020-01-01 Log entries..",
-        "           GRACE-C performed a calibration maneuver from 06:19:26 to 06:21:33 using both OCT thrusters",
+        "           GRACE-C performed a calibration maneuver from 06:19:26 to 06:21:33 "
+        "using both OCT thrusters",
     ]) + "\n")
     with caplog.at_level(logging.WARNING, logger="cmoffset.sce"):
         s = S.read_sce(p)
@@ -429,3 +431,28 @@ def test_check_trims_against_soe(tmp_path):
         "SCE line 12: GRACE-C 2020-02-06 X -6.8 mm has no SOE MTEA record",
         "SOE line 3: MTEA GRACEC 2020-02-06 X -6.600 mm has no SCE trim move",
         "SOE line 4: MTEA GRACEC 2020-05-14 Z -4.000 mm has no SCE trim move"]
+
+
+def test_other_wordings_and_rollover_without_a_span(tmp_path):
+    p = write_sce_text(tmp_path, "\n".join([
+        "2020-03-01 GRACE-C CMCal started at 10:00 and will end at 2020-03-02 02:00",
+        "           GRACE-D Center-of-Mass Calibrations (CMCal) were performed from 01:00 to 05:00",
+        "2020-04-01 GRACE-C performed CoM calibration",
+        "                  - Yaw maneuver at 22:51, 00:25",
+        "                  - Roll maneuver at 23:10",
+    ]) + "\n")
+    s = S.read_sce(p)
+    assert s.unparsed == []
+    c = s.campaigns
+    assert list(zip(c.satellite, c.start_gps, c.stop_gps))[:2] == [
+        ("C", gps("2020-03-01 10:00"), gps("2020-03-02 02:00")),
+        ("D", gps("2020-03-01 01:00"), gps("2020-03-01 05:00"))]
+    # no span: a time earlier than the previous one of its list is on the next day
+    assert math.isnan(c.start_gps[2])
+    assert manoeuvre_tuples(c.manoeuvres[2]) == expected_tuples(
+        [("yaw", "2020-04-01 22:51", None), ("yaw", "2020-04-02 00:25", None),
+         ("roll", "2020-04-01 23:10", None)])
+    # the extent of a campaign without a span: first start to last start + 3 min
+    ev = S.sce_events(s, "C").set_index("event_id")
+    assert ev.loc["C_2020-04-01", ["start", "stop"]].tolist() == [
+        gps("2020-04-01 22:51"), gps("2020-04-02 00:25") + S.MANOEUVRE_DURATION_S]
