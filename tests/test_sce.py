@@ -16,6 +16,7 @@ import pytest
 
 from cmoffset import sce as S
 from cmoffset import soe
+from cmoffset.errors import Level1FormatError
 from cmoffset.simulate.mission import read_trims
 from cmoffset.timeutil import utc_to_gps
 
@@ -456,3 +457,25 @@ def test_other_wordings_and_rollover_without_a_span(tmp_path):
     ev = S.sce_events(s, "C").set_index("event_id")
     assert ev.loc["C_2020-04-01", ["start", "stop"]].tolist() == [
         gps("2020-04-01 22:51"), gps("2020-04-02 00:25") + S.MANOEUVRE_DURATION_S]
+
+
+def test_header_without_colon_blocks_and_bad_entry_date(tmp_path, caplog):
+    p = write_sce_text(tmp_path, "\n".join([
+        "2020-05-01 CoM calibration test on both spacecraft - op",
+        "           GRACE-C CMCal start: 20200501 01:00, CMCal end: 20200501 05:00",
+        "           GRACE-D CMCal start: 20200501 02:00, CMCal end: 20200501 06:00",
+        "2020-06-01 GRACE-C continued CoM calibration until 03:30",
+    ]) + "\n")
+    with caplog.at_level(logging.WARNING, logger="cmoffset.sce"):
+        s = S.read_sce(p)
+        ev = S.sce_events(s, ["C", "D"])
+    assert s.unparsed == []
+    assert list(zip(s.campaigns.satellite, s.campaigns.test)) == [("C", True), ("D", True),
+                                                                  ("C", False)]
+    # the 2020-06-01 continuation has no campaign to extend within 24 h: reported, left out
+    assert list(ev.event_id) == ["C_2020-05-01", "D_2020-05-01"]
+    assert f"{p}:4: continued CoM calibration of GRACEC without an earlier campaign" in caplog.text
+    bad = write_sce_text(tmp_path, "2019-02-30 GRACE-C performed CoM calibration\n")
+    with pytest.raises(Level1FormatError, match=r"TN-01a_SCE.txt:1: entry date 2019-02-30 .*"
+                       r"\(expected YYYY-MM-DD\)"):
+        S.read_sce(bad)

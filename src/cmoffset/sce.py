@@ -48,6 +48,7 @@ import numpy as np
 import pandas as pd
 
 from .atomic import write_text_atomic
+from .errors import Level1FormatError
 from .timeutil import gps_to_utc, utc_day, utc_to_gps
 
 log = logging.getLogger(__name__)
@@ -190,9 +191,14 @@ def _entries(path):
             text = raw.rstrip("\r\n")
             if not text.strip() or text.lstrip().startswith("#"):
                 continue
+            text = text.expandtabs(8)
             m = _DATE_LINE.match(text)
             if m:
-                day = _dt.date.fromisoformat(m.group(1))
+                try:
+                    day = _dt.date.fromisoformat(m.group(1))
+                except ValueError:
+                    raise Level1FormatError(path, line_no, f"entry date {m.group(1)} is not a "
+                                            "calendar date", "YYYY-MM-DD") from None
                 col = len(m.group(1)) + len(m.group(2))
                 entries.append((day, col, [(line_no, " " * col + m.group(3))]))
             elif entries:
@@ -214,6 +220,30 @@ def _paragraphs(day, col, lines):
         else:
             paras[-1].lines.append((line_no, stripped))
     return paras
+
+
+def _lead(para):
+    """(until date text or None, satellites, is_sub_block, rest) of a paragraph's first line."""
+    m = _UNTIL_PREFIX.match(para.first_text)
+    first = para.first_text[m.end():] if m else para.first_text
+    sats, is_sub, rest = _satellites(first)
+    return (m.group(1) if m else None), sats, is_sub, rest
+
+
+def _is_header(para, lead, next_para, next_lead):
+    """A satellite-less CoM calibration line over per-satellite paragraphs, stating no time.
+
+    E.g. "CoM calibration on both spacecraft - tamarab" over "GRACE-C: CMCal start: ..." and
+    "GRACE-D: CMCal start: ...".
+    """
+    if lead[1] or next_para is None or not next_lead[1] or not _COM_CAL.search(para.text):
+        return False
+    if not (next_lead[2] or _COM_CAL.search(next_para.text)):
+        return False
+    try:
+        return _find_span(para, lead[3], None) is None and not _raw_manoeuvres(para)[0]
+    except ValueError:
+        return False
 
 
 def _satellites(text):
@@ -334,9 +364,10 @@ def _date_manoeuvres(raw, span, entry_date):
     return out, n_unknown
 
 
-def _campaign_rows(para, sats, rest, header_flags, until_day):
+def _campaign_rows(para, sats, rest, header_flags, until):
     """Campaign rows of one CoM calibration paragraph, or raise ValueError(reason)."""
     text = para.text
+    until_day = _dt.date.fromisoformat(until) if until else None
     continued = re.search(r"\bcontinued\b", text, re.I) is not None
     span = _find_span(para, rest, until_day)
     raw, bad = _raw_manoeuvres(para)
@@ -423,6 +454,11 @@ def read_sce(path) -> Sce:
     -------
     Sce
         Campaigns, trims, ACC modes and the unparsed paragraphs.
+
+    Raises
+    ------
+    cmoffset.errors.Level1FormatError
+        When an entry's date is not a calendar date (the file, the line, ``YYYY-MM-DD``).
     """
     path = Path(path)
     entries, orphans = _entries(path)
@@ -432,26 +468,26 @@ def read_sce(path) -> Sce:
             unparsed.append((line_no, text, "before the first dated entry"))
     for day, col, lines in entries:
         paras = _paragraphs(day, col, lines)
-        sub_block = [_satellites(p.first_text)[1] for p in paras]
+        leads = [_lead(p) for p in paras]
         header_flags = {"test": False, "short": False}
-        for i, para in enumerate(paras):
+        for i, (para, lead) in enumerate(zip(paras, leads)):
             text = para.text
-            m_until = _UNTIL_PREFIX.match(para.first_text)
-            until_day = _dt.date.fromisoformat(m_until.group(1)) if m_until else None
-            first = para.first_text[m_until.end():] if m_until else para.first_text
-            sats, is_sub, rest = _satellites(first)
-            if not is_sub:
-                header_flags = {"test": False, "short": False}
+            until, sats, is_sub, rest = lead
             speaks_com = _COM_CAL.search(text) is not None
             speaks_trim = _TRIM.search(text) is not None
-            if not sats and speaks_com and i + 1 < len(paras) and sub_block[i + 1]:
-                # "CoM calibration on both spacecraft" over "GRACE-C:" / "GRACE-D:" sub-blocks
+            nxt = (paras[i + 1], leads[i + 1]) if i + 1 < len(paras) else (None, None)
+            if _is_header(para, lead, *nxt):
                 header_flags = {"test": re.search(r"calibration\s+test\b", text, re.I) is not None,
                                 "short": re.search(r"\bshort\b", text, re.I) is not None}
                 continue
+            if not (sats and (is_sub or speaks_com)):
+                header_flags = {"test": False, "short": False}
             if not sats and _BOTH.search(text):
                 sats = ["C", "D"]
-            modes += _acc_mode_rows(para, sats)
+            try:
+                modes += _acc_mode_rows(para, sats)
+            except ValueError as exc:
+                unparsed.append((para.lines[0][0], text, f"ACC mode: {exc}"))
             if not (speaks_com or speaks_trim):
                 continue
             if not sats:
@@ -459,19 +495,26 @@ def read_sce(path) -> Sce:
                 continue
             if speaks_com:
                 try:
-                    rows, bad = _campaign_rows(para, sats, rest, header_flags, until_day)
+                    rows, bad = _campaign_rows(para, sats, rest, header_flags, until)
                 except ValueError as exc:
                     unparsed.append((para.lines[0][0], text, str(exc)))
                 else:
                     campaigns += rows
                     unparsed += bad
             if speaks_trim:
-                rows, bad = _trim_rows(para, sats)
+                try:
+                    rows, bad = _trim_rows(para, sats)
+                except ValueError as exc:
+                    rows, bad = [], [(para.lines[0][0], text, str(exc))]
                 trims += rows
                 unparsed += bad
                 if not rows and not bad:
                     unparsed.append((para.lines[0][0], text,
                                      "speaks of a trim mass but states no trim-mass move"))
+    ignored = [n for n, text in orphans if not (_COM_CAL.search(text) or _TRIM.search(text))]
+    if ignored:
+        log.warning("%s: %d lines before the first dated entry are not comments (lines %s); "
+                    "ignored", path, len(ignored), ", ".join(map(str, ignored[:10])))
     if unparsed:
         lines = ", ".join(str(n) for n, _, _ in unparsed)
         log.warning("%s: %d paragraphs speak of a CoM calibration or a trim mass but could not "
@@ -550,7 +593,8 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
     one event when they overlap or when the next starts less than ``merge_gap_h`` after
     the current one ends (a campaign over midnight written in two entries, or a last
     manoeuvre logged the next day). A "continued" paragraph that states no time joins the
-    satellite's previous campaign; one with no earlier campaign is reported and left out.
+    satellite's previous campaign; continued paragraphs with no campaign to extend (none
+    earlier, or none within ``merge_gap_h``) are reported and left out.
     ``event_id = f"{sat}_{YYYY-MM-DD}"`` of the UTC day of the start; two events of one
     satellite starting on the same UTC day get ids suffixed ``_2``, ``_3`` ... (reported).
 
@@ -612,6 +656,12 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
             before[-1]["campaigns"].append(c)
         seen = {}
         for ev in events:
+            cs = ev["campaigns"]
+            if all(bool(c["continued"]) for c in cs):
+                log.warning("%s:%s: continued CoM calibration of GRACE%s without an earlier "
+                            "campaign within %g h; left out", sce.source, cs[0]["first_line"],
+                            s, float(merge_gap_h))
+                continue
             eid = f"{s}_{utc_day(ev['start']):%Y-%m-%d}"
             seen[eid] = seen.get(eid, 0) + 1
             if seen[eid] > 1:
@@ -620,7 +670,6 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
                 eid = f"{eid}_{seen[eid]}"
             if not (lo <= ev["start"] < hi):
                 continue
-            cs = ev["campaigns"]
             man = sorted((dict(m) for c in cs for m in c["manoeuvres"]),
                          key=lambda m: m["start_gps"])
             lines = sorted({n for c in cs
