@@ -184,7 +184,10 @@ def test_real_events(real):
         [gps("2018-10-30 15:57"), gps("2018-10-31 03:30"), 2]
     assert c.loc["C_2019-01-16", ["start", "stop", "n_brackets"]].tolist() == \
         [gps("2019-01-16 14:30"), gps("2019-01-17 09:13"), 2]
+    assert c.loc["C_2018-10-30", "brackets"] == [[gps("2018-10-30 15:57"), gps("2018-10-31 03:30")],
+                                                 [gps("2018-10-31 03:30"), gps("2018-10-31 03:30")]]
     assert c.loc["C_2019-03-26", "n_brackets"] == 2 and 134 in c.loc["C_2019-03-26", "sce_lines"]
+    assert len(c.loc["C_2019-03-26", "brackets"]) == 1  # "continued See .." states no time
     assert c.loc["C_2019-03-26", "n_unknown_times"] == 2
     assert c.loc["C_2019-04-24", ["start", "stop", "n_brackets"]].tolist() == \
         [gps("2019-04-24 12:53"), gps("2019-04-25 01:32"), 2]

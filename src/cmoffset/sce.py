@@ -73,7 +73,7 @@ CAMPAIGN_COLUMNS = ["satellite", "entry_date", "start_gps", "stop_gps", "manoeuv
                     "text"]
 TRIM_COLUMNS = ["satellite", "date", "time_gps", "axis", "amount_um", "steps", "mm", "line"]
 ACC_MODE_COLUMNS = ["satellite", "start_gps", "stop_gps", "line"]
-EVENT_COLUMNS = ["event_id", "satellite", "start", "stop", "n_brackets", "manoeuvres",
+EVENT_COLUMNS = ["event_id", "satellite", "start", "stop", "n_brackets", "brackets", "manoeuvres",
                  "n_unknown_times", "sce_lines", "test"]
 TRIMS_TABLE_COLUMNS = ["date", "axis", "amount_um", "frame", "n_moves", "lines"]
 
@@ -546,12 +546,13 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
 
     Without a stated span the extent is that of the manoeuvres: first start to last stop,
     a stop not stated taken as start + :data:`MANOEUVRE_DURATION_S`. A "continued ... until"
-    paragraph without a start covers its entry day from 00:00 UTC to the stated stop.
+    paragraph without a start is the instant of its stated stop (it extends the campaign
+    before it up to that time; no start is invented).
 
     Parameters
     ----------
     campaign : mapping
-        A row of :attr:`Sce.campaigns` (start_gps, stop_gps, manoeuvres, entry_date).
+        A row of :attr:`Sce.campaigns` (start_gps, stop_gps, manoeuvres).
 
     Returns
     -------
@@ -565,7 +566,7 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
     if _finite(stop):
         hi.append(float(stop))
         if not _finite(start):
-            lo.append(utc_to_gps(str(campaign["entry_date"])))
+            lo.append(float(stop))
     for m in campaign["manoeuvres"]:
         t0 = float(m["start_gps"])
         t1 = float(m["stop_gps"]) if _finite(m.get("stop_gps")) else t0 + MANOEUVRE_DURATION_S
@@ -614,7 +615,8 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
     -------
     pandas.DataFrame
         Columns :data:`EVENT_COLUMNS`: event_id, satellite, start, stop (GPS s), n_brackets
-        (campaign paragraphs merged), manoeuvres (list of dicts, sorted by start),
+        (campaign paragraphs merged), brackets (list of ``[start, stop]``, GPS s, the extent
+        of each merged paragraph that states a time), manoeuvres (list of dicts, sorted by start),
         n_unknown_times, sce_lines (list of int), test (every merged paragraph a test);
         sorted by start.
 
@@ -644,9 +646,10 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
                 ev = events[-1]
                 ev["stop"] = max(ev["stop"], e1)
             else:
-                ev = {"start": e0, "stop": e1, "campaigns": []}
+                ev = {"start": e0, "stop": e1, "campaigns": [], "brackets": []}
                 events.append(ev)
             ev["campaigns"].append(c)
+            ev["brackets"].append([float(e0), float(e1)])
         for _, c in untimed:  # "continued See ... Log entries": joins the campaign before it
             before = [ev for ev in events if ev["campaigns"][0]["first_line"] < c["first_line"]]
             if not before:
@@ -674,7 +677,7 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
                          key=lambda m: m["start_gps"])
             lines = sorted({n for c in cs
                             for n in range(int(c["first_line"]), int(c["last_line"]) + 1)})
-            rows.append((eid, s, float(ev["start"]), float(ev["stop"]), len(cs), man,
+            rows.append((eid, s, float(ev["start"]), float(ev["stop"]), len(cs), ev["brackets"], man,
                          int(sum(int(c["n_unknown_times"]) for c in cs)), lines,
                          bool(all(bool(c["test"]) for c in cs))))
     df = pd.DataFrame(rows, columns=EVENT_COLUMNS)
