@@ -482,3 +482,19 @@ def test_header_without_colon_blocks_and_bad_entry_date(tmp_path, caplog):
     with pytest.raises(Level1FormatError, match=r"TN-01a_SCE.txt:1: entry date 2019-02-30 .*"
                        r"\(expected YYYY-MM-DD\)"):
         S.read_sce(bad)
+
+
+def test_trim_steps_mm_reproduce_the_real_moves(real):
+    # the SCE states amounts to 0.1 µm: +-0.05 µm is +-0.05 / UM_PER_STEP = 2.4 steps
+    step_tol = 0.05 / S.UM_PER_STEP
+    for _, mv in real.trims.iterrows():
+        steps, mm = S.trim_steps_mm(mv.amount_um)
+        assert abs(steps - mv.steps) <= step_tol
+        assert round(mm, 1) == mv.mm
+
+
+def test_writer_derives_steps_and_mm_when_absent(tmp_path):
+    moves = [{"satellite": "C", "time_gps": t("2020-02-06 13:00:00"), "axis": "X", "amount_um": -113.0}]
+    s = S.read_sce(S.write_sce(tmp_path / "x.txt", [], moves))
+    assert list(zip(s.trims.axis, s.trims.amount_um, s.trims.steps, s.trims.mm)) == [
+        ("X", -113.0, S.trim_steps_mm(-113.0)[0], round(S.trim_steps_mm(-113.0)[1], 1))]

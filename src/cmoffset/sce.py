@@ -951,6 +951,33 @@ def _campaign_paragraphs(c, wording):
     raise ValueError(f"unknown SCE wording {wording!r}")
 
 
+#: trim-mass travel per MTE step (mm): 2487 steps = 6.2 mm, 725 steps = 1.8 mm (SCE 2018-07-18/24)
+MM_PER_STEP = 0.0025
+#: CoM change per MTE step (µm): 2487 steps = 51.5 µm (0.02071), 725 steps = 15.0 µm (0.02069)
+UM_PER_STEP = 0.0207
+
+
+def trim_steps_mm(amount_um):
+    """MTE steps and trim-mass travel of a CoM change, at the ratios of the real SCE moves.
+
+    For a simulated trim that states only its CoM change (paper Table 2): ``steps =
+    round(|amount| / UM_PER_STEP)``, ``mm = sign(amount) steps MM_PER_STEP``. The two real
+    moves (51.5 µm in Y, 15.0 µm in Z) give the same ratios to 0.1 %.
+
+    Parameters
+    ----------
+    amount_um : float
+        The signed CoM change (µm).
+
+    Returns
+    -------
+    tuple of (int, float)
+        ``(steps, mm)``: the number of steps and the signed travel (mm).
+    """
+    steps = int(round(abs(float(amount_um)) / UM_PER_STEP))
+    return steps, float(np.sign(amount_um)) * steps * MM_PER_STEP
+
+
 def _trim_paragraph(sat, moves, k):
     """Lines of one day's trim moves of one satellite ("performed mass trims" form)."""
     moves = sorted(moves, key=lambda m: float(m["time_gps"]))
@@ -959,6 +986,8 @@ def _trim_paragraph(sat, moves, k):
     pad = " " * len(f"GRACE-{sat} performed mass trims ")
     body = [f"- MTE-A switched on at {_hm(t_first - 120)}"]
     for j, m in enumerate(moves):
+        if not (_finite(m.get("mm")) and _finite(m.get("steps"))):
+            m = dict(m, **dict(zip(("steps", "mm"), trim_steps_mm(m["amount_um"]))))
         mm = float(m["mm"])
         amount = float(m["amount_um"])
         sign = "+" if (mm > 0 or (mm == 0 and amount >= 0)) else "-"
@@ -1002,7 +1031,9 @@ def write_sce(path, campaigns, trims, wording_seed=0) -> Path:
     HH:MM" form with "HH:MM - HH:MM Roll maneuver" lines; a campaign over midnight in the
     "Until YYYY-MM-DD" form, the two-entry "from <date> to <date>" + "continued CoM
     calibration until" form or the "CMCal start:" form. Trim moves are written in the
-    "performed mass trims" form (ACC LRM/NRM mode and MTE-A lines around them). Look-alike
+    "performed mass trims" form, one paragraph per satellite and UTC day, framed by ACC LRM
+    mode 5 min before the first move and NRM mode 5 min after the last, and MTE-A on/off
+    lines (the simulated log's narrative: :attr:`Sce.acc_modes` reads them back). Look-alike
     entries (a thruster calibration manoeuvre, a drift stop, a KBR calibration, an IPU
     reset, a thruster plateau test) go on the day before the first and after the last item.
     Times are rounded to the minute (UTC), as in the real file.
@@ -1015,8 +1046,8 @@ def write_sce(path, campaigns, trims, wording_seed=0) -> Path:
         satellite ("C"/"D"), start_gps, stop_gps (GPS s), manoeuvres (list of dicts kind
         "pitch"/"roll"/"yaw", start_gps, stop_gps or None), test (optional bool).
     trims : pandas.DataFrame or iterable of dict
-        Trim moves: satellite, time_gps, axis (X/Y/Z), amount_um (signed, µm), mm (signed),
-        steps.
+        Trim moves: satellite, time_gps, axis (X/Y/Z), amount_um (signed, µm), and optionally
+        mm (signed) and steps (where absent or NaN: :func:`trim_steps_mm`).
     wording_seed : int, optional
         Shifts the rotation of the wordings (default 0).
 
