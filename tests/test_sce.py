@@ -268,19 +268,21 @@ def test_unparseable_com_paragraph_is_reported(tmp_path, caplog):
         "2020-01-02 CoM calibration times to be confirmed",
         "           GRACE-C trim mass moved a little in Y",
         "2020-01-03 GRACE-C, GRACE-D CoM calibration continued See 2020-01-01 Log entries..",
+        "           GRACE-D performed a CoM calibration from 2020-01-03 15:57 to 2020-01-02 03:30",
         "           GRACE-C performed a calibration maneuver from 06:19:26 to 06:21:33 "
         "using both OCT thrusters",
     ]) + "\n")
     with caplog.at_level(logging.WARNING, logger="cmoffset.sce"):
         s = S.read_sce(p)
-    assert [n for n, _, _ in s.unparsed] == [2, 4, 5, 6]
+    assert [n for n, _, _ in s.unparsed] == [2, 4, 5, 6, 8]
     reasons = [r for _, _, r in s.unparsed]
     assert "neither a span nor a manoeuvre time" in reasons[0]
     assert "no time could be read" in reasons[1]
     assert "names no satellite" in reasons[2]
     assert "trim mass" in reasons[3]
+    assert "stops (2020-01-02 03:30) before it starts (2020-01-03 15:57)" in reasons[4]
     assert len(caplog.records) == 1
-    assert str(p) in caplog.text and "lines 2, 4, 5, 6" in caplog.text
+    assert str(p) in caplog.text and "lines 2, 4, 5, 6, 8" in caplog.text
     # the readable paragraphs still serve: D's span, the continuation
     assert list(zip(s.campaigns.satellite, s.campaigns.continued, s.campaigns.first_line)) == [
         ("D", False, 3), ("C", True, 7), ("D", True, 7)]

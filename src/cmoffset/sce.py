@@ -303,6 +303,9 @@ def _find_span(para, rest_first, until_day):
             t1 = _at(until_day or d0, _clock_s(found.group("bt")))
             if t1 < t0:  # "22:30 - 10:00" without dates: over midnight
                 t1 += _dt.timedelta(days=1)
+        if t1 < t0:
+            raise ValueError(f"line {line_no}: the span stops ({t1:%Y-%m-%d %H:%M}) before it "
+                             f"starts ({t0:%Y-%m-%d %H:%M})")
         return t0, t1, line_no
     return None
 
