@@ -371,7 +371,7 @@ def _campaign_rows(para, sats, rest, header_flags, until):
     """Campaign rows of one CoM calibration paragraph, or raise ValueError(reason)."""
     text = para.text
     until_day = _dt.date.fromisoformat(until) if until else None
-    continued = re.search(r"\bcontinued\b", text, re.I) is not None
+    continued = re.search(r"\bcontinued\b", para.first_text, re.I) is not None
     span = _find_span(para, rest, until_day)
     raw, bad = _raw_manoeuvres(para)
     span_dt = span[:2] if span else None
@@ -597,8 +597,9 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
     one event when they overlap or when the next starts less than ``merge_gap_h`` after
     the current one ends (a campaign over midnight written in two entries, or a last
     manoeuvre logged the next day). A "continued" paragraph that states no time joins the
-    satellite's previous campaign; continued paragraphs with no campaign to extend (none
-    earlier, or none within ``merge_gap_h``) are reported and left out.
+    satellite's previous campaign; continued paragraphs that state no start and have no
+    campaign to extend (none earlier, or none within ``merge_gap_h``) are reported and left
+    out.
     ``event_id = f"{sat}_{YYYY-MM-DD}"`` of the UTC day of the start; two events of one
     satellite starting on the same UTC day get ids suffixed ``_2``, ``_3`` ... (reported).
 
@@ -663,7 +664,8 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
         seen = {}
         for ev in events:
             cs = ev["campaigns"]
-            if all(bool(c["continued"]) for c in cs):
+            if all(bool(c["continued"]) and not _finite(c["start_gps"]) and not c["manoeuvres"]
+                   for c in cs):
                 log.warning("%s:%s: continued CoM calibration of GRACE%s without an earlier "
                             "campaign within %g h; left out", sce.source, cs[0]["first_line"],
                             s, float(merge_gap_h))
