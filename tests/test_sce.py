@@ -7,6 +7,7 @@ The expected values below are read by hand from ``shared/real/TN-01a_SCE_2018-05
 from __future__ import annotations
 
 import datetime as dt
+import json
 import logging
 import math
 from pathlib import Path
@@ -500,3 +501,18 @@ def test_writer_derives_steps_and_mm_when_absent(tmp_path):
     s = S.read_sce(S.write_sce(tmp_path / "x.txt", [], moves))
     assert list(zip(s.trims.axis, s.trims.amount_um, s.trims.steps, s.trims.mm)) == [
         ("X", -113.0, S.trim_steps_mm(-113.0)[0], round(S.trim_steps_mm(-113.0)[1], 1))]
+
+
+def test_same_day_events_get_suffixed_ids_and_json_manoeuvres(tmp_path):
+    p = write_sce_text(tmp_path, "\n".join([
+        "2020-01-01 GRACE-C performed a CoM calibration from 01:00 to 02:00",
+        "                  - 01:10 - 01:13 Pitch maneuver",
+        "           GRACE-C performed a CoM calibration from 05:00 to 06:00",
+    ]) + "\n")
+    s = S.read_sce(p)
+    assert list(S.sce_events(s, "C").event_id) == ["C_2020-01-01"]  # 3 h apart: one event
+    ev = S.sce_events(s, "C", merge_gap_h=1.0)
+    assert list(ev.event_id) == ["C_2020-01-01", "C_2020-01-01_2"]
+    back = json.loads(json.dumps(ev.to_dict("records")))
+    assert back[0]["manoeuvres"] == [{"kind": "pitch", "start_gps": gps("2020-01-01 01:10"),
+                                      "stop_gps": gps("2020-01-01 01:13"), "line": 2}]
