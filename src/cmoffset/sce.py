@@ -49,6 +49,7 @@ import pandas as pd
 
 from .atomic import write_text_atomic
 from .errors import Level1FormatError
+from .soe import _day_bound, _sat_code  # the same satellite codes and date bounds as group_events
 from .timeutil import gps_to_utc, utc_day, utc_to_gps
 
 log = logging.getLogger(__name__)
@@ -532,14 +533,6 @@ def read_sce(path) -> Sce:
 # ---------------------------------------------------------------------------------------------
 # events
 
-def _sat_code(satellite):
-    s = str(satellite).upper()
-    s = s[-1] if s.startswith("GRACE") else s
-    if s not in ("C", "D"):
-        raise ValueError(f"satellite must be 'C' or 'D', got {satellite!r}")
-    return s
-
-
 def _finite(x):
     return x is not None and np.isfinite(float(x))
 
@@ -578,16 +571,6 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
     if not lo or not hi:
         return None
     return min(lo), max(hi)
-
-
-def _day_bound(d):
-    if d is None:
-        return None
-    if isinstance(d, str):
-        return _dt.date.fromisoformat(d[:10])
-    if isinstance(d, _dt.datetime):
-        return d.date()
-    return d
 
 
 def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) -> pd.DataFrame:
