@@ -7,6 +7,7 @@ The expected values below are read by hand from ``shared/real/TN-01a_SCE_2018-05
 from __future__ import annotations
 
 import datetime as dt
+import json
 import logging
 import math
 from pathlib import Path
@@ -16,6 +17,7 @@ import pytest
 
 from cmoffset import sce as S
 from cmoffset import soe
+from cmoffset.errors import Level1FormatError
 from cmoffset.simulate.mission import read_trims
 from cmoffset.timeutil import utc_to_gps
 
@@ -159,7 +161,8 @@ def test_real_grace_d_campaigns(real):
         [("pitch", "2019-06-22 20:54", None), ("pitch", "2019-06-22 22:52", None),
          ("pitch", "2019-06-23 02:02", None)])
     # line 161: "Roll: 03:12, 04:45," (trailing comma)
-    assert [m["kind"] for m in d.loc["2019-05-24", "manoeuvres"]] == ["pitch"] * 3 + ["roll"] * 2 + ["yaw"] * 2
+    kinds = [m["kind"] for m in d.loc["2019-05-24", "manoeuvres"]]
+    assert kinds == ["pitch"] * 3 + ["roll"] * 2 + ["yaw"] * 2
 
 
 def test_look_alikes_are_not_campaigns(real):
@@ -182,7 +185,10 @@ def test_real_events(real):
         [gps("2018-10-30 15:57"), gps("2018-10-31 03:30"), 2]
     assert c.loc["C_2019-01-16", ["start", "stop", "n_brackets"]].tolist() == \
         [gps("2019-01-16 14:30"), gps("2019-01-17 09:13"), 2]
+    assert c.loc["C_2018-10-30", "brackets"] == [[gps("2018-10-30 15:57"), gps("2018-10-31 03:30")],
+                                                 [gps("2018-10-31 03:30"), gps("2018-10-31 03:30")]]
     assert c.loc["C_2019-03-26", "n_brackets"] == 2 and 134 in c.loc["C_2019-03-26", "sce_lines"]
+    assert len(c.loc["C_2019-03-26", "brackets"]) == 1  # "continued See .." states no time
     assert c.loc["C_2019-03-26", "n_unknown_times"] == 2
     assert c.loc["C_2019-04-24", ["start", "stop", "n_brackets"]].tolist() == \
         [gps("2019-04-24 12:53"), gps("2019-04-25 01:32"), 2]
@@ -263,18 +269,21 @@ def test_unparseable_com_paragraph_is_reported(tmp_path, caplog):
         "2020-01-02 CoM calibration times to be confirmed",
         "           GRACE-C trim mass moved a little in Y",
         "2020-01-03 GRACE-C, GRACE-D CoM calibration continued See 2020-01-01 Log entries..",
-        "           GRACE-C performed a calibration maneuver from 06:19:26 to 06:21:33 using both OCT thrusters",
+        "           GRACE-D performed a CoM calibration from 2020-01-03 15:57 to 2020-01-02 03:30",
+        "           GRACE-C performed a calibration maneuver from 06:19:26 to 06:21:33 "
+        "using both OCT thrusters",
     ]) + "\n")
     with caplog.at_level(logging.WARNING, logger="cmoffset.sce"):
         s = S.read_sce(p)
-    assert [n for n, _, _ in s.unparsed] == [2, 4, 5, 6]
+    assert [n for n, _, _ in s.unparsed] == [2, 4, 5, 6, 8]
     reasons = [r for _, _, r in s.unparsed]
     assert "neither a span nor a manoeuvre time" in reasons[0]
     assert "no time could be read" in reasons[1]
     assert "names no satellite" in reasons[2]
     assert "trim mass" in reasons[3]
+    assert "stops (2020-01-02 03:30) before it starts (2020-01-03 15:57)" in reasons[4]
     assert len(caplog.records) == 1
-    assert str(p) in caplog.text and "lines 2, 4, 5, 6" in caplog.text
+    assert str(p) in caplog.text and "lines 2, 4, 5, 6, 8" in caplog.text
     # the readable paragraphs still serve: D's span, the continuation
     assert list(zip(s.campaigns.satellite, s.campaigns.continued, s.campaigns.first_line)) == [
         ("D", False, 3), ("C", True, 7), ("D", True, 7)]
@@ -429,3 +438,81 @@ def test_check_trims_against_soe(tmp_path):
         "SCE line 12: GRACE-C 2020-02-06 X -6.8 mm has no SOE MTEA record",
         "SOE line 3: MTEA GRACEC 2020-02-06 X -6.600 mm has no SCE trim move",
         "SOE line 4: MTEA GRACEC 2020-05-14 Z -4.000 mm has no SCE trim move"]
+
+
+def test_other_wordings_and_rollover_without_a_span(tmp_path):
+    p = write_sce_text(tmp_path, "\n".join([
+        "2020-03-01 GRACE-C CMCal started at 10:00 and will end at 2020-03-02 02:00",
+        "           GRACE-D Center-of-Mass Calibrations (CMCal) were performed from 01:00 to 05:00",
+        "2020-04-01 GRACE-C performed CoM calibration",
+        "                  - Yaw maneuver at 22:51, 00:25",
+        "                  - Roll maneuver at 23:10",
+    ]) + "\n")
+    s = S.read_sce(p)
+    assert s.unparsed == []
+    c = s.campaigns
+    assert list(zip(c.satellite, c.start_gps, c.stop_gps))[:2] == [
+        ("C", gps("2020-03-01 10:00"), gps("2020-03-02 02:00")),
+        ("D", gps("2020-03-01 01:00"), gps("2020-03-01 05:00"))]
+    # no span: a time earlier than the previous one of its list is on the next day
+    assert math.isnan(c.start_gps[2])
+    assert manoeuvre_tuples(c.manoeuvres[2]) == expected_tuples(
+        [("yaw", "2020-04-01 22:51", None), ("yaw", "2020-04-02 00:25", None),
+         ("roll", "2020-04-01 23:10", None)])
+    # the extent of a campaign without a span: first start to last start + 3 min
+    ev = S.sce_events(s, "C").set_index("event_id")
+    assert ev.loc["C_2020-04-01", ["start", "stop"]].tolist() == [
+        gps("2020-04-01 22:51"), gps("2020-04-02 00:25") + S.MANOEUVRE_DURATION_S]
+
+
+def test_header_without_colon_blocks_and_bad_entry_date(tmp_path, caplog):
+    p = write_sce_text(tmp_path, "\n".join([
+        "2020-05-01 CoM calibration test on both spacecraft - op",
+        "           GRACE-C CMCal start: 20200501 01:00, CMCal end: 20200501 05:00",
+        "           GRACE-D CMCal start: 20200501 02:00, CMCal end: 20200501 06:00",
+        "2020-06-01 GRACE-C continued CoM calibration until 03:30",
+    ]) + "\n")
+    with caplog.at_level(logging.WARNING, logger="cmoffset.sce"):
+        s = S.read_sce(p)
+        ev = S.sce_events(s, ["C", "D"])
+    assert s.unparsed == []
+    assert list(zip(s.campaigns.satellite, s.campaigns.test)) == [("C", True), ("D", True),
+                                                                  ("C", False)]
+    # the 2020-06-01 continuation has no campaign to extend within 24 h: reported, left out
+    assert list(ev.event_id) == ["C_2020-05-01", "D_2020-05-01"]
+    assert f"{p}:4: continued CoM calibration of GRACEC without an earlier campaign" in caplog.text
+    bad = write_sce_text(tmp_path, "2019-02-30 GRACE-C performed CoM calibration\n")
+    with pytest.raises(Level1FormatError, match=r"TN-01a_SCE.txt:1: entry date 2019-02-30 .*"
+                       r"\(expected YYYY-MM-DD\)"):
+        S.read_sce(bad)
+
+
+def test_trim_steps_mm_reproduce_the_real_moves(real):
+    # the SCE states amounts to 0.1 µm: +-0.05 µm is +-0.05 / UM_PER_STEP = 2.4 steps
+    step_tol = 0.05 / S.UM_PER_STEP
+    for _, mv in real.trims.iterrows():
+        steps, mm = S.trim_steps_mm(mv.amount_um)
+        assert abs(steps - mv.steps) <= step_tol
+        assert round(mm, 1) == mv.mm
+
+
+def test_writer_derives_steps_and_mm_when_absent(tmp_path):
+    moves = [{"satellite": "C", "time_gps": t("2020-02-06 13:00:00"), "axis": "X", "amount_um": -113.0}]
+    s = S.read_sce(S.write_sce(tmp_path / "x.txt", [], moves))
+    assert list(zip(s.trims.axis, s.trims.amount_um, s.trims.steps, s.trims.mm)) == [
+        ("X", -113.0, S.trim_steps_mm(-113.0)[0], round(S.trim_steps_mm(-113.0)[1], 1))]
+
+
+def test_same_day_events_get_suffixed_ids_and_json_manoeuvres(tmp_path):
+    p = write_sce_text(tmp_path, "\n".join([
+        "2020-01-01 GRACE-C performed a CoM calibration from 01:00 to 02:00",
+        "                  - 01:10 - 01:13 Pitch maneuver",
+        "           GRACE-C performed a CoM calibration from 05:00 to 06:00",
+    ]) + "\n")
+    s = S.read_sce(p)
+    assert list(S.sce_events(s, "C").event_id) == ["C_2020-01-01"]  # 3 h apart: one event
+    ev = S.sce_events(s, "C", merge_gap_h=1.0)
+    assert list(ev.event_id) == ["C_2020-01-01", "C_2020-01-01_2"]
+    back = json.loads(json.dumps(ev.to_dict("records")))
+    assert back[0]["manoeuvres"] == [{"kind": "pitch", "start_gps": gps("2020-01-01 01:10"),
+                                      "stop_gps": gps("2020-01-01 01:13"), "line": 2}]

@@ -48,6 +48,8 @@ import numpy as np
 import pandas as pd
 
 from .atomic import write_text_atomic
+from .errors import Level1FormatError
+from .soe import _day_bound, _sat_code  # the same satellite codes and date bounds as group_events
 from .timeutil import gps_to_utc, utc_day, utc_to_gps
 
 log = logging.getLogger(__name__)
@@ -72,7 +74,7 @@ CAMPAIGN_COLUMNS = ["satellite", "entry_date", "start_gps", "stop_gps", "manoeuv
                     "text"]
 TRIM_COLUMNS = ["satellite", "date", "time_gps", "axis", "amount_um", "steps", "mm", "line"]
 ACC_MODE_COLUMNS = ["satellite", "start_gps", "stop_gps", "line"]
-EVENT_COLUMNS = ["event_id", "satellite", "start", "stop", "n_brackets", "manoeuvres",
+EVENT_COLUMNS = ["event_id", "satellite", "start", "stop", "n_brackets", "brackets", "manoeuvres",
                  "n_unknown_times", "sce_lines", "test"]
 TRIMS_TABLE_COLUMNS = ["date", "axis", "amount_um", "frame", "n_moves", "lines"]
 
@@ -190,9 +192,14 @@ def _entries(path):
             text = raw.rstrip("\r\n")
             if not text.strip() or text.lstrip().startswith("#"):
                 continue
+            text = text.expandtabs(8)
             m = _DATE_LINE.match(text)
             if m:
-                day = _dt.date.fromisoformat(m.group(1))
+                try:
+                    day = _dt.date.fromisoformat(m.group(1))
+                except ValueError:
+                    raise Level1FormatError(path, line_no, f"entry date {m.group(1)} is not a "
+                                            "calendar date", "YYYY-MM-DD") from None
                 col = len(m.group(1)) + len(m.group(2))
                 entries.append((day, col, [(line_no, " " * col + m.group(3))]))
             elif entries:
@@ -214,6 +221,30 @@ def _paragraphs(day, col, lines):
         else:
             paras[-1].lines.append((line_no, stripped))
     return paras
+
+
+def _lead(para):
+    """(until date text or None, satellites, is_sub_block, rest) of a paragraph's first line."""
+    m = _UNTIL_PREFIX.match(para.first_text)
+    first = para.first_text[m.end():] if m else para.first_text
+    sats, is_sub, rest = _satellites(first)
+    return (m.group(1) if m else None), sats, is_sub, rest
+
+
+def _is_header(para, lead, next_para, next_lead):
+    """A satellite-less CoM calibration line over per-satellite paragraphs, stating no time.
+
+    E.g. "CoM calibration on both spacecraft - tamarab" over "GRACE-C: CMCal start: ..." and
+    "GRACE-D: CMCal start: ...".
+    """
+    if lead[1] or next_para is None or not next_lead[1] or not _COM_CAL.search(para.text):
+        return False
+    if not (next_lead[2] or _COM_CAL.search(next_para.text)):
+        return False
+    try:
+        return _find_span(para, lead[3], None) is None and not _raw_manoeuvres(para)[0]
+    except ValueError:
+        return False
 
 
 def _satellites(text):
@@ -273,6 +304,9 @@ def _find_span(para, rest_first, until_day):
             t1 = _at(until_day or d0, _clock_s(found.group("bt")))
             if t1 < t0:  # "22:30 - 10:00" without dates: over midnight
                 t1 += _dt.timedelta(days=1)
+        if t1 < t0:
+            raise ValueError(f"line {line_no}: the span stops ({t1:%Y-%m-%d %H:%M}) before it "
+                             f"starts ({t0:%Y-%m-%d %H:%M})")
         return t0, t1, line_no
     return None
 
@@ -334,10 +368,11 @@ def _date_manoeuvres(raw, span, entry_date):
     return out, n_unknown
 
 
-def _campaign_rows(para, sats, rest, header_flags, until_day):
+def _campaign_rows(para, sats, rest, header_flags, until):
     """Campaign rows of one CoM calibration paragraph, or raise ValueError(reason)."""
     text = para.text
-    continued = re.search(r"\bcontinued\b", text, re.I) is not None
+    until_day = _dt.date.fromisoformat(until) if until else None
+    continued = re.search(r"\bcontinued\b", para.first_text, re.I) is not None
     span = _find_span(para, rest, until_day)
     raw, bad = _raw_manoeuvres(para)
     span_dt = span[:2] if span else None
@@ -423,6 +458,11 @@ def read_sce(path) -> Sce:
     -------
     Sce
         Campaigns, trims, ACC modes and the unparsed paragraphs.
+
+    Raises
+    ------
+    cmoffset.errors.Level1FormatError
+        When an entry's date is not a calendar date (the file, the line, ``YYYY-MM-DD``).
     """
     path = Path(path)
     entries, orphans = _entries(path)
@@ -432,26 +472,26 @@ def read_sce(path) -> Sce:
             unparsed.append((line_no, text, "before the first dated entry"))
     for day, col, lines in entries:
         paras = _paragraphs(day, col, lines)
-        sub_block = [_satellites(p.first_text)[1] for p in paras]
+        leads = [_lead(p) for p in paras]
         header_flags = {"test": False, "short": False}
-        for i, para in enumerate(paras):
+        for i, (para, lead) in enumerate(zip(paras, leads)):
             text = para.text
-            m_until = _UNTIL_PREFIX.match(para.first_text)
-            until_day = _dt.date.fromisoformat(m_until.group(1)) if m_until else None
-            first = para.first_text[m_until.end():] if m_until else para.first_text
-            sats, is_sub, rest = _satellites(first)
-            if not is_sub:
-                header_flags = {"test": False, "short": False}
+            until, sats, is_sub, rest = lead
             speaks_com = _COM_CAL.search(text) is not None
             speaks_trim = _TRIM.search(text) is not None
-            if not sats and speaks_com and i + 1 < len(paras) and sub_block[i + 1]:
-                # "CoM calibration on both spacecraft" over "GRACE-C:" / "GRACE-D:" sub-blocks
+            nxt = (paras[i + 1], leads[i + 1]) if i + 1 < len(paras) else (None, None)
+            if _is_header(para, lead, *nxt):
                 header_flags = {"test": re.search(r"calibration\s+test\b", text, re.I) is not None,
                                 "short": re.search(r"\bshort\b", text, re.I) is not None}
                 continue
+            if not (sats and (is_sub or speaks_com)):
+                header_flags = {"test": False, "short": False}
             if not sats and _BOTH.search(text):
                 sats = ["C", "D"]
-            modes += _acc_mode_rows(para, sats)
+            try:
+                modes += _acc_mode_rows(para, sats)
+            except ValueError as exc:
+                unparsed.append((para.lines[0][0], text, f"ACC mode: {exc}"))
             if not (speaks_com or speaks_trim):
                 continue
             if not sats:
@@ -459,19 +499,26 @@ def read_sce(path) -> Sce:
                 continue
             if speaks_com:
                 try:
-                    rows, bad = _campaign_rows(para, sats, rest, header_flags, until_day)
+                    rows, bad = _campaign_rows(para, sats, rest, header_flags, until)
                 except ValueError as exc:
                     unparsed.append((para.lines[0][0], text, str(exc)))
                 else:
                     campaigns += rows
                     unparsed += bad
             if speaks_trim:
-                rows, bad = _trim_rows(para, sats)
+                try:
+                    rows, bad = _trim_rows(para, sats)
+                except ValueError as exc:
+                    rows, bad = [], [(para.lines[0][0], text, str(exc))]
                 trims += rows
                 unparsed += bad
                 if not rows and not bad:
                     unparsed.append((para.lines[0][0], text,
                                      "speaks of a trim mass but states no trim-mass move"))
+    ignored = [n for n, text in orphans if not (_COM_CAL.search(text) or _TRIM.search(text))]
+    if ignored:
+        log.warning("%s: %d lines before the first dated entry are not comments (lines %s); "
+                    "ignored", path, len(ignored), ", ".join(map(str, ignored[:10])))
     if unparsed:
         lines = ", ".join(str(n) for n, _, _ in unparsed)
         log.warning("%s: %d paragraphs speak of a CoM calibration or a trim mass but could not "
@@ -486,14 +533,6 @@ def read_sce(path) -> Sce:
 # ---------------------------------------------------------------------------------------------
 # events
 
-def _sat_code(satellite):
-    s = str(satellite).upper()
-    s = s[-1] if s.startswith("GRACE") else s
-    if s not in ("C", "D"):
-        raise ValueError(f"satellite must be 'C' or 'D', got {satellite!r}")
-    return s
-
-
 def _finite(x):
     return x is not None and np.isfinite(float(x))
 
@@ -503,12 +542,13 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
 
     Without a stated span the extent is that of the manoeuvres: first start to last stop,
     a stop not stated taken as start + :data:`MANOEUVRE_DURATION_S`. A "continued ... until"
-    paragraph without a start covers its entry day from 00:00 UTC to the stated stop.
+    paragraph without a start is the instant of its stated stop (it extends the campaign
+    before it up to that time; no start is invented).
 
     Parameters
     ----------
     campaign : mapping
-        A row of :attr:`Sce.campaigns` (start_gps, stop_gps, manoeuvres, entry_date).
+        A row of :attr:`Sce.campaigns` (start_gps, stop_gps, manoeuvres).
 
     Returns
     -------
@@ -522,7 +562,7 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
     if _finite(stop):
         hi.append(float(stop))
         if not _finite(start):
-            lo.append(utc_to_gps(str(campaign["entry_date"])))
+            lo.append(float(stop))
     for m in campaign["manoeuvres"]:
         t0 = float(m["start_gps"])
         t1 = float(m["stop_gps"]) if _finite(m.get("stop_gps")) else t0 + MANOEUVRE_DURATION_S
@@ -533,16 +573,6 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
     return min(lo), max(hi)
 
 
-def _day_bound(d):
-    if d is None:
-        return None
-    if isinstance(d, str):
-        return _dt.date.fromisoformat(d[:10])
-    if isinstance(d, _dt.datetime):
-        return d.date()
-    return d
-
-
 def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) -> pd.DataFrame:
     """CoM calibration events from the SCE, with the conventions of :func:`cmoffset.soe.group_events`.
 
@@ -550,7 +580,9 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
     one event when they overlap or when the next starts less than ``merge_gap_h`` after
     the current one ends (a campaign over midnight written in two entries, or a last
     manoeuvre logged the next day). A "continued" paragraph that states no time joins the
-    satellite's previous campaign; one with no earlier campaign is reported and left out.
+    satellite's previous campaign; continued paragraphs that state no start and have no
+    campaign to extend (none earlier, or none within ``merge_gap_h``) are reported and left
+    out.
     ``event_id = f"{sat}_{YYYY-MM-DD}"`` of the UTC day of the start; two events of one
     satellite starting on the same UTC day get ids suffixed ``_2``, ``_3`` ... (reported).
 
@@ -570,7 +602,8 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
     -------
     pandas.DataFrame
         Columns :data:`EVENT_COLUMNS`: event_id, satellite, start, stop (GPS s), n_brackets
-        (campaign paragraphs merged), manoeuvres (list of dicts, sorted by start),
+        (campaign paragraphs merged), brackets (list of ``[start, stop]``, GPS s, the extent
+        of each merged paragraph that states a time), manoeuvres (list of dicts, sorted by start),
         n_unknown_times, sce_lines (list of int), test (every merged paragraph a test);
         sorted by start.
 
@@ -600,9 +633,10 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
                 ev = events[-1]
                 ev["stop"] = max(ev["stop"], e1)
             else:
-                ev = {"start": e0, "stop": e1, "campaigns": []}
+                ev = {"start": e0, "stop": e1, "campaigns": [], "brackets": []}
                 events.append(ev)
             ev["campaigns"].append(c)
+            ev["brackets"].append([float(e0), float(e1)])
         for _, c in untimed:  # "continued See ... Log entries": joins the campaign before it
             before = [ev for ev in events if ev["campaigns"][0]["first_line"] < c["first_line"]]
             if not before:
@@ -612,6 +646,13 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
             before[-1]["campaigns"].append(c)
         seen = {}
         for ev in events:
+            cs = ev["campaigns"]
+            if all(bool(c["continued"]) and not _finite(c["start_gps"]) and not c["manoeuvres"]
+                   for c in cs):
+                log.warning("%s:%s: continued CoM calibration of GRACE%s without an earlier "
+                            "campaign within %g h; left out", sce.source, cs[0]["first_line"],
+                            s, float(merge_gap_h))
+                continue
             eid = f"{s}_{utc_day(ev['start']):%Y-%m-%d}"
             seen[eid] = seen.get(eid, 0) + 1
             if seen[eid] > 1:
@@ -620,12 +661,11 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
                 eid = f"{eid}_{seen[eid]}"
             if not (lo <= ev["start"] < hi):
                 continue
-            cs = ev["campaigns"]
             man = sorted((dict(m) for c in cs for m in c["manoeuvres"]),
                          key=lambda m: m["start_gps"])
             lines = sorted({n for c in cs
                             for n in range(int(c["first_line"]), int(c["last_line"]) + 1)})
-            rows.append((eid, s, float(ev["start"]), float(ev["stop"]), len(cs), man,
+            rows.append((eid, s, float(ev["start"]), float(ev["stop"]), len(cs), ev["brackets"], man,
                          int(sum(int(c["n_unknown_times"]) for c in cs)), lines,
                          bool(all(bool(c["test"]) for c in cs))))
     df = pd.DataFrame(rows, columns=EVENT_COLUMNS)
@@ -899,6 +939,33 @@ def _campaign_paragraphs(c, wording):
     raise ValueError(f"unknown SCE wording {wording!r}")
 
 
+#: trim-mass travel per MTE step (mm): 2487 steps = 6.2 mm, 725 steps = 1.8 mm (SCE 2018-07-18/24)
+MM_PER_STEP = 0.0025
+#: CoM change per MTE step (µm): 2487 steps = 51.5 µm (0.02071), 725 steps = 15.0 µm (0.02069)
+UM_PER_STEP = 0.0207
+
+
+def trim_steps_mm(amount_um):
+    """MTE steps and trim-mass travel of a CoM change, at the ratios of the real SCE moves.
+
+    For a simulated trim that states only its CoM change (paper Table 2): ``steps =
+    round(|amount| / UM_PER_STEP)``, ``mm = sign(amount) steps MM_PER_STEP``. The two real
+    moves (51.5 µm in Y, 15.0 µm in Z) give the same ratios to 0.1 %.
+
+    Parameters
+    ----------
+    amount_um : float
+        The signed CoM change (µm).
+
+    Returns
+    -------
+    tuple of (int, float)
+        ``(steps, mm)``: the number of steps and the signed travel (mm).
+    """
+    steps = int(round(abs(float(amount_um)) / UM_PER_STEP))
+    return steps, float(np.sign(amount_um)) * steps * MM_PER_STEP
+
+
 def _trim_paragraph(sat, moves, k):
     """Lines of one day's trim moves of one satellite ("performed mass trims" form)."""
     moves = sorted(moves, key=lambda m: float(m["time_gps"]))
@@ -907,6 +974,8 @@ def _trim_paragraph(sat, moves, k):
     pad = " " * len(f"GRACE-{sat} performed mass trims ")
     body = [f"- MTE-A switched on at {_hm(t_first - 120)}"]
     for j, m in enumerate(moves):
+        if not (_finite(m.get("mm")) and _finite(m.get("steps"))):
+            m = dict(m, **dict(zip(("steps", "mm"), trim_steps_mm(m["amount_um"]))))
         mm = float(m["mm"])
         amount = float(m["amount_um"])
         sign = "+" if (mm > 0 or (mm == 0 and amount >= 0)) else "-"
@@ -950,7 +1019,9 @@ def write_sce(path, campaigns, trims, wording_seed=0) -> Path:
     HH:MM" form with "HH:MM - HH:MM Roll maneuver" lines; a campaign over midnight in the
     "Until YYYY-MM-DD" form, the two-entry "from <date> to <date>" + "continued CoM
     calibration until" form or the "CMCal start:" form. Trim moves are written in the
-    "performed mass trims" form (ACC LRM/NRM mode and MTE-A lines around them). Look-alike
+    "performed mass trims" form, one paragraph per satellite and UTC day, framed by ACC LRM
+    mode 5 min before the first move and NRM mode 5 min after the last, and MTE-A on/off
+    lines (the simulated log's narrative: :attr:`Sce.acc_modes` reads them back). Look-alike
     entries (a thruster calibration manoeuvre, a drift stop, a KBR calibration, an IPU
     reset, a thruster plateau test) go on the day before the first and after the last item.
     Times are rounded to the minute (UTC), as in the real file.
@@ -963,8 +1034,8 @@ def write_sce(path, campaigns, trims, wording_seed=0) -> Path:
         satellite ("C"/"D"), start_gps, stop_gps (GPS s), manoeuvres (list of dicts kind
         "pitch"/"roll"/"yaw", start_gps, stop_gps or None), test (optional bool).
     trims : pandas.DataFrame or iterable of dict
-        Trim moves: satellite, time_gps, axis (X/Y/Z), amount_um (signed, µm), mm (signed),
-        steps.
+        Trim moves: satellite, time_gps, axis (X/Y/Z), amount_um (signed, µm), and optionally
+        mm (signed) and steps (where absent or NaN: :func:`trim_steps_mm`).
     wording_seed : int, optional
         Shifts the rotation of the wordings (default 0).
 
