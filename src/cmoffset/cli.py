@@ -114,7 +114,7 @@ def cmd_events(args, cfg) -> None:
         "start_gps": events["start"].astype(float),
         "stop_gps": events["stop"].astype(float),
         "n_brackets": events["n_brackets"],
-        "brackets": [json.dumps([[float(a), float(b)]]) for a, b in zip(events["start"], events["stop"])],
+        "brackets": [json.dumps([[float(a), float(b)] for a, b in br]) for br in events["brackets"]],
         "test": events["test"].astype(bool),
         "n_manoeuvres": [len(m) for m in events["manoeuvres"]],
         "n_unknown_times": events["n_unknown_times"],

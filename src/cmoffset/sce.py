@@ -49,7 +49,6 @@ import pandas as pd
 
 from .atomic import write_text_atomic
 from .errors import Level1FormatError
-from .soe import _day_bound, _sat_code  # the same satellite codes and date bounds as group_events
 from .timeutil import gps_to_utc, utc_day, utc_to_gps
 
 log = logging.getLogger(__name__)
@@ -88,6 +87,26 @@ _T_LIST = rf"{_T}(?:\s*,\s*{_T})*"
 _DATE = r"\d{4}-\d{2}-\d{2}|\d{8}"
 _DT = rf"(?:(?P<@d>{_DATE})\s+)?(?P<@t>{_CLOCK})"  # optional date, then a clock time
 
+
+
+def _sat_code(satellite):
+    """"C" or "D" from C, D, GRACEC, GRACED (any case); ValueError otherwise."""
+    s = str(satellite).upper()
+    s = s[-1] if s.startswith("GRACE") else s
+    if s not in ("C", "D"):
+        raise ValueError(f"satellite must be 'C' or 'D', got {satellite!r}")
+    return s
+
+
+def _day_bound(d):
+    """A date from a date, a datetime or an ISO string; None stays None."""
+    if d is None:
+        return None
+    if isinstance(d, str):
+        return _dt.date.fromisoformat(d[:10])
+    if isinstance(d, _dt.datetime):
+        return d.date()
+    return d
 
 def _dt_group(name):
     """The optional-date + clock pattern with groups ``<name>d`` and ``<name>t``."""
