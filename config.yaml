@@ -123,7 +123,7 @@ simulation:
                                 # the mission holds every satellite of `satellites`: D calibrates 1-2 days after C
   acc_degraded_noise_scale: 10.0  # GRACE-FO D: ACC noise x this from launch + 30 d (paper 1.1: degraded a month
                                 #   after launch; the paper gives no level, 10 is illustrative); 1 = not modelled
-  pad_s: 3600                   # simulated (and written) data on each side of a CMCAL bracket
+  pad_s: 3600                   # simulated (and written) data on each side of a calibration span
   workers: 2                    # processes simulating events in parallel
   noise_scale: 1.0              # multiplies every instrument noise (0 = noise-free instruments)
   jpl_noise_um: 3.0             # per-axis scatter of the SOE VCM ("JPL") values about the truth

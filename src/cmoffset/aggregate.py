@@ -584,14 +584,16 @@ def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataF
     Returns
     -------
     pandas.DataFrame
-        Columns event_id, satellite, start, stop, n_windows, status, reason.
+        Columns event_id, satellite, start, stop, n_windows, status, reason, window_checks
+        (:func:`window_check_summary`).
     """
     out = index[["event_id", "satellite", "start", "stop"]].copy()
-    n_win, status, reason = [], [], []
+    n_win, status, reason, checks = [], [], [], []
     for _, ev in index.iterrows():
         eid = ev["event_id"]
         wpath = Path(results_dir) / "events" / eid / "windows.csv"
         n_win.append(len(pd.read_csv(wpath, comment="#")) if wpath.exists() else 0)
+        checks.append(window_check_summary(Path(results_dir) / "events" / eid / "windows.json"))
         acc = cm[(cm["event_id"] == eid) & (cm["method"] == "acc")]
         status.append(acc["status"].iloc[0] if len(acc) else "missing")
         est = load_estimate(Path(results_dir) / "events" / eid / "estimate.json") or {}
@@ -604,7 +606,38 @@ def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataF
     out["n_windows"] = n_win
     out["status"] = status
     out["reason"] = reason
+    out["window_checks"] = checks
     return out
+
+
+def window_check_summary(windows_json) -> str:
+    """One line on how an event's ACC windows compare with the SCE, MAG1B and the ACC mode.
+
+    Parameters
+    ----------
+    windows_json : str or Path
+        The event's windows.json (its ``crosscheck``, :func:`cmoffset.crosscheck.window_crosscheck`).
+
+    Returns
+    -------
+    str
+        ``agree (SCE, MAG1B)``, the problems found (``window 3: ...; SCE yaw at ... without a
+        window``), or ``not checked`` when there is no cross-check.
+    """
+    p = Path(windows_json)
+    doc = json.loads(p.read_text()) if p.exists() else {}
+    cc = doc.get("crosscheck")
+    if not cc:
+        return "not checked"
+    used = ", ".join(k.replace("sce", "SCE").replace("mag1b", "MAG1B").replace("large_range_mode", "ACC mode")
+                     for k, v in cc.get("checked", {}).items() if v) or "nothing"
+    if not cc.get("n_problems"):
+        return f"agree ({used})"
+    parts = [f"window {w['window']}: {'; '.join(w['problems'])}" for w in cc.get("windows", []) if w.get("problems")]
+    parts += [f"SCE {m['kind']} at {gps_to_iso(m['start_gps'])} (line {m['line']}) without a window"
+              for m in cc.get("sce_only", [])]
+    parts += [f"MAG1B burst at {gps_to_iso(b[0])} without a window" for b in cc.get("mag1b_only", [])]
+    return " | ".join(parts)
 
 
 def table2(trims: dict) -> pd.DataFrame:
@@ -681,7 +714,7 @@ def _table1_one(cfg: dict, windows: pd.DataFrame | None = None, index: pd.DataFr
         df.loc[df["item"] == "Manoeuvre axes", "this_run"] = ", ".join(f"{k} ×{v}" for k, v in sorted(counts.items()))
     if index is not None and len(index):
         hours = ((index["stop_gps"] - index["start_gps"]) / 3600.0)
-        df.loc[df["item"] == "Event duration", "this_run"] = f"{hours.min():.1f}–{hours.max():.1f} h (CMCAL brackets)"
+        df.loc[df["item"] == "Event duration", "this_run"] = f"{hours.min():.1f}–{hours.max():.1f} h (SCE campaign spans)"
     return df
 
 

@@ -45,7 +45,7 @@ class Soe:
     ----------
     records : pandas.DataFrame
         The records, sorted by time (stable), columns :data:`RECORD_COLUMNS`: time (GPS s past
-        J2000), spacecraft (GRACEC | GRACED | GRACEX), event (e.g. CMCAL, VCM), values (tuple of
+        J2000), spacecraft (GRACEC | GRACED | GRACEX), event (e.g. MTEA, MANV, IPU), values (tuple of
         float), comment (str), line (1-based line number in the file).
     n_deleted : int, optional
         Number of deleted records (lines whose first field is ``x``).

@@ -1,6 +1,6 @@
 """Sub-manoeuvre detection from the ACC1A angular accelerations alone.
 
-Inside each SOE CMCAL bracket the MTQ square wave (period ``windows.period_s`` = 12 s,
+Inside each CoM calibration campaign (its span in the SCE, :mod:`cmoffset.sce`) the MTQ square wave (period ``windows.period_s`` = 12 s,
 83 mHz) drives the satellite about one axis for ``windows.duration_s`` = 180 s. Detection:
 
 1. the angular accelerations are band-passed with the cascade of :mod:`cmoffset.filters`
@@ -364,8 +364,8 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
         ACC1A (``ang_acc`` (time, axis) in AF, rad/s²; ``time`` GPS s; attrs ``sampling_hz``,
         ``gap_starts``, ``gap_stops``).
     brackets : pandas.DataFrame or sequence of (start, stop) or None
-        The SOE CMCAL brackets (GPS s; :func:`cmoffset.soe.cmcal_brackets`); None = the whole
-        dataset.
+        The event's campaign spans (GPS s; the events index's ``brackets``, from
+        :func:`cmoffset.sce.sce_events`); None = the whole dataset.
     cfg : dict
         The configuration (``windows``: period_s, duration_s, min_snr, min_duration_s;
         ``filters``; ``af_to_srf``).
@@ -518,7 +518,7 @@ def mag1b_bursts(mag_ds, brackets, period_s: float, duration_s: float, min_snr: 
     mag_ds : xarray.Dataset
         MAG1B: ``time`` (GPS s), ``mtq_current`` (time, torquer; mA).
     brackets : sequence of (start, stop)
-        The SOE CMCAL brackets (GPS s); only bursts within ± one period of them count.
+        The event's campaign spans (GPS s); only bursts within ± one period of them count.
     period_s : float
         Period of the square wave (s).
     duration_s : float

@@ -17,7 +17,7 @@ REPORT_ITEMS = {
     "table1": ("Table 1", "the manoeuvre scheme, paper beside this run"),
     "table2": ("Table 2", "CoM trim events"),
     "windows": ("windows", "the event's sub-manoeuvre windows"),
-    "index": ("event index", "the events from the SOE file (CMCAL brackets)"),
+    "index": ("event index", "the events from the SCE (TN-01a_SCE.txt campaigns)"),
     "events": ("events", "events, windows and status"),
     "cm_offsets": ("CoM offsets", "offsets per event and method"),
     "comparison": ("comparison", "RMS differences between methods, the paper's beside"),

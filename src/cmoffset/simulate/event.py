@@ -90,7 +90,7 @@ class EventSpec:
     Parameters
     ----------
     start_gps : float
-        Earliest GPS time of the event, GPS seconds past J2000 (the CMCAL bracket starts
+        Earliest GPS time of the event, GPS seconds past J2000 (the calibration span starts
         ~10 min before the first sub-manoeuvre, which is the first suitable orbit position
         after start_gps + bracket_margin_s).
     d_srf_m : tuple of 3 float, optional
