@@ -224,6 +224,49 @@ class EventContext:
 
         return verified_inputs(self.inputs, product)
 
+    def read_acc(self):
+        """The event's ACC1A over :attr:`span_gps`, in GPS time where the archives hold CLK1B.
+
+        ACC1A is time-tagged in receiver time; the day's CLK1B ``eps_time`` (GPS = rcv_time +
+        eps_time, tens of ms) converts it (:func:`cmoffset.io.read_acc1a_files`). Without CLK1B
+        the times stay receiver time and a warning says so.
+
+        Returns
+        -------
+        xarray.Dataset
+            ``lin_acc``, ``ang_acc`` (time, axis) in AF; ``attrs["time_ref"]`` G or R.
+
+        Raises
+        ------
+        cmoffset.errors.Level1ChangedError
+            A file changed since it was fetched.
+        """
+        from .io import read_acc1a_files
+
+        clk = self.level1_files("CLK1B") if self.has_product("CLK1B") else None
+        return read_acc1a_files(self.level1_files("ACC1A"), *self.span_gps, clk1b=clk or None)
+
+    def thruster_intervals(self):
+        """The attitude-thruster activations of THR1B over :attr:`span_gps`, or None without THR1B.
+
+        Returns
+        -------
+        list of tuple of float or None
+            (start, stop) GPS s of each activation (:func:`cmoffset.io.thruster_activations`);
+            None when the event's archives hold no THR1B (the ACC pulse detector serves alone).
+
+        Raises
+        ------
+        cmoffset.errors.Level1ChangedError
+            A file changed since it was fetched.
+        """
+        if not self.has_product("THR1B"):
+            return None
+        from .io import read_thr1b_files, thruster_activations
+
+        act = thruster_activations(read_thr1b_files(self.level1_files("THR1B"), *self.span_gps))
+        return [(float(a), float(b)) for a, b in zip(act["start_gps"], act["stop_gps"])]
+
     def has_product(self, product: str) -> bool:
         """Whether the fetch step found files of ``product`` for the event.
 

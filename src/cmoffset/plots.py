@@ -260,7 +260,8 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
                               axs=None, warning: str = ""):
     """Fig. 7: ACC1A, SCA1B and JPL offsets per SRF axis of one satellite.
 
-    Rows with status ok of acc, acc_cal (when present), sca1b and jpl are drawn.
+    Rows with status ok of acc, acc_cal (when present), sca1b and jpl (when a jpl_file gave
+    values; else the title says there is no JPL reference) are drawn.
 
     Parameters
     ----------
@@ -285,10 +286,11 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
     """
     fig, axs = _panels(axs)
     cm = _satellite_rows(cm, satellite)
+    has_jpl = bool(((cm["method"] == "jpl") & (cm["status"] == "ok")).any())
     for m, marker in (("acc", "o"), ("acc_cal", "D"), ("sca1b", "^"), ("jpl", "s")):
         sub = cm[(cm["method"] == m) & (cm["status"] == "ok")]
-        if m == "acc_cal" and sub.empty:
-            continue
+        if m in ("acc_cal", "jpl") and sub.empty:
+            continue            # no calibrated solution, or no JPL reference (jpl_file): left out
         if before_iso:
             keep = np.array([iso_to_gps(e) < utc_to_gps(before_iso) for e in sub["epoch"]], bool)
             sub = sub.loc[keep]     # (a boolean list on an empty frame would select columns)
@@ -299,7 +301,8 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
         ax.set_ylabel(f"{AXES[i].upper()}$_{{SRF}}$ [µm]")
     axs[0].legend(loc="best", ncol=3)
     span = f" (before {before_iso})" if before_iso else ""
-    axs[0].set_title(_title(f"Fig. 7 GRACE-FO {satellite} CoM offset: ACC1A vs SCA1B vs JPL{span}", simulated)
+    versus = "ACC1A vs SCA1B vs JPL" if has_jpl else "ACC1A vs SCA1B (no JPL reference given)"
+    axs[0].set_title(_title(f"Fig. 7 GRACE-FO {satellite} CoM offset: {versus}{span}", simulated)
                      + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black")
     fig.autofmt_xdate()
     return fig
