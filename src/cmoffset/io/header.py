@@ -146,6 +146,7 @@ def _find_member(tar, tgz_path, name):
     except (tarfile.TarError, OSError, EOFError) as exc:
         raise Level1FormatError(tgz_path, None, f"corrupt archive ({exc})",
                                 "a complete gzip-compressed tar archive") from exc
+    members = [x for x in members if is_data_member(x.name)]
     by_name = {m.name: m for m in members}
     m = by_name.get(name)
     if m is None:
@@ -167,10 +168,29 @@ def _read_member(tgz_path, name) -> bytes:
                                     "a complete gzip-compressed tar archive") from exc
 
 
+def is_data_member(name) -> bool:
+    """Whether an archive member is a Level-1 data file: not a macOS AppleDouble entry
+    (``._*``, metadata written by a re-pack on a Mac) and not a ``.rpt`` processing report
+    (the real daily archives hold one beside every ``.txt``).
+
+    Parameters
+    ----------
+    name : str
+        The member name (any leading directories are ignored).
+
+    Returns
+    -------
+    bool
+    """
+    base = Path(str(name)).name
+    return bool(base) and not base.startswith("._") and not base.lower().endswith(".rpt")
+
+
 def extract_members(tgz_path, names, dest_dir) -> dict:
     """Extract the named members of a daily archive into ``dest_dir`` (atomically each).
 
-    Nothing half-written is left behind.
+    Nothing half-written is left behind. AppleDouble ``._*`` entries are never matched and
+    ``.rpt`` reports never extracted (:func:`is_data_member`).
 
     Parameters
     ----------
@@ -189,10 +209,15 @@ def extract_members(tgz_path, names, dest_dir) -> dict:
     cmoffset.errors.Level1FormatError
         A corrupt archive or member.
     cmoffset.errors.MissingDataError
-        A member is absent.
+        A member is absent, or a name is not a data member (``.rpt``, ``._*``).
     """
     dest_dir = Path(dest_dir)
     out = {}
+    names = list(names)
+    refused = [n for n in names if not is_data_member(n)]
+    if refused:
+        raise MissingDataError(f"{tgz_path}: {refused} are not Level-1 data members (a '.rpt' is "
+                               "a processing report, a '._*' entry macOS AppleDouble metadata)")
     with _open_tar(tgz_path) as tar:
         members = {n: _find_member(tar, tgz_path, n) for n in names}
         for n, m in members.items():
@@ -379,6 +404,43 @@ def _pyarrow_table(data, names, types, include=None):
                           convert_options=co)
 
 
+def _separator_layout(data, names):
+    """Column names for a single-blank CSV parse of rows whose fields are separated by runs
+    of blanks of the same length on every row (the flight layout: ``738849600  7739  R  C
+    00000000   0000...111111  -1.06e-05 ...``): each extra blank of a run is an empty
+    column, named ``_sep<i>``, which the parser skips. Derived from the first data row;
+    ``None`` when that row is not of that kind (leading blanks, tabs, a different count)."""
+    raw = _as_bytes(data[:4096] if len(data) > 4096 else data)
+    for line in raw.split(b"\n"):
+        line = line.rstrip(b"\r")
+        if line.strip():
+            break
+    else:
+        return None
+    if b"\t" in line or line[:1] == b" ":
+        return None
+    parts = line.split(b" ")
+    out, k = [], 0
+    for i, tok in enumerate(parts):
+        if tok:
+            if k >= len(names):
+                return None
+            out.append(names[k])
+            k += 1
+        else:
+            out.append(f"_sep{i}")
+    return out if k == len(names) else None
+
+
+def _collapse_blanks(data):
+    """The block with every run of blanks/tabs made one blank and blanks at line ends removed
+    (a C-speed regex pass; the rows' content is unchanged)."""
+    import re
+
+    b = re.sub(rb"[ \t]+", b" ", _as_bytes(data))
+    return re.sub(rb" ?(\r?\n) ?", b"\n", b).lstrip(b" ")
+
+
 def _as_bytes(data):
     return data if isinstance(data, bytes) else data.to_pybytes()
 
@@ -439,11 +501,24 @@ def _parse_block(f, name, data, slice_off, header_lines, names, types, checks, s
     if len(data) < 4096 and not _as_bytes(data).strip():
         return {c: np.array([], dtype=object if types[c] == pa.string() else types[c].to_pandas_dtype())
                 for c in names}
-    try:
-        table = _pyarrow_table(data, names, types, [c for c in names if c not in skip])
-        bad = None
-    except pa.ArrowException as exc:
-        table, bad = None, exc
+    include = [c for c in names if c not in skip]
+    layout = _separator_layout(data, names)
+    table, bad = None, None
+    # 1. single-blank CSV parse; runs of blanks of constant length per column become skipped
+    #    empty columns (the flight layout); 2. else the blanks collapsed first; 3. else a
+    #    line-exact error, or the whitespace-tolerant parser
+    for attempt in ("layout", "collapsed"):
+        try:
+            if attempt == "layout":
+                if layout is None:
+                    continue
+                ltypes = dict(types, **{c: pa.string() for c in layout if c not in types})
+                table = _pyarrow_table(data, layout, ltypes, include)
+            else:
+                table = _pyarrow_table(_collapse_blanks(data), names, types, include)
+            break
+        except pa.ArrowException as exc:
+            table, bad = None, exc
     if table is not None:
         cols = {}
         for c in names:
@@ -594,23 +669,23 @@ def _gaps(t, max_step_s):
 
 
 
-def _concat_files(read_one, paths, start, stop, max_step_s, count_keys):
+def _concat_files(read_one, paths, start, stop, max_step_s, count_keys, dim="time"):
     parts = [read_one(p, start=start, stop=stop) for p in paths]
     if not parts:
         raise ValueError("no files given")
-    parts = [p for p in parts if p.sizes["time"]] or parts[:1]
-    ds = xr.concat(parts, dim="time", data_vars="all", combine_attrs="drop_conflicts") \
+    parts = [p for p in parts if p.sizes[dim]] or parts[:1]
+    ds = xr.concat(parts, dim=dim, data_vars="all", combine_attrs="drop_conflicts") \
         if len(parts) > 1 else parts[0].copy()
-    t = ds["time"].values
+    t = ds[dim].values
     key = np.rint(t * 1e6).astype(np.int64)
     idx, counts = _sort_dedupe(key, "+".join(str(p) for p in paths))
     if idx.size != t.size or counts["n_unsorted_repaired"]:
-        ds = ds.isel(time=idx)
+        ds = ds.isel({dim: idx})
     attrs = dict(parts[0].attrs)
     for k in count_keys:
         attrs[k] = int(sum(int(p.attrs.get(k, 0)) for p in parts)) + int(counts.get(k, 0))
     attrs["source"] = ";".join(str(p.attrs.get("source", "")) for p in parts)
-    gs, ge = _gaps(ds["time"].values, max_step_s)
+    gs, ge = _gaps(ds[dim].values, max_step_s)
     attrs["gap_starts"], attrs["gap_stops"] = gs, ge
     ds.attrs = attrs
     return ds
@@ -667,3 +742,51 @@ def _window_mask(t, start, stop):
     return (t >= lo) & (t <= hi)
 
 
+
+
+def read_level1_table(path):
+    """Any RL04 ASCII Level-1 file as a table, its columns named by the header's ``variables``.
+
+    Columns whose header ``units`` are ``char`` and flag columns (``qualflg`` and others
+    carrying ``flag_masks``) are kept as text, the others read as numbers. ``num_records`` is
+    checked against the rows (a truncated file is refused); a product with ``num_records: 0``
+    and no rows gives an empty table.
+
+    Parameters
+    ----------
+    path : str or Path
+        A plain file or ``"<archive.tgz>::<member>"``.
+
+    Returns
+    -------
+    dict
+        The header (its ``header`` mapping).
+    pandas.DataFrame
+        One column per header variable, one row per data row.
+
+    Raises
+    ------
+    cmoffset.errors.Level1FormatError
+        The file breaks the format (no header variables, truncated, a bad row: named by line).
+    FileNotFoundError
+        No such file.
+    """
+    import pandas as pd
+    import pyarrow as pa
+
+    f, name = _open_source(path)
+    with f:
+        hdr, nhead, data_off = _read_header(f, name)
+        names, vattrs = _header_variables(hdr)
+        if not names:
+            raise Level1FormatError(name, 1, "header has no variables", "header.variables: [...]")
+        text = [c for c in names if str((vattrs.get(c) or {}).get("units", "")) == "char"
+                or "flag_masks" in (vattrs.get(c) or {}) or c == "qualflg"]
+        types = {c: pa.string() if c in text else pa.float64() for c in names}
+        checks = [(c, None if c in text else "float") for c in names]
+        data, slice_off = _data_slice(f, name, data_off, None, None, _float_timefn)
+        cols = _parse_block(f, name, data, slice_off, nhead, names, types, checks)
+        nrows = len(cols[names[0]])
+        _check_count(name, hdr, nrows, False)
+    return hdr, pd.DataFrame({c: (_str_values(v) if c in text else np.asarray(v, float))
+                              for c, v in cols.items()})
