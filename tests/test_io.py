@@ -96,9 +96,14 @@ def test_acc1a_header_is_real_like_yaml(acc_file):
         assert key in g
     assert str(g["time_coverage_start"]).startswith("2018-06-06")
     names = [next(iter(v)) for v in h["variables"]]
-    assert names == io.ACC1A_LEAD + ["lin_accl_x", "lin_accl_y", "lin_accl_z", "ang_accl_x",
-                                     "ang_accl_y", "ang_accl_z", "icu_blk_nr"]
-    first = text.splitlines()[header_lines(p)].split()
+    # every possible column, as the real header lists them (prod_flag says which are present)
+    assert names == io.ACC1A_HEADER_VARIABLES
+    assert names[-4:] == ["icu_blk_nr", "Tenhz_count", "Mhz_count", "statusflag"]
+    row = text.splitlines()[header_lines(p)]
+    # the flight layout: runs of 2, 2, 2, 2, 3, 2 blanks after the lead columns, then single ones
+    import re
+    assert [len(r) for r in re.findall(" +", row)] == [2, 2, 2, 2, 3, 2] + [1] * 6
+    first = row.split()
     assert len(first) == 13 and first[5] == io.DEFAULT_PROD_FLAG and len(first[4]) == 8
     # 16 significant digits, as in the real files
     assert len(first[6].lstrip("-").split("e")[0].replace(".", "")) == 16
@@ -181,12 +186,12 @@ def test_mag1b_round_trip(tmp_path):
 def test_sample_acc1a_counts():
     r = io.read_acc1a(SAMPLES / "ACC1A_2018-06-06_C_04.sample.txt")
     assert r.attrs["n_rows_read"] == 31
-    assert r.attrs["n_flagged_dropped"] == 1       # row 8, qualflg bit 3
+    # row 8 sets qualflg bit 3, "Not defined" in the real GRACE-FO ACC1A header: kept
+    assert r.attrs["n_flagged_dropped"] == 0
     assert r.attrs["n_duplicates_dropped"] == 1    # row 13 repeated
-    assert r.sizes["time"] == 29
-    assert not np.any(np.isclose(r["time"].values, 581536800.793399, rtol=0, atol=1e-7))
+    assert r.sizes["time"] == 30
+    assert np.any(np.isclose(r["time"].values, 581536800.793399, rtol=0, atol=1e-7))
     assert np.all(np.diff(r["time"].values) > 0)
-    # flagged epoch leaves a 0.2 s step: not a gap (> 0.2 s)
     assert r.attrs["gap_starts"].size == 0
     assert r["lin_acc"].values[0, 0] == 2.100683855345064e-07
 
@@ -307,18 +312,27 @@ def test_prod_flag_wrong_length_first_row(acc_file):
     assert e.value.line == nh + 1
 
 
-def test_qualflg_bits_1_and_3_drop_epochs(tmp_path):
-    ds = acc_dataset(40)
-    q = np.zeros(40, dtype=int)
+def test_qualflg_time_bits_drop_epochs_lrm_kept(tmp_path):
+    """Bits 0 (SCET), 1 (no pulse sync) and 6 (no OBC-to-receiver mapping) drop the epoch;
+    the undefined bits 2, 3 and the LRM bit 4 do not; bit 4 is kept per sample."""
+    ds = acc_dataset(60)
+    q = np.zeros(60, dtype=int)
     q[[5, 6]] = 0b10      # bit 1: no pulse sync
-    q[20] = 0b1000        # bit 3: invalid time tag
-    q[30] = 0b100         # bit 2: kept
+    q[20] = 0b1           # bit 0: spacecraft elapsed time
+    q[40] = 0b1000000     # bit 6: no OBC-to-receiver time mapping
+    q[30] = 0b100         # bit 2: not defined, kept
+    q[31] = 0b1000        # bit 3: not defined, kept
+    q[[33, 34, 35]] = 0b10000   # bit 4: large range mode, kept and flagged
     p = tmp_path / "a.txt"
     level1.write_acc1a(p, ds, qualflg=q)
     r = io.read_acc1a(p)
-    assert r.attrs["n_flagged_dropped"] == 3 and r.sizes["time"] == 37
-    np.testing.assert_array_equal(r["time"].values, np.delete(ds.time.values, [5, 6, 20]))
-    # dropping 2 consecutive epochs leaves a 0.3 s gap
+    dropped = [5, 6, 20, 40]
+    assert r.attrs["n_flagged_dropped"] == 4 and r.sizes["time"] == 56
+    np.testing.assert_array_equal(r["time"].values, np.delete(ds.time.values, dropped))
+    lrm = np.delete(np.isin(np.arange(60), [33, 34, 35]), dropped)
+    np.testing.assert_array_equal(r["large_range_mode"].values, lrm)
+    assert r.attrs["n_large_range_mode"] == 3
+    # dropping 2 consecutive epochs leaves a 0.3 s gap; one dropped epoch a 0.2 s step (no gap)
     np.testing.assert_array_equal(r.attrs["gap_starts"], ds.time.values[[4]])
     np.testing.assert_array_equal(r.attrs["gap_stops"], ds.time.values[[7]])
 
@@ -382,9 +396,7 @@ def test_gaps_recorded(acc_file):
 def test_irregular_whitespace_still_parses(acc_file, caplog):
     p, ds = acc_file
     edit_rows(p, lambda rows: [r.replace(" ", "  ", 3) for r in rows])
-    with caplog.at_level(logging.WARNING, logger="cmoffset.io"):
-        r = io.read_acc1a(p)
-    assert "slower" in caplog.text
+    r = io.read_acc1a(p)
     np.testing.assert_array_equal(r["time"].values, ds["time"].values)
     rel = np.abs(r["lin_acc"].values - ds["lin_acc"].values) / np.abs(ds["lin_acc"].values)
     assert rel.max() <= REL_16_DIGITS

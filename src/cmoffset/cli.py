@@ -207,7 +207,12 @@ def cmd_fetch_event(args, cfg) -> None:
 
 
 def read_event_acc(inputs: dict, cfg):
-    """The ACC1A of an event, bracket ± ``events.pad_s``, from its daily files.
+    """The ACC1A of an event, bracket ± ``events.pad_s``, from its daily files, in GPS time.
+
+    ACC1A is time-tagged in receiver time; with the event's CLK1B files (listed in
+    inputs.json by the fetch step where the archives hold them) the times are converted to GPS
+    (attrs ``time_ref: G``); without them they stay receiver time, tens of ms off GPS, and a
+    warning says so (attrs ``time_ref: R``).
 
     Parameters
     ----------
@@ -230,7 +235,9 @@ def read_event_acc(inputs: dict, cfg):
     from .provenance import verified_inputs
 
     pad = cfg["events"]["pad_s"]
-    return read_acc1a_files(verified_inputs(inputs, "ACC1A"), inputs["start_gps"] - pad, inputs["stop_gps"] + pad)
+    clk = verified_inputs(inputs, "CLK1B") if (inputs.get("files") or {}).get("CLK1B") else None
+    return read_acc1a_files(verified_inputs(inputs, "ACC1A"), inputs["start_gps"] - pad,
+                            inputs["stop_gps"] + pad, clk1b=clk or None)
 
 
 def cmd_windows(args, cfg) -> None:

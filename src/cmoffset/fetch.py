@@ -78,8 +78,11 @@ log = logging.getLogger(__name__)
 SOURCES = ("isdc", "podaac", "local", "synthetic")
 
 #: product -> (archive level, required?). ACC1A is in the 1A archive, SCA1B and MAG1B in 1B;
-#: MAG1B is used when present, never required (DESIGN.md section 3).
-PRODUCTS = {"ACC1A": ("1A", True), "SCA1B": ("1B", True), "MAG1B": ("1B", False)}
+#: MAG1B is used when present, never required (DESIGN.md section 3). CLK1B (receiver clock
+#: offset: ACC1A receiver time -> GPS), TIM1B (OBC -> receiver time) and THR1B (thruster
+#: activations) are 1B members used when present.
+PRODUCTS = {"ACC1A": ("1A", True), "SCA1B": ("1B", True), "MAG1B": ("1B", False),
+            "CLK1B": ("1B", False), "TIM1B": ("1B", False), "THR1B": ("1B", False)}
 LEVELS = ("1A", "1B")
 
 SOE_NAME = "TN-01_SOE.txt"
@@ -358,7 +361,7 @@ def member_names(level: str, day, satellite: str) -> tuple[list[str], list[str]]
     list of str
         Required members (ACC1A in 1A, SCA1B in 1B).
     list of str
-        Optional members (MAG1B in 1B; none in 1A).
+        Optional members (MAG1B, CLK1B, TIM1B, THR1B in 1B; none in 1A).
     """
     day = _as_date(day)
     req = [product_filename(p, day, satellite) for p, (lv, need) in PRODUCTS.items() if lv == level and need]
@@ -1078,7 +1081,9 @@ def extract_members_needed(tgz, required, dest_dir, optional=()) -> dict[str, Pa
     recorded at extraction (size, sha256) and it came from this archive file
     (`member_reusable`); otherwise it is extracted anew. Each extracted member gets an
     identity sidecar (:func:`identity_path`). Members are matched by file name (archives hold
-    them at top level; a leading ``./`` is tolerated).
+    them at top level; a leading ``./`` is tolerated). macOS AppleDouble entries (``._*``) are
+    never matched and ``.rpt`` reports (one beside every ``.txt`` in the real archives) never
+    extracted into the data directory (:func:`cmoffset.io.header.is_data_member`).
 
     Parameters
     ----------
@@ -1109,7 +1114,13 @@ def extract_members_needed(tgz, required, dest_dir, optional=()) -> dict[str, Pa
         is not blamed, so the caller does not drop a good cached download.
     """
     tgz, dest_dir = Path(tgz), Path(dest_dir)
+    from .io.header import is_data_member
+
     wanted = list(required) + [n for n in optional if n not in required]
+    refused = [n for n in wanted if not is_data_member(n)]
+    if refused:
+        raise MissingDataError(f"{tgz}: {', '.join(refused)} are not Level-1 data members (a .rpt "
+                               "is a processing report, a ._* entry macOS AppleDouble metadata)")
     out = {n: dest_dir / n for n in wanted if member_reusable(dest_dir / n, tgz)}
     todo = [n for n in wanted if n not in out]
     if not todo:
@@ -1123,7 +1134,7 @@ def extract_members_needed(tgz, required, dest_dir, optional=()) -> dict[str, Pa
         with tarfile.open(tgz, "r:gz") as tf:
             members = {}
             for m in tf.getmembers():
-                if m.isfile():
+                if m.isfile() and is_data_member(m.name):
                     members.setdefault(PurePosixPath(m.name).name, m)
             absent = [n for n in todo if n in required and n not in members]
             if absent:
