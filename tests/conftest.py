@@ -18,3 +18,16 @@ def smoke_run(tmp_path_factory):
     work = tmp_path_factory.mktemp("smoke")
     snakemake(work)
     return work
+
+
+@pytest.fixture(scope="session")
+def real_dir():
+    """The real GRACE-FO Level-1 fragments: ``$CMOFFSET_SHARED/real``, else ``<repo>/../shared/real``
+    (CI has ../shared beside the checkout); the test is skipped only when neither exists."""
+    from pathlib import Path
+
+    base = os.environ.get("CMOFFSET_SHARED")
+    d = Path(base) / "real" if base else Path(__file__).resolve().parents[1].parent / "shared" / "real"
+    if not d.is_dir():
+        pytest.skip(f"no real GRACE-FO fragments at {d} (set CMOFFSET_SHARED)")
+    return d

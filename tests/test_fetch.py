@@ -57,7 +57,8 @@ def test_url_and_cache_path_follow_the_isdc_tree(tmp_path):
     assert fetch.source_identity(cfg)["tag"] == tag
     assert fetch.cache_path_for(cfg, "1A", "2018-06-06") == (
         tmp_path / "raw" / tag / "Level-1A/JPL/INSTRUMENT/RL04/2018/gracefo_1A_2018-06-06_RL04.ascii.noLRI.tgz")
-    assert fetch.member_names("1B", D2, "D") == (["SCA1B_2018-06-06_D_04.txt"], ["MAG1B_2018-06-06_D_04.txt"])
+    assert fetch.member_names("1B", D2, "D") == (["SCA1B_2018-06-06_D_04.txt"], [
+        f"{p}_2018-06-06_D_04.txt" for p in ("MAG1B", "CLK1B", "TIM1B", "THR1B")])
     with pytest.raises(ConfigError, match="source"):
         fetch.source_of({"source": "ftp"})
 

@@ -362,9 +362,10 @@ def _day_bounds(day: _dt.date):
 
 
 def _mag1b_dataset(truth, rng) -> xr.Dataset:
-    """1 Hz magnetometer (field in SRF + 50 nT noise, microtesla) and torquer currents (mA)."""
+    """2 Hz magnetometer (field in SRF + 50 nT noise, microtesla) and torquer currents (mA),
+    the real MAG1B rate."""
     s = truth["signals"]
-    i1 = np.flatnonzero(np.abs(s["time"] - np.round(s["time"])) < 1e-6)
+    i1 = np.flatnonzero(np.abs(2.0 * s["time"] - np.round(2.0 * s["time"])) < 2e-6)
     b_uT = s["b_srf_T"][i1] * 1e6 + rng.normal(0.0, 0.05, (i1.size, 3))
     cur = np.zeros((i1.size, 6))
     m = s["m_srf"][i1]
@@ -392,12 +393,53 @@ def _sign_flipped(q: np.ndarray, rng) -> tuple[np.ndarray, int]:
     return q, nflip
 
 
-def simulate_and_write(job: dict) -> dict:
-    """Simulate one event and write its daily ACC1A / SCA1B (/ MAG1B) archives.
+#: the simulated receiver clock offset (GPS = receiver time + eps): about the real value of
+#: 2023-06-01 (CLK1B eps_time -0.0166666 s, eps_drift -1.536e-8 s/s)
+SIM_EPS0_S = -0.0166666
+SIM_EPS_DRIFT = -1.536e-8
+#: CLK1B rows every 10 s of receiver time (as the real file), from 300 s before the ACC1A
+#: coverage to 300 s after it
+CLK1B_STEP_S = 10.0
+CLK1B_MARGIN_S = 300.0
+#: TIM1B rows every 8 s of OBC time (as the real file)
+TIM1B_STEP_S = 8.0
+#: the simulator's thruster labels: a pulse's torque axis and sign -> the branch-1 attitude
+#: thruster (a convention of the simulation, not the real thruster geometry)
+SIM_THRUSTER_OF_TORQUE = {(0, 1): "att_ctrl_1_1", (0, -1): "att_ctrl_1_2", (1, 1): "att_ctrl_1_3",
+                          (1, -1): "att_ctrl_1_4", (2, 1): "att_ctrl_1_5", (2, -1): "att_ctrl_1_6"}
 
-    Each UTC day the simulated data touch gets its Level-1A and Level-1B archive (ACC1A;
-    SCA1B with a few sign-flipped quaternion blocks and qual_rss in arcsec; MAG1B unless
-    ``job["mag1b"]`` is false), built in a scratch directory under ``out_dir`` that is
+
+def _eps_of(t, t_ref):
+    """The simulated receiver clock offset eps(t) = GPS - receiver time (s)."""
+    return SIM_EPS0_S + SIM_EPS_DRIFT * (np.asarray(t, float) - t_ref)
+
+
+def _pulse_label(p) -> str:
+    tau = np.asarray(p["torque_srf_Nm"], float)
+    k = int(np.argmax(np.abs(tau)))
+    return SIM_THRUSTER_OF_TORQUE[(k, 1 if tau[k] >= 0 else -1)]
+
+
+def _write_report(txt: Path) -> Path:
+    """A ``.rpt`` beside a written ``.txt``, as the real daily archives hold one (a processing
+    report, not data: the readers never extract it)."""
+    rpt = txt.with_suffix(".rpt")
+    head = txt.read_bytes()[:1 << 16]
+    n = head.split(b"num_records:", 1)[1].split(b"\n", 1)[0].strip().decode() if b"num_records:" in head else "0"
+    rpt.write_text(f"{txt.name} num_records {n} simulated by cmoffset (not GRACE-FO measurements)\n")
+    return rpt
+
+
+def simulate_and_write(job: dict) -> dict:
+    """Simulate one event and write its daily Level-1 archives in the flight layouts.
+
+    Each UTC day the simulated data touch gets its Level-1A archive (ACC1A, receiver time:
+    rcvtime = GPS - eps with the simulated clock offset :func:`_eps_of`, about -16.7 ms
+    drifting -1.5e-8 s/s) and its Level-1B archive (SCA1B with a few sign-flipped quaternion
+    blocks and qual_rss in arcsec; CLK1B, 10 s rows of that offset; TIM1B; MAG1B at 2 Hz unless
+    ``job["mag1b"]`` is false; THR1B, one row per simulated thruster pulse with its attitude
+    thruster label :data:`SIM_THRUSTER_OF_TORQUE` and on-time), a ``.rpt`` report beside every
+    ``.txt`` as in the real archives. Built in a scratch directory under ``out_dir`` that is
     removed afterwards. Runs in a worker process of `generate_mission`.
 
     Parameters
@@ -411,7 +453,8 @@ def simulate_and_write(job: dict) -> dict:
     truth : dict
         The event's truth from `simulate_event` (without the signals), plus ``files`` (per
         day: archive paths relative to out_dir, member names, coverage in GPS s, sample
-        counts, sizes in bytes), ``n_sca_sign_flip_blocks`` and ``timing_s`` (s).
+        counts, sizes in bytes), ``n_sca_sign_flip_blocks``, ``clock`` (the simulated eps
+        model) and ``timing_s`` (s).
     """
     from . import level1 as l1
 
@@ -424,6 +467,8 @@ def simulate_and_write(job: dict) -> dict:
     sat = spec["satellite"]
     wrng = np.random.default_rng(rng.integers(2**63))
     mag = _mag1b_dataset(truth, wrng) if job.get("mag1b", True) else None
+    t_ref = float(truth["sim_start"])
+    pulses = truth.get("thruster_pulses") or []
     files, n_flips = [], 0
     tmp = Path(tempfile.mkdtemp(prefix=f".sim_{truth['event_id']}_", dir=out))
     try:
@@ -438,30 +483,48 @@ def simulate_and_write(job: dict) -> dict:
             s["quat"] = (("time", "q"), qf)
             s["qual_rss"] = ("time", s["qual_rss"].values * 206264.806)   # rad -> arcsec
             n_flips += nf
-            acc_name = l1.product_filename("ACC1A", day, sat)
-            sca_name = l1.product_filename("SCA1B", day, sat)
-            l1.write_acc1a(tmp / acc_name, a, satellite=sat, time_ref="G")
-            l1.write_sca1b(tmp / sca_name, s, satellite=sat)
-            members_1b = [tmp / sca_name]
+            names = {p: l1.product_filename(p, day, sat)
+                     for p in ("ACC1A", "SCA1B", "CLK1B", "TIM1B", "MAG1B", "THR1B")}
+            t_gps = a.time.values
+            a_rcv = a.assign_coords(time=t_gps - _eps_of(t_gps, t_ref))
+            l1.write_acc1a(tmp / names["ACC1A"], a_rcv, satellite=sat, time_ref="R")
+            l1.write_sca1b(tmp / names["SCA1B"], s, satellite=sat)
+            r0 = np.floor((a_rcv.time.values[0] - CLK1B_MARGIN_S) / CLK1B_STEP_S) * CLK1B_STEP_S
+            r1 = np.ceil((a_rcv.time.values[-1] + CLK1B_MARGIN_S) / CLK1B_STEP_S) * CLK1B_STEP_S
+            r = np.arange(r0, r1 + CLK1B_STEP_S / 2, CLK1B_STEP_S)
+            l1.write_clk1b(tmp / names["CLK1B"], r, _eps_of(r, t_ref), SIM_EPS_DRIFT, satellite=sat)
+            o = np.arange(np.ceil(a_rcv.time.values[0] / TIM1B_STEP_S) * TIM1B_STEP_S,
+                          a_rcv.time.values[-1], TIM1B_STEP_S)
+            # OBC time kept on receiver time to a few hundred ns, as the real mapping shows
+            l1.write_tim1b(tmp / names["TIM1B"], o, o + np.round(wrng.normal(0.0, 2e-7, o.size), 9),
+                           satellite=sat)
+            members_1b = [tmp / names[p] for p in ("SCA1B", "CLK1B", "TIM1B")]
             if mag is not None:
                 mg = mag.isel(time=(mag.time.values >= lo) & (mag.time.values < hi))
-                mag_name = l1.product_filename("MAG1B", day, sat)
-                l1.write_mag1b(tmp / mag_name, mg, satellite=sat)
-                members_1b.append(tmp / mag_name)
+                l1.write_mag1b(tmp / names["MAG1B"], mg, satellite=sat)
+                members_1b.append(tmp / names["MAG1B"])
+            pd_ = [p for p in pulses if lo <= p["start"] < hi]
+            l1.write_thr1b(tmp / names["THR1B"], [p["start"] for p in pd_], [_pulse_label(p) for p in pd_],
+                           [np.rint((p["stop"] - p["start"]) * 1e3) for p in pd_], satellite=sat)
+            members_1b.append(tmp / names["THR1B"])
+            members_1a = [tmp / names["ACC1A"]]
             p1a = out / l1.archive_relpath("1A", day)
             p1b = out / l1.archive_relpath("1B", day)
-            l1.write_daily_archive(p1a, [tmp / acc_name])
-            l1.write_daily_archive(p1b, members_1b)
+            l1.write_daily_archive(p1a, [x for m in members_1a for x in (m, _write_report(m))])
+            l1.write_daily_archive(p1b, [x for m in members_1b for x in (m, _write_report(m))])
             files.append({"day": day.isoformat(), "level1a": str(p1a.relative_to(out)),
-                          "level1b": str(p1b.relative_to(out)), "acc1a": acc_name, "sca1b": sca_name,
+                          "level1b": str(p1b.relative_to(out)), "acc1a": names["ACC1A"],
+                          "sca1b": names["SCA1B"], "clk1b": names["CLK1B"], "thr1b": names["THR1B"],
                           "coverage_start": float(a.time.values[0]), "coverage_stop": float(a.time.values[-1]),
                           "n_acc": int(a.sizes["time"]), "n_sca": int(s.sizes["time"]),
+                          "n_thr": len(pd_),
                           "bytes_1a": p1a.stat().st_size, "bytes_1b": p1b.stat().st_size})
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     truth.pop("signals")
     truth["files"] = files
     truth["n_sca_sign_flip_blocks"] = n_flips
+    truth["clock"] = {"eps0_s": SIM_EPS0_S, "eps_drift": SIM_EPS_DRIFT, "t_ref_gps": t_ref}
     truth["timing_s"] = {"simulate": t_sim, "total": _time.perf_counter() - t_start}
     return truth
 
