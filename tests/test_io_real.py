@@ -278,14 +278,16 @@ def test_simulated_flight_layouts_round_trip(tmp_path):
     r = np.arange(np.floor(t_rcv[0] / 10) * 10 - 300, t_rcv[-1] + 310, 10.0)
     level1.write_clk1b(tmp_path / "CLK1B.txt", r, eps0 + drift * (r - t_gps[0]), drift)
     acc = io.read_acc1a_files([tmp_path / "ACC1A.txt"], clk1b=[tmp_path / "CLK1B.txt"])
-    # back to GPS to within the 1 us of the time tags (plus eps's change over eps: 3e-10 s)
-    np.testing.assert_allclose(acc["time"].values, t_gps, rtol=0, atol=0.5e-6 + 1e-9)
+    # back to GPS to within the 1 us of the time tags, a float64 ulp of rcv + eps, and eps's
+    # change over eps (3e-10 s)
+    tol = 0.5e-6 + np.spacing(t_gps[-1]) + 1e-9
+    np.testing.assert_allclose(acc["time"].values, t_gps, rtol=0, atol=tol)
     np.testing.assert_array_equal(acc["large_range_mode"].values, q == 0b10000)
     rel = np.abs(acc["lin_acc"].values - ds["lin_acc"].values) / np.abs(ds["lin_acc"].values)
     assert rel.max() <= 5e-16 + 2.0 ** -53    # 16 significant digits
     # a GPS window: converted to receiver time for the bisection, cut exactly in GPS
     w = io.read_acc1a(tmp_path / "ACC1A.txt", t_gps[200], t_gps[300], clk1b=tmp_path / "CLK1B.txt")
-    np.testing.assert_allclose(w["time"].values, t_gps[200:301], rtol=0, atol=0.5e-6 + 1e-9)
+    np.testing.assert_allclose(w["time"].values, t_gps[200:301], rtol=0, atol=tol)
 
     # MAG1B at 2 Hz, torquers by label
     tm = 738849600.0 + 0.5 * np.arange(40)

@@ -268,10 +268,11 @@ def test_mission_files_parse_back_to_the_simulated_signals(mission):
     assert tr["windows"] == truth["events"][0]["windows"]
     (f,) = truth["events"][0]["files"]
     # ACC1A is written in receiver time; its CLK1B brings it back to GPS to within the
-    # 1 us resolution of the time tags (0.5 us rounding, plus 3e-10 s: eps's change over eps)
+    # 1 us resolution of the time tags (0.5 us rounding), one float64 ulp of the sum
+    # rcv + eps, and 3e-10 s (eps's change over eps)
     ds = io.read_acc1a(f"{out / f['level1a']}::{f['acc1a']}", clk1b=f"{out / f['level1b']}::{f['clk1b']}")
     assert ds.attrs["time_ref"] == "G"
-    assert np.max(np.abs(ds.time.values - acc.time.values)) <= 0.5e-6 + 1e-9
+    assert np.max(np.abs(ds.time.values - acc.time.values)) <= 0.5e-6 + np.spacing(acc.time.values[-1]) + 1e-9
     for v in ("lin_acc", "ang_acc"):
         a, b = ds[v].values, acc[v].values
         assert np.all(np.abs(a - b) <= 1e-15 * np.abs(b) + 1e-300)
@@ -315,9 +316,10 @@ def test_midnight_event_spans_two_daily_files(mission):
                              clk1b=[f"{out / f['level1b']}::{f['clk1b']}" for f in ev["files"]])
     dt = np.diff(ds.time.values)
     assert np.allclose(dt, 0.1, atol=1e-6)      # continuous across 00:00 UTC
-    # GPS again to within the 1 us time tags (written in receiver time)
-    assert abs(ds.time.values[0] - ev["files"][0]["coverage_start"]) <= 0.5e-6 + 1e-9
-    assert abs(ds.time.values[-1] - ev["files"][1]["coverage_stop"]) <= 0.5e-6 + 1e-9
+    # GPS again to within the 1 us time tags (written in receiver time) and a float64 ulp
+    tol = 0.5e-6 + np.spacing(ds.time.values[-1]) + 1e-9
+    assert abs(ds.time.values[0] - ev["files"][0]["coverage_start"]) <= tol
+    assert abs(ds.time.values[-1] - ev["files"][1]["coverage_stop"]) <= tol
 
 
 def test_soe_brackets_hold_every_window_and_vcm_follows(mission):
