@@ -135,6 +135,23 @@ def test_clk1b_values_and_gps_of_the_first_acc1a_epoch(complete):
     assert acc.attrs["clk1b_source"] == str(cpath)
 
 
+def test_acc1a_gps_window_and_bad_row_line(complete):
+    path = complete("ACC1A")
+    clk = io.read_clk1b(complete("CLK1B"))
+    full = io.read_acc1a(path, clk1b=clk)
+    t = full["time"].values
+    w = io.read_acc1a(path, start=t[20], stop=t[40], clk1b=clk)
+    np.testing.assert_array_equal(w["time"].values, t[20:41])
+    # a bad row among the flight-layout rows is named by its file line
+    lines = path.read_text().splitlines(keepends=True)
+    nh = next(i for i, ln in enumerate(lines, 1) if ln.strip() == io.END_OF_HEADER)
+    lines[nh + 49] = lines[nh + 49].rstrip("\n") + " 7\n"       # data row 50: a 14th field
+    path.write_text("".join(lines))
+    with pytest.raises(Level1FormatError, match="14 columns") as e:
+        io.read_acc1a(path, clk1b=clk)
+    assert e.value.line == nh + 50
+
+
 def test_receiver_to_gps_extrapolates_one_day_at_most(complete):
     clk = io.read_clk1b(complete("CLK1B"))
     r_last = float(clk["rcv_time"].values[-1])
@@ -180,7 +197,9 @@ def test_sca1b_and_tim1b_values(complete):
     np.testing.assert_array_equal(t["obc_time"].values, [float(r[0]) for r in trows])
     # rcvtime_frac in nanoseconds: 738849620 999999881 is 119 ns before 738849621
     np.testing.assert_array_equal(t["rcv_time"].values, [int(r[3]) + int(r[4]) * 1e-9 for r in trows])
-    assert t["rcv_time"].values[2] - t["obc_time"].values[2] == pytest.approx(-1.0 - 119e-9 + 1.0, abs=1e-6)
+    np.testing.assert_array_equal(t["rcvtime_intg"].values, [int(r[3]) for r in trows])
+    np.testing.assert_array_equal(t["rcvtime_frac_ns"].values, [int(r[4]) for r in trows])
+    assert (t["rcvtime_intg"].values[2], t["rcvtime_frac_ns"].values[2]) == (738849620, 999999881)
 
 
 # ---------------------------------------------------------------------- THR1B

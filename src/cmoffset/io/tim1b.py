@@ -25,8 +25,10 @@ TIM1B_COLUMNS = ["obctime", "GRACEFO_id", "TS_suppid", "rcvtime_intg", "rcvtime_
 
 def read_tim1b(path, start=None, stop=None) -> xr.Dataset:
     """Read one TIM1B file: ``obc_time`` (coordinate, s past J2000, OBC time) ->
-    ``rcv_time`` (``rcvtime_intg + rcvtime_frac * 1e-9``, receiver time), ``ts_suppid``,
-    ``first_icu_blknr``, ``final_icu_blknr`` and ``qualflg`` (int bitmask).
+    ``rcv_time`` (``rcvtime_intg + rcvtime_frac * 1e-9``, receiver time; a float64 resolves
+    1.2e-7 s at 7.4e8 s, so the exact integers are kept too: ``rcvtime_intg``,
+    ``rcvtime_frac_ns``), ``ts_suppid``, ``first_icu_blknr``, ``final_icu_blknr`` and
+    ``qualflg`` (int bitmask).
 
     Parameters
     ----------
@@ -64,6 +66,8 @@ def read_tim1b(path, start=None, stop=None) -> xr.Dataset:
     ds = xr.Dataset(
         {"rcv_time": ("obc_time", intg[idx] + frac[idx] * 1e-9,
                       {"units": "s past 2000-01-01 12:00:00 (receiver time)"}),
+         "rcvtime_intg": ("obc_time", intg[idx], {"units": "s"}),
+         "rcvtime_frac_ns": ("obc_time", frac[idx], {"units": "ns"}),
          "ts_suppid": ("obc_time", np.asarray(cols["TS_suppid"]).astype(np.int64)[sel][idx]),
          "first_icu_blknr": ("obc_time", np.asarray(cols["first_icu_blknr"]).astype(np.int64)[sel][idx]),
          "final_icu_blknr": ("obc_time", np.asarray(cols["final_icu_blknr"]).astype(np.int64)[sel][idx]),
