@@ -532,3 +532,33 @@ def test_sca1b_and_mag1b_files_concatenate(tmp_path):
     r = io.read_mag1b_files([m1, m2])
     np.testing.assert_array_equal(r["time"].values, t)
     assert r.attrs["n_duplicates_dropped"] == 4
+
+
+def test_flight_layout_takes_the_fast_parser(acc_file, caplog):
+    """Runs of blanks of the same length on every row (the flight layout) are parsed by the C
+    parser directly, without the whitespace-tolerant fallback; rows whose separators differ
+    from the first row's still parse (blanks collapsed), with the same values."""
+    p, ds = acc_file
+    with caplog.at_level(logging.INFO, logger="cmoffset.io"):
+        r = io.read_acc1a(p)
+    assert "slower" not in caplog.text
+    np.testing.assert_array_equal(r["time"].values, ds["time"].values)
+    edit_rows(p, lambda rows: rows[:10] + [" ".join(x.split()) + "\n" for x in rows[10:20]] + rows[20:])
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="cmoffset.io"):
+        r2 = io.read_acc1a(p)
+    assert "slower" not in caplog.text
+    np.testing.assert_array_equal(r2["lin_acc"].values, r["lin_acc"].values)
+
+
+def test_prod_flag_meaning_must_name_the_field(acc_file):
+    p, _ = acc_file
+    text = p.read_text()
+    p.write_text(text.replace('"bit 26 = ICU block number"', '"bit 26 = 10Hz clock count"', 1))
+    with pytest.raises(Level1FormatError, match="bit 26") as e:
+        io.read_acc1a(p)
+    assert e.value.line == header_lines(p) + 1
+    # and a header without the announced field
+    p.write_text(text.replace("    - icu_blk_nr:", "    - icu_blk_nr_gone:", 1))
+    with pytest.raises(Level1FormatError, match="header's variables lack it"):
+        io.read_acc1a(p)

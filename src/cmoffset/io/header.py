@@ -516,6 +516,8 @@ def _parse_block(f, name, data, slice_off, header_lines, names, types, checks, s
                 table = _pyarrow_table(data, layout, ltypes, include)
             else:
                 table = _pyarrow_table(_collapse_blanks(data), names, types, include)
+                log.info("%s: field separators differ between rows; runs of blanks collapsed", name)
+            bad = None
             break
         except pa.ArrowException as exc:
             table, bad = None, exc
