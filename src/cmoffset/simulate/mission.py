@@ -3,7 +3,7 @@ satellite of `satellites` (C, and D if configured) written as the real archive t
 file and the truth.
 
     out_dir/Level-1A/JPL/INSTRUMENT/RL04/YYYY/gracefo_1A_YYYY-MM-DD_RL04.ascii.noLRI.tgz  (ACC1A)
-    out_dir/Level-1B/JPL/INSTRUMENT/RL04/YYYY/gracefo_1B_YYYY-MM-DD_RL04.ascii.noLRI.tgz  (SCA1B, MAG1B)
+    out_dir/Level-1B/JPL/INSTRUMENT/RL04/YYYY/gracefo_1B_YYYY-MM-DD_RL04.ascii.noLRI.tgz  (SCA1B, CLK1B, TIM1B, MAG1B, THR1B; a .rpt beside each)
     out_dir/TN-01_SOE.txt
     out_dir/truth.json          (written last: its presence marks a complete mission)
 
