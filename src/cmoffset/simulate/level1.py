@@ -20,7 +20,7 @@ from ..atomic import part_file, write_bytes_atomic
 from ..io.acc1a import ACC1A_FIELDS, ACC1A_HEADER_VARIABLES, DEFAULT_PROD_FLAG
 from ..io.thr1b import THRUSTERS
 from ..io.header import archive_relpath, product_filename  # noqa: F401  (the simulator names its files)
-from ..io.header import END_OF_HEADER, QUAT, SIMULATED_MARK, SIMULATED_TEXT, TORQUERS
+from ..io.header import END_OF_HEADER, QUAT, SIMULATED_MARK, SIMULATED_TEXT
 from ..io.mag1b import MAG1B_COLUMNS
 from ..io.sca1b import SCA1B_COLUMNS
 from ..timeutil import gps_to_iso
