@@ -28,7 +28,8 @@ def test_a_step_sees_only_the_config_its_rule_declares(cfg):
     sub = prov.step_config(cfg, "windows")
     assert set(sub) == {"windows", "filters", "events", "af_to_srf"}
     assert set(sub["filters"]) == {"cascade", "detrend", "bridge_max_s"}
-    assert sub["events"] == {"pad_s": cfg["events"]["pad_s"]}        # one key of the section only
+    assert sub["events"] == {"pad_s": cfg["events"]["pad_s"],        # two keys of the section only
+                             "match_tolerance_s": cfg["events"]["match_tolerance_s"]}
     scoped = prov.scoped_config("windows", prov.canonical_json(sub))
     assert scoped["windows"]["period_s"] == cfg["windows"]["period_s"]
     with pytest.raises(ConfigError, match=r"step 'windows' read config key 'estimate'"):
@@ -80,7 +81,9 @@ def _all_step_digests():
 @pytest.mark.parametrize("module, expected", [
     ("report.py", {"aggregate"}),
     ("windows.py", {"windows"}),
-    ("soe.py", {"events", "aggregate", "simulate_mission"}),   # the simulator writes the SOE
+    ("soe.py", {"events", "simulate_mission"}),   # the simulator writes the SOE, the events step checks MTEA
+    ("sce.py", {"events", "simulate_mission"}),   # the events come from the SCE, the simulator writes it
+    ("jpl.py", {"aggregate", "simulate_mission"}),   # the JPL table: paired in the aggregate, simulated
     ("simulate/orbit.py", {"simulate_mission"}),
     ("estimate.py", {"nb_estimate"}),   # the event's solution only: filtered.nc comes from prepare
     # 02_spectra takes the noise runs from it; the calibration uses its config defaults
