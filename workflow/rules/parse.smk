@@ -10,7 +10,7 @@ checkpoint events:
         mission=mission_marker(),
     output:
         index=reported(str(RES / "events" / "index.csv")),
-        trims=str(RES / "events" / "trims_sce.csv"),
+        trims=reported(str(RES / "events" / "trims_sce.csv")),
         report=str(RES / "events" / "sce.json"),
     params:
         **step_params("events"),

@@ -22,6 +22,7 @@ REPORT_ITEMS = {
     "cm_offsets": ("CoM offsets", "offsets per event and method"),
     "comparison": ("comparison", "RMS differences between methods, the paper's beside"),
     "trims": ("trims", "commanded vs estimated jumps across the trims"),
+    "trims_sce": ("SCE trims", "the trims the operators' log states, per UTC day and axis, with their checks"),
     "cm_timeseries": ("d(t)", "smoothed CoM offset time series"),
 }
 
