@@ -139,6 +139,8 @@ def test_notebook_entries_follow_attribute_calls():
 def test_code_version_names_the_code():
     v = prov.code_version()
     assert v["package"] == "cmoffset" and len(v["code_digest"]) == 64
+    # taken over every module directly: the same digest as following their imports
+    assert v["code_digest"] == prov.code_digest(prov._all_modules())
 
 
 def test_level1_file_changed_since_fetch_is_refused(tmp_path):

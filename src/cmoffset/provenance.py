@@ -531,8 +531,13 @@ def code_digest(entries) -> str:
     ValueError
         If an entry does not name a module of the ``cmoffset`` package.
     """
+    return _digest_of_modules(module_closure(entries))
+
+
+def _digest_of_modules(modules) -> str:
+    """sha256 over the dotted names and :func:`code_text` digests of ``modules``, sorted."""
     h = hashlib.sha256()
-    for mod in sorted(module_closure(entries)):
+    for mod in sorted(modules):
         f = _module_file(mod)
         h.update(f"{mod}\0".encode())
         h.update(hashlib.sha256(code_text(f).encode()).digest())
@@ -631,8 +636,10 @@ def code_version() -> dict:
     """
     from . import __version__
 
-    out = {"package": PACKAGE, "version": __version__,
-           "code_digest": code_digest([m for m in _all_modules()])}
+    # The closure of every module is every module (they import only each other, and no module
+    # imports a __main__), so the digest is taken over them directly: the same value as
+    # code_digest(_all_modules()) without following each module's imports through its syntax tree.
+    out = {"package": PACKAGE, "version": __version__, "code_digest": _digest_of_modules(_all_modules())}
     try:
         described = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"],
                                    cwd=PACKAGE_DIR, capture_output=True, text=True, timeout=10)

@@ -1,0 +1,272 @@
+"""CPU seconds of every per-event step on one simulated event, and their ratio to a reference release.
+
+The steps are those of the workflow, run as the rules run them (a fresh interpreter each; the
+notebooks through papermill and a new kernel), in this order:
+
+* ``fetch-event`` and ``windows`` (``python -m cmoffset.cli``);
+* ``01_filter``, ``02_spectra``, ``03_estimate`` (papermill, kernel included);
+* ``kernel``: papermill on a one-cell notebook (``pass``): the start-up every notebook pays;
+* ``imports``: papermill on a notebook that only imports what 01-03 import (kernel included);
+* with ``--mission``: ``simulate``, the simulated mission of ``--mission-config`` (the demo's 25
+  events by default).
+
+CPU seconds are user + system of the step's process tree (``getrusage(RUSAGE_CHILDREN)``), so a
+busy machine changes the wall time but hardly the count. Each step runs ``--repeat`` times; the
+minimum is printed.
+
+Against a reference release (a checkout of an earlier commit)::
+
+    git worktree add --detach /tmp/ref <commit>
+    .venv/bin/python benchmarks/step_timing.py --workdir /tmp/st --ref /tmp/ref
+    git worktree remove /tmp/ref
+
+The same event (``--workdir``'s simulated mission and events index) runs through both trees, each
+writing its chain of outputs under ``<workdir>/step_timing/<tree>/``; the table prints each step's
+CPU s on both and the ratio this/ref, so a regression shows as a number > 1. Without ``--ref`` only
+this tree's column is printed.
+
+``--workdir`` is made on first use by the one-event smoke workflow (``.test/config-smoke.yaml``,
+over ``--overlay`` files, e.g. ``config/simulation_harsh.yaml`` for an 8-12 h event), with this
+tree's code. ``--profile`` also writes a cProfile of every step (the notebooks' cells executed
+in one interpreter, without kernel) and prints its top functions by own CPU time.
+
+    .venv/bin/python benchmarks/step_timing.py --workdir /tmp/st [--ref /tmp/ref] [--profile] [--mission]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pstats
+import resource
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parents[1]
+NOTEBOOKS = ("01_filter", "02_spectra", "03_estimate")
+
+
+def cpu_of(cmd, env, cwd) -> float:
+    """User + system CPU seconds of ``cmd`` and its children (it must succeed)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    proc = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        raise SystemExit(f"failed ({proc.returncode}): {' '.join(map(str, cmd))}\n{proc.stderr[-3000:]}")
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def tree_env(tree: Path) -> dict:
+    """The environment of a step run with ``tree``'s library (src/ first on PYTHONPATH)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(tree / "src")
+    env.setdefault("MPLBACKEND", "Agg")
+    return env
+
+
+def make_workdir(workdir: Path, overlays) -> None:
+    """The one-event smoke workflow in ``workdir`` (this tree's code)."""
+    cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(HERE / "Snakefile"), "--directory",
+           str(workdir), "--profile", str(HERE / "workflow" / "profiles" / "default"), "--configfile",
+           str(HERE / ".test" / "config-smoke.yaml"), *map(str, overlays),
+           "--config", "data_root=data", "results=results"]
+    print("making", workdir, "(one-event smoke workflow) ...", flush=True)
+    subprocess.run(cmd, check=True, env=tree_env(HERE), capture_output=True)
+
+
+def tiny_notebook(path: Path, source: str) -> Path:
+    """A one-cell notebook (nbformat 4) of ``source``."""
+    nb = {"cells": [{"cell_type": "code", "execution_count": None, "id": "c0", "metadata": {},
+                     "outputs": [], "source": source}],
+          "metadata": {"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}},
+          "nbformat": 4, "nbformat_minor": 5}
+    path.write_text(json.dumps(nb))
+    return path
+
+
+def notebook_imports(tree: Path) -> str:
+    """The import lines of the first code cells of 01-03 (what every kernel of a step imports)."""
+    lines = []
+    for name in NOTEBOOKS:
+        nb = json.loads((tree / "notebooks" / f"{name}.ipynb").read_text())
+        code = [c for c in nb["cells"] if c["cell_type"] == "code"]
+        body = "".join(code[1]["source"]).splitlines()
+        lines += [ln for ln in body if ln.startswith(("import ", "from "))]
+    return "\n".join(dict.fromkeys(lines))
+
+
+def run_config_file(workdir: Path) -> Path:
+    """The workdir run's config (results/config.used.yaml) with its ``results`` key, as a file."""
+    import yaml
+
+    cfg = yaml.safe_load((workdir / "results" / "config.used.yaml").read_text())
+    cfg.setdefault("results", "results")
+    cfg.setdefault("data_root", "data")
+    path = workdir / "step_timing" / "config.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    return path
+
+
+def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
+    """{step: argv} of the per-event chain of ``tree``, writing under ``out``."""
+    res = workdir / "results"
+    cfg = str(run_config_file(workdir))
+    cli = [sys.executable, "-m", "cmoffset.cli"]
+    index = str(res / "events" / "index.csv")
+    inputs, windows, status = str(out / "inputs.json"), str(out / "windows.csv"), str(out / "windows.json")
+    filtered, spectra, figs = str(out / "filtered.nc"), str(out / "spectra.nc"), str(out / "figures")
+
+    def pm(name, **params):
+        cmd = [sys.executable, "-m", "papermill", "--kernel", "python3", "--no-progress-bar",
+               str(tree / "notebooks" / f"{name}.ipynb"), str(out / f"{name}.ipynb")]
+        for k, v in dict(event_id=event, config_file=cfg, inputs_json=inputs, windows_csv=windows,
+                         figures_dir=figs, **params).items():
+            cmd += ["-p", k, v]
+        return cmd
+
+    return {
+        "fetch-event": cli + ["fetch-event", "--config", cfg, "--index", index, "--event", event, "--out", inputs,
+                              "--log", str(out / "fetch.log")],
+        "windows": cli + ["windows", "--config", cfg, "--index", index, "--event", event, "--inputs", inputs,
+                          "--out", windows, "--status", status, "--log", str(out / "windows.log")],
+        "01_filter": pm("01_filter", windows_json=status, filtered_nc=filtered),
+        "02_spectra": pm("02_spectra", filtered_nc=filtered, spectra_nc=spectra),
+        "03_estimate": pm("03_estimate", filtered_nc=filtered, spectra_nc=spectra,
+                          estimate_json=str(out / "estimate.json")),
+        "kernel": [sys.executable, "-m", "papermill", "--kernel", "python3", "--no-progress-bar",
+                   str(tiny_notebook(out / "kernel.in.ipynb", "pass")), str(out / "kernel.out.ipynb")],
+        "imports": [sys.executable, "-m", "papermill", "--kernel", "python3", "--no-progress-bar",
+                    str(tiny_notebook(out / "imports.in.ipynb", notebook_imports(tree))),
+                    str(out / "imports.out.ipynb")],
+    }
+
+
+def run_tree(tree: Path, workdir: Path, event: str, repeat: int, mission_cfg) -> dict:
+    """{step: min CPU s over ``repeat`` runs} of ``tree``."""
+    out = workdir / "step_timing" / tree.name
+    out.mkdir(parents=True, exist_ok=True)
+    env = tree_env(tree)
+    cmds = step_commands(tree, workdir, event, out)
+    if mission_cfg is not None:
+        cmds["simulate"] = [sys.executable, "-m", "cmoffset.cli", "simulate", "--config", str(mission_cfg),
+                            "--out", str(out / "mission"), "--log", str(out / "simulate.log")]
+    cpu = {}
+    for step, cmd in cmds.items():
+        cpu[step] = min(cpu_of(cmd, env, workdir) for _ in range(repeat))
+        print(f"  {tree.name:>12s} {step:<12s} {cpu[step]:7.2f} CPU s", flush=True)
+    return cpu
+
+
+def _exec_notebook(nb_path: str, params_json: str) -> None:
+    """Execute a notebook's code cells in this interpreter, the parameters cell replaced."""
+    params = json.loads(params_json)
+    nb = json.loads(Path(nb_path).read_text())
+    ns = {"display": lambda *a, **k: None, "__name__": "__main__"}
+    for cell in nb["cells"]:
+        if cell["cell_type"] != "code":
+            continue
+        if "parameters" in cell["metadata"].get("tags", []):
+            exec("".join(cell["source"]), ns)               # the defaults, then papermill's values
+            exec("\n".join(f"{k} = {v!r}" for k, v in params.items()), ns)
+            continue
+        exec(compile("".join(cell["source"]), nb_path, "exec"), ns)
+
+
+def profile_tree(tree: Path, workdir: Path, event: str, top: int) -> None:
+    """cProfile of every step of ``tree``; prints the top functions by own time."""
+    out = workdir / "step_timing" / f"{tree.name}.profile"
+    out.mkdir(parents=True, exist_ok=True)
+    chain = workdir / "step_timing" / tree.name
+    env = tree_env(tree)
+    cmds = step_commands(tree, workdir, event, chain)
+    for step, cmd in cmds.items():
+        if step in ("kernel", "imports"):
+            continue
+        prof = out / f"{step}.prof"
+        if cmd[1:3] == ["-m", "cmoffset.cli"]:
+            argv = [sys.executable, "-m", "cProfile", "-o", str(prof), *cmd[1:]]
+        else:
+            params = _params_of(cmd)
+            argv = [sys.executable, "-c",
+                    "import cProfile, sys; sys.path.insert(0, sys.argv[1]); import step_timing as s; "
+                    "cProfile.run('s._exec_notebook(sys.argv[2], sys.argv[3])', sys.argv[4])",
+                    str(Path(__file__).parent), cmd[6], json.dumps(params), str(prof)]
+        cpu_of(argv, env, workdir)
+        stats = pstats.Stats(str(prof))
+        print(f"\n### {tree.name} {step}: {stats.total_tt:.2f} s profiled; top {top} by own time")
+        rows = sorted(stats.stats.items(), key=lambda kv: kv[1][2], reverse=True)[:top]
+        for (file, line, func), (_cc, nc, tt, ct, _callers) in rows:
+            where = "/".join(Path(file).parts[-2:]) if file != "~" else ""
+            print(f"  {tt:7.2f} own {ct:7.2f} cum {nc:8d} calls  {func} ({where}:{line})")
+
+
+def _params_of(cmd) -> dict:
+    """The ``-p name value`` pairs of a papermill argv."""
+    return {cmd[i + 1]: cmd[i + 2] for i, a in enumerate(cmd) if a == "-p"}
+
+
+def main(argv=None) -> int:
+    """Print the per-step CPU seconds (and ratios to ``--ref``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command line (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0.
+    """
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workdir", type=Path, default=Path(tempfile.gettempdir()) / "cmoffset-step-timing")
+    ap.add_argument("--overlay", action="append", default=[], help="config overlay of the event (workdir creation)")
+    ap.add_argument("--event", default=None, help="event id (default: the index's first)")
+    ap.add_argument("--ref", type=Path, default=None, help="checkout of the reference release")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--mission", action="store_true", help="also time the simulated mission")
+    ap.add_argument("--mission-config", type=Path, default=HERE / "config.yaml")
+    ap.add_argument("--profile", action="store_true", help="cProfile every step, print the top functions")
+    ap.add_argument("--profile-only", action="store_true", help="only the profiles (steps run once before)")
+    ap.add_argument("--top", type=int, default=12)
+    args = ap.parse_args(argv)
+
+    workdir = args.workdir.resolve()
+    if not (workdir / "results" / "events" / "index.csv").exists():
+        make_workdir(workdir, args.overlay)
+    import pandas as pd
+
+    event = args.event or str(pd.read_csv(workdir / "results" / "events" / "index.csv")["event_id"].iloc[0])
+    mission_cfg = args.mission_config.resolve() if args.mission else None
+    trees = [HERE] + ([args.ref.resolve()] if args.ref else [])
+    print(f"event {event} in {workdir}")
+    if args.profile_only:
+        for tree in trees:
+            profile_tree(tree, workdir, event, args.top)
+        return 0
+    cpu = {tree: run_tree(tree, workdir, event, args.repeat, mission_cfg) for tree in trees}
+    steps = list(cpu[HERE])
+    per_event = ("fetch-event", "windows", *NOTEBOOKS)
+    head = f"{'step':<14s}{'this CPU s':>11s}"
+    if args.ref:
+        head += f"{'ref CPU s':>11s}{'this/ref':>10s}"
+    print("\n" + head)
+    for step in [*steps, "per event"]:
+        this = sum(cpu[HERE][s] for s in per_event) if step == "per event" else cpu[HERE][step]
+        line = f"{step:<14s}{this:11.2f}"
+        if args.ref:
+            ref = sum(cpu[trees[1]][s] for s in per_event) if step == "per event" else cpu[trees[1]][step]
+            line += f"{ref:11.2f}{this / ref:10.2f}"
+        print(line)
+    if args.profile:
+        for tree in trees:
+            profile_tree(tree, workdir, event, args.top)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
