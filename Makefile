@@ -6,11 +6,12 @@ STAMP  := $(VENV)/.installed
 CORES  ?= 2
 SNAKE  := $(BIN)/snakemake --profile workflow/profiles/default --cores $(CORES)
 
-.PHONY: help venv demo test test-all smoke reproduce lab bench lint clean-results slurm-test
+.PHONY: help venv demo test test-fast test-all smoke reproduce lab bench lint clean-results slurm-test
 
 help:
 	@echo "make demo       simulated mission, 25 events, figures and report (offline)"
 	@echo "make test       the test suite without the slow Monte Carlo tests (what CI runs; includes the workflow runs)"
+	@echo "make test-fast  unit tests only (no workflow run, no notebook kernel): the edit-test loop"
 	@echo "make test-all   every test, the Monte Carlo accuracy and calibration tests included (tens of minutes)"
 	@echo "make smoke      one simulated event end to end"
 	@echo "make reproduce  real GRACE-FO data from GFZ ISDC (downloads, see README)"
@@ -41,11 +42,18 @@ reproduce: $(STAMP)
 smoke: $(STAMP)
 	$(BIN)/python -m pytest -q tests/test_smoke.py
 
+# pytest-xdist on $(CORES) cores; --dist loadfile keeps a module's tests (and its module-scoped
+# workflow fixtures) on one worker; the session's smoke run is shared between workers (conftest.py).
+PYTEST := $(BIN)/python -m pytest -q -n $(CORES) --dist loadfile
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(PYTEST) -m "not slow"
+
+test-fast: $(STAMP)
+	$(PYTEST) -m "not slow and not workflow"
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(PYTEST)
 
 lab: $(STAMP)
 	$(BIN)/jupyter lab notebooks/
@@ -55,6 +63,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_io.py
+	$(BIN)/python benchmarks/step_timing.py
 
 # Opt-in (needs root and the Debian package archive): not part of make test.
 slurm-test: $(STAMP)

@@ -111,10 +111,25 @@ def run_config_file(workdir: Path) -> Path:
     return path
 
 
+RULE_STEP = {"fetch-event": "fetch_event", "windows": "windows", "01_filter": "nb_filter",
+             "02_spectra": "nb_spectra", "03_estimate": "nb_estimate"}
+
+
+def rule_configs(tree: Path, cfg_file: Path, cwd: Path) -> dict:
+    """{step: the config JSON its rule passes} (``tree``'s ``provenance.step_config``), as in the workflow."""
+    code = ("import json, sys; from cmoffset import config as c, provenance as p; cfg = c.load_config(sys.argv[1]); "
+            "print(json.dumps({k: p.canonical_json(p.step_config(cfg, v)) for k, v in json.loads(sys.argv[2]).items()}))")
+    out = subprocess.run([sys.executable, "-c", code, str(cfg_file), json.dumps(RULE_STEP)], env=tree_env(tree),
+                         cwd=cwd, capture_output=True, text=True, check=True).stdout
+    return json.loads(out)
+
+
 def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
-    """{step: argv} of the per-event chain of ``tree``, writing under ``out``."""
+    """{step: argv} of the per-event chain of ``tree``, writing under ``out``; each step gets its
+    config as its rule passes it (``--config-json`` / papermill ``-r config_json``)."""
     res = workdir / "results"
-    cfg = str(run_config_file(workdir))
+    cfg = run_config_file(workdir)
+    rule_cfg = rule_configs(tree, cfg, workdir)
     cli = [sys.executable, "-m", "cmoffset.cli"]
     index = str(res / "events" / "index.csv")
     inputs, windows, status = str(out / "inputs.json"), str(out / "windows.csv"), str(out / "windows.json")
@@ -123,15 +138,14 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
     def pm(name, **params):
         cmd = [sys.executable, "-m", "papermill", "--kernel", "python3", "--no-progress-bar",
                str(tree / "notebooks" / f"{name}.ipynb"), str(out / f"{name}.ipynb")]
-        for k, v in dict(event_id=event, config_file=cfg, inputs_json=inputs, windows_csv=windows,
-                         figures_dir=figs, **params).items():
+        for k, v in dict(event_id=event, inputs_json=inputs, windows_csv=windows, figures_dir=figs, **params).items():
             cmd += ["-p", k, v]
-        return cmd
+        return cmd + ["-r", "config_json", rule_cfg[name]]
 
     return {
-        "fetch-event": cli + ["fetch-event", "--config", cfg, "--index", index, "--event", event, "--out", inputs,
+        "fetch-event": cli + ["fetch-event", "--config-json", rule_cfg["fetch-event"], "--index", index, "--event", event, "--out", inputs,
                               "--log", str(out / "fetch.log")],
-        "windows": cli + ["windows", "--config", cfg, "--index", index, "--event", event, "--inputs", inputs,
+        "windows": cli + ["windows", "--config-json", rule_cfg["windows"], "--index", index, "--event", event, "--inputs", inputs,
                           "--out", windows, "--status", status, "--log", str(out / "windows.log")],
         "01_filter": pm("01_filter", windows_json=status, filtered_nc=filtered),
         "02_spectra": pm("02_spectra", filtered_nc=filtered, spectra_nc=spectra),
@@ -145,19 +159,24 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
     }
 
 
-def run_tree(tree: Path, workdir: Path, event: str, repeat: int, mission_cfg) -> dict:
-    """{step: min CPU s over ``repeat`` runs} of ``tree``."""
-    out = workdir / "step_timing" / tree.name
-    out.mkdir(parents=True, exist_ok=True)
-    env = tree_env(tree)
-    cmds = step_commands(tree, workdir, event, out)
-    if mission_cfg is not None:
-        cmds["simulate"] = [sys.executable, "-m", "cmoffset.cli", "simulate", "--config", str(mission_cfg),
-                            "--out", str(out / "mission"), "--log", str(out / "simulate.log")]
-    cpu = {}
-    for step, cmd in cmds.items():
-        cpu[step] = min(cpu_of(cmd, env, workdir) for _ in range(repeat))
-        print(f"  {tree.name:>12s} {step:<12s} {cpu[step]:7.2f} CPU s", flush=True)
+def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg) -> dict:
+    """{tree: {step: min CPU s over ``repeat`` runs}}, the trees interleaved step by step (a
+    change of the machine's load falls on both)."""
+    cmds = {}
+    for tree in trees:
+        out = workdir / "step_timing" / tree.name
+        out.mkdir(parents=True, exist_ok=True)
+        cmds[tree] = step_commands(tree, workdir, event, out)
+        if mission_cfg is not None:
+            cmds[tree]["simulate"] = [sys.executable, "-m", "cmoffset.cli", "simulate", "--config", str(mission_cfg),
+                                      "--out", str(out / "mission"), "--log", str(out / "simulate.log")]
+    cpu = {tree: {} for tree in trees}
+    for step in cmds[trees[0]]:
+        for _ in range(repeat):
+            for tree in trees:
+                t = cpu_of(cmds[tree][step], tree_env(tree), workdir)
+                cpu[tree][step] = min(t, cpu[tree].get(step, t))
+        print("  " + "  ".join(f"{tree.name}: {cpu[tree][step]:6.2f}" for tree in trees) + f"  CPU s  {step}", flush=True)
     return cpu
 
 
@@ -205,8 +224,8 @@ def profile_tree(tree: Path, workdir: Path, event: str, top: int) -> None:
 
 
 def _params_of(cmd) -> dict:
-    """The ``-p name value`` pairs of a papermill argv."""
-    return {cmd[i + 1]: cmd[i + 2] for i, a in enumerate(cmd) if a == "-p"}
+    """The ``-p name value`` and ``-r name value`` pairs of a papermill argv."""
+    return {cmd[i + 1]: cmd[i + 2] for i, a in enumerate(cmd) if a in ("-p", "-r")}
 
 
 def main(argv=None) -> int:
@@ -243,12 +262,14 @@ def main(argv=None) -> int:
     event = args.event or str(pd.read_csv(workdir / "results" / "events" / "index.csv")["event_id"].iloc[0])
     mission_cfg = args.mission_config.resolve() if args.mission else None
     trees = [HERE] + ([args.ref.resolve()] if args.ref else [])
+    if len({t.name for t in trees}) < len(trees):
+        raise SystemExit(f"--ref {args.ref}: name its directory differently from {HERE.name} (outputs go by name)")
     print(f"event {event} in {workdir}")
     if args.profile_only:
         for tree in trees:
             profile_tree(tree, workdir, event, args.top)
         return 0
-    cpu = {tree: run_tree(tree, workdir, event, args.repeat, mission_cfg) for tree in trees}
+    cpu = run_trees(trees, workdir, event, args.repeat, mission_cfg)
     steps = list(cpu[HERE])
     per_event = ("fetch-event", "windows", *NOTEBOOKS)
     head = f"{'step':<14s}{'this CPU s':>11s}"

@@ -11,14 +11,70 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import pytest
 
 
+#: test modules that run the Snakemake workflow (each test a run or a dry run), and the fixtures
+#: that run it or a notebook kernel: their tests are marked ``workflow`` and left out of
+#: ``make test-fast``.
+WORKFLOW_MODULES = {"test_workflow", "test_workflow_failures"}
+WORKFLOW_FIXTURES = {"smoke_run", "by_hand", "aggregated", "other_mirror"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the workflow tests ``workflow`` (by module, or by the fixtures they take)."""
+    for item in items:
+        if item.module.__name__ in WORKFLOW_MODULES or WORKFLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.workflow)
+
+
+def shared_dir(tmp_path_factory, name: str, build) -> Path:
+    """A directory made once per test session by ``build(path)``, also across pytest-xdist workers.
+
+    Under xdist every worker is its own session; the first to ask builds the directory under the
+    run's common temporary root while holding a file lock, the others wait for the lock and reuse
+    it. A failed build is recorded beside it, so the others fail at once with the same message
+    instead of building it again.
+
+    Parameters
+    ----------
+    tmp_path_factory : pytest.TempPathFactory
+        The session's factory.
+    name : str
+        Name of the directory under the common root.
+    build : callable
+        ``build(path)`` fills the (existing, empty) directory.
+
+    Returns
+    -------
+    Path
+        The built directory.
+    """
+    import fcntl
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent                          # shared by the workers of this run
+    work, done, failed = base / name, base / f"{name}.done", base / f"{name}.failed"
+    with open(base / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if failed.exists():
+            raise AssertionError(f"shared {name} run failed in another worker:\n{failed.read_text()}")
+        if not done.exists():
+            work.mkdir(exist_ok=True)
+            try:
+                build(work)
+            except BaseException as exc:
+                failed.write_text(str(exc))
+                raise
+            done.touch()
+    return work
+
+
 @pytest.fixture(scope="session")
 def smoke_run(tmp_path_factory):
-    """One simulated event end to end (the smoke configuration), shared read-only by the tests."""
+    """One simulated event end to end (the smoke configuration), shared read-only by the tests
+    (one run per test session, shared by the pytest-xdist workers)."""
     from workflow_util import snakemake
 
-    work = tmp_path_factory.mktemp("smoke")
-    snakemake(work)
-    return work
+    return shared_dir(tmp_path_factory, "smoke", snakemake)
 
 
 @pytest.fixture(scope="session")
