@@ -221,6 +221,15 @@ def profile_tree(tree: Path, workdir: Path, event: str, top: int) -> None:
         for (file, line, func), (_cc, nc, tt, ct, _callers) in rows:
             where = "/".join(Path(file).parts[-2:]) if file != "~" else ""
             print(f"  {tt:7.2f} own {ct:7.2f} cum {nc:8d} calls  {func} ({where}:{line})")
+        print(f"  -- top {top} cmoffset functions (and savefig / imports) by cumulative time")
+        mine = [kv for kv in stats.stats.items()
+                if "/cmoffset/" in kv[0][0] or kv[0][2] in ("savefig", "_find_and_load")]
+        for (file, line, func), (_cc, nc, tt, ct, _callers) in sorted(mine, key=lambda kv: kv[1][3],
+                                                                        reverse=True)[:top]:
+            if func == "<module>":
+                continue
+            where = "/".join(Path(file).parts[-2:])
+            print(f"  {ct:7.2f} cum {tt:7.2f} own {nc:8d} calls  {func} ({where}:{line})")
 
 
 def _params_of(cmd) -> dict:
