@@ -25,6 +25,8 @@ dependencies:
   - jupyter==1.1.1
   - snakemake==9.27.1
   - pytest==9.2.0
+  - pytest-xdist==3.8.0
+  - execnet==2.1.2
   - ruff==0.14.0
   - numpydoc==1.11.0
   - pip
