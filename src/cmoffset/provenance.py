@@ -498,6 +498,13 @@ def code_text(path) -> str:
     SyntaxError
         When the file does not parse.
     """
+    st = Path(path).stat()
+    return _code_text(str(path), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=None)
+def _code_text(path: str, mtime_ns: int, size: int) -> str:
+    """:func:`code_text` of one version of a file (an edit changes its mtime and so the key)."""
     tree = ast.parse(Path(path).read_text(), filename=str(path))
     for node in ast.walk(tree):
         if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
@@ -534,13 +541,24 @@ def code_digest(entries) -> str:
     return _digest_of_modules(module_closure(entries))
 
 
+def _code_sha256(path) -> bytes:
+    """sha256 (bytes) of :func:`code_text`, cached per file version like it."""
+    st = Path(path).stat()
+    return _code_sha256_of(str(path), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=None)
+def _code_sha256_of(path: str, mtime_ns: int, size: int) -> bytes:
+    return hashlib.sha256(_code_text(path, mtime_ns, size).encode()).digest()
+
+
 def _digest_of_modules(modules) -> str:
     """sha256 over the dotted names and :func:`code_text` digests of ``modules``, sorted."""
     h = hashlib.sha256()
     for mod in sorted(modules):
         f = _module_file(mod)
         h.update(f"{mod}\0".encode())
-        h.update(hashlib.sha256(code_text(f).encode()).digest())
+        h.update(_code_sha256(f))
     return h.hexdigest()
 
 
