@@ -236,3 +236,26 @@ def test_windows_compared_with_mag1b_torquer_bursts(caplog):
     for p in cmp["matched"]:
         assert abs(p["d_start_s"]) <= 0.52 and abs(p["d_stop_s"]) <= 0.52
     assert "MAG1B and ACC disagree" in caplog.text and "SOE bracket" in caplog.text
+
+
+def test_mag1b_torquers_reading_exactly_zero_between_bursts_are_not_ignored():
+    """Flight MAG1B writes a torquer that is off as exactly 0 mA, and the simulator writes the commanded
+    levels without noise: such a column has no noise floor (its envelope's lower quartile is 0). Its
+    bursts must still be found (they were not: the floor was taken as infinite), at 2 Hz as flight MAG1B."""
+    import xarray as xr
+
+    from cmoffset.windows import mag1b_bursts
+
+    t = np.arange(0.0, 6000.0, 0.5)
+    cur = np.zeros((t.size, 6))
+    starts = [(600.0, 1), (1500.0, 4), (2400.0, 1), (3300.0, 0), (4200.0, 0)]   # 1A used in two bursts only
+    for st, col in starts:
+        on = (t >= st) & (t < st + 180.0)
+        cur[on, col] = 110.0 * square_wave(t[on], st, 12.0)
+    mag = xr.Dataset({"mtq_current": (("time", "torquer"), cur)},
+                     coords={"time": t, "torquer": ["1A", "2A", "1B", "2B", "3A", "3B"]})
+    found = mag1b_bursts(mag, [(0.0, 6000.0)], 12.0, 180.0, 8.0, 60.0)
+    assert len(found) == len(starts)
+    # the 2 Hz switching grid: within half a sample
+    for (st, _), (b0, b1) in zip(sorted(starts), found):
+        assert abs(b0 - st) <= 0.25 and abs(b1 - st - 180.0) <= 0.25

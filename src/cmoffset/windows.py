@@ -506,7 +506,7 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
 
 def mag1b_bursts(mag_ds, brackets, period_s: float, duration_s: float, min_snr: float,
                  min_duration_s: float) -> list[tuple[float, float]]:
-    """The MTQ square-wave bursts in the MAG1B torquer currents (1 Hz).
+    """The MTQ square-wave bursts in the MAG1B torquer currents (2 Hz in flight MAG1B; any rate).
 
     The currents carry the commanded square wave itself, so the same two steps as for the
     ACC serve: the lock-in envelope at 1/period (noise from its lower quartile, a Rayleigh
@@ -542,6 +542,12 @@ def mag1b_bursts(mag_ds, brackets, period_s: float, duration_s: float, min_snr: 
     cur = cur - np.median(cur, axis=0)
     env = lockin_envelope(cur, t, 1.0 / period_s, fs, 2 * period_s)
     sigma = np.quantile(env, 0.25, axis=0) / 0.7585
+    # A torquer that is off most of the time reads exactly 0 mA outside its bursts (flight MAG1B
+    # writes the unused torquers so; the simulator writes the commanded levels): its envelope has
+    # no noise floor (q25 = 0, or float round-off). That is no reason to ignore it: a millionth of
+    # its largest current stands for the floor, so its bursts count and the zeros do not.
+    peak = np.max(np.abs(cur), axis=0)
+    sigma = np.where(sigma > 1e-9 * peak, sigma, 1e-6 * peak)
     sigma = np.where(sigma > 0, sigma, np.inf)
     snr = np.sqrt(np.sum((env / sigma) ** 2, axis=1))
     local_max = ndimage.maximum_filter1d(snr, max(1, int(8 * period_s * fs)), mode="constant")
