@@ -64,6 +64,9 @@ filters:
   pulse_margin_s: 0.5           # samples masked/bridged on each side of a pulse
   pulse_edge_span_s: [1.0, 3.0] # inside a window: s before/after each MTQ edge whose shape is learned from the window's edges
   pulse_trend_degree: 5         # inside a window: polynomial degree of the slow trend and of the square wave's amplitude
+  pulse_max_per_window: 5       # more flagged stretches than this in one window = a misfit of the square-wave model, not
+                                #   thrusters (~1 per 15 min): the window's flags are withdrawn and reported, not bridged (-1 = no limit)
+  thruster_match_s: 1.0         # with THR1B: a detector flag and an activation match within this (s) in the cross-check
 
 # ---- estimation (paper section 3.1) ----------------------------------------------------
 estimate:
@@ -129,6 +132,7 @@ simulation:
                                 #   sets [8, 12]); null = the 7 windows in the first suitable slots (2.3-3.7 h), which keeps make demo within its
                                 #   time budget (8-12 h events cost ~1.7x the CPU per event)
   mtq_rise_s: 0.0               # torquer dipole rise time at each square-wave edge (linear ramp, s; 0 = ideal step)
+  mtq_tau_s: 0.0                # or: time constant of an inductive torquer (first-order coil current, s; 0 = none; not with mtq_rise_s)
   eclipse_near_window: false    # true: the plan prefers window times with a shadow entry/exit inside or near them
   eclipse_near_window_s: 300.0  # ... within this many seconds of the window edges
   srp_m_s2: 1.5e-8              # solar-radiation-pressure acceleration in sunlight (changes by this across a shadow transition)

@@ -765,6 +765,117 @@ def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: f
     return flag, (model[:, 0] if x.ndim == 1 else model)
 
 
+def withdraw_misfit_flags(time, flag, windows, max_per_window: int):
+    """Withdraw the pulse flags of a window holding more pulses than a thruster can explain.
+
+    Attitude thrusters fire about once per 15 min between the sub-manoeuvres and seldom
+    inside one: a window with dozens of flagged stretches holds a misfit of the square-wave
+    model (an edge shape, a drifting amplitude or a scale error it does not follow), not
+    dozens of thrusters. Bridging them would throw away the strongest data; their flags are
+    withdrawn instead (the model's remainder stays in the data, the least squares and its
+    residual tests see it) and each such window is reported.
+
+    Parameters
+    ----------
+    time : array_like, shape (n,)
+        Sample times (GPS s).
+    flag : array_like of bool, shape (n,)
+        The detector's flags.
+    windows : iterable of dict
+        The sub-manoeuvres (``start``, ``stop`` in GPS s; ``kind`` optional).
+    max_per_window : int
+        Most flagged stretches one window may hold and keep (negative: no limit).
+
+    Returns
+    -------
+    flag : ndarray of bool, shape (n,)
+        The flags, those of the withdrawn windows cleared.
+    withdrawn : list of dict
+        Per window whose flags were withdrawn: ``kind``, ``start``, ``stop`` (GPS s) and
+        ``n_flagged`` (stretches) and ``n_samples`` (flagged samples inside the window).
+    """
+    t = np.asarray(time, float)
+    out = np.array(flag, bool, copy=True)
+    withdrawn = []
+    if int(max_per_window) < 0 or not out.any():
+        return out, withdrawn
+    for w in windows or []:
+        sel = (t >= float(w["start"])) & (t < float(w["stop"]))
+        n_int = len(pulse_intervals(t[sel], out[sel]))
+        if n_int > int(max_per_window):
+            withdrawn.append({"kind": str(w.get("kind", "")), "start": float(w["start"]), "stop": float(w["stop"]),
+                              "n_flagged": int(n_int), "n_samples": int(out[sel].sum())})
+            # the whole stretch of each flag that touches the window (its margin included)
+            d = np.diff(np.concatenate([[0], out.astype(int), [0]]))
+            for a, b in zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]):
+                if sel[a:b].any():
+                    out[a:b] = False
+    for r in withdrawn:
+        log.warning("window %s %.1f-%.1f: %d pulse flags withdrawn (more than filters.pulse_max_per_window=%d: "
+                    "a misfit of the square-wave model, not thrusters)", r["kind"], r["start"], r["stop"],
+                    r["n_flagged"], int(max_per_window))
+    return out, withdrawn
+
+
+def activation_mask(time, activations, margin_s: float) -> np.ndarray:
+    """Samples within ``margin_s`` of a thruster activation (THR1B on-times).
+
+    Parameters
+    ----------
+    time : array_like, shape (n,)
+        Sample times (GPS s).
+    activations : iterable of (float, float)
+        (start, stop) of each activation (GPS s).
+    margin_s : float
+        Margin on each side (s).
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+        True within [start - margin, stop + margin] of any activation.
+    """
+    t = np.asarray(time, float)
+    out = np.zeros(t.size, bool)
+    for a, b in activations or []:
+        i0 = np.searchsorted(t, float(a) - margin_s, "left")
+        i1 = np.searchsorted(t, float(b) + margin_s, "right")
+        out[i0:i1] = True
+    return out
+
+
+def cross_check_activations(detected, activations, tol_s: float = 1.0):
+    """The ACC detector against the thruster activations: what each saw that the other did not.
+
+    A detected stretch is matched when an activation lies within ``tol_s`` of it (the
+    intervals, each widened by ``tol_s``, overlap), and an activation when a detected stretch does.
+
+    Parameters
+    ----------
+    detected : iterable of (float, float)
+        The detector's flagged stretches (GPS s; :func:`pulse_intervals`).
+    activations : iterable of (float, float)
+        The activations (GPS s; THR1B on-times).
+    tol_s : float, optional
+        Matching tolerance (s; default 1).
+
+    Returns
+    -------
+    unmatched : list of tuple
+        Detected stretches with no activation within ``tol_s``.
+    missed : list of tuple
+        Activations with no detected stretch within ``tol_s``.
+    """
+    det = [(float(a), float(b)) for a, b in detected or []]
+    act = [(float(a), float(b)) for a, b in activations or []]
+
+    def near(p, q):
+        return p[0] - tol_s <= q[1] and q[0] - tol_s <= p[1]
+
+    unmatched = [p for p in det if not any(near(p, q) for q in act)]
+    missed = [q for q in act if not any(near(p, q) for p in det)]
+    return unmatched, missed
+
+
 def pulse_intervals(time, flag) -> list[tuple[float, float]]:
     """Contiguous flagged stretches as (start, stop) times.
 

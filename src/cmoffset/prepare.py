@@ -96,12 +96,12 @@ def window_records(windows) -> list[dict]:
                     "score": _f(r.get("score", float("nan")))})
     return sorted(out, key=lambda r: r["start"])
 
-def _prepare_arrays(acc_ds, cfg: dict, windows=None) -> dict:
+def _prepare_arrays(acc_ds, cfg: dict, windows=None, thruster_intervals=None) -> dict:
     """Bridge gaps and pulses, band-pass, integrate: everything the estimate needs.
 
     Returns a dict of arrays on the (bridged) 10 Hz grid: time, lin_f, omega_dot_f, omega,
     products_f, bad (bridged | pulse | filter edge), segments, pulses (list of intervals),
-    fs."""
+    fs, and ``pulse_check`` (:func:`thruster_flags`)."""
     fc = flt.filter_config(cfg)
     ec = estimate_config(cfg)
     fs = float(acc_ds.attrs.get("sampling_hz", 10.0))
@@ -109,19 +109,12 @@ def _prepare_arrays(acc_ds, cfg: dict, windows=None) -> dict:
     t, both, bridged = flt.bridge_short_gaps(t, np.column_stack([lin, ang]), fs, float(fc["bridge_max_s"]))
     segments = flt.contiguous_segments(t, fs, acc_ds.attrs.get("gap_starts", ()), acc_ds.attrs.get("gap_stops", ()))
     raw = both.copy()  # gaps bridged, pulses not: what the step search and the spectra see
-    pulse = np.zeros(t.size, bool)
-    mtq = np.zeros_like(both)   # the MTQ square-wave model inside the windows (pulses are found on the rest)
     action = str(ec["pulse_action"]).lower()
-    period = float(with_defaults(cfg, "windows")["period_s"])
-    if action != "none":
-        for seg in segments:
-            pulse[seg], mtq[seg] = flt.detect_pulses_against_mtq(
-                t[seg], both[seg], windows or [], fs, period, float(fc["pulse_k_mad"]),
-                float(fc["pulse_median_s"]), float(fc["pulse_margin_s"]), fc["pulse_edge_span_s"],
-                int(fc["pulse_trend_degree"]), linear_columns=(0, 1, 2))
+    pulse, mtq, check = thruster_flags(t, both, segments, windows or [], cfg, thruster_intervals, fs)
     pulses = flt.pulse_intervals(t, pulse)
     if pulses:
-        log.info("%d attitude-thruster pulse(s) detected", len(pulses))
+        log.info("%d attitude-thruster pulse(s) %s", len(pulses),
+                 "from the thruster activations" if check["source"] == "thr1b" else "detected")
     if action == "bridge" and pulse.any():
         # bridged on the remainder, the square wave added back: a pulse on a torquer edge is
         # replaced by the edge, not by a straight line across it
@@ -141,9 +134,95 @@ def _prepare_arrays(acc_ds, cfg: dict, windows=None) -> dict:
     delay = 0.0 if zp else flt.group_delay_s(sos, 1.0 / period, fs)
     return {"delay_s": delay, "time": t, "lin_f": lin_f, "omega_dot_f": wd_f, "omega": omega, "products_f": prod_f,
             "bad": bad, "bridged": bridged, "pulse": pulse, "segments": segments, "pulses": pulses,
-            "fs": fs, "sos": sos, "zero_phase": zp, "lin_raw": raw[:, :3], "ang_raw": raw[:, 3:]}
+            "fs": fs, "sos": sos, "zero_phase": zp, "lin_raw": raw[:, :3], "ang_raw": raw[:, 3:],
+            "pulse_check": check}
 
-def prepare_event(acc_ds, windows, cfg: dict) -> xr.Dataset:
+
+def thruster_flags(t, x, segments, windows, cfg: dict, thruster_intervals=None, fs_hz: float = 10.0):
+    """The samples a thruster disturbs, from the activations when given, else from the ACC detector.
+
+    The detector (:func:`cmoffset.filters.detect_pulses_against_mtq`, per segment) always runs
+    unless ``estimate.pulse_action`` is none; a window holding more flagged stretches than
+    ``filters.pulse_max_per_window`` has them withdrawn (a misfit of the square-wave model,
+    :func:`cmoffset.filters.withdraw_misfit_flags`). With ``thruster_intervals`` (THR1B: every
+    activation) the flags are the activations widened by ``filters.pulse_margin_s`` and the
+    detector is the cross-check (:func:`cmoffset.filters.cross_check_activations`, within
+    ``filters.thruster_match_s``); without them the detector's flags are used.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times (GPS s), gaps bridged.
+    x : ndarray, shape (n, 6)
+        Linear (m/s²) and angular (rad/s²) accelerations side by side, AF.
+    segments : list of slice
+        Contiguous segments (:func:`cmoffset.filters.contiguous_segments`).
+    windows : list of dict
+        The sub-manoeuvres (:func:`window_records`).
+    cfg : dict
+        The configuration (``filters``, ``estimate.pulse_action``, ``windows.period_s``).
+    thruster_intervals : sequence of (float, float), optional
+        (start, stop) GPS s of every thruster activation; None: the detector's flags are used.
+    fs_hz : float, optional
+        Sampling rate (Hz; default 10).
+
+    Returns
+    -------
+    pulse : ndarray of bool, shape (n,)
+        The samples to bridge (or whose windows to drop).
+    mtq : ndarray, shape (n, 6)
+        The square-wave model inside the windows (zero elsewhere).
+    check : dict
+        ``source`` ("thr1b" | "acc_detector" | "none"), ``n_activations`` (within the data),
+        ``n_detected`` (the detector's stretches), ``detector_without_activation`` and
+        ``activations_missed`` (lists of [start, stop] GPS s; empty without activations),
+        ``tolerance_s`` and ``flags_withdrawn`` (:func:`cmoffset.filters.withdraw_misfit_flags`).
+
+    Raises
+    ------
+    ConfigError
+        For an activation that stops before it starts.
+    """
+    fc = flt.filter_config(cfg)
+    ec = estimate_config(cfg)
+    fs = float(fs_hz)
+    det = np.zeros(t.size, bool)
+    mtq = np.zeros_like(x)
+    period = float(with_defaults(cfg, "windows")["period_s"])
+    tol = float(fc["thruster_match_s"])
+    check = {"source": "none", "n_activations": 0, "n_detected": 0, "detector_without_activation": [],
+             "activations_missed": [], "tolerance_s": tol, "flags_withdrawn": []}
+    if str(ec["pulse_action"]).lower() == "none":
+        return det, mtq, check
+    for seg in segments:
+        det[seg], mtq[seg] = flt.detect_pulses_against_mtq(
+            t[seg], x[seg], windows, fs, period, float(fc["pulse_k_mad"]),
+            float(fc["pulse_median_s"]), float(fc["pulse_margin_s"]), fc["pulse_edge_span_s"],
+            int(fc["pulse_trend_degree"]), linear_columns=(0, 1, 2))
+    det, withdrawn = flt.withdraw_misfit_flags(t, det, windows, int(fc["pulse_max_per_window"]))
+    detected = flt.pulse_intervals(t, det)
+    check.update(n_detected=len(detected), flags_withdrawn=withdrawn)
+    if thruster_intervals is None:
+        check["source"] = "acc_detector"
+        return det, mtq, check
+    acts = []
+    for a, b in thruster_intervals:
+        if not float(b) >= float(a):
+            raise ConfigError(f"thruster_intervals: activation ({a}, {b}) stops before it starts "
+                              "(expected start <= stop, GPS s)")
+        if t.size and float(b) >= t[0] and float(a) <= t[-1]:
+            acts.append((float(a), float(b)))
+    pulse = flt.activation_mask(t, acts, float(fc["pulse_margin_s"]))
+    unmatched, missed = flt.cross_check_activations(detected, acts, tol)
+    check.update(source="thr1b", n_activations=len(acts),
+                 detector_without_activation=[[a, b] for a, b in unmatched],
+                 activations_missed=[[a, b] for a, b in missed])
+    if unmatched or missed:
+        log.info("thruster activations vs the ACC detector: %d detected stretch(es) without an activation within "
+                 "±%g s, %d activation(s) not detected", len(unmatched), tol, len(missed))
+    return pulse, mtq, check
+
+def prepare_event(acc_ds, windows, cfg: dict, thruster_intervals=None) -> xr.Dataset:
     """The prepared event (results/events/<id>/filtered.nc): everything the estimate needs.
 
     Short gaps bridged, attitude-thruster pulses found against the torquer square wave and
@@ -161,6 +240,10 @@ def prepare_event(acc_ds, windows, cfg: dict) -> xr.Dataset:
         The sub-manoeuvres (kind, axis, start, stop[, score]), as in windows.csv.
     cfg : dict
         The parsed configuration (``filters``, ``estimate``, ``windows.period_s``, ``af_to_srf``).
+    thruster_intervals : sequence of (float, float), optional
+        (start, stop) GPS s of every attitude-thruster activation (THR1B). Given, these
+        (± ``filters.pulse_margin_s``) are the pulses bridged or acted on and the ACC detector
+        is the cross-check (:func:`thruster_flags`); None: the detector's flags.
 
     Returns
     -------
@@ -171,12 +254,14 @@ def prepare_event(acc_ds, windows, cfg: dict) -> xr.Dataset:
         (bridged | pulse | filter edge), ``used`` (in a window and not bad), ``segment``
         (contiguous stretch id) and ``window`` (index into ``windows`` or -1); the filter
         (``sos``, ``zero_phase``, ``delay_s``, ``cascade``) and the torquer period
-        ``period_s`` (s, ``windows.period_s``) in attrs.
+        ``period_s`` (s, ``windows.period_s``) in attrs; ``pulse_source`` ("thr1b" |
+        "acc_detector" | "none") and ``pulse_check`` (JSON: the cross-check of the detector
+        against the activations and the windows whose flags were withdrawn, :func:`thruster_flags`).
     """
     recs = window_records(windows)
     ec = estimate_config(cfg)
     fc = flt.filter_config(cfg)
-    p = _prepare_arrays(acc_ds, cfg, recs)
+    p = _prepare_arrays(acc_ds, cfg, recs, thruster_intervals)
     t = p["time"]
     seg_id = np.full(t.size, -1, np.int32)
     for k, seg in enumerate(p["segments"]):
@@ -216,6 +301,7 @@ def prepare_event(acc_ds, windows, cfg: dict) -> xr.Dataset:
                "guard_s": float(ec["guard_s"]), "sos": np.asarray(p["sos"], float).ravel(),
                "cascade": json.dumps(fc["cascade"]), "pulse_action": str(ec["pulse_action"]),
                "period_s": float(with_defaults(cfg, "windows")["period_s"]),
+               "pulse_source": str(p["pulse_check"]["source"]), "pulse_check": json.dumps(p["pulse_check"]),
                "windows_start": np.array([w["start"] for w in recs], float),
                "windows_stop": np.array([w["stop"] for w in recs], float)})
     if acc_ds.attrs.get("event_id") is not None:

@@ -80,6 +80,8 @@ properties:
       pulse_margin_s: {default: 0.5, type: number, minimum: 0}
       pulse_edge_span_s: {default: [1.0, 3.0], type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
       pulse_trend_degree: {default: 5, type: integer, minimum: 0, maximum: 12}
+      pulse_max_per_window: {default: 5, type: integer, minimum: -1, description: "default 5; -1 = no limit"}
+      thruster_match_s: {default: 1.0, type: number, minimum: 0, description: "default 1 (s)"}
       detrend: {default: "linear", type: string, enum: [linear, constant, none]}
       zero_phase: {default: true, type: boolean}
       cascade:
@@ -170,6 +172,7 @@ properties:
           - {type: "null"}
           - {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 2}
       mtq_rise_s: {default: 0.0, type: number, minimum: 0, maximum: 1.5, description: "default 0 (s)"}
+      mtq_tau_s: {default: 0.0, type: number, minimum: 0, maximum: 0.6, description: "default 0 (s); config/simulation_harsh.yaml: 0.15"}
       eclipse_near_window: {default: false, type: boolean, description: "default false"}
       eclipse_near_window_s: {default: 300.0, type: number, minimum: 0, description: "default 300 (s)"}
       srp_m_s2: {default: 1.5e-08, type: number, minimum: 0, description: "default 1.5e-8"}

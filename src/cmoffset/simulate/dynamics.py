@@ -372,7 +372,8 @@ def integrate_attitude(ctx: DynamicsContext, t_samples: np.ndarray, y0: np.ndarr
         of the segment [a, b]. The MTQ dipole is linear in time within it,
         m(t) = m_a + dm_dt (t - a) (A m^2, constant between square-wave edges, a ramp across
         an edge of finite rise time, see `event.dipole_srf`); thruster torque (N m) and
-        control switch are constant.
+        control switch are constant. A first-order (coil) response adds two more items,
+        ``(..., m_exp (3,), tau_s float)``: m(t) = m_a + dm_dt (t - a) + m_exp exp(-(t - a) / tau_s).
 
     Returns
     -------
@@ -393,12 +394,22 @@ def integrate_attitude(ctx: DynamicsContext, t_samples: np.ndarray, y0: np.ndarr
     for a, b, i0, i1 in zip(bps[:-1], bps[1:], idx[:-1], idx[1:]):
         if b - a < 1e-9:
             continue
-        m_a, dm, tau, pd = drivers(float(a), float(b))
+        drive = drivers(float(a), float(b))
+        m_a, dm, tau, pd = drive[:4]
         m_a = tuple(float(v) for v in m_a)
         dm = tuple(float(v) for v in dm)
         tau = tuple(float(v) for v in tau)
         pd = float(pd)
-        if any(dm):
+        m_exp = tuple(float(v) for v in drive[4]) if len(drive) > 4 else (0.0, 0.0, 0.0)
+        if any(m_exp):
+            tau_s = float(drive[5])
+
+            def rhs(t, s, m_a=m_a, dm=dm, m_exp=m_exp, tau_s=tau_s, tau=tau, pd=pd, a=float(a)):
+                dt = t - a
+                x = np.exp(-dt / tau_s)
+                m = tuple(m_a[i] + dm[i] * dt + m_exp[i] * x for i in range(3))
+                return body_dynamics(t, *s.tolist(), ctx, m, tau, pd)
+        elif any(dm):
             def rhs(t, s, m_a=m_a, dm=dm, tau=tau, pd=pd, a=float(a)):
                 dt = t - a
                 m = (m_a[0] + dm[0] * dt, m_a[1] + dm[1] * dt, m_a[2] + dm[2] * dt)

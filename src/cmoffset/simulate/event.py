@@ -25,6 +25,8 @@ What real data hold (issue 10), as EventSpec options (defaults: the compact, gen
 - span_h: the seven sub-manoeuvres spread over 8-12 h as in paper Table 1 (plan_windows);
 - mtq_rise_s: the dipole follows each switch as a linear ramp of this duration
   (dipole_srf); the rigid-body integration restarts at both ends of every ramp;
+- mtq_tau_s: the dipole follows each switch as the current of a coil, a first-order
+  response of this time constant (dipole_srf; GRACE-FO-like torquers: 0.1-0.2 s);
 - Earth's shadow: conical model with penumbra (orbit.sunlight_fraction, ~10-20 s
   transitions), every entry/exit recorded in truth["shadow_transitions"] with its distance to
   the nearest window and its SRP change; eclipse_near_window makes the plan prefer window
@@ -167,6 +169,10 @@ class EventSpec:
     mtq_rise_s : float, optional
         Torquer dipole rise time at each square-wave edge (linear ramp), s; must be below a
         quarter period; default 0 (ideal square wave).
+    mtq_tau_s : float, optional
+        Time constant of an inductive torquer: the dipole follows each switch as a coil
+        current, first order (`dipole_srf`), s; below a tenth of a half period and not
+        together with mtq_rise_s; default 0 (none).
     eclipse_near_window : bool, optional
         The plan prefers window times next to a shadow entry / exit (only with nongrav);
         default False.
@@ -224,6 +230,7 @@ class EventSpec:
     span_h: tuple | None = None              # (lo, hi): first-to-last sub-manoeuvre span drawn in [lo, hi] h
                                              #   (paper Table 1: about 8-12 h); None = the first suitable slots
     mtq_rise_s: float = 0.0                  # torquer dipole rise time at each square-wave edge (linear ramp), s
+    mtq_tau_s: float = 0.0                   # time constant of an inductive (first-order) torquer response, s; 0 = none
     eclipse_near_window: bool = False        # the plan prefers window times next to a shadow entry/exit
     eclipse_near_window_s: float = 300.0     # ... within this distance (s) of the window
     sca_mode: str = "fused"                  # fused (star cameras + IMU) | star_camera (white noise sca_white_srf_rad)
@@ -393,14 +400,17 @@ def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inerti
     return windows
 
 
-def dipole_srf(t, windows, dipole_Am2: float, period_s: float, rise_s: float = 0.0) -> np.ndarray:
+def dipole_srf(t, windows, dipole_Am2: float, period_s: float, rise_s: float = 0.0,
+               tau_s: float = 0.0) -> np.ndarray:
     """MTQ dipole in SRF at times t: the square wave inside the windows, zero outside.
 
     The command switches at the edges e_k = start + k T/2 (k = 0 .. n, e_n = stop, zero
-    after it); the dipole follows each switch as a linear ramp over rise_s (the coil
-    current's rise), m(t) = c_{k-1} + (c_k - c_{k-1}) min(1, (t - e_k) / rise_s) for
-    e_k <= t < e_{k+1} (c_k the commanded level, c_{-1} = c_n = 0). rise_s = 0 gives the
-    ideal square wave.
+    after it). The dipole follows each switch either as a linear ramp over rise_s (a
+    current-regulated driver), m(t) = c_{k-1} + (c_k - c_{k-1}) min(1, (t - e_k) / rise_s)
+    for e_k <= t < e_{k+1} (c_k the commanded level, c_{-1} = c_n = 0), or, with tau_s > 0, as
+    the current of a coil driven by a voltage step (an inductive, first-order response),
+    m(t) = c_k + (m(e_k) - c_k) exp(-(t - e_k) / tau_s), m continuous at every edge and
+    decaying to zero after the stop. rise_s = tau_s = 0 gives the ideal square wave.
 
     Parameters
     ----------
@@ -415,27 +425,48 @@ def dipole_srf(t, windows, dipole_Am2: float, period_s: float, rise_s: float = 0
         Period T of the square wave, s.
     rise_s : float, optional
         Duration of the linear ramp at each switch, s; default 0.
+    tau_s : float, optional
+        Time constant of the first-order (L/R) response, s; default 0 (none). Not together
+        with ``rise_s``.
 
     Returns
     -------
     m : ndarray, shape (n, 3)
         Dipole, A m^2, SRF.
+
+    Raises
+    ------
+    ValueError
+        If both ``rise_s`` and ``tau_s`` are positive.
     """
+    if rise_s > 0 and tau_s > 0:
+        raise ValueError(f"dipole_srf: rise_s={rise_s!r} and tau_s={tau_s!r} (expected at most one of them > 0)")
     t = np.atleast_1d(np.asarray(t, dtype=float))
     m = np.zeros(t.shape + (3,))
     half = period_s / 2
+    tail = rise_s if tau_s <= 0 else 50.0 * tau_s   # exp(-50): the coil current has decayed
     for w in windows:
         n_half = int(round((w["stop"] - w["start"]) / half))
-        inside = (t >= w["start"]) & (t < w["stop"] + rise_s)
+        inside = (t >= w["start"]) & (t < w["stop"] + tail)
         tt = t[inside]
         k = np.clip(np.floor((tt - w["start"]) / half), 0, n_half).astype(int)
         level = np.where(k >= n_half, 0.0, w["m_first_sign"] * np.where(k % 2 == 0, 1.0, -1.0))
         prev = np.where(k == 0, 0.0, w["m_first_sign"] * np.where(k % 2 == 0, -1.0, 1.0))
-        if rise_s > 0:
-            frac = np.clip((tt - (w["start"] + k * half)) / rise_s, 0.0, 1.0)
+        since = tt - (w["start"] + k * half)
+        if tau_s > 0:
+            # the value at each edge, m(e_k) = c_{k-1} + (m(e_{k-1}) - c_{k-1}) exp(-T / (2 tau))
+            lv = w["m_first_sign"] * np.where(np.arange(n_half + 1) % 2 == 0, 1.0, -1.0)
+            lv[n_half] = 0.0
+            at_edge = np.zeros(n_half + 1)
+            decay = np.exp(-half / tau_s)
+            for j in range(1, n_half + 1):
+                at_edge[j] = lv[j - 1] + (at_edge[j - 1] - lv[j - 1]) * decay
+            unit = level + (at_edge[k] - level) * np.exp(-since / tau_s)
+        elif rise_s > 0:
+            unit = prev + (level - prev) * np.clip(since / rise_s, 0.0, 1.0)
         else:
-            frac = np.ones_like(tt)
-        m[inside, AXIS_INDEX[w["m_axis_srf"]]] = dipole_Am2 * (prev + (level - prev) * frac)
+            unit = level
+        m[inside, AXIS_INDEX[w["m_axis_srf"]]] = dipole_Am2 * unit
     return m
 
 
@@ -580,6 +611,9 @@ def _validate(spec: EventSpec) -> None:
     half = spec.period_s / 2
     if not 0.0 <= spec.mtq_rise_s < half / 2:
         raise ValueError(f"EventSpec.mtq_rise_s: {spec.mtq_rise_s!r} (expected 0 <= rise < a quarter period, {half / 2} s)")
+    if not 0.0 <= spec.mtq_tau_s < half / 10 or (spec.mtq_tau_s > 0 and spec.mtq_rise_s > 0):
+        raise ValueError(f"EventSpec.mtq_tau_s: {spec.mtq_tau_s!r} (expected 0 <= tau < a tenth of a half period, "
+                         f"{half / 10} s, and mtq_rise_s = 0 when tau > 0)")
     if spec.sca_mode not in ("fused", "star_camera"):
         raise ValueError(f"EventSpec.sca_mode: {spec.sca_mode!r} (expected fused | star_camera)")
     if spec.span_h is not None and not (len(spec.span_h) == 2 and 0 < spec.span_h[0] <= spec.span_h[1]):
@@ -730,14 +764,20 @@ def simulate_event(spec, rng: np.random.Generator):
         return on
 
     def dipole(tt):
-        return dipole_srf(tt, windows, spec.dipole_Am2, spec.period_s, spec.mtq_rise_s)
+        return dipole_srf(tt, windows, spec.dipole_Am2, spec.period_s, spec.mtq_rise_s, spec.mtq_tau_s)
 
     def drivers(a, b):
+        tm = 0.5 * (a + b)
+        if spec.mtq_tau_s > 0:
+            # first-order response: the commanded level c plus (m(a) - c) exp(-(t - a) / tau)
+            level = dipole_srf(np.array([tm]), windows, spec.dipole_Am2, spec.period_s)[0]
+            m_a = dipole(np.array([a]))[0]
+            return (level, np.zeros(3), thruster_drive(tm, pulses, "torque_srf_Nm")[0], pd_flag(tm)[0],
+                    m_a - level, spec.mtq_tau_s)
         # the dipole is linear between breakpoints: value and slope from two interior points
         ta, tb = a + 1e-3 * (b - a), b - 1e-3 * (b - a)
         ma, mb = dipole(np.array([ta, tb]))
         slope = (mb - ma) / (tb - ta)
-        tm = 0.5 * (a + b)
         return (ma - slope * (ta - a), slope, thruster_drive(tm, pulses, "torque_srf_Nm")[0], pd_flag(tm)[0])
 
     bps = [dipole_edges(windows, spec.period_s, spec.mtq_rise_s)]
@@ -879,6 +919,7 @@ def simulate_event(spec, rng: np.random.Generator):
         w["dipole_Am2"] = spec.dipole_Am2
         w["period_s"] = spec.period_s
         w["mtq_rise_s"] = spec.mtq_rise_s
+        w["mtq_tau_s"] = spec.mtq_tau_s
     transitions = _shadow_transitions_near_windows(t, nu, windows, spec.srp_m_s2 if spec.nongrav else 0.0, sun_srf)
     event_id = spec.event_id or f"{spec.satellite}_{utc_day(bracket_start).isoformat()}"
     truth = {
@@ -892,7 +933,7 @@ def simulate_event(spec, rng: np.random.Generator):
         "ang_misalign_af_rad": misalign.tolist(), "ang_gain_matrix_af": K_ang.tolist(),
         "bias_lin_af_m_s2": b_lin.tolist(), "bias_ang_af_rad_s2": b_ang.tolist(),
         "coupling_srf_m_s2_per_Am2": C.tolist(),
-        "mtq_rise_s": spec.mtq_rise_s,
+        "mtq_rise_s": spec.mtq_rise_s, "mtq_tau_s": spec.mtq_tau_s,
         "noise": {"lin_asd_af_m_s2_rtHz": [v * nscale for v in ins.LIN_ASD_AF],
                   "ang_asd_af_rad_s2_rtHz": [v * nscale for v in ins.ANG_ASD_AF],
                   "corner_hz": ins.NOISE_CORNER_HZ,

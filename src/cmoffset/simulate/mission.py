@@ -179,13 +179,14 @@ def event_options(sim: dict) -> dict:
     Returns
     -------
     options : dict
-        ``mtq_rise_s``, ``eclipse_near_window``, ``eclipse_near_window_s``, ``sca_mode``,
+        ``mtq_rise_s``, ``mtq_tau_s``, ``eclipse_near_window``, ``eclipse_near_window_s``, ``sca_mode``,
         ``srp_m_s2``, ``span_h`` (tuple or None) and ``coupling_m_s2_per_Am2`` (3x3 tuple or
         None), as `EventSpec` takes them.
     """
     sim = with_defaults({"simulation": sim}, "simulation")
     opts = {
         "mtq_rise_s": float(sim["mtq_rise_s"]),
+        "mtq_tau_s": float(sim["mtq_tau_s"]),
         "eclipse_near_window": bool(sim["eclipse_near_window"]),
         "eclipse_near_window_s": float(sim["eclipse_near_window_s"]),
         "sca_mode": str(sim["sca_mode"]),
