@@ -95,7 +95,9 @@ estimate:
   step_k_sigma: 8.0             # a step is a peak of the combined step statistic above this many robust sigma
   step_max_bias_sigma: 0.1      # act on a step whose bias on d, if ignored, exceeds this fraction of the CRB sigma
   step_shape_terms: 3           # nuisance columns per step and axis: the fitted profile and its first time derivatives
-  residual_test: drop           # a window whose residuals are inconsistent with the noise outside the windows: drop | report
+  residual_test: influence      # a window whose residuals are inconsistent with the noise outside the windows: influence (dropped only
+                                #   when leaving it out moves d beyond that change's noise; else kept at full weight, its misfit in the HAC
+                                #   sigma) | drop (on the chi2 test alone: drops the strongest windows first under scale-factor misfits) | report
   residual_p_value: 1.0e-3      # ... at this p-value per event (divided among the windows and axes)
 sca1b:
   enabled: true                 # the attitude-based solution (paper section 2.2, eq. 6)

@@ -63,13 +63,30 @@ def mission_config(name: str, seed: int | None = None) -> dict:
 
 
 def paper_method(cfg: dict) -> dict:
-    """The paper's method: the same cascade and WLS, no pulse or step handling, eq. 9-10 sigma."""
+    """The paper's plain method: the same cascade and WLS over all windows, no pulse or step
+    handling, no residual test, no usable-fraction or identifiability checks, eq. 9-10 sigma."""
     out = copy.deepcopy(cfg)
-    out["estimate"]["pulse_action"] = "none"
-    if "step_action" in out["estimate"]:
-        out["estimate"]["step_action"] = "none"
-    out["estimate"]["sigma"] = "paper"
+    out["estimate"].update({"pulse_action": "none", "step_action": "none", "sigma": "paper",
+                            "residual_test": "report", "min_window_fraction": 0.0, "max_sigma_um": 1.0e6})
     return out
+
+
+def window_rows(est: dict, truth: dict, config: str) -> list[dict]:
+    """Per window of an event ("ours", ACC solution): used, dropped (with the reason's first
+    words) or kept with a misfit, its kind and its share of the Fisher information per SRF axis."""
+    sol = est.get("acc") or {}
+    info = sol.get("information") or {}
+    misfit = {r["start"] for r in sol.get("windows_misfit", [])}
+    rows = []
+    for w in info.get("per_window", []):
+        state = "used" if w["used"] else "dropped"
+        if w["used"] and w["start"] in misfit:
+            state = "kept (misfit)"
+        rows.append({"config": config, "event": truth["event_id"], "kind": w["kind"], "state": state,
+                     "reason": (w.get("reason") or "")[:40],
+                     "clean": not near_transition(truth, CLEAN_MARGIN_S),
+                     **{f"share_{a}": (w["share_srf"] or [np.nan] * 3)[i] for i, a in enumerate("xyz")}})
+    return rows
 
 
 def near_transition(truth: dict, margin_s: float) -> bool:
@@ -88,9 +105,10 @@ def instrument_removed(acc, truth):
     return out
 
 
-def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None):
+def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None, windows_out: list | None = None):
     """The rows of one simulated event; with ``keep``, (prepared event, estimate, truth, clean) of
-    "ours" is appended to it for the mission-level calibration (:func:`acc_cal_rows`)."""
+    "ours" is appended to it for the mission-level calibration (:func:`acc_cal_rows`); with
+    ``windows_out``, the per-window rows of "ours" (:func:`window_rows`)."""
     acc, sca, truth = simulate_event(spec, np.random.default_rng(seed_seq))
     brackets = pd.DataFrame([[truth["start"], truth["stop"]]], columns=["start", "stop"])
     rows = []
@@ -103,6 +121,9 @@ def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None):
         runtime = time.perf_counter() - t0
         if keep is not None and name == "ours":
             keep.append((prepared, est, truth, not near_transition(truth, CLEAN_MARGIN_S)))
+        if windows_out is not None and name == "ours":
+            windows_out += window_rows(est, truth, "")
+        crb_all = ((est.get("acc") or {}).get("information") or {}).get("crb_all_windows_srf_um") or [np.nan] * 3
         d_true = np.asarray(truth["d_srf_m"]) * 1e6
         # what ACC-only data would give with a perfect instrument (the SCA1B solution sees only the
         # linear scale factors, 0.6 %: its scale-removed error is not computed)
@@ -131,8 +152,21 @@ def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None):
                          **{f"errcal_{a}": d_cal[method][i] - d_true[i] for i, a in enumerate("xyz")},
                          **{f"sigcal_{a}": sig_cal[method][i] for i, a in enumerate("xyz")},
                          **{f"sig_{a}": sig[i] for i, a in enumerate("xyz")},
-                         **{f"crb_{a}": (sol.get("crb_srf_um") or [np.nan] * 3)[i] for i, a in enumerate("xyz")}})
+                         **{f"crb_{a}": (sol.get("crb_srf_um") or [np.nan] * 3)[i] for i, a in enumerate("xyz")},
+                         **{f"crball_{a}": np.nan if crb_all[i] is None else crb_all[i] for i, a in enumerate("xyz")}})
     return rows
+
+
+def window_summary(wdf: pd.DataFrame) -> pd.DataFrame:
+    """Per window kind and state (used, kept with a misfit, dropped): how many, and the information
+    they hold per SRF axis (mean share per event, clean events)."""
+    if wdf.empty:
+        return wdf
+    n_ev = max(wdf["event"].nunique(), 1)
+    out = wdf.groupby(["kind", "state"]).agg(
+        n=("event", "size"), **{f"info share {a} (per event)": (f"share_{a}", lambda v: float(np.nansum(v)) / n_ev)
+                                for a in "xyz"}).reset_index()
+    return out
 
 
 def acc_cal_rows(kept: list, cfg: dict) -> list[dict]:
@@ -193,6 +227,10 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
             row[f"RMS {a} (clean)"] = float(np.sqrt(np.mean(clean[f"err_{a}"] ** 2))) if len(clean) else np.nan
             row[f"RMS {a} (scale removed)"] = float(np.sqrt(np.mean(clean[f"errcal_{a}"] ** 2))) if len(clean) else np.nan
             row[f"CRB {a}"] = float(np.nanmean(clean[f"crb_{a}"])) if len(clean) else np.nan
+            cb = clean[f"crball_{a}"] if f"crball_{a}" in clean else pd.Series(dtype=float)
+            row[f"CRB all windows {a}"] = float(np.nanmean(cb)) if cb.notna().any() else np.nan
+            row[f"RMS/CRBall {a} (clean)"] = row[f"RMS {a} (clean)"] / row[f"CRB all windows {a}"] \
+                if np.isfinite(row[f"CRB all windows {a}"]) else np.nan
             row[f"n {a} (clean)"] = int(clean[f"err_{a}"].notna().sum())
         # an efficient, unbiased estimator: sum_k (err_k / CRB_k)^2 ~ chi2_n over n clean events, so
         # RMS / CRB stays below sqrt(chi2_0.95(n) / n) in 95 % of missions (1.39 for n = 8, 1.30 for 12)
@@ -208,7 +246,7 @@ CLEAN_MARGIN_S = 60.0
 def main(argv=None) -> int:
     global CLEAN_MARGIN_S
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--n-events", type=int, default=12)
+    p.add_argument("--n-events", "--events", type=int, default=12, help="events per configuration")
     p.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     p.add_argument("--clean-margin-s", type=float, default=60.0,
                    help="an event is clean when no shadow transition lies within this of a window")
@@ -224,9 +262,9 @@ def main(argv=None) -> int:
         cfg = mission_config(name, a.seed)
         specs, seeds, _rng, _trims = plan_mission(cfg, a.n_events)
         t0 = time.perf_counter()
-        rows, kept = [], []
+        rows, kept, wrows = [], [], []
         for spec, seed in zip(specs, seeds):
-            rows += one_event(spec, seed, {"ours": cfg, "paper": paper_method(cfg)}, kept)
+            rows += one_event(spec, seed, {"ours": cfg, "paper": paper_method(cfg)}, kept, wrows)
         rows += acc_cal_rows(kept, cfg)
         del kept
         df = pd.DataFrame(rows)
@@ -234,7 +272,23 @@ def main(argv=None) -> int:
         all_rows.append(df)
         print(f"\n=== {name} (seed {cfg['simulation'].get('seed', 0)}): {a.n_events} events, "
               f"{time.perf_counter() - t0:.0f} s ===")
-        print(summary(df).round(2).to_string(index=False))
+        summ = summary(df)
+        print(summ.round(2).to_string(index=False))
+        wdf = pd.DataFrame(wrows)
+        print(f"\n  windows of acc:ours ({name}, all {a.n_events} events): per kind and state, the mean share of an "
+              "event's Fisher information per SRF axis")
+        print(window_summary(wdf).round(3).to_string(index=False))
+        lost = wdf[wdf["state"] == "dropped"] if not wdf.empty else wdf
+        print("  information lost per event (dropped windows), SRF x y z: "
+              + " ".join(f"{float(lost[f'share_{x}'].sum()) / max(a.n_events, 1):.3f}" if not lost.empty else "0.000"
+                         for x in "xyz"))
+        ours = summ[summ["method"] == "acc:ours"].iloc[0]
+        paper = summ[summ["method"] == "acc:paper"].iloc[0]
+        print("  clean RMS (um) acc:ours / acc:paper (the paper's plain method, all windows, no checks) / "
+              "CRB of all windows, and ours over that CRB:")
+        for x in "xyz":
+            print(f"    {x}: {ours[f'RMS {x} (clean)']:.3f} / {paper[f'RMS {x} (clean)']:.3f} / "
+                  f"{ours[f'CRB all windows {x}']:.3f}  ->  {ours[f'RMS/CRBall {x} (clean)']:.2f}")
     if a.csv:
         pd.concat(all_rows).to_csv(a.csv, index=False)
     return 0

@@ -4,7 +4,7 @@
 #       --configfile config.yaml config/simulation_harsh.yaml --config source=synthetic
 simulation:
   span_h: [8.0, 12.0]            # events as long as in paper Table 1
-  mtq_rise_s: 0.02               # torquer current switching in 20 ms: sharp edges at 10 Hz
+  mtq_tau_s: 0.15                # inductive torquers: the coil current follows each switch first-order, time constant 0.15 s
   eclipse_near_window: true      # windows placed next to shadow entries/exits where the orbit allows
   eclipse_near_window_s: 180.0   # ... inside or within 3 min of a window
   srp_m_s2: 3.0e-8               # a few 1e-8 m/s^2 SRP change across each ~10-20 s penumbra

@@ -435,7 +435,7 @@ def test_harsh_overlay_is_valid_and_sets_what_it_says():
     base = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
     cfg = validate_config(deep_update(base, harsh))
     opts = event_options(cfg["simulation"])
-    assert opts["sca_mode"] == "star_camera" and opts["eclipse_near_window"] and opts["mtq_rise_s"] > 0
+    assert opts["sca_mode"] == "star_camera" and opts["eclipse_near_window"] and (opts["mtq_rise_s"] > 0 or opts["mtq_tau_s"] > 0)
     assert cfg["simulation"]["sca_white_urad"] == [12.0, 12.0, 35.0]
     cfg["trims_files"] = {s: str(REPO_ROOT / p) for s, p in cfg["trims_files"].items()}
     specs, _, _, _ = plan_mission(cfg, 3)

@@ -9,6 +9,13 @@ outside the windows), dof, sigma0, n_samples, status ("ok" | "underdetermined: x
 "failed: ..."), identifiability (from the Fisher information less the share that the ACC
 angular noise alone would give: ``basis``, ``sigma_eigen_af_um``, ``regressor_noise_fraction``),
 windows_used / windows_dropped (with reason) / windows_masked (with reason),
+windows_misfit (windows whose residuals fail the test against the noise but whose omission
+moves d within its noise: kept at full weight, with the leave-one-out change of d in σ of that
+change), information (each window's share of the Fisher information per SRF axis, the share the
+dropped ones took away, the CRB of all windows beside that of those used), pulse_check (the
+thruster source, THR1B activations or the ACC detector, the detector's flags without an
+activation within ±``filters.thruster_match_s`` and the activations it missed, the windows whose
+flags were withdrawn as a model misfit),
 residual_rms_per_window (with the residual test against the noise outside the windows:
 chi2_over_dof_af, dof_af, p_value), transitions (steps of the linear accelerations: t0,
 duration, amplitude, the bias each would leave if ignored, the action: nuisance regressor,
@@ -42,6 +49,7 @@ Model (eq. 1-4): the linear acceleration caused by the calibration manoeuvre is
 
 from __future__ import annotations
 
+import json
 import logging
 import time as _time
 from pathlib import Path
@@ -101,6 +109,10 @@ def solve_event(prepared, windows, cfg: dict, sca_ds=None, event_id: str | None 
     prep["steps"] = detect_transitions(prep, cfg) if str(ec["step_action"]).lower() != "none" else []
     acc = solve(prep, prep["lin_f"], prep["omega_dot_f"], prep["products_f"], recs, cfg, residual_test=True)
     acc["pulses"] = [[a, b] for a, b in prep["pulses"]]
+    attrs = getattr(prepared, "attrs", None) or {}
+    if "pulse_check" in attrs:
+        # the thruster source (THR1B activations or the ACC detector) and their cross-check
+        acc["pulse_check"] = json.loads(attrs["pulse_check"])
     # the SCA1B solution shares the linear accelerations: the steps the ACC solution fitted
     # (in band, from the linear channels alone) are taken out of them, and the windows it
     # found non-stationary are left out

@@ -45,7 +45,7 @@ def estimate_config(cfg: dict) -> dict:
     ------
     ConfigError
         When ``sigma`` is not hac | paper, ``pulse_action`` not bridge | drop | none,
-        ``step_action`` not regress | drop | none, ``residual_test`` not drop | report, or
+        ``step_action`` not regress | drop | none, ``residual_test`` not influence | drop | report, or
         ``hac_taper`` not one of :data:`cmoffset.noise.TAPERS`.
     """
     e = with_defaults(cfg, "estimate")
@@ -55,8 +55,8 @@ def estimate_config(cfg: dict) -> dict:
         raise ConfigError(f"estimate.pulse_action: {e['pulse_action']!r} (expected bridge | drop | none)")
     if str(e["step_action"]).lower() not in ("regress", "drop", "none"):
         raise ConfigError(f"estimate.step_action: {e['step_action']!r} (expected regress | drop | none)")
-    if str(e["residual_test"]).lower() not in ("drop", "report"):
-        raise ConfigError(f"estimate.residual_test: {e['residual_test']!r} (expected drop | report)")
+    if str(e["residual_test"]).lower() not in ("influence", "drop", "report"):
+        raise ConfigError(f"estimate.residual_test: {e['residual_test']!r} (expected influence | drop | report)")
     if str(e["hac_taper"]).lower() not in noise.TAPERS:
         raise ConfigError(f"estimate.hac_taper: {e['hac_taper']!r} (expected one of {noise.TAPERS})")
     return e

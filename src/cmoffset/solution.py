@@ -121,7 +121,9 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     res_rms, chi_num, resid_tests = _residual_tests(blocks, per_window, var_out, f_psd, S_psd, fs)
     F_ext = (_extended_fisher(blocks, per_window, f_psd, S_psd, fs, band) if S_psd is not None and q
              else np.zeros((m + q, m + q)))
-    more = _residual_drops(resid_tests, len(blocks), ec) if residual_test else {}
+    influence = (_influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_sub, F, det_idx, q, ec)
+                 if residual_test and S_psd is not None else {})
+    more = _residual_drops(resid_tests, len(blocks), ec, influence) if residual_test else {}
     if more:
         sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, False, {**_drop, **more})
         sol["transitions"] = transitions or sol.get("transitions", [])
@@ -149,7 +151,15 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
         "_nuisance_fit_f": sum((np.outer(g, nuis_sub[3 * j: 3 * j + 3]) for j, g in enumerate(nuis)),
                                np.zeros_like(lin_f)) if nuis else None,
         "residual_rms_per_window": res_rms,
+        "windows_misfit": [rec for rec in influence.values() if rec.get("action") == "kept"],
     })
+    for b in blocks:
+        b[0].pop("_fisher_af", None)
+    for rec in out["windows_used"]:
+        rec.pop("_fisher_af", None)
+    if S_psd is not None:
+        out["information"] = information_report(prep, omega_dot_f, products_f, windows, out["windows_dropped"],
+                                                f_psd, S_psd, band, R, out["crb_srf_um"])
     return out
 
 
@@ -232,7 +242,9 @@ def _identifiability(blocks, omega_dot_f, runs, f_psd, S_psd, fs, band, N, ec):
         # would count as information: subtract its expectation (errors in variables)
         F_reg = np.zeros((3, 3))
         for w, sl, valid, A, l_w, wd_w in blocks:
-            F += noise.whittle_fisher(A, valid, f_psd, S_psd, fs, band)
+            F_w = noise.whittle_fisher(A, valid, f_psd, S_psd, fs, band)
+            w["_fisher_af"] = F_w   # internal, for the leave-one-out test (removed from the output)
+            F += F_w
             Fr = noise.regressor_noise_fisher(omega_dot_f, runs, valid, f_psd, S_psd, fs, band)
             if Fr is not None:
                 F_reg += Fr
@@ -418,19 +430,167 @@ def _extended_fisher(blocks, per_window, f_psd, S_psd, fs, band):
     return F_ext
 
 
-def _residual_drops(resid_tests, n_blocks, ec):
+def _residual_drops(resid_tests, n_blocks, ec, influence=None):
     """The windows to drop (start → reason) for residuals inconsistent with the noise outside the
-    windows (p below ``estimate.residual_p_value`` / (3 n_windows), ``estimate.residual_test:
-    drop``), if enough windows remain; empty otherwise."""
+    windows (p below ``estimate.residual_p_value`` / (3 n_windows)), if enough windows remain;
+    empty otherwise. ``estimate.residual_test: drop`` drops on the χ² test alone; ``influence``
+    only those of them whose omission moves d beyond its noise (``influence``, start → record
+    of :func:`_influence_tests` with ``action`` "drop"); ``report`` none."""
     p_thr = float(ec["residual_p_value"]) / max(3 * n_blocks, 1)
+    mode = str(ec["residual_test"]).lower()
     flagged = [(w, pv, ratio, nu) for w, pv, ratio, nu in resid_tests if pv < p_thr]
-    if not (flagged and str(ec["residual_test"]).lower() == "drop"
-            and n_blocks - len(flagged) >= int(ec["min_windows"])):
+    if mode == "influence":
+        flagged = [f for f in flagged if (influence or {}).get(f[0]["start"], {}).get("action") == "drop"]
+    if not (flagged and mode in ("drop", "influence") and n_blocks - len(flagged) >= int(ec["min_windows"])):
         return {}
-    return {w["start"]: (f"residuals inconsistent with the noise outside the windows (chi2/dof "
-                         f"{', '.join(f'{r:.2f}' for r in ratio)} for dof {', '.join(f'{v:.0f}' for v in nu)}, "
-                         f"p = {pv:.1e} < {p_thr:.1e}): a non-stationary stretch")
-            for w, pv, ratio, nu in flagged}
+    out = {}
+    for w, pv, ratio, nu in flagged:
+        why = (f"residuals inconsistent with the noise outside the windows (chi2/dof "
+               f"{', '.join(f'{r:.2f}' for r in ratio)} for dof {', '.join(f'{v:.0f}' for v in nu)}, "
+               f"p = {pv:.1e} < {p_thr:.1e})")
+        rec = (influence or {}).get(w["start"])
+        if rec is not None:
+            why += (f" and leaving it out moves d by {rec['delta_d_over_sigma_max']:.1f} sigma of that change "
+                    f"(chi2 {rec['chi2']:.1f} for {rec['dof']} dof, p = {rec['p_value']:.1e})")
+        out[w["start"]] = why + ": a non-stationary stretch"
+    return out
+
+
+def _influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_sub, F, det_idx, q, ec):
+    """What each window with excess residuals does to d: the leave-one-out change against its noise.
+
+    A misfit proportional to the signal (scale factors, an edge shape the model does not
+    hold) fails a χ² test against the noise alone first in the strongest windows, while what
+    it does to d can be a fraction of σ. For each window whose residual test fails (p below
+    ``estimate.residual_p_value`` / (3 n_windows)) the solution without it,
+    d₋w = (N - N_w)⁻¹ (b - b_w) from the same normal equations, is compared with d: under the
+    noise alone Δd = d₋w - d has the covariance F₋w⁻¹ - F⁻¹ (the Whittle information of the
+    other windows and of all: Hausman's difference of an efficient and a consistent estimator);
+    χ² = Δdᵀ (F₋w⁻¹ - F⁻¹)⁺ Δd with the rank as dof. The window is dropped (``action`` "drop")
+    when p < ``estimate.residual_p_value`` / n_windows, and kept at full weight otherwise
+    (``kept``: the excess residuals are in its HAC σ, d keeps its information). Windows
+    without which d is not determined are kept. Returns {window start: record}."""
+    from scipy.stats import chi2 as _chi2
+
+    p_thr = float(ec["residual_p_value"]) / max(3 * len(blocks), 1)
+    out = {}
+    m = det_idx.size
+    Fd = F[np.ix_(det_idx, det_idx)]
+    try:
+        C_all = np.linalg.inv(Fd)
+    except np.linalg.LinAlgError:
+        return out
+    b_all = np.einsum("kai,kab,kb->i", Ad, Pk, l_all)
+    for (w, pv, ratio, nu), (Aw, Pfull, e, valid) in zip(resid_tests, per_window):
+        if pv >= p_thr:
+            continue
+        A_w = Aw[valid]
+        l_w = (e + np.einsum("kaj,j->ka", Aw, d_sub))[valid]
+        P_w = Pfull[valid]
+        N_w = np.einsum("kai,kab,kbj->ij", A_w, P_w, A_w)
+        b_w = np.einsum("kai,kab,kb->i", A_w, P_w, l_w)
+        rec = {"kind": w["kind"], "start": w["start"], "stop": w["stop"], "residual_p_value": _f(pv),
+               "chi2_over_dof_af": _fl(ratio)}
+        F_w = w.get("_fisher_af")
+        # the step regressors that only this window informs leave with it
+        cols = np.ones(N_sub.shape[0], bool)
+        cols[m:] = np.diag(N_sub - N_w)[m:] > 1e-9 * np.maximum(np.diag(N_sub)[m:], 1e-300)
+        N_rest = (N_sub - N_w)[np.ix_(cols, cols)]
+        if F_w is None or np.linalg.cond(N_rest) > 1e12:
+            out[w["start"]] = {**rec, "action": "kept", "why": "d is not determined without it"}
+            continue
+        F_rest = Fd - F_w[np.ix_(det_idx, det_idx)]
+        try:
+            C_rest = np.linalg.inv(F_rest)
+        except np.linalg.LinAlgError:
+            out[w["start"]] = {**rec, "action": "kept", "why": "d is not determined without it"}
+            continue
+        dd = np.linalg.solve(N_rest, (b_all - b_w)[cols])[:m] - d_sub[:m]
+        V = 0.5 * ((C_rest - C_all) + (C_rest - C_all).T)
+        lam, U = np.linalg.eigh(V)
+        keep = lam > 1e-9 * max(lam.max(), 1e-300)
+        z = (U[:, keep].T @ dd) / np.sqrt(lam[keep])
+        c2 = float(np.sum(z**2))
+        dof = int(keep.sum())
+        p_inf = float(_chi2.sf(c2, dof)) if dof else 1.0
+        dsig = np.abs(dd) / np.sqrt(np.maximum(np.diag(V), 1e-300))
+        drop = p_inf < float(ec["residual_p_value"]) / max(len(blocks), 1)
+        out[w["start"]] = {**rec, "delta_d_af_um": _fl(dd * 1e6), "delta_d_over_sigma": _fl(dsig),
+                           "delta_d_over_sigma_max": _f(float(np.max(dsig))), "chi2": _f(c2), "dof": dof,
+                           "p_value": _f(p_inf), "action": "drop" if drop else "kept",
+                           "why": ("leaving it out moves d beyond its noise" if drop else
+                                   "its misfit moves d within its noise: kept at full weight, the excess "
+                                   "residuals in its HAC sigma")}
+    return out
+
+
+def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S_psd, band, R, crb_used_srf_um):
+    """What the dropped windows took away: each window's share of the Fisher information per SRF
+    axis, and the Cramér–Rao bound of all windows beside that of those used.
+
+    Every window counts with all its samples that are data (bridged gap samples excepted; pulses
+    and filter transients included, as the paper's plain method would use them), in the
+    passband (``band``) against the noise PSD outside the windows.
+
+    Parameters
+    ----------
+    prep : dict
+        The prepared arrays (:func:`cmoffset.prepare.prepared_view`).
+    omega_dot_f, products_f : ndarray
+        The band-passed regressors (n, 3) and (n, 6) of the solution.
+    windows : iterable of dict
+        All the event's windows (:func:`cmoffset.prepare.window_records`).
+    dropped : list of dict
+        The dropped windows (``start``, ``reason``).
+    f_psd, S_psd : ndarray
+        The noise PSD outside the windows (Hz; (m/s²)²/Hz per AF axis).
+    band : callable
+        The CRB band (:func:`_passband`).
+    R : ndarray, shape (3, 3)
+        SRF from AF.
+    crb_used_srf_um : list of float
+        The CRB of the windows used (µm, SRF).
+
+    Returns
+    -------
+    dict
+        ``crb_all_windows_srf_um`` and ``crb_used_srf_um`` (µm, SRF; None where singular),
+        ``lost_share_srf`` (Σ of the dropped windows' shares per SRF axis) and ``per_window``:
+        kind, start, ``used`` (bool), ``reason`` (dropped ones) and ``share_srf`` (the window's
+        diagonal information per SRF axis over that of all windows).
+    """
+    from .prepare import window_records
+
+    t = prep["time"]
+    shift = prep.get("delay_s", 0.0)
+    why = {d["start"]: d.get("reason", "") for d in dropped}
+    per, Fs = [], []
+    for w in window_records(windows):
+        i0 = int(np.searchsorted(t, w["start"] + shift, "left"))
+        i1 = int(np.searchsorted(t, w["stop"] + shift, "left"))
+        if i1 - i0 < 2:
+            F_w = np.zeros((3, 3))
+        else:
+            sl = slice(i0, i1)
+            valid = ~prep["bridged"][sl] & np.all(np.isfinite(prep["lin_f"][sl]), axis=1) \
+                & np.all(np.isfinite(omega_dot_f[sl]), axis=1)
+            A = design_matrix(None, np.nan_to_num(omega_dot_f[sl]), np.nan_to_num(products_f[sl]))
+            F_w = noise.whittle_fisher(A, valid, f_psd, S_psd, prep["fs"], band)
+        Fs.append(R @ F_w @ R.T)
+        per.append({"kind": w["kind"], "start": w["start"], "used": w["start"] not in why,
+                    **({"reason": why[w["start"]]} if w["start"] in why else {})})
+    F_all = sum(Fs, np.zeros((3, 3)))
+    diag = np.maximum(np.diag(F_all), 1e-300)
+    for rec, F_w in zip(per, Fs):
+        rec["share_srf"] = _fl(np.diag(F_w) / diag)
+    lost = np.sum([np.diag(F_w) / diag for rec, F_w in zip(per, Fs) if not rec["used"]], axis=0) \
+        if any(not r["used"] for r in per) else np.zeros(3)
+    try:
+        crb_all = np.sqrt(np.diag(np.linalg.inv(F_all))) * 1e6
+    except np.linalg.LinAlgError:
+        crb_all = np.full(3, np.nan)
+    return {"crb_all_windows_srf_um": _fl(crb_all), "crb_used_srf_um": crb_used_srf_um,
+            "lost_share_srf": _fl(lost), "per_window": per}
 
 
 def _crb(F, F_ext, det_idx, q):

@@ -114,7 +114,7 @@ properties:
       step_k_sigma: {default: 8.0, type: number, exclusiveMinimum: 0}
       step_max_bias_sigma: {default: 0.1, type: number, exclusiveMinimum: 0}
       step_shape_terms: {default: 3, type: integer, minimum: 1, maximum: 5}
-      residual_test: {default: "drop", type: string, enum: [drop, report]}
+      residual_test: {default: "influence", type: string, enum: [influence, drop, report], description: "default influence"}
       residual_p_value: {default: 0.001, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
       min_rel_info: {default: 0.001, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
       orbital_rate_srf_y_rad_s: {default: 0.0, type: number}
