@@ -169,6 +169,9 @@ class EventSpec:
     mtq_rise_s : float, optional
         Torquer dipole rise time at each square-wave edge (linear ramp), s; must be below a
         quarter period; default 0 (ideal square wave).
+    thruster_inside_kind : str, optional
+        With thruster_inside_window: the pulse goes into a window of this kind (roll, pitch
+        or yaw); default None (any window).
     mtq_tau_s : float, optional
         Time constant of an inductive torquer: the dipole follows each switch as a coil
         current, first order (`dipole_srf`), s; below a tenth of a half period and not
@@ -200,6 +203,7 @@ class EventSpec:
     satellite: str = "C"
     gap_inside_window: bool = False          # drop a few seconds of ACC epochs inside one window
     thruster_inside_window: bool = False     # one attitude-thruster pulse inside one window
+    thruster_inside_kind: str | None = None  # ... inside a window of this kind (roll | pitch | yaw); None = any
     thrusters: bool = True                   # pulses between sub-manoeuvres (~1 per 15 min)
     thruster_rate_per_s: float = 1.0 / 900.0
     nongrav: bool = True                     # drag, SRP, Earth radiation
@@ -540,7 +544,8 @@ def plan_thruster_pulses(span, windows, spec: EventSpec, rng):
     windows : list of dict
         Windows as returned by `plan_windows`.
     spec : EventSpec
-        Reads ``thrusters``, ``thruster_rate_per_s`` and ``thruster_inside_window``.
+        Reads ``thrusters``, ``thruster_rate_per_s``, ``thruster_inside_window`` and
+        ``thruster_inside_kind`` (the kind of the window it goes into; None: any).
     rng : numpy.random.Generator
         Random generator.
 
@@ -550,6 +555,11 @@ def plan_thruster_pulses(span, windows, spec: EventSpec, rng):
         In time order, each with ``start``, ``stop`` (GPS s), ``torque_srf_Nm`` (list of 3,
         N m), ``lin_acc_srf_m_s2`` (list of 3, m/s^2) and ``inside_window`` (the index of
         the window, or None).
+
+    Raises
+    ------
+    ValueError
+        If ``thruster_inside_kind`` names a kind that no window has.
     """
     pulses = []
 
@@ -572,7 +582,14 @@ def plan_thruster_pulses(span, windows, spec: EventSpec, rng):
                 continue
             pulses.append(one(t, None))
     if spec.thruster_inside_window:
-        k = int(rng.integers(len(windows)))
+        if spec.thruster_inside_kind is None:
+            k = int(rng.integers(len(windows)))
+        else:
+            of_kind = [i for i, w in enumerate(windows) if w["kind"] == spec.thruster_inside_kind]
+            if not of_kind:
+                raise ValueError(f"EventSpec.thruster_inside_kind: {spec.thruster_inside_kind!r} "
+                                 f"(expected one of the planned kinds {sorted({w['kind'] for w in windows})})")
+            k = int(of_kind[rng.integers(len(of_kind))])
         pulses.append(one(windows[k]["start"] + rng.uniform(40.0, 140.0), k))
     pulses.sort(key=lambda p: p["start"])
     kept = []
