@@ -110,6 +110,7 @@ def _prepare_arrays(acc_ds, cfg: dict, windows=None, thruster_intervals=None) ->
     segments = flt.contiguous_segments(t, fs, acc_ds.attrs.get("gap_starts", ()), acc_ds.attrs.get("gap_stops", ()))
     raw = both.copy()  # gaps bridged, pulses not: what the step search and the spectra see
     action = str(ec["pulse_action"]).lower()
+    period = float(with_defaults(cfg, "windows")["period_s"])
     pulse, mtq, check = thruster_flags(t, both, segments, windows or [], cfg, thruster_intervals, fs)
     pulses = flt.pulse_intervals(t, pulse)
     if pulses:
