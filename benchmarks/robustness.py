@@ -253,6 +253,9 @@ def main(argv=None) -> int:
     p.add_argument("--csv", default=None, help="also write every event's errors here")
     p.add_argument("--seed", type=int, default=None,
                    help="simulation.seed (another mission: noise, instrument and plan drawn anew)")
+    p.add_argument("--old-rules", action="store_true",
+                   help="the previous release's window rules for 'ours': estimate.residual_test drop (on the chi2 test "
+                        "against the noise alone) and no limit on the pulse flags of a window (filters.pulse_max_per_window -1)")
     a = p.parse_args(argv)
     CLEAN_MARGIN_S = a.clean_margin_s
     pd.set_option("display.width", 250)
@@ -260,6 +263,9 @@ def main(argv=None) -> int:
     all_rows = []
     for name in a.configs:
         cfg = mission_config(name, a.seed)
+        if a.old_rules:
+            cfg["estimate"]["residual_test"] = "drop"
+            cfg["filters"]["pulse_max_per_window"] = -1
         specs, seeds, _rng, _trims = plan_mission(cfg, a.n_events)
         t0 = time.perf_counter()
         rows, kept, wrows = [], [], []
