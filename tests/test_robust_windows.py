@@ -12,7 +12,7 @@ import pytest
 from scipy import ndimage
 
 from cmoffset.config import load_config
-from cmoffset.filters import activation_mask, cross_check_activations, pulse_intervals, withdraw_misfit_flags
+from cmoffset.filters import activation_mask, cross_check_activations, pulse_intervals
 from cmoffset.simulate.event import dipole_srf
 
 FS, T = 10.0, 12.0
@@ -50,39 +50,32 @@ def test_cross_check_activations_reports_both_sides():
     assert t[m].min() == pytest.approx(4.5) and t[m].max() == pytest.approx(5.7)
 
 
-def test_dozens_of_flags_in_one_window_are_withdrawn_a_few_kept():
-    t = np.arange(0.0, 600.0, 0.1)
-    flag = np.zeros(t.size, bool)
-    for t0 in 20.0 + 6.0 * np.arange(25):            # 25 stretches in the first window: misfit
-        flag[(t >= t0) & (t < t0 + 0.3)] = True
-    flag[(t >= 400.0) & (t < 400.5)] = True           # one in the second: a thruster
-    wins = [{"kind": "roll", "start": 10.0, "stop": 190.0}, {"kind": "pitch", "start": 310.0, "stop": 490.0}]
-    out, withdrawn = withdraw_misfit_flags(t, flag, wins, 5)
-    assert not out[t < 200].any() and out[(t >= 400.0) & (t < 400.5)].all()
-    assert [w["kind"] for w in withdrawn] == ["roll"] and withdrawn[0]["n_flagged"] == 25
-    same, none = withdraw_misfit_flags(t, flag, wins, -1)
-    assert np.array_equal(same, flag) and none == []
-
-
 @pytest.fixture(scope="module")
 def strong_roll_event():
     """A simulated event with an inductive torquer (τ = 0.15 s), scale errors of 0.5 % on every
-    linear and angular axis, the ACC noise x 0.1 (every window 10x stronger against the noise
-    than the nominal: the misfit of a 0.5 % scale error is then several noise sd, as in the
-    strongest GRACE-FO roll windows), one thruster pulse inside a roll window and the usual
-    ones between the windows."""
+    linear and angular axis, the ACC noise x 0.02 (every window 50x stronger against the noise
+    than the nominal simulation: the strongest SNR at which the 0.5 % scale errors are several
+    noise sd, as in the roll windows of real GRACE-FO data; the previous release bridged 30
+    "pulses" in each roll window and dropped both), one thruster pulse inside a roll window and
+    the usual ones between the windows. Returned with the configuration of the previous
+    release's rules beside today's."""
+    import copy
+
     from cmoffset.prepare import prepare_event
     from cmoffset.simulate import simulate_event
 
     acc, sca, truth = simulate_event({"start_gps": 581_500_000.0 + 4 * 86400 * 3, "mtq_tau_s": 0.15,
                                       "lin_scale_af": (0.005, -0.005, 0.005), "ang_scale_af": (-0.005, 0.005, 0.005),
-                                      "acc_noise_scale": 0.1, "thruster_inside_window": True,
+                                      "acc_noise_scale": 0.02, "thruster_inside_window": True,
                                       "thruster_inside_kind": "roll"}, np.random.default_rng(4))
     cfg = load_config(overrides={"source": "synthetic"})
+    old = copy.deepcopy(cfg)
+    old["estimate"]["residual_test"] = "drop"
+    old["filters"]["pulse_max_per_window"] = -1
     wins = [{"kind": w["kind"], "axis": str(w.get("axis_af", "")), "start": w["start"], "stop": w["stop"]}
             for w in truth["windows"]]
     prep = prepare_event(acc, wins, cfg)
-    return acc, sca, truth, cfg, wins, prep
+    return acc, sca, truth, cfg, wins, prep, old
 
 
 def _samples_of(t, pulses, inside_only=None):
@@ -96,33 +89,47 @@ def _samples_of(t, pulses, inside_only=None):
 def test_strong_roll_window_inductive_torquer_scale_errors_no_flags_pulse_found_window_kept(strong_roll_event):
     from cmoffset.estimate import solve_event
 
-    acc, sca, truth, cfg, wins, prep = strong_roll_event
+    acc, sca, truth, cfg, wins, prep, old = strong_roll_event
     t = prep["time"].values
     flag = prep["pulse"].values.astype(bool)
     real = _samples_of(t, truth["thruster_pulses"], inside_only=True)
     assert real.any()
     # the real pulse inside the roll window is found, every sample of it
     assert flag[real].all()
-    # nothing else flagged inside any window: margin 0.5 s and a sample around the pulse allowed
+    # nothing else flagged inside the roll windows: margin 0.5 s and a sample around the pulse
+    # allowed (the other windows, at this SNR, keep one stretch at the burst's last switch, where
+    # the pointing control switches back on: not a torquer edge, and not modelled)
     near = ndimage.binary_dilation(real, np.ones(2 * 6 + 1, bool))
-    for w in wins:
+    for w in [w for w in wins if w["kind"] == "roll"]:
         sel = (t >= w["start"]) & (t < w["stop"])
         assert not (flag & sel & ~near).any(), f"{w['kind']} window at {w['start']}: torquer edges flagged"
-    assert '"flags_withdrawn": []' in prep.attrs["pulse_check"]
+    import json
+
+    retested = json.loads(prep.attrs["pulse_check"])["flags_withdrawn"]
+    assert {r["start"] for r in retested} >= {w["start"] for w in wins if w["kind"] == "roll"}
+    assert all(r["n_flagged"] > 5 for r in retested)   # the edges against the series' noise: dozens
     est = solve_event(prep, wins, cfg, sca_ds=sca, event_id=truth["event_id"])
     acc_sol = est["acc"]
     assert acc_sol["status"] == "ok"
     assert acc_sol["windows_dropped"] == []           # no window dropped, the rolls least of all
     info = acc_sol["information"]
-    assert info["lost_share_srf"] == [0.0, 0.0, 0.0]
     roll_share_y = sum(w["share_srf"][1] for w in info["per_window"] if w["kind"] == "roll")
     assert roll_share_y > 0.5                          # the rolls carry most of the SRF y information
+    # a down-weighted window gives up 1 - 1/factor of its information, never all of it
+    assert info["lost_share_srf"][1] < roll_share_y
+    for w in acc_sol["windows_downweighted"]:
+        assert w["p_value"] < 1e-3 and min(w["variance_factor_af"]) >= 1.0
+    # the previous release's rules, same data: the rolls bridged away or dropped
+    from cmoffset.prepare import prepare_event
+
+    before = solve_event(prepare_event(acc, wins, old), wins, old, event_id=truth["event_id"])["acc"]
+    assert {w["start"] for w in wins if w["kind"] == "roll"} <= {d["start"] for d in before["windows_dropped"]}
 
 
 def test_thruster_intervals_replace_the_detector_which_cross_checks_them(strong_roll_event):
     from cmoffset.prepare import prepare_event
 
-    acc, sca, truth, cfg, wins, prep_det = strong_roll_event
+    acc, sca, truth, cfg, wins, prep_det, old = strong_roll_event
     pulses = truth["thruster_pulses"]
     inside = [p for p in pulses if p["inside_window"] is not None][0]
     acts = [(p["start"], p["stop"]) for p in pulses if p is not inside]      # THR1B without the inside pulse

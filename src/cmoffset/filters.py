@@ -654,7 +654,7 @@ def mtq_square_wave_model(t, x, start: float, stop: float, period_s: float, fs_h
 def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: float = 12.0,
                               k_mad: float = 8.0, median_s: float = 2.1, margin_s: float = 0.5,
                               edge_span_s=(1.0, 3.0), trend_degree: int = 5, max_iter: int = 4,
-                              linear_columns=None):
+                              linear_columns=None, max_per_window: int = -1, rescaled: list | None = None):
     """Thruster pulses in data holding MTQ sub-manoeuvres.
 
     The square wave of every window is modelled (:func:`mtq_square_wave_model`) and taken
@@ -694,6 +694,17 @@ def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: f
         Columns of ``x`` holding linear accelerations: around each burst's first and last
         switch (where the pointing control switches too) only these are tested. None: all
         columns everywhere.
+    max_per_window : int, optional
+        A window whose remainder holds more flagged stretches than this is a misfit of the
+        square-wave model at that SNR (a signal-proportional error: scale factors, an edge
+        shape it does not follow), not that many thrusters: there the test is redone against
+        the robust spread of the window's own remainder (a thruster pulse stands above the
+        misfit as above the noise); if still more than this are flagged, the window's flags
+        are cleared. Negative (default): no limit.
+    rescaled : list, optional
+        Appended to, per window retested so: ``start``, ``stop`` (GPS s), ``n_flagged``
+        (stretches before), ``n_kept`` (after), ``scale_ratio`` (the window's spread over the
+        series', per column).
 
     Returns
     -------
@@ -762,59 +773,48 @@ def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: f
         if m is not None:
             model[idx] += m
     flag = new
+    if int(max_per_window) >= 0:
+        flag = _retest_misfit_windows(t, flag, hp, hp_loo, x2, recs, near, fs_hz, k_mad, margin_s, tested,
+                                      int(max_per_window), rescaled, linear_columns)
     return flag, (model[:, 0] if x.ndim == 1 else model)
 
 
-def withdraw_misfit_flags(time, flag, windows, max_per_window: int):
-    """Withdraw the pulse flags of a window holding more pulses than a thruster can explain.
-
-    Attitude thrusters fire about once per 15 min between the sub-manoeuvres and seldom
-    inside one: a window with dozens of flagged stretches holds a misfit of the square-wave
-    model (an edge shape, a drifting amplitude or a scale error it does not follow), not
-    dozens of thrusters. Bridging them would throw away the strongest data; their flags are
-    withdrawn instead (the model's remainder stays in the data, the least squares and its
-    residual tests see it) and each such window is reported.
-
-    Parameters
-    ----------
-    time : array_like, shape (n,)
-        Sample times (GPS s).
-    flag : array_like of bool, shape (n,)
-        The detector's flags.
-    windows : iterable of dict
-        The sub-manoeuvres (``start``, ``stop`` in GPS s; ``kind`` optional).
-    max_per_window : int
-        Most flagged stretches one window may hold and keep (negative: no limit).
-
-    Returns
-    -------
-    flag : ndarray of bool, shape (n,)
-        The flags, those of the withdrawn windows cleared.
-    withdrawn : list of dict
-        Per window whose flags were withdrawn: ``kind``, ``start``, ``stop`` (GPS s) and
-        ``n_flagged`` (stretches) and ``n_samples`` (flagged samples inside the window).
-    """
-    t = np.asarray(time, float)
-    out = np.array(flag, bool, copy=True)
-    withdrawn = []
-    if int(max_per_window) < 0 or not out.any():
-        return out, withdrawn
-    for w in windows or []:
-        sel = (t >= float(w["start"])) & (t < float(w["stop"]))
-        n_int = len(pulse_intervals(t[sel], out[sel]))
-        if n_int > int(max_per_window):
-            withdrawn.append({"kind": str(w.get("kind", "")), "start": float(w["start"]), "stop": float(w["stop"]),
-                              "n_flagged": int(n_int), "n_samples": int(out[sel].sum())})
-            # the whole stretch of each flag that touches the window (its margin included)
-            d = np.diff(np.concatenate([[0], out.astype(int), [0]]))
-            for a, b in zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]):
-                if sel[a:b].any():
-                    out[a:b] = False
-    for r in withdrawn:
-        log.warning("window %s %.1f-%.1f: %d pulse flags withdrawn (more than filters.pulse_max_per_window=%d: "
-                    "a misfit of the square-wave model, not thrusters)", r["kind"], r["start"], r["stop"],
-                    r["n_flagged"], int(max_per_window))
-    return out, withdrawn
+def _retest_misfit_windows(t, flag, hp, hp_loo, x2, recs, near, fs_hz, k_mad, margin_s, tested, max_n, rescaled,
+                           linear_columns=None):
+    """The flags of :func:`detect_pulses_against_mtq` with every window holding more than
+    ``max_n`` flagged stretches retested against its own remainder's robust spread; if still
+    more than ``max_n``, on the linear columns alone (a thruster pulse is 1e-7..1e-6 m/s² in
+    them, the torquer's misfit only its -ω̇ × d image); cleared if still more."""
+    out = flag.copy()
+    med_all = np.median(hp_loo, axis=0)
+    mad_all = 1.4826 * np.median(np.abs(hp_loo - med_all), axis=0)
+    for (a, b), (idx, inner) in zip(recs, near):
+        sel = (t >= a) & (t < b)
+        n_before = len(pulse_intervals(t[sel], out[sel]))
+        if n_before <= max_n:
+            continue
+        reg = np.flatnonzero(inner)
+        loc = _flag_outliers(hp[reg], hp_loo[reg], x2[reg], fs_hz, k_mad, margin_s,
+                             None if tested is None else tested[reg])
+        n_after = len(pulse_intervals(t[reg][sel[reg]], loc[sel[reg]]))
+        if n_after > max_n and linear_columns is not None:
+            lin_only = np.zeros((reg.size, x2.shape[1]), bool)
+            lin_only[:, np.asarray(linear_columns, int)] = True
+            loc = _flag_outliers(hp[reg], hp_loo[reg], x2[reg], fs_hz, k_mad, margin_s,
+                                 lin_only if tested is None else lin_only & tested[reg])
+            n_after = len(pulse_intervals(t[reg][sel[reg]], loc[sel[reg]]))
+        if n_after > max_n:
+            loc[:] = False
+        out[reg] = loc
+        mad_loc = 1.4826 * np.median(np.abs(hp_loo[reg] - np.median(hp_loo[reg], axis=0)), axis=0)
+        ratio = np.divide(mad_loc, mad_all, out=np.full(mad_loc.shape, np.nan), where=mad_all > 0)
+        if rescaled is not None:
+            rescaled.append({"start": float(a), "stop": float(b), "n_flagged": int(n_before),
+                             "n_kept": int(n_after if n_after <= max_n else 0), "scale_ratio": [float(v) for v in ratio]})
+        log.warning("window %.1f-%.1f: %d pulse flags against the series' noise, %d against the window's own "
+                    "remainder (spread %s x the series'): a misfit of the square-wave model, not thrusters",
+                    a, b, n_before, n_after if n_after <= max_n else 0, np.round(ratio, 1).tolist())
+    return out
 
 
 def activation_mask(time, activations, margin_s: float) -> np.ndarray:

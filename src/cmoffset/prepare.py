@@ -144,8 +144,9 @@ def thruster_flags(t, x, segments, windows, cfg: dict, thruster_intervals=None, 
 
     The detector (:func:`cmoffset.filters.detect_pulses_against_mtq`, per segment) always runs
     unless ``estimate.pulse_action`` is none; a window holding more flagged stretches than
-    ``filters.pulse_max_per_window`` has them withdrawn (a misfit of the square-wave model,
-    :func:`cmoffset.filters.withdraw_misfit_flags`). With ``thruster_intervals`` (THR1B: every
+    ``filters.pulse_max_per_window`` is retested against its own remainder's spread (a misfit
+    of the square-wave model, not thrusters: ``rescaled`` of
+    :func:`cmoffset.filters.detect_pulses_against_mtq`). With ``thruster_intervals`` (THR1B: every
     activation) the flags are the activations widened by ``filters.pulse_margin_s`` and the
     detector is the cross-check (:func:`cmoffset.filters.cross_check_activations`, within
     ``filters.thruster_match_s``); without them the detector's flags are used.
@@ -177,7 +178,8 @@ def thruster_flags(t, x, segments, windows, cfg: dict, thruster_intervals=None, 
         ``source`` ("thr1b" | "acc_detector" | "none"), ``n_activations`` (within the data),
         ``n_detected`` (the detector's stretches), ``detector_without_activation`` and
         ``activations_missed`` (lists of [start, stop] GPS s; empty without activations),
-        ``tolerance_s`` and ``flags_withdrawn`` (:func:`cmoffset.filters.withdraw_misfit_flags`).
+        ``tolerance_s`` and ``flags_withdrawn`` (the windows retested against their own
+        remainder, ``rescaled`` of :func:`cmoffset.filters.detect_pulses_against_mtq`).
 
     Raises
     ------
@@ -195,14 +197,15 @@ def thruster_flags(t, x, segments, windows, cfg: dict, thruster_intervals=None, 
              "activations_missed": [], "tolerance_s": tol, "flags_withdrawn": []}
     if str(ec["pulse_action"]).lower() == "none":
         return det, mtq, check
+    retested = []
     for seg in segments:
         det[seg], mtq[seg] = flt.detect_pulses_against_mtq(
             t[seg], x[seg], windows, fs, period, float(fc["pulse_k_mad"]),
             float(fc["pulse_median_s"]), float(fc["pulse_margin_s"]), fc["pulse_edge_span_s"],
-            int(fc["pulse_trend_degree"]), linear_columns=(0, 1, 2))
-    det, withdrawn = flt.withdraw_misfit_flags(t, det, windows, int(fc["pulse_max_per_window"]))
+            int(fc["pulse_trend_degree"]), linear_columns=(0, 1, 2),
+            max_per_window=int(fc["pulse_max_per_window"]), rescaled=retested)
     detected = flt.pulse_intervals(t, det)
-    check.update(n_detected=len(detected), flags_withdrawn=withdrawn)
+    check.update(n_detected=len(detected), flags_withdrawn=retested)
     if thruster_intervals is None:
         check["source"] = "acc_detector"
         return det, mtq, check

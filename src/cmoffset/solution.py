@@ -26,7 +26,7 @@ log = logging.getLogger(__name__)
 
 
 def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residual_test: bool = False,
-          _drop: dict | None = None) -> dict:
+          _drop: dict | None = None, _downweight: dict | None = None) -> dict:
     """WLS solution and its statistics for one method (acc or sca1b) on prepared data.
 
     Non-stationary stretches: each step of the linear accelerations in ``prep["steps"]``
@@ -65,6 +65,10 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     _drop : dict, optional
         Internal: {window start (GPS s): reason} of the windows a previous pass dropped (a step
         that would bias d, a failed residual test); the solution recurses with them left out.
+    _downweight : dict, optional
+        Internal: {window start (GPS s): record with ``variance_factor_af`` (3,)} of the windows a
+        previous pass down-weighted (``estimate.residual_test: influence``): their weights P
+        are divided per AF axis by these factors.
 
     Returns
     -------
@@ -87,7 +91,8 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
         out["status"] = f"failed: {len(used)} usable window(s) (estimate.min_windows={ec['min_windows']})"
         return out
     blocks = _window_blocks(used, lin_f, omega_dot_f, products_f)
-    A_all, l_all, Pk, N = _stacked_normal_equations(blocks, p_diag)
+    _downweight = dict(_downweight or {})
+    A_all, l_all, Pk, N = _stacked_normal_equations(blocks, p_diag, _downweight)
     n_samples = A_all.shape[0]
     runs, f_psd, S_psd, n_psd_seg = _outside_noise_psd(prep, lin_f, blocks, dropped, ec)
     band = _passband(prep["sos"], fs, float(ec["crb_min_gain"]))
@@ -105,7 +110,8 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     transitions, nuis, win_steps, drop_now = _step_bias_tests(prep.get("steps") or [], blocks, N, F, S_psd,
                                                               det_idx, p_diag, fs, ec)
     if drop_now:
-        sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, residual_test, {**_drop, **drop_now})
+        sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, residual_test, {**_drop, **drop_now},
+                    _downweight)
         sol["transitions"] = transitions
         return sol
     q = 3 * len(nuis)
@@ -124,8 +130,10 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     influence = (_influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_sub, F, det_idx, q, ec)
                  if residual_test and S_psd is not None else {})
     more = _residual_drops(resid_tests, len(blocks), ec, influence) if residual_test else {}
-    if more:
-        sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, False, {**_drop, **more})
+    weigh = {k: r for k, r in influence.items() if r.get("action") == "down-weight"}
+    if more or weigh:
+        sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, False, {**_drop, **more},
+                    {**_downweight, **weigh})
         sol["transitions"] = transitions or sol.get("transitions", [])
         return sol
     N_inv = np.linalg.inv(N_sub)
@@ -152,6 +160,7 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
                                np.zeros_like(lin_f)) if nuis else None,
         "residual_rms_per_window": res_rms,
         "windows_misfit": [rec for rec in influence.values() if rec.get("action") == "kept"],
+        "windows_downweighted": list(_downweight.values()),
     })
     for b in blocks:
         b[0].pop("_fisher_af", None)
@@ -159,7 +168,7 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
         rec.pop("_fisher_af", None)
     if S_psd is not None:
         out["information"] = information_report(prep, omega_dot_f, products_f, windows, out["windows_dropped"],
-                                                f_psd, S_psd, band, R, out["crb_srf_um"])
+                                                f_psd, S_psd, band, R, out["crb_srf_um"], _downweight)
     return out
 
 
@@ -191,12 +200,15 @@ def _window_blocks(used, lin_f, omega_dot_f, products_f):
     return blocks
 
 
-def _stacked_normal_equations(blocks, p_diag):
+def _stacked_normal_equations(blocks, p_diag, downweight=None):
     """The valid samples of all windows stacked: A (n, 3, 3), l (n, 3), P (n, 3, 3) and the
-    normal matrix N = Σ Aᵀ P A of eq. 7."""
+    normal matrix N = Σ Aᵀ P A of eq. 7; P of a window in ``downweight`` (start → record with
+    ``variance_factor_af``) divided per AF axis by its factors."""
     A_all = np.concatenate([b[3][b[2]] for b in blocks])
     l_all = np.concatenate([b[4][b[2]] for b in blocks])
-    Pk = np.broadcast_to(np.diag(p_diag), (A_all.shape[0], 3, 3)).copy()
+    Pk = np.concatenate([np.broadcast_to(np.diag(p_diag / np.asarray(
+        (downweight or {}).get(b[0]["start"], {}).get("variance_factor_af", [1.0, 1.0, 1.0]), float)),
+        (int(b[2].sum()), 3, 3)) for b in blocks]).copy()
     return A_all, l_all, Pk, normal_matrix(A_all, Pk)
 
 
@@ -467,9 +479,12 @@ def _influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_su
     noise alone Δd = d₋w - d has the covariance F₋w⁻¹ - F⁻¹ (the Whittle information of the
     other windows and of all: Hausman's difference of an efficient and a consistent estimator);
     χ² = Δdᵀ (F₋w⁻¹ - F⁻¹)⁺ Δd with the rank as dof. The window is dropped (``action`` "drop")
-    when p < ``estimate.residual_p_value`` / n_windows, and kept at full weight otherwise
-    (``kept``: the excess residuals are in its HAC σ, d keeps its information). Windows
-    without which d is not determined are kept. Returns {window start: record}."""
+    when p < ``estimate.residual_p_value`` / n_windows, its variance is inflated per AF axis
+    by its residual χ²/dof (``down-weight``, ``variance_factor_af``: the misfit counted as
+    noise of that window, the window keeps the rest of its information); otherwise it is kept
+    at full weight (``kept``: the excess residuals are in its HAC σ). Windows without which d
+    is not determined are kept. No window is dropped here: a drop needs a stated cause in its
+    data (a gap, pulses, a step). Returns {window start: record}."""
     from scipy.stats import chi2 as _chi2
 
     p_thr = float(ec["residual_p_value"]) / max(3 * len(blocks), 1)
@@ -514,17 +529,21 @@ def _influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_su
         dof = int(keep.sum())
         p_inf = float(_chi2.sf(c2, dof)) if dof else 1.0
         dsig = np.abs(dd) / np.sqrt(np.maximum(np.diag(V), 1e-300))
-        drop = p_inf < float(ec["residual_p_value"]) / max(len(blocks), 1)
+        moved = p_inf < float(ec["residual_p_value"]) / max(len(blocks), 1)
+        factor = np.maximum(np.asarray(ratio, float), 1.0)
         out[w["start"]] = {**rec, "delta_d_af_um": _fl(dd * 1e6), "delta_d_over_sigma": _fl(dsig),
                            "delta_d_over_sigma_max": _f(float(np.max(dsig))), "chi2": _f(c2), "dof": dof,
-                           "p_value": _f(p_inf), "action": "drop" if drop else "kept",
-                           "why": ("leaving it out moves d beyond its noise" if drop else
+                           "p_value": _f(p_inf), "action": "down-weight" if moved else "kept",
+                           **({"variance_factor_af": _fl(factor)} if moved else {}),
+                           "why": ("leaving it out moves d beyond its noise: its variance inflated per AF axis by "
+                                   "its residual chi2/dof (no cause in its data to drop it)" if moved else
                                    "its misfit moves d within its noise: kept at full weight, the excess "
                                    "residuals in its HAC sigma")}
     return out
 
 
-def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S_psd, band, R, crb_used_srf_um):
+def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S_psd, band, R, crb_used_srf_um,
+                       downweighted=None):
     """What the dropped windows took away: each window's share of the Fisher information per SRF
     axis, and the Cramér–Rao bound of all windows beside that of those used.
 
@@ -550,14 +569,18 @@ def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S
         SRF from AF.
     crb_used_srf_um : list of float
         The CRB of the windows used (µm, SRF).
+    downweighted : dict, optional
+        {window start: record with ``variance_factor_af``} of the down-weighted windows.
 
     Returns
     -------
     dict
         ``crb_all_windows_srf_um`` and ``crb_used_srf_um`` (µm, SRF; None where singular),
-        ``lost_share_srf`` (Σ of the dropped windows' shares per SRF axis) and ``per_window``:
-        kind, start, ``used`` (bool), ``reason`` (dropped ones) and ``share_srf`` (the window's
-        diagonal information per SRF axis over that of all windows).
+        ``lost_share_srf`` (per SRF axis: the dropped windows' shares, and of each down-weighted
+        window the share 1 - 1/factor of its information, AF factors taken to SRF through |R|)
+        and ``per_window``: kind, start, ``used`` (bool), ``reason`` (dropped ones),
+        ``variance_factor_af`` (down-weighted ones) and ``share_srf`` (the window's diagonal
+        information per SRF axis over that of all windows).
     """
     from .prepare import window_records
 
@@ -583,8 +606,15 @@ def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S
     diag = np.maximum(np.diag(F_all), 1e-300)
     for rec, F_w in zip(per, Fs):
         rec["share_srf"] = _fl(np.diag(F_w) / diag)
-    lost = np.sum([np.diag(F_w) / diag for rec, F_w in zip(per, Fs) if not rec["used"]], axis=0) \
-        if any(not r["used"] for r in per) else np.zeros(3)
+    lost = np.zeros(3)
+    for rec, F_w in zip(per, Fs):
+        share = np.diag(F_w) / diag
+        if not rec["used"]:
+            lost += share
+        elif rec["start"] in (downweighted or {}):
+            fac = np.asarray(downweighted[rec["start"]]["variance_factor_af"], float)
+            rec["variance_factor_af"] = _fl(fac)
+            lost += share * (1.0 - 1.0 / (np.abs(R) @ fac))
     try:
         crb_all = np.sqrt(np.diag(np.linalg.inv(F_all))) * 1e6
     except np.linalg.LinAlgError:
