@@ -127,8 +127,8 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     res_rms, chi_num, resid_tests = _residual_tests(blocks, per_window, var_out, f_psd, S_psd, fs)
     F_ext = (_extended_fisher(blocks, per_window, f_psd, S_psd, fs, band) if S_psd is not None and q
              else np.zeros((m + q, m + q)))
-    influence = (_influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_sub, F, det_idx, q, ec)
-                 if residual_test and S_psd is not None else {})
+    influence = (_influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_sub, F, det_idx, q, ec,
+                                  set(win_steps)) if residual_test and S_psd is not None else {})
     more = _residual_drops(resid_tests, len(blocks), ec, influence) if residual_test else {}
     weigh = {k: r for k, r in influence.items() if r.get("action") == "down-weight"}
     if more or weigh:
@@ -461,14 +461,17 @@ def _residual_drops(resid_tests, n_blocks, ec, influence=None):
                f"{', '.join(f'{r:.2f}' for r in ratio)} for dof {', '.join(f'{v:.0f}' for v in nu)}, "
                f"p = {pv:.1e} < {p_thr:.1e})")
         rec = (influence or {}).get(w["start"])
-        if rec is not None:
+        if rec is not None and "why" in rec and "delta_d_over_sigma_max" not in rec:
+            why += f" with {rec['why']}"
+        elif rec is not None:
             why += (f" and leaving it out moves d by {rec['delta_d_over_sigma_max']:.1f} sigma of that change "
                     f"(chi2 {rec['chi2']:.1f} for {rec['dof']} dof, p = {rec['p_value']:.1e})")
         out[w["start"]] = why + ": a non-stationary stretch"
     return out
 
 
-def _influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_sub, F, det_idx, q, ec):
+def _influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_sub, F, det_idx, q, ec,
+                     with_steps=frozenset()):
     """What each window with excess residuals does to d: the leave-one-out change against its noise.
 
     A misfit proportional to the signal (scale factors, an edge shape the model does not
@@ -483,8 +486,10 @@ def _influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_su
     by its residual χ²/dof (``down-weight``, ``variance_factor_af``: the misfit counted as
     noise of that window, the window keeps the rest of its information); otherwise it is kept
     at full weight (``kept``: the excess residuals are in its HAC σ). Windows without which d
-    is not determined are kept. No window is dropped here: a drop needs a stated cause in its
-    data (a gap, pulses, a step). Returns {window start: record}."""
+    is not determined are kept. A window is dropped (``action`` "drop") only for a stated
+    cause in its data: a step of the linear accelerations within reach (``with_steps``, the
+    window starts :func:`_step_bias_tests` acted on) whose regression leaves its residuals
+    inconsistent. Returns {window start: record}."""
     from scipy.stats import chi2 as _chi2
 
     p_thr = float(ec["residual_p_value"]) / max(3 * len(blocks), 1)
@@ -506,6 +511,11 @@ def _influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_su
         b_w = np.einsum("kai,kab,kb->i", A_w, P_w, l_w)
         rec = {"kind": w["kind"], "start": w["start"], "stop": w["stop"], "residual_p_value": _f(pv),
                "chi2_over_dof_af": _fl(ratio)}
+        if w["start"] in with_steps:
+            out[w["start"]] = {**rec, "action": "drop",
+                               "why": "a step of the linear accelerations within reach, its regression leaves the "
+                                      "residuals inconsistent"}
+            continue
         F_w = w.get("_fisher_af")
         # the step regressors that only this window informs leave with it
         cols = np.ones(N_sub.shape[0], bool)
