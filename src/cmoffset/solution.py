@@ -128,7 +128,8 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     F_ext = (_extended_fisher(blocks, per_window, f_psd, S_psd, fs, band) if S_psd is not None and q
              else np.zeros((m + q, m + q)))
     influence = (_influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_sub, F, det_idx, q, ec,
-                                  set(win_steps)) if residual_test and S_psd is not None else {})
+                                  set(win_steps))
+                 if residual_test and S_psd is not None and str(ec["residual_test"]).lower() == "influence" else {})
     more = _residual_drops(resid_tests, len(blocks), ec, influence) if residual_test else {}
     weigh = {k: r for k, r in influence.items() if r.get("action") == "down-weight"}
     if more or weigh:
