@@ -487,10 +487,10 @@ def _influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_su
     by its residual χ²/dof (``down-weight``, ``variance_factor_af``: the misfit counted as
     noise of that window, the window keeps the rest of its information); otherwise it is kept
     at full weight (``kept``: the excess residuals are in its HAC σ). Windows without which d
-    is not determined are kept. A window is dropped (``action`` "drop") only for a stated
-    cause in its data: a step of the linear accelerations within reach (``with_steps``, the
-    window starts :func:`_step_bias_tests` acted on) whose regression leaves its residuals
-    inconsistent. Returns {window start: record}."""
+    is not determined are kept. No window is dropped here: a drop needs a stated cause in its
+    data (a gap, pulses, a step that would bias d, :func:`_step_bias_tests`); ``with_steps``
+    (the window starts a step was acted on) is recorded (``step_within_reach``). Returns
+    {window start: record}."""
     from scipy.stats import chi2 as _chi2
 
     p_thr = float(ec["residual_p_value"]) / max(3 * len(blocks), 1)
@@ -511,12 +511,7 @@ def _influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_su
         N_w = np.einsum("kai,kab,kbj->ij", A_w, P_w, A_w)
         b_w = np.einsum("kai,kab,kb->i", A_w, P_w, l_w)
         rec = {"kind": w["kind"], "start": w["start"], "stop": w["stop"], "residual_p_value": _f(pv),
-               "chi2_over_dof_af": _fl(ratio)}
-        if w["start"] in with_steps:
-            out[w["start"]] = {**rec, "action": "drop",
-                               "why": "a step of the linear accelerations within reach, its regression leaves the "
-                                      "residuals inconsistent"}
-            continue
+               "chi2_over_dof_af": _fl(ratio), "step_within_reach": w["start"] in with_steps}
         F_w = w.get("_fisher_af")
         # the step regressors that only this window informs leave with it
         cols = np.ones(N_sub.shape[0], bool)
