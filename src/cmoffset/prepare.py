@@ -96,7 +96,7 @@ def window_records(windows) -> list[dict]:
                     "score": _f(r.get("score", float("nan")))})
     return sorted(out, key=lambda r: r["start"])
 
-def _prepare_arrays(acc_ds, cfg: dict, windows=None, thruster_intervals=None) -> dict:
+def _prepare_arrays(acc_ds, cfg: dict, windows=None, thruster_intervals=None, pulses=None) -> dict:
     """Bridge gaps and pulses, band-pass, integrate: everything the estimate needs.
 
     Returns a dict of arrays on the (bridged) 10 Hz grid: time, lin_f, omega_dot_f, omega,
@@ -111,7 +111,12 @@ def _prepare_arrays(acc_ds, cfg: dict, windows=None, thruster_intervals=None) ->
     raw = both.copy()  # gaps bridged, pulses not: what the step search and the spectra see
     action = str(ec["pulse_action"]).lower()
     period = float(with_defaults(cfg, "windows")["period_s"])
-    pulse, mtq, check = thruster_flags(t, both, segments, windows or [], cfg, thruster_intervals, fs)
+    if pulses is None:
+        pulse, mtq, check = thruster_flags(t, both, segments, windows or [], cfg, thruster_intervals, fs)
+    else:       # already found on exactly these samples (01_filter shows them before preparing)
+        pulse, mtq, check = pulses
+        if len(pulse) != t.size:
+            raise ValueError(f"pulses: {len(pulse)} flags for {t.size} samples (thruster_flags of another event?)")
     pulses = flt.pulse_intervals(t, pulse)
     if pulses:
         log.info("%d attitude-thruster pulse(s) %s", len(pulses),
@@ -226,7 +231,7 @@ def thruster_flags(t, x, segments, windows, cfg: dict, thruster_intervals=None, 
                  "±%g s, %d activation(s) not detected", len(unmatched), tol, len(missed))
     return pulse, mtq, check
 
-def prepare_event(acc_ds, windows, cfg: dict, thruster_intervals=None) -> xr.Dataset:
+def prepare_event(acc_ds, windows, cfg: dict, thruster_intervals=None, pulses=None) -> xr.Dataset:
     """The prepared event (results/events/<id>/filtered.nc): everything the estimate needs.
 
     Short gaps bridged, attitude-thruster pulses found against the torquer square wave and
@@ -248,6 +253,9 @@ def prepare_event(acc_ds, windows, cfg: dict, thruster_intervals=None) -> xr.Dat
         (start, stop) GPS s of every attitude-thruster activation (THR1B). Given, these
         (± ``filters.pulse_margin_s``) are the pulses bridged or acted on and the ACC detector
         is the cross-check (:func:`thruster_flags`); None: the detector's flags.
+    pulses : tuple, optional
+        ``(pulse, mtq, check)`` of :func:`thruster_flags` already computed on this event's
+        gap-bridged samples (01_filter shows them before it prepares the event); None: found here.
 
     Returns
     -------
@@ -265,7 +273,7 @@ def prepare_event(acc_ds, windows, cfg: dict, thruster_intervals=None) -> xr.Dat
     recs = window_records(windows)
     ec = estimate_config(cfg)
     fc = flt.filter_config(cfg)
-    p = _prepare_arrays(acc_ds, cfg, recs, thruster_intervals)
+    p = _prepare_arrays(acc_ds, cfg, recs, thruster_intervals, pulses)
     t = p["time"]
     seg_id = np.full(t.size, -1, np.int32)
     for k, seg in enumerate(p["segments"]):
