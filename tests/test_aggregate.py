@@ -101,3 +101,19 @@ def test_without_a_jpl_table_the_jpl_rows_say_unavailable_and_why(tmp_path):
     assert np.isnan(row[["x_um", "y_um", "z_um"]].astype(float)).all()
     comp = agg.comparison_table(cm, {})
     assert (comp[comp["pair"] == "acc-jpl"]["n_events"] == 0).all()
+
+
+def test_information_given_up_names_each_window_and_its_share():
+    est = {"acc": {"information": {
+        "lost_share_srf": [0.0, 0.09, 0.04], "crb_all_windows_srf_um": [1.6, 0.35, 1.5], "crb_used_srf_um": [1.6, 0.38, 1.52],
+        "per_window": [{"kind": "roll", "start": utc_to_gps("2019-01-05T22:40:00"), "used": False, "reason": "a data gap"},
+                       {"kind": "yaw", "start": utc_to_gps("2019-01-05T23:00:00"), "used": True,
+                        "variance_factor_af": [1.0, 2.5, 1.0]},
+                       {"kind": "pitch", "start": utc_to_gps("2019-01-05T23:30:00"), "used": True}]}}}
+    text = agg.information_given_up(est)
+    assert text.startswith("x 0 %, y 9 %, z 4 %: roll at 2019-01-05T22:40:18 dropped (a data gap); yaw at")
+    assert "down-weighted (variance x 1/2.5/1 per AF axis)" in text and "pitch" not in text
+    assert text.endswith("CRB all 1.6/0.35/1.5, used 1.6/0.38/1.5 um")
+    kept = {"acc": {"information": {"lost_share_srf": [0.0, 0.0, 0.0], "per_window": [{"kind": "roll", "start": 0.0, "used": True}]}}}
+    assert agg.information_given_up(kept) == "none"
+    assert agg.information_given_up(None) == "-" and agg.information_given_up({"acc": {}}) == "-"

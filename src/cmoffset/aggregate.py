@@ -585,15 +585,16 @@ def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataF
     -------
     pandas.DataFrame
         Columns event_id, satellite, start, stop, n_windows, status, reason, window_checks
-        (:func:`window_check_summary`).
+        (:func:`window_check_summary`), information_given_up (:func:`information_given_up`).
     """
     out = index[["event_id", "satellite", "start", "stop"]].copy()
-    n_win, status, reason, checks = [], [], [], []
+    n_win, status, reason, checks, given_up = [], [], [], [], []
     for _, ev in index.iterrows():
         eid = ev["event_id"]
         wpath = Path(results_dir) / "events" / eid / "windows.csv"
         n_win.append(len(pd.read_csv(wpath, comment="#")) if wpath.exists() else 0)
         checks.append(window_check_summary(Path(results_dir) / "events" / eid / "windows.json"))
+        given_up.append(information_given_up(load_estimate(Path(results_dir) / "events" / eid / "estimate.json")))
         acc = cm[(cm["event_id"] == eid) & (cm["method"] == "acc")]
         status.append(acc["status"].iloc[0] if len(acc) else "missing")
         est = load_estimate(Path(results_dir) / "events" / eid / "estimate.json") or {}
@@ -607,7 +608,43 @@ def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataF
     out["status"] = status
     out["reason"] = reason
     out["window_checks"] = checks
+    out["information_given_up"] = given_up
     return out
+
+
+def information_given_up(estimate: dict | None) -> str:
+    """What the ACC solution of an event gave up: the Fisher information of the windows it dropped or
+    down-weighted, per SRF axis, beside the Cramér–Rao bound of all windows and of those used.
+
+    Parameters
+    ----------
+    estimate : dict or None
+        The event's estimate.json (its ``acc.information``, :func:`cmoffset.solution.information_report`).
+
+    Returns
+    -------
+    str
+        ``none`` when every window was used at full weight, else e.g. ``x 0 %, y 9 %, z 4 %: roll at
+        2018-06-06T07:52:30 dropped (reason); CRB all 1.6/0.35/1.5, used 1.6/0.38/1.5 um``; ``-`` when
+        the estimate has no information report.
+    """
+    info = ((estimate or {}).get("acc") or {}).get("information")
+    if not info:
+        return "-"
+    lost = [0.0 if v is None else float(v) for v in (info.get("lost_share_srf") or [0, 0, 0])]
+    per = [w for w in info.get("per_window", []) if not w.get("used", True) or w.get("variance_factor_af")]
+    if not per and max(lost) <= 0.0:
+        return "none"
+
+    def fmt(v):
+        return "/".join("-" if x is None else f"{float(x):.2g}" for x in (v or [None] * 3))
+
+    what = "; ".join(f"{w['kind']} at {gps_to_iso(w['start'])} "
+                     + (f"dropped ({w.get('reason', '')})" if not w.get("used", True)
+                        else f"down-weighted (variance x {fmt(w['variance_factor_af'])} per AF axis)")
+                     for w in per)
+    return (f"x {100 * lost[0]:.0f} %, y {100 * lost[1]:.0f} %, z {100 * lost[2]:.0f} %: {what}; CRB all "
+            f"{fmt(info.get('crb_all_windows_srf_um'))}, used {fmt(info.get('crb_used_srf_um'))} um")
 
 
 def window_check_summary(windows_json) -> str:
