@@ -68,11 +68,15 @@ def test_run_by_hand_writes_only_to_scratch(by_hand):
 
 
 def test_by_hand_is_what_the_workflow_computed(by_hand):
-    """01's cells find the pulses prepare_event finds; 01 prepares the same filtered.nc as the
-    workflow; 03 (reading the workflow's filtered.nc and spectra.nc) gives the same solution."""
-    assert "pulses as above: True" in stream_text(by_hand["executed"]["01_filter"])
+    """01 takes the pulses from the event's THR1B (the simulated archives hold it, as the flight ones
+    do) with the ACC detector agreeing; 01 prepares the same filtered.nc as the workflow; 03 (reading
+    the workflow's filtered.nc and spectra.nc) gives the same solution."""
+    text = stream_text(by_hand["executed"]["01_filter"])
+    assert "pulses from thr1b:" in text
+    assert "detector flags without one: 0; activations the detector missed: 0" in text
     mine = xr.load_dataset(by_hand["scratch"] / "filtered.nc")
     wf = xr.load_dataset(by_hand["res"] / "events" / EVENT / "filtered.nc")
+    assert mine.attrs["pulse_source"] == wf.attrs["pulse_source"] == "thr1b"
     xr.testing.assert_identical(mine.drop_attrs(), wf.drop_attrs())
     est = json.loads((by_hand["scratch"] / "estimate.json").read_text())
     ref = json.loads((by_hand["res"] / "events" / EVENT / "estimate.json").read_text())
