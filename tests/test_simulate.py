@@ -332,6 +332,7 @@ def test_sce_campaigns_hold_every_window_and_the_trims_come_back(mission):
     cfg, out, truth = mission
     log = sce.read_sce(out / "TN-01a_SCE.txt")
     assert log.unparsed == []
+    assert "# SIMULATED MISSION" in (out / "TN-01a_SCE.txt").read_text()[:2000]
     events = sce.sce_events(log, ["C"])
     assert list(events["event_id"]) == [e["event_id"] for e in truth["events"]]
     for k, e in enumerate(truth["events"]):

@@ -188,13 +188,14 @@ def cmd_simulate(args, cfg) -> None:
              truth["generation_s"], args.out)
 
 
-def cmd_fetch_sce(args, cfg) -> None:
-    """TN-01a_SCE.txt (downloaded, cached, or the source tree's own) copied to ``--out``.
+def cmd_fetch_document(args, cfg) -> None:
+    """A mission document, TN-01_SOE.txt or TN-01a_SCE.txt (``args.doc``: soe | sce), downloaded,
+    cached or the source tree's own, copied to ``--out``.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The step's options (paths).
+        The step's options (``doc``, ``out``).
     cfg : dict
         The step's config (``--config-json``, or ``--config`` validated).
 
@@ -205,31 +206,9 @@ def cmd_fetch_sce(args, cfg) -> None:
     """
     from . import fetch
 
-    path = fetch.fetch_sce(cfg)
+    path = fetch.fetch_document(cfg, args.doc)
     if Path(path).resolve() != Path(args.out).resolve():
         write_text_atomic(args.out, Path(path).read_text(encoding="utf-8", errors="replace"))
-
-
-def cmd_fetch_soe(args, cfg) -> None:
-    """TN-01_SOE.txt (downloaded, cached, or the source tree's own) copied to ``--out``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The step's options (paths).
-    cfg : dict
-        The step's config (``--config-json``, or ``--config`` validated).
-
-    Raises
-    ------
-    cmoffset.errors.CmoffsetError
-        Bad input or config (``main`` logs it and returns 1).
-    """
-    from . import fetch
-
-    path = fetch.fetch_soe(cfg)
-    if Path(path).resolve() != Path(args.out).resolve():
-        write_text_atomic(args.out, Path(path).read_text())
 
 
 def cmd_fetch_event(args, cfg) -> None:
@@ -411,11 +390,11 @@ def main(argv=None) -> int:
 
     p = sub.add_parser("fetch-soe", help="download / locate TN-01_SOE.txt")
     p.add_argument("--out", required=True)
-    p.set_defaults(func=cmd_fetch_soe, step="fetch_soe")
+    p.set_defaults(func=cmd_fetch_document, doc="soe", step="fetch_soe")
 
     p = sub.add_parser("fetch-sce", help="download / locate TN-01a_SCE.txt")
     p.add_argument("--out", required=True)
-    p.set_defaults(func=cmd_fetch_sce, step="fetch_sce")
+    p.set_defaults(func=cmd_fetch_document, doc="sce", step="fetch_sce")
 
     p = sub.add_parser("fetch-event", help="Level-1 inputs of one event")
     p.add_argument("--index", required=True)

@@ -72,8 +72,8 @@ OPERATIONAL = {
 #: (``cmoffset.cli`` itself is hashed whole, being the module of every entry).
 STEP_CODE = {
     "simulate_mission": ["cmoffset.cli:cmd_simulate"],
-    "fetch_soe": ["cmoffset.cli:cmd_fetch_soe"],
-    "fetch_sce": ["cmoffset.cli:cmd_fetch_sce"],
+    "fetch_soe": ["cmoffset.cli:cmd_fetch_document"],
+    "fetch_sce": ["cmoffset.cli:cmd_fetch_document"],
     "events": ["cmoffset.cli:cmd_events"],
     "fetch_event": ["cmoffset.cli:cmd_fetch_event"],
     "windows": ["cmoffset.cli:cmd_windows"],

@@ -1029,7 +1029,7 @@ def _noise_paragraphs(first_day, last_day):
     }
 
 
-def write_sce(path, campaigns, trims, wording_seed=0) -> Path:
+def write_sce(path, campaigns, trims, wording_seed=0, note: str = "") -> Path:
     """Write a TN-01a-style SCE file (the real header, entries by date) atomically.
 
     The campaigns are written in the real wordings, rotating deterministically with
@@ -1057,6 +1057,8 @@ def write_sce(path, campaigns, trims, wording_seed=0) -> Path:
         mm (signed) and steps (where absent or NaN: :func:`trim_steps_mm`).
     wording_seed : int, optional
         Shifts the rotation of the wordings (default 0).
+    note : str, optional
+        A comment line (``# ...``) written after the header, e.g. that the file is simulated.
 
     Returns
     -------
@@ -1123,7 +1125,7 @@ def write_sce(path, campaigns, trims, wording_seed=0) -> Path:
         for day, paras in _noise_paragraphs(min(days), max(days)).items():
             for p in paras:
                 add(day, p)
-    out = [SCE_HEADER.rstrip("\n")]
+    out = [SCE_HEADER.rstrip("\n")] + ([f"# {note}"] if note else [])
     for day in sorted(days):
         for i, para in enumerate(days[day]):
             lead = f"{day:%Y-%m-%d} " if i == 0 else " " * 11

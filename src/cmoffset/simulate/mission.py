@@ -827,7 +827,8 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
         moves += mv
     recs.sort(key=lambda r: r["time"])
     write_soe(out / "TN-01_SOE.txt", recs, preamble_lines=SOE_PREAMBLE)
-    write_sce(out / "TN-01a_SCE.txt", campaigns, moves, wording_seed=int(sim["seed"]))
+    write_sce(out / "TN-01a_SCE.txt", campaigns, moves, wording_seed=int(sim["seed"]),
+              note="SIMULATED MISSION (cmoffset.simulate): these entries are not the operators' log of GRACE-FO")
     write_jpl_table(out / JPL_TABLE_NAME, jpl, comment_lines=[
         "SIMULATED MISSION (cmoffset.simulate): the true CoM offset plus "
         f"{jpl_noise_um:g} um of noise per axis, not JPL's values"])
