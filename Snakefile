@@ -10,7 +10,15 @@
 # either reruns exactly the jobs that depend on it; a dry run writes nothing.
 import os
 
+from snakemake.utils import min_version
+
+min_version("9.0")
+
 configfile: os.path.join(workflow.basedir, "config.yaml")
+
+# an event id: satellite, the UTC day its campaign starts, and _2, _3 ... for a second one that day
+wildcard_constraints:
+    eid=r"[CD]_\d{4}-\d{2}-\d{2}(_\d+)?",
 
 # `snakemake --report report.zip`: this description, then every figure and table with its caption.
 report: "workflow/report/workflow.rst"
