@@ -40,7 +40,7 @@ reproduce: $(STAMP)
 	$(SNAKE) --config source=isdc
 
 smoke: $(STAMP)
-	$(BIN)/python -m pytest -q tests/test_smoke.py
+	$(BIN)/python -m pytest -q tests/workflow/test_smoke.py
 
 # pytest-xdist on $(CORES) cores; --dist loadfile keeps a module's tests (and its module-scoped
 # workflow fixtures) on one worker; the session's smoke run is shared between workers (conftest.py).

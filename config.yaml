@@ -7,7 +7,7 @@ satellites: [C]                 # GRACE-FO C (and/or D)
 start: 2018-05-22               # events (SCE campaigns) that start in [start, end] (UTC dates)
 end: 2023-10-31
 source: isdc                    # isdc | podaac | local | synthetic
-local_root: data/mirror         # source=local: a copy of the archive tree (DESIGN.md section 3)
+local_root: data/mirror         # source=local: a copy of the archive tree (docs/formats.md)
 soe: auto                       # TN-01_SOE.txt: URL or path; auto = the source's own copy (MTEA trim moves; no CMCAL in GRACE-FO's)
 sce: auto                       # TN-01a_SCE.txt: URL or path; auto = the source's own copy. The CoM calibration campaigns
                                 #   and the CoM change of each trim are written only here (operators' free text)
@@ -16,7 +16,7 @@ jpl_file: auto                  # CSV of JPL's CoM values (satellite, date, x_um
 trims_files:                    # CoM trims per satellite (date, axis, amount_um, frame SRF); C: paper Table 2 (a cross-check of the SCE)
   C: config/trims_gracefo_c.csv
   D: config/trims_gracefo_d.csv #   (the paper lists none for D: an empty table)
-results: results                # every output goes under here (DESIGN.md section 6)
+results: results                # every output goes under here (docs/outputs.md)
 data_root: data                 # raw cache (data/raw), synthetic mission (data/synthetic)
 max_events: 0                   # 0 = all; N = only the first N events (smoke tests)
 figure_event: C_2018-06-06      # whose sub-manoeuvres Fig. 2-5 show (the paper's: 2018-06-06); else the first event
@@ -39,7 +39,7 @@ fetch:
   sce_isdc_relpath: DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt   # the SCE, beside the SOE
   sce_podaac_url: https://archive.podaac.earthdata.nasa.gov/podaac-ops-cumulus-docs/gracefo/open/docs/TN-01a_SCE.txt
 
-# ---- frames and signs (DESIGN.md section 4) ---------------------------------------------
+# ---- frames and signs (docs/frames.md) ---------------------------------------------
 # AF axis -> SRF axis it is parallel to (GRACE convention X_AF = Y_SRF, Y_AF = Z_SRF, Z_AF = X_SRF)
 af_to_srf: {x: "+Y", y: "+Z", z: "+X"}
 
@@ -138,7 +138,7 @@ simulation:
   sca_noise_urad: [20.0, 20.0, 100.0]  # SCA1B star-camera error about SRF X, Y, Z (rms), long periods (< 5 mHz)
   sca_white_urad: [1.0, 1.0, 3.0]      # SCA1B white error in the manoeuvre band, rms per 1 Hz sample (fused: gyro level; star_camera: the cameras' 10-35)
   sca_mode: fused               # fused (star cameras + IMU, as SCA1B RL04) | star_camera (white sca_white_urad only, no gyro)
-  # what real data hold (issue 10); config/simulation_harsh.yaml sets the hard cases
+  # what real data hold; config/simulation_harsh.yaml sets the hard cases
   span_h: null                  # [lo, hi]: first-to-last sub-manoeuvre span drawn in [lo, hi] h, as in paper Table 1 (~8-12 h; the harsh overlay
                                 #   sets [8, 12]); null = the 7 windows in the first suitable slots (2.3-3.7 h), which keeps make demo within its
                                 #   time budget (8-12 h events cost ~1.7x the CPU per event)
@@ -154,7 +154,7 @@ simulation:
   ang_misalign_mrad: [0.0, 0.0, 0.0]   # rotation vector (AF, mrad) applied to the true w' before the angular channels
   coupling_m_s2_per_Am2: null   # 3x3 (SRF): torquer-locked signal a += C m(t) in the linear channels; null = none
 
-# ---- the whole mission (issue 11): angular calibration (acc_cal) and the CoM time series ----
+# ---- the whole mission: angular calibration (acc_cal) and the CoM time series ----
 mission:
   calibrate: true               # calibrate the ACC angular channels against SCA1B over all events (method acc_cal)
   min_sca_snr: 10.0             # a window enters K only where its SCA1B square-wave amplitude has |y|/sigma >= this

@@ -1,5 +1,5 @@
 # Conda alternative to the pinned pip environment (the tested path is `make`, with .venv); the
-# same versions as requirements.txt and requirements-dev.txt (tests/test_ecosystem.py fails on
+# same versions as requirements.txt and requirements-dev.txt (tests/package/test_ecosystem.py fails on
 # any drift). The rules' own environment for `--sdm conda` is workflow/envs/cmoffset.yaml.
 #   conda env create -f environment.yml && conda activate cmoffset && pip install --no-deps -e .
 name: cmoffset

@@ -1,4 +1,4 @@
-# One simulated event end to end (make smoke; tests/test_smoke.py). Merged over config.yaml.
+# One simulated event end to end (make smoke; tests/workflow/test_smoke.py). Merged over config.yaml.
 source: synthetic
 max_events: 1
 simulation:

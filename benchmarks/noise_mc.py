@@ -1,4 +1,4 @@
-"""Is σ honest over a whole simulated mission? A pooled noise Monte Carlo (issue 10).
+"""Is σ honest over a whole simulated mission? A pooled noise Monte Carlo.
 
 `robustness.py` runs one noise realisation per event, so its tail counts (components beyond 3σ)
 rest on 72 numbers per mission: an honest Gaussian σ puts one or more of 72 beyond 3σ in 18 % of
@@ -9,7 +9,7 @@ instrument's systematic errors and from that one realisation. Per event of the m
    alone (`detect_windows`), as in the workflow;
 2. the same event is simulated again without noise (same plan, same random stream:
    ``noise_scale: 0``), and its true instrument gains are divided out (`instrument_removed`:
-   ACC-only data cannot see a per-mission scale factor, issue 11);
+   ACC-only data cannot see a per-mission scale factor; acc_cal determines it);
 3. ``--draws`` times: fresh ACC noise (the simulator's coloured noise, the event's noise levels)
    and fresh SCA1B attitude noise (star-camera white noise, or the fused product's, as the event
    was simulated) are added, and the estimator runs as the workflow does (`estimate_event`).
@@ -40,8 +40,8 @@ from cmoffset.simulate import instruments as ins
 from cmoffset.simulate.event import EventSpec, simulate_event
 from cmoffset.simulate.mission import plan_mission
 from cmoffset.simulate.rotations import quat_mul
-from cmoffset.estimate import estimate_event
-from cmoffset.windows import detect_windows
+from cmoffset.event import estimate_event
+from cmoffset.estimator.windows import detect_windows
 
 
 def fresh_acc_noise(acc0, spec: EventSpec, rng):

@@ -1,4 +1,4 @@
-"""Robustness of the estimator on more than one simulated mission (issue 10, "Done means").
+"""Robustness of the estimator on more than one simulated mission: windows dropped and down-weighted, information lost, RMS against the CRB.
 
 For each simulated configuration (the demo's, and the `harsh` overlay: sharp torquer edges,
 eclipse transitions near windows, star-camera-only SCA1B, per-mission scale factors of a few per
@@ -10,12 +10,12 @@ ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
   window) beside the mean Cramér-Rao bound (the target: within 1.5x), raw and with the mission's
   scale factors and misalignment removed (ACC-only data cannot see them: d scales with
   (1 + s_lin_a) / (1 + s_ang_b) for each pair of a linear axis a and an angular axis b that
-  informs it, see issue 11). The removal is exact, not a per-axis ratio: the same event is
+  informs it; the mission calibration acc_cal determines it). The removal is exact, not a per-axis ratio: the same event is
   estimated again from its ACC1A with the true instrument gains divided out (linear channels
   / (1 + s_lin), angular channels through the inverse of the true gain matrix K);
 * the largest |error| / sigma over all events, and the 3-sigma coverage of all components;
 * the same for ``acc_cal``: the angular calibration K estimated from all N events at once from the
-  SCA1B window amplitudes (cmoffset.calibration.calibrate_mission, as the workflow's aggregate
+  SCA1B window amplitudes (cmoffset.mission.calibration.calibrate_mission, as the workflow's aggregate
   does), each event's offset re-solved with it; its sigma includes K's own uncertainty. This is
   the project's answer to per-mission angular scale factors, without knowing the truth;
 * RMS(sca1b - truth) (target: <= 10 um per axis);
@@ -39,12 +39,12 @@ import yaml
 from scipy.stats import binom, chi2, norm
 
 from cmoffset.config import deep_update, load_config
-from cmoffset.calibration import calibrate_mission
-from cmoffset.estimate import estimate_event, solve_event
-from cmoffset.prepare import prepare_event
+from cmoffset.mission.calibration import calibrate_mission
+from cmoffset.event import estimate_event, solve_event
+from cmoffset.estimator.prepare import prepare_event
 from cmoffset.simulate.event import simulate_event
 from cmoffset.simulate.mission import plan_mission
-from cmoffset.windows import detect_windows
+from cmoffset.estimator.windows import detect_windows
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = {"demo": None, "harsh": REPO / "config" / "simulation_harsh.yaml",
@@ -171,7 +171,7 @@ def window_summary(wdf: pd.DataFrame) -> pd.DataFrame:
 
 def acc_cal_rows(kept: list, cfg: dict) -> list[dict]:
     """``acc_cal:ours`` rows: K (and the coupling, where the events hold the dipole) estimated from
-    all the events of the mission at once (:func:`cmoffset.calibration.calibrate_mission`, as the
+    all the events of the mission at once (:func:`cmoffset.mission.calibration.calibrate_mission`, as the
     workflow's aggregate does), then each event's offset with the angular channels calibrated.
     Its σ includes K's own uncertainty, and so does its bound (the ``crb`` columns of these rows:
     the noise CRB and K's σ in quadrature); the scale-removed columns are left empty (K is the removal)."""

@@ -3,7 +3,7 @@
 The steps are those of the workflow, run as the rules run them (a fresh interpreter each; the
 notebooks through papermill and a new kernel), in this order:
 
-* ``fetch-event`` and ``windows`` (``python -m cmoffset.cli``);
+* ``fetch-event`` and ``windows`` (``python -m cmoffset.workflow.cli``);
 * ``01_filter``, ``02_spectra``, ``03_estimate`` (papermill, kernel included);
 * ``kernel``: papermill on a one-cell notebook (``pass``): the start-up every notebook pays;
 * ``imports``: papermill on a notebook that only imports what 01-03 import (kernel included);
@@ -130,7 +130,7 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
     res = workdir / "results"
     cfg = run_config_file(workdir)
     rule_cfg = rule_configs(tree, cfg, workdir)
-    cli = [sys.executable, "-m", "cmoffset.cli"]
+    cli = [sys.executable, "-m", "cmoffset.workflow.cli"]
     index = str(res / "events" / "index.csv")
     inputs, windows, status = str(out / "inputs.json"), str(out / "windows.csv"), str(out / "windows.json")
     filtered, spectra, figs = str(out / "filtered.nc"), str(out / "spectra.nc"), str(out / "figures")
@@ -168,7 +168,7 @@ def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg) -> dic
         out.mkdir(parents=True, exist_ok=True)
         cmds[tree] = step_commands(tree, workdir, event, out)
         if mission_cfg is not None:
-            cmds[tree]["simulate"] = [sys.executable, "-m", "cmoffset.cli", "simulate", "--config", str(mission_cfg),
+            cmds[tree]["simulate"] = [sys.executable, "-m", "cmoffset.workflow.cli", "simulate", "--config", str(mission_cfg),
                                       "--out", str(out / "mission"), "--log", str(out / "simulate.log")]
     cpu = {tree: {} for tree in trees}
     for step in cmds[trees[0]]:
@@ -206,7 +206,7 @@ def profile_tree(tree: Path, workdir: Path, event: str, top: int) -> None:
         if step in ("kernel", "imports"):
             continue
         prof = out / f"{step}.prof"
-        if cmd[1:3] == ["-m", "cmoffset.cli"]:
+        if cmd[1:3] == ["-m", "cmoffset.workflow.cli"]:
             argv = [sys.executable, "-m", "cProfile", "-o", str(prof), *cmd[1:]]
         else:
             params = _params_of(cmd)

@@ -1,4 +1,4 @@
-# The "harsh" simulated mission (issue 10): what real GRACE-FO data hold, all at once.
+# The "harsh" simulated mission: what real GRACE-FO data hold, all at once.
 # Use as an overlay on config.yaml (only simulation: keys):
 #   .venv/bin/snakemake --profile workflow/profiles/default \
 #       --configfile config.yaml config/simulation_harsh.yaml --config source=synthetic
@@ -9,7 +9,7 @@ simulation:
   eclipse_near_window_s: 180.0   # ... inside or within 3 min of a window
   srp_m_s2: 3.0e-8               # a few 1e-8 m/s^2 SRP change across each ~10-20 s penumbra
   sca_mode: star_camera          # SCA1B from the star cameras alone (no gyro fusion)
-  sca_white_urad: [12.0, 12.0, 35.0]   # white star-camera noise per SRF axis at 1 Hz (issue 10 section 3)
+  sca_white_urad: [12.0, 12.0, 35.0]   # white star-camera noise per SRF axis at 1 Hz
   lin_scale_sigma: 0.006         # per-mission ACC scale-factor errors: 0.6 % linear
   ang_scale_sigma: 0.03          # ... and a few per cent angular
   ang_misalign_mrad: [0.5, -0.7, 0.4]  # ~1 mrad misalignment of the angular axes (rotation vector, AF)

@@ -1,4 +1,4 @@
-# The demo's simulated mission with SCA1B from the star cameras alone (issue 10 section 3): the
+# The demo's simulated mission with SCA1B from the star cameras alone: the
 # configuration of the SCA1B target (RMS vs truth <= 10 um per axis). Overlay on config.yaml:
 #   .venv/bin/snakemake --profile workflow/profiles/default \
 #       --configfile config.yaml config/simulation_star_camera.yaml --config source=synthetic

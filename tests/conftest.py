@@ -9,19 +9,22 @@ matplotlib.use("Agg")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import pytest
+from testpaths import REPO_ROOT
 
 
-#: test modules that run the Snakemake workflow (each test a run or a dry run), and the fixtures
-#: that run it or a notebook kernel: their tests are marked ``workflow`` and left out of
-#: ``make test-fast``.
-WORKFLOW_MODULES = {"test_workflow", "test_workflow_failures"}
+#: Tests are grouped by layer: ``unit/<layer>/`` (the library, one folder per package layer),
+#: ``package/`` (the package as a whole: layering, docstrings, packaging), ``workflow/`` (Snakemake
+#: runs, dry runs and notebook kernels) and ``validation/`` (Monte Carlo accuracy, ``slow``).
+#: Everything under ``workflow/``, and every test taking one of the fixtures that run the workflow
+#: or a notebook kernel, is marked ``workflow`` and left out of ``make test-fast``.
+WORKFLOW_DIR = REPO_ROOT / "tests" / "workflow"
 WORKFLOW_FIXTURES = {"smoke_run", "by_hand", "aggregated", "other_mirror"}
 
 
 def pytest_collection_modifyitems(config, items):
-    """Mark the workflow tests ``workflow`` (by module, or by the fixtures they take)."""
+    """Mark the workflow tests ``workflow`` (by folder, or by the fixtures they take)."""
     for item in items:
-        if item.module.__name__ in WORKFLOW_MODULES or WORKFLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+        if Path(str(item.path)).is_relative_to(WORKFLOW_DIR) or WORKFLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.workflow)
 
 
@@ -85,7 +88,7 @@ def real_dir():
     The tests that need the files are skipped only when the directory is truly absent.
     """
     shared = os.environ.get("CMOFFSET_SHARED")
-    base = Path(shared) if shared else Path(__file__).resolve().parents[1].parent / "shared"
+    base = Path(shared) if shared else REPO_ROOT.parent / "shared"
     real = base / "real"
     if not real.is_dir():
         pytest.skip(f"the real GRACE-FO fragments are not at {real} (set CMOFFSET_SHARED)")

@@ -5,7 +5,7 @@ of gravity satellite by accelerometer data". The library is the science; the Sna
 rules and the papermill notebooks only call it.
 """
 
-__version__ = "0.1.0"
+from cmoffset.version import __version__  # noqa: F401
 
 #: J2000 epoch of GRACE-FO Level-1 time tags (GPS seconds past 2000-01-01 12:00:00).
 GPS_EPOCH = "2000-01-01T12:00:00"

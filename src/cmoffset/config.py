@@ -1,4 +1,4 @@
-"""Loading and validating config.yaml (DESIGN.md section 5).
+"""Loading and validating config.yaml (config/README.md).
 
 A bad key or value gives a one-line :class:`~cmoffset.errors.ConfigError` naming it, e.g.
 ``config: filters.cascade[0].order: 0 is less than the minimum of 1``.
@@ -13,11 +13,13 @@ from pathlib import Path
 
 import yaml
 
-from .errors import ConfigError
+from cmoffset.errors import ConfigError
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-SCHEMA_PATH = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
-DEFAULT_CONFIG = REPO_ROOT / "config.yaml"
+#: The config schema: every key, its type and its default (the defaults' only home). It ships with
+#: the package, so an installed library knows its defaults without a checkout.
+SCHEMA_PATH = Path(__file__).resolve().parent / "data" / "config.schema.yaml"
+#: The workflow's config file, relative to the working directory (the checkout, for Snakemake).
+DEFAULT_CONFIG = Path("config.yaml")
 
 
 @functools.lru_cache(maxsize=None)
@@ -40,7 +42,7 @@ def schema_defaults(section: str, schema_path: Path = SCHEMA_PATH) -> dict:
     section : str
         A top-level config key (``filters``, ``estimate``, ``sca1b``, ``mission``).
     schema_path : Path
-        The config schema (``workflow/schemas/config.schema.yaml``).
+        The config schema (``cmoffset/data/config.schema.yaml``, package data).
 
     Returns
     -------
@@ -103,7 +105,7 @@ def validate_config(cfg: dict, schema_path: Path = SCHEMA_PATH) -> dict:
     cfg : dict
         The parsed configuration (not changed: a deep copy is validated and returned).
     schema_path : Path, optional
-        The config schema; default ``workflow/schemas/config.schema.yaml``.
+        The config schema; default ``cmoffset/data/config.schema.yaml``, package data.
 
     Returns
     -------
@@ -221,7 +223,7 @@ def resolve_path(cfg_path: str, base: Path | None = None) -> Path:
         The path as written in the config.
     base : Path, optional
         Directory for relative paths that do not exist in the working directory; default
-        None: the repository root.
+        None: the working directory.
 
     Returns
     -------
@@ -231,7 +233,7 @@ def resolve_path(cfg_path: str, base: Path | None = None) -> Path:
     p = Path(cfg_path)
     if p.is_absolute() or p.exists():
         return p
-    return (base or REPO_ROOT) / p
+    return (base or Path.cwd()) / p
 
 
 def load_validated_config(path) -> dict:

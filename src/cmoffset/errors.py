@@ -1,4 +1,4 @@
-"""Errors that name the file, the line and what was expected (DESIGN.md section 3)."""
+"""Errors that name the file, the line and what was expected (docs/formats.md)."""
 
 from __future__ import annotations
 

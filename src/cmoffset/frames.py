@@ -1,4 +1,4 @@
-"""Frames and signs (DESIGN.md section 4).
+"""Frames and signs (docs/frames.md).
 
 ACC1A is in the accelerometer frame AF; SCA1B, VCM and the trims are in the science
 reference frame SRF. The default mapping is the GRACE convention
@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import ConfigError
+from cmoffset.errors import ConfigError
 
 AXES = ("x", "y", "z")
 DEFAULT_AF_TO_SRF = {"x": "+Y", "y": "+Z", "z": "+X"}
 
 
 def srf_from_af_matrix(af_to_srf: dict | None = None) -> np.ndarray:
-    """Rotation matrix R with v_SRF = R @ v_AF (DESIGN.md §4).
+    """Rotation matrix R with v_SRF = R @ v_AF (docs/frames.md).
 
     ``af_to_srf`` maps each AF axis to a signed SRF axis ("+Y", "-Z", ...); column j of R is the
     SRF direction of AF axis j. The GRACE convention (the default) X_AF = Y_SRF, Y_AF = Z_SRF,

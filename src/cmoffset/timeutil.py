@@ -172,7 +172,7 @@ def gps_to_datetime64(t_gps) -> np.ndarray:
     return np.datetime64("2000-01-01T12:00:00", "ns") + (t * 1e9).astype("timedelta64[ns]")
 
 
-#: the time scale of the time columns of each result table (DESIGN.md §6): the ISO epochs,
+#: the time scale of the time columns of each result table (docs/outputs.md): the ISO epochs,
 #: starts and stops are on the GPS scale (no leap seconds: 18 s ahead of UTC since 2017); trim
 #: dates (paper Table 2) are UTC calendar days. The written file says so in a last column.
 TIME_SCALES = {"cm_offsets.csv": "GPS", "cm_timeseries.csv": "GPS", "events.csv": "GPS", "index.csv": "GPS",

@@ -1,5 +1,5 @@
 # The environment every rule runs in with `snakemake --sdm conda` (conda or mamba on the nodes).
-# Same versions as requirements.txt (tests/test_ecosystem.py fails on any drift); the package
+# Same versions as requirements.txt (tests/package/test_ecosystem.py fails on any drift); the package
 # itself is not installed here: the rules run it from this checkout's src/ (PYTHONPATH, set in
 # workflow/rules/common.smk), so a code edit needs no new environment. Snakemake and its SLURM
 # executor plugin drive the workflow and are not needed inside a job's environment: they stay

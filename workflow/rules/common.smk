@@ -1,7 +1,7 @@
 # Configuration validation, paths, provenance params and input functions shared by every rule.
 #
 # Parsing this file writes nothing (a dry run leaves results/ and data/ untouched). Each rule
-# declares in `params:` exactly the config it reads (cmoffset.provenance.STEP_CONFIG, as values)
+# declares in `params:` exactly the config it reads (cmoffset.workflow.provenance.STEP_CONFIG, as values)
 # and the digest of the library code it runs, and hands that same config to its step as JSON:
 # a config or library edit reruns exactly the jobs that depend on it.
 import json
@@ -13,7 +13,7 @@ import pandas as pd
 
 from snakemake_interface_executor_plugins.settings import DeploymentMethod
 
-from cmoffset import provenance as prov
+from cmoffset.workflow import provenance as prov
 from cmoffset.config import validate_config
 
 REPO = Path(workflow.basedir)
@@ -65,8 +65,8 @@ def step_params(step, notebook=None):
 
 
 def cli(step, args):
-    """Shell command of a `python -m cmoffset.cli` step; its log goes to {log}."""
-    return (f"{PY} -m cmoffset.cli {step} --config-json {{params.cfg:q}} --ops-json {{params.ops:q}} "
+    """Shell command of a `python -m cmoffset.workflow.cli` step; its log goes to {log}."""
+    return (f"{PY} -m cmoffset.workflow.cli {step} --config-json {{params.cfg:q}} --ops-json {{params.ops:q}} "
             f"--log {{log:q}} {args}")
 
 

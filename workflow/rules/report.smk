@@ -40,7 +40,7 @@ def report_key(path):
 def reported(paths):
     """``paths`` (one or a list) with their figures (.png) and tables (.csv) marked for the
     report; per-event files (an {eid} wildcard in the path) go under Events / {eid}. A figure or
-    table without a caption stays unmarked (tests/test_ecosystem.py fails on it)."""
+    table without a caption stays unmarked (tests/package/test_ecosystem.py fails on it)."""
     if isinstance(paths, (str, Path)):
         return _reported_one(str(paths))
     return [_reported_one(str(p)) for p in paths]

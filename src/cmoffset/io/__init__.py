@@ -1,4 +1,4 @@
-"""Level-1 readers for the GRACE-FO RL04 ASCII products (DESIGN.md section 3), one module per product.
+"""Level-1 readers for the GRACE-FO RL04 ASCII products (docs/formats.md), one module per product.
 
 - :mod:`cmoffset.io.header`: what every reader shares (file and archive names, sources, the YAML
   header, windowed reads, parsing, duplicates and gaps, the simulator's header mark);
@@ -12,16 +12,42 @@
 The writers (simulated mission, tests) are in :mod:`cmoffset.simulate.level1`.
 """
 
-from .acc1a import (ACC1A_DROP_BITS, ACC1A_FIELDS, ACC1A_HEADER_VARIABLES, ACC1A_LEAD, ACC1A_LRM_BIT,
-                    DEFAULT_PROD_FLAG, prod_flag_fields, read_acc1a, read_acc1a_files)
-from .clk1b import (CLK1B_COLUMNS, ClockCoverageError, gps_to_receiver, read_clk1b, read_clk1b_files,
-                    receiver_to_gps)
-from .header import (AXES, END_OF_HEADER, QUAT, SIMULATED_MARK, SIMULATED_TEXT, TORQUERS, archive_relpath,
-                     extract_members, marked_simulated, product_filename, read_level1_table)
-from .mag1b import MAG1B_COLUMNS, read_mag1b, read_mag1b_files
-from .sca1b import SCA1B_COLUMNS, read_sca1b, read_sca1b_files, sign_continuous
-from .thr1b import THRUSTERS, read_thr1b, read_thr1b_files, thruster_activations
-from .tim1b import TIM1B_COLUMNS, read_tim1b, read_tim1b_files
+from cmoffset.io.acc1a import (
+    ACC1A_DROP_BITS,
+    ACC1A_FIELDS,
+    ACC1A_HEADER_VARIABLES,
+    ACC1A_LEAD,
+    ACC1A_LRM_BIT,
+    DEFAULT_PROD_FLAG,
+    prod_flag_fields,
+    read_acc1a,
+    read_acc1a_files,
+)
+from cmoffset.io.clk1b import (
+    CLK1B_COLUMNS,
+    ClockCoverageError,
+    gps_to_receiver,
+    read_clk1b,
+    read_clk1b_files,
+    receiver_to_gps,
+)
+from cmoffset.io.header import (
+    AXES,
+    END_OF_HEADER,
+    QUAT,
+    SIMULATED_MARK,
+    SIMULATED_TEXT,
+    TORQUERS,
+    archive_relpath,
+    extract_members,
+    marked_simulated,
+    product_filename,
+    read_level1_table,
+)
+from cmoffset.io.mag1b import MAG1B_COLUMNS, read_mag1b, read_mag1b_files
+from cmoffset.io.sca1b import SCA1B_COLUMNS, read_sca1b, read_sca1b_files, sign_continuous
+from cmoffset.io.thr1b import THRUSTERS, read_thr1b, read_thr1b_files, thruster_activations
+from cmoffset.io.tim1b import TIM1B_COLUMNS, read_tim1b, read_tim1b_files
 
 __all__ = [
     "ACC1A_DROP_BITS", "ACC1A_FIELDS", "ACC1A_HEADER_VARIABLES", "ACC1A_LEAD", "ACC1A_LRM_BIT", "AXES",

@@ -1,4 +1,4 @@
-"""ACC1A reader: 10 Hz accelerometer data in the accelerometer frame AF (DESIGN.md section 3).
+"""ACC1A reader: 10 Hz accelerometer data in the accelerometer frame AF (docs/formats.md).
 
 The layout, as the real GRACE-FO RL04 files give it (``ACC1A_2023-06-01_C_04.txt``):
 
@@ -30,10 +30,24 @@ import re
 import numpy as np
 import xarray as xr
 
-from ..errors import Level1FormatError
-from .header import (AXES, _bitstring_check, _check_count, _concat_files, _data_slice, _decimal_bits,
-                     _gaps, _header_variables, _line_of_row, _open_source, _parse_block, _read_header,
-                     _sort_dedupe, _str_values, _uniques)
+from cmoffset.errors import Level1FormatError
+from cmoffset.io.header import (
+    AXES,
+    _bitstring_check,
+    _check_count,
+    _concat_files,
+    _data_slice,
+    _decimal_bits,
+    _gaps,
+    _header_variables,
+    _line_of_row,
+    _open_source,
+    _parse_block,
+    _read_header,
+    _sort_dedupe,
+    _str_values,
+    _uniques,
+)
 
 log = logging.getLogger("cmoffset.io")
 
@@ -291,7 +305,7 @@ _NO_CLOCK = "none (CLK1B absent)"
 def _receiver_window(start, stop, clk):
     """The receiver-time window that holds GPS [start, stop] (0.5 s wider each side: the
     exact cut is made in GPS time after the conversion)."""
-    from .clk1b import gps_to_receiver
+    from cmoffset.io.clk1b import gps_to_receiver
 
     lo = None if start is None else float(gps_to_receiver(np.array([float(start)]), clk)[0]) - 0.5
     hi = None if stop is None else float(gps_to_receiver(np.array([float(stop)]), clk)[0]) + 0.5
@@ -300,7 +314,7 @@ def _receiver_window(start, stop, clk):
 
 def _to_gps(ds, clk, start, stop):
     """ACC1A in receiver time -> GPS time by CLK1B, cut exactly to GPS [start, stop]."""
-    from .clk1b import receiver_to_gps
+    from cmoffset.io.clk1b import receiver_to_gps
 
     if ds.attrs.get("time_ref", "R") != "R":
         raise Level1FormatError(ds.attrs.get("source", "ACC1A"), None,
@@ -335,7 +349,7 @@ def _warn_receiver_time(what):
 
 
 def _clock(clk1b):
-    from .clk1b import read_clk1b_files
+    from cmoffset.io.clk1b import read_clk1b_files
 
     if clk1b is None or isinstance(clk1b, xr.Dataset):
         return clk1b

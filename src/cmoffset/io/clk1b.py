@@ -20,8 +20,8 @@ import logging
 import numpy as np
 import xarray as xr
 
-from ..errors import CmoffsetError
-from .header import _concat_files, _named_table, _qualflg_int, _sort_dedupe, _uniques, _window_mask
+from cmoffset.errors import CmoffsetError
+from cmoffset.io.header import _concat_files, _named_table, _qualflg_int, _sort_dedupe, _uniques, _window_mask
 
 log = logging.getLogger("cmoffset.io")
 

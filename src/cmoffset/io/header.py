@@ -1,4 +1,4 @@
-"""What every GRACE-FO RL04 ASCII Level-1 reader shares (DESIGN.md section 3): names of files and
+"""What every GRACE-FO RL04 ASCII Level-1 reader shares (docs/formats.md): names of files and
 archives, sources (plain file or ``archive.tgz::member``), the YAML header, windowed reads by
 bisection, block parsing, sorting, duplicates and gaps.
 
@@ -52,8 +52,8 @@ import numpy as np
 import xarray as xr
 import yaml
 
-from ..atomic import write_bytes_atomic
-from ..errors import Level1FormatError, MissingDataError
+from cmoffset.atomic import write_bytes_atomic
+from cmoffset.errors import Level1FormatError, MissingDataError
 
 log = logging.getLogger("cmoffset.io")
 
@@ -100,7 +100,7 @@ def product_filename(product: str, day, satellite: str) -> str:
 
 
 def archive_relpath(level: str, day) -> str:
-    """Path of a daily archive below the archive root (ISDC tree, DESIGN.md section 3).
+    """Path of a daily archive below the archive root (ISDC tree, docs/formats.md).
 
     Parameters
     ----------

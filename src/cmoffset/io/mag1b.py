@@ -1,4 +1,4 @@
-"""MAG1B reader: 2 Hz magnetometer and magnetic torquer currents (optional input, DESIGN.md section 3).
+"""MAG1B reader: 2 Hz magnetometer and magnetic torquer currents (optional input, docs/formats.md).
 
 Real layout (``MAG1B_2023-06-01_C_04.txt``, RL04): ``time_intg time_frac GRACEFO_id time_ref
 MfvX_RAW MfvY_RAW MfvZ_RAW torque1A torque2A torque3A torque1B torque2B torque3B MF_BCalX
@@ -17,8 +17,19 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from ..errors import Level1FormatError
-from .header import AXES, TORQUERS, _concat_files, _gaps, _header_variables, _named_table, _qualflg_int, _sort_dedupe, _uniques, _window_mask
+from cmoffset.errors import Level1FormatError
+from cmoffset.io.header import (
+    AXES,
+    TORQUERS,
+    _concat_files,
+    _gaps,
+    _header_variables,
+    _named_table,
+    _qualflg_int,
+    _sort_dedupe,
+    _uniques,
+    _window_mask,
+)
 
 #: GRACE-FO RL04 MAG1B columns, as the real header names them (2023-06-01).
 MAG1B_COLUMNS = ["time_intg", "time_frac", "GRACEFO_id", "time_ref", "MfvX_RAW", "MfvY_RAW",
@@ -33,7 +44,7 @@ _VALUES = ["MfvX_RAW", "MfvY_RAW", "MfvZ_RAW"] + [f"torque{k}" for k in TORQUERS
 
 def _time_columns(path):
     """(time columns, int columns, str columns) of a MAG1B file from its header names."""
-    from .header import _open_source, _read_header
+    from cmoffset.io.header import _open_source, _read_header
 
     f, name = _open_source(path)
     with f:

@@ -1,4 +1,4 @@
-"""SCA1B reader: 1 Hz star-camera quaternions, SRF -> inertial (DESIGN.md section 3)."""
+"""SCA1B reader: 1 Hz star-camera quaternions, SRF -> inertial (docs/formats.md)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,16 @@ import logging
 import numpy as np
 import xarray as xr
 
-from .header import QUAT, _concat_files, _gaps, _named_table, _qualflg_int, _sort_dedupe, _uniques, _window_mask
+from cmoffset.io.header import (
+    QUAT,
+    _concat_files,
+    _gaps,
+    _named_table,
+    _qualflg_int,
+    _sort_dedupe,
+    _uniques,
+    _window_mask,
+)
 
 log = logging.getLogger("cmoffset.io")
 
@@ -22,8 +31,7 @@ def read_sca1b(path, start=None, stop=None) -> xr.Dataset:
     """Read one SCA1B file into ``time``, ``quat(time, q)`` (q = w, x, y, z, scalar first),
     ``sca_id(time)``, ``qual_rss(time)`` [as the header's units, arcsec], ``qualflg(time)``.
 
-    The quaternion rotates SRF vectors into the inertial frame (v_i = R(q) v_SRF, DESIGN.md
-    section 3). Each is normalised; rows with a zero or non-finite quaternion are dropped
+    The quaternion rotates SRF vectors into the inertial frame (v_i = R(q) v_SRF, docs/formats.md). Each is normalised; rows with a zero or non-finite quaternion are dropped
     (``n_invalid_dropped``). Signs are made continuous (q and -q are the same rotation):
     q_i is flipped when its dot product with q_(i-1) is negative (``n_sign_flips`` counts the
     flips); the first quaternion is taken with w >= 0. ``qualflg`` is kept as an integer

@@ -24,8 +24,16 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..errors import Level1FormatError
-from .header import _concat_files, _header_variables, _named_table, _qualflg_int, _sort_dedupe, _uniques, _window_mask
+from cmoffset.errors import Level1FormatError
+from cmoffset.io.header import (
+    _concat_files,
+    _header_variables,
+    _named_table,
+    _qualflg_int,
+    _sort_dedupe,
+    _uniques,
+    _window_mask,
+)
 
 log = logging.getLogger("cmoffset.io")
 
@@ -66,7 +74,7 @@ def read_thr1b(path, start=None, stop=None) -> xr.Dataset:
     FileNotFoundError
         No such file.
     """
-    from .header import _open_source, _read_header
+    from cmoffset.io.header import _open_source, _read_header
 
     f, name = _open_source(path)
     with f:

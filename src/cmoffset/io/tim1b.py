@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from ..errors import Level1FormatError
-from .header import _concat_files, _named_table, _qualflg_int, _sort_dedupe, _uniques, _window_mask
+from cmoffset.errors import Level1FormatError
+from cmoffset.io.header import _concat_files, _named_table, _qualflg_int, _sort_dedupe, _uniques, _window_mask
 
 TIM1B_COLUMNS = ["obctime", "GRACEFO_id", "TS_suppid", "rcvtime_intg", "rcvtime_frac",
                  "first_icu_blknr", "final_icu_blknr", "qualflg"]

@@ -5,7 +5,7 @@
   TN-01_SOE.txt and truth.json (mission.py); CLI `python -m cmoffset.simulate`.
 """
 
-from .event import EventSpec, simulate_event
+from cmoffset.simulate.event import EventSpec, simulate_event
 
 __all__ = ["EventSpec", "simulate_event", "generate_mission"]
 
@@ -36,6 +36,6 @@ def generate_mission(cfg, out_dir, **kwargs):
     RuntimeError
         If two simulated events share a UTC day.
     """
-    from .mission import generate_mission as _gen
+    from cmoffset.simulate.mission import generate_mission as _gen
 
     return _gen(cfg, out_dir, **kwargs)

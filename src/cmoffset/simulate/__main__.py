@@ -2,6 +2,6 @@
 
 import sys
 
-from .mission import main
+from cmoffset.simulate.mission import main
 
 sys.exit(main())

@@ -32,9 +32,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .orbit import GM_EARTH_M3_S2, CircularOrbit
-from .rotations import (matrix_to_quat, quat_conj, quat_mul, quat_to_matrix,  # noqa: F401 (re-exported)
-                        small_rotation_quat)
+from cmoffset.simulate.orbit import GM_EARTH_M3_S2, CircularOrbit
+from cmoffset.simulate.rotations import (
+    matrix_to_quat,
+    quat_conj,
+    quat_mul,
+    quat_to_matrix,
+    small_rotation_quat,
+)
 
 # --- the Earth-pointing reference attitude ---------------------------------------------------
 

@@ -7,7 +7,7 @@
 - truth: the true CoM offset, the sub-manoeuvre windows, thruster pulses, gaps, instrument
   parameters, and (spec.keep_signals) the noise-free signals for tests.
 
-Conventions (DESIGN.md section 4, common brief): d = CoM relative to the proof mass; the
+Conventions (docs/frames.md): d = CoM relative to the proof mass; the
 accelerometer measures a = -w' x d - w x (w x d) + T d + a_ng + a_thr (paper eq. 1-2).
 SRF X points to the other satellite: along the flight direction for the trailing satellite
 (default, x_direction="flight"), so the body rotates at the orbital rate about SRF -Y;
@@ -21,7 +21,7 @@ horizontal north, i.e. along +-X for a polar orbit: pitch with m along SRF Z
 (tau_y = m_z B_x), yaw with m along SRF Y (tau_z = -m_y B_x). The full m x B is applied, so
 the cross-coupling from the other field components is there.
 
-What real data hold (issue 10), as EventSpec options (defaults: the compact, gentle event):
+What real data hold, as EventSpec options (defaults: the compact, gentle event):
 - span_h: the seven sub-manoeuvres spread over 8-12 h as in paper Table 1 (plan_windows);
 - mtq_rise_s: the dipole follows each switch as a linear ramp of this duration
   (dipole_srf); the rigid-body integration restarts at both ends of every ramp;
@@ -48,13 +48,26 @@ import numpy as np
 import xarray as xr
 from scipy.interpolate import CubicSpline
 
-from ..timeutil import gps_to_utc, utc_day
-from . import instruments as ins
-from .dynamics import DynamicsContext, PointingReference, body_dynamics, integrate_attitude
-from .orbit import (GM_EARTH_M3_S2, geocentric_lat_lon_deg, igrf_field_eci_nT, make_orbit,
-                    shadow_transitions, sun_direction_eci, sunlight_fraction)
-from .rotations import (quat_mul, quat_to_matrix, rotation_vector_matrix, small_rotation_quat,
-                        srf_axis_in_af, vector_srf_to_af)
+from cmoffset.timeutil import gps_to_utc, utc_day
+from cmoffset.simulate import instruments as ins
+from cmoffset.simulate.dynamics import DynamicsContext, PointingReference, body_dynamics, integrate_attitude
+from cmoffset.simulate.orbit import (
+    GM_EARTH_M3_S2,
+    geocentric_lat_lon_deg,
+    igrf_field_eci_nT,
+    make_orbit,
+    shadow_transitions,
+    sun_direction_eci,
+    sunlight_fraction,
+)
+from cmoffset.simulate.rotations import (
+    quat_mul,
+    quat_to_matrix,
+    rotation_vector_matrix,
+    small_rotation_quat,
+    srf_axis_in_af,
+    vector_srf_to_af,
+)
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +98,7 @@ class EventSpec:
 
     A spec is usually built from a dict (`from_any`) by `cmoffset.simulate.mission`; the
     defaults give the compact, gentle event (seven windows in the first suitable slots,
-    ideal square wave, fused SCA1B); the options of issue 10 add what real data hold.
+    ideal square wave, fused SCA1B); the realism options add what real data hold.
     Frames: SRF for d, the inertia, the torquer coupling and the SCA1B errors; AF for the
     accelerometer's scale factors and misalignment.
 
@@ -230,7 +243,7 @@ class EventSpec:
     sca_noise_srf_rad: tuple = ins.SCA_NOISE_SRF_RAD   # SCA1B long-period (star-camera) error, rms, SRF X, Y, Z
     sca_white_srf_rad: tuple = ins.SCA_WHITE_SRF_RAD   # SCA1B white error in the manoeuvre band, rms per sample
     event_id: str | None = None
-    # --- what real data hold (issue 10); the defaults keep the compact, gentle event ---------
+    # --- what real data hold; the defaults keep the compact, gentle event ---------
     span_h: tuple | None = None              # (lo, hi): first-to-last sub-manoeuvre span drawn in [lo, hi] h
                                              #   (paper Table 1: about 8-12 h); None = the first suitable slots
     mtq_rise_s: float = 0.0                  # torquer dipole rise time at each square-wave edge (linear ramp), s

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.fft
 
-from .rotations import small_rotation_quat
+from cmoffset.simulate.rotations import small_rotation_quat
 
 LIN_ASD_AF = (1e-9, 1e-10, 1e-10)       # m/s^2/sqrt(Hz), AF x, y, z
 ANG_ASD_AF = (5e-9, 1e-8, 1e-8)         # rad/s^2/sqrt(Hz), AF x, y, z
@@ -75,8 +75,7 @@ def rotational_acceleration(omega, omega_dot, d):
     """Rotational part of the measured acceleration, -omega_dot x d - omega x (omega x d).
 
     The acceleration the accelerometer sees when its proof mass is not at the centre of mass
-    (paper eq. 1), with d the CoM position relative to the proof mass (DESIGN.md
-    section 4). All three arguments must be in the same frame.
+    (paper eq. 1), with d the CoM position relative to the proof mass (docs/frames.md). All three arguments must be in the same frame.
 
     Parameters
     ----------

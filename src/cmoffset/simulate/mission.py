@@ -11,7 +11,7 @@ mission documents (SOE, SCE), a table of "JPL" values and the truth.
 
 Each daily file holds only the data the events need (calibration span +- simulation.pad_s),
 and its header's time_coverage says so. Files are written with the `cmoffset.io` and
-`cmoffset.soe` writers only, each atomically.
+`cmoffset.io.soe` writers only, each atomically.
 
 Event calendar (paper section 3.4): the first event on 2018-06-06 (the paper's figures),
 roughly every 6 weeks until mid-2020, then about every 6 months until 2023-10. CoM
@@ -52,10 +52,10 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..config import with_defaults
-from ..errors import ConfigError
-from ..timeutil import days_spanned, gps_to_iso, utc_to_gps
-from .event import simulate_event
+from cmoffset.config import with_defaults
+from cmoffset.errors import ConfigError
+from cmoffset.timeutil import days_spanned, gps_to_iso, utc_to_gps
+from cmoffset.simulate.event import simulate_event
 
 log = logging.getLogger(__name__)
 
@@ -172,7 +172,7 @@ def mission_instrument(sim: dict, rng) -> dict:
 
 
 def event_options(sim: dict) -> dict:
-    """EventSpec fields set from the ``simulation:`` config section (issue 10 options).
+    """EventSpec fields set from the ``simulation:`` config section (the realism options).
 
     Parameters
     ----------
@@ -216,7 +216,7 @@ def plan_mission(cfg: dict, n_events: int | None = None):
     ----------
     cfg : dict
         The configuration: ``simulation`` (seed, n_events, pad_s, d0_um, drift_um_per_yr,
-        noise levels and the issue 10 options), ``satellites``, ``trims_files`` and
+        noise levels and the realism options), ``satellites``, ``trims_files`` and
         ``af_to_srf``.
     n_events : int, optional
         Number of events per satellite; default None: ``simulation.n_events``.
@@ -251,7 +251,7 @@ def plan_mission(cfg: dict, n_events: int | None = None):
     rng = np.random.default_rng(mission_ss)
     instrument = mission_instrument(sim, np.random.default_rng(ss.spawn(1)[0]))
     options = event_options(sim)
-    from ..config import resolve_path
+    from cmoffset.config import resolve_path
 
     trims_by_sat = {s: read_trims(resolve_path(cfg["trims_files"][s])) for s in sats}
     # C's calendar is always drawn (D follows it), with C's trims whether or not C is simulated
@@ -460,7 +460,7 @@ def simulate_and_write(job: dict) -> dict:
         counts, sizes in bytes), ``n_sca_sign_flip_blocks``, ``clock`` (the simulated eps
         model) and ``timing_s`` (s).
     """
-    from . import level1 as l1
+    from cmoffset.simulate import level1 as l1
 
     t_start = _time.perf_counter()
     rng = np.random.default_rng(job["seed_seq"])
@@ -596,7 +596,7 @@ def sce_campaigns(events: list[dict], sat: str, rng, other_simulated: bool = Fal
     -------
     list of dict
         ``satellite``, ``start_gps``, ``stop_gps``, ``manoeuvres`` (list of ``kind``, ``start_gps``,
-        ``stop_gps``), as `cmoffset.sce.write_sce` takes them.
+        ``stop_gps``), as `cmoffset.io.sce.write_sce` takes them.
     """
     other = "D" if sat == "C" else "C"
     out = []
@@ -641,7 +641,7 @@ def jpl_rows(events: list[dict], sat: str, rng, jpl_noise_um: float) -> list[dic
     Returns
     -------
     list of dict
-        Rows of a jpl_file (`cmoffset.jpl.read_jpl_table`): satellite, date, x_um, y_um, z_um, frame.
+        Rows of a jpl_file (`cmoffset.io.jpl.read_jpl_table`): satellite, date, x_um, y_um, z_um, frame.
     """
     rows = []
     for ev in events:
@@ -681,7 +681,7 @@ def soe_records(events: list[dict], moves: list[dict], sat: str, rng, other_simu
     -------
     records : list of dict
         Sorted by time, each with ``time`` (GPS s), ``spacecraft``, ``event``, ``values``,
-        ``comment`` and optionally ``deleted``, as `cmoffset.soe.write_soe` takes them.
+        ``comment`` and optionally ``deleted``, as `cmoffset.io.soe.write_soe` takes them.
     """
     sc = f"GRACE{sat}"
     crafts = [sc] if other_simulated else [sc, "GRACED" if sat == "C" else "GRACEC"]
@@ -727,7 +727,7 @@ def _json_default(o):
 
 
 def _write_json_atomic(path: Path, obj) -> None:
-    from ..atomic import write_text_atomic
+    from cmoffset.atomic import write_text_atomic
 
     write_text_atomic(path, json.dumps(obj, indent=1, default=_json_default))
 
@@ -782,9 +782,9 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
     """
     from tqdm import tqdm
 
-    from ..jpl import write_jpl_table
-    from ..sce import write_sce
-    from ..soe import write_soe
+    from cmoffset.io.jpl import write_jpl_table
+    from cmoffset.io.sce import write_sce
+    from cmoffset.io.soe import write_soe
 
     t0 = _time.perf_counter()
     out = Path(out_dir)
@@ -886,7 +886,7 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     import yaml
 
-    from ..config import deep_update, load_config
+    from cmoffset.config import deep_update, load_config
     overlay: dict = {}
     for f in a.config[1:]:
         overlay = deep_update(overlay, yaml.safe_load(Path(f).read_text()) or {})

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..timeutil import gps_minus_utc, gps_to_utc
+from cmoffset.timeutil import gps_minus_utc, gps_to_utc
 
 GM_EARTH_M3_S2 = 3.986004418e14      # IERS/EGM value
 R_EARTH_M = 6378137.0                 # equatorial radius (GRS80)

@@ -5,11 +5,11 @@ attitude code, so that a sign or axis error in one is not mirrored in the other)
 
 Quaternions: scalar first, Hamilton product, q = (cos(phi/2), sin(phi/2) e) for a rotation
 by phi about the unit axis e. R(q) is the active rotation matrix of q: for the SCA1B
-attitude (inertial <- SRF), v_inertial = R(q) v_SRF (DESIGN.md section 3).
+attitude (inertial <- SRF), v_inertial = R(q) v_SRF (docs/formats.md).
 
 AF <-> SRF: the accelerometer frame AF is a signed permutation of SRF given as
 ``af_to_srf = {x: "+Y", y: "+Z", z: "+X"}`` (each AF axis -> the SRF axis it is parallel
-to; the GRACE convention X_AF = Y_SRF, Y_AF = Z_SRF, Z_AF = X_SRF of DESIGN.md section 4).
+to; the GRACE convention X_AF = Y_SRF, Y_AF = Z_SRF, Z_AF = X_SRF of docs/frames.md).
 """
 
 from __future__ import annotations
@@ -73,7 +73,7 @@ def quat_to_matrix(q) -> np.ndarray:
     """Active rotation matrix R(q) of quaternions, with v_inertial = R(q) v_body.
 
     For the SCA1B attitude (inertial <- SRF) this is the matrix that maps SRF vectors to
-    inertial ones (DESIGN.md section 3). ``q`` is normalised first, so any non-zero
+    inertial ones (docs/formats.md). ``q`` is normalised first, so any non-zero
     quaternion is accepted; q and -q give the same matrix.
 
     Parameters
@@ -210,7 +210,7 @@ def af_axes_in_srf(af_to_srf: dict | None = None) -> np.ndarray:
 
     Column j of M is the SRF unit vector of AF axis j (x, y, z). The mapping must be a
     proper signed permutation: each SRF axis used once and det M = +1. The GRACE default
-    X_AF = Y_SRF, Y_AF = Z_SRF, Z_AF = X_SRF (DESIGN.md section 4) is used when no mapping
+    X_AF = Y_SRF, Y_AF = Z_SRF, Z_AF = X_SRF (docs/frames.md) is used when no mapping
     is given.
 
     Parameters

@@ -54,7 +54,7 @@ group-components:
 #   nb_estimate         12 / 82          592                 1016        1600         6
 #   aggregate            8 / 28          355 (1 event)        877        1400        20
 #   other (events)      <1               -                    539        1000        10
-#   (* the peak reported in issue 12, the larger of the two, is used; ** the 1-event job,
+#   (* the larger of the two measured peaks, is used; ** the 1-event job,
 #   1062 MB, plus the 25-event rule's extra RSS over the 1-event one, 1120 - 637 MB)
 # mem_mb = 1.5 x the SLURM job total, rounded up to 100 MB: SLURM kills a job at its limit on
 # clusters that enforce memory, and a real event (up to 12 h, possibly across two UTC days)

@@ -1,0 +1,445 @@
+"""Command line used by the Snakemake rules (`python -m cmoffset.workflow.cli <step> ...`).
+
+Each step gets from its rule exactly the config it reads (``--config-json``, the subset of
+:data:`cmoffset.workflow.provenance.STEP_CONFIG` that the rule also tracks in ``params:``; its
+operational keys in ``--ops-json``), does one thing, and writes its output atomically. By
+hand, ``--config config.yaml`` reads and validates a whole config file instead. The log goes
+to ``--log`` (the rule's log file); an error is also printed, as one line, to the terminal.
+The logic lives in the library modules; this file is plumbing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from cmoffset.atomic import write_json_atomic, write_text_atomic
+from cmoffset.config import load_validated_config, with_defaults
+from cmoffset.errors import CmoffsetError
+from cmoffset.timeutil import gps_to_iso, with_time_scale
+
+log = logging.getLogger("cmoffset")
+
+
+def atomic_write_csv(path, df: pd.DataFrame) -> None:
+    """A table as CSV (no index), written atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+    df : pandas.DataFrame
+        The table.
+    """
+    write_text_atomic(path, df.to_csv(index=False))
+
+
+def event_row(index_csv, event_id: str) -> dict:
+    """One event of the events index (results/events/index.csv).
+
+    Parameters
+    ----------
+    index_csv : str or Path
+        The events index.
+    event_id : str
+        The event id.
+
+    Returns
+    -------
+    dict
+        The row (its first match), ``brackets`` parsed (list of [start, stop] GPS s).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        No such event in the index.
+    """
+    df = pd.read_csv(index_csv)
+    rows = df[df["event_id"] == event_id]
+    if rows.empty:
+        raise CmoffsetError(f"{index_csv}: no event '{event_id}' (have: {', '.join(df['event_id'])})")
+    row = rows.iloc[0].to_dict()
+    row["brackets"] = json.loads(row["brackets"])
+    return row
+
+
+def cmd_events(args, cfg) -> None:
+    """SCE -> the CoM calibration events of the configured satellites in [start, end], and the trims.
+
+    GRACE-FO's CoM calibrations are written only in the operators' log TN-01a_SCE.txt (its SOE has
+    no CMCAL records): the campaigns are read from its prose (:mod:`cmoffset.io.sce`), those of one
+    satellite closer than ``events.merge_gap_h`` joined into one event. Writes
+
+    - ``--out``: the events index (event_id, satellite, start, stop, the campaigns' spans as
+      ``brackets``, the SCE's manoeuvres and line numbers, ``test``);
+    - ``--trims-out``: the trims of every configured satellite from the SCE, one row per UTC day and
+      axis with the day's moves summed (paper Table 2), with the moves' count and SCE lines;
+    - ``--report``: what the SCE gave and what it did not: paragraphs about a CoM calibration or a
+      trim that could not be read (with their lines), the checks of the trims against
+      ``trims_files`` (paper Table 2) and against the SOE's ``MTEA`` trim-mass moves, the ACC
+      large-range-mode spans it states.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (paths: ``sce``, ``soe`` (optional), ``trims`` (JSON {satellite: path},
+        optional), ``out``, ``trims_out``, ``report``).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config, or no event at all (``main`` logs it and returns 1).
+    """
+    from cmoffset.io import sce as sce_mod
+    from cmoffset.mission.aggregate import read_trims
+
+    sce = sce_mod.read_sce(args.sce)
+    ev_cfg = with_defaults(cfg, "events")
+    events = sce_mod.sce_events(sce, cfg["satellites"], cfg["start"], cfg["end"],
+                                merge_gap_h=ev_cfg["merge_gap_h"])
+    if not ev_cfg["include_tests"] and len(events):
+        events = events[~events["test"].astype(bool)].reset_index(drop=True)
+    out = pd.DataFrame({
+        "event_id": events["event_id"],
+        "satellite": events["satellite"],
+        "start": [gps_to_iso(t) for t in events["start"]],
+        "stop": [gps_to_iso(t) for t in events["stop"]],
+        "start_gps": events["start"].astype(float),
+        "stop_gps": events["stop"].astype(float),
+        "n_brackets": events["n_brackets"],
+        "brackets": [json.dumps([[float(a), float(b)] for a, b in br]) for br in events["brackets"]],
+        "test": events["test"].astype(bool),
+        "n_manoeuvres": [len(m) for m in events["manoeuvres"]],
+        "n_unknown_times": events["n_unknown_times"],
+        "manoeuvres": [json.dumps(m) for m in events["manoeuvres"]],
+        "sce_lines": [json.dumps([int(x) for x in ln]) for ln in events["sce_lines"]],
+    })
+    if cfg.get("max_events"):
+        out = out.iloc[: cfg["max_events"]]
+    if out.empty:
+        raise CmoffsetError(f"{args.sce}: no CoM calibration campaign of {list(cfg['satellites'])} between "
+                            f"{cfg['start']} and {cfg['end']} ({len(sce.campaigns)} campaigns in the file, "
+                            f"{len(sce.unparsed)} paragraphs about one that could not be read)")
+    # the trims: from the SCE, checked against the shipped tables and the SOE's MTEA moves
+    report = {"sce": str(args.sce), "n_campaigns": int(len(sce.campaigns)),
+              "unparsed": [{"line": int(n), "text": str(t), "reason": str(r)} for n, t, r in sce.unparsed],
+              "trims": {}, "acc_large_range_mode": []}
+    soe = None
+    if args.soe:
+        from cmoffset.io.soe import read_soe
+
+        soe = read_soe(args.soe)
+    tables = json.loads(args.trims) if args.trims else {}
+    trims_rows = []
+    for sat in cfg["satellites"]:
+        table = sce_mod.trims_table(sce, sat)
+        table.insert(0, "satellite", sat)
+        trims_rows.append(table)
+        checks = {"n_trims": int(len(table))}
+        if sat in tables:
+            checks["against_trims_files"] = sce_mod.compare_trims(table, read_trims(tables[sat]))
+            checks["trims_file"] = str(tables[sat])
+        if soe is not None:
+            moves = sce.trims[sce.trims["satellite"] == sat]
+            checks["against_soe_mtea"] = sce_mod.check_trims_against_soe(moves, soe)
+        for k in ("against_trims_files", "against_soe_mtea"):
+            for msg in checks.get(k, []):
+                log.warning("GRACE-FO %s trims, %s: %s", sat, k.replace("_", " "), msg)
+        report["trims"][sat] = checks
+    modes = getattr(sce, "acc_modes", None)
+    if modes is not None and len(modes):
+        report["acc_large_range_mode"] = json.loads(modes.to_json(orient="records"))
+    if sce.unparsed:
+        log.warning("%s: %d paragraph(s) about a CoM calibration or a trim could not be read (lines %s)",
+                    args.sce, len(sce.unparsed), ", ".join(str(n) for n, _, _ in sce.unparsed[:10]))
+    atomic_write_csv(args.out, with_time_scale(out, "index.csv"))
+    atomic_write_csv(args.trims_out, pd.concat(trims_rows, ignore_index=True))
+    write_json_atomic(args.report, report)
+    log.info("%d events -> %s (SCE: %d campaigns, %d unreadable CoM paragraphs)", len(out), args.out,
+             len(sce.campaigns), len(sce.unparsed))
+
+
+def cmd_simulate(args, cfg) -> None:
+    """The simulated mission (source: synthetic): archive tree, SOE and truth.json under --out.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (paths).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config (``main`` logs it and returns 1).
+    """
+    from cmoffset.simulate.mission import generate_mission
+
+    truth = generate_mission(cfg, Path(args.out), workers=args.workers)
+    log.info("%d simulated events, %.1f MB, %.1f s -> %s", truth["n_events"], truth["bytes_total"] / 1e6,
+             truth["generation_s"], args.out)
+
+
+def cmd_fetch_document(args, cfg) -> None:
+    """A mission document, TN-01_SOE.txt or TN-01a_SCE.txt (``args.doc``: soe | sce), downloaded,
+    cached or the source tree's own, copied to ``--out``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (``doc``, ``out``).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config (``main`` logs it and returns 1).
+    """
+    from cmoffset.sources import fetch
+
+    path = fetch.fetch_document(cfg, args.doc)
+    if Path(path).resolve() != Path(args.out).resolve():
+        write_text_atomic(args.out, Path(path).read_text(encoding="utf-8", errors="replace"))
+
+
+def cmd_fetch_event(args, cfg) -> None:
+    """Fetch and extract the Level-1 members of every day an event (with padding) touches.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (paths).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config (``main`` logs it and returns 1).
+    """
+    from cmoffset.sources import fetch
+    from cmoffset.io import marked_simulated
+    from cmoffset.timeutil import days_spanned
+
+    ev = event_row(args.index, args.event)
+    pad = cfg["events"]["pad_s"]
+    days = days_spanned(ev["start_gps"] - pad, ev["stop_gps"] + pad)
+    found = fetch.extract_event_inputs(cfg, ev["satellite"], days, fetch.level1_dir(cfg, ev["satellite"]))
+    files = {k: [str(Path(p).resolve()) for p in v] for k, v in found.items() if k != "missing_days"}
+    result = {
+        "event_id": args.event,
+        "satellite": ev["satellite"],
+        "start_gps": ev["start_gps"],
+        "stop_gps": ev["stop_gps"],
+        "brackets": ev["brackets"],
+        "days": [d.isoformat() for d in days],
+        # where the bytes came from, and what they are: every later step checks the files it
+        # reads against these identities (cmoffset.level1.verified_files)
+        "source": fetch.source_identity(cfg),
+        "files": files,
+        "identities": {k: [fetch.recorded_identity(p) for p in v] for k, v in files.items()},
+        # the simulator marks every file it writes: simulated bytes are known as such even when
+        # they arrive through another source (a "local" mirror of a simulated tree, say)
+        "simulated_files": sorted(Path(p).name for v in files.values() for p in v if marked_simulated(p)),
+        "missing_days": [str(d) for d in found.get("missing_days", [])],
+    }
+    result["status"] = "ok" if not result["missing_days"] and result["files"].get("ACC1A") else "no_data"
+    write_json_atomic(args.out, result)
+    if result["status"] != "ok":
+        log.warning("%s lacks data: missing days %s", args.event, result["missing_days"])
+
+
+def read_event_acc(inputs: dict, cfg):
+    """The ACC1A of an event, bracket ± ``events.pad_s``, from its daily files, in GPS time.
+
+    ACC1A is time-tagged in receiver time; with the event's CLK1B files (listed in
+    inputs.json by the fetch step where the archives hold them) the times are converted to GPS
+    (attrs ``time_ref: G``); without them they stay receiver time, tens of ms off GPS, and a
+    warning says so (attrs ``time_ref: R``).
+
+    Parameters
+    ----------
+    inputs : dict
+        The event's inputs.json (``files``, ``identities``, ``start_gps``, ``stop_gps``).
+    cfg : dict
+        The step's config (reads ``events.pad_s``, s).
+
+    Returns
+    -------
+    xarray.Dataset
+        :func:`cmoffset.io.read_acc1a_files` over [start - pad, stop + pad], GPS s.
+
+    Raises
+    ------
+    cmoffset.errors.Level1ChangedError
+        A file changed since it was fetched.
+    """
+    from cmoffset.io import read_acc1a_files
+    from cmoffset.identity import verified_inputs
+
+    pad = cfg["events"]["pad_s"]
+    clk = verified_inputs(inputs, "CLK1B") if (inputs.get("files") or {}).get("CLK1B") else None
+    return read_acc1a_files(verified_inputs(inputs, "ACC1A"), inputs["start_gps"] - pad,
+                            inputs["stop_gps"] + pad, clk1b=clk or None)
+
+
+def cmd_windows(args, cfg) -> None:
+    """Sub-manoeuvre windows of an event from the ACC1A angular accelerations alone.
+
+    Writes windows.csv and windows.json (status, reason, n_windows and, with MAG1B, the
+    comparison of its torquer bursts with the windows: ``mag1b``). Bad data of one event (an unreadable
+    Level-1 file, say) is recorded as data (status ``failed`` and the reason), so that the
+    other steps and the aggregate go on and mark the event.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The step's options (paths).
+    cfg : dict
+        The step's config (``--config-json``, or ``--config`` validated).
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        Bad input or config (``main`` logs it and returns 1).
+    """
+    from cmoffset.errors import Level1ChangedError
+    from cmoffset.estimator.windows import detect_windows, write_windows_csv
+
+    inputs = json.loads(Path(args.inputs).read_text())
+    cols = ["kind", "axis", "start", "stop", "score"]
+    win, status = pd.DataFrame(columns=cols), {"status": "ok", "reason": ""}
+    if inputs["status"] != "ok":
+        status = {"status": "no_data", "reason": "missing days: " + ", ".join(inputs.get("missing_days", []))}
+        log.warning("%s: no data, no windows", args.event)
+    else:
+        try:
+            acc = read_event_acc(inputs, cfg)
+            brackets = pd.DataFrame(inputs["brackets"], columns=["start", "stop"])
+            mag = None
+            if with_defaults(cfg, "windows")["use_mag1b"] and inputs["files"].get("MAG1B"):
+                try:
+                    from cmoffset.io import read_mag1b_files
+                    from cmoffset.identity import verified_inputs
+
+                    mag = read_mag1b_files(verified_inputs(inputs, "MAG1B"), inputs["start_gps"], inputs["stop_gps"])
+                except (ImportError, CmoffsetError) as exc:  # optional input: say so, go on without
+                    log.warning("MAG1B not used: %s", exc)
+            found = detect_windows(acc, brackets, cfg, mag_ds=mag)
+            win = found[cols]
+            if "mag1b" in found.attrs:      # the MAG1B torquer bursts beside the ACC windows: recorded
+                status["mag1b"] = found.attrs["mag1b"]
+            # the windows against the SCE's manoeuvre times and the MAG1B bursts, per window
+            from cmoffset.estimator.crosscheck import window_crosscheck
+
+            ev = event_row(args.index, args.event)
+            mans = json.loads(ev["manoeuvres"]) if isinstance(ev.get("manoeuvres"), str) else []
+            status["crosscheck"] = window_crosscheck(win, mans, status.get("mag1b"), acc,
+                                                     with_defaults(cfg, "events")["match_tolerance_s"])
+            log.info("%s: %d windows (%s)", args.event, len(win), ", ".join(win["kind"]))
+        except Level1ChangedError:
+            raise                       # the cache, not the event: fail loudly
+        except CmoffsetError as exc:
+            log.exception("%s: windows failed", args.event)
+            status = {"status": "failed", "reason": f"{type(exc).__name__}: {exc}".splitlines()[0][:500]}
+    status["n_windows"] = int(len(win))
+    write_windows_csv(args.out, win)
+    write_json_atomic(args.status, status)
+
+
+def main(argv=None) -> int:
+    """Run one step: ``python -m cmoffset.workflow.cli <step> [options]``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, 1 after a :class:`cmoffset.errors.CmoffsetError` (logged, and printed
+        as one line on stderr).
+    """
+    parser = argparse.ArgumentParser(prog="cmoffset", description=__doc__.splitlines()[0])
+    parser.add_argument("-v", "--verbose", action="store_true")
+    sub = parser.add_subparsers(dest="step", required=True)
+
+    p = sub.add_parser("simulate", help="write the simulated mission (source: synthetic)")
+    p.add_argument("--out", required=True, help="root of the simulated archive tree")
+    p.add_argument("--workers", type=int, default=None, help="processes (default simulation.workers)")
+    p.set_defaults(func=cmd_simulate, step="simulate_mission")
+
+    p = sub.add_parser("events", help="SCE -> events index and trims")
+    p.add_argument("--sce", required=True, help="TN-01a_SCE.txt")
+    p.add_argument("--soe", default=None, help="TN-01_SOE.txt (its MTEA records check the trims)")
+    p.add_argument("--trims", default=None, help="JSON {satellite: trims table}: the cross-check of the SCE's trims")
+    p.add_argument("--out", required=True)
+    p.add_argument("--trims-out", required=True, help="the trims from the SCE (CSV)")
+    p.add_argument("--report", required=True, help="sce.json: what the SCE gave, checks")
+    p.set_defaults(func=cmd_events, step="events")
+
+    p = sub.add_parser("fetch-soe", help="download / locate TN-01_SOE.txt")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_fetch_document, doc="soe", step="fetch_soe")
+
+    p = sub.add_parser("fetch-sce", help="download / locate TN-01a_SCE.txt")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_fetch_document, doc="sce", step="fetch_sce")
+
+    p = sub.add_parser("fetch-event", help="Level-1 inputs of one event")
+    p.add_argument("--index", required=True)
+    p.add_argument("--event", required=True)
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_fetch_event, step="fetch_event")
+
+    p = sub.add_parser("windows", help="sub-manoeuvre windows of one event")
+    p.add_argument("--index", required=True)
+    p.add_argument("--event", required=True)
+    p.add_argument("--inputs", required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--status", required=True, help="windows.json: status and reason")
+    p.set_defaults(func=cmd_windows, step="windows")
+
+    for p in sub.choices.values():
+        p.add_argument("--config", default="config.yaml", help="config file (default: config.yaml)")
+        p.add_argument("--config-json", default=None,
+                       help="the step's config as JSON (what its rule tracks); overrides --config")
+        p.add_argument("--ops-json", default="", help="operational keys as JSON (untracked)")
+        p.add_argument("--log", default=None, help="log file (default: stderr)")
+
+    args = parser.parse_args(argv)
+    fmt = "%(asctime)s %(levelname)s %(name)s: %(message)s"
+    level = logging.DEBUG if args.verbose else logging.INFO
+    if args.log:
+        Path(args.log).parent.mkdir(parents=True, exist_ok=True)
+        logging.basicConfig(level=level, format=fmt, filename=args.log, filemode="w", force=True)
+    else:
+        logging.basicConfig(level=level, format=fmt)
+    try:
+        if args.config_json is not None:
+            from cmoffset.workflow.provenance import scoped_config
+
+            cfg = scoped_config(args.step, args.config_json, args.ops_json)
+        else:
+            cfg = load_validated_config(args.config)
+        args.func(args, cfg)
+    except CmoffsetError as exc:
+        log.error("%s: %s", type(exc).__name__, exc)
+        # one line on the terminal (the rule's log has the details)
+        print(f"cmoffset {args.step}: error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

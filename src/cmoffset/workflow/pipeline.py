@@ -1,0 +1,523 @@
+"""Workflow glue for the per-event notebooks (01_filter, 02_spectra, 03_estimate) and 04_aggregate.
+
+Nothing here computes the method: the notebooks call the library (:mod:`cmoffset.io`,
+:mod:`cmoffset.estimator.filters`, :mod:`cmoffset.estimator.prepare`, :mod:`cmoffset.estimator.kinematics`,
+:mod:`cmoffset.estimator.lsq`, :mod:`cmoffset.event`, :mod:`cmoffset.workflow.plots`) in their cells. This
+module gives them what the workflow supplies: the config a rule passes
+(:func:`notebook_config`), the event's paths, inputs and windows (:class:`EventContext`,
+with the Level-1 identities checked), the attributes every per-event output carries
+(:func:`event_attrs`), the estimate.json envelope (:func:`event_result`), and a per-event
+failure recorded as data (:func:`failure_reason`).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from cmoffset.errors import CmoffsetError
+
+log = logging.getLogger(__name__)
+
+#: CF attributes of the time coordinate of the netCDF files the notebooks write. GPS seconds
+#: past J2000 are kept as they are (float, units "s"): GPS time runs 13 s (2000) to 18 s
+#: (2017 on) ahead of UTC, and a CF time ("seconds since ...") is read as UTC in the standard
+#: calendar, which has no leap seconds; CF-1.11's calendar "tai" would be exact
+#: ("seconds since 2000-01-01 12:00:19", GPS = TAI - 19 s), but xarray decodes it only with
+#: cftime, which the pinned environment does not carry. :func:`cmoffset.timeutil.gps_to_iso`
+#: converts to UTC.
+GPS_TIME_ATTRS = {
+    "units": "s",
+    "long_name": "GPS time, seconds past 2000-01-01 12:00:00 GPS (J2000)",
+    "comment": ("GPS time scale (no leap seconds; GPS - UTC = 18 s since 2017): not a CF calendar time, "
+                "hence units 's'; cmoffset.timeutil.gps_to_iso gives UTC"),
+}
+
+#: columns of windows.csv (start and stop in GPS seconds past J2000), as cmoffset.estimator.windows.COLUMNS
+WINDOW_COLUMNS = ["kind", "axis", "start", "stop", "score"]
+
+
+def notebook_config(step: str, config_json: str = "", config_file=None, overrides: dict | None = None):
+    """The config a notebook step reads.
+
+    Parameters
+    ----------
+    step : str
+        The step (``nb_filter``, ``nb_spectra``, ``nb_estimate``, ``aggregate``), a key of
+        :data:`cmoffset.workflow.provenance.STEP_CONFIG`.
+    config_json : str
+        The JSON its rule passed (exactly what the rule tracks in ``params:``); empty when the
+        notebook is run by hand.
+    config_file : str or Path, optional
+        Run by hand: the config file whose step subset is used (default: the repository's
+        config.yaml).
+    overrides : dict, optional
+        Run by hand: values merged over ``config_file`` (nested dicts).
+
+    Returns
+    -------
+    cmoffset.workflow.provenance.ScopedConfig
+        A dict that refuses keys the step does not declare.
+
+    Raises
+    ------
+    cmoffset.errors.ConfigError
+        Invalid JSON or config file.
+    """
+    from cmoffset.config import load_config
+    from cmoffset.workflow.provenance import canonical_json, scoped_config, step_config
+
+    if config_json:
+        return scoped_config(step, config_json)
+    cfg = load_config(config_file, overrides) if config_file else load_config(overrides=overrides)
+    return scoped_config(step, canonical_json(step_config(cfg, step)))
+
+
+def failure_reason(exc: BaseException) -> str:
+    """One line (at most 500 characters) for a per-event failure recorded as data (status "failed").
+
+    Parameters
+    ----------
+    exc : BaseException
+        The exception that ended the event's step.
+
+    Returns
+    -------
+    reason : str
+        ``"<ExceptionType>: <first line of the message>"``, cut to 500 characters.
+    """
+    return f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
+
+
+@dataclass
+class EventContext:
+    """What the workflow supplies to a per-event notebook.
+
+    Its config, the event's inputs (inputs.json, written by ``cmoffset.workflow.cli fetch-event``),
+    its windows (windows.csv and windows.json) and the folder of its figures. Built from
+    the paths its rule passes (:meth:`load`).
+
+    Parameters
+    ----------
+    cfg : dict
+        The step's config (:func:`notebook_config`); ``events.pad_s`` is read by `span_gps`.
+    event_id : str
+        The event id.
+    inputs : dict
+        The parsed inputs.json: ``source``, ``status``, ``satellite``, ``start_gps`` and
+        ``stop_gps`` (the SOE bracket, GPS seconds past J2000), ``days``, ``missing_days``,
+        ``files`` and ``identities`` per product.
+    windows : pandas.DataFrame
+        windows.csv (columns :data:`WINDOW_COLUMNS`; start and stop in GPS seconds past
+        J2000).
+    figures_dir : pathlib.Path
+        Where the notebook's figures go.
+    windows_status : dict, optional
+        windows.json: ``status`` and ``reason`` of the window detection; default empty
+        (status ok).
+    """
+
+    cfg: dict
+    event_id: str
+    inputs: dict
+    windows: pd.DataFrame
+    figures_dir: Path
+    windows_status: dict = field(default_factory=dict)
+
+    @classmethod
+    def load(cls, cfg, event_id, inputs_json, windows_csv, figures_dir, windows_json=None) -> "EventContext":
+        """Read an event's inputs.json, windows.csv (and windows.json).
+
+        Parameters
+        ----------
+        cfg : dict
+            The step's config (:func:`notebook_config`).
+        event_id : str
+            The event id.
+        inputs_json, windows_csv : str or Path
+            The event's inputs and windows (start, stop in GPS seconds past J2000). A missing
+            windows.csv means no windows.
+        figures_dir : str or Path
+            Where the notebook's figures go.
+        windows_json : str or Path, optional
+            Status and reason of the window detection; default None (or a missing file):
+            status ok.
+
+        Returns
+        -------
+        EventContext
+            The context.
+
+        Raises
+        ------
+        cmoffset.errors.CmoffsetError
+            inputs.json is missing (the fetch step has not run).
+        """
+        inputs_path = Path(inputs_json)
+        if not inputs_path.exists():
+            raise CmoffsetError(f"{inputs_path}: missing (has the fetch step run for {event_id}?)")
+        inputs = json.loads(inputs_path.read_text())
+        wpath = Path(windows_csv)
+        # windows.csv opens with a "#" note on its time scale (cmoffset.estimator.windows.write_windows_csv)
+        windows = pd.read_csv(wpath, comment="#") if wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
+        wstatus = json.loads(Path(windows_json).read_text()) if windows_json and Path(windows_json).exists() else {}
+        return cls(cfg, event_id, inputs, windows, Path(figures_dir), wstatus)
+
+    @property
+    def source(self) -> dict:
+        """Where the event's Level-1 bytes came from, as recorded by the fetch step."""
+        return self.inputs.get("source") or {}
+
+    @property
+    def simulated(self) -> bool:
+        """True when the event's inputs are simulated: the recorded source is the simulated
+        mission, or a file read carries the simulator's header mark (never the current config)."""
+        return self.source.get("source") == "synthetic" or bool(self.inputs.get("simulated_files"))
+
+    @property
+    def status(self) -> tuple[str, str]:
+        """(status, reason) of the event before filtering: ok, no_data, no_windows or failed."""
+        if self.inputs.get("status") != "ok":
+            return "no_data", "missing days: " + ", ".join(self.inputs.get("missing_days", []))
+        if self.windows_status.get("status", "ok") != "ok":
+            return self.windows_status["status"], self.windows_status.get("reason", "")
+        if len(self.windows) == 0:
+            return "no_windows", "no sub-manoeuvre window found in the ACC1A angular accelerations"
+        return "ok", ""
+
+    @property
+    def span_gps(self) -> tuple[float, float]:
+        """(start, stop) GPS seconds past J2000 of the data read for the event: the SOE
+        bracket widened by ``events.pad_s`` each side."""
+        pad = float(self.cfg["events"]["pad_s"])
+        return float(self.inputs["start_gps"]) - pad, float(self.inputs["stop_gps"]) + pad
+
+    @property
+    def epoch_gps(self) -> float:
+        """Mid-event epoch (GPS seconds past J2000) of the SOE bracket."""
+        return 0.5 * (float(self.inputs["start_gps"]) + float(self.inputs["stop_gps"]))
+
+    def level1_files(self, product: str) -> list[str]:
+        """The event's files of ``product``, each checked against the identity recorded at fetch.
+
+        Parameters
+        ----------
+        product : str
+            The Level-1 product: "ACC1A", "SCA1B" or "MAG1B".
+
+        Returns
+        -------
+        files : list of str
+            Paths of the product's files (empty if the fetch step found none).
+
+        Raises
+        ------
+        cmoffset.errors.Level1ChangedError
+            A file changed (size or sha256) or disappeared since it was fetched, or its
+            identity was not recorded.
+        """
+        from cmoffset.identity import verified_inputs
+
+        return verified_inputs(self.inputs, product)
+
+    def read_acc(self):
+        """The event's ACC1A over :attr:`span_gps`, in GPS time where the archives hold CLK1B.
+
+        ACC1A is time-tagged in receiver time; the day's CLK1B ``eps_time`` (GPS = rcv_time +
+        eps_time, tens of ms) converts it (:func:`cmoffset.io.read_acc1a_files`). Without CLK1B
+        the times stay receiver time and a warning says so.
+
+        Returns
+        -------
+        xarray.Dataset
+            ``lin_acc``, ``ang_acc`` (time, axis) in AF; ``attrs["time_ref"]`` G or R.
+
+        Raises
+        ------
+        cmoffset.errors.Level1ChangedError
+            A file changed since it was fetched.
+        """
+        from cmoffset.io import read_acc1a_files
+
+        clk = self.level1_files("CLK1B") if self.has_product("CLK1B") else None
+        return read_acc1a_files(self.level1_files("ACC1A"), *self.span_gps, clk1b=clk or None)
+
+    def thruster_intervals(self):
+        """The attitude-thruster activations of THR1B over :attr:`span_gps`, or None without THR1B.
+
+        Returns
+        -------
+        list of tuple of float or None
+            (start, stop) GPS s of each activation (:func:`cmoffset.io.thruster_activations`);
+            None when the event's archives hold no THR1B (the ACC pulse detector serves alone).
+
+        Raises
+        ------
+        cmoffset.errors.Level1ChangedError
+            A file changed since it was fetched.
+        """
+        if not self.has_product("THR1B"):
+            return None
+        from cmoffset.io import read_thr1b_files, thruster_activations
+
+        act = thruster_activations(read_thr1b_files(self.level1_files("THR1B"), *self.span_gps))
+        return [(float(a), float(b)) for a, b in zip(act["start_gps"], act["stop_gps"])]
+
+    def has_product(self, product: str) -> bool:
+        """Whether the fetch step found files of ``product`` for the event.
+
+        Parameters
+        ----------
+        product : str
+            The Level-1 product, e.g. "MAG1B".
+
+        Returns
+        -------
+        found : bool
+            True if inputs.json lists at least one file of it.
+        """
+        return bool((self.inputs.get("files") or {}).get(product))
+
+    def figure_stem(self, stem) -> Path:
+        """Path (without suffix) of the event figure ``stem``.
+
+        Parameters
+        ----------
+        stem : str
+            Figure name, e.g. ``fig3``.
+
+        Returns
+        -------
+        path : pathlib.Path
+            ``figures_dir / stem``.
+        """
+        return self.figures_dir / stem
+
+    def save_figure(self, fig, stem) -> list[Path]:
+        """Save an event figure as PNG and PDF (the rule's declared outputs), atomically.
+
+        The figure is closed afterwards (`plots.save_figure`).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure
+            The figure.
+        stem : str
+            Figure name, e.g. ``fig3``.
+
+        Returns
+        -------
+        paths : list of pathlib.Path
+            The files written.
+        """
+        from cmoffset.workflow.plots import save_figure
+
+        return save_figure(fig, self.figure_stem(stem), formats=("png", "pdf"))
+
+    def placeholder_figure(self, stem, why: str) -> None:
+        """A declared figure this event cannot draw: a page (PNG and PDF) that says why.
+
+        Parameters
+        ----------
+        stem : str
+            Figure name, e.g. ``fig5``.
+        why : str
+            The reason, shown after the event id and the figure name.
+        """
+        from cmoffset.workflow.plots import placeholder_figure
+
+        placeholder_figure(self.figure_stem(stem), f"{self.event_id} {stem}: {why}")
+
+    def describe(self) -> str:
+        """One line describing the event: id, span (GPS), days, status, windows, source.
+
+        Returns
+        -------
+        line : str
+            The description, marked ``[SIMULATED]`` for simulated inputs.
+        """
+        from cmoffset.timeutil import gps_to_iso
+
+        kinds = ", ".join(self.windows["kind"]) if len(self.windows) else "none"
+        src = self.source.get("source", "?")
+        return (f"{self.event_id}: {gps_to_iso(self.inputs['start_gps'])} – {gps_to_iso(self.inputs['stop_gps'])} GPS, "
+                f"{len(self.inputs.get('days', []))} day(s), status {self.status[0]}, "
+                f"{len(self.windows)} windows ({kinds}), source {src}"
+                f"{' [SIMULATED]' if self.simulated else ''}")
+
+    def provenance(self) -> dict:
+        """Where this event's results come from: source, Level-1 identities, config digest, code.
+
+        Returns
+        -------
+        provenance : dict
+            ``source`` (as recorded by the fetch step), ``level1`` (product -> file identities),
+            ``config_digest`` (`provenance.digest` of the step's config) and ``code``
+            (`provenance.code_version`).
+        """
+        from cmoffset.workflow.provenance import code_version, digest
+
+        return {"source": self.source, "level1": self.inputs.get("identities", {}),
+                "config_digest": digest(self.cfg), "code": code_version()}
+
+
+def event_attrs(ctx: EventContext, status: str, reason: str = "") -> dict:
+    """Global attributes of a per-event netCDF output (filtered.nc, spectra.nc).
+
+    Parameters
+    ----------
+    ctx : EventContext
+        The event.
+    status : str
+        ``ok``, or why the event has no result (``no_data``, ``no_windows``, ``failed``): a
+        failure recorded as data, so that the aggregate marks the event.
+    reason : str, optional
+        Why, in one line; default "".
+
+    Returns
+    -------
+    dict
+        ``Conventions``, ``event_id``, ``satellite``, ``status``, ``reason``, ``simulated``
+        (0/1), ``source``.
+    """
+    return {"Conventions": "CF-1.8", "event_id": ctx.event_id, "satellite": str(ctx.inputs.get("satellite", "")),
+            "status": status, "reason": reason, "simulated": int(ctx.simulated),
+            "source": ctx.source.get("source", "")}
+
+
+def with_gps_time(ds):
+    """``ds`` with the CF attributes :data:`GPS_TIME_ATTRS` on its ``time`` coordinate (if any).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A dataset whose ``time`` coordinate is in GPS seconds past J2000.
+
+    Returns
+    -------
+    xarray.Dataset
+        A new Dataset (``ds`` is not changed); ``ds`` itself when it has no ``time``
+        coordinate.
+    """
+    if "time" in ds.coords:
+        ds = ds.assign_coords(time=ds["time"].assign_attrs(**GPS_TIME_ATTRS))
+    return ds
+
+
+def figure_window(ctx: EventContext, kind: str, last: bool = False):
+    """The window the paper's figures show.
+
+    The first high-latitude roll (Fig. 2, 3) and the low-latitude pitch (Fig. 4, 5). The
+    ACC alone does not tell latitude; in the GRACE-FO scheme the low-latitude pitch follows
+    the two high-latitude ones, so it is the last pitch.
+
+    Parameters
+    ----------
+    ctx : EventContext
+        The event (its windows).
+    kind : str
+        Window kind: "roll", "pitch" or "yaw".
+    last : bool, optional
+        Take the last window of ``kind`` in time instead of the first; default False.
+
+    Returns
+    -------
+    pandas.Series or None
+        The window's row of windows.csv, None when the event has no window of ``kind``.
+    """
+    w = ctx.windows[ctx.windows["kind"] == kind].sort_values("start")
+    if w.empty:
+        return None
+    return w.iloc[-1 if last else 0]
+
+
+def event_result(ctx: EventContext, solution: dict | None, status: str = "ok", reason: str = "") -> dict:
+    """estimate.json: the event's envelope around the library's solution.
+
+    The envelope (id, satellite, epoch, simulated, provenance) around the result of
+    :func:`cmoffset.event.solve_event`.
+
+    Parameters
+    ----------
+    ctx : EventContext
+        The event.
+    solution : dict or None
+        ``solve_event``'s result; None when the event has none (then ``status`` says why).
+    status, reason : str, optional
+        The event's status and reason when ``solution`` is None; default "ok" and "".
+
+    Returns
+    -------
+    dict
+        JSON-serialisable; ``epoch`` is the mid-bracket epoch (GPS seconds past J2000) with
+        ``epoch_iso``; ``status`` is the solution's (or its ACC solution's) status.
+    """
+    from cmoffset.timeutil import gps_to_iso
+
+    base = {"event_id": ctx.event_id, "satellite": ctx.inputs["satellite"], "epoch": ctx.epoch_gps,
+            "epoch_iso": gps_to_iso(ctx.epoch_gps), "simulated": ctx.simulated, "provenance": ctx.provenance()}
+    if solution is None:
+        return {**base, "status": status, "reason": reason, "missing_days": ctx.inputs.get("missing_days", [])}
+    return {**base, **solution,
+            "status": solution.get("status", (solution.get("acc") or {}).get("status", "ok"))}
+
+
+def estimate_summary(result: dict):
+    """d and σ of each method (SRF, µm) as a small table.
+
+    The reported (HAC) σ beside the paper's σ (eq. 9-10) and the Cramér–Rao bound; missing
+    values are NaN.
+
+    Parameters
+    ----------
+    result : dict
+        estimate.json (`event_result`); its ``acc`` and ``sca1b`` solutions are read
+        (``d_srf_um``, ``sigma_srf_um``, ``sigma_paper_srf_um``, ``crb_srf_um``,
+        ``status``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns method, axis, d_um, sigma_um, sigma_paper_um, crb_um, status; three rows
+        (X, Y, Z) per method present.
+    """
+    import numpy as np
+
+    rows = []
+    for m in ("acc", "sca1b"):
+        sol = result.get(m)
+        if not sol:
+            continue
+        nan3 = [np.nan] * 3
+        d = sol.get("d_srf_um") or nan3
+        s = sol.get("sigma_srf_um") or nan3
+        sp = sol.get("sigma_paper_srf_um") or nan3
+        crb = sol.get("crb_srf_um") or nan3
+        for i, a in enumerate("XYZ"):
+            rows.append({"method": m, "axis": a, "d_um": d[i], "sigma_um": s[i], "sigma_paper_um": sp[i],
+                         "crb_um": crb[i], "status": sol.get("status")})
+    return pd.DataFrame(rows)
+
+
+def window_table(result: dict):
+    """The ACC solution's windows, used and dropped (with the reason), one row each.
+
+    Parameters
+    ----------
+    result : dict
+        estimate.json.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The window records with a column ``used`` (dropped ones with their ``reason``);
+        empty when the result has no ACC solution.
+    """
+    sol = result.get("acc") or {}
+    rows = [dict(w, used=True) for w in sol.get("windows_used", [])]
+    rows += [dict(w, used=False) for w in sol.get("windows_dropped", [])]
+    return pd.DataFrame(rows)

@@ -1,0 +1,190 @@
+"""results/report.html: every figure and table on one page, our numbers beside the paper's."""
+
+from __future__ import annotations
+
+import base64
+import datetime as dt
+import html
+import os
+from pathlib import Path
+
+import pandas as pd
+
+from cmoffset.version import __version__
+from cmoffset.atomic import write_text_atomic
+
+CAPTIONS = {
+    "fig2": "Spectral density of the linear accelerations before and after the Butterworth cascade "
+            "(first high-latitude roll of the figure event; paper Fig. 2).",
+    "fig3": "Linear accelerations of the first high-latitude roll, detrended and filtered (paper Fig. 3).",
+    "fig4": "ACC angular accelerations of the first low-latitude pitch, detrended and filtered (paper Fig. 4).",
+    "fig5": "Angular accelerations from the ACC and from SCA1B quaternions (eq. 6), same filter (paper Fig. 5).",
+    "fig6": "CoM offset per event from ACC data alone, 1σ (residual-correlation aware), each satellite's "
+            "trims dashed, one column per satellite (paper Fig. 6).",
+    "fig7": "ACC1A, SCA1B and JPL CoM offsets, one column per satellite (paper Fig. 7).",
+}
+
+CSS = """
+body{font-family:system-ui,sans-serif;max-width:1050px;margin:2em auto;color:#222;line-height:1.4}
+h1{font-size:1.5em} h2{font-size:1.2em;border-bottom:1px solid #ccc;margin-top:1.8em}
+table{border-collapse:collapse;font-size:.85em;margin:.5em 0} td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}
+th{background:#f2f2f2} td:first-child,th:first-child{text-align:left}
+.banner{background:#b00020;color:#fff;font-weight:bold;padding:.6em 1em;font-size:1.1em;margin-bottom:1em}
+.degraded{background:#e65100;color:#fff;font-weight:bold;padding:.6em 1em;font-size:1.05em;margin-bottom:1em}
+.warn{background:#fff3cd;border:1px solid #e0c36c;padding:.5em 1em}
+figure{margin:1em 0} figure img{max-width:100%} figcaption{font-size:.85em;color:#444}
+"""
+
+
+def _img(path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode()
+    return f'<img alt="{path.stem}" src="data:image/png;base64,{data}">'
+
+
+def _table(df: pd.DataFrame, floatfmt: str = "{:.2f}") -> str:
+    if df is None or len(df) == 0:
+        return "<p><em>(empty)</em></p>"
+    return df.to_html(index=False, na_rep="–", float_format=lambda v: floatfmt.format(v), border=0, escape=True)
+
+
+def _provenance_html(prov: dict) -> str:
+    """Where the numbers come from: sources, code, config digest, Level-1 files read."""
+    code = prov.get("code", {})
+    rows = [("code", f"{code.get('package', 'cmoffset')} {code.get('version', '')} "
+                     f"{code.get('git_describe', '')} (code digest {code.get('code_digest', '')[:16]})"),
+            ("config digest", prov.get("config_digest", ""))]
+    for s in prov.get("sources", []):
+        rows.append(("source", f"{s.get('source')}: {s.get('location')} (cache tag {s.get('tag')})"))
+    for k, ident in prov.get("inputs", {}).items():
+        per = ident if "sha256" not in ident else {"": ident}     # trims: one table per satellite
+        for sat, i in per.items():
+            rows.append((f"{k} {sat}".strip(), f"{i['name']} ({i['size']} B, sha256 {i['sha256']})"))
+    files = [(eid, ident) for eid, ev in prov.get("events", {}).items()
+             for v in (ev.get("level1") or {}).values() for ident in v if ident]
+    rows.append(("Level-1 files", f"{len(files)} files read (below; also in provenance.json)"))
+    body = "".join(f"<tr><td>{html.escape(k)}</td><td style='text-align:left'>{html.escape(str(v))}</td></tr>"
+                   for k, v in rows)
+    listing = "".join(f"<tr><td>{html.escape(eid)}</td><td style='text-align:left'>{html.escape(i['name'])}</td>"
+                      f"<td>{i['size']}</td><td style='text-align:left'><code>{i['sha256']}</code></td></tr>"
+                      for eid, i in files)
+    return (f"<h2>Provenance</h2><table>{body}</table><details><summary>Level-1 files read "
+            f"(sha256)</summary><table><tr><th>event</th><th>file</th><th>bytes</th><th>sha256</th></tr>"
+            f"{listing}</table></details>")
+
+
+def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulated: bool,
+                 notes: list[str] = (), summary: list[str] = (), title="cmoffset report",
+                 provenance: dict | None = None, warnings: list[str] = ()) -> Path:
+    """Write the one-page HTML report atomically; figures are embedded (self-contained).
+
+    The page: a SIMULATED DATA banner when ``simulated``, the title, the ``warnings``
+    banners, a line on the code version and the method, the notes, the summary, the tables
+    (comparison, trims, table2, table1, cm_offsets, events, those given), the provenance,
+    and Fig. 2-7 (PNG embedded as base64, with their `CAPTIONS`; a missing one is said to
+    be missing).
+
+    Parameters
+    ----------
+    path : str or Path
+        The HTML file to write (``results/report.html``).
+    figures_dir : str or Path
+        Directory of the figures ``fig2.png`` ... ``fig7.png``.
+    tables : dict of pandas.DataFrame
+        Table name -> table; the names shown are comparison, trims, table2, table1,
+        cm_offsets and events (others are ignored).
+    simulated : bool
+        The results come from simulated data (the banner).
+    notes : list of str, optional
+        Notes shown as warnings under the method line; default none.
+    summary : list of str, optional
+        The summary bullet points; default none.
+    title : str, optional
+        Page title; default "cmoffset report".
+    provenance : dict, optional
+        provenance.json (`mission_results.run_provenance`); default None: no provenance
+        section.
+    warnings : list of str, optional
+        Banners under the title (e.g. a satellite's degraded accelerometer); default none.
+
+    Returns
+    -------
+    path : Path
+        The file written.
+    """
+    path = Path(path)
+    figures_dir = Path(figures_dir)
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+             f"<style>{CSS}</style></head><body>"]
+    if simulated:
+        parts.append("<div class='banner'>SIMULATED DATA — every number on this page comes from the "
+                     "embedded simulated mission (the recorded source of the inputs, or the simulator's "
+                     "mark in their headers), not from GRACE-FO measurements.</div>")
+    parts.append(f"<h1>{html.escape(title)}</h1>")
+    for w in warnings:
+        parts.append(f"<div class='degraded'>{html.escape(w)}</div>")
+    parts.append(f"<p>cmoffset {__version__}, made {dt.datetime.now(dt.timezone.utc):%Y-%m-%d %H:%M} UTC. "
+                 "Method: Liu et al. (2024), CoM offset from ACC1A data alone (Butterworth cascade, "
+                 "eq. 5 design matrix, weighted least squares eq. 7-10).</p>")
+    for n in notes:
+        parts.append(f"<p class='warn'>{html.escape(n)}</p>")
+    if summary:
+        parts.append("<h2>Summary</h2><ul>" + "".join(f"<li>{html.escape(s)}</li>" for s in summary) + "</ul>")
+    order = ["comparison", "trims", "table2", "table1", "cm_offsets", "events"]
+    heads = {"comparison": "RMS differences (ours beside the paper's)", "trims": "Trims: commanded vs estimated jump",
+             "table2": "Table 2: CoM trim events", "table1": "Table 1: manoeuvre scheme",
+             "cm_offsets": "CoM offsets per event (SRF, µm)", "events": "Events"}
+    for key in order:
+        if key in tables:
+            parts.append(f"<h2>{heads[key]}</h2>{_table(tables[key])}")
+    if provenance:
+        parts.append(_provenance_html(provenance))
+    parts.append("<h2>Figures</h2>")
+    for stem, cap in CAPTIONS.items():
+        png = figures_dir / f"{stem}.png"
+        if png.exists():
+            parts.append(f"<figure>{_img(png)}<figcaption><b>{stem}</b>: {html.escape(cap)} "
+                         f"(PDF: figures/{stem}.pdf)</figcaption></figure>")
+        else:
+            parts.append(f"<p class='warn'>{stem} missing</p>")
+    parts.append("</body></html>")
+    return write_text_atomic(path, "\n".join(parts))
+
+
+def copy_figure(src_stem: Path, dst_stem: Path) -> bool:
+    """Copy an event's figure: PNG, and PDF when it was made (else the PNG is put in a PDF).
+
+    Each file is written to a temporary name beside the target and renamed (atomic).
+
+    Parameters
+    ----------
+    src_stem : Path
+        Source path without suffix (``.../figures/fig3``).
+    dst_stem : Path
+        Target path without suffix; its directory must exist.
+
+    Returns
+    -------
+    copied : bool
+        False (nothing written) when the source PNG does not exist, else True.
+    """
+    import shutil
+
+    png = src_stem.with_suffix(".png")
+    if not png.exists():
+        return False
+    for ext in ("png", "pdf"):
+        src = src_stem.with_suffix(f".{ext}")
+        dst = dst_stem.with_suffix(f".{ext}")
+        tmp = dst.with_name(f".{dst.stem}.tmp.{ext}")
+        if src.exists():
+            shutil.copyfile(src, tmp)
+        else:
+            import matplotlib.pyplot as plt
+
+            img = plt.imread(png)
+            fig = plt.figure(figsize=(img.shape[1] / 200, img.shape[0] / 200))
+            fig.figimage(img, resize=False)
+            fig.savefig(tmp, dpi=200)
+            plt.close(fig)
+        os.replace(tmp, dst)
+    return True

@@ -1,0 +1,97 @@
+"""The events step on the real SCE extract, and the windows held against the SCE, MAG1B and the ACC mode."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from cmoffset.workflow import cli
+from testpaths import REPO_ROOT
+from cmoffset.estimator.crosscheck import match_manoeuvres, window_crosscheck
+from cmoffset.timeutil import utc_to_gps
+
+
+def test_events_step_on_the_real_sce(tmp_path, real_dir):
+    """The GRACE-C campaigns 2018-06 .. 2019-06 of the operators' log become events; its trims are
+    the 2018 ones of paper Table 2, and the shipped table's 2020 trims, which this extract of the log
+    does not reach, are reported as a disagreement, not silently dropped."""
+    cfg = {"satellites": ["C"], "start": "2018-05-22", "end": "2019-06-30", "max_events": 0,
+           "events": {"merge_gap_h": 24.0, "include_tests": True}}
+    out = tmp_path / "ev"
+    rc = cli.main(["events", "--sce", str(real_dir / "TN-01a_SCE_2018-05_2019-06.txt"),
+                   "--soe", str(real_dir / "TN-01_SOE.txt"),
+                   "--trims", json.dumps({"C": str(REPO_ROOT / "config" / "trims_gracefo_c.csv")}),
+                   "--out", str(out / "index.csv"), "--trims-out", str(out / "trims.csv"),
+                   "--report", str(out / "sce.json"), "--config-json", json.dumps(cfg)])
+    assert rc == 0
+    idx = pd.read_csv(out / "index.csv")
+    assert set(idx["satellite"]) == {"C"}
+    # by hand from the log: 06-04 (test), 06-06, 06-21, 07-28/29, 10-30/31, 11-08, 12-11, 2019-01-16/17,
+    # 02-26, 03-26/27, 04-24/25, 05-23/24 (CMCal start 20190523 23:30), 06-22/23
+    assert list(idx["event_id"]) == [
+        "C_2018-06-04", "C_2018-06-06", "C_2018-06-21", "C_2018-07-28", "C_2018-10-30", "C_2018-11-08",
+        "C_2018-12-11", "C_2019-01-16", "C_2019-02-26", "C_2019-03-26", "C_2019-04-24", "C_2019-05-23",
+        "C_2019-06-22"]
+    e = idx.set_index("event_id")
+    assert list(idx["test"]) == [True] + [False] * 12
+    # 2018-06-06: NOM-AH 01:05 - 15:40 UTC, 7 manoeuvres; on the GPS scale (+18 s)
+    assert e.loc["C_2018-06-06", "start_gps"] == utc_to_gps("2018-06-06T01:05:00")
+    assert e.loc["C_2018-06-06", "stop_gps"] >= utc_to_gps("2018-06-06T15:40:00")
+    assert e.loc["C_2018-06-06", "n_manoeuvres"] == 7
+    # 2019-01-16 14:30 - 23:45 and the next day's pitch at 09:10: one event
+    mans = json.loads(e.loc["C_2019-01-16", "manoeuvres"])
+    assert mans[-1]["kind"] == "pitch" and mans[-1]["start_gps"] == utc_to_gps("2019-01-17T09:10:00")
+    assert e.loc["C_2019-03-26", "n_unknown_times"] == 2          # "Pitch maneuver at 22:49, ??:??, ??:??"
+    trims = pd.read_csv(out / "trims.csv")
+    assert [(d, a.lower(), v) for d, a, v in zip(trims["date"], trims["axis"], trims["amount_um"])] == [
+        ("2018-07-18", "y", 103.0), ("2018-07-24", "z", -30.0)]
+    rep = json.loads((out / "sce.json").read_text())
+    assert rep["unparsed"] == []
+    against = rep["trims"]["C"]["against_trims_files"]
+    assert len(against) == 2 and all(("2020-02-06" in m) or ("2020-05-14" in m) for m in against)
+    # the SOE extract holds only the default MTEA record: the SCE's four 2018 moves have none
+    assert len(rep["trims"]["C"]["against_soe_mtea"]) >= 1
+    assert any(m["satellite"] == "C" for m in rep["acc_large_range_mode"])   # 2018-06-21 and the trims' LRM
+
+
+def _windows(starts, kinds):
+    return pd.DataFrame({"kind": kinds, "axis": ["x"] * len(kinds), "start": starts,
+                         "stop": [s + 180.0 for s in starts], "score": 20.0})
+
+
+def test_each_window_is_matched_to_the_sce_once():
+    t0 = 6.0e8
+    win = _windows([t0, t0 + 3000.0, t0 + 9000.0], ["roll", "pitch", "yaw"])
+    mans = [{"kind": "roll", "start_gps": t0 + 40.0, "line": 10},        # the log's minute
+            {"kind": "roll", "start_gps": t0 + 3020.0, "line": 11},      # a different kind logged here
+            {"kind": "yaw", "start_gps": t0 + 20000.0, "line": 12},      # no window near it
+            {"kind": "pitch", "start_gps": None, "line": 13}]            # ??:?? in the log
+    per, sce_only = match_manoeuvres(win, mans, 300.0)
+    assert [p["dt_sce_s"] for p in per] == [-40.0, -20.0, None]
+    assert per[0]["problems"] == []
+    assert "the SCE logs a roll manoeuvre here (line 11), the ACC shows pitch" in per[1]["problems"]
+    assert per[2]["problems"] == ["no SCE manoeuvre within 300 s of its start"]
+    assert sce_only == [{"kind": "yaw", "start_gps": t0 + 20000.0, "line": 12}]
+
+
+def test_crosscheck_with_mag1b_and_large_range_mode():
+    t0 = 6.0e8
+    win = _windows([t0, t0 + 3000.0], ["roll", "pitch"])
+    mag = {"matched": [{"window": 0, "d_start_s": 0.3}], "acc_only": [1], "mag1b_only": [[t0 + 7000.0, t0 + 7180.0]]}
+    t = t0 - 100.0 + 0.1 * np.arange(40000)
+    lrm = (t >= t0 + 3000.0) & (t < t0 + 3045.0)          # a quarter of the second window
+    acc = xr.Dataset({"large_range_mode": ("time", lrm)}, coords={"time": t})
+    out = window_crosscheck(win, [{"kind": "roll", "start_gps": t0, "line": 3}], mag, acc, 300.0)
+    w0, w1 = out["windows"]
+    assert w0["dt_mag1b_s"] == 0.3 and w0["large_range_fraction"] == 0.0 and w0["problems"] == []
+    assert w1["large_range_fraction"] == np.float64(450 / 1801)
+    assert "no MAG1B torquer burst overlaps it" in w1["problems"]
+    assert any("large-range mode for 25 %" in p for p in w1["problems"])
+    assert out["mag1b_only"] == [[t0 + 7000.0, t0 + 7180.0]]
+    assert out["checked"] == {"sce": True, "mag1b": True, "large_range_mode": True}
+    assert out["n_problems"] == 4       # w1: no SCE manoeuvre, no burst, LRM; one burst without a window
+    none = window_crosscheck(win)
+    assert none["n_problems"] == 0 and none["checked"] == {"sce": False, "mag1b": False, "large_range_mode": False}
