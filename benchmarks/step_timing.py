@@ -115,9 +115,17 @@ RULE_STEP = {"fetch-event": "fetch_event", "windows": "windows", "01_filter": "n
              "02_spectra": "nb_spectra", "03_estimate": "nb_estimate"}
 
 
+def cli_module(tree: Path) -> str:
+    """The command-line module of ``tree``: ``cmoffset.workflow.cli`` since the layered layout,
+    ``cmoffset.cli`` in a release before it (so ``--ref`` can time either)."""
+    return "cmoffset.workflow.cli" if (tree / "src" / "cmoffset" / "workflow" / "cli.py").is_file() else "cmoffset.cli"
+
+
 def rule_configs(tree: Path, cfg_file: Path, cwd: Path) -> dict:
     """{step: the config JSON its rule passes} (``tree``'s ``provenance.step_config``), as in the workflow."""
-    code = ("import json, sys; from cmoffset import config as c, provenance as p; cfg = c.load_config(sys.argv[1]); "
+    prov = "cmoffset.workflow" if cli_module(tree).startswith("cmoffset.workflow") else "cmoffset"
+    code = (f"import json, sys; from cmoffset import config as c; from {prov} import provenance as p; "
+            "cfg = c.load_config(sys.argv[1]); "
             "print(json.dumps({k: p.canonical_json(p.step_config(cfg, v)) for k, v in json.loads(sys.argv[2]).items()}))")
     out = subprocess.run([sys.executable, "-c", code, str(cfg_file), json.dumps(RULE_STEP)], env=tree_env(tree),
                          cwd=cwd, capture_output=True, text=True, check=True).stdout
@@ -130,7 +138,7 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
     res = workdir / "results"
     cfg = run_config_file(workdir)
     rule_cfg = rule_configs(tree, cfg, workdir)
-    cli = [sys.executable, "-m", "cmoffset.workflow.cli"]
+    cli = [sys.executable, "-m", cli_module(tree)]
     index = str(res / "events" / "index.csv")
     inputs, windows, status = str(out / "inputs.json"), str(out / "windows.csv"), str(out / "windows.json")
     filtered, spectra, figs = str(out / "filtered.nc"), str(out / "spectra.nc"), str(out / "figures")
@@ -168,7 +176,7 @@ def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg) -> dic
         out.mkdir(parents=True, exist_ok=True)
         cmds[tree] = step_commands(tree, workdir, event, out)
         if mission_cfg is not None:
-            cmds[tree]["simulate"] = [sys.executable, "-m", "cmoffset.workflow.cli", "simulate", "--config", str(mission_cfg),
+            cmds[tree]["simulate"] = [sys.executable, "-m", cli_module(tree), "simulate", "--config", str(mission_cfg),
                                       "--out", str(out / "mission"), "--log", str(out / "simulate.log")]
     cpu = {tree: {} for tree in trees}
     for step in cmds[trees[0]]:
@@ -206,7 +214,7 @@ def profile_tree(tree: Path, workdir: Path, event: str, top: int) -> None:
         if step in ("kernel", "imports"):
             continue
         prof = out / f"{step}.prof"
-        if cmd[1:3] == ["-m", "cmoffset.workflow.cli"]:
+        if cmd[1] == "-m" and cmd[2] in ("cmoffset.workflow.cli", "cmoffset.cli"):
             argv = [sys.executable, "-m", "cProfile", "-o", str(prof), *cmd[1:]]
         else:
             params = _params_of(cmd)

@@ -369,11 +369,21 @@ def median_remainders(x, size: int):
         ``x`` minus the median of the ``size - 1`` neighbours (the remainder for the scale).
     """
     x = np.asarray(x, dtype=float)
-    fp = np.ones(int(size), bool)
-    fp[int(size) // 2] = False
-    fp = fp[:, None] if x.ndim == 2 else fp
-    centred = ndimage.median_filter(x, size=(int(size), 1) if x.ndim == 2 else int(size), mode="nearest")
-    return x - centred, x - ndimage.median_filter(x, footprint=fp, mode="nearest")
+    x2 = x[:, None] if x.ndim == 1 else x
+    k = int(size) // 2
+    # Both medians from the window's ranks k (the median) and k + 1, per column (SciPy's 1-D
+    # rank filter is several times faster than the 2-D one with a footprint). Without the
+    # sample itself the 2k neighbours' upper middle value is rank k + 1 of the full window
+    # when the sample lies at or below the median, and the median itself when it lies above.
+    centred = np.empty_like(x2)
+    upper = np.empty_like(x2)
+    for j in range(x2.shape[1]):
+        centred[:, j] = ndimage.rank_filter(x2[:, j], k, size=int(size), mode="nearest")
+        upper[:, j] = ndimage.rank_filter(x2[:, j], k + 1, size=int(size), mode="nearest")
+    neighbours = np.where(x2 > centred, centred, upper)
+    if x.ndim == 1:
+        centred, neighbours = centred[:, 0], neighbours[:, 0]
+    return x - centred, x - neighbours
 
 
 def _flag_outliers(hp, hp_loo, x, fs_hz: float, k_mad: float, margin_s: float, tested=None) -> np.ndarray:

@@ -536,26 +536,36 @@ def fit_transition(t, x, t_peak: float, half_s: float, noise_sd) -> dict:
     ts, xs = t[sel], x[sel]
     u = (ts - t_peak) / half_s
     w = 1.0 / np.maximum(np.asarray(noise_sd, float), 1e-300) ** 2
-    best = (np.inf, None)
+    # The offset and the slope are projected out once (an orthonormal basis Q of [1, u]); for
+    # each (t0, tau) the step's own least-squares amplitude and residual then follow from its
+    # part orthogonal to them, s_perp: c = s_perp . x_perp / |s_perp|^2, and the weighted RSS
+    # falls by (s_perp . x_perp)^2 / |s_perp|^2 per axis -- the three-column lstsq, solved in
+    # closed form for all candidates of a grid at once.
+    Q, _ = np.linalg.qr(np.column_stack([np.ones_like(u), u]))
+    x_perp = xs - Q @ (Q.T @ xs)
+    rss0 = np.sum(x_perp**2, axis=0)
 
-    def rss(t0, tau):
-        X = np.column_stack([np.ones_like(u), u, transition_shape(ts, t0, tau)])
-        coef, *_ = np.linalg.lstsq(X, xs, rcond=None)
-        r = xs - X @ coef
-        return float(np.sum(np.sum(r**2, axis=0) * w)), coef[2]
+    def best_of(t0s, taus):
+        """(weighted RSS, (t0, tau, c)) of the best candidate; the first one on a tie, in the
+        order t0 fastest within each tau."""
+        t0s, taus = np.asarray(t0s, float), np.asarray(taus, float)
+        S = 0.5 * (1.0 + np.tanh(2.0 * (ts[:, None] - t0s[None, :]) / np.maximum(taus[None, :], 1e-3)))
+        S_perp = S - Q @ (Q.T @ S)
+        ss = np.sum(S_perp**2, axis=0)
+        sx = S_perp.T @ x_perp                                   # (candidates, axes)
+        c = sx / ss[:, None]
+        val = np.sum((rss0[None, :] - sx * c) * w[None, :], axis=1)
+        i = int(np.argmin(val))
+        return float(val[i]), (float(t0s[i]), float(taus[i]), c[i])
 
-    for tau in (0.1, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 14.0, 20.0, 28.0, 40.0):
-        for t0 in t_peak + np.arange(-15.0, 15.01, 0.5):
-            val, c = rss(t0, tau)
-            if val < best[0]:
-                best = (val, (t0, tau, c))
-    t0, tau, c = best[1]
-    for t1 in t0 + np.arange(-0.5, 0.51, 0.1):  # refine the centre, then the duration
-        for tau1 in tau * np.array([0.7, 0.85, 1.0, 1.2, 1.4]):
-            val, c1 = rss(t1, tau1)
-            if val < best[0]:
-                best = (val, (t1, tau1, c1))
-    t0, tau, c = best[1]
+    taus = (0.1, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 14.0, 20.0, 28.0, 40.0)
+    grid_t0 = t_peak + np.arange(-15.0, 15.01, 0.5)
+    val, (t0, tau, c) = best_of(np.tile(grid_t0, len(taus)), np.repeat(taus, grid_t0.size))
+    t1 = t0 + np.arange(-0.5, 0.51, 0.1)                         # refine the centre and the duration
+    tau1 = tau * np.array([0.7, 0.85, 1.0, 1.2, 1.4])
+    val1, cand = best_of(np.repeat(t1, tau1.size), np.tile(tau1, t1.size))
+    if val1 < val:
+        t0, tau, c = cand
     return {"t0": float(t0), "duration_s": float(tau), "amp_af_m_s2": np.asarray(c, float)}
 
 def detect_transitions(prep: dict, cfg: dict) -> list[dict]:

@@ -190,3 +190,25 @@ def test_simulated_event_with_ramped_torquer_edges():
     # nothing flagged inside the windows but the pulse (± its 0.5 s margin and a sample)
     near = ndimage.binary_dilation(true, np.ones(2 * 6 + 1, bool))
     assert not (flag & inside & ~near).any()
+
+
+def test_median_remainders_equal_the_medians_written_out():
+    """Both remainders against their definition, sample by sample: the centred median of
+    ``size`` samples and the upper middle of the ``size - 1`` neighbours, ends padded by the
+    nearest value; on data with many ties (rounded) and on continuous data."""
+    from cmoffset.estimator.filters import median_remainders
+
+    rng = np.random.default_rng(7)
+    size, k = 7, 3
+    for x in (np.round(rng.normal(size=(60, 2)) * 1.5), rng.normal(size=(60, 2))):
+        pad = np.concatenate([np.repeat(x[:1], k, 0), x, np.repeat(x[-1:], k, 0)])
+        want_c, want_n = np.empty_like(x), np.empty_like(x)
+        for i in range(x.shape[0]):
+            w = pad[i:i + size]
+            want_c[i] = np.median(w, axis=0)
+            nb = np.sort(np.delete(w, k, axis=0), axis=0)
+            want_n[i] = nb[k]                     # 6 neighbours: the upper of the two middle ones
+        c, n = median_remainders(x, size)
+        assert np.array_equal(c, x - want_c) and np.array_equal(n, x - want_n)
+        c1, n1 = median_remainders(x[:, 0], size)
+        assert np.array_equal(c1, c[:, 0]) and np.array_equal(n1, n[:, 0])
