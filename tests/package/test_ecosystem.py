@@ -1,6 +1,6 @@
 """Ecosystem conventions: the Snakemake report, the conda environments in step with
 the pins, SLURM (downloads on the submitting host, per-event grouping, the profile's resources
-kept), licence, citation and changelog."""
+kept, also in the documented commands), licence, citation and changelog."""
 
 from __future__ import annotations
 
@@ -144,19 +144,61 @@ def test_downloads_are_localrules_and_per_event_steps_one_job():
     assert not set(fetch) & set(groups), "a download in a compute-node group"
 
 
-def _readme_section(title: str) -> str:
-    text = (REPO / "README.md").read_text()
-    start = text.index(f"## {title}")
-    nxt = text.find("\n## ", start + 3)
-    return text[start:nxt if nxt >= 0 else len(text)]
+#: the user documentation: the README and docs/*.md
+DOCS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 
 
-def test_readme_slurm_commands_keep_the_profiles_resources():
-    section = _readme_section("On a cluster (SLURM)")
-    commands = "\n".join(re.findall(r"```(?:bash)?\n(.*?)```", section, flags=re.S))
-    assert "--profile workflow/profiles/slurm" in commands
-    for flag in ("--default-resources", "--set-resources"):
-        assert flag not in commands, f"the README's SLURM command passes {flag} (it replaces the profile's block)"
+def _shell_blocks(path: Path) -> list[str]:
+    """The fenced shell code blocks (```bash or plain ```) of a markdown file."""
+    return re.findall(r"```(?:bash)?\n(.*?)```", path.read_text(), flags=re.S)
+
+
+def test_documented_slurm_commands_keep_the_profiles_resources():
+    """docs/cluster.md shows the SLURM command, and no documented command through the SLURM
+    profile passes --default-resources or --set-resources (each replaces the profile's block)."""
+    cluster = "\n".join(_shell_blocks(REPO / "docs" / "cluster.md"))
+    assert "--profile workflow/profiles/slurm" in cluster
+    for path in DOCS:
+        for block in _shell_blocks(path):
+            if "workflow/profiles/slurm" not in block:
+                continue
+            for flag in ("--default-resources", "--set-resources"):
+                assert flag not in block, (f"{path.relative_to(REPO)}: a SLURM command passes {flag} "
+                                           "(it replaces the profile's block)")
+
+
+def test_the_documents_the_code_points_at_exist_and_hold_it():
+    """Docstrings and config comments point at docs/*.md and config/README.md: those files exist,
+    and hold the result columns, every config key and the conventions they are pointed at for."""
+    sources = [*(REPO / "src").rglob("*.py"), *(REPO / "src").rglob("*.yaml"), REPO / "config.yaml",
+               *(REPO / "workflow").rglob("*.smk"), REPO / "Snakefile"]
+    named = {m for p in sources for m in re.findall(r"(?:docs/[\w.-]+\.md|config/README\.md)", p.read_text())}
+    assert {"docs/formats.md", "docs/frames.md", "docs/outputs.md", "config/README.md"} <= named
+    missing = sorted(n for n in named if not (REPO / n).is_file())
+    assert not missing, f"named in the code but absent: {missing}"
+
+    from cmoffset.mission.aggregate import CM_COLUMNS, COMPARISON_COLUMNS
+    from cmoffset.mission.timeseries import TS_COLUMNS
+
+    outputs = (REPO / "docs" / "outputs.md").read_text()
+    absent = [c for c in {*CM_COLUMNS, *COMPARISON_COLUMNS, *TS_COLUMNS, "time_scale"} if c not in outputs]
+    assert not absent, f"docs/outputs.md does not describe the columns {absent}"
+
+    schema = yaml.safe_load((REPO / "src" / "cmoffset" / "data" / "config.schema.yaml").read_text())
+    keys = {k for k in schema["properties"]}
+    # the sections' keys; trims_files (C, D) and af_to_srf (x, y, z) are mappings, listed as values
+    keys |= {k for name, sec in schema["properties"].items() for k in sec.get("properties", {})
+             if sec.get("type") == "object" and name not in ("trims_files", "af_to_srf")}
+    config_doc = (REPO / "config" / "README.md").read_text()
+    undocumented = sorted(k for k in keys if f"`{k}`" not in config_doc)
+    assert not undocumented, f"config/README.md does not list the keys {undocumented}"
+
+    formats = (REPO / "docs" / "formats.md").read_text()
+    for product in ("ACC1A", "CLK1B", "TIM1B", "SCA1B", "MAG1B", "THR1B", "TN-01_SOE.txt", "TN-01a_SCE.txt"):
+        assert f"## {product}" in formats or f"`{product}`" in formats, f"docs/formats.md: no section on {product}"
+    frames = (REPO / "docs" / "frames.md").read_text()
+    for fact in ("af_to_srf", "X_AF = Y_SRF, Y_AF = Z_SRF, Z_AF = X_SRF", "scalar first", "v_inertial = R(q) v_SRF"):
+        assert fact in frames, f"docs/frames.md does not state {fact!r}"
 
 
 def _snakemake(workdir: Path, *args) -> subprocess.CompletedProcess:
