@@ -676,3 +676,43 @@ def noise_runs(prep, windows, guard):
         for a, b in zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]):
             runs.append(slice(seg.start + a, seg.start + b))
     return runs
+
+
+def noise_psd_outside_windows(prepared, windows, cfg: dict):
+    """PSD of the unfiltered linear accelerations outside the windows (the Cramér–Rao fallback).
+
+    The good samples away from every window (± ``estimate.guard_s``, :func:`noise_runs`),
+    each run detrended (linear), averaged by Welch over the runs
+    (:func:`cmoffset.estimator.noise.psd_from_runs`, segments of ``estimate.psd_nperseg``).
+    What 02_spectra writes as ``noise_psd`` and :func:`cmoffset.event.solve_event` takes as
+    ``noise_psd``.
+
+    Parameters
+    ----------
+    prepared : xarray.Dataset
+        The prepared event (:func:`prepare_event`, or filtered.nc read back): ``lin_acc``
+        (short gaps bridged, unfiltered, AF), the flags and attrs ``sampling_hz``.
+    windows : pandas.DataFrame or list of dict
+        The sub-manoeuvres (:func:`window_records`).
+    cfg : dict
+        The configuration (``estimate.guard_s``, ``estimate.psd_nperseg``).
+
+    Returns
+    -------
+    f_hz : ndarray or None
+        Frequencies (Hz); None when no run is as long as one Welch segment.
+    psd : ndarray, shape (f, 3) or None
+        One-sided PSD (m² s⁻⁴ Hz⁻¹, AF); None as ``f_hz``.
+    n_segments : int
+        Welch segments averaged.
+    runs : list of slice
+        The runs of samples used.
+    """
+    ec = estimate_config(cfg)
+    runs = noise_runs(prepared_view(prepared), windows, float(ec["guard_s"]))
+    x = np.array(prepared["lin_acc"].values, float, copy=True)
+    for r in runs:
+        x[r] = flt.detrend(x[r], "linear")
+    f_hz, psd, n_segments = noise.psd_from_runs(x, runs, float(prepared.attrs["sampling_hz"]),
+                                                int(ec["psd_nperseg"]))
+    return f_hz, psd, n_segments, runs
