@@ -110,8 +110,8 @@ def _gps(value, name: str) -> float | None:
         raise CmoffsetError(f"{name}: {value!r} is neither GPS seconds past J2000 nor an ISO 8601 string") from None
 
 
-def _paths(files, product: str) -> list[str]:
-    """A product's file list (one path or many) as strings."""
+def _paths(files) -> list[str]:
+    """A file list (one path or many) as strings."""
     if files is None:
         return []
     if isinstance(files, (str, Path)):
@@ -185,9 +185,9 @@ def estimate_event(acc1a_files, sca1b_files=(), *, config=None, start=None, stop
     from cmoffset.workflow.provenance import code_version, digest
 
     cfg = library_config(config)
-    acc_paths = _paths(acc1a_files, "ACC1A")
-    sca_paths = _paths(sca1b_files, "SCA1B")
-    clk_paths = _paths(clk1b_files, "CLK1B")
+    acc_paths = _paths(acc1a_files)
+    sca_paths = _paths(sca1b_files)
+    clk_paths = _paths(clk1b_files)
     if not acc_paths:
         raise CmoffsetError("estimate_event: no ACC1A file given (acc1a_files is empty)")
     t0, t1 = _gps(start, "start"), _gps(stop, "stop")
