@@ -29,6 +29,7 @@ dependencies:
   - execnet==2.1.2
   - ruff==0.14.0
   - numpydoc==1.11.0
+  - setuptools==84.2.1
   - pip
   - pip:
       - ppigrf==2.1.0

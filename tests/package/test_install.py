@@ -65,11 +65,18 @@ def test_library_example_is_a_python_block():
     assert "cmoffset.estimate_event(" in code and "schema_defaults(" in code
 
 
+def test_the_readme_shows_the_tested_library_example():
+    readme = (REPO_ROOT / "README.md").read_text()
+    section = readme.split("## Library", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"^```python\n(.*?)^```", section, flags=re.S | re.M)
+    assert blocks == [library_example()], "README.md's Library example differs from docs/library.md's (the one tested)"
+
+
 def test_installed_package_runs_the_library_example(tmp_path):
-    if _setuptools_version() < SETUPTOOLS_MIN:
-        pytest.skip(f"setuptools {metadata.version('setuptools')} in this environment cannot build cmoffset "
-                    f"without build isolation (its license = \"MIT\" needs setuptools >= 77): "
-                    f"requirements-dev.txt must pin one")
+    # requirements-dev.txt pins a setuptools that can build it: without one this is a failure, not a skip
+    assert _setuptools_version() >= SETUPTOOLS_MIN, (
+        f"setuptools {metadata.version('setuptools')} cannot build cmoffset without build isolation "
+        "(its license = \"MIT\" needs setuptools >= 77): install requirements-dev.txt (make venv)")
     # a copy of what pip builds from: the build writes into its source tree
     src = tmp_path / "cmoffset-src"
     src.mkdir()

@@ -4,4 +4,5 @@
 files and notes (:mod:`.mission_results`), figures (:mod:`.plots`) and the HTML report
 (:mod:`.report`).
 
-Layer: the top. Nothing else in :mod:`cmoffset` imports it."""
+Layer: the top. Nothing in the library below it imports it; the top-level call
+:func:`cmoffset.estimate_event` reuses its provenance record (:func:`.provenance.code_version`)."""
