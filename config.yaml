@@ -1,6 +1,7 @@
 # cmoffset configuration: every tunable of the workflow. Keys at the top level can be
 # overridden on the command line: snakemake --config source=synthetic results=results/demo
-# Validated at start against workflow/schemas/config.schema.yaml.
+# Validated at start against the package's schema, src/cmoffset/data/config.schema.yaml
+# (every key explained in config/README.md).
 
 # ---- what to process -------------------------------------------------------------
 satellites: [C]                 # GRACE-FO C (and/or D)

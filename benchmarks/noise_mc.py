@@ -22,7 +22,7 @@ underdetermined) are counted, not scored.
 
     .venv/bin/python benchmarks/noise_mc.py --config harsh --seed 1 --n-events 24 --draws 4
 
-Everything here is measured, nothing is asserted: the numbers go into the issue's note.
+Everything here is measured, nothing is asserted: the numbers go into docs/validation.md.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 For each simulated configuration (the demo's, and the `harsh` overlay: sharp torquer edges,
 eclipse transitions near windows, star-camera-only SCA1B, per-mission scale factors of a few per
 cent; and `star_camera`: the demo's with star-camera-only SCA1B, the configuration of the
-issue's SCA1B target) this simulates N events in memory with the project's simulator, finds the windows from the
+SCA1B accuracy target, <= 10 um per axis) this simulates N events in memory with the project's simulator, finds the windows from the
 ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
 
 * RMS(acc - truth) on all events and on the clean ones (no shadow transition within `--clean-margin-s` of a
@@ -23,7 +23,7 @@ ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
 
     .venv/bin/python benchmarks/robustness.py --n-events 12        # both configurations
 
-Everything here is measured, nothing is asserted: the numbers go into the issue's note.
+Everything here is measured, nothing is asserted: the numbers go into docs/validation.md.
 """
 
 from __future__ import annotations

@@ -86,7 +86,7 @@ def gps_to_utc(t_gps: float) -> _dt.datetime:
 
 
 def gps_to_iso(t_gps: float, timespec: str = "seconds") -> str:
-    """GPS seconds -> ISO 8601 string on the GPS time scale (the results contract, DESIGN §6).
+    """GPS seconds -> ISO 8601 string on the GPS time scale (the results contract, docs/outputs.md).
 
     No leap seconds are removed: the string is 18 s ahead of UTC since 2017.
 

@@ -3,7 +3,7 @@ archives, sources (plain file or ``archive.tgz::member``), the YAML header, wind
 bisection, block parsing, sorting, duplicates and gaps.
 
 Products: ACC1A (10 Hz accelerometer, AF), SCA1B (1 Hz star camera quaternions, SRF ->
-inertial), MAG1B (1 Hz magnetometer and torquer currents, optional) and the daily tgz
+inertial), MAG1B (2 Hz magnetometer and torquer currents, optional) and the daily tgz
 archives that hold them.
 
 Every file starts with a YAML header (top key ``header``) closed by the line
@@ -20,7 +20,7 @@ Every file starts with a YAML header (top key ``header``) closed by the line
   between fields), the block is parsed again with the whitespace-tolerant pandas C parser
   and a warning is logged;
 * repair what can still serve, counted in the returned ``attrs`` and logged: flagged epochs
-  dropped (ACC1A qualflg bit 1 or 3), ``rcvtime_frac >= 1e6`` carried into the integer
+  dropped (ACC1A qualflg bits 0, 1 and 6, as the flight header defines them), ``rcvtime_frac >= 1e6`` carried into the integer
   seconds, unsorted rows sorted (``n_unsorted_repaired`` = number of rows that were out of
   order), duplicate epochs dropped (the first row of an epoch is kept; ``n_duplicates_conflicting``
   counts dropped duplicates whose values differed), gaps recorded in ``gap_starts`` and

@@ -564,7 +564,7 @@ def _trims_one(cm: pd.DataFrame, trims: pd.DataFrame, method: str) -> pd.DataFra
 
 
 def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataFrame:
-    """events.csv (DESIGN §6): one row per event with its windows, status and reason.
+    """events.csv (docs/outputs.md): one row per event with its windows, status and reason.
 
     The status is the acc solution's; the reason of a status other than ok is the one recorded
     by the event's own steps (estimate.json). An event solved with a degraded accelerometer

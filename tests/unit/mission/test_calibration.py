@@ -35,7 +35,7 @@ ANG_SCALE = (0.03, -0.03, 0.02)
 ANG_MISALIGN_RAD = (1.0e-3, -0.5e-3, 0.7e-3)
 N_K, N_CLEAN = 6, 4
 # one-sided 99 % bound of an RMS over N Gaussian errors of sd σ: RMS/σ ~ sqrt(χ²_N / N);
-# for N = 6 it is 1.67 (the issue's "1.5 x CRB" is this bound for N ~ 10)
+# for N = 6 it is 1.67 (the "1.5 x CRB" acceptance bound is this for N ~ 10)
 RMS_BOUND = float(np.sqrt(chi2.ppf(0.99, N_K) / N_K))
 
 
@@ -126,7 +126,7 @@ def k_events_12(k_events):
 
 
 def test_acc_cal_with_the_estimated_K_of_twelve_events_meets_the_crb_bound(k_events_12):
-    # the issue's criterion with K estimated from the events themselves: RMS vs truth <= 1.5 x CRB;
+    # the acceptance criterion with K estimated from the events themselves: RMS vs truth <= 1.5 x CRB;
     # 1.48 = sqrt(chi2_99%(12) / 12), the bound of an RMS over 12 efficient errors. K's own error is
     # one draw common to all events (sd sigma_cal, 0.4-0.6 CRB from 12 events' windows, measured),
     # inside that margin; from 6 events (sigma_cal ~ CRB on SRF Y) the criterion needs the exact K
