@@ -204,9 +204,9 @@ def cmd_fetch_document(args, cfg) -> None:
     cmoffset.errors.CmoffsetError
         Bad input or config (``main`` logs it and returns 1).
     """
-    from cmoffset.sources import fetch
+    from cmoffset import sources
 
-    path = fetch.fetch_document(cfg, args.doc)
+    path = sources.fetch_document(cfg, args.doc)
     if Path(path).resolve() != Path(args.out).resolve():
         write_text_atomic(args.out, Path(path).read_text(encoding="utf-8", errors="replace"))
 
@@ -226,14 +226,14 @@ def cmd_fetch_event(args, cfg) -> None:
     cmoffset.errors.CmoffsetError
         Bad input or config (``main`` logs it and returns 1).
     """
-    from cmoffset.sources import fetch
+    from cmoffset import sources
     from cmoffset.io import marked_simulated
     from cmoffset.timeutil import days_spanned
 
     ev = event_row(args.index, args.event)
     pad = cfg["events"]["pad_s"]
     days = days_spanned(ev["start_gps"] - pad, ev["stop_gps"] + pad)
-    found = fetch.extract_event_inputs(cfg, ev["satellite"], days, fetch.level1_dir(cfg, ev["satellite"]))
+    found = sources.extract_event_inputs(cfg, ev["satellite"], days, sources.level1_dir(cfg, ev["satellite"]))
     files = {k: [str(Path(p).resolve()) for p in v] for k, v in found.items() if k != "missing_days"}
     result = {
         "event_id": args.event,
@@ -244,9 +244,9 @@ def cmd_fetch_event(args, cfg) -> None:
         "days": [d.isoformat() for d in days],
         # where the bytes came from, and what they are: every later step checks the files it
         # reads against these identities (cmoffset.level1.verified_files)
-        "source": fetch.source_identity(cfg),
+        "source": sources.source_identity(cfg),
         "files": files,
-        "identities": {k: [fetch.recorded_identity(p) for p in v] for k, v in files.items()},
+        "identities": {k: [sources.recorded_identity(p) for p in v] for k, v in files.items()},
         # the simulator marks every file it writes: simulated bytes are known as such even when
         # they arrive through another source (a "local" mirror of a simulated tree, say)
         "simulated_files": sorted(Path(p).name for v in files.values() for p in v if marked_simulated(p)),

@@ -41,7 +41,7 @@ SECTIONS = {"filters": ("cmoffset.estimator.filters:filter_config", "bridge_max_
             "estimate": ("cmoffset.estimator.prepare:estimate_config", "guard_s"),
             "sca1b": ("cmoffset.attitude.sca1b:sca_config", "max_lag_s"),
             "mission": ("cmoffset.mission.calibration:mission_config", "trim_sigma_um"),
-            "fetch": ("cmoffset.sources.fetch:fetch_settings", "backoff_s")}
+            "fetch": ("cmoffset.sources.settings:fetch_settings", "backoff_s")}
 
 
 @pytest.mark.parametrize("section", sorted(SECTIONS))

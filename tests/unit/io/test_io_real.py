@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from cmoffset.sources import fetch
+from cmoffset import sources
 from cmoffset import io
 from cmoffset.errors import Level1FormatError
 from cmoffset.simulate import level1
@@ -239,11 +239,11 @@ def test_real_archives_extract_without_rpt_or_appledouble(real_dir, tmp_path, le
     tgz = real_dir / f"gracefo_{level}_{DAY}_RL04.ascii.noLRI.tgz"
     with tarfile.open(tgz) as tf:
         all_names = tf.getnames()
-    req, opt = fetch.member_names(level, DAY, "C")
+    req, opt = sources.member_names(level, DAY, "C")
     if level == "1B":
         assert any(n.startswith("._") for n in all_names)
         assert set(opt) >= {f"{p}_{DAY}_C_04.txt" for p in ("MAG1B", "CLK1B", "TIM1B", "THR1B")}
-    got = fetch.extract_members_needed(tgz, req, tmp_path / "f", opt)
+    got = sources.extract_members_needed(tgz, req, tmp_path / "f", opt)
     assert set(got) == set(req + opt)
     out = sorted(p.name for p in (tmp_path / "f").iterdir() if not p.name.endswith(".json")
                  and not p.name.startswith("."))

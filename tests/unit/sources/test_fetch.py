@@ -1,4 +1,4 @@
-"""cmoffset.sources.fetch: sources, cache, downloads, extraction — offline, on 127.0.0.1 only."""
+"""cmoffset.sources: sources, cache, downloads, extraction — offline, on 127.0.0.1 only."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ import pytest
 import requests
 from mirror_server import MirrorServer, archive_relpath, build_mirror, free_port, member_name, member_text
 
-from cmoffset.sources import fetch
+from cmoffset import sources
+from cmoffset.sources import extract
 from cmoffset.errors import ConfigError, FetchError, MissingDataError, OfflineError
 from cmoffset.timeutil import utc_to_gps
 
@@ -49,18 +50,18 @@ def parts_in(path):
 
 def test_url_and_cache_path_follow_the_isdc_tree(tmp_path):
     cfg = {"data_root": str(tmp_path), "fetch": {"isdc_url": "https://isdc-data.gfz.de/grace-fo/"}}
-    assert fetch.url_for(cfg, "1B", D2) == (
+    assert sources.url_for(cfg, "1B", D2) == (
         "https://isdc-data.gfz.de/grace-fo/Level-1B/JPL/INSTRUMENT/RL04/2018/"
         "gracefo_1B_2018-06-06_RL04.ascii.noLRI.tgz")
     # the cache is keyed by the source and its URL: raw/<source>-<12 hex of sha256(url)>/<tree>
     tag = "isdc-" + hashlib.sha256(b"https://isdc-data.gfz.de/grace-fo").hexdigest()[:12]
-    assert fetch.source_identity(cfg)["tag"] == tag
-    assert fetch.cache_path_for(cfg, "1A", "2018-06-06") == (
+    assert sources.source_identity(cfg)["tag"] == tag
+    assert sources.cache_path_for(cfg, "1A", "2018-06-06") == (
         tmp_path / "raw" / tag / "Level-1A/JPL/INSTRUMENT/RL04/2018/gracefo_1A_2018-06-06_RL04.ascii.noLRI.tgz")
-    assert fetch.member_names("1B", D2, "D") == (["SCA1B_2018-06-06_D_04.txt"], [
+    assert sources.member_names("1B", D2, "D") == (["SCA1B_2018-06-06_D_04.txt"], [
         f"{p}_2018-06-06_D_04.txt" for p in ("MAG1B", "CLK1B", "TIM1B", "THR1B")])
     with pytest.raises(ConfigError, match="source"):
-        fetch.source_of({"source": "ftp"})
+        sources.source_of({"source": "ftp"})
 
 
 # ---- downloads over HTTP ------------------------------------------------------------------
@@ -68,10 +69,10 @@ def test_url_and_cache_path_follow_the_isdc_tree(tmp_path):
 
 def test_event_inputs_are_downloaded_cached_and_extracted(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url)
-    out = fetch.extract_event_inputs(cfg, "C", [D1, D2])
+    out = sources.extract_event_inputs(cfg, "C", [D1, D2])
     assert out["missing_days"] == []
-    base = tmp_path / "data" / "level1" / fetch.source_identity(cfg)["tag"] / "C"
-    assert base == fetch.level1_dir(cfg, "C")
+    base = tmp_path / "data" / "level1" / sources.source_identity(cfg)["tag"] / "C"
+    assert base == sources.level1_dir(cfg, "C")
     assert out["ACC1A"] == [base / "2018-06-05" / member_name("ACC1A", D1, "C"),
                             base / "2018-06-06" / member_name("ACC1A", D2, "C")]
     assert [p.name for p in out["SCA1B"]] == [member_name("SCA1B", d, "C") for d in (D1, D2)]
@@ -82,11 +83,11 @@ def test_event_inputs_are_downloaded_cached_and_extracted(tmp_path, mirror):
         member_name(p, D2, "C") for p in ("ACC1A", "SCA1B", "MAG1B"))
     # each extracted member has its recorded identity beside it, and it holds
     for p in out["ACC1A"] + out["SCA1B"]:
-        ident = fetch.recorded_identity(p)
+        ident = sources.recorded_identity(p)
         assert ident["sha256"] == hashlib.sha256(p.read_bytes()).hexdigest() and ident["size"] == p.stat().st_size
     for level in ("1A", "1B"):
         for day in (D1, D2):
-            assert fetch.cache_path_for(cfg, level, day).is_file()
+            assert sources.cache_path_for(cfg, level, day).is_file()
             assert mirror.count(rel(level, day)) == 1
     assert mirror.total() == 4
     assert parts_in(tmp_path / "data") == []
@@ -94,11 +95,11 @@ def test_event_inputs_are_downloaded_cached_and_extracted(tmp_path, mirror):
 
 def test_cached_archives_and_extracted_files_cost_zero_requests(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url)
-    fetch.extract_event_inputs(cfg, "C", [D1, D2])
+    sources.extract_event_inputs(cfg, "C", [D1, D2])
     n = mirror.total()
     assert n == 4
-    again = fetch.extract_event_inputs(cfg, "C", [D1, D2])            # extracted files exist
-    other = fetch.extract_event_inputs(cfg, "D", [D1, D2])            # archives are cached
+    again = sources.extract_event_inputs(cfg, "C", [D1, D2])            # extracted files exist
+    other = sources.extract_event_inputs(cfg, "D", [D1, D2])            # archives are cached
     assert mirror.total() == n
     assert again["missing_days"] == other["missing_days"] == []
     assert [p.name for p in other["ACC1A"]] == [member_name("ACC1A", d, "D") for d in (D1, D2)]
@@ -107,12 +108,12 @@ def test_cached_archives_and_extracted_files_cost_zero_requests(tmp_path, mirror
 def test_404_day_is_reported_missing_and_the_others_go_on(tmp_path, mirror):
     mirror.set_fault(rel("1A", D2), "404")
     cfg = net_cfg(tmp_path, mirror.base_url)
-    out = fetch.extract_event_inputs(cfg, "C", [D1, D2, D3])
+    out = sources.extract_event_inputs(cfg, "C", [D1, D2, D3])
     assert out["missing_days"] == [D2]
     assert [p.parent.name for p in out["ACC1A"]] == ["2018-06-05", "2018-06-07"]
     assert [p.parent.name for p in out["SCA1B"]] == ["2018-06-05", "2018-06-06", "2018-06-07"]
     assert mirror.count(rel("1A", D2)) == 1          # a 404 is final, not retried
-    assert not fetch.cache_path_for(cfg, "1A", D2).exists()
+    assert not sources.cache_path_for(cfg, "1A", D2).exists()
     assert parts_in(tmp_path / "data") == []
 
 
@@ -121,9 +122,9 @@ def test_500_then_ok_is_retried_into_the_cache(tmp_path, mirror, n_fail):
     r = rel("1A", D1)
     mirror.set_fault(r, "500", times=n_fail)
     cfg = net_cfg(tmp_path, mirror.base_url)
-    path = fetch.ensure_archive(cfg, "1A", D1)
-    assert path == fetch.cache_path_for(cfg, "1A", D1)
-    assert fetch.verify_archive(path) == [member_name("ACC1A", D1, s) for s in ("C", "D")]
+    path = sources.ensure_archive(cfg, "1A", D1)
+    assert path == sources.cache_path_for(cfg, "1A", D1)
+    assert sources.verify_archive(path) == [member_name("ACC1A", D1, s) for s in ("C", "D")]
     assert mirror.count(r) == n_fail + 1
 
 
@@ -132,9 +133,9 @@ def test_500_every_time_gives_up_with_a_fetch_error(tmp_path, mirror):
     mirror.set_fault(r, "500")
     cfg = net_cfg(tmp_path, mirror.base_url)
     with pytest.raises(FetchError, match="HTTP 500") as info:
-        fetch.ensure_archive(cfg, "1B", D1)
+        sources.ensure_archive(cfg, "1B", D1)
     assert not isinstance(info.value, OfflineError)
-    assert fetch.url_for(cfg, "1B", D1) in str(info.value)
+    assert sources.url_for(cfg, "1B", D1) in str(info.value)
     assert mirror.count(r) == RETRIES
 
 
@@ -143,7 +144,7 @@ def test_bad_transfer_once_is_retried(tmp_path, mirror, kind):
     r = rel("1A", D3)
     mirror.set_fault(r, kind, times=1)
     cfg = net_cfg(tmp_path, mirror.base_url)
-    path = fetch.ensure_archive(cfg, "1A", D3)
+    path = sources.ensure_archive(cfg, "1A", D3)
     assert path.read_bytes() == (tmp_path / "www" / r).read_bytes()
     assert mirror.count(r) == 2
 
@@ -154,18 +155,18 @@ def test_bad_transfer_always_leaves_nothing_in_the_cache(tmp_path, mirror, kind)
     mirror.set_fault(r, kind)
     cfg = net_cfg(tmp_path, mirror.base_url)
     with pytest.raises(FetchError) as info:
-        fetch.extract_event_inputs(cfg, "C", [D3])
+        sources.extract_event_inputs(cfg, "C", [D3])
     assert not isinstance(info.value, (OfflineError, MissingDataError))
     msg = str(info.value)
-    assert fetch.url_for(cfg, "1A", D3) in msg
+    assert sources.url_for(cfg, "1A", D3) in msg
     size = (tmp_path / "www" / r).stat().st_size
     if kind == "truncate":   # the server announces the full length and sends half
         assert f"truncated transfer: {size // 2} of {size} bytes" in msg
     else:
         assert "corrupt content" in msg and "Not a gzipped file" in msg
     assert mirror.count(r) == RETRIES
-    cache_dir = fetch.cache_path_for(cfg, "1A", D3).parent
-    assert not fetch.cache_path_for(cfg, "1A", D3).exists()
+    cache_dir = sources.cache_path_for(cfg, "1A", D3).parent
+    assert not sources.cache_path_for(cfg, "1A", D3).exists()
     assert parts_in(tmp_path / "data") == []
     assert list(cache_dir.iterdir()) == []
 
@@ -174,7 +175,7 @@ def test_slow_answer_times_out_and_is_retried(tmp_path, mirror):
     r = rel("1B", D2)
     mirror.set_fault(r, "slow", times=1, delay_s=1.5)
     cfg = net_cfg(tmp_path, mirror.base_url, timeout_s=0.3)
-    assert fetch.ensure_archive(cfg, "1B", D2).is_file()
+    assert sources.ensure_archive(cfg, "1B", D2).is_file()
     assert mirror.count(r) == 2
 
 
@@ -183,7 +184,7 @@ def test_always_slow_is_a_fetch_error_not_offline(tmp_path, mirror):
     mirror.set_fault(r, "slow", delay_s=1.5)
     cfg = net_cfg(tmp_path, mirror.base_url, timeout_s=0.2, retries=2)
     with pytest.raises(FetchError, match="no answer within 0.2 s") as info:
-        fetch.ensure_archive(cfg, "1B", D2)
+        sources.ensure_archive(cfg, "1B", D2)
     assert not isinstance(info.value, OfflineError)
     assert parts_in(tmp_path / "data") == []
 
@@ -197,7 +198,7 @@ def test_parallel_downloads_are_bounded_by_workers(tmp_path):
             for level in ("1A", "1B"):
                 srv.set_fault(rel(level, day), "slow", delay_s=0.15)
         cfg = net_cfg(tmp_path, srv.base_url, workers=2)
-        out = fetch.extract_event_inputs(cfg, "C", days)
+        out = sources.extract_event_inputs(cfg, "C", days)
         assert srv.total() == 8
         assert srv.max_in_flight == 2
     assert out["missing_days"] == []
@@ -208,7 +209,7 @@ def test_unreachable_host_is_one_clear_offline_error(tmp_path, capsys):
     port = free_port()
     cfg = net_cfg(tmp_path, f"http://127.0.0.1:{port}/grace-fo")
     with pytest.raises(OfflineError) as info:
-        fetch.extract_event_inputs(cfg, "C", [D1, D2, D3])
+        sources.extract_event_inputs(cfg, "C", [D1, D2, D3])
     msg = str(info.value)
     assert f"127.0.0.1:{port}" in msg and "/grace-fo/Level-1" in msg
     assert "make demo" in msg and "source: local" in msg
@@ -228,23 +229,23 @@ def test_dns_failure_is_an_offline_error_naming_the_host(tmp_path, monkeypatch):
     monkeypatch.setattr(socket, "getaddrinfo", no_dns)   # nothing leaves the machine
     cfg = net_cfg(tmp_path, "https://isdc-data.gfz.de/grace-fo")
     with pytest.raises(OfflineError, match="cannot reach isdc-data.gfz.de") as info:
-        fetch.ensure_archive(cfg, "1A", D1)
+        sources.ensure_archive(cfg, "1A", D1)
     assert "Name or service not known" in str(info.value) and "make demo" in str(info.value)
 
 
 def test_bad_url_is_a_config_error(tmp_path):
     cfg = net_cfg(tmp_path, "htp:/nowhere")
     with pytest.raises(ConfigError, match="not a usable URL"):
-        fetch.ensure_archive(cfg, "1A", D1)
+        sources.ensure_archive(cfg, "1A", D1)
     assert parts_in(tmp_path / "data") == []
 
 
 def test_corrupt_cached_archive_is_fetched_again_at_extraction(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url)
-    dest = fetch.cache_path_for(cfg, "1A", D1)
+    dest = sources.cache_path_for(cfg, "1A", D1)
     dest.parent.mkdir(parents=True)
     dest.write_bytes(b"\x1f\x8b garbage")        # a gzip magic, then nothing that decodes
-    out = fetch.extract_event_inputs(cfg, "C", [D1])
+    out = sources.extract_event_inputs(cfg, "C", [D1])
     assert out["missing_days"] == []
     assert out["ACC1A"][0].read_bytes() == member_text("ACC1A", D1, "C")
     assert mirror.count(rel("1A", D1)) == 1
@@ -254,20 +255,20 @@ def test_a_write_failure_while_extracting_keeps_the_cached_archive(tmp_path, mir
     import errno
 
     cfg = net_cfg(tmp_path, mirror.base_url)
-    fetch.extract_event_inputs(cfg, "C", [D1])             # the archive is now in the cache
-    archive = fetch.cache_path_for(cfg, "1A", D1)
+    sources.extract_event_inputs(cfg, "C", [D1])             # the archive is now in the cache
+    archive = sources.cache_path_for(cfg, "1A", D1)
     cached = archive.read_bytes()
-    for f in fetch.level1_dir(cfg, "C").rglob("*"):
+    for f in sources.level1_dir(cfg, "C").rglob("*"):
         if f.is_file():
             f.unlink()                                     # the extracts are gone: extract again
 
     def disk_full(*_a, **_k):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(fetch, "_write_atomic_from", disk_full)
+    monkeypatch.setattr(extract, "_write_atomic_from", disk_full)   # where the extraction looks it up
     with pytest.raises(FetchError, match="No space left on device") as info:
-        fetch.extract_event_inputs(cfg, "C", [D1])
-    assert not isinstance(info.value, fetch.CorruptFileError)
+        sources.extract_event_inputs(cfg, "C", [D1])
+    assert not isinstance(info.value, sources.CorruptFileError)
     # the good download was not blamed: still cached, byte for byte, and not fetched again
     assert archive.read_bytes() == cached and mirror.count(rel("1A", D1)) == 1
 
@@ -277,7 +278,7 @@ def test_podaac_without_earthaccess_says_how_to_install(tmp_path, monkeypatch):
     cfg = net_cfg(tmp_path, "http://127.0.0.1:9/grace-fo")
     cfg["source"] = "podaac"
     with pytest.raises(FetchError, match=r"pip install earthaccess.*\.\[podaac\]"):
-        fetch.extract_event_inputs(cfg, "C", [D1])
+        sources.extract_event_inputs(cfg, "C", [D1])
 
 
 # ---- verification -------------------------------------------------------------------------
@@ -287,22 +288,22 @@ def test_verify_archive_catches_a_flipped_byte_via_the_gzip_crc(tmp_path):
     root = tmp_path / "m"
     path = build_mirror(root, [D1])[("1A", D1)]
     data = bytearray(path.read_bytes())
-    assert fetch.verify_archive(path) == [member_name("ACC1A", D1, "C"), member_name("ACC1A", D1, "D")]
+    assert sources.verify_archive(path) == [member_name("ACC1A", D1, "C"), member_name("ACC1A", D1, "D")]
     data[-5] ^= 0xFF                       # inside the CRC-32/ISIZE trailer: only the CRC catches it
     path.write_bytes(bytes(data))
-    with pytest.raises(fetch.CorruptFileError, match=str(path)):
-        fetch.verify_archive(path)
+    with pytest.raises(sources.CorruptFileError, match=str(path)):
+        sources.verify_archive(path)
     path.write_bytes(b"not gzip at all")
-    with pytest.raises(fetch.CorruptFileError, match="not a readable .tgz"):
-        fetch.verify_archive(path)
+    with pytest.raises(sources.CorruptFileError, match="not a readable .tgz"):
+        sources.verify_archive(path)
 
 
 def test_verify_cached_replaces_a_corrupt_cached_archive(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url, verify_cached=True)
-    dest = fetch.cache_path_for(cfg, "1A", D1)
+    dest = sources.cache_path_for(cfg, "1A", D1)
     dest.parent.mkdir(parents=True)
     dest.write_bytes(b"garbage")
-    fetch.ensure_archive(cfg, "1A", D1)
+    sources.ensure_archive(cfg, "1A", D1)
     assert dest.read_bytes() == (tmp_path / "www" / rel("1A", D1)).read_bytes()
     assert mirror.count(rel("1A", D1)) == 1
 
@@ -322,15 +323,15 @@ def test_local_source_reads_archives_in_place(tmp_path, no_http):
     build_mirror(mirror_root, [D1, D2], skip={("1B", D2): ("SCA1B",)}, with_mag=False)
     cfg = {"source": "local", "local_root": str(mirror_root), "data_root": str(tmp_path / "data"),
            "soe": "auto", "fetch": {"progress": False}}
-    assert fetch.ensure_archive(cfg, "1A", D1) == mirror_root / rel("1A", D1)
-    out, missing = fetch.extract_event_inputs_detailed(cfg, "D", [D1, D2, D3])
+    assert sources.ensure_archive(cfg, "1A", D1) == mirror_root / rel("1A", D1)
+    out, missing = sources.extract_event_inputs_detailed(cfg, "D", [D1, D2, D3])
     assert out["missing_days"] == [D2, D3]          # D2: SCA1B member absent, D3: no archives
     assert [p.parent.name for p in out["ACC1A"]] == ["2018-06-05", "2018-06-06"]
     assert [p.parent.name for p in out["SCA1B"]] == ["2018-06-05"]
     assert out["MAG1B"] == [] and missing["MAG1B"] == [D1, D2, D3]   # optional: not a missing day
     assert missing["ACC1A"] == [D3] and missing["SCA1B"] == [D2, D3]
     assert not (tmp_path / "data" / "raw").exists()  # nothing copied
-    assert fetch.fetch_soe(cfg) == mirror_root / "TN-01_SOE.txt"
+    assert sources.fetch_soe(cfg) == mirror_root / "TN-01_SOE.txt"
 
 
 def test_synthetic_source_is_the_local_path_under_data_root(tmp_path, no_http):
@@ -343,13 +344,13 @@ def test_synthetic_source_is_the_local_path_under_data_root(tmp_path, no_http):
     doc = json.loads((tmp_path / "ev.json").read_text())
     assert doc["days"] == ["2018-06-05", "2018-06-06"]   # 30 min of padding reach the day before
     assert doc["missing_days"] == ["2018-06-05"] and doc["status"] == "no_data"
-    assert doc["files"]["ACC1A"] == [str((fetch.level1_dir(cfg, "C") / "2018-06-06/ACC1A_2018-06-06_C_04.txt")
+    assert doc["files"]["ACC1A"] == [str((sources.level1_dir(cfg, "C") / "2018-06-06/ACC1A_2018-06-06_C_04.txt")
                                          .resolve())]
-    assert fetch.level1_dir(cfg, "C").parent.name.startswith("synthetic-")
-    assert fetch.fetch_soe(cfg) == syn / "TN-01_SOE.txt"
+    assert sources.level1_dir(cfg, "C").parent.name.startswith("synthetic-")
+    assert sources.fetch_soe(cfg) == syn / "TN-01_SOE.txt"
     (syn / "TN-01_SOE.txt").unlink()
     with pytest.raises(MissingDataError, match="make demo"):
-        fetch.fetch_soe(cfg)
+        sources.fetch_soe(cfg)
 
 
 def cli_fetch_event(tmp_path, cfg, start_gps, stop_gps, out, satellite="C") -> int:
@@ -383,67 +384,67 @@ def test_cli_event_writes_the_json(tmp_path, no_http):
 
 def test_soe_auto_from_isdc_is_cached(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url)
-    path = fetch.fetch_soe(cfg)
-    assert path == fetch.soe_cache_path(cfg, mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt")
+    path = sources.fetch_soe(cfg)
+    assert path == sources.soe_cache_path(cfg, mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt")
     assert path.read_text() == (tmp_path / "www/TN-01_SOE.txt").read_text()
-    assert fetch.fetch_soe(cfg) == path
+    assert sources.fetch_soe(cfg) == path
     assert mirror.count("DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt") == 1
-    fetch.fetch_soe(cfg, refresh=True)
+    sources.fetch_soe(cfg, refresh=True)
     assert mirror.count("DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt") == 2
 
 
 def test_soe_podaac_falls_back_on_isdc(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url, soe_podaac_url=mirror.base_url + "/podaac/TN-01_SOE.txt")
     cfg["source"] = "podaac"
-    path = fetch.fetch_soe(cfg)
-    assert path == fetch.soe_cache_path(cfg, mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt")
+    path = sources.fetch_soe(cfg)
+    assert path == sources.soe_cache_path(cfg, mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt")
     assert mirror.count("podaac/TN-01_SOE.txt") == 1
 
 
 def test_soe_as_url_or_path(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url)
     cfg["soe"] = mirror.base_url + "/TN-01_SOE.txt"
-    assert fetch.fetch_soe(cfg).read_text() == (tmp_path / "www/TN-01_SOE.txt").read_text()
+    assert sources.fetch_soe(cfg).read_text() == (tmp_path / "www/TN-01_SOE.txt").read_text()
     mirror.set_fault("DOCUMENTS/TECHNICAL_NOTES/TN-01_SOE.txt", "corrupt")   # an HTML page
     cfg["soe"] = "auto"
     with pytest.raises(FetchError, match="corrupt"):
-        fetch.fetch_soe(cfg)
+        sources.fetch_soe(cfg)
     cfg["soe"] = str(tmp_path / "www/TN-01_SOE.txt")
-    assert fetch.fetch_soe(cfg) == tmp_path / "www/TN-01_SOE.txt"
+    assert sources.fetch_soe(cfg) == tmp_path / "www/TN-01_SOE.txt"
     cfg["soe"] = str(tmp_path / "nope.txt")
     with pytest.raises(ConfigError, match="nope.txt"):
-        fetch.fetch_soe(cfg)
+        sources.fetch_soe(cfg)
 
 
 def test_sce_is_fetched_beside_the_soe(tmp_path, mirror):
     """TN-01a_SCE.txt: the ISDC documents directory (auto), PO.DAAC's docs copy first for podaac, a
     URL, a path; cached; an HTML error page refused; the local tree's own copy."""
     cfg = net_cfg(tmp_path, mirror.base_url)
-    path = fetch.fetch_sce(cfg)
-    assert path == fetch.soe_cache_path(cfg, mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt")
+    path = sources.fetch_sce(cfg)
+    assert path == sources.soe_cache_path(cfg, mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt")
     assert path.name == "TN-01a_SCE.txt" and path.read_text() == (tmp_path / "www/TN-01a_SCE.txt").read_text()
-    assert fetch.fetch_sce(cfg) == path and mirror.count("DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt") == 1
+    assert sources.fetch_sce(cfg) == path and mirror.count("DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt") == 1
     pod = net_cfg(tmp_path / "p", mirror.base_url, sce_podaac_url=mirror.base_url + "/podaac/TN-01a_SCE.txt")
     pod["source"] = "podaac"
-    assert fetch.document_urls(pod, "sce") == [mirror.base_url + "/podaac/TN-01a_SCE.txt",
+    assert sources.document_urls(pod, "sce") == [mirror.base_url + "/podaac/TN-01a_SCE.txt",
                                                mirror.base_url + "/DOCUMENTS/TECHNICAL_NOTES/TN-01a_SCE.txt"]
-    assert fetch.fetch_sce(pod).read_text() == path.read_text()      # the podaac copy 404s: ISDC's
+    assert sources.fetch_sce(pod).read_text() == path.read_text()      # the podaac copy 404s: ISDC's
     assert mirror.count("podaac/TN-01a_SCE.txt") == 1
     cfg["sce"] = mirror.base_url + "/TN-01a_SCE.txt"
-    assert fetch.fetch_sce(cfg).read_text() == path.read_text()
+    assert sources.fetch_sce(cfg).read_text() == path.read_text()
     mirror.set_fault("TN-01a_SCE.txt", "corrupt")
     with pytest.raises(FetchError, match="corrupt"):
-        fetch.fetch_sce(cfg, refresh=True)
+        sources.fetch_sce(cfg, refresh=True)
     cfg["sce"] = str(tmp_path / "www/TN-01a_SCE.txt")
-    assert fetch.fetch_sce(cfg) == tmp_path / "www/TN-01a_SCE.txt"
+    assert sources.fetch_sce(cfg) == tmp_path / "www/TN-01a_SCE.txt"
     cfg["sce"] = str(tmp_path / "nope.txt")
     with pytest.raises(ConfigError, match="sce: .*nope.txt"):
-        fetch.fetch_sce(cfg)
+        sources.fetch_sce(cfg)
     local = {"source": "local", "local_root": str(tmp_path / "www"), "data_root": str(tmp_path / "d"),
              "sce": "auto", "fetch": {"progress": False}}
-    assert fetch.fetch_sce(local) == tmp_path / "www" / "TN-01a_SCE.txt"
+    assert sources.fetch_sce(local) == tmp_path / "www" / "TN-01a_SCE.txt"
     with pytest.raises(ValueError, match="document 'vcm'"):
-        fetch.fetch_document(local, "vcm")
+        sources.fetch_document(local, "vcm")
 
 
 # ---- caches keyed by source, identities checked before use (provenance) ----------------------
@@ -463,25 +464,25 @@ def local_cfg(tmp_path, root):
 def test_corrupted_extracted_member_is_extracted_again(tmp_path, no_http):
     build_mirror(tmp_path / "mirror", [D2])
     cfg = local_cfg(tmp_path, tmp_path / "mirror")
-    acc = fetch.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0]
+    acc = sources.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0]
     good = acc.read_bytes()
     _flip_one_byte(acc)                       # one byte changed, size unchanged
-    assert fetch.check_identity(acc) is None
-    again = fetch.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0]
+    assert sources.check_identity(acc) is None
+    again = sources.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0]
     assert again == acc and acc.read_bytes() == good
-    assert fetch.check_identity(acc)["sha256"] == hashlib.sha256(good).hexdigest()
+    assert sources.check_identity(acc)["sha256"] == hashlib.sha256(good).hexdigest()
 
 
 def test_corrupted_cached_archive_is_downloaded_again(tmp_path, mirror):
     cfg = net_cfg(tmp_path, mirror.base_url)
-    fetch.extract_event_inputs(cfg, "C", [D2])
-    archive = fetch.cache_path_for(cfg, "1A", D2)
+    sources.extract_event_inputs(cfg, "C", [D2])
+    archive = sources.cache_path_for(cfg, "1A", D2)
     good = archive.read_bytes()
     assert mirror.count(rel("1A", D2)) == 1
     _flip_one_byte(archive, offset=len(good) // 2)
-    assert fetch.ensure_archive(cfg, "1A", D2) == archive     # recorded sha256 fails: fetched again
+    assert sources.ensure_archive(cfg, "1A", D2) == archive     # recorded sha256 fails: fetched again
     assert mirror.count(rel("1A", D2)) == 2 and archive.read_bytes() == good
-    assert fetch.ensure_archive(cfg, "1A", D2) == archive     # and now it is used as it is
+    assert sources.ensure_archive(cfg, "1A", D2) == archive     # and now it is used as it is
     assert mirror.count(rel("1A", D2)) == 2
 
 
@@ -494,9 +495,9 @@ def test_two_mirrors_never_share_extracted_files(tmp_path, no_http):
     write_tgz(arch_b, {member_name("ACC1A", D2, "C"): b"other mirror\n" * 7,
                        member_name("ACC1A", D2, "D"): b"other mirror\n"})
     cfg_a, cfg_b = local_cfg(tmp_path, tmp_path / "a"), local_cfg(tmp_path, tmp_path / "b")
-    assert fetch.source_identity(cfg_a)["tag"] != fetch.source_identity(cfg_b)["tag"]
-    acc_a = fetch.extract_event_inputs(cfg_a, "C", [D2])["ACC1A"][0]
-    acc_b = fetch.extract_event_inputs(cfg_b, "C", [D2])["ACC1A"][0]
+    assert sources.source_identity(cfg_a)["tag"] != sources.source_identity(cfg_b)["tag"]
+    acc_a = sources.extract_event_inputs(cfg_a, "C", [D2])["ACC1A"][0]
+    acc_b = sources.extract_event_inputs(cfg_b, "C", [D2])["ACC1A"][0]
     assert acc_a != acc_b
     assert acc_a.read_bytes() == member_text("ACC1A", D2, "C") and acc_b.read_bytes() == b"other mirror\n" * 7
 
@@ -506,10 +507,10 @@ def test_regenerated_tree_invalidates_its_extracts(tmp_path, no_http):
     root = tmp_path / "mirror"
     build_mirror(root, [D2])
     cfg = local_cfg(tmp_path, root)
-    acc = fetch.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0]
+    acc = sources.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0]
     from mirror_server import write_tgz
     write_tgz(root / rel("1A", D2), {member_name("ACC1A", D2, "C"): b"regenerated\n"})
-    assert fetch.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0].read_bytes() == b"regenerated\n"
+    assert sources.extract_event_inputs(cfg, "C", [D2])["ACC1A"][0].read_bytes() == b"regenerated\n"
     assert acc.read_bytes() == b"regenerated\n"
 
 
@@ -521,7 +522,7 @@ def test_refused_connection_is_not_retried(tmp_path):
     cfg = net_cfg(tmp_path, f"http://127.0.0.1:{port}/grace-fo", retries=5, backoff_s=2.0)
     t0 = time.perf_counter()
     with pytest.raises(OfflineError, match="not retried") as info:
-        fetch.ensure_archive(cfg, "1A", D1)
+        sources.ensure_archive(cfg, "1A", D1)
     # with retries the backoff alone would be 2 + 4 + 8 + 16 = 30 s; one attempt needs none
     assert time.perf_counter() - t0 < 2.0
     assert "refused" in str(info.value).lower() and "make demo" in str(info.value)

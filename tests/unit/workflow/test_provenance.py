@@ -86,6 +86,10 @@ def _all_step_digests():
     ("io/sce.py", {"events", "simulate_mission"}),   # the events come from the SCE, the simulator writes it
     ("io/jpl.py", {"aggregate", "simulate_mission"}),   # the JPL table: paired in the aggregate, simulated
     ("simulate/orbit.py", {"simulate_mission"}),
+    # the sources package re-exports its modules: an edit of any reruns every fetch step, as one
+    # fetch module did
+    ("sources/http.py", {"fetch_soe", "fetch_sce", "fetch_event"}),
+    ("sources/event_inputs.py", {"fetch_soe", "fetch_sce", "fetch_event"}),
     ("event.py", {"nb_estimate"}),   # the event's solution only: filtered.nc comes from prepare
     # 02_spectra takes the noise runs from it; the calibration uses its config defaults
     ("estimator/prepare.py", {"nb_filter", "nb_spectra", "nb_estimate", "aggregate"}),
@@ -127,7 +131,7 @@ def test_docstring_comment_and_layout_edits_keep_the_code_digest_and_code_edits_
 
 def test_lazy_imports_count_only_where_they_are_reached():
     mods = prov.module_closure(["cmoffset.workflow.cli:cmd_events"])
-    assert "cmoffset.io.soe" in mods and "cmoffset.estimator.windows" not in mods and "cmoffset.sources.fetch" not in mods
+    assert "cmoffset.io.soe" in mods and "cmoffset.estimator.windows" not in mods and not any(m.startswith("cmoffset.sources") for m in mods)
     assert "cmoffset.estimator.windows" in prov.module_closure(["cmoffset.workflow.cli:cmd_windows"])
     with pytest.raises(ValueError, match="not a module"):
         prov.module_closure(["numpy"])
