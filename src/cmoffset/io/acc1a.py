@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import logging
 import re
+from typing import NamedTuple
 
 import numpy as np
 import xarray as xr
@@ -167,68 +168,86 @@ def _acc_timefn(line):
     return int(a) + int(b) * 1e-6
 
 
-def _read_receiver_time(path, start=None, stop=None) -> xr.Dataset:
-    """One ACC1A file in its own time scale (receiver time); ``start``/``stop`` in it too."""
+class _Layout(NamedTuple):
+    """What the first data row says about every row: the value columns and the constants."""
+
+    prod_flag: str
+    fields: list
+    time_ref: str
+    satellite: str
+
+
+def _first_row_layout(f, name, hdr, nhead, data_off) -> _Layout | None:
+    """The layout from the first non-blank data row (None for a file without rows).
+
+    Its ``prod_flag`` announces the value columns (:func:`prod_flag_fields`), its ``qualflg``
+    must be 8 characters of 0/1; ``time_ref`` and ``GRACEFO_id`` are constant in a file and
+    taken from it.
+    """
+    f.seek(data_off)
+    first = f.readline()
+    while first and not first.strip():
+        first = f.readline()
+    if not first:
+        return None
+    toks = first.split()
+    if len(toks) < 6:
+        raise Level1FormatError(name, nhead + 1, f"{len(toks)} columns",
+                                "at least 6 columns (" + " ".join(ACC1A_LEAD) + ")")
+    prod_flag = toks[5].decode("ascii", errors="replace")
+    fields = prod_flag_fields(prod_flag, hdr, name, nhead + 1)
+    qual0 = toks[4].decode("ascii", errors="replace")
+    if _bitstring_check(8)(qual0):
+        raise Level1FormatError(name, nhead + 1, f"qualflg = {qual0!r}",
+                                "8 characters of 0/1")
+    return _Layout(prod_flag, fields, toks[2].decode("ascii", errors="replace"),
+                   toks[3].decode("ascii", errors="replace"))
+
+
+def _row_schema(layout: _Layout):
+    """Column names, Arrow types, per-column checks and skipped columns of the data rows."""
     import pyarrow as pa
 
-    f, name = _open_source(path)
-    with f:
-        hdr, nhead, data_off = _read_header(f, name)
-        f.seek(data_off)
-        first = f.readline()
-        while first and not first.strip():
-            first = f.readline()
-        if not first:
-            _check_count(name, hdr, 0, start is not None or stop is not None)
-            return _acc_dataset(name, hdr, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), {},
-                                np.zeros(0, bool), {}, "R", "")
-        toks = first.split()
-        if len(toks) < 6:
-            raise Level1FormatError(name, nhead + 1, f"{len(toks)} columns",
-                                    "at least 6 columns (" + " ".join(ACC1A_LEAD) + ")")
-        prod_flag = toks[5].decode("ascii", errors="replace")
-        fields = prod_flag_fields(prod_flag, hdr, name, nhead + 1)
-        qual0 = toks[4].decode("ascii", errors="replace")
-        if _bitstring_check(8)(qual0):
-            raise Level1FormatError(name, nhead + 1, f"qualflg = {qual0!r}",
-                                    "8 characters of 0/1")
-        tref = toks[2].decode("ascii", errors="replace")
-        sat = toks[3].decode("ascii", errors="replace")
-        names = ACC1A_LEAD + fields
-        types = {c: pa.float64() for c in fields}
-        # qualflg is read as a decimal number (its digits are the bits, bit 0 rightmost);
-        # time_ref and GRACEFO_id are constant in a file and taken from the first row (the
-        # parser still checks every row's column count)
-        types.update({"rcvtime_intg": pa.int64(), "rcvtime_frac": pa.int64(),
-                      "time_ref": pa.string(), "GRACEFO_id": pa.string(),
-                      "qualflg": pa.int64(), "prod_flag": pa.string()})
-        skip = ("time_ref", "GRACEFO_id")
-        checks = ([("rcvtime_intg", "int"), ("rcvtime_frac", "int"), ("time_ref", None),
-                   ("GRACEFO_id", None), ("qualflg", _bitstring_check(8)),
-                   ("prod_flag", lambda s: None if s == prod_flag else
-                    f"differs from the first row's {prod_flag}")]
-                  + [(c, "float") for c in fields])
-        windowed = start is not None or stop is not None
-        data, slice_off = _data_slice(f, name, data_off, start, stop, _acc_timefn)
-        cols = _parse_block(f, name, data, slice_off, nhead, names, types, checks, skip=skip)
-        nrows = len(cols["rcvtime_intg"])
-        _check_count(name, hdr, nrows, windowed)
-        if nrows == 0:
-            return _acc_dataset(name, hdr, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), {},
-                                np.zeros(0, bool), {}, tref, sat)
-        pf = _uniques(cols["prod_flag"])
-        if len(pf) > 1:
-            badv = next(u for u in pf if u != prod_flag)
-            idx = int(np.flatnonzero(_str_values(cols["prod_flag"]) == badv)[0])
-            raise Level1FormatError(name, _line_of_row(f, data, slice_off, nhead, idx),
-                                    f"prod_flag = {badv!r} differs from the first row's",
-                                    f"{prod_flag} on every row")
-        drop = _decimal_bits(cols["qualflg"], ACC1A_DROP_BITS, 8, name, "qualflg", f,
-                             slice_off, nhead, data)
-        lrm = _decimal_bits(cols["qualflg"], (ACC1A_LRM_BIT,), 8, name, "qualflg", f,
-                            slice_off, nhead, data)
-    intg = cols["rcvtime_intg"]
-    frac = cols["rcvtime_frac"]
+    prod_flag, fields = layout.prod_flag, layout.fields
+    names = ACC1A_LEAD + fields
+    types = {c: pa.float64() for c in fields}
+    # qualflg is read as a decimal number (its digits are the bits, bit 0 rightmost);
+    # time_ref and GRACEFO_id are constant in a file and taken from the first row (the
+    # parser still checks every row's column count)
+    types.update({"rcvtime_intg": pa.int64(), "rcvtime_frac": pa.int64(),
+                  "time_ref": pa.string(), "GRACEFO_id": pa.string(),
+                  "qualflg": pa.int64(), "prod_flag": pa.string()})
+    skip = ("time_ref", "GRACEFO_id")
+    checks = ([("rcvtime_intg", "int"), ("rcvtime_frac", "int"), ("time_ref", None),
+               ("GRACEFO_id", None), ("qualflg", _bitstring_check(8)),
+               ("prod_flag", lambda s: None if s == prod_flag else
+                f"differs from the first row's {prod_flag}")]
+              + [(c, "float") for c in fields])
+    return names, types, checks, skip
+
+
+def _check_prod_flag_constant(cols, prod_flag, f, name, data, slice_off, nhead) -> None:
+    """Every row carries the first row's ``prod_flag`` (the error names the first that does not)."""
+    pf = _uniques(cols["prod_flag"])
+    if len(pf) > 1:
+        badv = next(u for u in pf if u != prod_flag)
+        idx = int(np.flatnonzero(_str_values(cols["prod_flag"]) == badv)[0])
+        raise Level1FormatError(name, _line_of_row(f, data, slice_off, nhead, idx),
+                                f"prod_flag = {badv!r} differs from the first row's",
+                                f"{prod_flag} on every row")
+
+
+def _qualflg_masks(cols, f, name, data, slice_off, nhead):
+    """(drop, lrm) per row: a qualflg bit of :data:`ACC1A_DROP_BITS` set, bit 4 (LRM) set."""
+    drop = _decimal_bits(cols["qualflg"], ACC1A_DROP_BITS, 8, name, "qualflg", f,
+                         slice_off, nhead, data)
+    lrm = _decimal_bits(cols["qualflg"], (ACC1A_LRM_BIT,), 8, name, "qualflg", f,
+                        slice_off, nhead, data)
+    return drop, lrm
+
+
+def _normalised_receiver_time(intg, frac, name):
+    """(intg, frac, n): ``rcvtime_frac`` outside [0, 1e6) carried into the seconds, n of them."""
     n_frac = 0
     if frac.size and (frac.min() < 0 or frac.max() >= 1_000_000):
         n_frac = int(np.sum((frac >= 1_000_000) | (frac < 0)))
@@ -237,12 +256,20 @@ def _read_receiver_time(path, start=None, stop=None) -> xr.Dataset:
         frac = frac % 1_000_000
         log.warning("%s: %d time tags with rcvtime_frac outside [0, 1e6) normalised", name,
                     n_frac)
+    return intg, frac, n_frac
+
+
+def _rows_kept(key, drop, start, stop, name):
+    """(sel, n_flag): the rows that pass qualflg and the window, and how many qualflg dropped.
+
+    ``sel`` is None when every row is kept (the fast path: the parsed columns are used as
+    they are, no copy), else the kept row indices in file order (the slow path).
+    """
     n_flag = int(drop.sum())
     if n_flag:
         log.info("%s: %d epochs dropped for qualflg bits %s", name, n_flag, ACC1A_DROP_BITS)
-    key = intg * 1_000_000 + frac
     sel = None if not n_flag else np.flatnonzero(~drop)
-    if windowed:
+    if start is not None or stop is not None:
         lo = -np.inf if start is None else round(float(start) * 1e6)
         hi = np.inf if stop is None else round(float(stop) * 1e6)
         inw = (key >= lo) & (key <= hi)
@@ -250,24 +277,76 @@ def _read_receiver_time(path, start=None, stop=None) -> xr.Dataset:
             sel = np.flatnonzero(inw)
         elif sel is not None:
             sel = sel[inw[sel]]
+    return sel, n_flag
 
-    def pick(v, index):
-        return v if index is None else v[index]
 
-    order, counts = _sort_dedupe(pick(key, sel), name,
-                                 tuple(pick(cols[c], sel) for c in fields[:6]))
+def _pick(v, index):
+    """``v`` itself on the fast path (``index`` None), else ``v[index]``."""
+    return v if index is None else v[index]
+
+
+def _sorted_unique_rows(key, sel, cols, fields, name):
+    """(sel, counts): ``sel`` extended to sort the epochs and drop duplicates (:func:`_sort_dedupe`).
+
+    Still None (the fast path) when the kept rows are sorted and unique already.
+    """
+    order, counts = _sort_dedupe(_pick(key, sel), name,
+                                 tuple(_pick(cols[c], sel) for c in fields[:6]))
     if order.size != (key.size if sel is None else sel.size) or counts["n_unsorted_repaired"]:
         sel = order if sel is None else sel[order]
+    return sel, counts
+
+
+def _acc_values(intg, frac, cols, fields, sel):
+    """(t, lin, ang, extra) of the selected rows: receiver time, the accelerations, other fields."""
     # the same double as (key // 10**6) + (key % 10**6) * 1e-6, without integer division
-    t = pick(intg, sel).astype(np.float64) + pick(frac, sel) * 1e-6
+    t = _pick(intg, sel).astype(np.float64) + _pick(frac, sel) * 1e-6
     lin = np.empty((t.size, 3))
     ang = np.empty((t.size, 3))
     for i, a in enumerate(AXES):
-        lin[:, i] = pick(cols[f"lin_accl_{a}"], sel)
-        ang[:, i] = pick(cols[f"ang_accl_{a}"], sel)
-    extra = {c: pick(cols[c], sel) for c in fields[6:]}
+        lin[:, i] = _pick(cols[f"lin_accl_{a}"], sel)
+        ang[:, i] = _pick(cols[f"ang_accl_{a}"], sel)
+    extra = {c: _pick(cols[c], sel) for c in fields[6:]}
+    return t, lin, ang, extra
+
+
+def _empty_acc(name, hdr, time_ref, sat):
+    return _acc_dataset(name, hdr, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), {},
+                        np.zeros(0, bool), {}, time_ref, sat)
+
+
+def _read_receiver_time(path, start=None, stop=None) -> xr.Dataset:
+    """One ACC1A file in its own time scale (receiver time); ``start``/``stop`` in it too.
+
+    The steps: the header and the layout (:func:`_first_row_layout`), the rows (all, or the
+    window by bisection) parsed and checked, one ``prod_flag``, the qualflg masks, the
+    receiver time normalised, the rows kept (qualflg, window), sorted and unique.
+    """
+    windowed = start is not None or stop is not None
+    f, name = _open_source(path)
+    with f:
+        hdr, nhead, data_off = _read_header(f, name)
+        layout = _first_row_layout(f, name, hdr, nhead, data_off)
+        if layout is None:
+            _check_count(name, hdr, 0, windowed)
+            return _empty_acc(name, hdr, "R", "")
+        names, types, checks, skip = _row_schema(layout)
+        data, slice_off = _data_slice(f, name, data_off, start, stop, _acc_timefn)
+        cols = _parse_block(f, name, data, slice_off, nhead, names, types, checks, skip=skip)
+        nrows = len(cols["rcvtime_intg"])
+        _check_count(name, hdr, nrows, windowed)
+        if nrows == 0:
+            return _empty_acc(name, hdr, layout.time_ref, layout.satellite)
+        _check_prod_flag_constant(cols, layout.prod_flag, f, name, data, slice_off, nhead)
+        drop, lrm = _qualflg_masks(cols, f, name, data, slice_off, nhead)
+    intg, frac, n_frac = _normalised_receiver_time(cols["rcvtime_intg"], cols["rcvtime_frac"], name)
+    key = intg * 1_000_000 + frac
+    sel, n_flag = _rows_kept(key, drop, start, stop, name)
+    sel, counts = _sorted_unique_rows(key, sel, cols, layout.fields, name)
+    t, lin, ang, extra = _acc_values(intg, frac, cols, layout.fields, sel)
     counts.update(n_flagged_dropped=n_flag, n_frac_normalised=n_frac, n_rows_read=nrows)
-    return _acc_dataset(name, hdr, t, lin, ang, extra, pick(lrm, sel), counts, tref, sat)
+    return _acc_dataset(name, hdr, t, lin, ang, extra, _pick(lrm, sel), counts, layout.time_ref,
+                        layout.satellite)
 
 
 def _acc_dataset(name, hdr, t, lin, ang, extra, lrm, counts, time_ref, sat):
