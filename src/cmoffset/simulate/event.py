@@ -691,6 +691,323 @@ def _shadow_transitions_near_windows(t, nu, windows, srp_m_s2, sun_srf):
     return out
 
 
+@dataclass
+class _Plan:
+    """The orbit, the sub-manoeuvre windows and the simulated span of one event."""
+
+    orbit: object
+    ref: PointingReference
+    date: object
+    windows: list
+    span_target_s: float | None
+    bracket_start: float
+    bracket_stop: float
+    sim_start: float
+    sim_stop: float
+    t: np.ndarray
+
+
+def _plan_event(spec: EventSpec, rng) -> _Plan:
+    """The orbit (random phase), the windows along it (`plan_windows`) and the 10 Hz time grid.
+
+    The bracket opens / closes ``bracket_margin_s`` (+- 60 s at random) before / after the
+    windows; the simulation runs ``pad_s`` beyond each side.
+    """
+    x_sign = {"flight": 1, "anti-flight": -1}[spec.x_direction]
+    orbit = make_orbit(spec.start_gps, spec.altitude_km, spec.inclination_deg, spec.raan_ref_deg,
+                       float(rng.uniform(0, 360)), spec.raan_ref_gps)
+    date = gps_to_utc(spec.start_gps)
+    ref = PointingReference(orbit, x_sign=x_sign)
+    quarter = 0.5 * np.pi / orbit.mean_motion_rad_s
+    t_plan0 = spec.start_gps + spec.bracket_margin_s
+    if spec.span_h is None:
+        span_target_s, max_slots = None, 32
+        plan_len_s = 7.5 * 4 * quarter
+    else:
+        span_target_s = float(rng.uniform(*spec.span_h)) * 3600.0
+        max_slots = int(np.ceil(span_target_s / quarter)) + 24
+        plan_len_s = (max_slots + 2) * quarter
+    t_plan = np.arange(t_plan0 - 600.0, t_plan0 + plan_len_s, 30.0)
+    b_plan = igrf_field_eci_nT(orbit.position_eci(t_plan), t_plan, date)
+    b_plan_srf = np.einsum("nji,nj->ni", quat_to_matrix(ref.quaternion(t_plan)), b_plan)
+    plan_spline = CubicSpline(t_plan, b_plan_srf, axis=0)
+    plan_transitions = None
+    if spec.eclipse_near_window and spec.nongrav:
+        t_sh = np.arange(t_plan[0], t_plan[-1], 2.0)
+        nu_sh = sunlight_fraction(orbit.position_eci(t_sh), sun_direction_eci(t_sh))
+        plan_transitions = [x["time"] for x in shadow_transitions(t_sh, nu_sh)]
+    windows = plan_windows(orbit, t_plan0, rng, spec.duration_s, plan_spline, spec.inertia_kgm2,
+                           max_shift_s=spec.window_jitter_s, max_slots=max_slots, span_s=span_target_s,
+                           transitions=plan_transitions, near_s=spec.eclipse_near_window_s)
+    bracket_start = float(np.floor(windows[0]["start"] - spec.bracket_margin_s + rng.uniform(-60, 60)))
+    bracket_stop = float(np.ceil(windows[-1]["stop"] + spec.bracket_margin_s + rng.uniform(-60, 60)))
+    sim_start = float(np.floor(bracket_start - spec.pad_s))
+    sim_stop = float(np.ceil(bracket_stop + spec.pad_s))
+    n = int(round((sim_stop - sim_start) * 10.0)) + 1
+    t = sim_start + np.arange(n) / 10.0
+    return _Plan(orbit, ref, date, windows, span_target_s, bracket_start, bracket_stop, sim_start, sim_stop, t)
+
+
+def _field_1s(orbit, sim_start: float, sim_stop: float, date) -> tuple[np.ndarray, np.ndarray]:
+    """The geomagnetic field along the orbit (ECI, nT): IGRF every 10 s, cubic spline to a 1 s grid."""
+    t_f10 = np.arange(sim_start - 30.0, sim_stop + 40.0, 10.0)
+    b10 = igrf_field_eci_nT(orbit.position_eci(t_f10), t_f10, date)
+    t_f1 = np.arange(sim_start - 20.0, sim_stop + 21.0, 1.0)
+    return t_f1, CubicSpline(t_f10, b10, axis=0)(t_f1)
+
+
+def _pointing_control_on(tt, windows) -> np.ndarray:
+    """1 where the pointing control acts, 0 inside the sub-manoeuvre windows."""
+    tt = np.atleast_1d(tt)
+    on = np.ones(tt.shape)
+    for w in windows:
+        on[(tt >= w["start"]) & (tt < w["stop"])] = 0.0
+    return on
+
+
+def _torquer(spec: EventSpec, windows):
+    """The torquer dipole m(t) (SRF, A m^2) of the spec: `dipole_srf` with its rise and time constant."""
+    def dipole(tt):
+        return dipole_srf(tt, windows, spec.dipole_Am2, spec.period_s, spec.mtq_rise_s, spec.mtq_tau_s)
+    return dipole
+
+
+def _segment_drivers(spec: EventSpec, windows, pulses, dipole):
+    """The drivers of the rigid-body integration on one segment [a, b] between breakpoints.
+
+    The dipole as value and slope (it is linear between breakpoints), or for an inductive
+    torquer the commanded level with its first-order decay; the thruster torque and the
+    pointing-control flag at the segment's middle.
+    """
+    def drivers(a, b):
+        tm = 0.5 * (a + b)
+        if spec.mtq_tau_s > 0:
+            # first-order response: the commanded level c plus (m(a) - c) exp(-(t - a) / tau)
+            level = dipole_srf(np.array([tm]), windows, spec.dipole_Am2, spec.period_s)[0]
+            m_a = dipole(np.array([a]))[0]
+            return (level, np.zeros(3), thruster_drive(tm, pulses, "torque_srf_Nm")[0],
+                    _pointing_control_on(tm, windows)[0], m_a - level, spec.mtq_tau_s)
+        # the dipole is linear between breakpoints: value and slope from two interior points
+        ta, tb = a + 1e-3 * (b - a), b - 1e-3 * (b - a)
+        ma, mb = dipole(np.array([ta, tb]))
+        slope = (mb - ma) / (tb - ta)
+        return (ma - slope * (ta - a), slope, thruster_drive(tm, pulses, "torque_srf_Nm")[0],
+                _pointing_control_on(tm, windows)[0])
+    return drivers
+
+
+def _breakpoints(spec: EventSpec, windows, pulses) -> np.ndarray:
+    """Where the integration restarts: the dipole's edges (both ends of a ramp), the windows, the pulses."""
+    bps = [dipole_edges(windows, spec.period_s, spec.mtq_rise_s)]
+    bps += [np.array([w["start"], w["stop"]]) for w in windows]
+    bps += [np.array([p["start"], p["stop"]]) for p in pulses]
+    return np.unique(np.concatenate(bps))
+
+
+@dataclass
+class _Motion:
+    """The attitude and the rotation of the body on the 10 Hz grid, with the torques' terms."""
+
+    q: np.ndarray
+    omega: np.ndarray
+    omega_dot: np.ndarray
+    r_srf: np.ndarray
+    m_t: np.ndarray
+    tau_thr_t: np.ndarray
+    terms: dict
+
+
+def _attitude_motion(spec: EventSpec, plan: _Plan, pulses, rng) -> _Motion:
+    """The rigid-body attitude under the torquer, gravity-gradient, pointing-control and thruster torques.
+
+    Starts near the reference attitude (3e-4 rad, 3e-7 rad/s at random) at ``sim_start``.
+    """
+    orbit, ref, windows, t = plan.orbit, plan.ref, plan.windows, plan.t
+    t_f1, b1 = _field_1s(orbit, plan.sim_start, plan.sim_stop, plan.date)
+    ctx = DynamicsContext(np.asarray(spec.inertia_kgm2, dtype=float), ref, float(t_f1[0]), 1.0, b1,
+                          pd_period_s=spec.pd_period_s)
+    dipole = _torquer(spec, windows)
+    drivers = _segment_drivers(spec, windows, pulses, dipole)
+    bps = _breakpoints(spec, windows, pulses)
+
+    q_ref0 = ref.quaternion(np.array([plan.sim_start]))[0]
+    q_init = quat_mul(q_ref0, small_rotation_quat(rng.normal(0, 3e-4, 3)))
+    w_init = np.array([0.0, ref.y_rate_sign * orbit.mean_motion_rad_s, 0.0]) + rng.normal(0, 3e-7, 3)
+    Y = integrate_attitude(ctx, t, np.concatenate([q_init, w_init]), bps, drivers)
+
+    m_t = dipole(t)
+    tau_thr_t = thruster_drive(t, pulses, "torque_srf_Nm")
+    pd_t = _pointing_control_on(t, windows)
+    deriv, terms = body_dynamics(t, *Y.T, ctx, tuple(m_t.T), tuple(tau_thr_t.T), pd_t, want_terms=True)
+    q = Y[:, :4] / np.linalg.norm(Y[:, :4], axis=1, keepdims=True)
+    return _Motion(q=q, omega=Y[:, 4:], omega_dot=np.stack(deriv[4:], axis=-1),
+                   r_srf=np.stack(terms["r_srf_m"], axis=-1), m_t=m_t, tau_thr_t=tau_thr_t, terms=terms)
+
+
+def _nongravitational_srf(spec: EventSpec, orbit, t, Rt, sun, nu, r_eci, rng):
+    """(a_ng, drag0): drag, solar radiation pressure and Earth radiation in SRF (m/s^2), mean drag.
+
+    The drag is ``drag_m_s2`` (or `default_drag_m_s2`) times a random 0.7-1.3, modulated by a
+    day-night density bulge.
+    """
+    u = orbit.argument_of_latitude(t)
+    P, Q, _ = orbit.plane_vectors()
+    v_eci = -np.sin(u)[:, None] * P + np.cos(u)[:, None] * Q
+    u_sun = np.arctan2(sun[:, None, :] @ Q[:, None], sun[:, None, :] @ P[:, None])[:, 0, 0]
+    drag0 = spec.drag_m_s2 if spec.drag_m_s2 is not None else default_drag_m_s2(spec.start_gps)
+    drag0 *= float(rng.uniform(0.7, 1.3))
+    dens = 1.0 + 0.35 * np.cos(u - u_sun - 0.5) + 0.05 * np.cos(2 * (u - u_sun))
+    a_drag_eci = -(drag0 * dens)[:, None] * v_eci
+    a_srp_eci = -(spec.srp_m_s2 * nu)[:, None] * sun
+    a_erp_eci = ((2e-9 + 3e-9 * nu)[:, None]) * (r_eci / np.linalg.norm(r_eci, axis=1, keepdims=True))
+    a_ng_eci = a_drag_eci + a_srp_eci + a_erp_eci
+    return np.einsum("nji,nj->ni", Rt, a_ng_eci), drag0
+
+
+def _linear_accelerations(spec: EventSpec, plan: _Plan, motion: _Motion, d_srf, pulses, rng) -> dict:
+    """The linear accelerations at the proof mass (SRF, m/s^2), paper eq. 1-2, and the Sun along the orbit.
+
+    Rotational, gravity gradient, non-gravitational (`_nongravitational_srf`, if ``nongrav``),
+    thrusters, and the torquer-locked coupling ``C m(t)``.
+    """
+    orbit, t = plan.orbit, plan.t
+    a_rot = ins.rotational_acceleration(motion.omega, motion.omega_dot, d_srf)
+    a_gg = ins.gravity_gradient_acceleration(motion.r_srf, d_srf, GM_EARTH_M3_S2)
+    a_thr = thruster_drive(t, pulses, "lin_acc_srf_m_s2")
+    Rt = quat_to_matrix(motion.q)  # inertial <- body
+    r_eci = orbit.position_eci(t)
+    sun = sun_direction_eci(t)
+    nu = sunlight_fraction(r_eci, sun)
+    sun_srf = np.einsum("nji,nj->ni", Rt, sun)
+    if spec.nongrav:
+        a_ng, drag0 = _nongravitational_srf(spec, orbit, t, Rt, sun, nu, r_eci, rng)
+    else:
+        drag0 = 0.0
+        a_ng = np.zeros_like(a_rot)
+    a_true_srf = a_rot + a_gg + a_ng + a_thr
+    C = np.zeros((3, 3)) if spec.coupling_m_s2_per_Am2 is None else np.asarray(spec.coupling_m_s2_per_Am2, float)
+    a_cpl_srf = motion.m_t @ C.T                     # torquer-locked signal in the linear channels
+    return {"a_rot": a_rot, "a_gg": a_gg, "a_ng": a_ng, "a_thr": a_thr, "a_true_srf": a_true_srf,
+            "C": C, "a_cpl_srf": a_cpl_srf, "r_eci": r_eci, "nu": nu, "sun_srf": sun_srf, "drag0": drag0}
+
+
+def _acc_errors(spec: EventSpec, rng) -> dict:
+    """The accelerometer's constant errors (AF): scale factors, biases, misalignment, noise factor.
+
+    Drawn whether or not the spec fixes the scale factors (the same random stream either
+    way); none with ``ideal_instrument``.
+    """
+    if spec.ideal_instrument:
+        sf_lin = np.zeros(3); sf_ang = np.zeros(3); b_lin = np.zeros(3); b_ang = np.zeros(3)
+        misalign = np.zeros(3)
+        nscale = 0.0
+    else:
+        # drawn whether or not the spec fixes them (the same random stream either way); a
+        # mission fixes the scale factors once for all its events (mission.py)
+        sf_lin = rng.uniform(-0.01, 0.01, 3)
+        sf_ang = rng.uniform(-0.01, 0.01, 3)
+        b_lin = rng.normal(0.0, 1e-7, 3)
+        b_ang = rng.normal(0.0, 1e-8, 3)
+        if spec.lin_scale_af is not None:
+            sf_lin = np.asarray(spec.lin_scale_af, dtype=float)
+        if spec.ang_scale_af is not None:
+            sf_ang = np.asarray(spec.ang_scale_af, dtype=float)
+        misalign = np.asarray(spec.ang_misalign_af_rad, dtype=float)
+        nscale = float(spec.noise_scale) * float(spec.acc_noise_scale)
+    return {"sf_lin": sf_lin, "sf_ang": sf_ang, "b_lin": b_lin, "b_ang": b_ang, "misalign": misalign,
+            "nscale": nscale, "K_ang": angular_gain_matrix(sf_ang, misalign)}
+
+
+def _accelerometer(a_srf, omega_dot, af, err: dict, n: int, rng):
+    """(lin, ang): the ACC's measurements (AF): lin = (1 + s_lin) a + b, ang = K w' + b, plus coloured noise."""
+    a_af = vector_srf_to_af(a_srf, af)
+    wd_af = vector_srf_to_af(omega_dot, af)
+    lin = a_af * (1.0 + err["sf_lin"]) + err["b_lin"]
+    ang = wd_af @ err["K_ang"].T + err["b_ang"]
+    nscale = err["nscale"]
+    for i in range(3):
+        lin[:, i] += nscale * ins.coloured_noise(n, 10.0, ins.LIN_ASD_AF[i], ins.NOISE_CORNER_HZ, rng)
+        ang[:, i] += nscale * ins.coloured_noise(n, 10.0, ins.ANG_ASD_AF[i], ins.NOISE_CORNER_HZ, rng)
+    return lin, ang
+
+
+def _gap_inside_window(t, windows, pulses, rng):
+    """(keep, gaps): 2-6 s of ACC epochs dropped 50-120 s into one window that holds no thruster pulse."""
+    keep = np.ones(t.size, dtype=bool)
+    cand = [k for k in range(len(windows)) if not any(p["inside_window"] == k for p in pulses)]
+    k = int(rng.choice(cand))
+    g0 = windows[k]["start"] + rng.uniform(50.0, 120.0)
+    g1 = g0 + rng.uniform(2.0, 6.0)
+    keep &= ~((t >= g0) & (t < g1))
+    tk = t[keep]
+    i = np.searchsorted(tk, g0)
+    return keep, [{"start": float(tk[i - 1]), "stop": float(tk[i]), "window": k,
+                   "missing_from": float(g0), "missing_to": float(g1)}]
+
+
+def _acc_dataset(t_acc, lin, ang, satellite: str, gaps) -> xr.Dataset:
+    """The ACC epochs as `cmoffset.io.read_acc1a` gives them (AF, GPS time)."""
+    return xr.Dataset(
+        {"lin_acc": (("time", "axis"), lin, {"units": "m/s2"}),
+         "ang_acc": (("time", "axis"), ang, {"units": "rad/s2"})},
+        coords={"time": ("time", t_acc, {"units": "s", "long_name": "GPS seconds past J2000"}),
+                "axis": ["x", "y", "z"]},
+        attrs={"frame": "AF", "satellite": satellite, "time_ref": "G", "source": "synthetic",
+               "sampling_hz": 10.0, "n_flagged_dropped": 0, "n_duplicates_dropped": 0,
+               "n_frac_normalised": 0,
+               "gap_starts": np.array([g["start"] for g in gaps], dtype=float),
+               "gap_stops": np.array([g["stop"] for g in gaps], dtype=float)},
+    )
+
+
+def _star_camera(spec: EventSpec, t, q, rng):
+    """(sca_ds, i1, sca_long, sca_scale): the SCA1B attitude at 1 Hz (SRF), sign-continuous, with its errors.
+
+    ``fused``: the long-period error plus the white one (`instruments.star_camera_noise_quat`);
+    ``star_camera``: the white error alone (`instruments.star_camera_white_quat`).
+    """
+    i1 = np.flatnonzero(np.abs(t - np.round(t)) < 1e-6)
+    q_sca = q[i1]
+    sca_scale = 0.0 if spec.ideal_instrument else float(spec.noise_scale)
+    if spec.sca_mode == "star_camera":
+        sca_long = np.zeros(3)           # no fusion: the star cameras' white error at every period
+        dq = ins.star_camera_white_quat(i1.size, rng, white_srf=spec.sca_white_srf_rad, scale=sca_scale)
+    else:
+        sca_long = np.asarray(spec.sca_noise_srf_rad, dtype=float)
+        dq = ins.star_camera_noise_quat(i1.size, rng, sigma_srf=spec.sca_noise_srf_rad,
+                                        scale=sca_scale, white_srf=spec.sca_white_srf_rad)
+    q_meas = quat_mul(q_sca, dq)
+    q_meas *= np.where(q_meas[:1, 0] < 0, -1.0, 1.0)
+    flips = np.sum(q_meas[1:] * q_meas[:-1], axis=1) < 0  # keep sign-continuous
+    q_meas *= np.where(np.cumsum(np.r_[False, flips]) % 2 == 1, -1.0, 1.0)[:, None]
+    qual = float(np.sqrt(np.sum(np.square(sca_long)) + (np.sum(np.square(spec.sca_white_srf_rad))
+                                                       if spec.sca_mode == "star_camera" else 0.0)) * sca_scale)
+    sca_ds = xr.Dataset(
+        {"quat": (("time", "q"), q_meas, {"long_name": "inertial <- SRF, scalar first"}),
+         "sca_id": ("time", np.ones(i1.size, dtype=np.int64)),
+         "qual_rss": ("time", np.full(i1.size, qual))},
+        coords={"time": ("time", t[i1], {"units": "s"}), "q": ["w", "x", "y", "z"]},
+        attrs={"frame": "SRF", "satellite": spec.satellite, "time_ref": "G", "source": "synthetic",
+               "sampling_hz": 1.0},
+    )
+    return sca_ds, i1, sca_long, sca_scale
+
+
+def _describe_windows(windows, t, lat, af, spec: EventSpec) -> None:
+    """Add to each window its axis in AF, its latitude range and the torquer's parameters (in place)."""
+    for w in windows:
+        sel = (t >= w["start"]) & (t <= w["stop"])
+        w["axis_af"] = srf_axis_in_af(w["axis_srf"], af)
+        w["lat_min_deg"] = float(lat[sel].min())
+        w["lat_max_deg"] = float(lat[sel].max())
+        w["abs_lat_min_deg"] = float(np.abs(lat[sel]).min())
+        w["abs_lat_max_deg"] = float(np.abs(lat[sel]).max())
+        w["dipole_Am2"] = spec.dipole_Am2
+        w["period_s"] = spec.period_s
+        w["mtq_rise_s"] = spec.mtq_rise_s
+        w["mtq_tau_s"] = spec.mtq_tau_s
+
+
 def simulate_event(spec, rng: np.random.Generator):
     """Simulate one CoM-calibration event.
 
@@ -742,227 +1059,54 @@ def simulate_event(spec, rng: np.random.Generator):
     d_srf = np.asarray(spec.d_srf_m, dtype=float)
     if d_srf.shape != (3,):
         raise ValueError(f"EventSpec.d_srf_m: expected 3 numbers (m, SRF), got {spec.d_srf_m!r}")
-    x_sign = {"flight": 1, "anti-flight": -1}[spec.x_direction]
-
-    orbit = make_orbit(spec.start_gps, spec.altitude_km, spec.inclination_deg, spec.raan_ref_deg,
-                       float(rng.uniform(0, 360)), spec.raan_ref_gps)
-    date = gps_to_utc(spec.start_gps)
-    ref = PointingReference(orbit, x_sign=x_sign)
-    quarter = 0.5 * np.pi / orbit.mean_motion_rad_s
-    t_plan0 = spec.start_gps + spec.bracket_margin_s
-    if spec.span_h is None:
-        span_target_s, max_slots = None, 32
-        plan_len_s = 7.5 * 4 * quarter
-    else:
-        span_target_s = float(rng.uniform(*spec.span_h)) * 3600.0
-        max_slots = int(np.ceil(span_target_s / quarter)) + 24
-        plan_len_s = (max_slots + 2) * quarter
-    t_plan = np.arange(t_plan0 - 600.0, t_plan0 + plan_len_s, 30.0)
-    b_plan = igrf_field_eci_nT(orbit.position_eci(t_plan), t_plan, date)
-    b_plan_srf = np.einsum("nji,nj->ni", quat_to_matrix(ref.quaternion(t_plan)), b_plan)
-    plan_spline = CubicSpline(t_plan, b_plan_srf, axis=0)
-    plan_transitions = None
-    if spec.eclipse_near_window and spec.nongrav:
-        t_sh = np.arange(t_plan[0], t_plan[-1], 2.0)
-        nu_sh = sunlight_fraction(orbit.position_eci(t_sh), sun_direction_eci(t_sh))
-        plan_transitions = [x["time"] for x in shadow_transitions(t_sh, nu_sh)]
-    windows = plan_windows(orbit, t_plan0, rng, spec.duration_s, plan_spline, spec.inertia_kgm2,
-                           max_shift_s=spec.window_jitter_s, max_slots=max_slots, span_s=span_target_s,
-                           transitions=plan_transitions, near_s=spec.eclipse_near_window_s)
-    bracket_start = float(np.floor(windows[0]["start"] - spec.bracket_margin_s + rng.uniform(-60, 60)))
-    bracket_stop = float(np.ceil(windows[-1]["stop"] + spec.bracket_margin_s + rng.uniform(-60, 60)))
-    sim_start = float(np.floor(bracket_start - spec.pad_s))
-    sim_stop = float(np.ceil(bracket_stop + spec.pad_s))
-    n = int(round((sim_stop - sim_start) * 10.0)) + 1
-    t = sim_start + np.arange(n) / 10.0
-    pulses = plan_thruster_pulses((sim_start, sim_stop), windows, spec, rng)
-
-    # geomagnetic field along the orbit: IGRF every 10 s, cubic spline to a 1 s grid
-    t_f10 = np.arange(sim_start - 30.0, sim_stop + 40.0, 10.0)
-    b10 = igrf_field_eci_nT(orbit.position_eci(t_f10), t_f10, date)
-    t_f1 = np.arange(sim_start - 20.0, sim_stop + 21.0, 1.0)
-    b1 = CubicSpline(t_f10, b10, axis=0)(t_f1)
-
-    ctx = DynamicsContext(np.asarray(spec.inertia_kgm2, dtype=float), ref, float(t_f1[0]), 1.0, b1,
-                          pd_period_s=spec.pd_period_s)
-
-    def pd_flag(tt):
-        tt = np.atleast_1d(tt)
-        on = np.ones(tt.shape)
-        for w in windows:
-            on[(tt >= w["start"]) & (tt < w["stop"])] = 0.0
-        return on
-
-    def dipole(tt):
-        return dipole_srf(tt, windows, spec.dipole_Am2, spec.period_s, spec.mtq_rise_s, spec.mtq_tau_s)
-
-    def drivers(a, b):
-        tm = 0.5 * (a + b)
-        if spec.mtq_tau_s > 0:
-            # first-order response: the commanded level c plus (m(a) - c) exp(-(t - a) / tau)
-            level = dipole_srf(np.array([tm]), windows, spec.dipole_Am2, spec.period_s)[0]
-            m_a = dipole(np.array([a]))[0]
-            return (level, np.zeros(3), thruster_drive(tm, pulses, "torque_srf_Nm")[0], pd_flag(tm)[0],
-                    m_a - level, spec.mtq_tau_s)
-        # the dipole is linear between breakpoints: value and slope from two interior points
-        ta, tb = a + 1e-3 * (b - a), b - 1e-3 * (b - a)
-        ma, mb = dipole(np.array([ta, tb]))
-        slope = (mb - ma) / (tb - ta)
-        return (ma - slope * (ta - a), slope, thruster_drive(tm, pulses, "torque_srf_Nm")[0], pd_flag(tm)[0])
-
-    bps = [dipole_edges(windows, spec.period_s, spec.mtq_rise_s)]
-    bps += [np.array([w["start"], w["stop"]]) for w in windows]
-    bps += [np.array([p["start"], p["stop"]]) for p in pulses]
-    bps = np.unique(np.concatenate(bps))
-
-    q_ref0 = ref.quaternion(np.array([sim_start]))[0]
-    q_init = quat_mul(q_ref0, small_rotation_quat(rng.normal(0, 3e-4, 3)))
-    w_init = np.array([0.0, ref.y_rate_sign * orbit.mean_motion_rad_s, 0.0]) + rng.normal(0, 3e-7, 3)
-    Y = integrate_attitude(ctx, t, np.concatenate([q_init, w_init]), bps, drivers)
-
-    m_t = dipole(t)
-    tau_thr_t = thruster_drive(t, pulses, "torque_srf_Nm")
-    pd_t = pd_flag(t)
-    deriv, terms = body_dynamics(t, *Y.T, ctx, tuple(m_t.T), tuple(tau_thr_t.T), pd_t, want_terms=True)
-    q = Y[:, :4] / np.linalg.norm(Y[:, :4], axis=1, keepdims=True)
-    omega = Y[:, 4:]
-    omega_dot = np.stack(deriv[4:], axis=-1)
-    r_srf = np.stack(terms["r_srf_m"], axis=-1)
-
-    # ---- linear accelerations (SRF) ------------------------------------------------------
-    a_rot = ins.rotational_acceleration(omega, omega_dot, d_srf)
-    a_gg = ins.gravity_gradient_acceleration(r_srf, d_srf, GM_EARTH_M3_S2)
-    a_thr = thruster_drive(t, pulses, "lin_acc_srf_m_s2")
-    Rt = quat_to_matrix(q)  # inertial <- body
-    r_eci = orbit.position_eci(t)
-    sun = sun_direction_eci(t)
-    nu = sunlight_fraction(r_eci, sun)
-    sun_srf = np.einsum("nji,nj->ni", Rt, sun)
-    if spec.nongrav:
-        u = orbit.argument_of_latitude(t)
-        P, Q, _ = orbit.plane_vectors()
-        v_eci = -np.sin(u)[:, None] * P + np.cos(u)[:, None] * Q
-        u_sun = np.arctan2(sun[:, None, :] @ Q[:, None], sun[:, None, :] @ P[:, None])[:, 0, 0]
-        drag0 = spec.drag_m_s2 if spec.drag_m_s2 is not None else default_drag_m_s2(spec.start_gps)
-        drag0 *= float(rng.uniform(0.7, 1.3))
-        dens = 1.0 + 0.35 * np.cos(u - u_sun - 0.5) + 0.05 * np.cos(2 * (u - u_sun))
-        a_drag_eci = -(drag0 * dens)[:, None] * v_eci
-        a_srp_eci = -(spec.srp_m_s2 * nu)[:, None] * sun
-        a_erp_eci = ((2e-9 + 3e-9 * nu)[:, None]) * (r_eci / np.linalg.norm(r_eci, axis=1, keepdims=True))
-        a_ng_eci = a_drag_eci + a_srp_eci + a_erp_eci
-        a_ng = np.einsum("nji,nj->ni", Rt, a_ng_eci)
-    else:
-        drag0 = 0.0
-        a_ng = np.zeros_like(a_rot)
-    a_true_srf = a_rot + a_gg + a_ng + a_thr
-    C = np.zeros((3, 3)) if spec.coupling_m_s2_per_Am2 is None else np.asarray(spec.coupling_m_s2_per_Am2, float)
-    a_cpl_srf = m_t @ C.T                     # torquer-locked signal in the linear channels
+    # the random stream is drawn in this order: orbit and windows, thrusters, attitude,
+    # drag, instrument errors and noise, the gap, the star cameras
+    plan = _plan_event(spec, rng)
+    t, windows = plan.t, plan.windows
+    pulses = plan_thruster_pulses((plan.sim_start, plan.sim_stop), windows, spec, rng)
+    motion = _attitude_motion(spec, plan, pulses, rng)
+    acc = _linear_accelerations(spec, plan, motion, d_srf, pulses, rng)
 
     # ---- accelerometer (AF) ---------------------------------------------------------------
     af = spec.af_to_srf
-    a_af = vector_srf_to_af(a_true_srf + a_cpl_srf, af)
-    wd_af = vector_srf_to_af(omega_dot, af)
-    if spec.ideal_instrument:
-        sf_lin = np.zeros(3); sf_ang = np.zeros(3); b_lin = np.zeros(3); b_ang = np.zeros(3)
-        misalign = np.zeros(3)
-        nscale = 0.0
-    else:
-        # drawn whether or not the spec fixes them (the same random stream either way); a
-        # mission fixes the scale factors once for all its events (mission.py)
-        sf_lin = rng.uniform(-0.01, 0.01, 3)
-        sf_ang = rng.uniform(-0.01, 0.01, 3)
-        b_lin = rng.normal(0.0, 1e-7, 3)
-        b_ang = rng.normal(0.0, 1e-8, 3)
-        if spec.lin_scale_af is not None:
-            sf_lin = np.asarray(spec.lin_scale_af, dtype=float)
-        if spec.ang_scale_af is not None:
-            sf_ang = np.asarray(spec.ang_scale_af, dtype=float)
-        misalign = np.asarray(spec.ang_misalign_af_rad, dtype=float)
-        nscale = float(spec.noise_scale) * float(spec.acc_noise_scale)
-    K_ang = angular_gain_matrix(sf_ang, misalign)
-    lin = a_af * (1.0 + sf_lin) + b_lin
-    ang = wd_af @ K_ang.T + b_ang
-    for i in range(3):
-        lin[:, i] += nscale * ins.coloured_noise(n, 10.0, ins.LIN_ASD_AF[i], ins.NOISE_CORNER_HZ, rng)
-        ang[:, i] += nscale * ins.coloured_noise(n, 10.0, ins.ANG_ASD_AF[i], ins.NOISE_CORNER_HZ, rng)
-
-    keep = np.ones(n, dtype=bool)
-    gaps = []
-    if spec.gap_inside_window:
-        cand = [k for k in range(len(windows)) if not any(p["inside_window"] == k for p in pulses)]
-        k = int(rng.choice(cand))
-        g0 = windows[k]["start"] + rng.uniform(50.0, 120.0)
-        g1 = g0 + rng.uniform(2.0, 6.0)
-        keep &= ~((t >= g0) & (t < g1))
-        tk = t[keep]
-        i = np.searchsorted(tk, g0)
-        gaps.append({"start": float(tk[i - 1]), "stop": float(tk[i]), "window": k,
-                     "missing_from": float(g0), "missing_to": float(g1)})
-    t_acc = t[keep]
-    acc_ds = xr.Dataset(
-        {"lin_acc": (("time", "axis"), lin[keep], {"units": "m/s2"}),
-         "ang_acc": (("time", "axis"), ang[keep], {"units": "rad/s2"})},
-        coords={"time": ("time", t_acc, {"units": "s", "long_name": "GPS seconds past J2000"}),
-                "axis": ["x", "y", "z"]},
-        attrs={"frame": "AF", "satellite": spec.satellite, "time_ref": "G", "source": "synthetic",
-               "sampling_hz": 10.0, "n_flagged_dropped": 0, "n_duplicates_dropped": 0,
-               "n_frac_normalised": 0,
-               "gap_starts": np.array([g["start"] for g in gaps], dtype=float),
-               "gap_stops": np.array([g["stop"] for g in gaps], dtype=float)},
-    )
+    err = _acc_errors(spec, rng)
+    lin, ang = _accelerometer(acc["a_true_srf"] + acc["a_cpl_srf"], motion.omega_dot, af, err, t.size, rng)
+    keep, gaps = (_gap_inside_window(t, windows, pulses, rng) if spec.gap_inside_window
+                  else (np.ones(t.size, dtype=bool), []))
+    acc_ds = _acc_dataset(t[keep], lin[keep], ang[keep], spec.satellite, gaps)
 
     # ---- star camera (SRF attitude, 1 Hz) ------------------------------------------------------
-    i1 = np.flatnonzero(np.abs(t - np.round(t)) < 1e-6)
-    q_sca = q[i1]
-    sca_scale = 0.0 if spec.ideal_instrument else float(spec.noise_scale)
-    if spec.sca_mode == "star_camera":
-        sca_long = np.zeros(3)           # no fusion: the star cameras' white error at every period
-        dq = ins.star_camera_white_quat(i1.size, rng, white_srf=spec.sca_white_srf_rad, scale=sca_scale)
-    else:
-        sca_long = np.asarray(spec.sca_noise_srf_rad, dtype=float)
-        dq = ins.star_camera_noise_quat(i1.size, rng, sigma_srf=spec.sca_noise_srf_rad,
-                                        scale=sca_scale, white_srf=spec.sca_white_srf_rad)
-    q_meas = quat_mul(q_sca, dq)
-    q_meas *= np.where(q_meas[:1, 0] < 0, -1.0, 1.0)
-    flips = np.sum(q_meas[1:] * q_meas[:-1], axis=1) < 0  # keep sign-continuous
-    q_meas *= np.where(np.cumsum(np.r_[False, flips]) % 2 == 1, -1.0, 1.0)[:, None]
-    qual = float(np.sqrt(np.sum(np.square(sca_long)) + (np.sum(np.square(spec.sca_white_srf_rad))
-                                                       if spec.sca_mode == "star_camera" else 0.0)) * sca_scale)
-    sca_ds = xr.Dataset(
-        {"quat": (("time", "q"), q_meas, {"long_name": "inertial <- SRF, scalar first"}),
-         "sca_id": ("time", np.ones(i1.size, dtype=np.int64)),
-         "qual_rss": ("time", np.full(i1.size, qual))},
-        coords={"time": ("time", t[i1], {"units": "s"}), "q": ["w", "x", "y", "z"]},
-        attrs={"frame": "SRF", "satellite": spec.satellite, "time_ref": "G", "source": "synthetic",
-               "sampling_hz": 1.0},
-    )
+    sca_ds, i1, sca_long, sca_scale = _star_camera(spec, t, motion.q, rng)
 
     # ---- truth ------------------------------------------------------------------------------------
-    lat, lon = geocentric_lat_lon_deg(r_eci, t)
-    for w in windows:
-        sel = (t >= w["start"]) & (t <= w["stop"])
-        w["axis_af"] = srf_axis_in_af(w["axis_srf"], af)
-        w["lat_min_deg"] = float(lat[sel].min())
-        w["lat_max_deg"] = float(lat[sel].max())
-        w["abs_lat_min_deg"] = float(np.abs(lat[sel]).min())
-        w["abs_lat_max_deg"] = float(np.abs(lat[sel]).max())
-        w["dipole_Am2"] = spec.dipole_Am2
-        w["period_s"] = spec.period_s
-        w["mtq_rise_s"] = spec.mtq_rise_s
-        w["mtq_tau_s"] = spec.mtq_tau_s
-    transitions = _shadow_transitions_near_windows(t, nu, windows, spec.srp_m_s2 if spec.nongrav else 0.0, sun_srf)
-    event_id = spec.event_id or f"{spec.satellite}_{utc_day(bracket_start).isoformat()}"
-    truth = {
+    lat, lon = geocentric_lat_lon_deg(acc["r_eci"], t)
+    truth = _truth(spec, plan, motion, acc, err, d_srf, pulses, gaps, lat, sca_long, sca_scale)
+    if spec.keep_signals:
+        truth["signals"] = _signals(plan, motion, acc, lat, lon, keep, i1)
+    return acc_ds, sca_ds, truth
+
+
+def _truth(spec: EventSpec, plan: _Plan, motion: _Motion, acc: dict, err: dict, d_srf, pulses, gaps,
+           lat, sca_long, sca_scale) -> dict:
+    """What was simulated: the CoM offset, the bracket, the windows, the instrument, the orbit."""
+    orbit, t, windows, af = plan.orbit, plan.t, plan.windows, spec.af_to_srf
+    nu, nscale = acc["nu"], err["nscale"]
+    _describe_windows(windows, t, lat, af, spec)
+    transitions = _shadow_transitions_near_windows(t, nu, windows, spec.srp_m_s2 if spec.nongrav else 0.0,
+                                                   acc["sun_srf"])
+    event_id = spec.event_id or f"{spec.satellite}_{utc_day(plan.bracket_start).isoformat()}"
+    return {
         "event_id": event_id, "satellite": spec.satellite,
-        "start": bracket_start, "stop": bracket_stop, "sim_start": sim_start, "sim_stop": sim_stop,
+        "start": plan.bracket_start, "stop": plan.bracket_stop, "sim_start": plan.sim_start,
+        "sim_stop": plan.sim_stop,
         "span_s": float(windows[-1]["stop"] - windows[0]["start"]),
-        "span_target_s": span_target_s,
+        "span_target_s": plan.span_target_s,
         "d_srf_m": d_srf.tolist(), "d_af_m": vector_srf_to_af(d_srf, af).tolist(),
         "windows": windows, "thruster_pulses": pulses, "gaps": gaps,
-        "scale_factors_lin_af": sf_lin.tolist(), "scale_factors_ang_af": sf_ang.tolist(),
-        "ang_misalign_af_rad": misalign.tolist(), "ang_gain_matrix_af": K_ang.tolist(),
-        "bias_lin_af_m_s2": b_lin.tolist(), "bias_ang_af_rad_s2": b_ang.tolist(),
-        "coupling_srf_m_s2_per_Am2": C.tolist(),
+        "scale_factors_lin_af": err["sf_lin"].tolist(), "scale_factors_ang_af": err["sf_ang"].tolist(),
+        "ang_misalign_af_rad": err["misalign"].tolist(), "ang_gain_matrix_af": err["K_ang"].tolist(),
+        "bias_lin_af_m_s2": err["b_lin"].tolist(), "bias_ang_af_rad_s2": err["b_ang"].tolist(),
+        "coupling_srf_m_s2_per_Am2": acc["C"].tolist(),
         "mtq_rise_s": spec.mtq_rise_s, "mtq_tau_s": spec.mtq_tau_s,
         "noise": {"lin_asd_af_m_s2_rtHz": [v * nscale for v in ins.LIN_ASD_AF],
                   "ang_asd_af_rad_s2_rtHz": [v * nscale for v in ins.ANG_ASD_AF],
@@ -976,25 +1120,28 @@ def simulate_event(spec, rng: np.random.Generator):
                   "raan_deg": float(np.degrees(orbit.raan_rad)), "u0_deg": float(np.degrees(orbit.u0_rad)),
                   "t0_gps": orbit.t0_gps, "x_direction": spec.x_direction,
                   "orbital_rate_rad_s": orbit.mean_motion_rad_s,
-                  "omega_orbit_srf": [0.0, ref.y_rate_sign * orbit.mean_motion_rad_s, 0.0]},
-        "drag_mean_m_s2": float(drag0), "eclipse_fraction": float(np.mean(nu < 0.5)),
+                  "omega_orbit_srf": [0.0, plan.ref.y_rate_sign * orbit.mean_motion_rad_s, 0.0]},
+        "drag_mean_m_s2": float(acc["drag0"]), "eclipse_fraction": float(np.mean(nu < 0.5)),
         "srp_m_s2": float(spec.srp_m_s2) if spec.nongrav else 0.0,
         "shadow_transitions": transitions,
-        "max_pointing_error_rad": float(np.max(np.abs(np.stack(terms["att_err_rad"], axis=-1)))),
+        "max_pointing_error_rad": float(np.max(np.abs(np.stack(motion.terms["att_err_rad"], axis=-1)))),
         "spec": {k: (_listify(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(spec).items()},
     }
-    if spec.keep_signals:
-        truth["signals"] = {
-            "time": t, "q": q, "omega_srf": omega, "omega_dot_srf": omega_dot,
-            "m_srf": m_t, "b_srf_T": np.stack(terms["b_srf_T"], axis=-1), "r_srf_m": r_srf,
-            "tau_mtq": np.stack(terms["tau_mtq"], axis=-1), "tau_gg": np.stack(terms["tau_gg"], axis=-1),
-            "tau_pd": np.stack(terms["tau_pd"], axis=-1), "gyro": np.stack(terms["gyro"], axis=-1),
-            "tau_thr": tau_thr_t, "a_rot_srf": a_rot, "a_gg_srf": a_gg, "a_ng_srf": a_ng,
-            "a_thr_srf": a_thr, "a_true_srf": a_true_srf, "a_cpl_srf": a_cpl_srf,
-            "lat_deg": lat, "lon_deg": lon, "sunlight": nu, "sun_srf": sun_srf, "keep": keep,
-            "sca_time": t[i1], "sca_q_true": q_sca,
-        }
-    return acc_ds, sca_ds, truth
+
+
+def _signals(plan: _Plan, motion: _Motion, acc: dict, lat, lon, keep, i1) -> dict:
+    """The noise-free signals (``spec.keep_signals``), for tests."""
+    t, terms = plan.t, motion.terms
+    return {
+        "time": t, "q": motion.q, "omega_srf": motion.omega, "omega_dot_srf": motion.omega_dot,
+        "m_srf": motion.m_t, "b_srf_T": np.stack(terms["b_srf_T"], axis=-1), "r_srf_m": motion.r_srf,
+        "tau_mtq": np.stack(terms["tau_mtq"], axis=-1), "tau_gg": np.stack(terms["tau_gg"], axis=-1),
+        "tau_pd": np.stack(terms["tau_pd"], axis=-1), "gyro": np.stack(terms["gyro"], axis=-1),
+        "tau_thr": motion.tau_thr_t, "a_rot_srf": acc["a_rot"], "a_gg_srf": acc["a_gg"], "a_ng_srf": acc["a_ng"],
+        "a_thr_srf": acc["a_thr"], "a_true_srf": acc["a_true_srf"], "a_cpl_srf": acc["a_cpl_srf"],
+        "lat_deg": lat, "lon_deg": lon, "sunlight": acc["nu"], "sun_srf": acc["sun_srf"], "keep": keep,
+        "sca_time": t[i1], "sca_q_true": motion.q[i1],
+    }
 
 
 def _listify(v):
