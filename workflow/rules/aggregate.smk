@@ -59,13 +59,11 @@ rule used_config:
         str(RES / "config.used.yaml"),
     params:
         full=prov.canonical_json(prov.run_config(config)),
+    log:
+        str(RES / "logs" / "used_config.log"),
     localrule: True
-    run:
-        import yaml
-
-        from cmoffset.atomic import write_text_atomic
-
-        used = json.loads(params.full)
-        write_text_atomic(output[0], f"# cmoffset: the configuration that determined these results "
-                                     f"(config digest {prov.digest(used)})\n"
-                                     + yaml.safe_dump(used, sort_keys=False))
+    conda:
+        CONDA_ENV
+    shell:
+        f"{PY} {shlex.quote(str(REPO / 'workflow' / 'scripts' / 'used_config.py'))} "
+        "--config-json {params.full:q} --out {output:q} > {log:q} 2>&1"

@@ -139,6 +139,11 @@ def event_figures(notebook):
             for ext in ("png", "pdf")]
 
 
+def figures_dir(wildcards, output):
+    """A notebook's figures folder (its `figures_dir` parameter): that of its declared figures."""
+    return str(Path(output.figures[0]).parent)
+
+
 def papermill(notebook, params, raw=()):
     """Shell command: run a notebook with papermill. Every path it reads or writes is a
     parameter (`-p name {input.x}` ...); raw strings (`-r`, the config JSON) are not parsed."""

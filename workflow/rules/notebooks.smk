@@ -17,7 +17,7 @@ rule nb_filter:
         figures=reported(event_figures("01_filter")),
     params:
         **step_params("nb_filter", NB / "01_filter.ipynb"),
-        figdir=str(EV / "figures"),
+        figdir=figures_dir,
     log:
         notebook=str(EV / "01_filter.ipynb"),
         stderr=str(RES / "logs" / "notebooks" / "{eid}_01_filter.log"),
@@ -44,7 +44,7 @@ rule nb_spectra:
         figures=reported(event_figures("02_spectra")),
     params:
         **step_params("nb_spectra", NB / "02_spectra.ipynb"),
-        figdir=str(EV / "figures"),
+        figdir=figures_dir,
     log:
         notebook=str(EV / "02_spectra.ipynb"),
         stderr=str(RES / "logs" / "notebooks" / "{eid}_02_spectra.log"),
@@ -72,7 +72,7 @@ rule nb_estimate:
         figures=reported(event_figures("03_estimate")),
     params:
         **step_params("nb_estimate", NB / "03_estimate.ipynb"),
-        figdir=str(EV / "figures"),
+        figdir=figures_dir,
     log:
         notebook=str(EV / "03_estimate.ipynb"),
         stderr=str(RES / "logs" / "notebooks" / "{eid}_03_estimate.log"),

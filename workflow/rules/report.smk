@@ -33,7 +33,7 @@ def report_key(path):
     stem = Path(str(path)).stem
     if stem in REPORT_ITEMS:
         return stem
-    keys = [k for k in REPORT_ITEMS if stem.startswith(k + "_")]
+    keys = [k for k in REPORT_ITEMS if stem.startswith(f"{k}_")]
     return max(keys, key=len) if keys else None
 
 

@@ -96,35 +96,77 @@ def window_records(windows) -> list[dict]:
                     "score": _f(r.get("score", float("nan")))})
     return sorted(out, key=lambda r: r["start"])
 
+def pulse_step(acc_ds, windows, cfg: dict, thruster_intervals=None) -> dict:
+    """The first step of :func:`prepare_event`: short gaps bridged, thruster pulses found and bridged.
+
+    Short gaps (<= ``filters.bridge_max_s``) are bridged, the contiguous segments found, the
+    attitude-thruster pulses flagged (:func:`thruster_flags`) and, with ``estimate.pulse_action``
+    bridge, bridged on the remainder of the torquer square wave (the square wave added back:
+    a pulse on a torquer edge is replaced by the edge, not by a straight line across it).
+    01_filter shows this step's result and hands it to :func:`prepare_event` (``pulses``).
+
+    Parameters
+    ----------
+    acc_ds : xarray.Dataset
+        ACC1A (``lin_acc``, ``ang_acc`` (time, axis) in AF, ``time`` GPS s past J2000;
+        ``gap_starts``, ``gap_stops`` and ``sampling_hz`` in attrs).
+    windows : pandas.DataFrame or list of dict or None
+        The sub-manoeuvres (:func:`window_records`).
+    cfg : dict
+        The configuration (``filters``, ``estimate.pulse_action``, ``windows.period_s``).
+    thruster_intervals : sequence of (float, float), optional
+        (start, stop) GPS s of every thruster activation (THR1B); None: the ACC detector's flags.
+
+    Returns
+    -------
+    dict
+        ``time`` (n,) GPS s on the bridged grid, ``raw`` (n, 6) linear (m/s²) and angular
+        (rad/s²) accelerations with the short gaps bridged, ``x`` (n, 6) the same with the
+        pulses bridged (``raw`` where nothing is bridged), ``bridged`` (n,) bool the inserted
+        samples, ``segments`` (list of slice), ``pulse`` (n,) bool, ``mtq`` (n, 6) the square-wave
+        model, ``check`` (the ``check`` of :func:`thruster_flags`), ``pulses`` (list of
+        (start, stop) GPS s) and ``fs`` (Hz).
+
+    Raises
+    ------
+    ConfigError
+        For an activation that stops before it starts.
+    """
+    fc = flt.filter_config(cfg)
+    ec = estimate_config(cfg)
+    fs = float(acc_ds.attrs.get("sampling_hz", 10.0))
+    t, lin, ang = _acc_arrays(acc_ds)
+    t, raw, bridged = flt.bridge_short_gaps(t, np.column_stack([lin, ang]), fs, float(fc["bridge_max_s"]))
+    segments = flt.contiguous_segments(t, fs, acc_ds.attrs.get("gap_starts", ()), acc_ds.attrs.get("gap_stops", ()))
+    pulse, mtq, check = thruster_flags(t, raw, segments, window_records(windows), cfg, thruster_intervals, fs)
+    pulses = flt.pulse_intervals(t, pulse)
+    if pulses:
+        log.info("%d attitude-thruster pulse(s) %s", len(pulses),
+                 "from the thruster activations" if check["source"] == "thr1b" else "detected")
+    x = raw
+    if str(ec["pulse_action"]).lower() == "bridge" and pulse.any():
+        x = flt.bridge_flagged(raw - mtq, pulse, segments) + mtq
+    return {"time": t, "raw": raw, "x": x, "bridged": bridged, "segments": segments, "pulse": pulse, "mtq": mtq,
+            "check": check, "pulses": pulses, "fs": fs}
+
+
 def _prepare_arrays(acc_ds, cfg: dict, windows=None, thruster_intervals=None, pulses=None) -> dict:
     """Bridge gaps and pulses, band-pass, integrate: everything the estimate needs.
 
     Returns a dict of arrays on the (bridged) 10 Hz grid: time, lin_f, omega_dot_f, omega,
     products_f, bad (bridged | pulse | filter edge), segments, pulses (list of intervals),
-    fs, and ``pulse_check`` (:func:`thruster_flags`)."""
+    fs, and ``pulse_check`` (:func:`thruster_flags`). ``pulses``: :func:`pulse_step` already
+    run on this event (01_filter shows it before preparing), else it is run here."""
     fc = flt.filter_config(cfg)
     ec = estimate_config(cfg)
-    fs = float(acc_ds.attrs.get("sampling_hz", 10.0))
-    t, lin, ang = _acc_arrays(acc_ds)
-    t, both, bridged = flt.bridge_short_gaps(t, np.column_stack([lin, ang]), fs, float(fc["bridge_max_s"]))
-    segments = flt.contiguous_segments(t, fs, acc_ds.attrs.get("gap_starts", ()), acc_ds.attrs.get("gap_stops", ()))
-    raw = both.copy()  # gaps bridged, pulses not: what the step search and the spectra see
-    action = str(ec["pulse_action"]).lower()
     period = float(with_defaults(cfg, "windows")["period_s"])
     if pulses is None:
-        pulse, mtq, check = thruster_flags(t, both, segments, windows or [], cfg, thruster_intervals, fs)
-    else:       # already found on exactly these samples (01_filter shows them before preparing)
-        pulse, mtq, check = pulses
-        if len(pulse) != t.size:
-            raise ValueError(f"pulses: {len(pulse)} flags for {t.size} samples (thruster_flags of another event?)")
-    pulses = flt.pulse_intervals(t, pulse)
-    if pulses:
-        log.info("%d attitude-thruster pulse(s) %s", len(pulses),
-                 "from the thruster activations" if check["source"] == "thr1b" else "detected")
-    if action == "bridge" and pulse.any():
-        # bridged on the remainder, the square wave added back: a pulse on a torquer edge is
-        # replaced by the edge, not by a straight line across it
-        both = flt.bridge_flagged(both - mtq, pulse, segments) + mtq
+        pulses = pulse_step(acc_ds, windows or [], cfg, thruster_intervals)
+    elif len(pulses["time"]) != acc_ds.sizes["time"] + int(np.count_nonzero(pulses["bridged"])):
+        raise ValueError(f"pulses: {len(pulses['time'])} samples for the {acc_ds.sizes['time']} of acc_ds and "
+                         f"{int(np.count_nonzero(pulses['bridged']))} bridged (pulse_step of another event?)")
+    t, raw, both, bridged, segments = (pulses[k] for k in ("time", "raw", "x", "bridged", "segments"))
+    pulse, check, fs = pulses["pulse"], pulses["check"], pulses["fs"]
     sos = flt.butterworth_cascade(fc["cascade"], fs)
     zp = bool(fc["zero_phase"])
     filt = flt.filter_segments(both, segments, sos, fc["detrend"], zp)
@@ -139,7 +181,7 @@ def _prepare_arrays(acc_ds, cfg: dict, windows=None, thruster_intervals=None, pu
     bad = bridged | pulse | flt.edge_mask(t, segments, float(ec["guard_s"]))
     delay = 0.0 if zp else flt.group_delay_s(sos, 1.0 / period, fs)
     return {"delay_s": delay, "time": t, "lin_f": lin_f, "omega_dot_f": wd_f, "omega": omega, "products_f": prod_f,
-            "bad": bad, "bridged": bridged, "pulse": pulse, "segments": segments, "pulses": pulses,
+            "bad": bad, "bridged": bridged, "pulse": pulse, "segments": segments, "pulses": pulses["pulses"],
             "fs": fs, "sos": sos, "zero_phase": zp, "lin_raw": raw[:, :3], "ang_raw": raw[:, 3:],
             "pulse_check": check}
 
@@ -253,9 +295,9 @@ def prepare_event(acc_ds, windows, cfg: dict, thruster_intervals=None, pulses=No
         (start, stop) GPS s of every attitude-thruster activation (THR1B). Given, these
         (± ``filters.pulse_margin_s``) are the pulses bridged or acted on and the ACC detector
         is the cross-check (:func:`thruster_flags`); None: the detector's flags.
-    pulses : tuple, optional
-        ``(pulse, mtq, check)`` of :func:`thruster_flags` already computed on this event's
-        gap-bridged samples (01_filter shows them before it prepares the event); None: found here.
+    pulses : dict, optional
+        :func:`pulse_step` already run on this event with the same ``windows``, ``cfg`` and
+        ``thruster_intervals`` (01_filter shows it before it prepares the event); None: run here.
 
     Returns
     -------

@@ -7,7 +7,8 @@ module gives them what the workflow supplies: the config a rule passes
 (:func:`notebook_config`), the event's paths, inputs and windows (:class:`EventContext`,
 with the Level-1 identities checked), the attributes every per-event output carries
 (:func:`event_attrs`), the estimate.json envelope (:func:`event_result`), and a per-event
-failure recorded as data (:func:`failure_reason`).
+failure recorded as data: :class:`EventStatus` runs each library step of a notebook
+(:meth:`EventStatus.step`) and keeps the event's status and reason (:func:`failure_reason`).
 """
 
 from __future__ import annotations
@@ -91,6 +92,64 @@ def failure_reason(exc: BaseException) -> str:
         ``"<ExceptionType>: <first line of the message>"``, cut to 500 characters.
     """
     return f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
+
+
+class EventStatus:
+    """The status and reason of an event as a notebook's steps run: a failure recorded as data.
+
+    A per-event notebook runs each library step through :meth:`step`: while the status is
+    ``ok`` the step runs; an exception it raises makes the status ``failed`` with
+    :func:`failure_reason` as the reason, and the notebook goes on to write its outputs with
+    that status (the aggregate marks the event instead of the workflow stopping). Once the
+    status is not ``ok`` the later steps are skipped.
+
+    Parameters
+    ----------
+    status : str, optional
+        The status the event starts with (``ok``, ``no_data``, ``no_windows``, ``failed``:
+        :attr:`EventContext.status`, or the status of filtered.nc); default ``ok``.
+    reason : str, optional
+        Why, in one line; default "".
+    """
+
+    def __init__(self, status: str = "ok", reason: str = ""):
+        self.status = str(status)
+        self.reason = str(reason)
+
+    @property
+    def ok(self) -> bool:
+        """True while the status is ``ok``."""
+        return self.status == "ok"
+
+    def step(self, name: str, func, *args, **kwargs):
+        """Run one step of the event, recording its failure as data.
+
+        Parameters
+        ----------
+        name : str
+            What the step does (e.g. "read ACC1A"), for the log line of a failure.
+        func : callable
+            The step.
+        *args, **kwargs
+            Passed to ``func``.
+
+        Returns
+        -------
+        object or None
+            What ``func`` returned; None when the step was skipped (the status was not ``ok``)
+            or failed (then :attr:`status` is ``failed`` and :attr:`reason` says why).
+        """
+        if not self.ok:
+            return None
+        try:
+            return func(*args, **kwargs)
+        except Exception as exc:          # recorded as data: the aggregate marks the event
+            self.status, self.reason = "failed", failure_reason(exc)
+            log.warning("%s failed: %s", name, self.reason)
+            return None
+
+    def __repr__(self) -> str:
+        return f"EventStatus({self.status!r}, {self.reason!r})"
 
 
 @dataclass
