@@ -17,6 +17,7 @@ help:
 	@echo "make reproduce  real GRACE-FO data from GFZ ISDC (downloads, see README)"
 	@echo "make lab        JupyterLab on notebooks/"
 	@echo "make bench      benchmarks (print ratios)"
+	@echo "make lint       ruff, and snakemake --lint on the workflow"
 	@echo "make slurm-test one event through a throwaway single-node SLURM on 127.0.0.1 (root, apt-get; opt-in)"
 
 venv: $(STAMP)
@@ -58,8 +59,13 @@ test-all: $(STAMP)
 lab: $(STAMP)
 	$(BIN)/jupyter lab notebooks/
 
+# ruff on the Python (the notebooks' py:percent sources included) and `snakemake --lint` on the
+# workflow, with the simulated mission and with the default (real-data) config, whose rules differ.
+# The workflow lint is also a test (tests/workflow/test_snakemake_lint.py), so `make test` (CI) fails on it.
 lint: $(STAMP)
-	$(BIN)/ruff check --select F,E9 src tests benchmarks
+	$(BIN)/ruff check --select F,E9 src tests benchmarks notebooks workflow/scripts
+	$(BIN)/snakemake --lint --config source=synthetic
+	$(BIN)/snakemake --lint
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_io.py

@@ -23,6 +23,7 @@ dependencies:
   - nbconvert==7.17.2
   - ipykernel==7.4.0
   - jupyter==1.1.1
+  - jupytext==1.19.6
   - snakemake==9.27.1
   - pytest==9.2.0
   - pytest-xdist==3.8.0

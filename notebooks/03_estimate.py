@@ -41,7 +41,7 @@ figures_dir = "scratch/C_2018-06-06/figures"
 import numpy as np
 import pandas as pd
 import xarray as xr
-from IPython.display import Image
+from IPython.display import Image, display
 
 from cmoffset.attitude import sca1b as attitude
 from cmoffset import event as estimate, frames

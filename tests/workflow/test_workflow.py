@@ -2,7 +2,6 @@
 
 import subprocess
 import sys
-from pathlib import Path
 from testpaths import REPO_ROOT
 
 REPO = REPO_ROOT

@@ -26,6 +26,7 @@ dependencies:
   - nbconvert==7.17.2
   - ipykernel==7.4.0
   - jupyter==1.1.1
+  - jupytext==1.19.6
   - pip
   - pip:
       - ppigrf==2.1.0
