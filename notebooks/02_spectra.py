@@ -40,7 +40,7 @@ import xarray as xr
 from scipy import signal
 from IPython.display import Image, display
 
-from cmoffset.estimator import filters, noise, prepare
+from cmoffset.estimator import filters, prepare
 from cmoffset.workflow import pipeline, plots
 from cmoffset.atomic import write_netcdf_atomic
 
@@ -89,16 +89,13 @@ else:
 # %% [markdown]
 # ## Noise outside the sub-manoeuvres
 # The good samples away from every window (± `guard_s`), in contiguous runs (`prepare.noise_runs`, the same
-# runs the estimator uses); each run linearly detrended, Welch over the runs (`noise.psd_from_runs`).
+# runs the estimator uses); each run linearly detrended, Welch over the runs (`noise.psd_from_runs`): all in
+# `prepare.noise_psd_outside_windows`, which `cmoffset.estimate_event` calls too.
 
 # %%
 ec = prepare.estimate_config(cfg)
 if state.ok:
-    runs = prepare.noise_runs(prepare.prepared_view(filtered), ctx.windows, float(ec["guard_s"]))
-    x = filtered["lin_acc"].values.copy()
-    for r in runs:
-        x[r] = filters.detrend(x[r], "linear")
-    nf_hz, npsd, n_segments = noise.psd_from_runs(x, runs, float(filtered.attrs["sampling_hz"]), int(ec["psd_nperseg"]))
+    nf_hz, npsd, n_segments, runs = prepare.noise_psd_outside_windows(filtered, ctx.windows, cfg)
     print(f"{len(runs)} run(s), {sum(r.stop - r.start for r in runs) / 3600 / filtered.attrs['sampling_hz']:.2f} h, "
           f"{n_segments} Welch segments of {ec['psd_nperseg']}")
     if npsd is not None:
