@@ -22,7 +22,6 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from testpaths import REPO_ROOT
 

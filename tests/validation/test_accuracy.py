@@ -9,7 +9,6 @@ Cramér–Rao bound) use the same data with the simulation's scale factors divid
 """
 
 import copy
-from pathlib import Path
 
 import numpy as np
 import pandas as pd

@@ -9,7 +9,6 @@ remaining amplitude noise, each window weighted by its own attitude and linear n
 (cmoffset.attitude.sca1b.amplitude_gls). Checked here by Monte Carlo
 over attitude and accelerometer noise on one event: unbiased, and σ honest."""
 
-from pathlib import Path
 
 import numpy as np
 import pandas as pd

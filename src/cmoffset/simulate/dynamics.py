@@ -35,10 +35,7 @@ from scipy.integrate import solve_ivp
 from cmoffset.simulate.orbit import GM_EARTH_M3_S2, CircularOrbit
 from cmoffset.simulate.rotations import (
     matrix_to_quat,
-    quat_conj,
     quat_mul,
-    quat_to_matrix,
-    small_rotation_quat,
 )
 
 # --- the Earth-pointing reference attitude ---------------------------------------------------

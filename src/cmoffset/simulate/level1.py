@@ -19,10 +19,6 @@ import numpy as np
 from cmoffset.atomic import part_file, write_bytes_atomic
 from cmoffset.io.acc1a import ACC1A_FIELDS, ACC1A_HEADER_VARIABLES, DEFAULT_PROD_FLAG
 from cmoffset.io.thr1b import THRUSTERS
-from cmoffset.io.header import (
-    archive_relpath,
-    product_filename,
-)  # noqa: F401  (the simulator names its files)
 from cmoffset.io.header import END_OF_HEADER, QUAT, SIMULATED_MARK, SIMULATED_TEXT
 from cmoffset.io.mag1b import MAG1B_COLUMNS
 from cmoffset.io.sca1b import SCA1B_COLUMNS

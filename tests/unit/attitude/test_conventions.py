@@ -5,7 +5,6 @@ A sign error on one ACC angular axis, or a wrong AF->SRF mapping, must give the 
 (a sign flip looks like a half-period, 6 s, shift of the 12 s square wave)."""
 
 import copy
-from pathlib import Path
 
 import numpy as np
 import pandas as pd

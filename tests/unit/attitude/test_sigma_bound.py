@@ -8,7 +8,6 @@ the time-domain least squares was kept, and its σ (linear noise only) was 0.3-0
 a 5σ error. Such an event has no SCA1B solution now (status underdetermined), and σ is never below
 the joint bound."""
 
-from pathlib import Path
 
 import numpy as np
 import pandas as pd

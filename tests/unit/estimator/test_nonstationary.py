@@ -8,7 +8,6 @@ residuals are still inconsistent with the noise outside the windows is dropped. 
 here: a raised-cosine step of 10 s and 3e-8 m/s² (not the estimator's own tanh profile)."""
 
 import copy
-from pathlib import Path
 
 import numpy as np
 import pandas as pd

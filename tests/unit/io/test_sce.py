@@ -10,7 +10,6 @@ import datetime as dt
 import json
 import logging
 import math
-from pathlib import Path
 
 import pandas as pd
 import pytest

@@ -8,7 +8,6 @@ under test (the linear scales are outside what SCA1B can calibrate; their budget
 """
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pandas as pd

@@ -6,7 +6,6 @@ import hashlib
 import json
 import pickle
 import shutil
-from pathlib import Path
 
 import pytest
 
