@@ -56,7 +56,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cmoffset.attitude import sca1b as attitude
+from cmoffset.attitude.rates import sca_config
+from cmoffset.attitude.solution import sca1b_solution
 from cmoffset.estimator import filters as flt
 from cmoffset.jsonable import finite as _f
 from cmoffset.estimator.prepare import (
@@ -130,9 +131,9 @@ def solve_event(prepared, windows, cfg: dict, sca_ds=None, event_id: str | None 
                if "non-stationary" in d.get("reason", "") or "eclipse" in d.get("reason", "")}
     recs_sca = [w for w in recs if w["start"] not in nonstat]
     result = {"event_id": event_id, "satellite": sat, "epoch": _f(epoch), "acc": acc, "sca1b": None}
-    if sca_ds is not None and attitude.sca_config(cfg)["enabled"]:
+    if sca_ds is not None and sca_config(cfg)["enabled"]:
         try:
-            result["sca1b"] = attitude.sca1b_solution(prep_sca, sca_ds, recs_sca, cfg)
+            result["sca1b"] = sca1b_solution(prep_sca, sca_ds, recs_sca, cfg)
         except Exception as exc:  # a bad SCA1B stretch must not kill the ACC solution
             log.warning("event %s: SCA1B solution failed: %s", event_id, exc)
             result["sca1b"] = {**empty_solution([], []), "status": f"failed: {exc}"}

@@ -23,7 +23,7 @@ from testpaths import PKG
 LAYERS = ["base", "io", "sources", "estimator", "attitude", "event", "mission", "workflow", "package"]
 BASE = {"errors", "config", "timeutil", "frames", "jsonable", "atomic", "identity", "version"}
 #: Inside the estimator, the equations' order: each imports only from those before it.
-ESTIMATOR_ORDER = ["filters", "kinematics", "noise", "lsq", "prepare", "solution"]
+ESTIMATOR_ORDER = ["signal_model", "filters", "kinematics", "noise", "lsq", "prepare", "solution"]
 
 
 def module_name(path: Path) -> str:
@@ -111,7 +111,7 @@ def cycles(g: dict[str, set[str]]) -> list[list[str]]:
 
 
 def test_the_walk_sees_function_level_and_relative_imports(tmp_path):
-    assert "cmoffset.attitude.sca1b" in imports_of(PKG / "event.py")
+    assert "cmoffset.attitude.solution" in imports_of(PKG / "event.py")
     src = tmp_path / "x.py"
     src.write_text("def f():\n    from . import frames\n    from .io import read_acc1a\n"
                    "from ..frames import srf_to_af_vector\nimport cmoffset.estimator.windows\n")

@@ -6,7 +6,7 @@ the order of the manoeuvre's own ω̇ in the band, and a least-squares solution 
 them as exact shrinks toward zero (errors in variables). The parametric solution fits a
 square-wave attitude model per window to the SCA1B attitude alone and corrects the
 remaining amplitude noise, each window weighted by its own attitude and linear noise
-(cmoffset.attitude.sca1b.amplitude_gls). Checked here by Monte Carlo
+(cmoffset.attitude.eiv.amplitude_gls). Checked here by Monte Carlo
 over attitude and accelerometer noise on one event: unbiased, and σ honest."""
 
 from pathlib import Path
@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from cmoffset.attitude.sca1b import quat_multiply
+from cmoffset.attitude.quaternions import quat_multiply
 from cmoffset.event import estimate_event
 from cmoffset.simulate import simulate_event
 from cmoffset.simulate import instruments as ins

@@ -37,6 +37,7 @@ from scipy import ndimage, signal
 
 from cmoffset.config import with_defaults
 from cmoffset.errors import ConfigError
+from cmoffset.estimator.signal_model import square_wave_edges, square_wave_levels
 
 log = logging.getLogger(__name__)
 
@@ -415,36 +416,6 @@ def pulse_false_alarm_probability(k_mad: float) -> float:
     return float(erfc(float(k_mad) / np.sqrt(2.0)))
 
 
-def mtq_edges(start: float, stop: float, period_s: float) -> np.ndarray:
-    """Switching instants of the MTQ square wave of a sub-manoeuvre.
-
-    The window's edges lie on the grid start + k T/2 (:func:`cmoffset.estimator.windows.refine_edges`),
-    k = 0..K with K = round((stop - start) / (T/2)), at least 1.
-
-    Parameters
-    ----------
-    start, stop : float
-        The sub-manoeuvre's first and last switch (GPS s).
-    period_s : float
-        Period T of the square wave (s; 12 s for the 83 mHz line).
-
-    Returns
-    -------
-    ndarray, shape (K + 1,)
-        The switching instants (GPS s), from ``start`` in steps of T/2.
-    """
-    half = 0.5 * float(period_s)
-    k_last = max(1, int(round((float(stop) - float(start)) / half)))
-    return float(start) + half * np.arange(k_last + 1)
-
-
-def _unit_levels(n_edges: int) -> np.ndarray:
-    """Ideal square-wave level before edge k (k = 0..K) and after the last: 0, +1, -1, ..., 0."""
-    lv = np.zeros(n_edges + 1)
-    lv[1:n_edges] = np.where(np.arange(n_edges - 1) % 2 == 0, 1.0, -1.0)
-    return lv
-
-
 def _shaped_step(tau, grid, g, pre_s: float, post_s: float) -> np.ndarray:
     """The edge template as a function of the time from the edge: 0 before ``-pre_s``, the
     learned g (linear interpolation on its sample grid) in between, 1 from ``post_s`` on;
@@ -524,9 +495,10 @@ def mtq_square_wave_model(t, x, start: float, stop: float, period_s: float, fs_h
 
         x(t) = b(u) + A(u) w(t) + E_0 G(t - e_0) + E_K G(t - e_K) + noise
 
-    with the switching instants e_k = start + k T/2 (:func:`mtq_edges`), b and A polynomials
-    of degree ``trend_degree`` (slow accelerations and the amplitude that follows the turning
-    field; A may change sign), w the unit square wave whose k-th edge has the shape
+    with the switching instants e_k = start + k T/2
+    (:func:`cmoffset.estimator.signal_model.square_wave_edges`), b and A polynomials of degree
+    ``trend_degree`` (slow accelerations and the amplitude that follows the turning field; A
+    may change sign), w the unit square wave whose k-th edge has the shape
     G(τ) = template g on [-pre, post) (``edge_span_s``), 0 before, 1 after, and E_0, E_K
     the extra steps at the burst's start and stop (e.g. pointing control switched off/on).
     Every edge of a sub-manoeuvre has the same shape (same torquers, same instrument
@@ -579,7 +551,7 @@ def mtq_square_wave_model(t, x, start: float, stop: float, period_s: float, fs_h
     n, nc = x.shape
     model = np.zeros_like(x)
     half = 0.5 * float(period_s)
-    edges = mtq_edges(start, stop, period_s)
+    edges = square_wave_edges(start, stop, period_s)
     K = edges.size - 1
     pre, post = (float(v) for v in edge_span_s)
     reg = np.flatnonzero((t >= edges[0] - half) & (t < edges[-1] + half))
@@ -591,7 +563,7 @@ def mtq_square_wave_model(t, x, start: float, stop: float, period_s: float, fs_h
     # nearest edge of every sample and the time from it
     k_near = np.clip(np.rint((tr - edges[0]) / half).astype(int), 0, K)
     tau = tr - edges[k_near]
-    levels = _unit_levels(K + 1)
+    levels = square_wave_levels(K + 1)
     lv_before, d_lv = levels[k_near], np.diff(levels)[k_near]
     in_span = (tau >= -pre) & (tau < post)
     # template grid: the sampling phase after the edges (common to all, see above)
@@ -730,7 +702,7 @@ def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: f
     pre, post = (float(v) for v in edge_span_s)
     near_edge = np.zeros(t.size, bool)
     for a, b in recs:
-        for e in mtq_edges(a, b, period_s):
+        for e in square_wave_edges(a, b, period_s):
             near_edge |= (t >= e - pre) & (t < e + post)
     exclude = flag & ~near_edge
     # the burst's first and last switch: other torques switch with it (the pointing control
@@ -742,7 +714,7 @@ def detect_pulses_against_mtq(time, x, windows, fs_hz: float = 10.0, period_s: f
         tested = np.ones(x2.shape, bool)
         ang_cols = np.setdiff1d(np.arange(x2.shape[1]), np.asarray(linear_columns, int))
         for a, b in recs:
-            for e in (a, mtq_edges(a, b, period_s)[-1]):
+            for e in (a, square_wave_edges(a, b, period_s)[-1]):
                 tested[np.ix_((t >= e - pre) & (t < e + post), ang_cols)] = False
     # the remainder changes only around the windows: its running median is recomputed there
     half = 0.5 * float(period_s)

@@ -3,7 +3,7 @@
 Layer 1 of the estimator (imports only numpy and :mod:`cmoffset.estimator.filters`' detrend): the linear
 acceleration a manoeuvre causes at an offset d from the CoM is
 ``l = -ω̇ × d - ω × (ω × d) = A(ω, ω̇) d`` (eq. 5); the SCA1B body rates of eq. 6 are in
-:mod:`cmoffset.attitude.sca1b`, which builds on the quaternion algebra there.
+:mod:`cmoffset.attitude.quaternions`, which builds on the quaternion algebra there.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The windowed least-squares solution of one method (paper §3.1, eq. 5-10), with its statistics.
 
 Layer 5 of the estimator: used by the ACC solution (:mod:`cmoffset.event`) and by the SCA1B
-solutions (:mod:`cmoffset.attitude.sca1b`), on a prepared event (:func:`cmoffset.estimator.prepare.prepared_view`).
+solutions (:mod:`cmoffset.attitude.solution`), on a prepared event (:func:`cmoffset.estimator.prepare.prepared_view`).
 """
 
 from __future__ import annotations

@@ -51,6 +51,7 @@ import pandas as pd
 from scipy import ndimage
 
 from cmoffset.estimator import filters as flt
+from cmoffset.estimator.signal_model import square_wave_phase
 from cmoffset.config import with_defaults
 from cmoffset.frames import AXES, srf_from_af_matrix
 
@@ -128,27 +129,6 @@ def _runs(mask):
     return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
 
 
-def square_wave(t, t0: float, period_s: float) -> np.ndarray:
-    """+1/-1 square wave with a rising edge at t0 (+1 on [t0, t0 + T/2)).
-
-    Parameters
-    ----------
-    t : array_like
-        Times (s).
-    t0 : float
-        A rising edge (s).
-    period_s : float
-        Period T (s).
-
-    Returns
-    -------
-    ndarray
-        +1 or -1 at each time, same shape as ``t``.
-    """
-    ph = np.mod(np.asarray(t) - t0, period_s)
-    return np.where(ph < period_s / 2, 1.0, -1.0)
-
-
 def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: float = 30.0,
                  duration_s: float | None = None, min_snr: float | None = None):
     """Onset and end of a square-wave burst in ``x`` near the coarse [start0, stop0].
@@ -211,7 +191,7 @@ def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: f
     grid = np.arange(0.0, half, 0.02)
     # sum over axes of the squared correlations: insensitive to an axis changing sign
     # within the window (cross-coupled axes follow the slowly turning field)
-    corr = np.array([np.sum((square_wave(ti, g, period_s) @ xi) ** 2) for g in grid])
+    corr = np.array([np.sum((square_wave_phase(ti, g, period_s) @ xi) ** 2) for g in grid])
     # the sampled square wave is the same for every t0 between two samples: take the middle
     # of the plateau of maximal correlation (the edge to within half a sample)
     i = int(np.argmax(corr))
@@ -225,7 +205,7 @@ def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: f
     k0 = int(np.floor((start0 - search_s - t0) / half))
     k1 = int(np.ceil((stop0 + search_s - t0) / half))
     edges = t0 + half * np.arange(k0, k1 + 1)
-    sq = square_wave(t, t0, period_s)
+    sq = square_wave_phase(t, t0, period_s)
     h = np.full(edges.size - 1, np.nan)
     a_vec = np.full((edges.size - 1, x.shape[1]), np.nan)
     for k in range(edges.size - 1):
@@ -350,6 +330,126 @@ def _merge_short_pieces(pieces, t, min_len_s: float):
     return [tuple(p) for p in pieces]
 
 
+def _lockin_snr(acc_ds, cfg: dict, period: float):
+    """Step 1-2: the band-passed ω̇ and its lock-in SNR at 1/period.
+
+    Short gaps bridged, the cascade per contiguous segment (zero phase), the envelope per AF
+    axis, its noise scale from the 25 % quantile (Rayleigh: q25 = 0.7585 σ). Returns
+    (t, ang, snr (time, 3), snr_max (time,) combined over the axes, dom (time,) the dominant
+    axis), or None when too few samples have a finite envelope."""
+    fc = flt.filter_config(cfg)
+    fs = float(acc_ds.attrs.get("sampling_hz", 10.0))
+    ds = acc_ds.transpose("time", "axis").sel(axis=list(AXES))
+    t = np.asarray(ds["time"].values, float)
+    ang = np.asarray(ds["ang_acc"].values, float)
+    t, ang, bridged = flt.bridge_short_gaps(t, ang, fs, float(fc["bridge_max_s"]))
+    segs = flt.contiguous_segments(t, fs, acc_ds.attrs.get("gap_starts", ()), acc_ds.attrs.get("gap_stops", ()))
+    sos = flt.butterworth_cascade(fc["cascade"], fs)
+    bp = flt.filter_segments(ang, segs, sos, fc["detrend"], True)
+
+    env = np.full_like(bp, np.nan)
+    for s in segs:
+        if s.stop - s.start > 2:
+            env[s] = lockin_envelope(bp[s], t[s], 1.0 / period, fs, 2 * period)
+    good = np.all(np.isfinite(env), axis=1)
+    if good.sum() < 10 * period * fs:
+        log.warning("too little ACC1A data (%d usable samples) to detect sub-manoeuvres", int(good.sum()))
+        return None
+    sigma = np.nanquantile(env[good], 0.25, axis=0) / 0.7585
+    snr = env / sigma[None, :]
+    # combined over the axes (the cross-coupled axes share the burst's time profile)
+    snr_max = np.sqrt(np.sum(np.where(np.isfinite(snr), snr, 0.0) ** 2, axis=1))
+    dom = np.argmax(np.where(np.isfinite(snr), snr, 0.0), axis=1)
+    return t, ang, snr, snr_max, dom
+
+
+def _bracket_runs(t, steady, b0: float, b1: float, period: float, fs: float, min_snr: float):
+    """Step 2: the runs (i0, i1) of samples of one bracket whose steady SNR exceeds
+    ``min_snr`` and half its local maximum, holes shorter than one period closed."""
+    inb = (t >= b0 - period) & (t <= b1 + period)
+    # half of the local maximum: the lock-in average of a burst crosses it at the burst's
+    # edges (and the filters' ringing of a strong burst stays below it)
+    # the local maximum over ± 4 periods: enough to reach a burst's plateau from its
+    # lock-in ramp (2 T) and past a strong burst's filter ringing, short enough that a
+    # weak burst a couple of minutes from a strong one is not masked by it
+    local_max = ndimage.maximum_filter1d(np.where(inb, steady, 0.0), int(8 * period * fs), mode="constant")
+    det = inb & (steady > np.maximum(min_snr, 0.5 * local_max))
+    # close holes shorter than one period
+    det = ndimage.binary_closing(det, np.ones(int(period * fs), bool)) & inb
+    return _runs(det)
+
+
+def _split_at_axis_changes(dom, a: int, b: int, t, period: float, fs: float, min_piece: float):
+    """Step 2: the run [a, b) split where the dominant axis changes for longer than one
+    period, pieces shorter than ``min_piece`` (s) merged into their shorter neighbour."""
+    # split where the dominant axis changes (smoothed over two periods)
+    d = dom[a:b]
+    pieces = []
+    start = a
+    for k in range(1, d.size):
+        if d[k] != d[k - 1]:
+            # accept a change only if it persists for > one period
+            nxt = d[k: k + int(period * fs)]
+            if nxt.size and np.all(nxt == d[k]):
+                pieces.append((start, a + k))
+                start = a + k
+    pieces.append((start, b))
+    # an axis change marks two sub-manoeuvres only if both sides are long enough to be
+    # one: a short stretch where a cross-coupled axis leads (it follows the slowly
+    # turning field) belongs to its neighbour
+    return _merge_short_pieces(pieces, t, min_piece)
+
+
+def _refined_windows(t, ang, snr, snr_max, s0: float, s1: float, ax: int, period: float, duration: float,
+                     min_duration: float, min_snr: float, af_to_srf) -> list[dict]:
+    """Steps 3-4: the windows of the candidate stretch [s0, s1] on AF axis ``ax``.
+
+    The stretch is refined as a whole (:func:`refine_edges`); what it leaves over on either
+    side, if long enough to be a sub-manoeuvre of its own (two bursts whose envelopes merged),
+    is refined next. A result too short, not a square wave or not steady
+    (:func:`envelope_steadiness` < 1/2) is rejected as a transient (logged)."""
+    rows = []
+    todo = [(s0, s1)]
+    while todo:
+        e0, e1 = todo.pop()
+        st, sp, amp = refine_edges(t, ang, e0, e1, period, search_s=min(60.0, duration / 3),
+                                   duration_s=duration, min_snr=min_snr)
+        if np.isfinite(amp) and sp > st:
+            if st - e0 >= min_duration + period:
+                todo.append((e0, st - period))
+            if e1 - sp >= min_duration + period:
+                todo.append((sp + period, e1))
+        inwin = (t >= st) & (t < sp)
+        steadiness = envelope_steadiness(t, snr_max, st, sp, period)
+        if not np.isfinite(amp) or sp - st < min_duration - 0.5 * period or not steadiness >= 0.5:
+            # a pulse or a transient (its envelope a peak on its own skirts), not a
+            # sub-manoeuvre (steady over the whole duration)
+            log.info("candidate %.1f-%.1f rejected: %.0f s long, envelope steadiness %.2f",
+                     st, sp, sp - st, steadiness)
+            continue
+        score = float(np.median(snr[inwin, ax])) if inwin.any() else float("nan")
+        rows.append({"kind": kind_of_af_axis(AXES[ax], af_to_srf), "axis": AXES[ax],
+                     "start": st, "stop": sp, "score": score})
+    return rows
+
+
+def _report_windows(out: pd.DataFrame, brs, period: float, duration: float, min_snr: float,
+                    min_duration: float, mag_ds) -> None:
+    """What the SOE brackets and MAG1B say about the windows: logged and in ``out.attrs``
+    (``windows_per_bracket``; ``mag1b`` with ``mag_ds``). Reported, never required."""
+    log.info("%d sub-manoeuvre window(s): %s", len(out), ", ".join(out["kind"]) if len(out) else "none")
+    per_bracket = [int(((out["start"] >= b0 - period) & (out["stop"] <= b1 + period)).sum()) for b0, b1 in brs]
+    for (b0, b1), n_in in zip(brs, per_bracket):
+        log.info("SOE bracket %.1f-%.1f (%.1f h): %d window(s) from the ACC", b0, b1, (b1 - b0) / 3600.0, n_in)
+    out.attrs["windows_per_bracket"] = per_bracket
+    if mag_ds is not None:
+        try:
+            out.attrs["mag1b"] = compare_with_mag1b(out, mag1b_bursts(mag_ds, brs, period, duration, min_snr,
+                                                                      min_duration), period)
+        except (KeyError, ValueError, IndexError) as exc:   # an optional cross-check: say so, go on
+            log.warning("MAG1B comparison not made: %s: %s", type(exc).__name__, exc)
+
+
 def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
     """Sub-manoeuvre windows from the ACC1A angular accelerations alone (module docstring, steps 1-4).
 
@@ -395,112 +495,32 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
     # (the lock-in average of a burst of length L is flat over L - 2T), still longer than
     # the envelope of a pulse or a filter transient (about one average, 2 T)
     min_duration = float(wc["min_duration_s"])
-    steady_n = max(1, int(round(max(min_duration - 2 * period, 2 * period)
-                                * float(acc_ds.attrs.get("sampling_hz", 10.0)))))
-    fc = flt.filter_config(cfg)
     fs = float(acc_ds.attrs.get("sampling_hz", 10.0))
-    ds = acc_ds.transpose("time", "axis").sel(axis=list(AXES))
-    t = np.asarray(ds["time"].values, float)
-    ang = np.asarray(ds["ang_acc"].values, float)
-    t, ang, bridged = flt.bridge_short_gaps(t, ang, fs, float(fc["bridge_max_s"]))
-    segs = flt.contiguous_segments(t, fs, acc_ds.attrs.get("gap_starts", ()), acc_ds.attrs.get("gap_stops", ()))
-    sos = flt.butterworth_cascade(fc["cascade"], fs)
-    bp = flt.filter_segments(ang, segs, sos, fc["detrend"], True)
-
-    env = np.full_like(bp, np.nan)
-    for s in segs:
-        if s.stop - s.start > 2:
-            env[s] = lockin_envelope(bp[s], t[s], 1.0 / period, fs, 2 * period)
-    good = np.all(np.isfinite(env), axis=1)
-    if good.sum() < 10 * period * fs:
-        log.warning("too little ACC1A data (%d usable samples) to detect sub-manoeuvres", int(good.sum()))
+    steady_n = max(1, int(round(max(min_duration - 2 * period, 2 * period) * fs)))
+    lockin = _lockin_snr(acc_ds, cfg, period)
+    if lockin is None:
         return pd.DataFrame(columns=COLUMNS)
-    sigma = np.nanquantile(env[good], 0.25, axis=0) / 0.7585
-    snr = env / sigma[None, :]
-    # combined over the axes (the cross-coupled axes share the burst's time profile)
-    snr_max = np.sqrt(np.sum(np.where(np.isfinite(snr), snr, 0.0) ** 2, axis=1))
-    dom = np.argmax(np.where(np.isfinite(snr), snr, 0.0), axis=1)
+    t, ang, snr, snr_max, dom = lockin
     # a sub-manoeuvre holds its 83 mHz amplitude for the whole duration; a thruster pulse or a
     # filter transient lasts about one lock-in average (2 periods). The grey opening over
     # half the duration (the largest level held for that long around each sample) keeps
     # the burst's plateau and flanks and removes the short spikes before any threshold
     steady = ndimage.grey_opening(snr_max, size=steady_n, mode="nearest")
     brs = _bracket_records(brackets) or [(t[0], t[-1])]
+    min_piece = min(0.3 * duration, 0.9 * min_duration)
     rows = []
     for b0, b1 in brs:
-        inb = (t >= b0 - period) & (t <= b1 + period)
-        # half of the local maximum: the lock-in average of a burst crosses it at the burst's
-        # edges (and the filters' ringing of a strong burst stays below it)
-        # the local maximum over ± 4 periods: enough to reach a burst's plateau from its
-        # lock-in ramp (2 T) and past a strong burst's filter ringing, short enough that a
-        # weak burst a couple of minutes from a strong one is not masked by it
-        local_max = ndimage.maximum_filter1d(np.where(inb, steady, 0.0), int(8 * period * fs), mode="constant")
-        det = inb & (steady > np.maximum(min_snr, 0.5 * local_max))
-        # close holes shorter than one period
-        det = ndimage.binary_closing(det, np.ones(int(period * fs), bool)) & inb
-        for a, b in _runs(det):
-            # split where the dominant axis changes (smoothed over two periods)
-            d = dom[a:b]
-            pieces = []
-            start = a
-            for k in range(1, d.size):
-                if d[k] != d[k - 1]:
-                    # accept a change only if it persists for > one period
-                    nxt = d[k: k + int(period * fs)]
-                    if nxt.size and np.all(nxt == d[k]):
-                        pieces.append((start, a + k))
-                        start = a + k
-            pieces.append((start, b))
-            # an axis change marks two sub-manoeuvres only if both sides are long enough to be
-            # one: a short stretch where a cross-coupled axis leads (it follows the slowly
-            # turning field) belongs to its neighbour
-            min_piece = min(0.3 * duration, 0.9 * min_duration)
-            pieces = _merge_short_pieces(pieces, t, min_piece)
-            for p0, p1 in pieces:
+        for a, b in _bracket_runs(t, steady, b0, b1, period, fs, min_snr):
+            for p0, p1 in _split_at_axis_changes(dom, a, b, t, period, fs, min_piece):
                 if (t[p1 - 1] - t[p0]) < min_piece:
                     continue
                 ax = int(np.bincount(dom[p0:p1], minlength=3).argmax())
-                s0 = t[p0]
-                s1 = t[p1 - 1]
-                # the stretch is refined as a whole (a burst of any length is one run of
-                # half-cycles); what it leaves over on either side, if long enough to be a
-                # sub-manoeuvre of its own (two bursts whose envelopes merged), is refined next
-                todo = [(s0, s1)]
-                while todo:
-                    e0, e1 = todo.pop()
-                    st, sp, amp = refine_edges(t, ang, e0, e1, period, search_s=min(60.0, duration / 3),
-                                               duration_s=duration, min_snr=min_snr)
-                    if np.isfinite(amp) and sp > st:
-                        if st - e0 >= min_duration + period:
-                            todo.append((e0, st - period))
-                        if e1 - sp >= min_duration + period:
-                            todo.append((sp + period, e1))
-                    inwin = (t >= st) & (t < sp)
-                    steadiness = envelope_steadiness(t, snr_max, st, sp, period)
-                    if not np.isfinite(amp) or sp - st < min_duration - 0.5 * period or not steadiness >= 0.5:
-                        # a pulse or a transient (its envelope a peak on its own skirts), not a
-                        # sub-manoeuvre (steady over the whole duration)
-                        log.info("candidate %.1f-%.1f rejected: %.0f s long, envelope steadiness %.2f",
-                                 st, sp, sp - st, steadiness)
-                        continue
-                    score = float(np.median(snr[inwin, ax])) if inwin.any() else float("nan")
-                    rows.append({"kind": kind_of_af_axis(AXES[ax], cfg.get("af_to_srf")), "axis": AXES[ax],
-                                 "start": st, "stop": sp, "score": score})
+                rows += _refined_windows(t, ang, snr, snr_max, t[p0], t[p1 - 1], ax, period, duration,
+                                         min_duration, min_snr, cfg.get("af_to_srf"))
     out = pd.DataFrame(rows, columns=COLUMNS)
     if len(out):
         out = out.sort_values("start").drop_duplicates(subset=["start"]).reset_index(drop=True)
-    log.info("%d sub-manoeuvre window(s): %s", len(out), ", ".join(out["kind"]) if len(out) else "none")
-    # what the SOE and MAG1B say about the same sub-manoeuvres (reported, never required)
-    per_bracket = [int(((out["start"] >= b0 - period) & (out["stop"] <= b1 + period)).sum()) for b0, b1 in brs]
-    for (b0, b1), n_in in zip(brs, per_bracket):
-        log.info("SOE bracket %.1f-%.1f (%.1f h): %d window(s) from the ACC", b0, b1, (b1 - b0) / 3600.0, n_in)
-    out.attrs["windows_per_bracket"] = per_bracket
-    if mag_ds is not None:
-        try:
-            out.attrs["mag1b"] = compare_with_mag1b(out, mag1b_bursts(mag_ds, brs, period, duration, min_snr,
-                                                                      min_duration), period)
-        except (KeyError, ValueError, IndexError) as exc:   # an optional cross-check: say so, go on
-            log.warning("MAG1B comparison not made: %s: %s", type(exc).__name__, exc)
+    _report_windows(out, brs, period, duration, min_snr, min_duration, mag_ds)
     return out
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import xarray as xr
 
-from cmoffset.attitude.sca1b import (
+from cmoffset.attitude.quaternions import (
     body_rate,
     quat_multiply,
     quat_to_matrix,
@@ -69,10 +69,10 @@ def test_rates_at_10hz_square_wave_manoeuvre_and_time_lag():
 
 
 def test_amplitude_gls_is_unbiased_and_its_covariance_honest():
-    """The per-window amplitude GLS (cmoffset.attitude.sca1b.amplitude_gls) in its own model: c_j = d × a_j + ε,
+    """The per-window amplitude GLS (cmoffset.attitude.eiv.amplitude_gls) in its own model: c_j = d × a_j + ε,
     y_j = a_j + δ, with star-camera-like attitude-amplitude noise (2.6e-7 rad/s² about SRF X, Y, 7.6e-7
     about Z: 12/12/35 µrad over a 180 s window) and a weak yaw/pitch amplitude (SNR ~ 2-40 per window)."""
-    from cmoffset.attitude.sca1b import amplitude_gls
+    from cmoffset.attitude.eiv import amplitude_gls
 
     rng = np.random.default_rng(3)
     d = np.array([-99e-6, 45e-6, 97e-6])  # AF

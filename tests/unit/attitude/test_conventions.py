@@ -83,7 +83,7 @@ def test_wrong_af_to_srf_is_a_convention_mismatch(event):
     (0.95, 0.95, 0.99, True, 0.07, None),
 ])
 def test_axis_verdict_tells_convention_errors_from_what_is_none(gain, rho, rho_exp, checked, sd_z, expect):
-    from cmoffset.attitude.sca1b import axis_convention_verdict
+    from cmoffset.attitude.conventions import axis_convention_verdict
     v = axis_convention_verdict(gain, rho, rho_exp, checked, sd_z, 0.9)
     assert (v is None) if expect is None else (v is not None and v.startswith({"negative": "negative ACC/SCA1B angular gain",
                                                                                "correlation": "in-band"}[expect]))

@@ -15,7 +15,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from cmoffset.attitude.sca1b import quat_multiply, sigma_raised_to_joint_crb
+from cmoffset.attitude.eiv import sigma_raised_to_joint_crb
+from cmoffset.attitude.quaternions import quat_multiply
 from cmoffset.event import estimate_event
 from cmoffset.simulate import simulate_event
 from cmoffset.simulate.rotations import small_rotation_quat

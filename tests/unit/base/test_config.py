@@ -39,7 +39,7 @@ def test_deep_update_merges_nested():
 
 SECTIONS = {"filters": ("cmoffset.estimator.filters:filter_config", "bridge_max_s"),
             "estimate": ("cmoffset.estimator.prepare:estimate_config", "guard_s"),
-            "sca1b": ("cmoffset.attitude.sca1b:sca_config", "max_lag_s"),
+            "sca1b": ("cmoffset.attitude.rates:sca_config", "max_lag_s"),
             "mission": ("cmoffset.mission.calibration:mission_config", "trim_sigma_um"),
             "fetch": ("cmoffset.sources.fetch:fetch_settings", "backoff_s")}
 
