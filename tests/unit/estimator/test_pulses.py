@@ -17,11 +17,11 @@ from cmoffset.estimator.filters import (
     detect_pulses,
     detect_pulses_against_mtq,
     edge_template,
-    mtq_edges,
     mtq_square_wave_model,
     pulse_false_alarm_probability,
     pulse_intervals,
 )
+from cmoffset.estimator.signal_model import square_wave_edges
 
 FS, T = 10.0, 12.0
 LIN_ASD = np.array([1e-9, 1e-10, 1e-10])   # m/s²/√Hz, AF x, y, z (cmoffset.simulate.instruments)
@@ -53,7 +53,7 @@ def manoeuvre_signal(n_win, noise, rise_s, ringing, seed, duration=180.0, spacin
     for i in range(n_win):
         # the window's edges anywhere between two samples (the estimated edges: 0.01 s grid)
         st = round(1300.0 + i * spacing + rng.uniform(0.0, 0.1), 2)
-        edges = mtq_edges(st, st + duration, T)
+        edges = square_wave_edges(st, st + duration, T)
         levels = np.r_[0.0, np.where(np.arange(edges.size - 1) % 2 == 0, 1.0, -1.0), 0.0]
         sq = np.zeros(n)
         for k, e in enumerate(edges):

@@ -12,8 +12,8 @@ from cmoffset.estimator.windows import (
     kind_of_af_axis,
     lockin_envelope,
     refine_edges,
-    square_wave,
 )
+from cmoffset.estimator.signal_model import square_wave_phase
 
 CFG = {"af_to_srf": {"x": "+Y", "y": "+Z", "z": "+X"},
        "windows": {"period_s": 12.0, "duration_s": 180.0, "min_snr": 8.0},
@@ -63,7 +63,7 @@ def test_kind_follows_the_frame_mapping():
 
 def test_refine_edges_on_a_clean_burst():
     t = np.arange(0.0, 600.0, 0.1)
-    x = 1e-5 * square_wave(t, 100.3, 12.0) * ((t >= 100.3) & (t < 280.3))
+    x = 1e-5 * square_wave_phase(t, 100.3, 12.0) * ((t >= 100.3) & (t < 280.3))
     x = x + 1e-8 * np.random.default_rng(0).standard_normal(t.size)
     s, e, amp = refine_edges(t, x, 110.0, 270.0, 12.0, duration_s=180.0)
     # the edge lies between two 10 Hz samples: found to within half a sample (+ grid step)
@@ -138,7 +138,7 @@ def test_mission_pulse_pair_is_not_a_window(mission_events):
 def test_envelope_steadiness_burst_versus_pulse():
     fs, T = 10.0, 12.0
     t = np.arange(0.0, 600.0, 1 / fs)
-    burst = square_wave(t, 200.0, T) * ((t >= 200.0) & (t < 380.0))
+    burst = square_wave_phase(t, 200.0, T) * ((t >= 200.0) & (t < 380.0))
     env = lockin_envelope(burst[:, None], t, 1 / T, fs, 2 * T)[:, 0]
     # flat over the burst without its lock-in ramps: exactly 1 up to the sampling ripple
     assert envelope_steadiness(t, env, 200.0, 380.0, T) == pytest.approx(1.0, abs=0.02)
@@ -158,7 +158,7 @@ def test_lockin_envelope_refuses_a_one_dimensional_signal():
 
 def test_refine_edges_across_a_data_gap():
     t = np.arange(0.0, 600.0, 0.1)
-    x = 1e-5 * square_wave(t, 100.3, 12.0) * ((t >= 100.3) & (t < 280.3))
+    x = 1e-5 * square_wave_phase(t, 100.3, 12.0) * ((t >= 100.3) & (t < 280.3))
     x = x + 1e-8 * np.random.default_rng(1).standard_normal(t.size)
     keep = ~((t > 167.0) & (t < 171.3))          # 4.3 s of epochs missing inside the burst
     s, e, amp = refine_edges(t[keep], x[keep], 110.0, 270.0, 12.0, duration_s=180.0)
@@ -180,7 +180,7 @@ def burst_dataset(bursts, span=(0.0, 6000.0), seed=0):
     ang = rng.standard_normal((t.size, 3)) * ANG_ASD_AF * np.sqrt(5.0)
     for st, length, ax, amp in bursts:
         on = (t >= st) & (t < st + length)
-        ang[on, "xyz".index(ax)] += amp * square_wave(t[on], st, 12.0)
+        ang[on, "xyz".index(ax)] += amp * square_wave_phase(t[on], st, 12.0)
     lin = rng.standard_normal((t.size, 3)) * 1e-10
     return xr.Dataset({"lin_acc": (("time", "axis"), lin), "ang_acc": (("time", "axis"), ang)},
                       coords={"time": t, "axis": ["x", "y", "z"]},
@@ -231,7 +231,7 @@ def test_windows_compared_with_mag1b_torquer_bursts(caplog):
     cur = np.random.default_rng(5).normal(0.0, 0.5, (t1.size, 6))
     for (st, length, _, _), col in zip(bursts[:2], (2, 0)):
         on = (t1 >= st) & (t1 < st + length)
-        cur[on, col] += 110.0 * square_wave(t1[on], st, 12.0)
+        cur[on, col] += 110.0 * square_wave_phase(t1[on], st, 12.0)
     mag = xr.Dataset({"mtq_current": (("time", "torquer"), cur)},
                      coords={"time": t1, "torquer": ["1A", "2A", "1B", "2B", "3A", "3B"]})
     with caplog.at_level(logging.INFO, logger="cmoffset.estimator.windows"):
@@ -258,7 +258,7 @@ def test_mag1b_torquers_reading_exactly_zero_between_bursts_are_not_ignored():
     starts = [(600.0, 1), (1500.0, 4), (2400.0, 1), (3300.0, 0), (4200.0, 0)]   # 1A used in two bursts only
     for st, col in starts:
         on = (t >= st) & (t < st + 180.0)
-        cur[on, col] = 110.0 * square_wave(t[on], st, 12.0)
+        cur[on, col] = 110.0 * square_wave_phase(t[on], st, 12.0)
     mag = xr.Dataset({"mtq_current": (("time", "torquer"), cur)},
                      coords={"time": t, "torquer": ["1A", "2A", "1B", "2B", "3A", "3B"]})
     found = mag1b_bursts(mag, [(0.0, 6000.0)], 12.0, 180.0, 8.0, 60.0)

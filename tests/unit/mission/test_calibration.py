@@ -1,5 +1,5 @@
 """Mission-level calibration of the ACC angular channels and the torquer-locked coupling
-(cmoffset.mission.calibration), on the project's simulator and on pure arrays.
+(cmoffset.mission.calibration and its parts), on the project's simulator and on pure arrays.
 
 Simulated events are short (pad 300 s, the compact plan) and few: 6 with an injected angular
 calibration error K (scales +3 / -3 / +2 %, misalignment |θ| = 1.3 mrad), 4 without. The
@@ -17,6 +17,11 @@ import yaml
 from scipy.stats import chi2
 
 from cmoffset.mission import calibration as cal
+from cmoffset.mission import angular_scale as ang
+from cmoffset.mission import calibrated_offset as cof
+from cmoffset.mission import coupling as cpl
+from cmoffset.mission import dipole as dip
+from cmoffset.mission import event_design as evd
 from cmoffset.estimator import filters as flt
 from cmoffset.event import estimate_event
 from cmoffset.estimator.prepare import prepare_event
@@ -99,7 +104,7 @@ def test_acc_cal_removes_the_bias_of_K(k_events):
         s = res["solutions"][e["estimate"]["event_id"]]
         err_acc.append(_arr(a["d_srf_um"]) - d_true)
         err_cal.append(np.asarray(s["d_srf_um"]) - d_true)
-        err_exact.append(np.asarray(cal.calibrated_offset(e["filtered"], e["estimate"], exact, CFG)["d_srf_um"]) - d_true)
+        err_exact.append(np.asarray(cof.calibrated_offset(e["filtered"], e["estimate"], exact, CFG)["d_srf_um"]) - d_true)
         crb.append(_arr(a["crb_srf_um"]))
         sig_cal.append(np.asarray(s["sigma_calibration_srf_um"]))
         z.append(err_cal[-1] / np.asarray(s["sigma_srf_um"]))
@@ -189,7 +194,7 @@ def _coupling_blocks(events, C):
         sel = used & np.isin(win, idx)
         lin = f["lin_acc_filtered"].values[sel] + m_f[sel] @ C.T @ R
         wd = f["ang_acc_filtered"].values[sel] @ Kinv.T
-        out.append({"A": cal.angular_design_matrix(wd), "l": lin, "m_f": m_f[sel], "window": win[sel]})
+        out.append({"A": evd.angular_design_matrix(wd), "l": lin, "m_f": m_f[sel], "window": win[sel]})
     return out, R
 
 
@@ -200,7 +205,7 @@ def test_coupling_recovered_where_identifiable_and_flagged_where_not(k_events):
     blocks, R = _coupling_blocks(k_events, C)
     # prior sd 1e-12 (2.75e-11 m/s² at full dipole, ~2.5 µm of d on a roll): "small"
     prior = 1e-12
-    res = cal.coupling_adjustment(blocks, CFG["estimate"]["weights_af"], R, prior_sigma=prior)
+    res = cpl.coupling_adjustment(blocks, CFG["estimate"]["weights_af"], R, prior_sigma=prior)
     det = res["determined"]
     z = (res["C"] - C) / res["sigma_C"]
     # into SRF X and Z (the sensitive AF z and y channels) the coupling is identifiable from
@@ -246,16 +251,16 @@ def _truth_filtered_dipole(e: dict) -> np.ndarray:
 
 
 def _with_filtered_dipole(e: dict) -> dict:
-    """filtered.nc with the coupling's regressor (calibration.DIPOLE_VARIABLE) from the event's
+    """filtered.nc with the coupling's regressor (dipole.DIPOLE_VARIABLE) from the event's
     MAG1B torquer currents on the ACC square wave (calibration.filtered_dipole)."""
-    e["filtered"] = cal.filtered_dipole(e["filtered"], _simulated_mag1b(e), CFG)
+    e["filtered"] = dip.filtered_dipole(e["filtered"], _simulated_mag1b(e), CFG)
     return e
 
 
 def test_the_dipole_regressor_from_mag1b_on_the_acc_square_wave(k_events):
     e = k_events[0]
-    f = cal.filtered_dipole(e["filtered"], _simulated_mag1b(e), CFG)
-    got = f[cal.DIPOLE_VARIABLE].values
+    f = dip.filtered_dipole(e["filtered"], _simulated_mag1b(e), CFG)
+    got = f[dip.DIPOLE_VARIABLE].values
     ref = _truth_filtered_dipole(e)
     used = f["used"].values.astype(bool)
     # the ACC windows' edges are within 0.1 s of the truth (windows.py, the simulated mission)
@@ -349,7 +354,7 @@ def _synthetic_pairs(rng, K, n_windows=40, snr=(8.0, 40.0)):
         beta = K @ y_true + rng.normal(0.0, sd_b)
         pairs.append({"beta_af": beta, "var_beta_af": sd_b**2, "y_af": y, "var_y_af": sd_y**2,
                       "snr_sca": float(np.max(np.abs(y) / sd_y)),
-                      "snr_sca_expected": cal.sca_snr_expected(beta, sd_y**2), "kind": "x"})
+                      "snr_sca_expected": ang.sca_snr_expected(beta, sd_y**2), "kind": "x"})
     return pairs
 
 
@@ -359,7 +364,7 @@ def test_calibration_estimator_unbiased_and_its_sigma_honest():
     n_mc = 200
     est, sig = [], []
     for _ in range(n_mc):
-        c = cal.angular_calibration(_synthetic_pairs(rng, K), min_sca_snr=0.0, scale_sigma=1.0,
+        c = ang.angular_calibration(_synthetic_pairs(rng, K), min_sca_snr=0.0, scale_sigma=1.0,
                                     misalign_sigma_rad=1.0)
         est.append(c["K"].ravel())
         sig.append(c["sigma_K"].ravel())
@@ -382,7 +387,7 @@ def test_uncorrected_normal_equations_would_be_attenuated():
         p = _synthetic_pairs(rng, K, snr=(5.0, 6.0))
         b = np.array([q["beta_af"] for q in p]), np.array([q["var_beta_af"] for q in p])
         y = np.array([q["y_af"] for q in p]), np.array([q["var_y_af"] for q in p])
-        Nc, rhs, N = cal.angular_calibration_normal_equations(b[0], b[1], y[0], y[1], K)
+        Nc, rhs, N = ang.angular_calibration_normal_equations(b[0], b[1], y[0], y[1], K)
         att.append(np.diag(np.linalg.solve(N, rhs).reshape(3, 3)))
     # E[K̂_aa] ≈ 1 / (1 + 1/SNR²) = 0.97 at SNR 5.5: far below 1 against its standard error
     m = np.mean(att)
@@ -450,7 +455,7 @@ def test_acc_cal_rows_take_the_coupling_regressor_from_the_events_mag1b(coupling
         eid = e["estimate"]["event_id"]
         d = tmp_path / "events" / eid
         d.mkdir(parents=True)
-        write_netcdf_atomic(e["filtered"].drop_vars(cal.DIPOLE_VARIABLE), d / "filtered.nc")
+        write_netcdf_atomic(e["filtered"].drop_vars(dip.DIPOLE_VARIABLE), d / "filtered.nc")
         write_estimate_json(d / "estimate.json", e["estimate"])
         mag = write_mag1b(d / "MAG1B.txt", _simulated_mag1b(e), satellite="C")
         (d / "inputs.json").write_text(json.dumps({"files": {"MAG1B": [str(mag)]},

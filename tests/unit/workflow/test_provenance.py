@@ -87,8 +87,14 @@ def _all_step_digests():
     ("io/jpl.py", {"aggregate", "simulate_mission"}),   # the JPL table: paired in the aggregate, simulated
     ("simulate/orbit.py", {"simulate_mission"}),
     ("event.py", {"nb_estimate"}),   # the event's solution only: filtered.nc comes from prepare
-    # 02_spectra takes the noise runs from it; the calibration uses its config defaults
-    ("estimator/prepare.py", {"nb_filter", "nb_spectra", "nb_estimate", "aggregate"}),
+    # 02_spectra takes the noise runs from it; the aggregate reads filtered.nc and runs none of it
+    # (it reached prepare only through the SCA1B module while the square wave lived there)
+    ("estimator/prepare.py", {"nb_filter", "nb_spectra", "nb_estimate"}),
+    # the torque's square wave: the window search, the filters' edge model, the SCA1B model, the
+    # mission's dipole and filtered square-wave basis
+    ("estimator/signal_model.py", {"windows", "nb_filter", "nb_spectra", "nb_estimate", "aggregate"}),
+    ("attitude/parametric.py", {"nb_estimate"}),
+    ("mission/dipole.py", {"aggregate"}),
 ])
 def test_a_library_edit_changes_the_code_digest_of_the_steps_that_run_it(tmp_path, monkeypatch, module, expected):
     pkg = _package_copy(tmp_path, monkeypatch)
