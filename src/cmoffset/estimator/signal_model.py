@@ -13,10 +13,16 @@ so the last edge is the half-period grid point nearest ``stop``, and the unit wa
 (each half-period closed at its start, open at its end). Every part of the package that needs
 the torque's shape takes it from here: the ACC window search (:mod:`cmoffset.estimator.windows`,
 the unbounded wave :func:`square_wave_phase`), the edge-template model of the filters
-(:func:`cmoffset.estimator.filters.mtq_square_wave_model`, :func:`square_wave_levels`), the SCA1B attitude model
-(:mod:`cmoffset.attitude.parametric`: :func:`square_wave_torque_basis`,
-:func:`square_wave_attitude_basis`) and the mission's MAG1B dipole
-(:mod:`cmoffset.mission.dipole`, :func:`square_wave` ending at ``stop`` itself).
+(:func:`cmoffset.estimator.filters.mtq_square_wave_model`: :func:`square_wave_edges`,
+:func:`square_wave_levels`), the SCA1B attitude model (:mod:`cmoffset.attitude.parametric`:
+:func:`square_wave_torque_basis`, :func:`square_wave_attitude_basis`), the mission's filtered
+square-wave basis (:mod:`cmoffset.mission.window_amplitudes`) and its MAG1B dipole
+(:mod:`cmoffset.mission.dipole`: :func:`square_wave` ending at ``stop`` itself).
+
+Where the callers' copies differed, the difference is a parameter: the window search's wave is
+unbounded (:func:`square_wave_phase`; the same values as :func:`square_wave` inside the window),
+and the dipole's wave ends at ``stop`` rather than at the last edge (``end="stop"``; the same
+wave whenever ``stop`` lies on the half-period grid, as the refined windows' stops do).
 
 Layer: the bottom of the estimator; imports nothing from the package.
 """

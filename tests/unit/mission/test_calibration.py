@@ -252,7 +252,7 @@ def _truth_filtered_dipole(e: dict) -> np.ndarray:
 
 def _with_filtered_dipole(e: dict) -> dict:
     """filtered.nc with the coupling's regressor (dipole.DIPOLE_VARIABLE) from the event's
-    MAG1B torquer currents on the ACC square wave (calibration.filtered_dipole)."""
+    MAG1B torquer currents on the ACC square wave (dipole.filtered_dipole)."""
     e["filtered"] = dip.filtered_dipole(e["filtered"], _simulated_mag1b(e), CFG)
     return e
 
