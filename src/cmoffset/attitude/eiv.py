@@ -103,7 +103,8 @@ def linear_amplitudes(lin_f, basis_f, sl, valid, psd, fs_hz: float, q_lin=None):
     """Square-wave amplitudes of the band-passed linear accelerations in one window, per AF axis.
 
     Least squares of ``lin_f`` (minus ``q_lin``, the ω×(ω×d) part, if given) over the window's
-    usable samples on its two band-passed unit shapes ``basis_f`` (:func:`cmoffset.attitude.parametric.parametric_model`). The
+    usable samples on its two band-passed unit shapes ``basis_f``
+    (:func:`cmoffset.attitude.parametric.parametric_model`). The
     covariance E of that least squares under the noise PSD outside the windows is
     G⁻¹ (Σ_k Re(B̂_kᴴ B̂_k) S_a(f_k) fs / n) G⁻¹ with G = BᵀB, the DFT form of Bᵀ Σ_a B for
     stationary noise of one-sided PSD S_a (axes independent; the k = 0 term left out).

@@ -40,7 +40,8 @@ def fit_window_attitude(t_sca, theta, start: float, stop: float, period_s: float
     θ(t) = α0 B0(t) + α1 B1(t) + polynomial(t) (degree ``poly_degree`` in the window's normalised
     time: the slow attitude motion, gravity-gradient and gyroscopic torques, the long-period
     star-camera error), with B0, B1 the double integrals of the square wave and of its linear
-    drift (:func:`cmoffset.estimator.signal_model.square_wave_attitude_basis`; edges from the window timing, period known).
+    drift (:func:`cmoffset.estimator.signal_model.square_wave_attitude_basis`; edges from the
+    window timing, period known).
     Only the samples inside the window: the mean rate that the first half-cycle leaves (3 α0 s)
     would inform α0 far more than the oscillation, but only if the attitude motion across the
     window edges were polynomial — the attitude control resumes there (fitting ±60 s beyond the
@@ -52,7 +53,8 @@ def fit_window_attitude(t_sca, theta, start: float, stop: float, period_s: float
     t_sca : array_like, shape (n,)
         SCA1B epochs (GPS s) on the time scale of ``start`` and ``stop``.
     theta : array_like, shape (n, 3)
-        Integrated body rate θ (rad, SRF; :func:`cmoffset.attitude.quaternions.integrated_body_rate`); epochs with a non-finite
+        Integrated body rate θ (rad, SRF;
+        :func:`cmoffset.attitude.quaternions.integrated_body_rate`); epochs with a non-finite
         component are left out.
     start, stop : float
         The window (GPS s).
@@ -236,13 +238,17 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     -------
     dict
         The solution of :func:`cmoffset.estimator.solution.solve`, its d and σ replaced by the EIV-corrected
-        ones (:func:`cmoffset.attitude.eiv.eiv_correction`; the least squares kept as ``d_uncorrected_srf_um``) when a
+        ones (:func:`cmoffset.attitude.eiv.eiv_correction`; the least squares kept as
+        ``d_uncorrected_srf_um``) when a
         noise PSD is available, plus ``time_lag_s`` (s), ``method`` ("parametric"),
         ``window_fits`` (per window: amplitude and drift in rad/s², SRF, their σ, σ_θ in rad,
-        epochs), ``crb_srf_um`` (the joint ACC linear + SCA1B Cramér–Rao bound, :func:`cmoffset.attitude.eiv.joint_crb`;
-        σ is raised to it where below it, ``sigma_raised_to_crb``, :func:`cmoffset.attitude.eiv.sigma_raised_to_joint_crb`),
+        epochs), ``crb_srf_um`` (the joint ACC linear + SCA1B Cramér–Rao bound,
+        :func:`cmoffset.attitude.eiv.joint_crb`;
+        σ is raised to it where below it, ``sigma_raised_to_crb``,
+        :func:`cmoffset.attitude.eiv.sigma_raised_to_joint_crb`),
         ``crb_linear_noise_srf_um`` (the bound if α were exact), ``convention_check``
-        (:func:`cmoffset.attitude.conventions.convention_check`); ``windows_dropped`` includes the windows the SCA1B fit could not
+        (:func:`cmoffset.attitude.conventions.convention_check`); ``windows_dropped`` includes the
+        windows the SCA1B fit could not
         take. The ACC-only bound is the acc solution's ``crb_srf_um``.
     """
     recs = window_records(windows)

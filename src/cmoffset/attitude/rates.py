@@ -47,7 +47,8 @@ def sca_config(cfg: dict) -> dict:
 def sca1b_rates_af(sca_ds, time_acc, cfg: dict, lag_s: float = 0.0):
     """SCA1B ω and ω̇ in AF at the ACC epochs, the SCA1B time scale shifted by ``lag_s``.
 
-    :func:`cmoffset.attitude.quaternions.rates_at` at SCA time = ACC time - ``lag_s``, rotated SRF -> AF (v_AF = Rᵀ v_SRF,
+    :func:`cmoffset.attitude.quaternions.rates_at` at SCA time = ACC time - ``lag_s``, rotated SRF
+    -> AF (v_AF = Rᵀ v_SRF,
     R of ``af_to_srf``).
 
     Parameters

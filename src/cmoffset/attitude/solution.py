@@ -29,7 +29,8 @@ log = logging.getLogger(__name__)
 def sca1b_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     """The attitude-based solution (paper §2.2): SCA1B ω̇ with the ACC linear accelerations.
 
-    ``sca1b.method`` chooses the estimator: ``parametric`` (default; :func:`cmoffset.attitude.parametric.parametric_solution`,
+    ``sca1b.method`` chooses the estimator: ``parametric`` (default;
+    :func:`cmoffset.attitude.parametric.parametric_solution`,
     unbiased with a noisy star camera) or ``differenced`` (:func:`differenced_solution`: the
     paper's eq. 6 rates differentiated, corrected for the 1 s differencing gain at the manoeuvre
     frequency; errors in variables make it shrink toward zero when the attitude noise is tens of
@@ -62,8 +63,10 @@ def sca1b_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
 def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     """SCA1B solution from the rates of 1 s quaternion differences (eq. 6).
 
-    ω and ω̇ from :func:`cmoffset.attitude.quaternions.rates_at` (splined to the ACC's 10 Hz epochs), time-aligned to the ACC by
-    cross-correlation of the band-passed ω̇ over the windows (:func:`cmoffset.attitude.quaternions.time_lag` within
+    ω and ω̇ from :func:`cmoffset.attitude.quaternions.rates_at` (splined to the ACC's 10 Hz
+    epochs), time-aligned to the ACC by
+    cross-correlation of the band-passed ω̇ over the windows
+    (:func:`cmoffset.attitude.quaternions.time_lag` within
     ± ``sca1b.max_lag_s``; zero lag when fewer than 100 samples are usable), filtered like the ACC,
     ω̇ divided by the differencing gain sinc(f0 Δt) at f0 = 1 / ``windows.period_s`` (the
     band-passed ω̇ is the fundamental to within the cascade's suppression of the 3rd harmonic)

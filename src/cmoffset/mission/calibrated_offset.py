@@ -1,7 +1,8 @@
 """The calibrated ACC-only offset of one event (method ``acc_cal``).
 
 d_cal = d_acc + [d(K) − d(I)] (:func:`calibrated_solution_change`), the coupling removed where
-one is given (:func:`cmoffset.mission.coupling.coupling_solution_jacobian`), and its covariance with the calibration's,
+one is given (:func:`cmoffset.mission.coupling.coupling_solution_jacobian`), and its covariance
+with the calibration's,
 the linear scales' and the coupling's shares (:func:`calibration_jacobian`,
 :func:`linear_scale_jacobian`; :func:`calibrated_offset`).
 """
@@ -146,7 +147,8 @@ def calibrated_offset(filtered, estimate: dict, calibration: dict, cfg: dict, co
     """The ``acc_cal`` solution of one event.
 
     The ACC-only offset with the angular channels calibrated by K and, with ``coupling``
-    (:func:`cmoffset.mission.coupling.coupling_adjustment` over the satellite's events), the torquer-locked coupling removed
+    (:func:`cmoffset.mission.coupling.coupling_adjustment` over the satellite's events), the
+    torquer-locked coupling removed
     (eq. cal-3), and its covariance
 
         C = C_noise + σ_lin² J_s J_sᵀ + J_K C_K J_Kᵀ + J_C C_C J_Cᵀ      (SRF, µm²)
@@ -168,7 +170,8 @@ def calibrated_offset(filtered, estimate: dict, calibration: dict, cfg: dict, co
     cfg : dict
         The configuration (``estimate``, ``af_to_srf``).
     coupling : dict, optional
-        :func:`cmoffset.mission.coupling.coupling_adjustment` (``C``, ``cov``); used where filtered.nc holds the dipole.
+        :func:`cmoffset.mission.coupling.coupling_adjustment` (``C``, ``cov``); used where
+        filtered.nc holds the dipole.
 
     Returns
     -------

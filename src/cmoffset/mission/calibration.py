@@ -12,22 +12,27 @@ Observation equation (per sub-manoeuvre w, AF):
 
     β_w = K y_w + n_β − K n_y                                        (cal-1)
 
-β_w: the square-wave amplitude of the band-passed ACC ω̇ (:func:`cmoffset.mission.window_amplitudes.acc_window_amplitudes`,
+β_w: the square-wave amplitude of the band-passed ACC ω̇
+(:func:`cmoffset.mission.window_amplitudes.acc_window_amplitudes`,
 the same filtered square-wave basis as the SCA1B model); y_w: the square-wave amplitude of
 the SCA1B attitude model of the same window (:func:`cmoffset.attitude.parametric.fit_window_attitude`,
 stored in estimate.json as ``sca1b.window_fits``), mapped SRF → AF. Both are noisy: y_w is
 the errors-in-variables side. Windows enter only where the SCA1B amplitude has an in-band
 SNR ≥ ``mission.min_sca_snr`` on its main axis, judged from the ACC amplitude
-(|β|/σ_y, :func:`cmoffset.mission.angular_scale.sca_snr_expected`) so that the selection does not bias y. Weights W_w = (C_β + K C_y Kᵀ)⁻¹
+(|β|/σ_y, :func:`cmoffset.mission.angular_scale.sca_snr_expected`) so that the selection does not
+bias y. Weights W_w = (C_β + K C_y Kᵀ)⁻¹
 from the measured noise of both (ACC: sandwich over the in-window residual autocovariance;
 SCA1B: the attitude fit's residual noise). The normal equations are corrected for the noise
-in y (method of moments, E[y yᵀ] = ỹ ỹᵀ + C_y, :func:`cmoffset.mission.angular_scale.angular_calibration_normal_equations`)
+in y (method of moments, E[y yᵀ] = ỹ ỹᵀ + C_y,
+:func:`cmoffset.mission.angular_scale.angular_calibration_normal_equations`)
 and combined with a weak prior K ~ I (``mission.ang_scale_prior_sigma``,
 ``mission.ang_misalign_prior_rad``), so that an entry the data do not inform stays at the
-prior with the prior's σ; :func:`cmoffset.mission.angular_scale.angular_calibration` reports which entries the data
+prior with the prior's σ; :func:`cmoffset.mission.angular_scale.angular_calibration` reports which
+entries the data
 determine (posterior variance below a quarter of the prior's).
 
-The torquer-locked coupling a += C m(t) into the linear channels (:func:`cmoffset.mission.coupling.coupling_adjustment`)
+The torquer-locked coupling a += C m(t) into the linear channels
+(:func:`cmoffset.mission.coupling.coupling_adjustment`)
 is solved with the offsets; the trims are an external scale check (:func:`trim_scale_check`).
 
 This module holds the mission-level entry points (:func:`calibrate_mission`,
@@ -91,8 +96,10 @@ def calibrate_mission(events: list[tuple], cfg: dict) -> dict:
     Returns
     -------
     dict
-        ``calibration`` (:func:`cmoffset.mission.angular_scale.angular_calibration`), ``pairs`` (the window data,
-        :func:`cmoffset.mission.window_amplitudes.window_amplitude_pairs`), ``solutions`` (event_id -> :func:`cmoffset.mission.calibrated_offset.calibrated_offset`),
+        ``calibration`` (:func:`cmoffset.mission.angular_scale.angular_calibration`), ``pairs``
+        (the window data,
+        :func:`cmoffset.mission.window_amplitudes.window_amplitude_pairs`), ``solutions`` (event_id
+        -> :func:`cmoffset.mission.calibrated_offset.calibrated_offset`),
         ``coupling`` (:func:`mission_coupling`, or None when ``mission.coupling`` is off).
     """
     mc = mission_config(cfg)
@@ -118,8 +125,10 @@ def calibrate_mission(events: list[tuple], cfg: dict) -> dict:
 def mission_coupling(events: list[tuple], calibration: dict, cfg: dict) -> dict | None:
     """The torquer-locked coupling C of one satellite, jointly with its events' offsets.
 
-    :func:`cmoffset.mission.coupling.coupling_adjustment` (prior sd ``mission.coupling_prior_sigma``) over the events whose
-    filtered.nc holds the filtered dipole (:func:`cmoffset.mission.coupling.coupling_event_block`); within one event C m(t)
+    :func:`cmoffset.mission.coupling.coupling_adjustment` (prior sd
+    ``mission.coupling_prior_sigma``) over the events whose
+    filtered.nc holds the filtered dipole (:func:`cmoffset.mission.coupling.coupling_event_block`);
+    within one event C m(t)
     has the shape of −ω̇ × d, so at least two such events are needed.
 
     Parameters
@@ -134,7 +143,8 @@ def mission_coupling(events: list[tuple], calibration: dict, cfg: dict) -> dict 
     Returns
     -------
     dict or None
-        :func:`cmoffset.mission.coupling.coupling_adjustment`'s result plus ``event_ids``; None (and a log line saying why)
+        :func:`cmoffset.mission.coupling.coupling_adjustment`'s result plus ``event_ids``; None
+        (and a log line saying why)
         with fewer than two events holding the dipole.
 
     Raises

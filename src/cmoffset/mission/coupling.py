@@ -87,7 +87,8 @@ def coupling_solution_jacobian(omega_dot_f, m_f_srf, p_diag, det_idx, K, R) -> n
 
         Δd = −N⁻¹ Aᵀ P X_C vec(C),   X_C = ∂l/∂vec(C) (cal-2),   N = Aᵀ P A        (cal-3)
 
-    (linear in C: exact), with A the ω̇ part of eq. 5 from K⁻¹ ω̇ (:func:`cmoffset.mission.event_design.angular_design_matrix`).
+    (linear in C: exact), with A the ω̇ part of eq. 5 from K⁻¹ ω̇
+    (:func:`cmoffset.mission.event_design.angular_design_matrix`).
 
     Parameters
     ----------

@@ -189,7 +189,8 @@ def window_amplitude_pairs(filtered, estimate: dict, cfg: dict) -> list[dict]:
         Per window: ``event_id``, ``start`` (GPS s), ``kind``, ``beta_af`` (3,) and
         ``var_beta_af`` (3,) (rad/s², rad²/s⁴), ``y_af`` and ``var_y_af`` (SCA1B, AF), ``snr_sca``
         (max over the axes of |y|/σ_y, observed) and ``snr_sca_expected``
-        (:func:`cmoffset.mission.angular_scale.sca_snr_expected`, the selection's). Empty when the event has no SCA1B window fits or no
+        (:func:`cmoffset.mission.angular_scale.sca_snr_expected`, the selection's). Empty when the
+        event has no SCA1B window fits or no
         ``ang_acc_filtered``.
     """
     sca = (estimate or {}).get("sca1b") or {}
