@@ -18,7 +18,7 @@
 # From `filtered.nc` (the prepared event of `01_filter`; ACC1A is not read again) and SCA1B. The paper's
 # method in cells: the design matrix of eq. 5 from the band-passed ω̇ and ω products, the weighted least
 # squares of eq. 7 with P = diag(1/100, 1, 1) in AF (eq. 8), σ0 (eq. 10) and the covariance (eq. 9); then
-# the library's solution (`estimate.solve_event`: windows checked one by one, eclipse steps regressed,
+# the library's solution (`event.solve_event`: windows checked one by one, eclipse steps regressed,
 # a σ that accounts for the residuals' correlation — the one reported — and the Cramér–Rao bound), the
 # residuals per window, the SCA1B solution (§2.2, eq. 6) and Fig. 5. Writes `estimate.json` (the library's
 # solution, with its provenance: source, sha256 of every Level-1 file read, config digest, code version).
@@ -43,8 +43,8 @@ import pandas as pd
 import xarray as xr
 from IPython.display import Image, display
 
-from cmoffset.attitude import sca1b as attitude
-from cmoffset import event as estimate, frames
+from cmoffset import event, frames
+from cmoffset.attitude import rates
 from cmoffset.estimator import kinematics, lsq, prepare
 from cmoffset.workflow import pipeline, plots
 from cmoffset.atomic import write_json_atomic
@@ -92,7 +92,7 @@ if ok:
     display(pd.DataFrame({"d_um (eq. 7)": d_srf_um, "sigma_um (eq. 9-10)": sigma_srf_um}, index=["X", "Y", "Z"]).round(2))
 
 # %% [markdown]
-# ## The library's solution (`estimate.solve_event`) — written to `estimate.json`
+# ## The library's solution (`event.solve_event`) — written to `estimate.json`
 # The same equations over the windows that pass their checks, with the steps of the linear accelerations
 # (eclipse transitions) as nuisance regressors; σ from the residuals' autocovariance (HAC) beside the
 # paper's σ (eq. 9-10) and the Cramér–Rao bound from the noise PSD of `02_spectra`. SCA1B (1 Hz) feeds the
@@ -103,7 +103,7 @@ sca = None
 if ok and cfg["sca1b"].get("enabled", True) and ctx.has_product("SCA1B"):
     sca = read_sca1b_files(ctx.level1_files("SCA1B"), *ctx.span_gps)
 noise_psd = (spectra["noise_freq"].values, spectra["noise_psd"].values) if "noise_psd" in spectra else None
-solution = state.step("solve the event", estimate.solve_event, filtered, ctx.windows, cfg, sca_ds=sca,
+solution = state.step("solve the event", event.solve_event, filtered, ctx.windows, cfg, sca_ds=sca,
                       event_id=event_id, noise_psd=noise_psd)
 result = pipeline.event_result(ctx, solution, state.status, state.reason)
 write_json_atomic(estimate_json, result)
@@ -133,7 +133,7 @@ pipeline.window_table(result)
 w = pipeline.figure_window(ctx, "pitch", last=True)
 if sca is not None and w is not None and result["status"] != "failed" and "ang_acc_filtered" in filtered:
     sel = filtered.sel(time=slice(w["start"] - 30.0, w["stop"] + 30.0))
-    sca_dot = attitude.sca1b_angular_acceleration_af(sca, filtered, cfg, filtered["time"].values).sel(time=sel["time"])
+    sca_dot = rates.sca1b_angular_acceleration_af(sca, filtered, cfg, filtered["time"].values).sel(time=sel["time"])
     print(f"SCA1B behind ACC by {sca_dot.attrs.get('time_lag_s', float('nan')):.2f} s")
     fig = plots.fig5_angular_acceleration_comparison(sel["time"].values, sel["ang_acc_filtered"].values,
                                                      sca_dot.values, simulated=ctx.simulated, label=f"({event_id})")
