@@ -15,6 +15,25 @@ import yaml
 
 from cmoffset.errors import ConfigError
 
+#: libyaml's loader where PyYAML was built with it (7x faster on the schema), else the pure one
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def yaml_load(text: str):
+    """``yaml.safe_load`` of ``text``, through libyaml when PyYAML has it (the same result).
+
+    Parameters
+    ----------
+    text : str
+        YAML text.
+
+    Returns
+    -------
+    object
+        The loaded document.
+    """
+    return yaml.load(text, Loader=_YAML_LOADER)
+
 #: The config schema: every key, its type and its default (the defaults' only home). It ships with
 #: the package, so an installed library knows its defaults without a checkout.
 SCHEMA_PATH = Path(__file__).resolve().parent / "data" / "config.schema.yaml"
@@ -24,7 +43,7 @@ DEFAULT_CONFIG = Path("config.yaml")
 
 @functools.lru_cache(maxsize=None)
 def _schema_defaults(schema_path: str) -> dict:
-    schema = yaml.safe_load(Path(schema_path).read_text())
+    schema = yaml_load(Path(schema_path).read_text())
     out = {}
     for name, sec in (schema.get("properties") or {}).items():
         props = (sec or {}).get("properties") or {}
@@ -124,7 +143,7 @@ def validate_config(cfg: dict, schema_path: Path = SCHEMA_PATH) -> dict:
     if "trims_file" in cfg:      # the one-table key of earlier versions: say what replaced it
         raise ConfigError(f"config: trims_file: replaced by trims_files, one table per satellite "
                           f"(trims_files: {{C: {cfg['trims_file']}, D: config/trims_gracefo_d.csv}})")
-    schema = yaml.safe_load(Path(schema_path).read_text())
+    schema = yaml_load(Path(schema_path).read_text())
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(cfg), key=lambda e: list(e.absolute_path))
     if errors:
@@ -199,7 +218,7 @@ def load_config(path=DEFAULT_CONFIG, overrides: dict | None = None) -> dict:
     """
     path = Path(path)
     try:
-        cfg = yaml.safe_load(path.read_text())
+        cfg = yaml_load(path.read_text())
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f":{mark.line + 1}" if mark is not None else ""
@@ -262,7 +281,7 @@ def load_validated_config(path) -> dict:
     path = Path(path)
     if path.name.endswith(".used.yaml"):
         try:
-            return yaml.safe_load(path.read_text())
+            return yaml_load(path.read_text())
         except FileNotFoundError:
             raise ConfigError(f"{path}: no such config (run `make demo` first, or point config_path at config.yaml)") from None
     return load_config(path)

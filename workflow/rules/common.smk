@@ -18,6 +18,8 @@ from cmoffset.config import validate_config
 
 REPO = Path(workflow.basedir)
 config.update(validate_config(config))
+# the code version every step records, computed once here and handed to the steps (environment)
+prov.export_code_version()
 # Repository-relative defaults (trims tables) also work when snakemake runs with --directory.
 for _sat, _path in config["trims_files"].items():
     if not Path(_path).is_absolute() and not Path(_path).exists():

@@ -460,6 +460,7 @@ def simulate_and_write(job: dict) -> dict:
         counts, sizes in bytes), ``n_sca_sign_flip_blocks``, ``clock`` (the simulated eps
         model) and ``timing_s`` (s).
     """
+    from cmoffset.io.header import archive_relpath, product_filename
     from cmoffset.simulate import level1 as l1
 
     t_start = _time.perf_counter()
@@ -487,7 +488,7 @@ def simulate_and_write(job: dict) -> dict:
             s["quat"] = (("time", "q"), qf)
             s["qual_rss"] = ("time", s["qual_rss"].values * 206264.806)   # rad -> arcsec
             n_flips += nf
-            names = {p: l1.product_filename(p, day, sat)
+            names = {p: product_filename(p, day, sat)
                      for p in ("ACC1A", "SCA1B", "CLK1B", "TIM1B", "MAG1B", "THR1B")}
             t_gps = a.time.values
             a_rcv = a.assign_coords(time=t_gps - _eps_of(t_gps, t_ref))
@@ -512,8 +513,8 @@ def simulate_and_write(job: dict) -> dict:
                            [np.rint((p["stop"] - p["start"]) * 1e3) for p in pd_], satellite=sat)
             members_1b.append(tmp / names["THR1B"])
             members_1a = [tmp / names["ACC1A"]]
-            p1a = out / l1.archive_relpath("1A", day)
-            p1b = out / l1.archive_relpath("1B", day)
+            p1a = out / archive_relpath("1A", day)
+            p1b = out / archive_relpath("1B", day)
             l1.write_daily_archive(p1a, [x for m in members_1a for x in (m, _write_report(m))])
             l1.write_daily_archive(p1b, [x for m in members_1b for x in (m, _write_report(m))])
             files.append({"day": day.isoformat(), "level1a": str(p1a.relative_to(out)),

@@ -24,6 +24,7 @@ import copy
 import functools
 import hashlib
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -641,9 +642,42 @@ def step_code_digest(step: str, notebook=None) -> str:
     return code_digest(entries)
 
 
-@functools.lru_cache(maxsize=1)
+#: Environment variable through which a workflow run hands its steps the code version it
+#: computed once at start (:func:`export_code_version`), so that each of a run's ~100 steps does
+#: not parse and digest every module again (2-3 CPU s each).
+CODE_VERSION_ENV = "CMOFFSET_CODE_VERSION"
+
+
+def export_code_version(environ=None) -> dict:
+    """Compute :func:`code_version` once and hand it to the child processes of this one.
+
+    The Snakefile calls it at start: the workflow's steps (its child processes) then read the
+    record from :data:`CODE_VERSION_ENV` instead of computing it again. The record is tied to
+    this package's folder, so a step that runs another copy of the package computes its own.
+
+    Parameters
+    ----------
+    environ : mutable mapping, optional
+        Where to put it; default ``os.environ``.
+
+    Returns
+    -------
+    version : dict
+        The code version (:func:`code_version`).
+    """
+    environ = os.environ if environ is None else environ
+    environ.pop(CODE_VERSION_ENV, None)
+    version = _computed_code_version()
+    environ[CODE_VERSION_ENV] = json.dumps({"package_dir": str(PACKAGE_DIR), "code_version": version})
+    return version
+
+
 def code_version() -> dict:
     """The code that made a result.
+
+    Inside a workflow run this is the record the run computed at its start
+    (:func:`export_code_version`, passed in :data:`CODE_VERSION_ENV`) when it was computed for
+    this package's folder; otherwise it is computed here.
 
     Returns
     -------
@@ -653,6 +687,19 @@ def code_version() -> dict:
         checkout, ``git_describe`` (``git describe --always --dirty --abbrev=12``). Cached for
         the life of the process.
     """
+    handed = os.environ.get(CODE_VERSION_ENV)
+    if handed:
+        try:
+            record = json.loads(handed)
+        except ValueError:
+            record = None
+        if isinstance(record, dict) and record.get("package_dir") == str(PACKAGE_DIR):
+            return dict(record["code_version"])
+    return dict(_computed_code_version())
+
+
+@functools.lru_cache(maxsize=1)
+def _computed_code_version() -> dict:
     from cmoffset.version import __version__
 
     # The closure of every module is every module (they import only each other, and no module

@@ -8,7 +8,7 @@ from scipy.signal import welch
 
 from cmoffset.frames import af_to_srf_vector
 from cmoffset.simulate import simulate_event
-from cmoffset.simulate.dynamics import quat_to_matrix
+from cmoffset.simulate.rotations import quat_to_matrix
 from cmoffset.simulate.instruments import ANG_ASD_AF, LIN_ASD_AF, NOISE_CORNER_HZ
 from cmoffset.timeutil import utc_to_gps
 

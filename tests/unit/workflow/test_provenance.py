@@ -156,6 +156,21 @@ def test_code_version_names_the_code():
     assert v["code_digest"] == prov.code_digest(prov._all_modules())
 
 
+def test_a_run_hands_its_code_version_to_its_steps(monkeypatch):
+    env = {}
+    handed = prov.export_code_version(env)
+    assert handed == prov._computed_code_version()
+    # a step of the run reads the record rather than computing it
+    monkeypatch.setenv(prov.CODE_VERSION_ENV, env[prov.CODE_VERSION_ENV])
+    monkeypatch.setattr(prov, "_computed_code_version", lambda: pytest.fail("computed again"))
+    assert prov.code_version() == handed
+    # a record made for another copy of the package is not taken
+    other = json.dumps({"package_dir": "/elsewhere/cmoffset", "code_version": {"code_digest": "0" * 64}})
+    monkeypatch.setenv(prov.CODE_VERSION_ENV, other)
+    monkeypatch.setattr(prov, "_computed_code_version", lambda: {"package": "cmoffset", "code_digest": "own"})
+    assert prov.code_version()["code_digest"] == "own"
+
+
 def test_level1_file_changed_since_fetch_is_refused(tmp_path):
     f = tmp_path / "ACC1A_2018-06-06_C_04.txt"
     f.write_bytes(b"header:\n# End of YAML header\n1 2 3\n")
