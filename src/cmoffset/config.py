@@ -199,7 +199,7 @@ def load_config(path=DEFAULT_CONFIG, overrides: dict | None = None) -> dict:
     Parameters
     ----------
     path : str or Path, optional
-        The YAML file; default the repository's config.yaml.
+        The YAML file; default ``config.yaml`` in the working directory (the checkout, for the workflow).
     overrides : dict, optional
         Values merged over the file (`deep_update`) before validation; default None.
 
@@ -234,7 +234,7 @@ def resolve_path(cfg_path: str, base: Path | None = None) -> Path:
     """A path from the config, resolved.
 
     Absolute as given; else relative to the working directory when it exists there; else
-    relative to ``base`` (default the repository root).
+    relative to ``base`` (default the working directory).
 
     Parameters
     ----------

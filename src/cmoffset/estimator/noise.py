@@ -141,10 +141,11 @@ def sandwich_meat(B_axes, e_axes, valid, max_lag: int, taper: str = "none") -> n
     for a in range(B_axes.shape[1]):
         Ba = np.where(valid[:, None], B_axes[:, a, :], 0.0)
         g = residual_autocovariance(e_axes[:, a], valid, L) * w
-        G = lagged_gram(Ba, L)
-        S += g[0] * G[0]
-        Gs = np.tensordot(g[1:], G[1:], axes=(0, 0))
-        S += Gs + Gs.T
+        # Σ_τ g(τ) (G(τ) + G(τ)ᵀ) = Bᵀ (h ∗ B) with h the symmetric kernel h(±τ) = g(τ): each
+        # column of B convolved once (zero outside the window, so nothing wraps), then one
+        # product -- p convolutions in place of the p² lagged cross-correlations of lagged_gram
+        h = np.concatenate([g[:0:-1], g])
+        S += Ba.T @ signal.fftconvolve(Ba, h[:, None], mode="same", axes=0)
     return 0.5 * (S + S.T)
 
 

@@ -395,13 +395,15 @@ def _scale_factor_jacobians(blocks, per_window, det_idx, q, d_sub):
         for a in range(3):
             dl = np.zeros_like(fit)
             dl[:, a] = fit[:, a]
-            J_lin[:, a] += np.einsum("kai,kab,kb->i", Av, pv, dl)
+            J_lin[:, a] += np.einsum("kai,ka->i", Av, np.einsum("kab,kb->ka", pv, dl))
             wd_b = np.zeros((int(valid.sum()), 3))
             wd_b[:, a] = wd[valid, a]
             zeros6 = np.zeros((wd_b.shape[0], 6))
             dA = np.concatenate([design_matrix(None, wd_b, zeros6)[:, :, det_idx],
                                  np.zeros((wd_b.shape[0], 3, q))], axis=2)
-            J_ang[:, a] -= np.einsum("kai,kab,kbj,j->i", Av, pv, dA, d_sub)
+            # contracted right to left (dA d, then P, then Aᵀ): per sample 3 + 9 + 3 m products
+            # instead of the 9 m² of the four-operand product taken at once
+            J_ang[:, a] -= np.einsum("kai,ka->i", Av, np.einsum("kab,kb->ka", pv, dA @ d_sub))
     return J_lin, J_ang
 
 
