@@ -70,6 +70,14 @@ def _package_copy(tmp_path, monkeypatch):
     return pkg
 
 
+@pytest.fixture(scope="module")
+def baseline_digests():
+    """Every step's code digest on the package as it is (content only: a copy elsewhere has the
+    same, which the docstring test below checks), computed once for the edit tests."""
+    prov._parse.cache_clear()
+    return _all_step_digests()
+
+
 def _all_step_digests():
     out = {}
     for step in prov.STEP_CONFIG:
@@ -99,9 +107,10 @@ def _all_step_digests():
     ("attitude/parametric.py", {"nb_estimate"}),
     ("mission/dipole.py", {"aggregate"}),
 ])
-def test_a_library_edit_changes_the_code_digest_of_the_steps_that_run_it(tmp_path, monkeypatch, module, expected):
+def test_a_library_edit_changes_the_code_digest_of_the_steps_that_run_it(tmp_path, monkeypatch, module, expected,
+                                                                         baseline_digests):
     pkg = _package_copy(tmp_path, monkeypatch)
-    before = _all_step_digests()
+    before = baseline_digests
     with open(pkg / module, "a") as fh:
         fh.write("\n_AN_EDIT = 1\n")
     prov._parse.cache_clear()
@@ -110,9 +119,11 @@ def test_a_library_edit_changes_the_code_digest_of_the_steps_that_run_it(tmp_pat
     assert {s for s in before if before[s] != after[s]} == expected
 
 
-def test_docstring_comment_and_layout_edits_keep_the_code_digest_and_code_edits_change_it(tmp_path, monkeypatch):
+def test_docstring_comment_and_layout_edits_keep_the_code_digest_and_code_edits_change_it(tmp_path, monkeypatch,
+                                                                                         baseline_digests):
     pkg = _package_copy(tmp_path, monkeypatch)
     before = _all_step_digests()
+    assert before == baseline_digests      # the digests are of the code, not of where it lies
     src = (pkg / "estimator" / "lsq.py").read_text()
     # a docstring reworded, a comment and blank lines added: the code that runs is the same
     edited = src.replace('"""', '"""Reworded. ', 1).replace("\nimport ", "\n# a comment\n\n\nimport ", 1)
