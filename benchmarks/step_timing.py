@@ -60,10 +60,17 @@ def cpu_of(cmd, env, cwd) -> float:
 
 
 def tree_env(tree: Path) -> dict:
-    """The environment of a step run with ``tree``'s library (src/ first on PYTHONPATH)."""
+    """The environment of a step run with ``tree``'s library (src/ first on PYTHONPATH), as the
+    workflow gives it: with the code version the run computes once at its start, where ``tree``'s
+    workflow does that (``provenance.export_code_version``)."""
     env = dict(os.environ)
     env["PYTHONPATH"] = str(tree / "src")
     env.setdefault("MPLBACKEND", "Agg")
+    code = ("import os; from cmoffset.workflow import provenance as p; p.export_code_version(); "
+            "print(os.environ[p.CODE_VERSION_ENV])")
+    handed = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    if handed.returncode == 0:
+        env["CMOFFSET_CODE_VERSION"] = handed.stdout.strip()
     return env
 
 
