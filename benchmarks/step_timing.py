@@ -5,6 +5,9 @@ notebooks through papermill and a new kernel), in this order:
 
 * ``fetch-event`` and ``windows`` (``python -m cmoffset.workflow.cli``);
 * ``01_filter``, ``02_spectra``, ``03_estimate`` (papermill, kernel included);
+* ``event``: what the workflow's event rule runs, ``windows`` and the three notebooks in one kernel
+  (``cmoffset.workflow.chain``); for a tree without it (an earlier release, whose workflow ran them as
+  four jobs), the sum of those four steps;
 * ``kernel``: papermill on a one-cell notebook (``pass``): the start-up every notebook pays;
 * ``imports``: papermill on a notebook that only imports what 01-03 import (kernel included);
 * with ``--mission``: ``simulate``, the simulated mission of ``--mission-config`` (the demo's 25
@@ -157,7 +160,7 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
             cmd += ["-p", k, v]
         return cmd + ["-r", "config_json", rule_cfg[name]]
 
-    return {
+    steps = {
         "fetch-event": cli + ["fetch-event", "--config-json", rule_cfg["fetch-event"], "--index", index, "--event", event, "--out", inputs,
                               "--log", str(out / "fetch.log")],
         "windows": cli + ["windows", "--config-json", rule_cfg["windows"], "--index", index, "--event", event, "--inputs", inputs,
@@ -172,6 +175,13 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
                     str(tiny_notebook(out / "imports.in.ipynb", notebook_imports(tree))),
                     str(out / "imports.out.ipynb")],
     }
+    if (tree / "src" / "cmoffset" / "workflow" / "chain.py").is_file():
+        chain = ["cli", *steps["windows"][3:]]
+        for name in NOTEBOOKS:
+            pm_argv = steps[name]
+            chain += ["::", "notebook", pm_argv[6], pm_argv[7], str(out / f"{name}.log"), *pm_argv[8:]]
+        steps["event"] = [sys.executable, "-m", "cmoffset.workflow.chain", *chain]
+    return steps
 
 
 def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg) -> dict:
@@ -189,8 +199,13 @@ def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg) -> dic
     for step in cmds[trees[0]]:
         for _ in range(repeat):
             for tree in trees:
+                if step not in cmds[tree]:         # an earlier release's four event jobs: summed below
+                    continue
                 t = cpu_of(cmds[tree][step], tree_env(tree), workdir)
                 cpu[tree][step] = min(t, cpu[tree].get(step, t))
+        for tree in trees:
+            if step == "event" and step not in cpu[tree]:
+                cpu[tree][step] = sum(cpu[tree][s] for s in ("windows", *NOTEBOOKS))
         print("  " + "  ".join(f"{tree.name}: {cpu[tree][step]:6.2f}" for tree in trees) + f"  CPU s  {step}", flush=True)
     return cpu
 
@@ -295,7 +310,8 @@ def main(argv=None) -> int:
         return 0
     cpu = run_trees(trees, workdir, event, args.repeat, mission_cfg)
     steps = list(cpu[HERE])
-    per_event = ("fetch-event", "windows", *NOTEBOOKS)
+    # what the workflow runs per event: the fetch and the event rule (this tree's chain)
+    per_event = ("fetch-event", "event") if "event" in cpu[HERE] else ("fetch-event", "windows", *NOTEBOOKS)
     head = f"{'step':<14s}{'this CPU s':>11s}"
     if args.ref:
         head += f"{'ref CPU s':>11s}{'this/ref':>10s}"

@@ -194,7 +194,8 @@ def write_netcdf_atomic(ds, path) -> Path:
     return path
 
 
-def write_figure_atomic(fig, stem, formats=("png", "pdf"), close: bool = True) -> list[Path]:
+def write_figure_atomic(fig, stem, formats=("png", "pdf"), close: bool = True,
+                        bbox_inches: str | None = "tight") -> list[Path]:
     """Save a matplotlib figure as ``<stem>.<ext>`` for each format, each atomically.
 
     Parameters
@@ -207,6 +208,9 @@ def write_figure_atomic(fig, stem, formats=("png", "pdf"), close: bool = True) -
         File formats (matplotlib's names: ``png``, ``pdf``, ``svg`` ...).
     close : bool
         Close the figure afterwards (frees its memory in long runs).
+    bbox_inches : str or None
+        matplotlib's ``bbox_inches``: ``"tight"`` crops to what is drawn (a second draw of the
+        figure per file); None keeps the figure's size, for a figure with a layout engine.
 
     Returns
     -------
@@ -219,7 +223,7 @@ def write_figure_atomic(fig, stem, formats=("png", "pdf"), close: bool = True) -
         path = stem.with_name(f"{stem.name}.{ext}")
         part = part_file(path)
         try:
-            fig.savefig(part, format=ext, bbox_inches="tight")
+            fig.savefig(part, format=ext, bbox_inches=bbox_inches)
             os.replace(part, path)
         finally:
             part.unlink(missing_ok=True)

@@ -123,7 +123,7 @@ def rule_blocks() -> dict[str, str]:
 def test_every_shell_rule_runs_in_the_conda_environment():
     blocks = rule_blocks()
     shell_rules = {n: b for n, b in blocks.items() if re.search(r"(?m)^\s+shell:", b)}
-    assert {"simulate_mission", "fetch_event", "windows", "nb_filter", "aggregate"} <= set(shell_rules)
+    assert {"simulate_mission", "fetch_event", "event", "aggregate"} <= set(shell_rules)
     missing = [n for n, b in shell_rules.items() if not re.search(r"(?m)^\s+conda:\s*\n\s+CONDA_ENV\b", b)]
     assert not missing, f"rules without `conda: CONDA_ENV`: {missing}"
     common = (REPO / "workflow" / "rules" / "common.smk").read_text()
@@ -137,11 +137,12 @@ def test_downloads_are_localrules_and_per_event_steps_one_job():
     assert fetch, "no fetch_* rules found"
     remote = [n for n in fetch if not re.search(r"(?m)^\s+localrule:\s*True\b", blocks[n])]
     assert not remote, f"fetch rules that would run on a compute node: {remote}"
+    # an event's four steps are the one rule `event`, run in one kernel: one job per event
+    steps = re.findall(r'(cli_step\("(\w+)"|notebook_step\("(\w+)\.ipynb")', blocks["event"])
+    assert [s[1] or s[2] for s in steps] == ["windows", "01_filter", "02_spectra", "03_estimate"]
+    assert "kernel_chain(" in blocks["event"]
     profile = yaml.safe_load((SLURM_PROFILE / "config.yaml").read_text())
-    groups = profile["groups"]
-    assert {groups.get(r) for r in ("windows", "nb_filter", "nb_spectra", "nb_estimate")} == {"event"}
-    assert profile["group-components"]["event"] == 1
-    assert not set(fetch) & set(groups), "a download in a compute-node group"
+    assert not set(fetch) & set(profile.get("groups") or {}), "a download in a compute-node group"
 
 
 #: the user documentation: the README and docs/*.md
@@ -210,8 +211,8 @@ def _snakemake(workdir: Path, *args) -> subprocess.CompletedProcess:
 
 def test_slurm_dry_run_asks_for_the_profiles_resources(smoke_run):
     """A dry run through the SLURM profile after a run (downloads forced, so the per-event jobs
-    are planned): each rule asks for the profile's mem_mb and runtime, the per-event steps form
-    the one group job of the event."""
+    are planned): each rule asks for the profile's mem_mb and runtime, the event rule (its four
+    steps in one kernel) and the aggregate among them."""
     proc = _snakemake(smoke_run, "-n", "--profile", str(SLURM_PROFILE), "--forcerun", "fetch_event")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout + proc.stderr
@@ -224,9 +225,8 @@ def test_slurm_dry_run_asks_for_the_profiles_resources(smoke_run):
             for key in ("mem_mb", "runtime"):
                 assert int(asked[rule][key]) == int(res[key]), (rule, key, asked[rule], res)
             checked += 1
-    assert checked >= 4, f"too few rules planned to check: {sorted(asked)}"
-    group = out.split("Group job event", 1)[1].split("\nrule ", 1)[0]
-    assert all(f"rule {r}:" in group for r in ("windows", "nb_filter", "nb_spectra", "nb_estimate"))
+    assert {"event", "aggregate"} <= set(asked) & set(profile["set-resources"]), sorted(asked)
+    assert checked >= 2
 
 
 def test_report_zip_holds_every_figure_and_table_with_its_caption(smoke_run, tmp_path):

@@ -28,11 +28,10 @@ def test_a_filter_edit_plans_the_filter_step_and_what_follows_and_writes_nothing
     overlay.write_text(yaml.safe_dump({"filters": {"cascade": cascade}}))
     before = snapshot(smoke_run / "results", smoke_run / "data")
     jobs = planned_jobs(snakemake(smoke_run, "-n", configfiles=(SMOKE_CONFIG, overlay)))
-    # Window detection band-passes with the same cascade, so it is rightly planned too, and
-    # config.used.yaml records the new value; the simulated mission, the events and the fetch
-    # are not planned.
-    assert set(jobs) == {"windows", "nb_filter", "nb_spectra", "nb_estimate", "aggregate", "used_config",
-                         "all"}, jobs
+    # The event rule (windows and the three notebooks in one kernel: window detection band-passes
+    # with the same cascade, so it would be planned on its own too) and config.used.yaml, which
+    # records the new value; the simulated mission, the events and the fetch are not planned.
+    assert set(jobs) == {"event", "aggregate", "used_config", "all"}, jobs
     assert snapshot(smoke_run / "results", smoke_run / "data") == before     # mtimes and bytes
 
 

@@ -146,6 +146,22 @@ def figures_dir(wildcards, output):
     return str(Path(output.figures[0]).parent)
 
 
+#: the event's steps, in order: (provenance step, notebook or None for the windows CLI step)
+EVENT_STEPS = [("windows", None), ("nb_filter", "01_filter"), ("nb_spectra", "02_spectra"),
+               ("nb_estimate", "03_estimate")]
+
+
+def event_step_params():
+    """params of the event rule: each step's config (cfg_<step>) and code digest (code_<step>)."""
+    params = {}
+    for step, nb in EVENT_STEPS:
+        p = step_params(step, NB / f"{nb}.ipynb" if nb else None)
+        params[f"cfg_{step}"], params[f"code_{step}"] = p["cfg"], p["code"]
+        if step == "windows":
+            params["ops"] = p["ops"]
+    return params
+
+
 def papermill(notebook, params, raw=()):
     """Shell command: run a notebook with papermill. Every path it reads or writes is a
     parameter (`-p name {input.x}` ...); raw strings (`-r`, the config JSON) are not parsed."""
@@ -153,3 +169,22 @@ def papermill(notebook, params, raw=()):
     r = " ".join(f"-r {k} {v}" for k, v in raw)
     return (f"{PY} -m papermill --kernel python3 --no-progress-bar {shlex.quote(str(NB / notebook))} "
             f"{{log.notebook:q}} {p} {r} > {{log.stderr:q}} 2>&1")
+
+
+def cli_step(step, cfg, log, args):
+    """A `cli` step of :func:`kernel_chain`: the `cmoffset.workflow.cli` step with its config and log."""
+    return f"cli {step} --config-json {cfg} --ops-json {{params.ops:q}} --log {log} {args}"
+
+
+def notebook_step(notebook, executed, stderr, params, raw=()):
+    """A `notebook` step of :func:`kernel_chain`: the notebook, its executed copy, its log, papermill's
+    -p (strings) and -r (raw: the config JSON) parameters."""
+    p = " ".join(f"-p {k} {v}" for k, v in params.items())
+    r = " ".join(f"-r {k} {v}" for k, v in raw)
+    return f"notebook {shlex.quote(str(NB / notebook))} {executed} {stderr} {p} {r}"
+
+
+def kernel_chain(*steps, log):
+    """Shell command: ``steps`` in one Jupyter kernel, in order (cmoffset.workflow.chain; its own
+    log goes to ``log``)."""
+    return f"{PY} -m cmoffset.workflow.chain " + " :: ".join(steps) + f" > {log} 2>&1"

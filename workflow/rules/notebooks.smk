@@ -1,89 +1,62 @@
-# Per-event papermill notebooks. The rule passes every path a notebook reads or writes as a
-# parameter, and its config as JSON; the executed copy of the notebook is the rule's log. A
-# per-event failure is recorded as data (status and reason in the event's outputs), so the
-# aggregate marks the event and still runs.
+# One event: its sub-manoeuvre windows, then the papermill notebooks 01_filter, 02_spectra and
+# 03_estimate, all in one Jupyter kernel (cmoffset.workflow.chain: the kernel's start-up and the
+# imports are paid once per event, not four times; it is reset between the steps). Each step still
+# gets exactly its own config (STEP_CONFIG) and parameters, and records its own provenance; the rule
+# tracks all four, so an edit of any of them reruns the event's chain from its windows on.
+# Every path a notebook reads or writes is a parameter; the executed copies of the notebooks are
+# the rule's logs. A per-event failure is recorded as data (status and reason in the event's
+# outputs), so the aggregate marks the event and still runs.
 
 EV = RES / "events" / "{eid}"
 
 
-rule nb_filter:
+rule event:
     input:
-        notebook=str(NB / "01_filter.ipynb"),
+        notebooks=[str(NB / f"{nb}.ipynb") for _, nb in EVENT_STEPS if nb],
+        index=str(RES / "events" / "index.csv"),
         inputs=str(EV / "inputs.json"),
-        windows=str(EV / "windows.csv"),
+    output:
+        windows=reported(str(EV / "windows.csv")),
         windows_status=str(EV / "windows.json"),
-    output:
-        filtered=str(EV / "filtered.nc"),
-        figures=reported(event_figures("01_filter")),
-    params:
-        **step_params("nb_filter", NB / "01_filter.ipynb"),
-        figdir=figures_dir,
-    log:
-        notebook=str(EV / "01_filter.ipynb"),
-        stderr=str(RES / "logs" / "notebooks" / "{eid}_01_filter.log"),
-    benchmark:
-        str(RES / "benchmarks" / "01_filter" / "{eid}.tsv")
-    conda:
-        CONDA_ENV
-    shell:
-        papermill("01_filter.ipynb",
-                  {"event_id": "{wildcards.eid}", "inputs_json": "{input.inputs:q}",
-                   "windows_csv": "{input.windows:q}", "windows_json": "{input.windows_status:q}",
-                   "filtered_nc": "{output.filtered:q}", "figures_dir": "{params.figdir:q}"},
-                  raw=[("config_json", "{params.cfg:q}")])
-
-
-rule nb_spectra:
-    input:
-        notebook=str(NB / "02_spectra.ipynb"),
-        inputs=str(EV / "inputs.json"),
-        windows=str(EV / "windows.csv"),
-        filtered=str(EV / "filtered.nc"),
-    output:
-        spectra=str(EV / "spectra.nc"),
-        figures=reported(event_figures("02_spectra")),
-    params:
-        **step_params("nb_spectra", NB / "02_spectra.ipynb"),
-        figdir=figures_dir,
-    log:
-        notebook=str(EV / "02_spectra.ipynb"),
-        stderr=str(RES / "logs" / "notebooks" / "{eid}_02_spectra.log"),
-    benchmark:
-        str(RES / "benchmarks" / "02_spectra" / "{eid}.tsv")
-    conda:
-        CONDA_ENV
-    shell:
-        papermill("02_spectra.ipynb",
-                  {"event_id": "{wildcards.eid}", "inputs_json": "{input.inputs:q}",
-                   "windows_csv": "{input.windows:q}", "filtered_nc": "{input.filtered:q}",
-                   "spectra_nc": "{output.spectra:q}", "figures_dir": "{params.figdir:q}"},
-                  raw=[("config_json", "{params.cfg:q}")])
-
-
-rule nb_estimate:
-    input:
-        notebook=str(NB / "03_estimate.ipynb"),
-        inputs=str(EV / "inputs.json"),
-        windows=str(EV / "windows.csv"),
         filtered=str(EV / "filtered.nc"),
         spectra=str(EV / "spectra.nc"),
-    output:
         estimate=str(EV / "estimate.json"),
-        figures=reported(event_figures("03_estimate")),
+        figures=reported(event_figures("01_filter") + event_figures("02_spectra") + event_figures("03_estimate")),
     params:
-        **step_params("nb_estimate", NB / "03_estimate.ipynb"),
+        **event_step_params(),
         figdir=figures_dir,
     log:
-        notebook=str(EV / "03_estimate.ipynb"),
-        stderr=str(RES / "logs" / "notebooks" / "{eid}_03_estimate.log"),
+        windows=str(RES / "logs" / "windows" / "{eid}.log"),
+        filter=str(EV / "01_filter.ipynb"),
+        spectra=str(EV / "02_spectra.ipynb"),
+        estimate=str(EV / "03_estimate.ipynb"),
+        filter_stderr=str(RES / "logs" / "notebooks" / "{eid}_01_filter.log"),
+        spectra_stderr=str(RES / "logs" / "notebooks" / "{eid}_02_spectra.log"),
+        estimate_stderr=str(RES / "logs" / "notebooks" / "{eid}_03_estimate.log"),
+        chain=str(RES / "logs" / "event" / "{eid}.log"),
     benchmark:
-        str(RES / "benchmarks" / "03_estimate" / "{eid}.tsv")
+        str(RES / "benchmarks" / "event" / "{eid}.tsv")
     conda:
         CONDA_ENV
     shell:
-        papermill("03_estimate.ipynb",
-                  {"event_id": "{wildcards.eid}", "inputs_json": "{input.inputs:q}",
-                   "windows_csv": "{input.windows:q}", "filtered_nc": "{input.filtered:q}",
-                   "spectra_nc": "{input.spectra:q}", "estimate_json": "{output.estimate:q}",
-                   "figures_dir": "{params.figdir:q}"},
-                  raw=[("config_json", "{params.cfg:q}")])
+        kernel_chain(
+            cli_step("windows", "{params.cfg_windows:q}", "{log.windows:q}",
+                     "--index {input.index:q} --event {wildcards.eid} --inputs {input.inputs:q} "
+                     "--out {output.windows:q} --status {output.windows_status:q}"),
+            notebook_step("01_filter.ipynb", "{log.filter:q}", "{log.filter_stderr:q}",
+                          {"event_id": "{wildcards.eid}", "inputs_json": "{input.inputs:q}",
+                           "windows_csv": "{output.windows:q}", "windows_json": "{output.windows_status:q}",
+                           "filtered_nc": "{output.filtered:q}", "figures_dir": "{params.figdir:q}"},
+                          raw=[("config_json", "{params.cfg_nb_filter:q}")]),
+            notebook_step("02_spectra.ipynb", "{log.spectra:q}", "{log.spectra_stderr:q}",
+                          {"event_id": "{wildcards.eid}", "inputs_json": "{input.inputs:q}",
+                           "windows_csv": "{output.windows:q}", "filtered_nc": "{output.filtered:q}",
+                           "spectra_nc": "{output.spectra:q}", "figures_dir": "{params.figdir:q}"},
+                          raw=[("config_json", "{params.cfg_nb_spectra:q}")]),
+            notebook_step("03_estimate.ipynb", "{log.estimate:q}", "{log.estimate_stderr:q}",
+                          {"event_id": "{wildcards.eid}", "inputs_json": "{input.inputs:q}",
+                           "windows_csv": "{output.windows:q}", "filtered_nc": "{output.filtered:q}",
+                           "spectra_nc": "{output.spectra:q}", "estimate_json": "{output.estimate:q}",
+                           "figures_dir": "{params.figdir:q}"},
+                          raw=[("config_json", "{params.cfg_nb_estimate:q}")]),
+            log="{log.chain:q}")

@@ -18,16 +18,25 @@ from cmoffset.timeutil import iso_to_gps, gps_to_datetime64, utc_to_gps  # noqa:
 
 AXES = ("x", "y", "z")
 COLORS = {"acc": "#1f77b4", "acc_cal": "#9467bd", "series": "#9467bd", "sca1b": "#d62728", "jpl": "#2ca02c", "truth": "0.3", "raw": "0.65"}
+# Constrained layout (labels, titles and legends kept inside the figure when it is drawn) in
+# place of a tight bounding box at saving: that costs a second full draw of every figure per file,
+# 40 % of the time of a save.
 plt.rcParams.update({"figure.dpi": 110, "savefig.dpi": 200, "font.size": 9, "axes.grid": True,
-                     "grid.alpha": 0.3, "axes.titlesize": 9, "legend.fontsize": 8})
+                     "grid.alpha": 0.3, "axes.titlesize": 9, "legend.fontsize": 8,
+                     "figure.constrained_layout.use": True})
 
 
 def _title(text: str, simulated: bool) -> str:
+    """A figure's title, SIMULATED DATA first for the simulated mission (titles are set with
+    ``wrap=True``: a long one wraps at the figure's width, which constrained layout keeps)."""
     return f"SIMULATED DATA — {text}" if simulated else text
 
 
 def save_figure(fig, stem, formats=("png", "pdf")) -> list[Path]:
     """Save ``fig`` as ``<stem>.png`` and ``<stem>.pdf``, each atomically, and close it.
+
+    A figure with a layout engine (this module's figures: constrained layout) is saved at its
+    size; one without is cropped to what is drawn (``bbox_inches="tight"``).
 
     Parameters
     ----------
@@ -41,7 +50,7 @@ def save_figure(fig, stem, formats=("png", "pdf")) -> list[Path]:
     list of Path
         The files written (:func:`cmoffset.atomic.write_figure_atomic`).
     """
-    return write_figure_atomic(fig, stem, formats)
+    return write_figure_atomic(fig, stem, formats, bbox_inches=None if fig.get_layout_engine() else "tight")
 
 
 def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=False, label="", f_mark_hz=1 / 12.0):
@@ -76,7 +85,7 @@ def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=Fal
     axs[0].legend(loc="upper right")
     axs[0].text(f_mark_hz, axs[0].get_ylim()[1], f" {1e3 * f_mark_hz:.0f} mHz", va="top", fontsize=7)
     axs[-1].set_xlabel("frequency [Hz]")
-    axs[0].set_title(_title(f"Fig. 2 Linear acceleration spectral density {label}", simulated))
+    axs[0].set_title(_title(f"Fig. 2 Linear acceleration spectral density {label}", simulated), wrap=True)
     return fig
 
 
@@ -89,7 +98,7 @@ def _time_panels(t_gps, series: dict, ylabel: str, title: str, frame: str, simul
         ax.set_ylabel(f"{AXES[i]}$_{{{frame}}}$ [{ylabel}]")
     axs[0].legend(loc="upper right", ncol=len(series))
     axs[-1].set_xlabel(f"time since {np.datetime_as_string(gps_to_datetime64(t_gps[0]), unit='s')} GPS [s]")
-    axs[0].set_title(_title(title, simulated))
+    axs[0].set_title(_title(title, simulated), wrap=True)
     return fig
 
 
@@ -251,7 +260,7 @@ def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame | None, simulated
         ax.set_ylabel(f"{AXES[i].upper()}$_{{SRF}}$ [µm]")
     axs[0].legend(loc="best", ncol=len(methods))
     axs[0].set_title(_title(f"Fig. 6 GRACE-FO {satellite} centre-of-mass offset (dashed: trims, Table 2)", simulated)
-                     + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black")
+                     + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black", wrap=True)
     fig.autofmt_xdate()
     return fig
 
@@ -303,7 +312,7 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
     span = f" (before {before_iso})" if before_iso else ""
     versus = "ACC1A vs SCA1B vs JPL" if has_jpl else "ACC1A vs SCA1B (no JPL reference given)"
     axs[0].set_title(_title(f"Fig. 7 GRACE-FO {satellite} CoM offset: {versus}{span}", simulated)
-                     + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black")
+                     + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black", wrap=True)
     fig.autofmt_xdate()
     return fig
 
@@ -388,7 +397,7 @@ def cascade_response(f_hz, gain, delay_s=None, f_mark_hz=1 / 12.0, zero_phase=Tr
         ax.axvline(f_mark_hz, color="k", ls=":", lw=0.8)
     axs[0].text(f_mark_hz, 2, f" {1e3 * f_mark_hz:.0f} mHz", va="top", fontsize=7)
     axs[-1].set_xlabel("frequency [Hz]")
-    axs[0].set_title(_title(f"Butterworth cascade (paper §2.1) {label}", simulated))
+    axs[0].set_title(_title(f"Butterworth cascade (paper §2.1) {label}", simulated), wrap=True)
     return fig
 
 
@@ -437,8 +446,7 @@ def pulses_overview(t_gps, raw, bridged, pulses, channel=0, unit="nm/s²", scale
         ax.set_title(f"pulse at {a:.1f} GPS s ({b - a:.1f} s)", fontsize=8)
     axs[0].legend(loc="upper right")
     axs[-1].set_xlabel("time since the pulse's start [s]")
-    fig.suptitle(_title(f"Attitude-thruster pulses {label}", simulated), fontsize=9)
-    fig.tight_layout()
+    fig.suptitle(_title(f"Attitude-thruster pulses {label}", simulated), fontsize=9, wrap=True)
     return fig
 
 
@@ -485,7 +493,7 @@ def window_residuals(t_gps, residuals, window, kinds, frame="AF", unit="nm/s²",
     for i, ax in enumerate(axs):
         ax.set_ylabel(f"{AXES[i]}$_{{{frame}}}$ [{unit}]")
     axs[-1].set_xlabel("minutes since the first window")
-    axs[0].set_title(_title(f"Residuals of eq. 7 per window {label}", simulated), pad=14)
+    axs[0].set_title(_title(f"Residuals of eq. 7 per window {label}", simulated), pad=14, wrap=True)
     return fig
 
 
@@ -520,5 +528,5 @@ def noise_spectral_density(freq, psd, frame="AF", simulated=False, label="", f_m
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("[m/s²/√Hz]")
     ax.legend(loc="upper right", ncol=3)
-    ax.set_title(_title(f"Linear acceleration noise outside the sub-manoeuvres {label}", simulated))
+    ax.set_title(_title(f"Linear acceleration noise outside the sub-manoeuvres {label}", simulated), wrap=True)
     return fig

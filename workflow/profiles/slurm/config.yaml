@@ -6,7 +6,7 @@
 #   .venv/bin/snakemake --profile workflow/profiles/slurm --config source=synthetic
 #
 # Pass neither --default-resources nor --set-resources on the command line: each replaces the
-# whole block of that name below (a dry run with --set-resources nb_estimate:mem_mb=2000 shows
+# whole block of that name below (a dry run with --set-resources event:mem_mb=2000 shows
 # every other rule back at the 1000 MB / 10 min defaults). To change a rule's request, edit
 # set-resources here, or in a copy of this directory used with --profile <copy>.
 # After a crash: scancel the dead run's jobs (squeue --me), snakemake --unlock with the same
@@ -27,17 +27,10 @@ slurm-status-command: squeue
 # this workflow's jobs); later checks back off by 10 s each up to 180 s while nothing finishes.
 slurm-init-seconds-before-status-checks: 5
 
-# Per-event steps run as one SLURM job per event (one scheduling round instead of four):
-# windows -> 01_filter -> 02_spectra -> 03_estimate of one event are one connected component,
-# and group-components 1 makes each component its own job. Downloads (fetch_*) are localrules
-# of the workflow and run on the submitting host (compute nodes are often offline).
-groups:
-  windows: event
-  nb_filter: event
-  nb_spectra: event
-  nb_estimate: event
-group-components:
-  event: 1
+# An event's steps (windows -> 01_filter -> 02_spectra -> 03_estimate) are one rule, `event`,
+# run in one Jupyter kernel (cmoffset.workflow.chain): one SLURM job per event. Downloads
+# (fetch_*) are localrules of the workflow and run on the submitting host (compute nodes are
+# often offline).
 
 # Resources, sized from measurements: the benchmark files (results/benchmarks/**.tsv) of local
 # runs of the simulated mission on the 2-core development machine (one event on an idle
@@ -63,8 +56,10 @@ group-components:
 # slowest run seen (on the loaded machine): a job also pays the interpreter and Snakemake
 # start-up on the node, and a cold shared filesystem is slower than a local disk; too long a
 # limit only delays backfill. The aggregate's time grows with the number of events: 20 min.
-# A group job asks for the largest mem_mb and the sum of the runtimes of its rules (event:
-# 1600 MB, 21 min). cpus_per_task follows each rule's threads (simulate_mission: 2).
+# The event rule runs the four per-event steps in one kernel, one after the other: it asks for
+# the largest of their mem_mb (1600 MB: the steps' data are freed between them, the imports
+# stay) and the sum of their runtimes (21 min), what the group job of the four steps asked for
+# when they were four rules. cpus_per_task follows each rule's threads (simulate_mission: 2).
 default-resources:
   # Evaluated by Snakemake as Python expressions: '' means "not given" to the plugin.
   slurm_partition: "__import__('os').environ.get('SBATCH_PARTITION', '')"
@@ -77,18 +72,9 @@ set-resources:
     cpus_per_task: 2
     mem_mb: 2400
     runtime: 15
-  windows:
-    mem_mb: 1100
-    runtime: 5
-  nb_filter:
-    mem_mb: 1500
-    runtime: 5
-  nb_spectra:
-    mem_mb: 1400
-    runtime: 5
-  nb_estimate:
+  event:
     mem_mb: 1600
-    runtime: 6
+    runtime: 21
   aggregate:
     mem_mb: 1400
     runtime: 20
