@@ -11,17 +11,20 @@ The logic lives in the library modules; this file is plumbing.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import logging
 import sys
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from cmoffset.atomic import write_json_atomic, write_text_atomic
 from cmoffset.config import load_validated_config, with_defaults
 from cmoffset.errors import CmoffsetError
 from cmoffset.timeutil import gps_to_iso, with_time_scale
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 log = logging.getLogger("cmoffset")
 
@@ -52,18 +55,23 @@ def event_row(index_csv, event_id: str) -> dict:
     Returns
     -------
     dict
-        The row (its first match), ``brackets`` parsed (list of [start, stop] GPS s).
+        The row (its first match) as strings, ``start_gps`` and ``stop_gps`` as floats,
+        ``brackets`` parsed (list of [start, stop] GPS s).
 
     Raises
     ------
     cmoffset.errors.CmoffsetError
         No such event in the index.
     """
-    df = pd.read_csv(index_csv)
-    rows = df[df["event_id"] == event_id]
-    if rows.empty:
-        raise CmoffsetError(f"{index_csv}: no event '{event_id}' (have: {', '.join(df['event_id'])})")
-    row = rows.iloc[0].to_dict()
+    # the csv module, not pandas: the fetch step needs one row, and pandas' import is 0.4 s of it
+    with open(index_csv, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    row = next((r for r in rows if r["event_id"] == event_id), None)
+    if row is None:
+        raise CmoffsetError(f"{index_csv}: no event '{event_id}' (have: {', '.join(r['event_id'] for r in rows)})")
+    row = dict(row)
+    for key in ("start_gps", "stop_gps"):
+        row[key] = float(row[key])
     row["brackets"] = json.loads(row["brackets"])
     return row
 
@@ -97,6 +105,8 @@ def cmd_events(args, cfg) -> None:
     cmoffset.errors.CmoffsetError
         Bad input or config, or no event at all (``main`` logs it and returns 1).
     """
+    import pandas as pd
+
     from cmoffset.io import sce as sce_mod
     from cmoffset.mission.aggregate import read_trims
 
@@ -312,6 +322,8 @@ def cmd_windows(args, cfg) -> None:
     cmoffset.errors.CmoffsetError
         Bad input or config (``main`` logs it and returns 1).
     """
+    import pandas as pd
+
     from cmoffset.errors import Level1ChangedError
     from cmoffset.estimator.windows import detect_windows, write_windows_csv
 

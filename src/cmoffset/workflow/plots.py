@@ -26,6 +26,24 @@ plt.rcParams.update({"figure.dpi": 110, "savefig.dpi": 200, "font.size": 9, "axe
                      "figure.constrained_layout.use": True})
 
 
+def _inline_figures_at_their_size() -> None:
+    """In a Jupyter kernel with the inline backend, figures are shown at their size, as they
+    are saved: constrained layout keeps them tidy, and the backend's default tight bounding box
+    costs a second draw of every figure shown."""
+    try:
+        from IPython import get_ipython
+        from matplotlib_inline.backend_inline import set_matplotlib_formats
+        from matplotlib_inline.config import InlineBackend
+    except ImportError:
+        return
+    if get_ipython() is None or "inline" not in matplotlib.get_backend():
+        return
+    set_matplotlib_formats(*InlineBackend.instance().figure_formats, bbox_inches=None)
+
+
+_inline_figures_at_their_size()
+
+
 def _title(text: str, simulated: bool) -> str:
     """A figure's title, SIMULATED DATA first for the simulated mission (titles are set with
     ``wrap=True``: a long one wraps at the figure's width, which constrained layout keeps)."""

@@ -364,9 +364,21 @@ def _module_file(module: str) -> Path | None:
     return f if f.is_file() else None
 
 
-@functools.lru_cache(maxsize=None)
 def _parse(module: str) -> ast.Module:
-    return ast.parse(_module_file(module).read_text(), filename=str(_module_file(module)))
+    """The syntax tree of a module's file, cached by the file's text (a copy of the package, or a
+    file edited in place, is parsed once per distinct text; the tree must not be modified)."""
+    f = _module_file(module)
+    source = f.read_text()
+    try:
+        return _parsed_source(source)
+    except SyntaxError:
+        ast.parse(source, filename=str(f))          # the error again, naming the file
+        raise
+
+
+@functools.lru_cache(maxsize=None)
+def _parsed_source(source: str) -> ast.Module:
+    return ast.parse(source)
 
 
 def _is_package(module: str) -> bool:
@@ -500,14 +512,19 @@ def code_text(path) -> str:
     SyntaxError
         When the file does not parse.
     """
-    st = Path(path).stat()
-    return _code_text(str(path), st.st_mtime_ns, st.st_size)
+    source = Path(path).read_text()
+    try:
+        return _code_text(source)
+    except SyntaxError:
+        ast.parse(source, filename=str(path))      # the error again, naming the file
+        raise
 
 
 @functools.lru_cache(maxsize=None)
-def _code_text(path: str, mtime_ns: int, size: int) -> str:
-    """:func:`code_text` of one version of a file (an edit changes its mtime and so the key)."""
-    tree = ast.parse(Path(path).read_text(), filename=str(path))
+def _code_text(source: str) -> str:
+    """:func:`code_text` of a source text, cached by the text itself: the same code anywhere (a
+    copy of the package, a file rewritten unchanged) is dumped once, and any edit is a new key."""
+    tree = ast.parse(source)
     for node in ast.walk(tree):
         if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
             body = node.body
@@ -544,14 +561,18 @@ def code_digest(entries) -> str:
 
 
 def _code_sha256(path) -> bytes:
-    """sha256 (bytes) of :func:`code_text`, cached per file version like it."""
-    st = Path(path).stat()
-    return _code_sha256_of(str(path), st.st_mtime_ns, st.st_size)
+    """sha256 (bytes) of :func:`code_text`, cached by the file's text like it."""
+    source = Path(path).read_text()
+    try:
+        return _code_sha256_of(source)
+    except SyntaxError:
+        ast.parse(source, filename=str(path))       # the error again, naming the file
+        raise
 
 
 @functools.lru_cache(maxsize=None)
-def _code_sha256_of(path: str, mtime_ns: int, size: int) -> bytes:
-    return hashlib.sha256(_code_text(path, mtime_ns, size).encode()).digest()
+def _code_sha256_of(source: str) -> bytes:
+    return hashlib.sha256(_code_text(source).encode()).digest()
 
 
 def _digest_of_modules(modules) -> str:

@@ -66,7 +66,6 @@ def _package_copy(tmp_path, monkeypatch):
     pkg = tmp_path / "cmoffset"
     shutil.copytree(prov.PACKAGE_DIR, pkg, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(prov, "PACKAGE_DIR", pkg)
-    prov._parse.cache_clear()
     return pkg
 
 
@@ -74,7 +73,6 @@ def _package_copy(tmp_path, monkeypatch):
 def baseline_digests():
     """Every step's code digest on the package as it is (content only: a copy elsewhere has the
     same, which the docstring test below checks), computed once for the edit tests."""
-    prov._parse.cache_clear()
     return _all_step_digests()
 
 
@@ -113,9 +111,7 @@ def test_a_library_edit_changes_the_code_digest_of_the_steps_that_run_it(tmp_pat
     before = baseline_digests
     with open(pkg / module, "a") as fh:
         fh.write("\n_AN_EDIT = 1\n")
-    prov._parse.cache_clear()
     after = _all_step_digests()
-    prov._parse.cache_clear()
     assert {s for s in before if before[s] != after[s]} == expected
 
 
@@ -129,15 +125,12 @@ def test_docstring_comment_and_layout_edits_keep_the_code_digest_and_code_edits_
     edited = src.replace('"""', '"""Reworded. ', 1).replace("\nimport ", "\n# a comment\n\n\nimport ", 1)
     assert edited != src
     (pkg / "estimator" / "lsq.py").write_text(edited)
-    prov._parse.cache_clear()
     assert _all_step_digests() == before
     # one literal changed inside a function: every step that runs lsq reruns
     i = edited.index("def weighted_least_squares")
     j = edited.index("return", i)
     (pkg / "estimator" / "lsq.py").write_text(edited[:j] + "_unused = 0.5\n    " + edited[j:])
-    prov._parse.cache_clear()
     after = _all_step_digests()
-    prov._parse.cache_clear()
     assert {s for s in before if before[s] != after[s]} >= {"nb_estimate"}
     # a string statement after the first one of a body is not a docstring: it counts
     (tmp_path / "x.py").write_text(edited[:j] + "'not a docstring'\n    " + edited[j:])
