@@ -11,7 +11,7 @@ SNAKE  := $(BIN)/snakemake --profile workflow/profiles/default --cores $(CORES)
 help:
 	@echo "make demo       simulated mission, 25 events, figures and report (offline)"
 	@echo "make test       the test suite without the slow Monte Carlo tests (what CI runs; includes the workflow runs)"
-	@echo "make test-fast  unit tests only (no workflow run, no notebook kernel): the edit-test loop"
+	@echo "make test-fast  unit tests only (no workflow run, notebook kernel, venv or public-call run): the edit-test loop"
 	@echo "make test-all   every test, the Monte Carlo accuracy and calibration tests included (tens of minutes)"
 	@echo "make smoke      one simulated event end to end"
 	@echo "make reproduce  real GRACE-FO data from GFZ ISDC (downloads, see README)"
@@ -51,7 +51,7 @@ test: $(STAMP)
 	$(PYTEST) -m "not slow"
 
 test-fast: $(STAMP)
-	$(PYTEST) -m "not slow and not workflow"
+	$(PYTEST) -m "not slow and not workflow and not integration"
 
 test-all: $(STAMP)
 	$(PYTEST)

@@ -22,8 +22,12 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from testpaths import REPO_ROOT
+
+#: a fresh venv and a pip install: the package end to end, not the edit-test loop's unit tests
+pytestmark = pytest.mark.integration
 
 #: ``project.license`` as an SPDX string (PEP 639) is read by setuptools from version 77 on.
 SETUPTOOLS_MIN = (77,)

@@ -61,6 +61,7 @@ def workflow_chain(acc_path, sca_path, cfg):
     return solve_event(prepared, windows, cfg, sca_ds=sca, noise_psd=(f_hz, psd))
 
 
+@pytest.mark.integration      # the simulated event: the public call end to end
 def test_api_is_the_workflow_chain(event):
     acc_path, sca_path, _, result = event
     by_hand = workflow_chain(acc_path, sca_path, cmoffset.library_config())
@@ -71,6 +72,7 @@ def test_api_is_the_workflow_chain(event):
     assert [w["start"] for w in result["acc"]["windows_used"]] == [w["start"] for w in by_hand["acc"]["windows_used"]]
 
 
+@pytest.mark.integration      # the simulated event: the public call end to end
 def test_api_recovers_the_simulated_offset(event):
     _, _, truth, result = event
     assert result["status"] == "ok" and result["acc"]["status"] == "ok"
@@ -85,6 +87,7 @@ def test_api_recovers_the_simulated_offset(event):
         assert np.all(np.abs(err) < 3 * sigma), (method, err, sigma)
 
 
+@pytest.mark.integration      # the simulated event: the public call end to end
 def test_api_result_is_the_estimate_json_mapping(event):
     acc_path, sca_path, _, result = event
     text = json.dumps(result, allow_nan=False)          # JSON as it is: what write_estimate_json writes
@@ -97,6 +100,7 @@ def test_api_result_is_the_estimate_json_mapping(event):
     assert result["epoch_iso"].startswith("2018-06-0")
 
 
+@pytest.mark.integration      # the simulated event: the public call end to end
 def test_no_sca1b_no_sca1b_solution_and_iso_span(event):
     acc_path, _, truth, result = event
     from cmoffset.timeutil import gps_to_iso
@@ -111,6 +115,7 @@ def test_no_sca1b_no_sca1b_solution_and_iso_span(event):
     assert np.all(np.abs(diff) < np.asarray(result["acc"]["sigma_srf_um"])), diff
 
 
+@pytest.mark.integration      # the simulated event: the public call end to end
 def test_errors_name_what_is_wrong(event, tmp_path):
     acc_path, _, truth, _ = event
     with pytest.raises(CmoffsetError, match="no ACC1A file given"):
