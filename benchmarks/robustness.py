@@ -1,9 +1,10 @@
 """Robustness of the estimator on more than one simulated mission: windows dropped and down-weighted, information lost, RMS against the CRB.
 
-For each simulated configuration (the demo's, and the `harsh` overlay: sharp torquer edges,
-eclipse transitions near windows, star-camera-only SCA1B, per-mission scale factors of a few per
-cent; and `star_camera`: the demo's with star-camera-only SCA1B, the configuration of the
-SCA1B accuracy target, <= 10 um per axis) this simulates N events in memory with the project's simulator, finds the windows from the
+For each simulated configuration (the demo's; the `harsh` overlay: inductive torquers,
+eclipse transitions near windows, star-camera-only SCA1B, per-mission scale factors of 0.1-1 %;
+`star_camera`: the demo's with star-camera-only SCA1B, the configuration of the SCA1B accuracy
+target, <= 10 um per axis; `angular_scale`: the harsh mission with angular scale factors of a few
+per cent, judged on ``acc_cal``) this simulates N events in memory with the project's simulator, finds the windows from the
 ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
 
 * RMS(acc - truth) on all events and on the clean ones (no shadow transition within `--clean-margin-s` of a
@@ -48,7 +49,13 @@ from cmoffset.estimator.windows import detect_windows
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = {"demo": None, "harsh": REPO / "config" / "simulation_harsh.yaml",
-           "star_camera": REPO / "config" / "simulation_star_camera.yaml"}
+           "star_camera": REPO / "config" / "simulation_star_camera.yaml",
+           "angular_scale": REPO / "config" / "simulation_angular_scale.yaml"}
+# the solution whose acceptance a configuration measures: the raw ACC solution where the angular
+# scale factors lie within estimate.scale_factor_sigma; where they are a few per cent
+# (angular_scale), ACC data alone cannot see them and the mission calibration acc_cal is the
+# answer, against its own bound (the event's CRB and K's sigma in quadrature)
+ACCEPTANCE = {"angular_scale": "acc_cal:ours"}
 
 
 def mission_config(name: str, seed: int | None = None) -> dict:
@@ -295,6 +302,17 @@ def main(argv=None) -> int:
         for x in "xyz":
             print(f"    {x}: {ours[f'RMS {x} (clean)']:.3f} / {paper[f'RMS {x} (clean)']:.3f} / "
                   f"{ours[f'CRB all windows {x}']:.3f}  ->  {ours[f'RMS/CRBall {x} (clean)']:.2f}")
+        judged = ACCEPTANCE.get(name, "acc:ours")
+        acc_row = summ[summ["method"] == judged].iloc[0]
+        clean_ev = set(df.loc[df["clean"], "event"])
+        n_drop_clean = int(((wdf["state"] == "dropped") & wdf["event"].isin(clean_ev)).sum()) if not wdf.empty else 0
+        bound = "CRB all windows" if judged == "acc:ours" else "CRB"
+        print(f"  acceptance ({judged}, {int(acc_row['clean'])} clean events; bound: {bound}"
+              + (", with K's sigma" if judged != "acc:ours" else "") + f"): windows dropped on clean events "
+              f"{n_drop_clean}; 3-sigma coverage {acc_row['3sigma coverage %']:.1f} %; RMS / bound (<= 1.5) "
+              + " ".join(f"{x} {acc_row[f'RMS {x} (clean)'] / acc_row[f'{bound} {x}']:.2f}" for x in "xyz")
+              + "; ours <= paper: " + " ".join(f"{x} {'yes' if ours[f'RMS {x} (clean)'] <= paper[f'RMS {x} (clean)'] else 'NO'}"
+                                               for x in "xyz"))
     if a.csv:
         pd.concat(all_rows).to_csv(a.csv, index=False)
     return 0

@@ -11,5 +11,6 @@ simulation:
   sca_mode: star_camera          # SCA1B from the star cameras alone (no gyro fusion)
   sca_white_urad: [12.0, 12.0, 35.0]   # white star-camera noise per SRF axis at 1 Hz
   lin_scale_sigma: 0.006         # per-mission ACC scale-factor errors: 0.6 % linear
-  ang_scale_sigma: 0.03          # ... and a few per cent angular
+  ang_scale_sigma: 0.005         # ... and 0.5 % angular (draws of 0.1-1 %, as flight instruments; within
+                                 #   estimate.scale_factor_sigma); a few per cent: config/simulation_angular_scale.yaml
   ang_misalign_mrad: [0.5, -0.7, 0.4]  # ~1 mrad misalignment of the angular axes (rotation vector, AF)

@@ -407,10 +407,33 @@ def test_harsh_overlay_is_valid_and_sets_what_it_says():
     specs, _, _, _ = plan_mission(cfg, 3)
     assert specs[0]["sca_mode"] == "star_camera" and specs[2]["span_h"] == (8.0, 12.0)
     assert specs[0]["ang_scale_af"] == specs[2]["ang_scale_af"]
+    # angular scale factors as flight instruments have (0.1-1 %), within the estimator's own
+    # scale-factor budget: the mission's draw (config seed) lies within 1 % on every axis
+    assert cfg["simulation"]["ang_scale_sigma"] <= cfg["estimate"]["scale_factor_sigma"]
+    assert np.max(np.abs(specs[0]["ang_scale_af"])) <= 0.01
     # the schema is closed: an unknown simulation key is an error
     bad = deep_update(base, {"simulation": {"sca_modus": "fused"}})
     with pytest.raises(Exception, match="sca_modus"):
         validate_config(bad)
+
+
+def test_angular_scale_overlay_is_the_harsh_mission_with_per_cent_angular_scales():
+    import yaml
+
+    from testpaths import REPO_ROOT
+    from cmoffset.config import deep_update, validate_config
+
+    harsh = yaml.safe_load((REPO_ROOT / "config" / "simulation_harsh.yaml").read_text())
+    over = yaml.safe_load((REPO_ROOT / "config" / "simulation_angular_scale.yaml").read_text())
+    assert list(over) == ["simulation"]
+    base = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
+    cfg = validate_config(deep_update(base, over))
+    # beyond the estimator's scale-factor budget: the case of the mission calibration (acc_cal)
+    assert cfg["simulation"]["ang_scale_sigma"] == 0.03 > 2 * cfg["estimate"]["scale_factor_sigma"]
+    # everything else is the harsh mission's
+    same = set(harsh["simulation"]) - {"ang_scale_sigma"}
+    assert set(over["simulation"]) == set(harsh["simulation"])
+    assert {k: over["simulation"][k] for k in same} == {k: harsh["simulation"][k] for k in same}
 
 
 def test_star_camera_overlay_changes_only_the_sca1b_of_the_demo():
