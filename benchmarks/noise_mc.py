@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import norm
 
-from robustness import CONFIGS, instrument_removed, mission_config
+from robustness import CONFIGS, instrument_removed, mission_config, near_transition, paper_method
 
 from cmoffset.simulate import instruments as ins
 from cmoffset.simulate.event import EventSpec, simulate_event
@@ -44,11 +44,12 @@ from cmoffset.event import estimate_event
 from cmoffset.estimator.windows import detect_windows
 
 
-def fresh_acc_noise(acc0, spec: EventSpec, rng):
-    """The noise-free ACC1A with a new draw of the simulator's coloured noise at the event's levels."""
+def fresh_acc_noise(acc0, spec: EventSpec, rng, scale: float = 1.0):
+    """The noise-free ACC1A with a new draw of the simulator's coloured noise at the event's levels
+    (times ``scale``)."""
     out = acc0.copy(deep=True)
     n = out.sizes["time"]
-    k = float(spec.noise_scale) * float(spec.acc_noise_scale)
+    k = float(spec.noise_scale) * float(spec.acc_noise_scale) * float(scale)
     lin, ang = out["lin_acc"].values, out["ang_acc"].values
     for i in range(3):
         lin[:, i] += k * ins.coloured_noise(n, 10.0, ins.LIN_ASD_AF[i], ins.NOISE_CORNER_HZ, rng)
@@ -77,25 +78,46 @@ def _vec(v):
     return np.full(3, np.nan) if v is None else np.array([np.nan if x is None else x for x in v], float)
 
 
-def event_draws(spec: dict, seed_seq, cfg: dict, draws: int, rng) -> list[dict]:
-    """The rows (one per draw and method) of one event: error, σ and CRB per SRF axis (µm)."""
+def _rows(res: dict, truth: dict, draw, suffix: str = "", methods=("acc", "sca1b")) -> list[dict]:
+    d_true = np.asarray(truth["d_srf_m"]) * 1e6
+    rows = []
+    for method in methods:
+        sol = res[method] or {}
+        err = _vec(sol.get("d_srf_um")) - d_true
+        sig = sol.get("sigma_paper_srf_um") if suffix == ":paper" else sol.get("sigma_srf_um")
+        crb_all = (sol.get("information") or {}).get("crb_all_windows_srf_um")
+        rows.append({"event": truth["event_id"], "draw": draw, "method": method + suffix, "status": sol.get("status"),
+                     **{f"err_{a}": err[i] for i, a in enumerate("xyz")},
+                     **{f"sig_{a}": _vec(sig)[i] for i, a in enumerate("xyz")},
+                     **{f"crb_{a}": _vec(sol.get("crb_srf_um"))[i] for i, a in enumerate("xyz")},
+                     **{f"crball_{a}": _vec(crb_all)[i] for i, a in enumerate("xyz")}})
+    return rows
+
+
+def event_draws(spec: dict, seed_seq, cfg: dict, draws: int, rng, paper: bool = False,
+                bias_scale: float = 0.0) -> list[dict]:
+    """The rows (one per draw and method) of one event: error, σ, CRB and CRB of all windows per
+    SRF axis (µm). With ``paper``, also the paper's plain method (:func:`robustness.paper_method`)
+    on the same draws (method ``acc:paper``); with ``bias_scale`` > 0, one more estimate with the
+    noise times ``bias_scale`` (draw -1, method ``acc:bias``): what the estimator gives without
+    noise (the model's own error on this event, bias_scale of the noise left to keep its PSD)."""
     acc, _sca, truth = simulate_event(spec, np.random.default_rng(seed_seq))
     win = detect_windows(acc, pd.DataFrame([[truth["start"], truth["stop"]]], columns=["start", "stop"]), cfg)
     quiet = dict(spec, noise_scale=0.0)
     acc0, sca0, _ = simulate_event(quiet, np.random.default_rng(seed_seq))
     acc0 = instrument_removed(acc0, truth)
     es = EventSpec.from_any(spec)
-    d_true = np.asarray(truth["d_srf_m"]) * 1e6
+    pcfg = paper_method(cfg) if paper else None
     rows = []
+    if bias_scale > 0:
+        res = estimate_event(fresh_acc_noise(acc0, es, rng, bias_scale), win, cfg)
+        rows += _rows(res, truth, -1, ":bias", ("acc",))
     for r in range(draws):
-        res = estimate_event(fresh_acc_noise(acc0, es, rng), win, cfg, sca_ds=fresh_sca_noise(sca0, es, rng))
-        for method in ("acc", "sca1b"):
-            sol = res[method] or {}
-            err = _vec(sol.get("d_srf_um")) - d_true
-            rows.append({"event": truth["event_id"], "draw": r, "method": method, "status": sol.get("status"),
-                         **{f"err_{a}": err[i] for i, a in enumerate("xyz")},
-                         **{f"sig_{a}": _vec(sol.get("sigma_srf_um"))[i] for i, a in enumerate("xyz")},
-                         **{f"crb_{a}": _vec(sol.get("crb_srf_um"))[i] for i, a in enumerate("xyz")}})
+        acc_r = fresh_acc_noise(acc0, es, rng)
+        res = estimate_event(acc_r, win, cfg, sca_ds=fresh_sca_noise(sca0, es, rng))
+        rows += _rows(res, truth, r)
+        if paper:
+            rows += _rows(estimate_event(acc_r, win, pcfg), truth, r, ":paper", ("acc",))
     return rows
 
 
@@ -110,7 +132,16 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
             if n == 0:
                 continue
             below = (g[f"sig_{a}"] < g[f"crb_{a}"] * (1 - 1e-9)).sum()
+            err = g[f"err_{a}"].to_numpy(float)
+            crb_all = g[f"crball_{a}"].to_numpy(float) if f"crball_{a}" in g else np.full(err.size, np.nan)
+            ok = np.isfinite(err) & np.isfinite(crb_all)
+            # the noise scatter against the bound: RMS of error / CRB of all windows (1 for an
+            # efficient, unbiased estimator; its standard error sqrt(1 / (2 N)))
+            eff = float(np.sqrt(np.mean((err[ok] / crb_all[ok]) ** 2))) if ok.any() else np.nan
             out.append({"method": method, "axis": a, "n": n,
+                        "rms_err_over_crb_all": eff,
+                        "mean_sig_over_crb_all": float(np.nanmean(g[f"sig_{a}"] / g[f"crball_{a}"]))
+                        if f"crball_{a}" in g else np.nan,
                         "n_no_solution": int((~g["status"].astype(str).str.startswith("ok")).sum()),
                         "mean_z2": np.mean(z**2), "se_mean_z2": np.sqrt(2.0 / n),
                         "sd_z": np.std(z, ddof=1), "mean_z": np.mean(z), "se_mean_z": 1 / np.sqrt(n),
@@ -128,6 +159,12 @@ def main(argv=None) -> int:
     p.add_argument("--events", default=None, help="comma-separated event indices (default: all)")
     p.add_argument("--draws", type=int, default=4, help="noise draws per event")
     p.add_argument("--csv", default=None, help="also write every draw's errors here")
+    p.add_argument("--paper", action="store_true", help="also the paper's plain method on the same draws")
+    p.add_argument("--bias-scale", type=float, default=0.0,
+                   help="> 0: also one estimate per event with the noise times this (the estimator's own error "
+                        "without noise, acc:bias), and the scatter about it")
+    p.add_argument("--clean-only", action="store_true",
+                   help="only the clean events (no shadow transition within 60 s of a window, as robustness.py)")
     a = p.parse_args(argv)
     cfg = mission_config(a.config, a.seed)
     specs, seeds, _rng, _trims = plan_mission(cfg, a.n_events)
@@ -137,7 +174,11 @@ def main(argv=None) -> int:
     rows = []
     for k in ks:
         t1 = time.perf_counter()
-        rows += event_draws(specs[k], seeds[k], cfg, a.draws, rng)
+        if a.clean_only:
+            _acc, _sca, truth = simulate_event(specs[k], np.random.default_rng(seeds[k]))
+            if near_transition(truth, 60.0):
+                continue
+        rows += event_draws(specs[k], seeds[k], cfg, a.draws, rng, a.paper, a.bias_scale)
         print(f"event {k} {rows[-1]['event']}: {a.draws} draws, {time.perf_counter() - t1:.0f} s", flush=True)
     df = pd.DataFrame(rows)
     if a.csv:
@@ -146,6 +187,17 @@ def main(argv=None) -> int:
     print(f"\n=== {a.config} (seed {cfg['simulation'].get('seed', 0)}): {len(ks)} events x {a.draws} draws, "
           f"{time.perf_counter() - t0:.0f} s ===")
     print(summary(df).round(3).to_string(index=False))
+    if a.bias_scale > 0:
+        # error = the estimator's own error without noise (acc:bias) + the noise's: their parts
+        b = df[df["method"] == "acc:bias"].set_index("event")
+        g = df[df["method"] == "acc"]
+        print("\n  acc: RMS over events of the noise-free error (bias), and the scatter about it, both over the CRB "
+              "of all windows:")
+        for x in "xyz":
+            bias = b[f"err_{x}"] / b[f"crball_{x}"]
+            scat = (g[f"err_{x}"] - g["event"].map(b[f"err_{x}"])) / g[f"crball_{x}"]
+            print(f"    {x}: bias {np.sqrt(np.nanmean(bias**2)):.3f}  scatter {np.sqrt(np.nanmean(scat**2)):.3f} "
+                  f"(n {int(scat.notna().sum())})")
     return 0
 
 

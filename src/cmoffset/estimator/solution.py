@@ -176,7 +176,7 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
         rec.pop("_fisher_af", None)
     if S_psd is not None:
         out["information"] = information_report(prep, omega_dot_f, products_f, windows, out["windows_dropped"],
-                                                f_psd, S_psd, band, R, out["crb_srf_um"], _downweight)
+                                                f_psd, S_psd, band, R, out["crb_srf_um"], _downweight, nuis)
     return out
 
 
@@ -558,13 +558,17 @@ def _influence_tests(blocks, per_window, resid_tests, Ad, l_all, Pk, N_sub, d_su
 
 
 def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S_psd, band, R, crb_used_srf_um,
-                       downweighted=None):
+                       downweighted=None, nuisance=None):
     """What the dropped windows took away: each window's share of the Fisher information per SRF
     axis, and the Cramér–Rao bound of all windows beside that of those used.
 
     Every window counts with all its samples that are data (bridged gap samples excepted; pulses
     and filter transients included, as the paper's plain method would use them), in the
-    passband (``band``) against the noise PSD outside the windows.
+    passband (``band``) against the noise PSD outside the windows. The bound of all windows is
+    that of the model the solution fits: d and, where steps of the linear accelerations are
+    regressed (``nuisance``), their amplitudes, which any estimator must estimate with d and
+    which raise its bound; the bound of the windows used (``crb_used_srf_um``) holds the same
+    nuisance parameters. With every window used and no nuisance, the two are the same bound.
 
     Parameters
     ----------
@@ -586,11 +590,15 @@ def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S
         The CRB of the windows used (µm, SRF).
     downweighted : dict, optional
         {window start: record with ``variance_factor_af``} of the down-weighted windows.
+    nuisance : list of ndarray, optional
+        The band-passed step shapes (n,) regressed with d (three amplitudes each, one per AF
+        axis, as in the solution); None or empty: d alone.
 
     Returns
     -------
     dict
         ``crb_all_windows_srf_um`` and ``crb_used_srf_um`` (µm, SRF; None where singular),
+        ``crb_model`` ("d" or "d and N step amplitudes (nuisance)"),
         ``lost_share_srf`` (per SRF axis: the dropped windows' shares, and of each down-weighted
         window the share 1 - 1/factor of its information, AF factors taken to SRF through |R|)
         and ``per_window``: kind, start, ``used`` (bool), ``reason`` (dropped ones),
@@ -602,7 +610,10 @@ def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S
     t = prep["time"]
     shift = prep.get("delay_s", 0.0)
     why = {d["start"]: d.get("reason", "") for d in dropped}
+    nuis = list(nuisance or [])
+    q = 3 * len(nuis)
     per, Fs = [], []
+    F_ext = np.zeros((3 + q, 3 + q))   # d (AF) and the nuisance amplitudes, all windows
     for w in window_records(windows):
         i0 = int(np.searchsorted(t, w["start"] + shift, "left"))
         i1 = int(np.searchsorted(t, w["stop"] + shift, "left"))
@@ -613,7 +624,11 @@ def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S
             valid = ~prep["bridged"][sl] & np.all(np.isfinite(prep["lin_f"][sl]), axis=1) \
                 & np.all(np.isfinite(omega_dot_f[sl]), axis=1)
             A = design_matrix(None, np.nan_to_num(omega_dot_f[sl]), np.nan_to_num(products_f[sl]))
-            F_w = noise.whittle_fisher(A, valid, f_psd, S_psd, prep["fs"], band)
+            if q:
+                A = np.concatenate([A, np.nan_to_num(_nuisance_columns(nuis, sl))], axis=2)
+            F_wx = noise.whittle_fisher(A, valid, f_psd, S_psd, prep["fs"], band)
+            F_ext += F_wx
+            F_w = F_wx[:3, :3]
         Fs.append(R @ F_w @ R.T)
         per.append({"kind": w["kind"], "start": w["start"], "used": w["start"] not in why,
                     **({"reason": why[w["start"]]} if w["start"] in why else {})})
@@ -630,11 +645,17 @@ def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S
             fac = np.asarray(downweighted[rec["start"]]["variance_factor_af"], float)
             rec["variance_factor_af"] = _fl(fac)
             lost += share * (1.0 - 1.0 / (np.abs(R) @ fac))
+    # a nuisance amplitude that no window informs (its step beyond every window) leaves the model
+    keep = np.ones(3 + q, bool)
+    keep[3:] = np.diag(F_ext)[3:] > 1e-12 * max(float(np.max(np.diag(F_ext)[3:], initial=0.0)), 1e-300)
+    F_m = F_ext[np.ix_(keep, keep)]
     try:
-        crb_all = np.sqrt(np.diag(np.linalg.inv(F_all))) * 1e6
+        crb_all = np.sqrt(np.diag(R @ np.linalg.inv(F_m)[:3, :3] @ R.T)) * 1e6
     except np.linalg.LinAlgError:
         crb_all = np.full(3, np.nan)
+    n_nuis = int(keep[3:].sum())
     return {"crb_all_windows_srf_um": _fl(crb_all), "crb_used_srf_um": crb_used_srf_um,
+            "crb_model": "d" if not n_nuis else f"d and {n_nuis} step amplitudes (nuisance)",
             "lost_share_srf": _fl(lost), "per_window": per}
 
 

@@ -99,3 +99,30 @@ def test_ignoring_an_in_window_step_would_bias_d(event):
     # own HAC σ grows with the transient in the residuals, so it is not the yardstick)
     ok = estimate_event(bad, win, CFG)["acc"]
     assert np.any(err > 3 * np.array(ok["sigma_total_srf_um"], float))
+
+
+def test_the_bound_of_all_windows_holds_the_step_amplitudes_the_solution_regresses(event):
+    acc, truth, win = event
+    w = win.iloc[3]
+    t_mid = 0.5 * (w["start"] + w["stop"])
+    a = estimate_event(_with_step(acc, t_mid), win, CFG)["acc"]
+    regressed = [tr for tr in a["transitions"] if tr["action"] == "nuisance regressor"]
+    # the injected step, and any of the simulated Earth-radiation steps at the shadow transitions
+    assert any(abs(tr["t0"] - t_mid) < 2.0 for tr in regressed)
+    assert a["windows_dropped"] == [] and a["windows_downweighted"] == []
+    info = a["information"]
+    # every window used: the bound of all windows is that of the model the solution fits, the
+    # steps' amplitudes (profile and derivatives, per AF axis) estimated with d
+    n_amp = 3 * CFG["estimate"]["step_shape_terms"] * len(regressed)
+    assert info["crb_model"] == f"d and {n_amp} step amplitudes (nuisance)"
+    # the same model on the same windows: the bounds differ only by the samples the solution
+    # masks (thruster pulses inside a window), which the bound of all windows counts; those carry
+    # about their share of their window's information, so the two bounds differ by less than that
+    # share (the Whittle information of a window with zeroed samples is not monotone in them: the
+    # gap leaks in-band power, either way). Without the steps' amplitudes in it, the bound of all
+    # windows would lie below by what they take.
+    crb_all = np.array(info["crb_all_windows_srf_um"])
+    crb_used = np.array(info["crb_used_srf_um"])
+    n_win = sum(u["n_samples"] for u in a["windows_used"]) + sum(m["n_masked"] for m in a["windows_masked"])
+    share = max([m["n_masked"] / (n_win / len(a["windows_used"])) for m in a["windows_masked"]], default=0.0)
+    assert np.all(np.abs(crb_used / crb_all - 1) <= share), (crb_used / crb_all - 1, share)
