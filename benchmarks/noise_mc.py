@@ -22,6 +22,14 @@ underdetermined) are counted, not scored.
 
     .venv/bin/python benchmarks/noise_mc.py --config harsh --seed 1 --n-events 24 --draws 4
 
+Is the estimator efficient? ``--paper`` runs the paper's plain method (all windows, no checks) on
+the same draws; ``--bias-scale 1e-3`` adds one estimate per event with the noise times 1e-3 (the
+estimator's own error without noise: what the model leaves, e.g. a leaked thruster pulse), and
+the scatter about it; ``rms_err_over_crb_all`` is the RMS of error / CRB of all windows (1 for an
+efficient, unbiased estimator). ``--clean-only``: the events robustness.py calls clean.
+
+    .venv/bin/python benchmarks/noise_mc.py --config demo --draws 3 --paper --bias-scale 1e-3 --clean-only
+
 Everything here is measured, nothing is asserted: the numbers go into docs/validation.md.
 """
 
@@ -191,11 +199,12 @@ def main(argv=None) -> int:
         # error = the estimator's own error without noise (acc:bias) + the noise's: their parts
         b = df[df["method"] == "acc:bias"].set_index("event")
         g = df[df["method"] == "acc"]
+        crb = g.groupby("event")[[f"crball_{x}" for x in "xyz"]].mean()   # the bound at the event's noise
         print("\n  acc: RMS over events of the noise-free error (bias), and the scatter about it, both over the CRB "
-              "of all windows:")
+              "of all windows (at the event's noise):")
         for x in "xyz":
-            bias = b[f"err_{x}"] / b[f"crball_{x}"]
-            scat = (g[f"err_{x}"] - g["event"].map(b[f"err_{x}"])) / g[f"crball_{x}"]
+            bias = b[f"err_{x}"] / crb[f"crball_{x}"]
+            scat = (g[f"err_{x}"] - g["event"].map(b[f"err_{x}"])) / g["event"].map(crb[f"crball_{x}"])
             print(f"    {x}: bias {np.sqrt(np.nanmean(bias**2)):.3f}  scatter {np.sqrt(np.nanmean(scat**2)):.3f} "
                   f"(n {int(scat.notna().sum())})")
     return 0

@@ -305,14 +305,17 @@ def main(argv=None) -> int:
         judged = ACCEPTANCE.get(name, "acc:ours")
         acc_row = summ[summ["method"] == judged].iloc[0]
         clean_ev = set(df.loc[df["clean"], "event"])
-        n_drop_clean = int(((wdf["state"] == "dropped") & wdf["event"].isin(clean_ev)).sum()) if not wdf.empty else 0
+        drops = wdf[(wdf["state"] == "dropped") & wdf["event"].isin(clean_ev)] if not wdf.empty else wdf
+        n_drop_clean = len(drops)
         bound = "CRB all windows" if judged == "acc:ours" else "CRB"
         print(f"  acceptance ({judged}, {int(acc_row['clean'])} clean events; bound: {bound}"
               + (", with K's sigma" if judged != "acc:ours" else "") + f"): windows dropped on clean events "
-              f"{n_drop_clean}; 3-sigma coverage {acc_row['3sigma coverage %']:.1f} %; RMS / bound (<= 1.5) "
+              f"{n_drop_clean}" + "".join(f" ({r.event} {r.kind}: {r.reason}...)" for r in drops.itertuples())
+              + f"; 3-sigma coverage (all events) {acc_row['3sigma coverage %']:.1f} %; RMS / bound (<= 1.5) "
               + " ".join(f"{x} {acc_row[f'RMS {x} (clean)'] / acc_row[f'{bound} {x}']:.2f}" for x in "xyz")
-              + "; ours <= paper: " + " ".join(f"{x} {'yes' if ours[f'RMS {x} (clean)'] <= paper[f'RMS {x} (clean)'] else 'NO'}"
-                                               for x in "xyz"))
+              + f"; {judged} <= acc:paper (clean RMS): "
+              + " ".join(f"{x} {'yes' if acc_row[f'RMS {x} (clean)'] <= paper[f'RMS {x} (clean)'] else 'NO'}"
+                         for x in "xyz"))
     if a.csv:
         pd.concat(all_rows).to_csv(a.csv, index=False)
     return 0
