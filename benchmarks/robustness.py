@@ -22,7 +22,12 @@ ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
 * RMS(sca1b - truth) (target: <= 10 um per axis);
 * the same for "the paper's method": no pulse or step handling, the paper's sigma (eq. 9-10).
 
-    .venv/bin/python benchmarks/robustness.py --n-events 12        # both configurations
+    .venv/bin/python benchmarks/robustness.py --configs demo star_camera --seed 1 --n-events 25   # 14 clean events
+    .venv/bin/python benchmarks/robustness.py --configs harsh angular_scale --n-events 24         # 14 clean each
+
+The acceptance line per configuration: windows dropped on clean events (with their causes), 3-sigma
+coverage, clean RMS over the bound (<= 1.5 on every axis, >= 12 clean events) and the judged
+solution against the paper's plain method (``ACCEPTANCE``: acc_cal on angular_scale).
 
 Everything here is measured, nothing is asserted: the numbers go into docs/validation.md.
 """
