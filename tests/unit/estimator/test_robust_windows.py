@@ -86,6 +86,7 @@ def _samples_of(t, pulses, inside_only=None):
     return m
 
 
+@pytest.mark.integration      # a whole 8-window event simulated and solved twice (about 25 s)
 def test_strong_roll_window_inductive_torquer_scale_errors_no_flags_pulse_found_window_kept(strong_roll_event):
     from cmoffset.event import solve_event
 
