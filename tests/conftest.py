@@ -16,7 +16,8 @@ from testpaths import REPO_ROOT
 #: ``package/`` (the package as a whole: layering, docstrings, packaging), ``workflow/`` (Snakemake
 #: runs, dry runs and notebook kernels) and ``validation/`` (Monte Carlo accuracy, ``slow``).
 #: Everything under ``workflow/``, and every test taking one of the fixtures that run the workflow
-#: or a notebook kernel, is marked ``workflow`` and left out of ``make test-fast``.
+#: or a notebook kernel, is marked ``workflow`` and left out of ``make test-fast``; so are the
+#: tests marked ``integration`` where they are defined (a fresh venv, a whole simulated event).
 WORKFLOW_DIR = REPO_ROOT / "tests" / "workflow"
 WORKFLOW_FIXTURES = {"smoke_run", "by_hand", "aggregated", "other_mirror"}
 
