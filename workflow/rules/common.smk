@@ -162,13 +162,16 @@ def event_step_params():
     return params
 
 
+def papermill_parameters(params, raw=()):
+    """papermill's options: ``-p name value`` for each of ``params`` (every path a notebook reads
+    or writes), ``-r name value`` for each raw string of ``raw`` (not parsed: the config JSON)."""
+    return " ".join([f"-p {k} {v}" for k, v in params.items()] + [f"-r {k} {v}" for k, v in raw])
+
+
 def papermill(notebook, params, raw=()):
-    """Shell command: run a notebook with papermill. Every path it reads or writes is a
-    parameter (`-p name {input.x}` ...); raw strings (`-r`, the config JSON) are not parsed."""
-    p = " ".join(f"-p {k} {v}" for k, v in params.items())
-    r = " ".join(f"-r {k} {v}" for k, v in raw)
+    """Shell command: run a notebook with papermill (:func:`papermill_parameters`)."""
     return (f"{PY} -m papermill --kernel python3 --no-progress-bar {shlex.quote(str(NB / notebook))} "
-            f"{{log.notebook:q}} {p} {r} > {{log.stderr:q}} 2>&1")
+            f"{{log.notebook:q}} {papermill_parameters(params, raw)} > {{log.stderr:q}} 2>&1")
 
 
 def cli_step(step, cfg, log, args):
@@ -177,11 +180,9 @@ def cli_step(step, cfg, log, args):
 
 
 def notebook_step(notebook, executed, stderr, params, raw=()):
-    """A `notebook` step of :func:`kernel_chain`: the notebook, its executed copy, its log, papermill's
-    -p (strings) and -r (raw: the config JSON) parameters."""
-    p = " ".join(f"-p {k} {v}" for k, v in params.items())
-    r = " ".join(f"-r {k} {v}" for k, v in raw)
-    return f"notebook {shlex.quote(str(NB / notebook))} {executed} {stderr} {p} {r}"
+    """A `notebook` step of :func:`kernel_chain`: the notebook, its executed copy, its log and its
+    parameters (:func:`papermill_parameters`; -p values stay strings)."""
+    return f"notebook {shlex.quote(str(NB / notebook))} {executed} {stderr} {papermill_parameters(params, raw)}"
 
 
 def kernel_chain(*steps, log):

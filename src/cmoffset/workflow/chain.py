@@ -225,7 +225,6 @@ def _run_notebook(km, step: NotebookStep, kernel_name: str) -> None:
     import papermill
 
     Path(step.log).parent.mkdir(parents=True, exist_ok=True)
-    handler = None
     with open(step.log, "w") as stderr:
         handler = logging.StreamHandler(stderr)
         handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
