@@ -95,3 +95,11 @@ def test_the_kernel_is_shut_down_after_a_failure(tmp_path):
     left = [p for p in psutil.Process().children(recursive=True) if p.pid not in before and p.is_running()
             and p.status() != psutil.STATUS_ZOMBIE]
     assert not left, [p.cmdline() for p in left]
+
+
+def test_a_kernel_that_does_not_start_is_a_clear_error(tmp_path):
+    nb = notebook(tmp_path / "a.ipynb", "print('ran')")
+    with pytest.raises(chain.ChainError, match="the Jupyter kernel 'no-such-kernel' did not start"):
+        chain.run_steps(chain.parse_steps(["notebook", nb, str(tmp_path / "o.ipynb"), str(tmp_path / "l.log")]),
+                        kernel_name="no-such-kernel")
+    assert not (tmp_path / "o.ipynb").exists()

@@ -255,13 +255,17 @@ def run_steps(steps: list[CliStep | NotebookStep], kernel_name: str = "python3")
     Raises
     ------
     ChainError
-        A step failed (the chain stops there; the kernel is shut down).
+        The kernel did not start, or a step failed (the chain stops there; the kernel is shut down).
     """
     from jupyter_client.manager import AsyncKernelManager
     from jupyter_core.utils import run_sync
 
     km = AsyncKernelManager(kernel_name=kernel_name)
-    run_sync(km.start_kernel)()
+    try:
+        run_sync(km.start_kernel)()
+    except Exception as exc:
+        raise ChainError(f"the Jupyter kernel {kernel_name!r} did not start ({type(exc).__name__}: {exc}); "
+                         "`make venv` installs the project's python3 kernel") from exc
     try:
         _run_code(km, START, kernel_name)
         for i, step in enumerate(steps):
