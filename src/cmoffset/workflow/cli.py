@@ -354,7 +354,7 @@ def cmd_windows(args, cfg) -> None:
             from cmoffset.estimator.crosscheck import window_crosscheck
 
             ev = event_row(args.index, args.event)
-            mans = json.loads(ev["manoeuvres"]) if isinstance(ev.get("manoeuvres"), str) else []
+            mans = json.loads(ev["manoeuvres"]) if ev.get("manoeuvres") else []   # "" in a hand-made index
             status["crosscheck"] = window_crosscheck(win, mans, status.get("mag1b"), acc,
                                                      with_defaults(cfg, "events")["match_tolerance_s"])
             log.info("%s: %d windows (%s)", args.event, len(win), ", ".join(win["kind"]))
