@@ -8,6 +8,9 @@ notebooks through papermill and a new kernel), in this order:
 * ``event``: what the workflow's event rule runs, ``windows`` and the three notebooks in one kernel
   (``cmoffset.workflow.chain``); for a tree without it (an earlier release, whose workflow ran them as
   four jobs), the sum of those four steps;
+* ``event (warm)``: the same chain with its kernel forked by a kernel server (what a local
+  Snakemake run does: ``cmoffset.workflow.kernels``), the chain's CPU and its kernel's; the
+  server's own (its imports, paid once per run) is printed as ``kernel server``;
 * ``kernel``: papermill on a one-cell notebook (``pass``): the start-up every notebook pays;
 * ``imports``: papermill on a notebook that only imports what 01-03 import (kernel included);
 * with ``--mission``: ``simulate``, the simulated mission of ``--mission-config`` (the demo's 25
@@ -68,7 +71,8 @@ def tree_env(tree: Path) -> dict:
     workflow does that (``provenance.export_code_version``)."""
     env = dict(os.environ)
     env["PYTHONPATH"] = str(tree / "src")
-    env.setdefault("MPLBACKEND", "Agg")
+    env.pop("MPLBACKEND", None)      # as in the workflow: the kernels draw inline figures
+    env.pop("CMOFFSET_KERNEL_SERVER", None)
     code = ("import os; from cmoffset.workflow import provenance as p; p.export_code_version(); "
             "print(os.environ[p.CODE_VERSION_ENV])")
     handed = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
@@ -184,7 +188,7 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
     return steps
 
 
-def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg) -> dict:
+def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg, warm: bool = True) -> dict:
     """{tree: {step: min CPU s over ``repeat`` runs}}, the trees interleaved step by step (a
     change of the machine's load falls on both)."""
     cmds = {}
@@ -196,18 +200,77 @@ def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg) -> dic
             cmds[tree]["simulate"] = [sys.executable, "-m", cli_module(tree), "simulate", "--config", str(mission_cfg),
                                       "--out", str(out / "mission"), "--log", str(out / "simulate.log")]
     cpu = {tree: {} for tree in trees}
-    for step in cmds[trees[0]]:
+    servers = {tree: WarmKernels(tree) for tree in trees if warm and has_kernel_server(tree)}
+    for tree in servers:
+        cmds[tree]["event (warm)"] = cmds[tree]["event"]
+    for step in [*cmds[trees[0]], *(["event (warm)"] if servers and "event (warm)" not in cmds[trees[0]] else [])]:
         for _ in range(repeat):
             for tree in trees:
                 if step not in cmds[tree]:         # an earlier release's four event jobs: summed below
                     continue
-                t = cpu_of(cmds[tree][step], tree_env(tree), workdir)
+                if step == "event (warm)":
+                    t = servers[tree].cpu_of(cmds[tree][step], workdir)
+                else:
+                    t = cpu_of(cmds[tree][step], tree_env(tree), workdir)
                 cpu[tree][step] = min(t, cpu[tree].get(step, t))
         for tree in trees:
             if step == "event" and step not in cpu[tree]:
                 cpu[tree][step] = sum(cpu[tree][s] for s in ("windows", *NOTEBOOKS))
-        print("  " + "  ".join(f"{tree.name}: {cpu[tree][step]:6.2f}" for tree in trees) + f"  CPU s  {step}", flush=True)
+        print("  " + "  ".join(f"{tree.name}: {cpu[tree].get(step, float('nan')):6.2f}" for tree in trees)
+              + f"  CPU s  {step}", flush=True)
+    for tree, server in servers.items():
+        cpu[tree]["kernel server"] = server.stop()
+        print(f"  {tree.name}: {cpu[tree]['kernel server']:6.2f}  CPU s  kernel server (its imports, once per run)")
     return cpu
+
+
+def has_kernel_server(tree: Path) -> bool:
+    """Whether ``tree``'s workflow forks its kernels from a kernel server."""
+    return (tree / "src" / "cmoffset" / "workflow" / "kernels.py").is_file()
+
+
+class WarmKernels:
+    """A kernel server of ``tree`` (as its workflow's onstart starts one: this process's child), and
+    the CPU seconds of a chain run against it: the chain's own and its forked kernel's (counted
+    by the server when it reaps the kernel)."""
+
+    def __init__(self, tree: Path):
+        from cmoffset.workflow import kernels
+
+        self.env = tree_env(tree)
+        self.server = kernels.start_server(owner=os.getpid(), environ=self.env)
+        self.kernels = {}
+
+    def _ask(self, op: str) -> dict:
+        from cmoffset.workflow import kernels
+
+        return kernels.ask(self.server["socket"], op, timeout=120.0)
+
+    def cpu_of(self, cmd, cwd) -> float:
+        """CPU s of ``cmd`` (the chain) and of the kernel it was given."""
+        import time
+
+        chain = cpu_of(cmd, self.env, cwd)
+        for _ in range(100):                 # the kernel is counted once the server has reaped it
+            usage = self._ask("usage")
+            if not usage["running"]:
+                break
+            time.sleep(0.1)
+        new = {pid: sum(v) for pid, v in usage["usage"].items() if pid not in self.kernels}
+        if len(new) != 1:
+            raise SystemExit(f"the chain was not given one forked kernel ({new}): see the chain's log")
+        self.kernels.update(new)
+        return chain + sum(new.values())
+
+    def stop(self) -> float:
+        """Stop the server; its own CPU s (its imports), the kernels it forked excluded."""
+        from cmoffset.workflow import kernels
+
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        kernels.stop_server(self.server, environ=self.env)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        total = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        return total - sum(self.kernels.values())
 
 
 def _exec_notebook(nb_path: str, params_json: str) -> None:
@@ -291,6 +354,8 @@ def main(argv=None) -> int:
     ap.add_argument("--profile", action="store_true", help="cProfile every step, print the top functions")
     ap.add_argument("--profile-only", action="store_true", help="only the profiles (steps run once before)")
     ap.add_argument("--top", type=int, default=12)
+    ap.add_argument("--no-kernel-server", action="store_true",
+                    help="do not time 'event (warm)', the chain against a kernel server")
     args = ap.parse_args(argv)
 
     workdir = args.workdir.resolve()
@@ -308,19 +373,26 @@ def main(argv=None) -> int:
         for tree in trees:
             profile_tree(tree, workdir, event, args.top)
         return 0
-    cpu = run_trees(trees, workdir, event, args.repeat, mission_cfg)
+    cpu = run_trees(trees, workdir, event, args.repeat, mission_cfg, warm=not args.no_kernel_server)
     steps = list(cpu[HERE])
     # what the workflow runs per event: the fetch and the event rule (this tree's chain)
-    per_event = ("fetch-event", "event") if "event" in cpu[HERE] else ("fetch-event", "windows", *NOTEBOOKS)
+    # what the workflow runs per event: the fetch and the event rule (its chain; with a kernel
+    # server, against it: the server's own imports are paid once per run, printed apart)
+    def per_event(c):
+        for chain in ("event (warm)", "event"):
+            if chain in c:
+                return c["fetch-event"] + c[chain]
+        return sum(c[s] for s in ("fetch-event", "windows", *NOTEBOOKS))
+
     head = f"{'step':<14s}{'this CPU s':>11s}"
     if args.ref:
         head += f"{'ref CPU s':>11s}{'this/ref':>10s}"
     print("\n" + head)
     for step in [*steps, "per event"]:
-        this = sum(cpu[HERE][s] for s in per_event) if step == "per event" else cpu[HERE][step]
+        this = per_event(cpu[HERE]) if step == "per event" else cpu[HERE][step]
         line = f"{step:<14s}{this:11.2f}"
         if args.ref:
-            ref = sum(cpu[trees[1]][s] for s in per_event) if step == "per event" else cpu[trees[1]][step]
+            ref = per_event(cpu[trees[1]]) if step == "per event" else cpu[trees[1]].get(step, float("nan"))
             line += f"{ref:11.2f}{this / ref:10.2f}"
         print(line)
     if args.profile:

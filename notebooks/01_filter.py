@@ -86,8 +86,8 @@ f0 = 1.0 / period_s
 g0 = abs(filters.cascade_response(sos, f0, fs_hz, zero_phase=fc["zero_phase"])[0])
 print(f"cascade {fc['cascade']}\ngain at {1e3 * f0:.1f} mHz: {g0:.4f}; causal group delay there: "
       f"{filters.group_delay_s(sos, f0, fs_hz):.2f} s; zero phase: {fc['zero_phase']}")
-plots.cascade_response(f_hz, gain, delay_s, f_mark_hz=f0, zero_phase=fc["zero_phase"],
-                       simulated=ctx.simulated, label=f"({event_id})");
+plots.show_figure(plots.cascade_response(f_hz, gain, delay_s, f_mark_hz=f0, zero_phase=fc["zero_phase"],
+                                         simulated=ctx.simulated, label=f"({event_id})"))
 
 # %% [markdown]
 # ## Attitude-thruster pulses
@@ -116,8 +116,8 @@ if pulses is not None:
               f"{len(check['activations_missed'])}")
     if check.get("flags_withdrawn"):
         print("windows retested against their own remainder:", check["flags_withdrawn"])
-    plots.pulses_overview(pulses["time"], pulses["raw"], pulses["x"], pulses["pulses"], channel=0,
-                          simulated=ctx.simulated, label=f"(lin. acc. x AF, {event_id})")
+    plots.show_figure(plots.pulses_overview(pulses["time"], pulses["raw"], pulses["x"], pulses["pulses"], channel=0,
+                                            simulated=ctx.simulated, label=f"(lin. acc. x AF, {event_id})"))
 else:
     print("status:", state.status, state.reason)
 

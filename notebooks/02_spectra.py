@@ -103,8 +103,8 @@ if state.ok:
                                                     "frequency of the noise PSD"}))
         spectra["noise_psd"] = (("noise_freq", "axis"), npsd, {"units": "m2 s-4 Hz-1", "long_name":
                                 "PSD of the unfiltered linear acceleration outside the sub-manoeuvres (AF)"})
-        plots.noise_spectral_density(nf_hz, npsd, simulated=ctx.simulated, label=f"({event_id})",
-                                     f_mark_hz=1.0 / float(filtered.attrs["period_s"]))
+        plots.show_figure(plots.noise_spectral_density(nf_hz, npsd, simulated=ctx.simulated, label=f"({event_id})",
+                                                       f_mark_hz=1.0 / float(filtered.attrs["period_s"])))
 
 # %% [markdown]
 # ## `spectra.nc`

@@ -121,8 +121,8 @@ table
 if ok:
     e = l - np.einsum("kij,j->ki", A, d_af)
     kinds = list(prepare.window_records(ctx.windows))
-    plots.window_residuals(t_obs, e, filtered["window"].values[used], [w["kind"] for w in kinds],
-                           simulated=ctx.simulated, label=f"({event_id})")
+    plots.show_figure(plots.window_residuals(t_obs, e, filtered["window"].values[used], [w["kind"] for w in kinds],
+                                             simulated=ctx.simulated, label=f"({event_id})"))
 pipeline.window_table(result)
 
 # %% [markdown]

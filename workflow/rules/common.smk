@@ -5,6 +5,7 @@
 # and the digest of the library code it runs, and hands that same config to its step as JSON:
 # a config or library edit reruns exactly the jobs that depend on it.
 import json
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -189,3 +190,41 @@ def kernel_chain(*steps, log):
     """Shell command: ``steps`` in one Jupyter kernel, in order (cmoffset.workflow.chain; its own
     log goes to ``log``)."""
     return f"{PY} -m cmoffset.workflow.chain " + " :: ".join(steps) + f" > {log} 2>&1"
+
+
+# Warm kernels (cmoffset.workflow.kernels): for a local run, one server imports numpy, scipy,
+# xarray, matplotlib and the library once and forks each event's Jupyter kernel from there; the
+# chains find it through CMOFFSET_KERNEL_SERVER, which the jobs inherit. A cluster job, a run
+# under --sdm conda (another interpreter) or CMOFFSET_KERNEL_SERVER=off starts its kernels afresh,
+# as does a chain whose request the server refuses (the package changed since it started).
+from cmoffset.workflow import kernels as _kernels
+
+_KERNEL_SERVER = {}
+
+
+def start_kernel_server(log):
+    """onstart: the run's kernel server, its log beside Snakemake's (``<log>.kernels``; ``log``: the
+    run's log files, a list in Snakemake 9)."""
+    if not workflow.local_exec or DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method:
+        return
+    logs = [log] if isinstance(log, str) else list(log or [])
+    server = _kernels.start_server(owner=os.getpid(), log_file=f"{logs[0]}.kernels" if logs else None)
+    if server:
+        _KERNEL_SERVER.update(server)
+
+
+def stop_kernel_server(log):
+    """onsuccess/onerror: stop the run's kernel server."""
+    if _KERNEL_SERVER:
+        _kernels.stop_server(dict(_KERNEL_SERVER))
+        _KERNEL_SERVER.clear()
+
+
+onstart:
+    start_kernel_server(log)
+
+onsuccess:
+    stop_kernel_server(log)
+
+onerror:
+    stop_kernel_server(log)

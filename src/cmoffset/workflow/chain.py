@@ -232,14 +232,42 @@ def _run_notebook(km, step: NotebookStep, kernel_name: str) -> None:
         pm_log.addHandler(handler)
         pm_log.setLevel(logging.INFO)
         try:
+            # the executed copy is written when the notebook ends, or at the failing cell (not
+            # after every cell: that is a write of the whole notebook, its figures included, per cell)
             papermill.execute_notebook(step.notebook, step.output, parameters=step.parameters,
                                        kernel_name=kernel_name, progress_bar=False,
-                                       stderr_file=stderr, km=km)
+                                       request_save_on_cell_execute=False, stderr_file=stderr, km=km)
         except Exception:
             stderr.write(traceback.format_exc())
             raise
         finally:
             pm_log.removeHandler(handler)
+
+
+def _kernel(kernel_name: str):
+    """A started kernel: forked by this run's kernel server (:mod:`.kernels`: the imports done), or
+    else started afresh."""
+    from jupyter_client.manager import AsyncKernelManager
+    from jupyter_core.utils import run_sync
+
+    from cmoffset.workflow import kernels
+
+    sock = kernels.server_socket()
+    if sock is not None:
+        try:
+            kernel = kernels.request_kernel(sock, kernel_name)
+        except kernels.KernelServerError as exc:
+            log.info("a kernel afresh: %s", exc)
+        else:
+            log.info("kernel %d forked by the kernel server", kernel["pid"])
+            return kernels.forked_kernel_manager(kernel, kernel_name)
+    km = AsyncKernelManager(kernel_name=kernel_name)
+    try:
+        run_sync(km.start_kernel)()
+    except Exception as exc:
+        raise ChainError(f"the Jupyter kernel {kernel_name!r} did not start ({type(exc).__name__}: {exc}); "
+                         "`make venv` installs the project's python3 kernel") from exc
+    return km
 
 
 def run_steps(steps: list[CliStep | NotebookStep], kernel_name: str = "python3") -> None:
@@ -257,15 +285,9 @@ def run_steps(steps: list[CliStep | NotebookStep], kernel_name: str = "python3")
     ChainError
         The kernel did not start, or a step failed (the chain stops there; the kernel is shut down).
     """
-    from jupyter_client.manager import AsyncKernelManager
     from jupyter_core.utils import run_sync
 
-    km = AsyncKernelManager(kernel_name=kernel_name)
-    try:
-        run_sync(km.start_kernel)()
-    except Exception as exc:
-        raise ChainError(f"the Jupyter kernel {kernel_name!r} did not start ({type(exc).__name__}: {exc}); "
-                         "`make venv` installs the project's python3 kernel") from exc
+    km = _kernel(kernel_name)
     try:
         _run_code(km, START, kernel_name)
         for i, step in enumerate(steps):

@@ -68,7 +68,34 @@ def save_figure(fig, stem, formats=("png", "pdf")) -> list[Path]:
     list of Path
         The files written (:func:`cmoffset.atomic.write_figure_atomic`).
     """
-    return write_figure_atomic(fig, stem, formats, bbox_inches=None if fig.get_layout_engine() else "tight")
+    if fig.get_layout_engine() is None or len(formats) < 2:
+        return write_figure_atomic(fig, stem, formats, bbox_inches=None if fig.get_layout_engine() else "tight")
+    # the layout found for the first file is kept for the others: constrained layout, run at
+    # every draw, is half the cost of one
+    out = write_figure_atomic(fig, stem, formats[:1], close=False, bbox_inches=None)
+    fig.set_layout_engine("none")
+    return out + write_figure_atomic(fig, stem, formats[1:], bbox_inches=None)
+
+
+def show_figure(fig) -> None:
+    """Show ``fig`` in the notebook, drawn once as a PNG at ``figure.dpi``, and close it.
+
+    Left to the inline backend, a figure is drawn twice: once for interactive mode when the
+    cell ends, once for its PNG.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    """
+    import io
+
+    from IPython.display import Image, display
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=plt.rcParams["figure.dpi"],
+                bbox_inches=None if fig.get_layout_engine() else "tight")
+    plt.close(fig)
+    display(Image(data=buf.getvalue()))
 
 
 def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=False, label="", f_mark_hz=1 / 12.0):
