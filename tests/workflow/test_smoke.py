@@ -69,3 +69,17 @@ def test_estimate_within_three_sigma_of_truth(smoke_run):
     for i, ax in enumerate("xyz"):
         err = acc[f"{ax}_um"] - t["d_srf_m"][i] * 1e6
         assert abs(err) < 3 * acc[f"sigma_{ax}_um"], (ax, err, acc[f"sigma_{ax}_um"])
+
+
+def test_the_run_forks_its_kernels_from_one_server(smoke_run):
+    """A local run starts one kernel server (onstart) and stops it; the event's and the aggregate's
+    kernels are forked from it (cmoffset.workflow.kernels), each counted in its log."""
+    res = smoke_run / "results"
+    chains = sorted((res / "logs" / "event").glob("*.log")) + [res / "logs" / "aggregate.chain.log"]
+    for log in chains:
+        assert "forked by the kernel server" in log.read_text(), log.name
+    server_logs = list((smoke_run / ".snakemake" / "log").glob("*.kernels"))
+    assert len(server_logs) == 1
+    text = server_logs[0].read_text()
+    assert "ready:" in text and f"stopped; {len(chains)} kernels served" in text
+    assert text.count(" ended: ") == len(chains)

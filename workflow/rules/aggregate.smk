@@ -34,21 +34,25 @@ rule aggregate:
     log:
         notebook=str(RES / "04_aggregate.ipynb"),
         stderr=str(RES / "logs" / "aggregate.log"),
+        chain=str(RES / "logs" / "aggregate.chain.log"),
     benchmark:
         str(RES / "benchmarks" / "aggregate.tsv")
     conda:
         CONDA_ENV
     shell:
-        papermill("04_aggregate.ipynb",
-                  {"results_dir": shlex.quote(str(RES)), "source_results": shlex.quote(str(RES)),
-                   "index_csv": "{input.index:q}",
-                   "soe_path": "{input.soe:q}",
-                   "sce_trims_csv": "{input.sce_trims:q}",
-                   "sce_report": "{input.sce_report:q}",
-                   "jpl_csv": "{input.jpl:q}" if jpl_path() else "''",
-                   "truth_json": shlex.quote(str(SYN / "truth.json")) if config["source"] == "synthetic" else "''",
-},
-                  raw=[("config_json", "{params.cfg:q}"), ("trims_csvs", "{params.trims:q}"), ("config_digest", "{params.run_digest}")])
+        # one notebook step (cmoffset.workflow.chain): its kernel forked by the run's kernel server
+        kernel_chain(
+            notebook_step("04_aggregate.ipynb", "{log.notebook:q}", "{log.stderr:q}",
+                          {"results_dir": shlex.quote(str(RES)), "source_results": shlex.quote(str(RES)),
+                           "index_csv": "{input.index:q}",
+                           "soe_path": "{input.soe:q}",
+                           "sce_trims_csv": "{input.sce_trims:q}",
+                           "sce_report": "{input.sce_report:q}",
+                           "jpl_csv": "{input.jpl:q}" if jpl_path() else "''",
+                           "truth_json": shlex.quote(str(SYN / "truth.json")) if config["source"] == "synthetic" else "''"},
+                          raw=[("config_json", "{params.cfg:q}"), ("trims_csvs", "{params.trims:q}"),
+                               ("config_digest", "{params.run_digest}")]),
+            log="{log.chain:q}")
 
 
 rule used_config:

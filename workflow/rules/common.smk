@@ -169,12 +169,6 @@ def papermill_parameters(params, raw=()):
     return " ".join([f"-p {k} {v}" for k, v in params.items()] + [f"-r {k} {v}" for k, v in raw])
 
 
-def papermill(notebook, params, raw=()):
-    """Shell command: run a notebook with papermill (:func:`papermill_parameters`)."""
-    return (f"{PY} -m papermill --kernel python3 --no-progress-bar {shlex.quote(str(NB / notebook))} "
-            f"{{log.notebook:q}} {papermill_parameters(params, raw)} > {{log.stderr:q}} 2>&1")
-
-
 def cli_step(step, cfg, log, args):
     """A `cli` step of :func:`kernel_chain`: the `cmoffset.workflow.cli` step with its config and log."""
     return f"cli {step} --config-json {cfg} --ops-json {{params.ops:q}} --log {log} {args}"
@@ -208,7 +202,8 @@ def start_kernel_server(log):
     if not workflow.local_exec or DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method:
         return
     logs = [log] if isinstance(log, str) else list(log or [])
-    server = _kernels.start_server(owner=os.getpid(), log_file=f"{logs[0]}.kernels" if logs else None)
+    # for the one-thread jobs of the event and aggregate rules (Snakemake sets OMP_NUM_THREADS & co. to 1)
+    server = _kernels.start_server(owner=os.getpid(), log_file=f"{logs[0]}.kernels" if logs else None, threads=1)
     if server:
         _KERNEL_SERVER.update(server)
 

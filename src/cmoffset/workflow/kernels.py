@@ -71,8 +71,11 @@ KERNEL_BOUND = ("cmoffset.workflow.plots", "cmoffset.workflow.pipeline", "cmoffs
                 "matplotlib_inline.backend_inline")
 #: environment variables read when the interpreter or a preloaded library starts (flags, locale,
 #: thread pools, caches): a request whose values differ from the server's is refused
-STARTUP_ENV_PREFIXES = ("PYTHON", "LC_", "OMP_", "OPENBLAS_", "MKL_", "NUMEXPR_", "JUPYTER", "IPYTHON",
-                        "MPLCONFIGDIR", "XDG_", "HDF5_")
+STARTUP_ENV_PREFIXES = ("PYTHON", "LC_", "OMP_", "OPENBLAS_", "GOTO_", "MKL_", "VECLIB_", "NUMEXPR_", "JUPYTER",
+                        "IPYTHON", "MPLCONFIGDIR", "XDG_", "HDF5_")
+#: the thread-count variables Snakemake sets for a job to its ``threads``
+THREAD_ENV = ("OMP_NUM_THREADS", "GOTO_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+              "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 STARTUP_ENV = ("LANG", "LANGUAGE", "HOME", "TZ")
 #: the backend a kernel gives matplotlib when MPLBACKEND is not set (ipykernel's kernelapp)
 INLINE_BACKEND = "module://matplotlib_inline.backend_inline"
@@ -228,8 +231,8 @@ def kernel_command(kernel_name: str = "python3") -> list[str]:
 
 
 def _package_dir() -> str:
-    import cmoffset
-    return str(Path(cmoffset.__file__).resolve().parent)
+    """The folder of the package this module belongs to."""
+    return str(Path(__file__).resolve().parents[1])
 
 
 def preload() -> None:
@@ -635,7 +638,8 @@ def _end(pid: int, grace_s: float = 5.0) -> None:
 # the Snakemake run's side
 
 
-def start_server(owner: int | None = None, log_file=None, environ=None, kernel_name: str = "python3") -> dict | None:
+def start_server(owner: int | None = None, log_file=None, environ=None, kernel_name: str = "python3",
+                 threads: int | None = None) -> dict | None:
     """Start a kernel server for this run and name its socket in the environment of its jobs.
 
     Parameters
@@ -649,6 +653,9 @@ def start_server(owner: int | None = None, log_file=None, environ=None, kernel_n
         server runs in this environment.
     kernel_name : str
         The kernel it forks.
+    threads : int, optional
+        Serve jobs of this many threads: the server runs with :data:`THREAD_ENV` set to it, as
+        Snakemake sets them for such a job (a request with other values is refused).
 
     Returns
     -------
@@ -670,6 +677,8 @@ def start_server(owner: int | None = None, log_file=None, environ=None, kernel_n
     log_path.parent.mkdir(parents=True, exist_ok=True)
     env = dict(environ)
     env.pop(SERVER_ENV, None)
+    if threads is not None:
+        env.update({name: str(int(threads)) for name in THREAD_ENV})
     with open(log_path, "a") as out:
         proc = subprocess.Popen([*command, "-m", "cmoffset.workflow.kernels", "serve", "--dir", directory,
                                  "--owner", str(owner or os.getpid()), "--kernel", kernel_name],
