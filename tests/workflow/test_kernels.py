@@ -215,13 +215,16 @@ def test_a_request_from_another_startup_environment_is_not_served(tmp_path, serv
 
 def test_the_server_ends_with_its_owner(tmp_path):
     owner = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
-    handle = kernels.start_server(owner=owner.pid, environ=base_env())
+    log = tmp_path / "server.log"
+    handle = kernels.start_server(owner=owner.pid, environ=base_env(), log_file=log)
     try:
         kernels.ask(handle["socket"], "usage", timeout=120)     # it serves
         owner.kill()
         owner.wait()
         handle["process"].wait(timeout=10 * kernels.POLL_S + 5)
         assert handle["process"].returncode == 0
+        assert not Path(handle["dir"]).exists()                 # no socket or folder left behind
+        assert "stopped; 0 kernels served" in log.read_text()
     finally:
         kernels.stop_server(handle, environ={})
 

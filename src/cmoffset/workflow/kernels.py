@@ -316,6 +316,18 @@ class KernelServer:
                 _signal(pid, signal.SIGTERM)
             log.info("stopped; %d kernels served, %.1f CPU s in all", len(self.usage),
                      sum(u + s for u, s in self.usage.values()))
+            self._clean_up()
+
+    def _clean_up(self) -> None:
+        """Remove the socket and the connection files; the folder too when nothing else is in it
+        (a server whose owner died leaves no litter; its log, when kept there, stays)."""
+        Path(self.socket_path).unlink(missing_ok=True)
+        for f in self.directory.glob("kernel-*.json"):
+            f.unlink(missing_ok=True)
+        try:
+            self.directory.rmdir()
+        except OSError:
+            pass
 
     def _reap(self) -> None:
         while self.children:
