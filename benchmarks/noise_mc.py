@@ -30,6 +30,19 @@ efficient, unbiased estimator). ``--clean-only``: the events robustness.py calls
 
     .venv/bin/python benchmarks/noise_mc.py --config demo --draws 3 --paper --bias-scale 1e-3 --clean-only
 
+Ours against the paper's plain method, in expectation: with ``--paper`` a paired summary follows
+(:func:`paired_summary`). One draw is one whole-mission sample: the same events (all selected
+ones, or the clean ones with ``--clean-only``), each with its r-th noise draw, so that draw r
+gives one clean RMS of ``acc:ours`` and one of ``acc:paper``, the number robustness.py compares
+on its single mission. Per SRF axis it prints the mean over draws of each method's clean RMS,
+the mean paired difference (ours − paper) with its standard error over draws
+(sd / sqrt(draws)), and the share of draws in which ours <= paper. Both methods see the same
+noise on the same events, so the difference measures the methods, not the draw: a mean
+difference within about 2 SE of zero says the two are the same in expectation, and a share
+near 50 % that a single mission's "ours <= paper" is a coin flip.
+
+    .venv/bin/python benchmarks/noise_mc.py --config demo --seed 1 --n-events 25 --draws 6 --paper --clean-only
+
 Everything here is measured, nothing is asserted: the numbers go into docs/validation.md.
 """
 
@@ -50,6 +63,8 @@ from cmoffset.simulate.mission import plan_mission
 from cmoffset.simulate.rotations import quat_mul
 from cmoffset.event import estimate_event
 from cmoffset.estimator.windows import detect_windows
+
+CLEAN_MARGIN_S = 60.0   # an event is clean when no shadow transition lies within this of a window (robustness.py)
 
 
 def fresh_acc_noise(acc0, spec: EventSpec, rng, scale: float = 1.0):
@@ -126,6 +141,9 @@ def event_draws(spec: dict, seed_seq, cfg: dict, draws: int, rng, paper: bool = 
         rows += _rows(res, truth, r)
         if paper:
             rows += _rows(estimate_event(acc_r, win, pcfg), truth, r, ":paper", ("acc",))
+    clean = not near_transition(truth, CLEAN_MARGIN_S)
+    for row in rows:
+        row["clean"] = clean
     return rows
 
 
@@ -159,6 +177,60 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def paired_summary(df: pd.DataFrame, ours: str = "acc", paper: str = "acc:paper") -> pd.DataFrame:
+    """Ours against the paper's plain method over noise draws of the same mission: per SRF axis,
+    the clean RMS of each method per draw, its mean over draws, the paired difference and how often
+    ours is the smaller.
+
+    One draw (``draw`` r >= 0; the noise-free ``acc:bias`` rows, draw -1, are left out) is one
+    whole-mission sample: every clean event of ``df`` with its r-th noise draw, the same noise for
+    both methods. Its clean RMS per method is the root mean square of the error over the clean
+    events where both methods have an error on that axis (the pairing: an event either method has
+    no value for leaves both).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The rows of :func:`event_draws` (columns ``event``, ``draw``, ``method``, ``clean`` and
+        ``err_x`` … ``err_z`` in µm, ``crball_x`` … ``crball_z``).
+    ours, paper : str
+        The two methods compared (the ``method`` column): ours (default ``acc``) and the paper's
+        plain method (default ``acc:paper``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per SRF axis: ``axis``, ``draws`` (draws with a paired value), ``events`` (clean
+        events paired per draw, the smallest over draws), ``mean_rms_ours``, ``mean_rms_paper``
+        (µm, mean over draws of the clean RMS), ``mean_diff`` (µm, mean over draws of ours − paper),
+        ``se_diff`` (µm, its standard error: sd over draws / sqrt(draws); NaN for one draw),
+        ``share_ours_le_paper`` (fraction of draws with ours <= paper) and ``mean_crb_all``
+        (µm, the mean CRB of all windows of ours over the clean events, for scale). Empty when
+        ``df`` has no rows of one of the methods.
+    """
+    g = df[(df["draw"] >= 0) & df["clean"].astype(bool)]
+    a_rows, p_rows = g[g["method"] == ours], g[g["method"] == paper]
+    if a_rows.empty or p_rows.empty:
+        return pd.DataFrame()
+    both = a_rows.merge(p_rows, on=["event", "draw"], suffixes=("_ours", "_paper"))
+    out = []
+    for x in "xyz":
+        eo, ep = both[f"err_{x}_ours"].to_numpy(float), both[f"err_{x}_paper"].to_numpy(float)
+        ok = np.isfinite(eo) & np.isfinite(ep)
+        per = pd.DataFrame({"draw": both["draw"][ok], "so": eo[ok] ** 2, "sp": ep[ok] ** 2}).groupby("draw")
+        rms_o, rms_p = np.sqrt(per["so"].mean()), np.sqrt(per["sp"].mean())
+        diff = (rms_o - rms_p).to_numpy(float)
+        n = diff.size
+        out.append({"axis": x, "draws": n, "events": int(per.size().min()) if n else 0,
+                    "mean_rms_ours": float(rms_o.mean()) if n else np.nan,
+                    "mean_rms_paper": float(rms_p.mean()) if n else np.nan,
+                    "mean_diff": float(diff.mean()) if n else np.nan,
+                    "se_diff": float(diff.std(ddof=1) / np.sqrt(n)) if n > 1 else np.nan,
+                    "share_ours_le_paper": float(np.mean(diff <= 0)) if n else np.nan,
+                    "mean_crb_all": float(a_rows.groupby("event")[f"crball_{x}"].mean().mean())})
+    return pd.DataFrame(out)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--config", default="harsh", choices=list(CONFIGS))
@@ -184,7 +256,7 @@ def main(argv=None) -> int:
         t1 = time.perf_counter()
         if a.clean_only:
             _acc, _sca, truth = simulate_event(specs[k], np.random.default_rng(seeds[k]))
-            if near_transition(truth, 60.0):
+            if near_transition(truth, CLEAN_MARGIN_S):
                 continue
         rows += event_draws(specs[k], seeds[k], cfg, a.draws, rng, a.paper, a.bias_scale)
         print(f"event {k} {rows[-1]['event']}: {a.draws} draws, {time.perf_counter() - t1:.0f} s", flush=True)
@@ -207,6 +279,13 @@ def main(argv=None) -> int:
             scat = (g[f"err_{x}"] - g["event"].map(b[f"err_{x}"])) / g["event"].map(crb[f"crball_{x}"])
             print(f"    {x}: bias {np.sqrt(np.nanmean(bias**2)):.3f}  scatter {np.sqrt(np.nanmean(scat**2)):.3f} "
                   f"(n {int(scat.notna().sum())})")
+    if a.paper:
+        pair = paired_summary(df)
+        print("\n  acc:ours against acc:paper (the paper's plain method) over the draws: one draw = one mission sample "
+              "(the clean events, each with that draw's noise, the same for both); per draw the clean RMS (um) of each, "
+              "its mean over draws, the mean paired difference ours - paper +- its SE over draws, and the share of "
+              "draws with ours <= paper")
+        print(pair.round(4).to_string(index=False) if not pair.empty else "  (no clean event with both methods)")
     return 0
 
 
