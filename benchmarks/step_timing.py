@@ -8,9 +8,11 @@ notebooks through papermill and a new kernel), in this order:
 * ``event``: what the workflow's event rule runs, ``windows`` and the three notebooks in one kernel
   (``cmoffset.workflow.chain``); for a tree without it (an earlier release, whose workflow ran them as
   four jobs), the sum of those four steps;
-* ``event (warm)``: the same chain with its kernel forked by a kernel server (what a local
-  Snakemake run does: ``cmoffset.workflow.kernels``), the chain's CPU and its kernel's; the
-  server's own (its imports, paid once per run) is printed as ``kernel server``;
+* ``fetch-event (warm)``, ``event (warm)``: the fetch and the chain as a local Snakemake run
+  runs them, through ``python -m cmoffset.workflow.warm`` against a kernel server
+  (``cmoffset.workflow.kernels``): the launcher's CPU and that of the processes the server forks
+  (the command, and the chain's kernel); the server's own (its imports, paid once per run) is
+  printed as ``kernel server``. ``per event`` is then the two warm steps;
 * ``kernel``: papermill on a one-cell notebook (``pass``): the start-up every notebook pays;
 * ``imports``: papermill on a notebook that only imports what 01-03 import (kernel included);
 * with ``--mission``: ``simulate``, the simulated mission of ``--mission-config`` (the demo's 25
@@ -201,14 +203,17 @@ def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg, warm: 
                                       "--out", str(out / "mission"), "--log", str(out / "simulate.log")]
     cpu = {tree: {} for tree in trees}
     servers = {tree: WarmKernels(tree) for tree in trees if warm and has_kernel_server(tree)}
-    for tree in servers:
-        cmds[tree]["event (warm)"] = cmds[tree]["event"]
-    for step in [*cmds[trees[0]], *(["event (warm)"] if servers and "event (warm)" not in cmds[trees[0]] else [])]:
+    for tree in servers:                     # as the workflow runs them: python -m cmoffset.workflow.warm MODULE
+        for step in ("fetch-event", "event"):
+            cmd = cmds[tree][step]
+            cmds[tree][f"{step} (warm)"] = [cmd[0], "-m", "cmoffset.workflow.warm", *cmd[2:]]
+    extra = [] if not servers or trees[0] in servers else ["fetch-event (warm)", "event (warm)"]
+    for step in [*cmds[trees[0]], *extra]:
         for _ in range(repeat):
             for tree in trees:
                 if step not in cmds[tree]:         # an earlier release's four event jobs: summed below
                     continue
-                if step == "event (warm)":
+                if step.endswith("(warm)"):
                     t = servers[tree].cpu_of(cmds[tree][step], workdir)
                 else:
                     t = cpu_of(cmds[tree][step], tree_env(tree), workdir)
@@ -231,8 +236,8 @@ def has_kernel_server(tree: Path) -> bool:
 
 class WarmKernels:
     """A kernel server of ``tree`` (as its workflow's onstart starts one: this process's child), and
-    the CPU seconds of a chain run against it: the chain's own and its forked kernel's (counted
-    by the server when it reaps the kernel)."""
+    the CPU seconds of a command run against it: the launcher's own and those of the processes
+    the server forked for it (the command, and a chain's kernel), counted when it reaps them."""
 
     def __init__(self, tree: Path):
         from cmoffset.workflow import kernels
@@ -247,7 +252,7 @@ class WarmKernels:
         return kernels.ask(self.server["socket"], op, timeout=120.0)
 
     def cpu_of(self, cmd, cwd) -> float:
-        """CPU s of ``cmd`` (the chain) and of the kernel it was given."""
+        """CPU s of ``cmd`` (the launcher) and of what the server forked for it."""
         import time
 
         chain = cpu_of(cmd, self.env, cwd)
@@ -257,8 +262,8 @@ class WarmKernels:
                 break
             time.sleep(0.1)
         new = {pid: sum(v) for pid, v in usage["usage"].items() if pid not in self.kernels}
-        if len(new) != 1:
-            raise SystemExit(f"the chain was not given one forked kernel ({new}): see the chain's log")
+        if not new:
+            raise SystemExit(f"nothing was forked for {cmd[3:5]}: see its log")
         self.kernels.update(new)
         return chain + sum(new.values())
 
@@ -379,9 +384,10 @@ def main(argv=None) -> int:
     # what the workflow runs per event: the fetch and the event rule (its chain; with a kernel
     # server, against it: the server's own imports are paid once per run, printed apart)
     def per_event(c):
-        for chain in ("event (warm)", "event"):
-            if chain in c:
-                return c["fetch-event"] + c[chain]
+        if "event (warm)" in c:
+            return c["fetch-event (warm)"] + c["event (warm)"]
+        if "event" in c:
+            return c["fetch-event"] + c["event"]
         return sum(c[s] for s in ("fetch-event", "windows", *NOTEBOOKS))
 
     head = f"{'step':<14s}{'this CPU s':>11s}"

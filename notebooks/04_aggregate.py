@@ -37,7 +37,7 @@ index_csv = "../results/events/index.csv"
 soe_path = "../data/synthetic/TN-01_SOE.txt"
 sce_trims_csv = "../results/events/trims_sce.csv"      # the trims the SCE states (events step)
 sce_report = "../results/events/sce.json"               # what the SCE gave, and the trims' cross-checks
-jpl_csv = "../data/synthetic/jpl_reference.csv"          # the jpl_file; '' = none given
+jpl_csv = "../data/synthetic/jpl_reference.csv"          # the jpl_file; an empty string: none given
 trims_csvs = '{"C": "../config/trims_gracefo_c.csv", "D": "../config/trims_gracefo_d.csv"}'  # per satellite (JSON)
 truth_json = "../data/synthetic/truth.json"  # '' for real data
 config_digest = ""

@@ -224,7 +224,7 @@ def test_the_server_ends_with_its_owner(tmp_path):
         handle["process"].wait(timeout=10 * kernels.POLL_S + 5)
         assert handle["process"].returncode == 0
         assert not Path(handle["dir"]).exists()                 # no socket or folder left behind
-        assert "stopped; 0 kernels served" in log.read_text()
+        assert "stopped; 0 processes forked" in log.read_text()
     finally:
         kernels.stop_server(handle, environ={})
 
@@ -243,3 +243,72 @@ def test_preloading_leaves_the_kernel_alone():
     env.pop("MPLBACKEND", None)
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert json.loads(out.stdout.strip().splitlines()[-1]) == {"bound": [], "backend": None, "fonts": 0}
+
+
+def run_warm(tmp_path, env, *argv):
+    return subprocess.run([sys.executable, "-m", "cmoffset.workflow.warm", *argv], env=env, cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_warm_runs_the_chain_in_a_fork_and_hands_back_its_exit_status(tmp_path, server):
+    ok = notebook(tmp_path / "ok.ipynb", "import os, json\njson.dump([os.getpid(), os.getppid()], open(out, 'w'))")
+    bad = notebook(tmp_path / "bad.ipynb", "raise ValueError('the reason')")
+    env = base_env(**{kernels.SERVER_ENV: server["socket"]})
+    done = run_warm(tmp_path, env, "cmoffset.workflow.chain", "notebook", ok, str(tmp_path / "ok.out.ipynb"),
+                    str(tmp_path / "ok.log"), "-p", "out", "pids.json")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "forked by the kernel server" in done.stderr       # the chain's log reaches our stderr
+    kernel_pid, kernel_parent = json.loads((tmp_path / "pids.json").read_text())
+    assert kernel_parent == server["pid"]
+    failed = run_warm(tmp_path, env, "cmoffset.workflow.chain", "notebook", bad, str(tmp_path / "bad.out.ipynb"),
+                      str(tmp_path / "bad.log"))
+    assert failed.returncode == 1
+    assert "step 1 (notebook bad.ipynb) failed" in failed.stderr
+    assert "the reason" in (tmp_path / "bad.log").read_text()
+    usage = kernels.ask(server["socket"], "usage")
+    assert str(kernel_pid) in usage["usage"] or kernel_pid in usage["running"]
+
+
+def test_warm_without_a_server_or_refused_runs_here(tmp_path, server):
+    nb = notebook(tmp_path / "n.ipynb", "import os, json\njson.dump(os.getppid(), open(out, 'w'))")
+    argv = ("cmoffset.workflow.chain", "notebook", nb, str(tmp_path / "o.ipynb"), str(tmp_path / "l.log"), "-p", "out")
+    alone = run_warm(tmp_path, base_env(), *argv, "alone.json")
+    assert alone.returncode == 0 and "kernel server" not in alone.stderr
+    env = base_env(**{kernels.SERVER_ENV: server["socket"]})
+    env["PYTHONHASHSEED"] = "12345"                           # a start-up variable the server did not have
+    refused = run_warm(tmp_path, env, *argv, "refused.json")
+    assert refused.returncode == 0
+    assert "cmoffset.workflow.chain runs here, not in the kernel server" in refused.stderr
+    assert "PYTHONHASHSEED" in refused.stderr
+    for name in ("alone.json", "refused.json"):                # a kernel of its own, not the server's
+        assert json.loads((tmp_path / name).read_text()) != server["pid"]
+    bad = run_warm(tmp_path, env, "cmoffset.workflow.cli", "no-such-step")
+    assert bad.returncode == 2                                 # argparse's exit status, run here
+
+
+def test_warm_refuses_a_module_it_does_not_run(tmp_path, server):
+    env = base_env(**{kernels.SERVER_ENV: server["socket"]})
+    proc = run_warm(tmp_path, env, "json.tool", "--help")
+    assert proc.returncode == 0
+    assert "'json.tool' is not one of the commands it runs" in proc.stderr
+
+
+def test_a_forked_command_ends_with_its_launcher_killed(tmp_path, server):
+    nb = notebook(tmp_path / "slow.ipynb", "import os, json, time\njson.dump(os.getpid(), open(out, 'w'))\ntime.sleep(600)")
+    proc = subprocess.Popen([sys.executable, "-m", "cmoffset.workflow.warm", "cmoffset.workflow.chain", "notebook", nb,
+                             str(tmp_path / "slow.out.ipynb"), str(tmp_path / "slow.log"), "-p", "out", "pid.json"],
+                            env=base_env(**{kernels.SERVER_ENV: server["socket"]}), cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    pid_file = tmp_path / "pid.json"
+    deadline = time.monotonic() + 120
+    while not pid_file.exists() or not pid_file.read_text():
+        assert time.monotonic() < deadline and proc.poll() is None, "the notebook did not start"
+        time.sleep(0.1)
+    time.sleep(0.2)
+    kernel = json.loads(pid_file.read_text())
+    running = kernels.ask(server["socket"], "usage")["running"]
+    assert kernel in running and len(running) >= 2            # the chain's process and its kernel
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    for pid in running:
+        assert _gone(pid, 10 * kernels.POLL_S + 2), pid

@@ -67,9 +67,12 @@ def step_params(step, notebook=None):
     }
 
 
-def cli(step, args):
-    """Shell command of a `python -m cmoffset.workflow.cli` step; its log goes to {log}."""
-    return (f"{PY} -m cmoffset.workflow.cli {step} --config-json {{params.cfg:q}} --ops-json {{params.ops:q}} "
+def cli(step, args, warm=False):
+    """Shell command of a `python -m cmoffset.workflow.cli` step; its log goes to {log}. ``warm``:
+    run by the run's kernel server in a fork with the imports done (cmoffset.workflow.warm), for
+    a one-thread step run once per event."""
+    launcher = "-m cmoffset.workflow.warm cmoffset.workflow.cli" if warm else "-m cmoffset.workflow.cli"
+    return (f"{PY} {launcher} {step} --config-json {{params.cfg:q}} --ops-json {{params.ops:q}} "
             f"--log {{log:q}} {args}")
 
 
@@ -181,9 +184,10 @@ def notebook_step(notebook, executed, stderr, params, raw=()):
 
 
 def kernel_chain(*steps, log):
-    """Shell command: ``steps`` in one Jupyter kernel, in order (cmoffset.workflow.chain; its own
-    log goes to ``log``)."""
-    return f"{PY} -m cmoffset.workflow.chain " + " :: ".join(steps) + f" > {log} 2>&1"
+    """Shell command: ``steps`` in one Jupyter kernel, in order (cmoffset.workflow.chain, run by the
+    run's kernel server in a fork where there is one: cmoffset.workflow.warm; its own log goes to
+    ``log``)."""
+    return f"{PY} -m cmoffset.workflow.warm cmoffset.workflow.chain " + " :: ".join(steps) + f" > {log} 2>&1"
 
 
 # Warm kernels (cmoffset.workflow.kernels): for a local run, one server imports numpy, scipy,

@@ -64,8 +64,11 @@ PRELOAD = (
     "cmoffset.attitude.rates", "cmoffset.estimator.filters", "cmoffset.estimator.kinematics",
     "cmoffset.estimator.lsq", "cmoffset.estimator.prepare", "cmoffset.mission.aggregate",
     "cmoffset.mission.calibration", "cmoffset.workflow.cli", "cmoffset.workflow.provenance",
-    "cmoffset.workflow.report",
+    "cmoffset.workflow.report", "cmoffset.workflow.chain", "cmoffset.sources",
+    "papermill", "nbclient", "nbformat", "jupyter_client.manager",
 )
+#: the commands the server runs in a fork (``op: run``; ``python -m cmoffset.workflow.warm``)
+RUNNABLE = ("cmoffset.workflow.chain", "cmoffset.workflow.cli")
 #: modules that act on the kernel they are imported into (never preloaded)
 KERNEL_BOUND = ("cmoffset.workflow.plots", "cmoffset.workflow.pipeline", "cmoffset.workflow.mission_results",
                 "matplotlib_inline.backend_inline")
@@ -174,7 +177,7 @@ def refusal(server: dict, request: dict, changed: list[str]) -> str | None:
     str or None
         The reason, for the chain's log.
     """
-    if request.get("prefix") != server["prefix"] or request.get("kernel") != server["kernel"]:
+    if request.get("prefix") != server["prefix"] or ("kernel" in request and request["kernel"] != server["kernel"]):
         return (f"another interpreter or kernel ({request.get('prefix')}, {request.get('kernel')}; "
                 f"the server runs {server['prefix']}, {server['kernel']})")
     if "env" in server:
@@ -314,7 +317,7 @@ class KernelServer:
             self._reap()
             for pid in list(self.children):
                 _signal(pid, signal.SIGTERM)
-            log.info("stopped; %d kernels served, %.1f CPU s in all", len(self.usage),
+            log.info("stopped; %d processes forked (kernels and commands), %.1f CPU s in all", len(self.usage),
                      sum(u + s for u, s in self.usage.values()))
             self._clean_up()
 
@@ -340,8 +343,8 @@ class KernelServer:
                 return
             info = self.children.pop(pid, {})
             self.usage[pid] = [rusage.ru_utime, rusage.ru_stime]
-            log.info("kernel %d for chain %s ended: %.2f s user, %.2f s system", pid, info.get("chain"),
-                     rusage.ru_utime, rusage.ru_stime)
+            log.info("%s %d for %s ended: %.2f s user, %.2f s system", info.get("what", "process"), pid,
+                     info.get("chain"), rusage.ru_utime, rusage.ru_stime)
 
     def _handle(self, conn: socket.socket, listener: socket.socket) -> None:
         conn.settimeout(10.0)
@@ -356,12 +359,14 @@ class KernelServer:
             _send(conn, {"usage": {str(k): v for k, v in self.usage.items()},
                          "running": sorted(self.children)})
             return
-        if op != "kernel" or len(fds) != 2:
+        if op not in ("kernel", "run") or len(fds) != 2:
             _send(conn, {"error": f"unknown request {op!r}, or not its two streams"})
             for fd in fds:
                 os.close(fd)
             return
         reason = refusal(self.identity, request, changed_sources(self.sources))
+        if op == "run" and request.get("module") not in RUNNABLE:
+            reason = f"{request.get('module')!r} is not one of the commands it runs ({', '.join(RUNNABLE)})"
         if reason:
             _send(conn, {"error": reason})
             for fd in fds:
@@ -376,35 +381,76 @@ class KernelServer:
             code = 1
             try:
                 listener.close()
-                code = _become_kernel(conn, request, fds, self.directory)
+                if op == "kernel":
+                    code = _become_kernel(conn, request, fds, self.directory)
+                else:
+                    code = _become_command(conn, request, fds)
             finally:
                 os._exit(code)
         for fd in fds:
             os.close(fd)
-        self.children[pid] = {"chain": request.get("pid")}
-        log.info("kernel %d for chain %s (%s)", pid, request.get("pid"), request.get("cwd"))
+        what = "kernel" if op == "kernel" else request["module"]
+        self.children[pid] = {"chain": request.get("pid"), "what": what}
+        log.info("%s %d for %s (%s)", what, pid, request.get("pid"), request.get("cwd"))
+
+
+def _take_over(request: dict, fds: list[int]) -> None:
+    """In a forked process: the requester's standard output and error, folder and environment;
+    the signal handlers of a new interpreter, a bare root logger; end with the requester."""
+    for sig, handler in _INTERPRETER_SIGNALS.items():
+        signal.signal(sig, handler)
+    os.setpgid(0, 0)
+    devnull = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(devnull, 0)
+    os.dup2(fds[0], 1)
+    os.dup2(fds[1], 2)
+    for fd in (devnull, *fds):
+        os.close(fd)
+    root = logging.getLogger()
+    for handler in list(root.handlers):
+        root.removeHandler(handler)
+    root.setLevel(logging.WARNING)
+    os.chdir(request["cwd"])
+    os.environ.clear()
+    os.environ.update(request["env"])
+    _watch(int(request["pid"]))
+
+
+def _become_command(conn: socket.socket, request: dict, fds: list[int]) -> int:
+    """In the forked process: run ``request["module"]``'s ``main(argv)`` as ``python -m`` would, in
+    the requester's streams, folder and environment; answer with its exit status."""
+    import importlib
+    import traceback
+
+    code = 1
+    try:
+        _take_over(request, fds)
+        sys.path[0] = request.get("path0", sys.path[0])           # what -m puts first: the folder
+        module = importlib.import_module(request["module"])
+        sys.argv = [module.__file__, *request["argv"]]
+        try:
+            code = module.main(list(request["argv"]))
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        except BaseException:
+            traceback.print_exc()
+            code = 1
+        code = 0 if code is None else int(code)
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        try:
+            _send(conn, {"exit": code})
+        except OSError:
+            pass
+    return code
 
 
 def _become_kernel(conn: socket.socket, request: dict, fds: list[int], directory: Path) -> int:
     """In the forked process: take the chain's streams, folder and environment, start the kernel,
     answer with its pid and connection file, and run it. Returns the exit status."""
     try:
-        for sig, handler in _INTERPRETER_SIGNALS.items():      # as a new interpreter has them
-            signal.signal(sig, handler)
-        os.setpgid(0, 0)
-        devnull = os.open(os.devnull, os.O_RDONLY)
-        os.dup2(devnull, 0)
-        os.dup2(fds[0], 1)
-        os.dup2(fds[1], 2)
-        for fd in (devnull, *fds):
-            os.close(fd)
-        root = logging.getLogger()
-        for handler in list(root.handlers):
-            root.removeHandler(handler)
-        root.setLevel(logging.WARNING)
-        os.chdir(request["cwd"])
-        os.environ.clear()
-        os.environ.update(request["env"])
+        _take_over(request, fds)
         os.environ.pop(SERVER_ENV, None)
         os.environ["JPY_PARENT_PID"] = str(request["pid"])     # as jupyter_client's launcher sets it
         import matplotlib
@@ -418,7 +464,6 @@ def _become_kernel(conn: socket.socket, request: dict, fds: list[int], directory
             del sys.path[0]                                    # (ipykernel puts '' there again)
         connection_file = str(directory / f"kernel-{os.getpid()}.json")
         sys.argv = [ipykernel_launcher.__file__, "-f", connection_file]
-        _watch(int(request["pid"]))
         app = IPKernelApp.instance()
         app.initialize(["-f", connection_file])
         _send(conn, {"pid": os.getpid(), "connection_file": connection_file})
@@ -554,6 +599,55 @@ def request_kernel(socket_path: str, kernel_name: str = "python3", timeout: floa
     if "error" in reply:
         raise KernelServerError(f"the kernel server refused: {reply['error']}")
     return reply
+
+
+def run_in_server(socket_path: str, module: str, argv: list[str]) -> int:
+    """Have the server run ``module``'s ``main(argv)`` in a fork (its imports done), in this
+    process's standard output and error, folder and environment, and wait for it.
+
+    Parameters
+    ----------
+    socket_path : str
+        :func:`server_socket`.
+    module : str
+        One of :data:`RUNNABLE`.
+    argv : list of str
+        Its arguments.
+
+    Returns
+    -------
+    int
+        Its exit status (1, with a message, when the forked process ended without one).
+
+    Raises
+    ------
+    KernelServerError
+        No server answers, or it refused (the reason): nothing was run.
+    """
+    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    conn.settimeout(REQUEST_TIMEOUT_S)
+    try:
+        conn.connect(socket_path)
+        _send(conn, {"op": "run", "module": module, "argv": list(argv), "pid": os.getpid(), "cwd": os.getcwd(),
+                     "env": dict(os.environ), "path0": sys.path[0] if sys.path else "",
+                     "prefix": sys.prefix, "package": _package_dir()}, fds=(1, 2))
+    except OSError as exc:
+        conn.close()
+        raise KernelServerError(f"no kernel server at {socket_path} ({type(exc).__name__}: {exc})") from exc
+    try:
+        conn.settimeout(None)                # as long as the command runs
+        reply, fds = _receive(conn)
+    except (OSError, ValueError, KernelServerError) as exc:
+        print(f"cmoffset: the process the kernel server forked for {module} ended without an exit status "
+              f"({exc})", file=sys.stderr)
+        return 1
+    finally:
+        conn.close()
+    for fd in fds:
+        os.close(fd)
+    if "error" in reply:
+        raise KernelServerError(f"the kernel server refused: {reply['error']}")
+    return int(reply["exit"])
 
 
 def ask(socket_path: str, op: str, timeout: float = 10.0) -> dict:
