@@ -75,6 +75,11 @@ def tree_env(tree: Path) -> dict:
     env["PYTHONPATH"] = str(tree / "src")
     env.pop("MPLBACKEND", None)      # as in the workflow: the kernels draw inline figures
     env.pop("CMOFFSET_KERNEL_SERVER", None)
+    # as Snakemake sets them for a job of one thread (each per-event rule): BLAS and OpenMP
+    # pools of one thread (a second one would spin, and count, on small matrices)
+    for name in ("OMP_NUM_THREADS", "GOTO_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                 "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS"):
+        env[name] = "1"
     code = ("import os; from cmoffset.workflow import provenance as p; p.export_code_version(); "
             "print(os.environ[p.CODE_VERSION_ENV])")
     handed = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
