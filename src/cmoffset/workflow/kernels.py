@@ -6,13 +6,17 @@ event costs (``benchmarks/step_timing.py``). The kernel server imports them once
 For each request it forks a process, which becomes an ordinary IPython kernel (ipykernel's
 ``IPKernelApp``, started as ``ipykernel_launcher`` starts it) in the requester's working folder,
 environment and standard output and error. The chain (:mod:`cmoffset.workflow.chain`) then talks
-to it as to any kernel.
+to it as to any kernel. The server also runs the workflow's commands (:data:`RUNNABLE`: the
+chain itself, the fetch step) in forks, for :mod:`cmoffset.workflow.warm`: their imports done,
+the job's own process only waits for the exit status.
 
 What the fork must not change:
 
 * **The code.** The server records the content of every module of the package it imported. A
   request after one of them changed is refused, and so is one from another interpreter
-  (``sys.prefix``) or another copy of the package; the chain then starts a kernel afresh.
+  (``sys.prefix``), kernel spec, copy of the package or start-up environment
+  (:func:`startup_environment`); the chain then starts a kernel afresh, the command runs in the
+  job's own process.
 * **What the notebooks see.** Nothing is preloaded that acts on import on the kernel it finds:
   :mod:`cmoffset.workflow.plots` picks the matplotlib backend and the inline figure format, so it
   and the modules that import it (:data:`KERNEL_BOUND`) are left to the kernel. In the forked
@@ -24,9 +28,9 @@ What the fork must not change:
   kernel itself checks twice a second that its chain still runs. The server ends with the
   Snakemake run that started it (``onsuccess``/``onerror``), or when that process is gone.
 
-None of this is needed for a correct result. Without a server (SLURM jobs, ``snakemake
---no-hooks``, ``CMOFFSET_KERNEL_SERVER=off``), or when the server refuses, the chain starts a
-kernel afresh, as papermill does.
+None of this is needed for a correct result. Without a server (cluster jobs, ``--sdm conda``,
+``snakemake --no-hooks``, ``CMOFFSET_KERNEL_SERVER=off``), or when the server refuses, the chain
+starts a kernel afresh, as papermill does.
 
 ::
 
@@ -56,7 +60,7 @@ log = logging.getLogger(__name__)
 
 #: the environment variable that names the server's socket for the chains (``off``: no server)
 SERVER_ENV = "CMOFFSET_KERNEL_SERVER"
-#: what the server imports before it forks: the notebooks' imports and the kernel's own
+#: what the server imports before it forks: the notebooks', the kernel's, the chain's and the fetch's
 PRELOAD = (
     "numpy", "scipy.signal", "scipy.stats", "scipy.interpolate", "scipy.linalg", "scipy.optimize",
     "pandas", "xarray", "matplotlib.pyplot", "IPython", "ipykernel.kernelapp", "ipykernel.ipkernel",
