@@ -16,6 +16,7 @@ import json
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -312,3 +313,35 @@ def test_a_forked_command_ends_with_its_launcher_killed(tmp_path, server):
     proc.wait()
     for pid in running:
         assert _gone(pid, 10 * kernels.POLL_S + 2), pid
+
+
+
+def test_a_forked_command_runs_its_exit_handlers(tmp_path):
+    """As at an interpreter's exit, what a command registered with atexit runs before its exit
+    status is handed back (the fork itself ends with os._exit)."""
+    (tmp_path / "probe_exit.py").write_text(
+        "import atexit, sys\n"
+        "def main(argv):\n"
+        "    atexit.register(lambda: open(argv[0], 'w').write('done'))\n"
+        "    import os\n"
+        "    os.write(1, f'to stdout {sys.argv[1:] == argv}\\n'.encode())   # fd 1: the requester's\n"
+        "    return 3\n")
+    marker, out = tmp_path / "atexit.txt", tmp_path / "out.txt"
+    ours, theirs = socket.socketpair()
+    with open(out, "w") as stream:
+        request = {"module": "probe_exit", "argv": [str(marker)], "pid": os.getpid(), "cwd": str(tmp_path),
+                   "env": base_env(), "path0": str(tmp_path)}
+        pid = os.fork()
+        if pid == 0:
+            code = 1
+            try:
+                ours.close()
+                code = kernels._become_command(theirs, request, [os.dup(stream.fileno()), os.dup(stream.fileno())])
+            finally:
+                os._exit(code)
+    theirs.close()
+    reply, _ = kernels._receive(ours)
+    _, status = os.waitpid(pid, 0)
+    assert reply == {"exit": 3} and os.waitstatus_to_exitcode(status) == 3
+    assert marker.read_text() == "done"
+    assert out.read_text() == "to stdout True\n"

@@ -441,6 +441,9 @@ def _become_command(conn: socket.socket, request: dict, fds: list[int]) -> int:
             code = 1
         code = 0 if code is None else int(code)
     finally:
+        import atexit
+
+        atexit._run_exitfuncs()              # what the interpreter runs at exit (the fork ends with os._exit)
         sys.stdout.flush()
         sys.stderr.flush()
         try:
