@@ -177,6 +177,16 @@ def test_no_server_there_means_a_kernel_afresh(tmp_path):
     assert json.loads((tmp_path / "f.json").read_text()) == 1
 
 
+def pid_written(pid_file, proc):
+    """The pid a running notebook wrote to ``pid_file`` (its first cell), once it is there."""
+    deadline = time.monotonic() + 120
+    while not pid_file.exists() or not pid_file.read_text():
+        assert time.monotonic() < deadline and proc.poll() is None, "the notebook did not start"
+        time.sleep(0.1)
+    time.sleep(0.2)                          # json.dump has closed the file
+    return json.loads(pid_file.read_text())
+
+
 def _gone(pid, within_s):
     deadline = time.monotonic() + within_s
     while time.monotonic() < deadline:
@@ -192,13 +202,7 @@ def test_a_forked_kernel_ends_with_its_chain_killed(tmp_path, server):
                              str(tmp_path / "slow.out.ipynb"), str(tmp_path / "slow.log"), "-p", "out", "pid.json"],
                             env=base_env(**{kernels.SERVER_ENV: server["socket"]}), cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    pid_file = tmp_path / "pid.json"
-    deadline = time.monotonic() + 120
-    while not pid_file.exists() or not pid_file.read_text():
-        assert time.monotonic() < deadline and proc.poll() is None, "the notebook did not start"
-        time.sleep(0.1)
-    time.sleep(0.2)
-    kernel = json.loads(pid_file.read_text())
+    kernel = pid_written(tmp_path / "pid.json", proc)
     assert kernels._alive(kernel)
     proc.send_signal(signal.SIGKILL)           # no finally: the kernel must notice on its own
     proc.wait()
@@ -300,13 +304,7 @@ def test_a_forked_command_ends_with_its_launcher_killed(tmp_path, server):
                              str(tmp_path / "slow.out.ipynb"), str(tmp_path / "slow.log"), "-p", "out", "pid.json"],
                             env=base_env(**{kernels.SERVER_ENV: server["socket"]}), cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    pid_file = tmp_path / "pid.json"
-    deadline = time.monotonic() + 120
-    while not pid_file.exists() or not pid_file.read_text():
-        assert time.monotonic() < deadline and proc.poll() is None, "the notebook did not start"
-        time.sleep(0.1)
-    time.sleep(0.2)
-    kernel = json.loads(pid_file.read_text())
+    kernel = pid_written(tmp_path / "pid.json", proc)
     running = kernels.ask(server["socket"], "usage")["running"]
     assert kernel in running and len(running) >= 2            # the chain's process and its kernel
     proc.send_signal(signal.SIGKILL)

@@ -594,13 +594,23 @@ def request_kernel(socket_path: str, kernel_name: str = "python3", timeout: floa
         conn.connect(socket_path)
         sys.stdout.flush()
         sys.stderr.flush()
-        _send(conn, {"op": "kernel", "pid": os.getpid(), "cwd": os.getcwd(), "env": dict(os.environ),
-                     "prefix": sys.prefix, "package": _package_dir(), "kernel": kernel}, fds=(1, 2))
+        _send(conn, {"op": "kernel", "kernel": kernel, **_requester()}, fds=(1, 2))
         reply, fds = _receive(conn)
     except (OSError, ValueError) as exc:
         raise KernelServerError(f"no kernel from the server at {socket_path} ({type(exc).__name__}: {exc})") from exc
     finally:
         conn.close()
+    return _granted(reply, fds)
+
+
+def _requester() -> dict:
+    """What the server needs of this process to fork in its place (its streams go with the message)."""
+    return {"pid": os.getpid(), "cwd": os.getcwd(), "env": dict(os.environ), "prefix": sys.prefix,
+            "package": _package_dir()}
+
+
+def _granted(reply: dict, fds) -> dict:
+    """The server's answer, or its refusal raised (:class:`KernelServerError`)."""
     for fd in fds:
         os.close(fd)
     if "error" in reply:
@@ -635,9 +645,8 @@ def run_in_server(socket_path: str, module: str, argv: list[str]) -> int:
     conn.settimeout(REQUEST_TIMEOUT_S)
     try:
         conn.connect(socket_path)
-        _send(conn, {"op": "run", "module": module, "argv": list(argv), "pid": os.getpid(), "cwd": os.getcwd(),
-                     "env": dict(os.environ), "path0": sys.path[0] if sys.path else "",
-                     "prefix": sys.prefix, "package": _package_dir()}, fds=(1, 2))
+        _send(conn, {"op": "run", "module": module, "argv": list(argv), "path0": sys.path[0] if sys.path else "",
+                     **_requester()}, fds=(1, 2))
     except OSError as exc:
         conn.close()
         raise KernelServerError(f"no kernel server at {socket_path} ({type(exc).__name__}: {exc})") from exc
@@ -650,11 +659,7 @@ def run_in_server(socket_path: str, module: str, argv: list[str]) -> int:
         return 1
     finally:
         conn.close()
-    for fd in fds:
-        os.close(fd)
-    if "error" in reply:
-        raise KernelServerError(f"the kernel server refused: {reply['error']}")
-    return int(reply["exit"])
+    return int(_granted(reply, fds)["exit"])
 
 
 def ask(socket_path: str, op: str, timeout: float = 10.0) -> dict:
