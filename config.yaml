@@ -50,7 +50,7 @@ events:
   pad_s: 1800                   # data read beyond each campaign (filter transients, noise PSD)
   jpl_max_age_d: 7.0            # a jpl_file value is the event's only if its validity starts within this after the event (no trim between)
   include_tests: true           # also the SCE's "CoM calibration test" campaigns (2018-06-04: one roll, pitch, yaw), flagged in events.csv
-  trims_from: sce               # sce (the SCE's "change in CoM of ... microns", checked against trims_files and SOE MTEA) | trims_files
+  trims_from: mtea              # mtea (the SOE's MTEA moves, mm x the MTE ratio of the log's stated trims) | sce (the log's "change in CoM of ... microns") | trims_files; a trim only one document states is kept; all checked where both reach
   match_tolerance_s: 300.0      # a window agrees with an SCE manoeuvre time (UTC minutes) / a MAG1B burst within this
 windows:
   period_s: 12.0                # MTQ square-wave period (paper Table 1)

@@ -71,7 +71,7 @@ properties:
       pad_s: {type: number, minimum: 0}
       jpl_max_age_d: {type: number, exclusiveMinimum: 0, description: "max delay (days) of a JPL value's validity start after the event's stop to pair it"}
       include_tests: {default: true, type: boolean, description: "also process the SCE's 'CoM calibration test' campaigns (flagged test in events.csv)"}
-      trims_from: {default: sce, type: string, enum: [sce, trims_files], description: "where the trims come from: the SCE (checked against trims_files and the SOE MTEA records) or the trims_files tables"}
+      trims_from: {default: mtea, type: string, enum: [mtea, sce, trims_files], description: "where the trims come from: the SOE MTEA moves (mm, times the MTE ratio the log's stated trims give; a trim only the SCE states is kept), the SCE's stated microns (an MTEA move it does not state is kept), or the trims_files tables; every source is checked against the others where both reach"}
       match_tolerance_s: {default: 300.0, type: number, exclusiveMinimum: 0, description: "a window and an SCE manoeuvre (minute resolution, UTC) or a MAG1B torquer burst agree when their starts differ by less than this"}
   windows:
     type: object

@@ -1,39 +1,57 @@
-"""GRACE-FO spacecraft events (TN-01a_SCE.txt): CoM calibration campaigns, trims, ACC modes.
+"""GRACE-FO spacecraft events (TN-01a_SCE.txt): the CoM calibration campaigns, read from free text.
 
-GRACE-FO's SOE has no ``CMCAL`` records; its CoM calibration campaigns and the CoM change of
-each trim-mass move are written only in TN-01a_SCE, the operators' free-text log
-(docs/formats.md, ``../shared/real/README.md``). Layout::
+GRACE-FO's SOE has no ``CMCAL`` records; its CoM calibration campaigns are written only in
+TN-01a_SCE, the operators' log, by hand, weekly, in wordings that change (docs/formats.md,
+``../shared/real/README.md``). Layout::
 
     # comment lines (the header)
     YYYY-MM-DD GRACE-C performed CoM calibration - NOM-AH from 01:05 - 15:40
                                                  - Pitch maneuvers at 01:20, 11:02, 12:36
                GRACE-D performed ...
 
-An *entry* starts with its UTC date; the column after the date is the entry's text column.
-A line indented to that column (or less) that does not start with ``-``, or any line that
-starts with a satellite designator (``GRACE-C``, ``GRACE-D:``, ``GRACE-C/D`` ...), starts a
-new *paragraph*; every other line (indented deeper, or starting with ``-``) continues the
-current paragraph. Times are UTC clock times (``HH:MM``, ``HH:MM:SS``, ``101430`` for
-10:14:30, ``??:??`` unknown) on the entry's date unless the paragraph states dates; they are
-converted to GPS seconds past J2000 with :func:`cmoffset.timeutil.utc_to_gps`.
+An *entry* starts with its UTC date; the column after the date is its text column. A line
+that starts with a satellite designator (``GRACE-C``, ``GRACE-D:``, ``GRACE-C/D``, ``Until
+<date> GRACE-C``), or a line indented to the text column (or less) that starts with a word,
+starts a new *paragraph*; every other line (indented deeper, a bullet, a clock time, a
+manoeuvre kind) continues the current one.
 
-The wordings read (all from the real file):
+How a campaign is read (the rules, not a list of sentences; the tokens are in
+:mod:`cmoffset.io.sce_text`):
 
-- spans: ``NOM-AH [from] [date] HH:MM - [date] HH:MM``; ``CMCal start: YYYYMMDD HH:MM, CMCal
-  end: YYYYMMDD HH:MM``; ``CMCal started at .. and will end at ..``; ``from [date] HH:MM to
-  [date] HH:MM`` on a paragraph's first line; ``Until YYYY-MM-DD GRACE-C performed ...``;
-  ``continued CoM calibration until HH:MM``;
-- manoeuvres: ``Pitch maneuvers at 01:20, 11:02``; ``00:21 - 00:24 Yaw maneuver at
-  longitude ..``; ``CMCal maneuvers: Pitch: 23:48, 09:29`` / ``Roll: 06:21, 08:05``;
-- trims: ``[At HH:MM] trim mass moved in +Y direction [by] 2487 steps (6.2 mm) for a change in
-  CoM of +51.5 microns [(HH:MM)]``;
-- ACC modes: ``ACC in LRM mode 00:01 to 24:00``; ``ACC commanded into LRM mode at 11:50`` ..
-  ``ACC commanded into NRM mode at 12:01``.
+1. **A mention is never lost.** Every paragraph that names a CoM calibration in any spelling
+   (CMCal, CoM calibration, Center-of-Mass calibration ...) -- or a satellite's block under
+   such a header ("CoM calibration on both spacecraft" over "GRACE-C: ...") -- makes a
+   campaign of each satellite it names (both when it names none, reported), whatever its
+   times say. Times that can be read bound it (``times_from = "text"``); where none can, it
+   covers its entry day, and the next day too where the text says so ("following day",
+   "next day", "continuing through <date>", "ended on <date>") (``times_from = "day"``); the
+   windows then come from the data. What could not be read is in :attr:`Sce.unparsed`, what
+   contradicts itself in :attr:`Sce.warnings`, each with its line: reported, never a reason
+   to drop.
+2. **The span** is read from the clock times of the lines that speak of the campaign (a CoM
+   calibration, NOM-AH, CMCal, or a start/stop word next to the time): the first time is its
+   start, a time after "to", "until", "end", "ended", a range dash ... its stop; a date or
+   "the following day" written with a time dates it; a stop without a date is on the start's
+   day, or the next one where it is earlier (over midnight).
+3. **Manoeuvres**: the clock times on a line that names a kind (pitch / roll / yaw, any case)
+   belong to that kind -- the times after it ("Pitch: 04:49, 06:37", "Yaw maneuver at
+   14:40"), or the times before it where the line opens with them ("00:21 - 00:24 Yaw
+   maneuver", ``04:49:00 – 04:52:00 / PITCH / ...``); ``t0 - t1`` (any dash, or "to") is a
+   start and a stated stop. Repeats (the same kind within 150 s, e.g. a remark "Sun
+   interference ... for Yaw calibration around 00:22") are one manoeuvre.
+4. **Times resolved against the stated span**: a manoeuvre's clock time goes on the day that
+   puts it inside the paragraph's span (a list that runs past midnight without saying so);
+   a time that no day puts inside is reported with its line and kept on the nearest day.
+   Without a span the campaign is the shortest stretch of the day circle that holds all its
+   times, starting on the entry day (a list over midnight: "Yaw: 22:51, 00:25").
+5. **Events**: the campaigns of one satellite that overlap or lie closer than
+   ``merge_gap_h`` form one event (both halves of a campaign written on two days); a
+   campaign without a time joins an event that covers its day, else makes its own.
 
-Look-alikes (thruster "calibration maneuver", KBR calibrations, drift-stop manoeuvres,
-thruster plateau tests) do not speak of a CoM calibration and are not campaigns. Every
-paragraph that speaks of a CoM calibration or of a trim mass but cannot be read is kept in
-:attr:`Sce.unparsed` with its line and the reason, and reported with one ``logging.warning``.
+Look-alikes (thruster "calibration maneuver", KBR calibrations, drift stops, plateau tests)
+do not name a CoM calibration and are not campaigns. Trims: :mod:`cmoffset.io.sce_trims`;
+checks against other documents: :mod:`cmoffset.io.coverage`; the simulated log's writer:
+:mod:`cmoffset.simulate.sce_log`.
 """
 
 from __future__ import annotations
@@ -47,111 +65,47 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from cmoffset.atomic import write_text_atomic
 from cmoffset.errors import Level1FormatError
-from cmoffset.timeutil import gps_to_utc, utc_day, utc_to_gps
+from cmoffset.io import sce_text as tx
+from cmoffset.timeutil import utc_day, utc_to_gps
 
 log = logging.getLogger(__name__)
 
-#: the header comment block of the real TN-01a_SCE.txt (written by :func:`write_sce`)
-SCE_HEADER = """\
-# This file contains GRACE-FO SPACECRAFT_EVENTS, manually written by Level-1 Science Data System
-# operators at NASA JPL, and updated with each weekly incremental data release. The contents of 
-# this file augment the machine-readable Sequence of Events file [TN-01_SOE.txt].
-#
-# Formatting:
-# - Each day entry starts with date in YYYY-MM-DD format.
-# - Multiple entries per date (typically) start with a new line.
-#
-"""
-
 #: assumed length of a manoeuvre whose stop is not stated (s): the real stated ones last 3 min
 MANOEUVRE_DURATION_S = 180.0
+#: two manoeuvre times of one kind closer than this are one manoeuvre (s): a remark repeating it
+SAME_MANOEUVRE_S = 150.0
+#: a ``t0 - t1`` pair longer than this is two times, not one manoeuvre's start and stop (s)
+LONGEST_MANOEUVRE_S = 1800.0
+#: the longest campaign of the real log (GRACE-D 2019-06-22 20:26 .. 06-23 13:00: 16.6 h), rounded
+#: up: the stretch before a stated stop that a campaign known only by its stop may cover (h)
+LONGEST_CAMPAIGN_H = 18.0
+#: how far outside its span a manoeuvre time may lie and still be inside (s): the span is written
+#: to the minute, a manoeuvre that starts at the span's stop runs 3 min past it
+SPAN_SLACK_S = MANOEUVRE_DURATION_S + 60.0
 
 CAMPAIGN_COLUMNS = ["satellite", "entry_date", "start_gps", "stop_gps", "manoeuvres",
-                    "n_unknown_times", "test", "short", "continued", "first_line", "last_line",
-                    "text"]
-TRIM_COLUMNS = ["satellite", "date", "time_gps", "axis", "amount_um", "steps", "mm", "line"]
+                    "n_unknown_times", "test", "short", "continued", "times_from",
+                    "day_start_gps", "day_stop_gps", "first_line", "last_line", "text"]
 ACC_MODE_COLUMNS = ["satellite", "start_gps", "stop_gps", "line"]
 EVENT_COLUMNS = ["event_id", "satellite", "start", "stop", "n_brackets", "brackets", "manoeuvres",
-                 "n_unknown_times", "sce_lines", "test"]
-TRIMS_TABLE_COLUMNS = ["date", "axis", "amount_um", "frame", "n_moves", "lines"]
-
-# ---------------------------------------------------------------------------------------------
-# patterns
+                 "n_unknown_times", "sce_lines", "test", "times_from"]
 
 _DATE_LINE = re.compile(r"^(\d{4}-\d{2}-\d{2})(\s+)(.*)$")
-_CLOCK = r"\d{1,2}:\d{2}(?::\d{2})?"
-_T = rf"(?:{_CLOCK}|\?\?:\?\?)"                         # a clock time or the unknown ??:??
-_T_LIST = rf"{_T}(?:\s*,\s*{_T})*"
-_DATE = r"\d{4}-\d{2}-\d{2}|\d{8}"
-_DT = rf"(?:(?P<@d>{_DATE})\s+)?(?P<@t>{_CLOCK})"  # optional date, then a clock time
+_UNTIL_PREFIX = re.compile(r"^\W*Until\s+(\d{4}-\d{2}-\d{2})\b", re.I)
+_CONTINUES_LINE = re.compile(r"^(?:[-•*·(]|\d|\?\?)|^(?:pitch|roll|yaw)\b|^CMCal\s+man", re.I)
+_CONTINUED = re.compile(r"\bcontinu\w*", re.I)
+_TEST = re.compile(r"\bcalibrations?\s+test\b|\btest\s+(?:of\s+)?(?:the\s+)?(?:CoM|CMCal)", re.I)
+_SHORT = re.compile(r"\bshort\b", re.I)
+#: "continuing through 2019-09-29", "ended on 2019-09-29", "until 2019-09-29", "into 2019-09-29"
+_LAST_DAY = re.compile(r"\b(?:through|thru|until|till|ended\s+on|ending\s+on|into|to)\s+(?:the\s+)?"
+                       r"(?=\d{4}[-/]\d{1,2}[-/]\d{1,2}|20\d{6}\b|[A-Za-z]{3,9}\.?\s+\d{1,2}\b|\d{1,2}\s+[A-Za-z]{3,9})", re.I)
+_ACC_LRM_SPAN = re.compile(r"\bACC\b.*?\bLRM\s+mode\s+(?:from\s+)?(?P<t0>\d{1,2}:\d{2})\s*(?:to|-)\s*"
+                           r"(?P<t1>\d{1,2}:\d{2})", re.I)
+_ACC_COMMANDED = re.compile(r"\bACC\s+commanded\s+into\s+(?P<mode>LRM|NRM)\s+mode\s+at\s+"
+                            r"(?P<t>\d{1,2}:\d{2})", re.I)
+_ORPHAN_WORDS = re.compile(r"\btrim", re.I)
 
-
-
-def _sat_code(satellite):
-    """"C" or "D" from C, D, GRACEC, GRACED (any case); ValueError otherwise."""
-    s = str(satellite).upper()
-    s = s[-1] if s.startswith("GRACE") else s
-    if s not in ("C", "D"):
-        raise ValueError(f"satellite must be 'C' or 'D', got {satellite!r}")
-    return s
-
-
-def _day_bound(d):
-    """A date from a date, a datetime or an ISO string; None stays None."""
-    if d is None:
-        return None
-    if isinstance(d, str):
-        return _dt.date.fromisoformat(d[:10])
-    if isinstance(d, _dt.datetime):
-        return d.date()
-    return d
-
-def _dt_group(name):
-    """The optional-date + clock pattern with groups ``<name>d`` and ``<name>t``."""
-    return _DT.replace("@", name)
-
-
-_A, _B = _dt_group("a"), _dt_group("b")
-_SPAN_PATTERNS = [
-    ("NOM-AH", re.compile(rf"NOM-AH\s+(?:from\s+)?{_A}\s*-\s*{_B}", re.I)),
-    ("CMCal", re.compile(rf"CMCal\s+start:\s*{_A}\s*,?\s*CMCal\s+end:\s*{_B}", re.I)),
-    ("CMCal started", re.compile(rf"CMCal\s+started\s+at\s+{_A}\s+and\s+will\s+end\s+at\s+{_B}",
-                                 re.I)),
-]
-_FROM_TO = re.compile(rf"\bfrom\s+{_A}\s+to\s+{_B}", re.I)
-_UNTIL_PREFIX = re.compile(r"^Until\s+(\d{4}-\d{2}-\d{2})\s+", re.I)
-_CONTINUED_UNTIL = re.compile(rf"\buntil\s+{_dt_group('u')}", re.I)
-_MANOEUVRE_WORD = r"man(?:eu|oeu)v(?:er|re)s?"
-_M_STOP = re.compile(rf"(?P<t0>{_T})\s*-\s*(?P<t1>{_T}|\d{{6}})\s+(?P<kind>pitch|roll|yaw)\s+"
-                     rf"{_MANOEUVRE_WORD}", re.I)
-_M_LIST = re.compile(rf"\b(?P<kind>pitch|roll|yaw)\s+{_MANOEUVRE_WORD}\s+at\s+(?P<times>{_T_LIST})",
-                     re.I)
-_M_CMCAL = re.compile(rf"\b(?P<kind>pitch|roll|yaw)\s*:\s*(?P<times>{_T_LIST})", re.I)
-_MENTIONS_MANOEUVRE = re.compile(rf"\b(?:pitch|roll|yaw)\b.*{_MANOEUVRE_WORD}|"
-                                 rf"\b(?:pitch|roll|yaw)\s*:", re.I)
-_COM_CAL = re.compile(r"\bCoM\s+calibration|\bCMCal\b|\bcent(?:er|re)[- ]of[- ]mass\s+"
-                      r"calibration", re.I)
-_TRIM = re.compile(r"\btrim[- ]mass|\bmass[- ]trim", re.I)
-_TRIM_MOVE = re.compile(
-    rf"(?:\bAt\s+(?P<at>{_CLOCK})\s+)?trim\s+mass\s+moved\s+in\s+(?P<sign>[+-])(?P<axis>[XYZ])\s+"
-    r"direction\s+(?:by\s+)?(?P<steps>\d+)\s+steps\s*\(\s*(?P<mm>[+-]?\d+(?:\.\d+)?)\s*mm\s*\)\s*"
-    r"for\s+a\s+change\s+in\s+CoM\s+of\s+(?P<um>[+-]?\d+(?:\.\d+)?)\s*(?:microns|µm|um)"
-    rf"(?:\s*\((?P<paren>{_CLOCK})\))?", re.I)
-_TRIM_MOVE_WORDS = re.compile(r"trim\s+mass\s+moved", re.I)
-_ACC_LRM_SPAN = re.compile(rf"\bACC\b.*?\bLRM\s+mode\s+(?:from\s+)?(?P<t0>{_CLOCK})\s*(?:to|-)\s*"
-                           rf"(?P<t1>{_CLOCK})", re.I)
-_ACC_COMMANDED = re.compile(rf"\bACC\s+commanded\s+into\s+(?P<mode>LRM|NRM)\s+mode\s+at\s+"
-                            rf"(?P<t>{_CLOCK})", re.I)
-_SAT_PREFIX = re.compile(
-    r"^GRACE-(?P<a>[CD])(?:\s*/\s*(?P<slash>[CD])|\s*(?:,|and)\s*(?:GRACE-)?(?P<b>[CD])\b)?"
-    r"(?P<colon>\s*:)?", re.I)
-_BOTH = re.compile(r"\bboth\s+(?:spacecraft|satellites)\b", re.I)
-
-
-# ---------------------------------------------------------------------------------------------
-# the parsed file
 
 @dataclass
 class Sce:
@@ -162,19 +116,24 @@ class Sce:
     campaigns : pandas.DataFrame
         One row per satellite and CoM calibration paragraph, columns :data:`CAMPAIGN_COLUMNS`:
         satellite ("C"/"D"), entry_date (UTC, ISO), start_gps / stop_gps (the stated span, GPS
-        s past J2000, NaN where not stated), manoeuvres (list of dicts kind, start_gps,
-        stop_gps (None where not stated), line), n_unknown_times (``??:??`` counted),
-        test, short, continued (bool), first_line, last_line (1-based), text.
+        s past J2000, NaN where not read), manoeuvres (list of dicts kind, start_gps, stop_gps
+        (None where not stated), line), n_unknown_times (``??:??`` counted), test, short,
+        continued (bool), times_from ("text": a time was read; "day": none was, the campaign
+        covers ``day_start_gps`` .. ``day_stop_gps``, its entry day or two), first_line,
+        last_line (1-based), text.
     trims : pandas.DataFrame
-        One row per trim-mass move, columns :data:`TRIM_COLUMNS`: satellite, date (UTC, ISO),
-        time_gps (NaN where no clock time is given), axis (X/Y/Z, SRF), amount_um (signed
-        CoM change, µm), steps, mm (signed move, mm), line.
+        One row per trim-mass move stated in prose (:mod:`cmoffset.io.sce_trims`).
     acc_modes : pandas.DataFrame
         ACC large-range-mode spans, columns :data:`ACC_MODE_COLUMNS` (stop NaN when no
         return to NRM is stated).
     unparsed : list of tuple, optional
-        ``(line, text, reason)`` of every paragraph (or line) that speaks of a CoM calibration
-        or a trim mass but could not be read.
+        ``(line, text, reason)`` of what speaks of a CoM calibration or a trim but could not be
+        read (the campaign is still made, from what could).
+    warnings : list of tuple, optional
+        ``(line, text, reason)`` of what was read but contradicts the paragraph (a time outside
+        its span, a span that stops before it starts, no satellite named).
+    first_date, last_date : datetime.date or None, optional
+        The first and last entry dates: the stretch of time the file speaks for.
     source : str, optional
         The file's path.
     """
@@ -183,25 +142,45 @@ class Sce:
     trims: pd.DataFrame
     acc_modes: pd.DataFrame
     unparsed: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+    first_date: _dt.date | None = None
+    last_date: _dt.date | None = None
     source: str = ""
 
 
 @dataclass
-class _Paragraph:
+class Paragraph:
+    """One paragraph of an entry: its date and its lines ``(line_no, stripped text)``.
+
+    Parameters
+    ----------
+    entry_date : datetime.date
+        The entry's UTC date.
+    lines : list of tuple
+        ``(line number, text)``, 1-based, stripped.
+    """
+
     entry_date: _dt.date
-    lines: list  # [(line_no, text stripped)]
+    lines: list
 
     @property
-    def first_text(self):
+    def first_text(self) -> str:
+        """The first line's text."""
         return self.lines[0][1]
 
     @property
-    def text(self):
+    def first_line(self) -> int:
+        """The first line's number."""
+        return self.lines[0][0]
+
+    @property
+    def text(self) -> str:
+        """All lines, joined by newlines."""
         return "\n".join(t for _, t in self.lines)
 
 
 # ---------------------------------------------------------------------------------------------
-# reading
+# entries and paragraphs
 
 def _entries(path):
     """[(date, text_column, [(line_no, raw line)])] and the non-entry lines before the first."""
@@ -228,229 +207,345 @@ def _entries(path):
     return entries, orphans
 
 
-def _paragraphs(day, col, lines):
+def entry_paragraphs(day: _dt.date, col: int, lines) -> list[Paragraph]:
+    """Split one entry's lines into paragraphs (see the module docstring).
+
+    Parameters
+    ----------
+    day : datetime.date
+        The entry's date.
+    col : int
+        The entry's text column (after the date).
+    lines : list of tuple
+        ``(line number, raw line)`` of the entry, the date replaced by blanks.
+
+    Returns
+    -------
+    list of Paragraph
+        In file order.
+    """
     paras = []
     for line_no, raw in lines:
         stripped = raw.strip()
         indent = len(raw) - len(raw.lstrip())
-        new = (not paras or (indent <= col and not stripped.startswith("-"))
-               or _SAT_PREFIX.match(stripped) is not None)
+        new = (not paras or tx.starts_with_satellite(stripped)
+               or (indent <= col and not _CONTINUES_LINE.match(stripped)))
         if new:
-            paras.append(_Paragraph(day, [(line_no, stripped)]))
+            paras.append(Paragraph(day, [(line_no, stripped)]))
         else:
             paras[-1].lines.append((line_no, stripped))
     return paras
 
 
-def _lead(para):
-    """(until date text or None, satellites, is_sub_block, rest) of a paragraph's first line."""
-    m = _UNTIL_PREFIX.match(para.first_text)
-    first = para.first_text[m.end():] if m else para.first_text
-    sats, is_sub, rest = _satellites(first)
-    return (m.group(1) if m else None), sats, is_sub, rest
-
-
-def _is_header(para, lead, next_para, next_lead):
-    """A satellite-less CoM calibration line over per-satellite paragraphs, stating no time.
-
-    E.g. "CoM calibration on both spacecraft - tamarab" over "GRACE-C: CMCal start: ..." and
-    "GRACE-D: CMCal start: ...".
-    """
-    if lead[1] or next_para is None or not next_lead[1] or not _COM_CAL.search(para.text):
-        return False
-    if not (next_lead[2] or _COM_CAL.search(next_para.text)):
-        return False
-    try:
-        return _find_span(para, lead[3], None) is None and not _raw_manoeuvres(para)[0]
-    except ValueError:
-        return False
-
-
-def _satellites(text):
-    """(satellites, is_sub_block, rest of the text) of a paragraph's first line."""
-    m = _SAT_PREFIX.match(text)
-    if not m:
-        return [], False, text
-    sats = [m.group("a").upper()]
-    other = m.group("slash") or m.group("b")
-    if other and other.upper() not in sats:
-        sats.append(other.upper())
-    return sorted(sats), bool(m.group("colon")), text[m.end():]
-
-
-def _clock_s(text):
-    """Seconds of day of ``HH:MM``, ``HH:MM:SS`` or ``HHMMSS``; None for ``??:??``."""
-    if "?" in text:
-        return None
-    if ":" not in text:
-        h, mi, s = int(text[:2]), int(text[2:4]), int(text[4:6])
-    else:
-        parts = [int(p) for p in text.split(":")]
-        h, mi, s = (parts + [0])[:3]
-    if not (0 <= h <= 24 and 0 <= mi < 60 and 0 <= s < 60) or (h == 24 and (mi or s)):
-        raise ValueError(f"clock time {text!r} is not a time of day")
-    return float(h * 3600 + mi * 60 + s)
-
-
-def _day_of(text):
-    text = text.strip()
-    if len(text) == 8 and text.isdigit():
-        text = f"{text[:4]}-{text[4:6]}-{text[6:]}"
-    return _dt.date.fromisoformat(text)
-
+# ---------------------------------------------------------------------------------------------
+# one paragraph: span, manoeuvres
 
 def _at(day, seconds):
-    return _dt.datetime(day.year, day.month, day.day) + _dt.timedelta(seconds=seconds)
+    return _dt.datetime(day.year, day.month, day.day) + _dt.timedelta(seconds=float(seconds))
 
 
-def _find_span(para, rest_first, until_day):
-    """(start datetime, stop datetime, line) of the paragraph's stated span, or None."""
-    for i, (line_no, text) in enumerate(para.lines):
-        found = None
-        for _, pat in _SPAN_PATTERNS:
-            found = pat.search(text)
-            if found:
-                break
-        if found is None and i == 0:
-            found = _FROM_TO.search(rest_first)
-        if found is None:
-            continue
-        d0 = _day_of(found.group("ad")) if found.group("ad") else para.entry_date
-        t0 = _at(d0, _clock_s(found.group("at")))
-        if found.group("bd"):
-            t1 = _at(_day_of(found.group("bd")), _clock_s(found.group("bt")))
+def _has_span_words(text):
+    return bool(tx.SPAN_CONTEXT.search(text) or tx.COM_CALIBRATION.search(text)
+                or re.search(r"\b(?:from|start\w*|began|begin\w*|until|end(?:ed|s)?)\b", text, re.I))
+
+
+@dataclass
+class _Read:
+    """What one paragraph's lines give: span points, manoeuvre clocks, unread lines."""
+
+    span: list = field(default_factory=list)        # [(line_no, TimePoint)]
+    manoeuvres: list = field(default_factory=list)  # [(kind, Clock, Clock or None, line_no)]
+    n_unknown: int = 0
+    unread: list = field(default_factory=list)      # [(line_no, text, reason)]
+    warnings: list = field(default_factory=list)
+
+
+def _kind_times(points, kinds, text):
+    """[(kind, [TimePoint])] of a line with kinds: the times after each kind, or before it."""
+    first_kind = kinds[0][0]
+    before = [p for p in points if p.clock.end <= first_kind]
+    if before:  # "00:21 - 00:24 Yaw maneuver", "04:49:00 – 04:52:00 / PITCH / ..."
+        out, lo = [], 0
+        for k0, _, kind in kinds:
+            out.append((kind, [p for p in points if lo <= p.clock.start < k0]))
+            lo = k0
+        # times after the last kind, when the line opened with times: more of the last kind
+        out[-1][1].extend(p for p in points if p.clock.start >= kinds[-1][1])
+        return out
+    out = []
+    for j, (_, k1, kind) in enumerate(kinds):
+        hi = kinds[j + 1][0] if j + 1 < len(kinds) else len(text)
+        out.append((kind, [p for p in points if k1 <= p.clock.start < hi]))
+    return out
+
+
+def _pairs(points):
+    """[(start Clock, stop Clock or None)] of one kind's times: ``t0 - t1`` pairs, else single times."""
+    out, i = [], 0
+    while i < len(points):
+        p = points[i]
+        q = points[i + 1] if i + 1 < len(points) else None
+        if (q is not None and (q.dash_before or q.role == "stop") and p.clock.seconds is not None
+                and q.clock.seconds is not None
+                and 0 < (q.clock.seconds - p.clock.seconds) % 86400.0 <= LONGEST_MANOEUVRE_S):
+            out.append((p.clock, q.clock))
+            i += 2
         else:
-            t1 = _at(until_day or d0, _clock_s(found.group("bt")))
-            if t1 < t0:  # "22:30 - 10:00" without dates: over midnight
-                t1 += _dt.timedelta(days=1)
-        if t1 < t0:
-            raise ValueError(f"line {line_no}: the span stops ({t1:%Y-%m-%d %H:%M}) before it "
-                             f"starts ({t0:%Y-%m-%d %H:%M})")
-        return t0, t1, line_no
-    return None
+            out.append((p.clock, None))
+            i += 1
+    return out
 
 
-def _raw_manoeuvres(para):
-    """[(kind, start s of day or None, stop s of day or None, line)] and the unreadable lines."""
-    found, bad = [], []
-    for line_no, text in para.lines:
-        m = _M_STOP.search(text)
-        if m:
-            t1 = m.group("t1")
-            found.append((m.group("kind").lower(), _clock_s(m.group("t0")),
-                          _clock_s(t1), line_no))
-            continue
-        matches = list(_M_LIST.finditer(text)) or list(_M_CMCAL.finditer(text))
-        if matches:
-            for m in matches:
-                for t in re.split(r"\s*,\s*", m.group("times").strip()):
-                    found.append((m.group("kind").lower(), _clock_s(t), None, line_no))
-            continue
-        if _MENTIONS_MANOEUVRE.search(text):
-            bad.append((line_no, text, "names a pitch/roll/yaw manoeuvre but no time could be read"))
-    return found, bad
+def read_paragraph_times(para: Paragraph) -> _Read:
+    """The span points and manoeuvre clock times a CoM calibration paragraph states.
 
+    A line that names a kind gives manoeuvres (the module docstring, rule 3); the clock times
+    of a line that speaks of the campaign (rule 2), or of the part of a kind's line before
+    the kind where that part does, give the span; other clock times (an LRI command at
+    14:10, an STR2 switch) are not the campaign's.
 
-def _date_manoeuvres(raw, span, entry_date):
-    """Give each manoeuvre clock time its date; returns (manoeuvres, n_unknown_times).
+    Parameters
+    ----------
+    para : Paragraph
+        The paragraph.
 
-    With a span the date is the one that puts the time inside [start, stop] (the nearest
-    day of the span when none does); without a span the entry's date, rolled on by a day
-    where a time is earlier than the previous one of the same kind (a list over midnight).
+    Returns
+    -------
+    _Read
+        ``span`` [(line, TimePoint)], ``manoeuvres`` [(kind, Clock, Clock or None, line)],
+        ``n_unknown`` (``??:??`` manoeuvre times), ``unread`` [(line, text, reason)].
     """
-    out, n_unknown = [], 0
-    prev = {}
-    for kind, s0, s1, line in raw:
-        if s0 is None:
-            n_unknown += 1
-            continue
-        if span is not None:
-            t0, t1 = span
-            days = [t0.date() + _dt.timedelta(days=k) for k in range((t1.date() - t0.date()).days + 1)]
-            cands = [_at(d, s0) for d in days]
-            inside = [c for c in cands if t0 <= c <= t1]
-            start = inside[0] if inside else min(
-                cands, key=lambda c: min(abs((c - t0).total_seconds()), abs((c - t1).total_seconds())))
-        else:
-            day, last = prev.get(kind, (entry_date, None))
-            if last is not None and s0 < last:
-                day = day + _dt.timedelta(days=1)
-            prev[kind] = (day, s0)
-            start = _at(day, s0)
-        stop = None
-        if s1 is not None:
-            stop_dt = _at(start.date(), s1)
-            if stop_dt < start:
-                stop_dt += _dt.timedelta(days=1)
-            stop = utc_to_gps(stop_dt)
-        out.append({"kind": kind, "start_gps": utc_to_gps(start), "stop_gps": stop, "line": line})
-    return out, n_unknown
-
-
-def _campaign_rows(para, sats, rest, header_flags, until):
-    """Campaign rows of one CoM calibration paragraph, or raise ValueError(reason)."""
-    text = para.text
-    until_day = _dt.date.fromisoformat(until) if until else None
-    continued = re.search(r"\bcontinued\b", para.first_text, re.I) is not None
-    span = _find_span(para, rest, until_day)
-    raw, bad = _raw_manoeuvres(para)
-    span_dt = span[:2] if span else None
-    manoeuvres, n_unknown = _date_manoeuvres(raw, span_dt, para.entry_date)
-    start = stop = np.nan
-    if span:
-        start, stop = utc_to_gps(span[0]), utc_to_gps(span[1])
-    elif continued:
-        m = _CONTINUED_UNTIL.search(text)
-        if m:
-            day = _day_of(m.group("ud")) if m.group("ud") else para.entry_date
-            stop = utc_to_gps(_at(day, _clock_s(m.group("ut"))))
-    if not continued and not span and not manoeuvres:
-        raise ValueError("speaks of a CoM calibration but gives neither a span nor a "
-                         "manoeuvre time" + (f" ({n_unknown} times ??:??)" if n_unknown else ""))
-    test = header_flags["test"] or re.search(r"calibration\s+test\b", text, re.I) is not None
-    short = header_flags["short"] or re.search(r"\bshort\s+CoM", text, re.I) is not None
-    rows = [dict(satellite=s, entry_date=para.entry_date.isoformat(), start_gps=start,
-                 stop_gps=stop, manoeuvres=[dict(m) for m in manoeuvres],
-                 n_unknown_times=n_unknown, test=bool(test), short=bool(short),
-                 continued=bool(continued), first_line=para.lines[0][0],
-                 last_line=para.lines[-1][0], text=text) for s in sats]
-    return rows, bad
-
-
-def _trim_rows(para, sats):
-    rows, bad = [], []
+    out = _Read()
     for line_no, text in para.lines:
-        m = _TRIM_MOVE.search(text)
-        if m is None:
-            if _TRIM_MOVE_WORDS.search(text):
-                bad.append((line_no, text, "a trim-mass move not in the form 'trim mass moved in "
-                            "+Y direction [by] N steps (x mm) for a change in CoM of +a microns'"))
+        points = tx.time_points(text, para.entry_date)
+        kinds = tx.kinds_on(text)
+        if kinds:
+            k0 = kinds[0][0]
+            pre = [p for p in points if p.clock.end <= k0]
+            if pre and _has_span_words(text[:k0]):
+                out.span += [(line_no, p) for p in pre]
+                points = [p for p in points if p.clock.end > k0]
+            timed = False
+            for kind, pts in _kind_times(points, kinds, text):
+                for c0, c1 in _pairs(pts):
+                    timed = True
+                    if c0.seconds is None:
+                        out.n_unknown += 1
+                        continue
+                    out.manoeuvres.append((kind, c0, c1 if (c1 and c1.seconds is not None) else None,
+                                           line_no))
+            if not timed and tx.MANOEUVRE_WORD.search(text) and not points:
+                out.unread.append((line_no, text, "names a pitch/roll/yaw manoeuvre but no time "
+                                   "could be read"))
             continue
-        sign = 1.0 if m.group("sign") == "+" else -1.0
-        mm = sign * abs(float(m.group("mm")))
-        um_text = m.group("um")
-        amount = float(um_text) if um_text[0] in "+-" else sign * float(um_text)
-        clock = m.group("at") or m.group("paren")
-        t = utc_to_gps(_at(para.entry_date, _clock_s(clock))) if clock else np.nan
-        for s in sats:
-            rows.append(dict(satellite=s, date=para.entry_date.isoformat(), time_gps=t,
-                             axis=m.group("axis").upper(), amount_um=amount,
-                             steps=int(m.group("steps")), mm=mm, line=line_no))
-    return rows, bad
+        if points and (_has_span_words(text) or any(p.role for p in points)):
+            out.span += [(line_no, p) for p in points]
+    return out
+
+
+def _span_from_points(points, entry_date, until_day):
+    """(start datetime or None, stop datetime or None, line, problem or None) of the span points."""
+    start = stop = None
+    line = None
+    start_pt = stop_pt = None
+    for ln, p in points:
+        if p.clock.seconds is None:
+            continue
+        if start_pt is None and p.role != "stop":
+            start_pt, line = p, ln
+        elif p.role == "stop" or (start_pt is not None and stop_pt is None and not p.role):
+            if start_pt is not None or stop_pt is None:
+                stop_pt, line = p, (line or ln)
+    if start_pt is not None:
+        d0 = start_pt.date or (entry_date + _dt.timedelta(days=start_pt.day_shift))
+        start = _at(d0, start_pt.clock.seconds)
+    if stop_pt is not None:
+        if stop_pt.date:
+            stop = _at(stop_pt.date, stop_pt.clock.seconds)
+        elif stop_pt.day_shift:
+            stop = _at((start or _at(entry_date, 0)).date() + _dt.timedelta(days=1), stop_pt.clock.seconds)
+        elif until_day is not None:
+            stop = _at(until_day, stop_pt.clock.seconds)
+        else:
+            stop = _at(start.date() if start else entry_date, stop_pt.clock.seconds)
+            if start is not None and stop < start:  # "22:30 - 10:00": over midnight
+                stop += _dt.timedelta(days=1)
+    if start is not None and stop is not None and stop < start:
+        return None, None, line, (f"the span stops ({stop:%Y-%m-%d %H:%M}) before it starts "
+                                  f"({start:%Y-%m-%d %H:%M}); its times are not used")
+    if start is not None and stop is not None and (stop - start) > _dt.timedelta(hours=48):
+        return start, stop, line, (f"the span {start:%Y-%m-%d %H:%M} .. {stop:%Y-%m-%d %H:%M} is "
+                                   "longer than two days")
+    return start, stop, line, None
+
+
+def _circular_start(seconds):
+    """The clock time that opens the shortest stretch of the day circle holding all ``seconds``."""
+    s = sorted(set(seconds))
+    if len(s) < 2:
+        return s[0] if s else 0.0
+    gaps = [(s[(i + 1) % len(s)] - s[i]) % 86400.0 for i in range(len(s))]
+    return s[(int(np.argmax(gaps)) + 1) % len(s)]
+
+
+def date_manoeuvres(manoeuvres, entry_date, start=None, stop=None):
+    """Give each manoeuvre clock time its date; returns (manoeuvres, warnings).
+
+    With a span (``start`` and/or ``stop``) a time goes on the day that puts it inside the
+    span (within :data:`SPAN_SLACK_S`; a span known only at one end reaches
+    :data:`LONGEST_CAMPAIGN_H` the other way); a time no day puts inside is kept on the day
+    nearest the span and reported. Without a span the times go on the entry day, except those
+    before the start of the shortest stretch of the day circle that holds them all, which go on
+    the next day (a list over midnight).
+
+    Parameters
+    ----------
+    manoeuvres : list of tuple
+        ``(kind, Clock start, Clock stop or None, line)``.
+    entry_date : datetime.date
+        The entry's date.
+    start, stop : datetime.datetime, optional
+        The paragraph's span (UTC).
+
+    Returns
+    -------
+    tuple
+        (list of dicts kind, start_gps, stop_gps (None where not stated), line; list of
+        ``(line, reason)`` for times outside the span).
+    """
+    out, problems = [], []
+    slack = _dt.timedelta(seconds=SPAN_SLACK_S)
+    reach = _dt.timedelta(hours=LONGEST_CAMPAIGN_H)
+    lo = hi = None
+    if start is not None or stop is not None:
+        lo = (start if start is not None else stop - reach) - slack
+        hi = (stop if stop is not None else start + reach) + slack
+    open_s = _circular_start([c0.seconds for _, c0, _, _ in manoeuvres]) if lo is None else None
+    for kind, c0, c1, line in manoeuvres:
+        if lo is not None:
+            cands = [_at(entry_date + _dt.timedelta(days=k), c0.seconds) for k in (-1, 0, 1, 2)]
+            inside = [c for c in cands if lo <= c <= hi]
+            if inside:
+                t0 = inside[0]
+            else:
+                t0 = min(cands, key=lambda c: min(abs((c - lo).total_seconds()), abs((c - hi).total_seconds())))
+                problems.append((line, f"{kind} at {c0.text} lies outside the stated span "
+                                 f"({(lo + slack):%Y-%m-%d %H:%M} .. {(hi - slack):%Y-%m-%d %H:%M}) "
+                                 f"on every day; kept at {t0:%Y-%m-%d %H:%M}"))
+        else:
+            shift = 1 if c0.seconds < open_s else 0
+            t0 = _at(entry_date + _dt.timedelta(days=shift), c0.seconds)
+        t1 = None
+        if c1 is not None:
+            t1 = _at(t0.date(), c1.seconds)
+            if t1 < t0:
+                t1 += _dt.timedelta(days=1)
+        out.append({"kind": kind, "start_gps": utc_to_gps(t0),
+                    "stop_gps": utc_to_gps(t1) if t1 is not None else None, "line": int(line)})
+    return unique_manoeuvres(out), problems
+
+
+def unique_manoeuvres(manoeuvres) -> list[dict]:
+    """Manoeuvres sorted by start, repeats (same kind within :data:`SAME_MANOEUVRE_S`) made one.
+
+    Of a repeat the entry with a stated stop is kept (else the first).
+
+    Parameters
+    ----------
+    manoeuvres : iterable of dict
+        kind, start_gps, stop_gps, line.
+
+    Returns
+    -------
+    list of dict
+        Sorted by start.
+    """
+    out = []
+    for m in sorted((dict(m) for m in manoeuvres), key=lambda m: float(m["start_gps"])):
+        same = next((o for o in out if o["kind"] == m["kind"]
+                     and abs(float(o["start_gps"]) - float(m["start_gps"])) <= SAME_MANOEUVRE_S), None)
+        if same is None:
+            out.append(m)
+        elif same.get("stop_gps") is None and m.get("stop_gps") is not None:
+            same.update(m)
+    return out
+
+
+def _day_extent(para, until_day, header_next_day):
+    """(first day, last day) the paragraph's words give it: its entry day, the next where said."""
+    last = para.entry_date
+    if until_day is not None and until_day > last:
+        last = until_day
+    text = para.text
+    if tx.DAY_SHIFT.search(text) or header_next_day:
+        last = max(last, para.entry_date + _dt.timedelta(days=1))
+    for m in _LAST_DAY.finditer(text):
+        for d0, _, d in tx.find_dates(text[m.end():m.end() + 40], para.entry_date.year)[:1]:
+            if d0 == 0 and para.entry_date <= d <= para.entry_date + _dt.timedelta(days=3):
+                last = max(last, d)
+    return para.entry_date, last
+
+
+def campaign_rows(para: Paragraph, sats, header: dict) -> tuple[list[dict], list, list]:
+    """The campaign rows (one per satellite) of a CoM calibration paragraph; never none.
+
+    Parameters
+    ----------
+    para : Paragraph
+        The paragraph.
+    sats : list of str
+        The satellites it is about.
+    header : dict
+        What a header paragraph above it said: ``test``, ``short``, ``next_day`` (bool).
+
+    Returns
+    -------
+    tuple
+        (rows as dicts of :data:`CAMPAIGN_COLUMNS`, unread [(line, text, reason)],
+        warnings [(line, text, reason)]).
+    """
+    text = para.text
+    m = _UNTIL_PREFIX.match(para.first_text)
+    until_day = _dt.date.fromisoformat(m.group(1)) if m else None
+    got = read_paragraph_times(para)
+    warnings = list(got.warnings)
+    start, stop, span_line, problem = _span_from_points(got.span, para.entry_date, until_day)
+    if problem:
+        warnings.append((span_line or para.first_line, text, problem))
+    manoeuvres, outside = date_manoeuvres(got.manoeuvres, para.entry_date, start, stop)
+    warnings += [(ln, text, why) for ln, why in outside]
+    day0, day1 = _day_extent(para, until_day, header.get("next_day", False))
+    timed = start is not None or stop is not None or bool(manoeuvres)
+    rows = [dict(satellite=s, entry_date=para.entry_date.isoformat(),
+                 start_gps=utc_to_gps(start) if start is not None else np.nan,
+                 stop_gps=utc_to_gps(stop) if stop is not None else np.nan,
+                 manoeuvres=[dict(x) for x in manoeuvres], n_unknown_times=got.n_unknown,
+                 test=bool(header.get("test") or _TEST.search(text)),
+                 short=bool(header.get("short") or _SHORT.search(text)),
+                 continued=_CONTINUED.search(para.first_text) is not None,
+                 times_from="text" if timed else "day",
+                 day_start_gps=utc_to_gps(_at(day0, 0)),
+                 day_stop_gps=utc_to_gps(_at(day1 + _dt.timedelta(days=1), 0)),
+                 first_line=para.first_line, last_line=para.lines[-1][0], text=text) for s in sats]
+    unread = list(got.unread)
+    if not timed and not problem and not _CONTINUED.search(para.first_text):
+        unread.append((para.first_line, text, "names a CoM calibration but no time could be read: "
+                       f"the campaign covers {day0:%Y-%m-%d}" + (f" .. {day1:%Y-%m-%d}" if day1 != day0 else "")
+                       + (f" ({got.n_unknown} times ??:??)" if got.n_unknown else "")))
+    return rows, unread, warnings
 
 
 def _acc_mode_rows(para, sats):
-    rows = []
-    open_rows = {}
+    rows, open_rows = [], {}
     for line_no, text in para.lines:
         m = _ACC_LRM_SPAN.search(text)
         if m and not _ACC_COMMANDED.search(text):
-            t0 = utc_to_gps(_at(para.entry_date, _clock_s(m.group("t0"))))
-            t1 = utc_to_gps(_at(para.entry_date, _clock_s(m.group("t1"))))
+            t0 = utc_to_gps(_at(para.entry_date, tx.clock_seconds(*m.group("t0").split(":"))))
+            t1 = utc_to_gps(_at(para.entry_date, tx.clock_seconds(*m.group("t1").split(":"))))
             rows += [dict(satellite=s, start_gps=t0, stop_gps=t1, line=line_no) for s in sats]
             continue
         for m in _ACC_COMMANDED.finditer(text):
-            t = utc_to_gps(_at(para.entry_date, _clock_s(m.group("t"))))
+            t = utc_to_gps(_at(para.entry_date, tx.clock_seconds(*m.group("t").split(":"))))
             for s in sats:
                 if m.group("mode").upper() == "LRM":
                     open_rows[s] = dict(satellite=s, start_gps=t, stop_gps=np.nan, line=line_no)
@@ -460,13 +555,31 @@ def _acc_mode_rows(para, sats):
     return rows
 
 
+def _is_header(para, paras, i):
+    """A CoM paragraph stating no time over satellites' blocks ("CoM calibration on both spacecraft")."""
+    if any(tx.find_clocks(t) for _, t, in para.lines):
+        return False
+    nxt = paras[i + 1] if i + 1 < len(paras) else None
+    if nxt is None or not _is_block_of_header(nxt):
+        return False
+    own = tx.satellites_named(para.first_text)
+    return tx.is_sub_block(nxt.first_text) or not own or re.search(r"\bboth\b", para.first_text, re.I) is not None
+
+
+def _is_block_of_header(para):
+    """A satellite's block under a CoM header: "GRACE-C: ...", or it names kinds, NOM-AH or CMCal."""
+    text = para.text
+    return tx.starts_with_satellite(para.first_text) and (
+        tx.is_sub_block(para.first_text) or bool(tx.kinds_on(text)) or bool(tx.SPAN_CONTEXT.search(text)))
+
+
 def read_sce(path) -> Sce:
     """Parse a TN-01a_SCE file into CoM calibration campaigns, trim moves and ACC modes.
 
-    See the module docstring for the layout and the wordings read. A paragraph that speaks
-    of a CoM calibration or a trim mass and cannot be read goes to :attr:`Sce.unparsed` and
-    is reported with one ``logging.warning`` naming the file and the lines; nothing is
-    dropped silently. The file is read as UTF-8, undecodable bytes replaced.
+    The rules are in the module docstring. Nothing that names a CoM calibration is dropped:
+    what could not be read is in :attr:`Sce.unparsed`, what contradicts itself in
+    :attr:`Sce.warnings`, and both are reported with one ``logging.warning`` each naming the
+    file and the lines. The file is read as UTF-8, undecodable bytes replaced.
 
     Parameters
     ----------
@@ -476,77 +589,68 @@ def read_sce(path) -> Sce:
     Returns
     -------
     Sce
-        Campaigns, trims, ACC modes and the unparsed paragraphs.
+        Campaigns, trims, ACC modes, what was not read, and the dates the file covers.
 
     Raises
     ------
     cmoffset.errors.Level1FormatError
         When an entry's date is not a calendar date (the file, the line, ``YYYY-MM-DD``).
     """
+    from cmoffset.io.sce_trims import TRIM_COLUMNS, trim_rows
+
     path = Path(path)
     entries, orphans = _entries(path)
-    campaigns, trims, modes, unparsed = [], [], [], []
+    campaigns, trims, modes, unparsed, warnings = [], [], [], [], []
     for line_no, text in orphans:
-        if _COM_CAL.search(text) or _TRIM.search(text):
+        if tx.COM_CALIBRATION.search(text) or tx.TRIM_SUBJECT.search(text):
             unparsed.append((line_no, text, "before the first dated entry"))
     for day, col, lines in entries:
-        paras = _paragraphs(day, col, lines)
-        leads = [_lead(p) for p in paras]
-        header_flags = {"test": False, "short": False}
-        for i, (para, lead) in enumerate(zip(paras, leads)):
+        paras = entry_paragraphs(day, col, lines)
+        header = None
+        for i, para in enumerate(paras):
             text = para.text
-            until, sats, is_sub, rest = lead
-            speaks_com = _COM_CAL.search(text) is not None
-            speaks_trim = _TRIM.search(text) is not None
-            nxt = (paras[i + 1], leads[i + 1]) if i + 1 < len(paras) else (None, None)
-            if _is_header(para, lead, *nxt):
-                header_flags = {"test": re.search(r"calibration\s+test\b", text, re.I) is not None,
-                                "short": re.search(r"\bshort\b", text, re.I) is not None}
+            speaks_com = tx.COM_CALIBRATION.search(text) is not None
+            if speaks_com and _is_header(para, paras, i):
+                header = {"test": _TEST.search(text) is not None or
+                          re.search(r"calibration\s+test\b", text, re.I) is not None,
+                          "short": _SHORT.search(text) is not None,
+                          "next_day": tx.DAY_SHIFT.search(text) is not None,
+                          "sats": tx.satellites_named(text)}
                 continue
-            if not (sats and (is_sub or speaks_com)):
-                header_flags = {"test": False, "short": False}
-            if not sats and _BOTH.search(text):
-                sats = ["C", "D"]
-            try:
-                modes += _acc_mode_rows(para, sats)
-            except ValueError as exc:
-                unparsed.append((para.lines[0][0], text, f"ACC mode: {exc}"))
-            if not (speaks_com or speaks_trim):
-                continue
-            if not sats:
-                unparsed.append((para.lines[0][0], text, "names no satellite (GRACE-C, GRACE-D)"))
-                continue
-            if speaks_com:
-                try:
-                    rows, bad = _campaign_rows(para, sats, rest, header_flags, until)
-                except ValueError as exc:
-                    unparsed.append((para.lines[0][0], text, str(exc)))
-                else:
-                    campaigns += rows
-                    unparsed += bad
-            if speaks_trim:
-                try:
-                    rows, bad = _trim_rows(para, sats)
-                except ValueError as exc:
-                    rows, bad = [], [(para.lines[0][0], text, str(exc))]
+            if header is not None and not _is_block_of_header(para):
+                header = None
+            in_block = header is not None
+            sats = tx.satellites_named(para.first_text) or (tx.satellites_named(text) if speaks_com else [])
+            modes += _acc_mode_rows(para, sats)
+            if speaks_com or in_block:
+                if not sats:
+                    sats = (header or {}).get("sats") or ["C", "D"]
+                    warnings.append((para.first_line, text, "names no satellite (GRACE-C, GRACE-D): "
+                                     f"taken as {' and '.join('GRACE-' + s for s in sats)}"))
+                rows, bad, warn = campaign_rows(para, sats, header or {})
+                campaigns += rows
+                unparsed += bad
+                warnings += warn
+            if tx.TRIM_SUBJECT.search(text):
+                rows, bad = trim_rows(para, sats)
                 trims += rows
                 unparsed += bad
-                if not rows and not bad:
-                    unparsed.append((para.lines[0][0], text,
-                                     "speaks of a trim mass but states no trim-mass move"))
-    ignored = [n for n, text in orphans if not (_COM_CAL.search(text) or _TRIM.search(text))]
-    if ignored:
-        log.warning("%s: %d lines before the first dated entry are not comments (lines %s); "
-                    "ignored", path, len(ignored), ", ".join(map(str, ignored[:10])))
-    if unparsed:
-        lines = ", ".join(str(n) for n, _, _ in unparsed)
-        log.warning("%s: %d paragraphs speak of a CoM calibration or a trim mass but could not "
-                    "be read and were not used (lines %s; first: %s)", path, len(unparsed),
-                    lines, unparsed[0][2])
-    camp = pd.DataFrame(campaigns, columns=CAMPAIGN_COLUMNS)
-    tr = pd.DataFrame(trims, columns=TRIM_COLUMNS)
-    acc = pd.DataFrame(modes, columns=ACC_MODE_COLUMNS)
-    return Sce(campaigns=camp, trims=tr, acc_modes=acc, unparsed=unparsed, source=str(path))
+    if orphans:
+        ignored = [n for n, text in orphans if not (tx.COM_CALIBRATION.search(text) or _ORPHAN_WORDS.search(text))]
+        if ignored:
+            log.warning("%s: %d lines before the first dated entry are not comments (lines %s); "
+                        "ignored", path, len(ignored), ", ".join(map(str, ignored[:10])))
+    for what, items in (("could not be read (the campaigns are made from what could)", unparsed),
+                        ("contradict themselves", warnings)):
+        if items:
+            log.warning("%s: %d paragraphs about a CoM calibration or a trim %s (lines %s; first: %s)",
+                        path, len(items), what, ", ".join(str(n) for n, _, _ in items), items[0][2])
+    dates = [d for d, _, _ in entries]
+    return Sce(campaigns=pd.DataFrame(campaigns, columns=CAMPAIGN_COLUMNS),
+               trims=pd.DataFrame(trims, columns=TRIM_COLUMNS),
+               acc_modes=pd.DataFrame(modes, columns=ACC_MODE_COLUMNS),
+               unparsed=unparsed, warnings=warnings, first_date=min(dates) if dates else None,
+               last_date=max(dates) if dates else None, source=str(path))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -556,13 +660,49 @@ def _finite(x):
     return x is not None and np.isfinite(float(x))
 
 
+def sat_code(satellite) -> str:
+    """"C" or "D" from C, D, GRACEC, GRACED, GRACE-C (any case).
+
+    Parameters
+    ----------
+    satellite : str
+        A satellite name.
+
+    Returns
+    -------
+    str
+        "C" or "D".
+
+    Raises
+    ------
+    ValueError
+        For any other name.
+    """
+    s = str(satellite).upper().replace("-", "")
+    s = s[-1] if s.startswith("GRACE") else s
+    if s not in ("C", "D"):
+        raise ValueError(f"satellite must be 'C' or 'D', got {satellite!r}")
+    return s
+
+
+def _day_bound(d):
+    if d is None:
+        return None
+    if isinstance(d, str):
+        return _dt.date.fromisoformat(d[:10])
+    if isinstance(d, _dt.datetime):
+        return d.date()
+    return d
+
+
 def campaign_extent(campaign) -> tuple[float, float] | None:
-    """The time a campaign paragraph covers: its span, unioned with its manoeuvres.
+    """The time a campaign paragraph's text covers: its span, unioned with its manoeuvres.
 
     Without a stated span the extent is that of the manoeuvres: first start to last stop,
-    a stop not stated taken as start + :data:`MANOEUVRE_DURATION_S`. A "continued ... until"
-    paragraph without a start is the instant of its stated stop (it extends the campaign
-    before it up to that time; no start is invented).
+    a stop not stated taken as start + :data:`MANOEUVRE_DURATION_S`. A paragraph that states
+    only a stop ("continued ... until 03:30") is the instant of that stop (it extends the
+    campaign before it). A paragraph whose text gives no time (``times_from = "day"``) has
+    no extent of its own: see :func:`sce_events`.
 
     Parameters
     ----------
@@ -572,12 +712,13 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
     Returns
     -------
     tuple of float or None
-        ``(start, stop)`` in GPS s past J2000; None when the paragraph states no time.
+        ``(start, stop)`` in GPS s past J2000; None when the text states no time.
     """
     lo, hi = [], []
     start, stop = campaign["start_gps"], campaign["stop_gps"]
     if _finite(start):
         lo.append(float(start))
+        hi.append(float(start))
     if _finite(stop):
         hi.append(float(stop))
         if not _finite(start):
@@ -592,18 +733,28 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
     return min(lo), max(hi)
 
 
-def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) -> pd.DataFrame:
-    """CoM calibration events from the SCE, with the conventions of :func:`cmoffset.io.soe.group_events`.
+def _only_stop(c):
+    return _finite(c["stop_gps"]) and not _finite(c["start_gps"]) and not c["manoeuvres"]
 
-    The campaign paragraphs of one satellite (their extents, :func:`campaign_extent`) form
-    one event when they overlap or when the next starts less than ``merge_gap_h`` after
-    the current one ends (a campaign over midnight written in two entries, or a last
-    manoeuvre logged the next day). A "continued" paragraph that states no time joins the
-    satellite's previous campaign; continued paragraphs that state no start and have no
-    campaign to extend (none earlier, or none within ``merge_gap_h``) are reported and left
-    out.
-    ``event_id = f"{sat}_{YYYY-MM-DD}"`` of the UTC day of the start; two events of one
-    satellite starting on the same UTC day get ids suffixed ``_2``, ``_3`` ... (reported).
+
+def _only_start(c):
+    return _finite(c["start_gps"]) and not _finite(c["stop_gps"]) and not c["manoeuvres"]
+
+
+def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) -> pd.DataFrame:
+    """CoM calibration events from the SCE: every campaign paragraph in exactly one event.
+
+    The campaigns of one satellite whose text gives times (their extents,
+    :func:`campaign_extent`) form one event when they overlap or when the next starts less
+    than ``merge_gap_h`` after the current one ends (a campaign over midnight written in two
+    entries, a last manoeuvre logged the next day). An event made only of paragraphs that
+    state a stop ("continued ... until 03:30") reaches :data:`LONGEST_CAMPAIGN_H` before it. A
+    campaign whose text gives no time joins the event of its satellite that covers part of its
+    day(s), else it is an event of its own over those days (``times_from = "day"``: the windows
+    come from the data). ``event_id = f"{sat}_{YYYY-MM-DD}"`` of the UTC day of the start (of the
+first entry's date where the start is not the log's); two
+    events of one satellite starting on the same UTC day get ids suffixed ``_2``, ``_3`` ...
+    (reported).
 
     Parameters
     ----------
@@ -621,10 +772,12 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
     -------
     pandas.DataFrame
         Columns :data:`EVENT_COLUMNS`: event_id, satellite, start, stop (GPS s), n_brackets
-        (campaign paragraphs merged), brackets (list of ``[start, stop]``, GPS s, the extent
-        of each merged paragraph that states a time), manoeuvres (list of dicts, sorted by start),
-        n_unknown_times, sce_lines (list of int), test (every merged paragraph a test);
-        sorted by start.
+        (campaign paragraphs merged), brackets (list of ``[start, stop]``, GPS s, the extent of
+        each merged paragraph that states a time, or the day(s) of one that does not),
+        manoeuvres (list of dicts, sorted by start, repeats made one), n_unknown_times,
+        sce_lines (list of int), test (every merged paragraph a test), times_from ("text":
+        the bounds are the log's times; "day": at least one bound is a day's edge); sorted by
+        start.
 
     Raises
     ------
@@ -639,7 +792,7 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
     gap_s = float(merge_gap_h) * 3600.0
     rows = []
     for sat in satellites:
-        s = _sat_code(sat)
+        s = sat_code(sat)
         camp = sce.campaigns[sce.campaigns["satellite"] == s]
         timed, untimed = [], []
         for _, c in camp.iterrows():
@@ -652,27 +805,39 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
                 ev = events[-1]
                 ev["stop"] = max(ev["stop"], e1)
             else:
-                ev = {"start": e0, "stop": e1, "campaigns": [], "brackets": []}
+                ev = {"start": e0, "stop": e1, "campaigns": [], "brackets": [], "from": "text",
+                      "named": utc_day(e0)}
                 events.append(ev)
             ev["campaigns"].append(c)
             ev["brackets"].append([float(e0), float(e1)])
-        for _, c in untimed:  # "continued See ... Log entries": joins the campaign before it
-            before = [ev for ev in events if ev["campaigns"][0]["first_line"] < c["first_line"]]
-            if not before:
-                log.warning("%s:%s: continued CoM calibration of GRACE%s without an earlier "
-                            "campaign; left out", sce.source, c["first_line"], s)
+        reach = LONGEST_CAMPAIGN_H * 3600.0
+        for ev in events:  # known only by a stated stop (start): the longest campaign before (after)
+            for only, end in ((_only_stop, "stop"), (_only_start, "start")):
+                if all(only(c) for c in ev["campaigns"]):
+                    if end == "stop":
+                        ev["start"] = ev["stop"] - reach
+                    else:
+                        ev["stop"] = ev["start"] + reach
+                    ev["brackets"] = [[ev["start"], ev["stop"]]]
+                    ev["from"] = "day"
+                    ev["named"] = min(_dt.date.fromisoformat(c["entry_date"]) for c in ev["campaigns"])
+                    log.warning("%s:%s: GRACE%s's CoM calibration is known only by its %s (%s); the "
+                                "event covers the %g h %s it", sce.source, ev["campaigns"][0]["first_line"],
+                                s, end, ev["campaigns"][0]["entry_date"], LONGEST_CAMPAIGN_H,
+                                "before" if end == "stop" else "after")
+        for _, c in untimed:
+            a, b = float(c["day_start_gps"]), float(c["day_stop_gps"])
+            host = next((ev for ev in events if ev["start"] < b and ev["stop"] > a), None)
+            if host is not None:
+                host["campaigns"].append(c)
                 continue
-            before[-1]["campaigns"].append(c)
+            events.append({"start": a, "stop": b, "campaigns": [c], "brackets": [[a, b]], "from": "day",
+                           "named": _dt.date.fromisoformat(c["entry_date"])})
+        events.sort(key=lambda ev: ev["start"])
         seen = {}
         for ev in events:
             cs = ev["campaigns"]
-            if all(bool(c["continued"]) and not _finite(c["start_gps"]) and not c["manoeuvres"]
-                   for c in cs):
-                log.warning("%s:%s: continued CoM calibration of GRACE%s without an earlier "
-                            "campaign within %g h; left out", sce.source, cs[0]["first_line"],
-                            s, float(merge_gap_h))
-                continue
-            eid = f"{s}_{utc_day(ev['start']):%Y-%m-%d}"
+            eid = f"{s}_{ev['named']:%Y-%m-%d}"
             seen[eid] = seen.get(eid, 0) + 1
             if seen[eid] > 1:
                 log.warning("%s: two events of GRACE%s start on the same UTC day; id %s_%d",
@@ -680,455 +845,10 @@ def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) ->
                 eid = f"{eid}_{seen[eid]}"
             if not (lo <= ev["start"] < hi):
                 continue
-            man = sorted((dict(m) for c in cs for m in c["manoeuvres"]),
-                         key=lambda m: m["start_gps"])
-            lines = sorted({n for c in cs
-                            for n in range(int(c["first_line"]), int(c["last_line"]) + 1)})
+            man = unique_manoeuvres(m for c in cs for m in c["manoeuvres"])
+            lines = sorted({n for c in cs for n in range(int(c["first_line"]), int(c["last_line"]) + 1)})
             rows.append((eid, s, float(ev["start"]), float(ev["stop"]), len(cs), ev["brackets"], man,
                          int(sum(int(c["n_unknown_times"]) for c in cs)), lines,
-                         bool(all(bool(c["test"]) for c in cs))))
+                         bool(all(bool(c["test"]) for c in cs)), ev["from"]))
     df = pd.DataFrame(rows, columns=EVENT_COLUMNS)
     return df.sort_values(["start", "satellite"], kind="stable").reset_index(drop=True)
-
-
-# ---------------------------------------------------------------------------------------------
-# trims
-
-def trims_table(sce: Sce, satellite) -> pd.DataFrame:
-    """One satellite's trims in the format of ``config/trims_gracefo_c.csv`` (paper Table 2).
-
-    The moves of one UTC day and axis are summed (the paper's Table 2 lists 2018-07-18
-    +103.0 µm in Y, the sum of two +51.5 µm moves), rounded to the SCE's 0.1 µm.
-
-    Parameters
-    ----------
-    sce : Sce
-        The parsed SCE (:func:`read_sce`).
-    satellite : str
-        "C" or "D".
-
-    Returns
-    -------
-    pandas.DataFrame
-        Columns :data:`TRIMS_TABLE_COLUMNS`: date (UTC, ISO), axis (X/Y/Z), amount_um, frame
-        ("SRF"), n_moves, lines (list of int); sorted by date and axis.
-
-    Raises
-    ------
-    ValueError
-        When ``satellite`` is not C or D.
-    """
-    s = _sat_code(satellite)
-    moves = sce.trims[sce.trims["satellite"] == s]
-    rows = []
-    for (date, axis), g in moves.groupby(["date", "axis"], sort=True):
-        rows.append((str(date), str(axis), round(float(g["amount_um"].sum()), 1), "SRF",
-                     int(len(g)), [int(n) for n in g["line"]]))
-    return pd.DataFrame(rows, columns=TRIMS_TABLE_COLUMNS)
-
-
-def _trim_key_amounts(table):
-    out = {}
-    for _, r in table.iterrows():
-        key = (str(r["date"])[:10], str(r["axis"]).strip().upper())
-        out[key] = out.get(key, 0.0) + float(r["amount_um"])
-    return out
-
-
-def compare_trims(sce_trims, other, tol_um=0.05) -> list[str]:
-    """Disagreements between two trims tables (e.g. :func:`trims_table` and Table 2's CSV).
-
-    Rows are matched by UTC date and axis (rows of one table on the same date and axis are
-    summed first).
-
-    Parameters
-    ----------
-    sce_trims : pandas.DataFrame
-        A trims table with columns date, axis, amount_um (:func:`trims_table`).
-    other : pandas.DataFrame
-        The table to check against (same columns, e.g. from
-        :func:`cmoffset.simulate.mission.read_trims`).
-    tol_um : float, optional
-        Largest amount difference taken as agreement (µm; default 0.05, half the SCE's
-        0.1 µm resolution).
-
-    Returns
-    -------
-    list of str
-        One message per trim missing from ``other``, extra in ``other``, or with a
-        different amount; empty when the tables agree.
-    """
-    a, b = _trim_key_amounts(sce_trims), _trim_key_amounts(other)
-    problems = []
-    for key in sorted(set(a) | set(b)):
-        date, axis = key
-        if key not in b:
-            problems.append(f"{date} {axis}: {a[key]:+.1f} µm in the SCE, missing from the other table")
-        elif key not in a:
-            problems.append(f"{date} {axis}: {b[key]:+.1f} µm in the other table, not in the SCE")
-        elif abs(a[key] - b[key]) > float(tol_um):
-            problems.append(f"{date} {axis}: amount {a[key]:+.1f} µm in the SCE, {b[key]:+.1f} µm "
-                            f"in the other table (tolerance {float(tol_um):g} µm)")
-    return problems
-
-
-#: largest difference (mm) between an SCE move (written to 0.1 mm) and its SOE MTEA record
-MM_TOLERANCE = 0.05 + 1e-9
-
-
-def soe_trim_moves(soe) -> pd.DataFrame:
-    """Trim-mass moves from the SOE's ``MTEA`` records (3 values dX dY dZ, mm).
-
-    The all-zero default record (time 0.0, every value 0) is not a trim and is skipped; a
-    record of ``GRACEX`` is a move of each satellite; each non-zero component is one move.
-    A record without 3 values is reported and skipped.
-
-    Parameters
-    ----------
-    soe : cmoffset.io.soe.Soe
-        The parsed SOE (:func:`cmoffset.io.soe.read_soe`).
-
-    Returns
-    -------
-    pandas.DataFrame
-        Columns satellite, date (UTC, ISO), time_gps, axis, mm, line.
-    """
-    rows = []
-    recs = soe.records[soe.records["event"] == "MTEA"]
-    for t, sc, vals, line in zip(recs["time"], recs["spacecraft"], recs["values"], recs["line"]):
-        if len(vals) != 3:
-            log.warning("%s:%s: MTEA record with %d values skipped (expected 3: dX dY dZ in mm)",
-                        soe.source, line, len(vals))
-            continue
-        if float(t) == 0.0 and not any(vals):
-            continue  # the initial default
-        sats = ["C", "D"] if sc == "GRACEX" else [sc[-1]]
-        for s in sats:
-            for axis, v in zip("XYZ", vals):
-                if v != 0.0:
-                    rows.append((s, utc_day(float(t)).isoformat(), float(t), axis, float(v), int(line)))
-    return pd.DataFrame(rows, columns=["satellite", "date", "time_gps", "axis", "mm", "line"])
-
-
-def check_trims_against_soe(sce_trims_moves, soe) -> list[str]:
-    """Match the SCE's trim-mass moves with the SOE's ``MTEA`` records.
-
-    A move matches a record component of the same satellite, UTC day and axis whose mm
-    value agrees within :data:`MM_TOLERANCE` (the SCE writes mm to 0.1 mm); each record
-    component matches one move at most. The default MTEA record is not a trim
-    (:func:`soe_trim_moves`).
-
-    Parameters
-    ----------
-    sce_trims_moves : pandas.DataFrame
-        :attr:`Sce.trims` (satellite, date, axis, mm, line).
-    soe : cmoffset.io.soe.Soe
-        The parsed SOE.
-
-    Returns
-    -------
-    list of str
-        One message per SCE move without an SOE record and per SOE record component without
-        an SCE move; empty when they agree.
-    """
-    soe_moves = soe_trim_moves(soe)
-    used = set()
-    problems = []
-    for _, mv in sce_trims_moves.iterrows():
-        match = None
-        for j, r in soe_moves.iterrows():
-            if (j not in used and r["satellite"] == mv["satellite"] and r["date"] == mv["date"]
-                    and r["axis"] == str(mv["axis"]).upper()
-                    and abs(r["mm"] - float(mv["mm"])) <= MM_TOLERANCE):
-                match = j
-                break
-        if match is None:
-            problems.append(f"SCE line {int(mv['line'])}: GRACE-{mv['satellite']} {mv['date']} "
-                            f"{mv['axis']} {float(mv['mm']):+.1f} mm has no SOE MTEA record")
-        else:
-            used.add(match)
-    for j, r in soe_moves.iterrows():
-        if j not in used:
-            problems.append(f"SOE line {r['line']}: MTEA GRACE{r['satellite']} {r['date']} "
-                            f"{r['axis']} {r['mm']:+.3f} mm has no SCE trim move")
-    return problems
-
-
-# ---------------------------------------------------------------------------------------------
-# writing
-
-_KIND_NAME = {"pitch": "Pitch", "roll": "Roll", "yaw": "Yaw"}
-_AUTHOR = "cmoffset-sim"
-_SAME_DAY_WORDINGS = ("list", "cmcal", "fromto")
-_MIDNIGHT_WORDINGS = ("until", "twoentry", "cmcal")
-
-
-def _utc_minute(t_gps):
-    """The UTC instant of ``t_gps`` rounded to the minute (the SCE's resolution)."""
-    u = gps_to_utc(float(t_gps)) + _dt.timedelta(seconds=30)
-    return u.replace(second=0, microsecond=0)
-
-
-def _hm(t_gps):
-    return f"{_utc_minute(t_gps):%H:%M}"
-
-
-def _records(obj):
-    if obj is None:
-        return []
-    if isinstance(obj, pd.DataFrame):
-        return obj.to_dict("records")
-    return [dict(r) for r in obj]
-
-
-def _sorted_manoeuvres(c):
-    return sorted((m for m in c.get("manoeuvres") or [] if _finite(m.get("start_gps"))),
-                  key=lambda m: float(m["start_gps"]))
-
-
-def _kind_lists(c):
-    by_kind = {}
-    for m in _sorted_manoeuvres(c):
-        by_kind.setdefault(str(m["kind"]).lower(), []).append(_hm(m["start_gps"]))
-    return by_kind
-
-
-def _stop_form_lines(c):
-    out = []
-    for m in _sorted_manoeuvres(c):
-        name = _KIND_NAME[str(m["kind"]).lower()]
-        if _finite(m.get("stop_gps")):
-            out.append(f"- {_hm(m['start_gps'])} - {_hm(m['stop_gps'])} {name} maneuver")
-        else:
-            out.append(f"- {name} maneuver at {_hm(m['start_gps'])}")
-    return out
-
-
-def _list_form_lines(c):
-    out = []
-    for kind, times in _kind_lists(c).items():
-        plural = "s" if len(times) > 1 else ""
-        out.append(f"- {_KIND_NAME[kind]} maneuver{plural} at {', '.join(times)}")
-    return out
-
-
-def _cmcal_block(c):
-    sat = c["satellite"]
-    u0, u1 = _utc_minute(c["start_gps"]), _utc_minute(c["stop_gps"])
-    lines = [f"GRACE-{sat}: CMCal start: {u0:%Y%m%d %H:%M}, CMCal end: {u1:%Y%m%d %H:%M}"]
-    kinds = list(_kind_lists(c).items())
-    for i, (kind, times) in enumerate(kinds):
-        lead = "         CMCal maneuvers: " if i == 0 else " " * 26
-        lines.append(f"{lead}{_KIND_NAME[kind]}: {', '.join(times)}")
-    return lines
-
-
-def _test_word(c):
-    return " test" if c.get("test") else ""
-
-
-def _signed(lines):
-    """The paragraph's lines with the operator's signature on the last, as in the real file."""
-    return lines[:-1] + [f"{lines[-1]} - {_AUTHOR}"]
-
-
-def _campaign_paragraphs(c, wording):
-    """{utc date: [paragraph lines]} of one campaign in one wording (not 'cmcal')."""
-    sat = c["satellite"]
-    u0, u1 = _utc_minute(c["start_gps"]), _utc_minute(c["stop_gps"])
-    tw = _test_word(c)
-    if wording == "list":
-        head = f"GRACE-{sat} performed CoM calibration{tw} - NOM-AH from {u0:%H:%M} - {u1:%H:%M}"
-        body = _list_form_lines(c)
-        pad = " " * (len(f"GRACE-{sat} performed CoM calibration{tw} "))
-        return {u0.date(): _signed([head] + [pad + b for b in body])}
-    if wording == "fromto":
-        head = f"GRACE-{sat} performed a CoM calibration{tw} from {u0:%H:%M} to {u1:%H:%M}"
-        return {u0.date(): _signed([head] + ["        " + b for b in _stop_form_lines(c)])}
-    if wording == "until":
-        head = f"Until {u1:%Y-%m-%d} GRACE-{sat} performed CoM calibration{tw}"
-        body = [f"- NOM-AH {u0:%Y-%m-%d %H:%M} - {u1:%Y-%m-%d %H:%M}"] + _list_form_lines(c)
-        return {u0.date(): _signed([head] + body)}
-    if wording == "twoentry":
-        head = (f"GRACE-{sat} performed a CoM calibration{tw} from {u0:%Y-%m-%d %H:%M} to "
-                f"{u1:%Y-%m-%d %H:%M}")
-        first = _signed([head] + ["        " + b for b in _stop_form_lines(c)])
-        second = [f"GRACE-{sat} continued CoM calibration until {u1:%H:%M} - {_AUTHOR}"]
-        return {u0.date(): first, u1.date(): second}
-    raise ValueError(f"unknown SCE wording {wording!r}")
-
-
-#: trim-mass travel per MTE step (mm): 2487 steps = 6.2 mm, 725 steps = 1.8 mm (SCE 2018-07-18/24)
-MM_PER_STEP = 0.0025
-#: CoM change per MTE step (µm): 2487 steps = 51.5 µm (0.02071), 725 steps = 15.0 µm (0.02069)
-UM_PER_STEP = 0.0207
-
-
-def trim_steps_mm(amount_um):
-    """MTE steps and trim-mass travel of a CoM change, at the ratios of the real SCE moves.
-
-    For a simulated trim that states only its CoM change (paper Table 2): ``steps =
-    round(|amount| / UM_PER_STEP)``, ``mm = sign(amount) steps MM_PER_STEP``. The two real
-    moves (51.5 µm in Y, 15.0 µm in Z) give the same ratios to 0.1 %.
-
-    Parameters
-    ----------
-    amount_um : float
-        The signed CoM change (µm).
-
-    Returns
-    -------
-    tuple of (int, float)
-        ``(steps, mm)``: the number of steps and the signed travel (mm).
-    """
-    steps = int(round(abs(float(amount_um)) / UM_PER_STEP))
-    return steps, float(np.sign(amount_um)) * steps * MM_PER_STEP
-
-
-def _trim_paragraph(sat, moves, k):
-    """Lines of one day's trim moves of one satellite ("performed mass trims" form)."""
-    moves = sorted(moves, key=lambda m: float(m["time_gps"]))
-    t_first, t_last = float(moves[0]["time_gps"]), float(moves[-1]["time_gps"])
-    head = f"GRACE-{sat} performed mass trims - ACC commanded into LRM mode at {_hm(t_first - 300)}"
-    pad = " " * len(f"GRACE-{sat} performed mass trims ")
-    body = [f"- MTE-A switched on at {_hm(t_first - 120)}"]
-    for j, m in enumerate(moves):
-        if not (_finite(m.get("mm")) and _finite(m.get("steps"))):
-            m = dict(m, **dict(zip(("steps", "mm"), trim_steps_mm(m["amount_um"]))))
-        mm = float(m["mm"])
-        amount = float(m["amount_um"])
-        sign = "+" if (mm > 0 or (mm == 0 and amount >= 0)) else "-"
-        what = (f"trim mass moved in {sign}{str(m['axis']).upper()} direction")
-        tail = f"for a change in CoM of {amount:+.1f} microns"
-        if (j + k) % 2 == 0:
-            body.append(f"- At {_hm(m['time_gps'])} {what} {int(m['steps'])} steps ({mm:.1f} mm) {tail}")
-        else:
-            body.append(f"- {what[0].upper()}{what[1:]} by {int(m['steps'])} steps ({mm:.1f} mm) "
-                        f"{tail} ({_hm(m['time_gps'])})")
-    body.append(f"- ACC commanded into NRM mode at {_hm(t_last + 300)}")
-    body.append(f"- MTE-A switched off at {_hm(t_last + 420)} - {_AUTHOR}")
-    return [head] + [pad + b for b in body]
-
-
-def _noise_paragraphs(first_day, last_day):
-    """Look-alike entries that are not CoM calibrations (thruster, KBR, IPU, plateau test)."""
-    before = first_day - _dt.timedelta(days=1)
-    after = last_day + _dt.timedelta(days=1)
-    return {
-        before: [
-            ["GRACE-C performed a calibration maneuver from 06:19:26 to 06:21:33 (2.0 cm/sec) "
-             "using both OCT thrusters"],
-            ["GRACE-D performed a drift stop  maneuver from 10:55:57 to 11:02:43 (6.0 cm/sec) "
-             "using both OCT thrusters"],
-        ],
-        after: [
-            ["GRACE-C and GRACE-D performed KBR calibration maneuvers from 04:10 to 04:40"],
-            ["GRACE-D IPU reset at 11:00:00.0000, then KBR tracking start at 11:03"],
-            [f"Thruster plateau test on both satellites beginning at ~13:30 - {_AUTHOR}"],
-        ],
-    }
-
-
-def write_sce(path, campaigns, trims, wording_seed=0, note: str = "") -> Path:
-    """Write a TN-01a-style SCE file (the real header, entries by date) atomically.
-
-    The campaigns are written in the real wordings, rotating deterministically with
-    ``wording_seed``: the "NOM-AH from HH:MM - HH:MM" list form, the "CMCal start:" form (the
-    campaigns of both satellites that start on one UTC day in one entry), the "from HH:MM to
-    HH:MM" form with "HH:MM - HH:MM Roll maneuver" lines; a campaign over midnight in the
-    "Until YYYY-MM-DD" form, the two-entry "from <date> to <date>" + "continued CoM
-    calibration until" form or the "CMCal start:" form. Trim moves are written in the
-    "performed mass trims" form, one paragraph per satellite and UTC day, framed by ACC LRM
-    mode 5 min before the first move and NRM mode 5 min after the last, and MTE-A on/off
-    lines (the simulated log's narrative: :attr:`Sce.acc_modes` reads them back). Look-alike
-    entries (a thruster calibration manoeuvre, a drift stop, a KBR calibration, an IPU
-    reset, a thruster plateau test) go on the day before the first and after the last item.
-    Times are rounded to the minute (UTC), as in the real file.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file to write.
-    campaigns : pandas.DataFrame or iterable of dict
-        satellite ("C"/"D"), start_gps, stop_gps (GPS s), manoeuvres (list of dicts kind
-        "pitch"/"roll"/"yaw", start_gps, stop_gps or None), test (optional bool).
-    trims : pandas.DataFrame or iterable of dict
-        Trim moves: satellite, time_gps, axis (X/Y/Z), amount_um (signed, µm), and optionally
-        mm (signed) and steps (where absent or NaN: :func:`trim_steps_mm`).
-    wording_seed : int, optional
-        Shifts the rotation of the wordings (default 0).
-    note : str, optional
-        A comment line (``# ...``) written after the header, e.g. that the file is simulated.
-
-    Returns
-    -------
-    Path
-        ``path``.
-
-    Raises
-    ------
-    ValueError
-        When a campaign has no finite start or stop, or names a satellite other than C/D.
-    """
-    camps = _records(campaigns)
-    for c in camps:
-        c["satellite"] = _sat_code(c["satellite"])
-        if not (_finite(c.get("start_gps")) and _finite(c.get("stop_gps"))):
-            raise ValueError(f"campaign of GRACE-{c['satellite']} needs a finite start_gps and "
-                             f"stop_gps (got {c.get('start_gps')!r}, {c.get('stop_gps')!r})")
-    camps.sort(key=lambda c: (float(c["start_gps"]), c["satellite"]))
-    moves = _records(trims)
-    for m in moves:
-        m["satellite"] = _sat_code(m["satellite"])
-    days: dict = {}
-
-    def add(day, para):
-        days.setdefault(day, []).append(para)
-
-    groups: dict = {}
-    for c in camps:
-        groups.setdefault(_utc_minute(c["start_gps"]).date(), []).append(c)
-    n_midnight = 0
-    for g, (day, group) in enumerate(sorted(groups.items())):
-        wording = _SAME_DAY_WORDINGS[(int(wording_seed) + g) % len(_SAME_DAY_WORDINGS)]
-        tests = {bool(c.get("test")) for c in group}
-        if wording == "cmcal" and len(tests) == 1:
-            who = "both spacecraft" if len({c["satellite"] for c in group}) > 1 else \
-                f"GRACE-{group[0]['satellite']}"
-            over = any(_utc_minute(c["stop_gps"]).date() != day for c in group)
-            head = (f"CoM calibration{' test' if tests == {True} else ''} on {who}"
-                    f"{', extending into the next day' if over else ''} - {_AUTHOR}")
-            add(day, [head])
-            for c in group:
-                add(day, _cmcal_block(c))
-            continue
-        for c in group:
-            w = wording if wording != "cmcal" else "fromto"
-            if _utc_minute(c["stop_gps"]).date() != _utc_minute(c["start_gps"]).date():
-                w = _MIDNIGHT_WORDINGS[(int(wording_seed) + n_midnight) % len(_MIDNIGHT_WORDINGS)]
-                n_midnight += 1
-                if w == "cmcal":
-                    add(day, [f"CoM calibration{_test_word(c)} on GRACE-{c['satellite']}, "
-                              f"extending into the next day - {_AUTHOR}"])
-                    add(day, _cmcal_block(c))
-                    continue
-            for d, para in _campaign_paragraphs(c, w).items():
-                add(d, para)
-    trim_days: dict = {}
-    for m in moves:
-        if not _finite(m.get("time_gps")):
-            raise ValueError(f"trim move of GRACE-{m['satellite']} needs a finite time_gps")
-        trim_days.setdefault((_utc_minute(m["time_gps"]).date(), m["satellite"]), []).append(m)
-    for k, ((day, sat), ms) in enumerate(sorted(trim_days.items())):
-        add(day, _trim_paragraph(sat, ms, k + int(wording_seed)))
-    if days:
-        for day, paras in _noise_paragraphs(min(days), max(days)).items():
-            for p in paras:
-                add(day, p)
-    out = [SCE_HEADER.rstrip("\n")] + ([f"# {note}"] if note else [])
-    for day in sorted(days):
-        for i, para in enumerate(days[day]):
-            lead = f"{day:%Y-%m-%d} " if i == 0 else " " * 11
-            out.append(lead + para[0])
-            out += [" " * 11 + line for line in para[1:]]
-    return write_text_atomic(path, "\n".join(out) + "\n")

@@ -18,7 +18,7 @@ IPUR, LRIDATATION, USO, KAMI, MANV, K_MI, LRI, MTEA, QSA and a few single record
 campaigns are written only in the operators' log TN-01a_SCE.txt (:mod:`cmoffset.io.sce`). Its only
 ``VCM`` record is the all-zero default, so JPL's CoM values come from a table the user gives
 (:mod:`cmoffset.io.jpl`). What this project reads from it: the ``MTEA`` trim-mass moves (``3 dX dY
-dZ``, mm), a check of the trims the SCE states (:func:`cmoffset.io.sce.check_trims_against_soe`).
+dZ``, mm): the trims (:func:`mtea_trims`), their CoM change in µm from the ratio the log's stated trims give.
 """
 
 from __future__ import annotations
@@ -207,3 +207,123 @@ def write_soe(path, records, preamble_lines=()):
     from cmoffset.atomic import write_text_atomic
 
     return write_text_atomic(path, "\n".join(lines) + "\n")
+
+
+# ---------------------------------------------------------------------------------------------
+# trim-mass moves (MTEA)
+
+#: CoM change per mm of trim-mass travel (µm/mm) that the real log's stated trims give, used where
+#: a run has no stated trim to measure it from: Σ|µm| / Σ|mm| over the four GRACE-C trim days the SCE
+#: states with µm, against their SOE MTEA moves -- 2018-07-18 +103.0 µm / 12.4375 mm (8.2814),
+#: 2018-07-24 -30.0 / -3.6225 (8.2816), 2020-02-06 -113.0 / -13.6325 (8.2890), 2020-05-14 -32.0 /
+#: -3.86 (8.2902): 278.0 / 33.5525 = 8.2855, spread (sample std of the four) 0.0047.
+MTE_UM_PER_MM = 8.2855
+MTE_UM_PER_MM_SPREAD = 0.0047
+MTEA_COLUMNS = ["satellite", "date", "time_gps", "axis", "mm", "amount_um", "line"]
+
+
+def mtea_moves(soe: Soe) -> pd.DataFrame:
+    """Trim-mass moves from the SOE's ``MTEA`` records (3 values dX dY dZ, mm, SRF).
+
+    The all-zero default record (time 0.0, every value 0) is not a trim and is skipped; a
+    record of ``GRACEX`` is a move of each satellite; each non-zero component is one move. A
+    record without 3 values is reported and skipped.
+
+    Parameters
+    ----------
+    soe : Soe
+        The parsed SOE (:func:`read_soe`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns satellite ("C"/"D"), date (UTC, ISO), time_gps, axis, mm, line.
+    """
+    from cmoffset.timeutil import utc_day
+
+    rows = []
+    recs = soe.records[soe.records["event"] == "MTEA"]
+    for t, sc, vals, line in zip(recs["time"], recs["spacecraft"], recs["values"], recs["line"]):
+        if len(vals) != 3:
+            log.warning("%s:%s: MTEA record with %d values skipped (expected 3: dX dY dZ in mm)",
+                        soe.source, line, len(vals))
+            continue
+        if float(t) == 0.0 and not any(vals):
+            continue  # the initial default
+        sats = ["C", "D"] if sc == "GRACEX" else [sc[-1]]
+        for s in sats:
+            for axis, v in zip("XYZ", vals):
+                if v != 0.0:
+                    rows.append((s, utc_day(float(t)).isoformat(), float(t), axis, float(v), int(line)))
+    return pd.DataFrame(rows, columns=["satellite", "date", "time_gps", "axis", "mm", "line"])
+
+
+def mte_ratio(moves: pd.DataFrame, stated: pd.DataFrame | None) -> dict:
+    """The CoM change per mm of trim-mass travel (µm/mm), measured from the log's stated trims.
+
+    Each satellite, UTC day and axis on which the SOE records MTEA moves (mm, to 0.0001 mm) and
+    the SCE states the CoM change (µm, to 0.1 µm) is one pair; the ratio is Σ|µm| / Σ|mm| over
+    the pairs (the larger moves, whose stated µm are relatively more precise, weigh more), its
+    spread the sample standard deviation of the pairs' ratios. Without a pair:
+    :data:`MTE_UM_PER_MM` (the real log's four GRACE-C pairs).
+
+    Parameters
+    ----------
+    moves : pandas.DataFrame
+        :func:`mtea_moves`.
+    stated : pandas.DataFrame or None
+        The SCE's prose moves (:attr:`cmoffset.io.sce.Sce.trims`: satellite, date, axis,
+        amount_um).
+
+    Returns
+    -------
+    dict
+        ``um_per_mm``, ``spread`` (µm/mm), ``n_pairs``, ``pairs`` (list of [satellite, date,
+        axis, µm, mm, ratio]), ``source`` ("SCE pairs" or "default").
+    """
+    pairs = []
+    if stated is not None and len(stated) and len(moves):
+        um = stated[np.isfinite(stated["amount_um"].astype(float))]
+        um = um.groupby(["satellite", "date", "axis"])["amount_um"].sum()
+        mm = moves.groupby(["satellite", "date", "axis"])["mm"].sum()
+        for key in sorted(set(um.index) & set(mm.index)):
+            if mm[key] != 0.0 and um[key] != 0.0 and np.sign(mm[key]) == np.sign(um[key]):
+                pairs.append([*key, float(um[key]), float(mm[key]), float(um[key] / mm[key])])
+    if not pairs:
+        return {"um_per_mm": MTE_UM_PER_MM, "spread": MTE_UM_PER_MM_SPREAD, "n_pairs": 0,
+                "pairs": [], "source": "default (the real log's 2018-2020 GRACE-C pairs)"}
+    tot_um = sum(abs(p[3]) for p in pairs)
+    tot_mm = sum(abs(p[4]) for p in pairs)
+    ratios = [p[5] for p in pairs]
+    spread = float(np.std(ratios, ddof=1)) if len(ratios) > 1 else MTE_UM_PER_MM_SPREAD
+    return {"um_per_mm": tot_um / tot_mm, "spread": spread, "n_pairs": len(pairs), "pairs": pairs,
+            "source": "SCE pairs"}
+
+
+def mtea_trims(soe: Soe, stated: pd.DataFrame | None = None) -> pd.DataFrame:
+    """The trims as the SOE's MTEA records give them: one row per move, its CoM change in µm.
+
+    ``amount_um = mm × um_per_mm`` with the ratio :func:`mte_ratio` measures from the log's
+    stated trims (``stated``); its value, spread and pairs are in ``attrs["mte_ratio"]``. The
+    SCE's own µm are the cross-check (:func:`cmoffset.io.coverage.check_trims_against_soe`),
+    never a reason to drop a move.
+
+    Parameters
+    ----------
+    soe : Soe
+        The parsed SOE (:func:`read_soe`).
+    stated : pandas.DataFrame, optional
+        The SCE's prose moves (:attr:`cmoffset.io.sce.Sce.trims`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`MTEA_COLUMNS`: satellite, date (UTC, ISO), time_gps, axis (SRF), mm,
+        amount_um, line; ``attrs["mte_ratio"]``.
+    """
+    moves = mtea_moves(soe)
+    ratio = mte_ratio(moves, stated)
+    moves["amount_um"] = moves["mm"].astype(float) * ratio["um_per_mm"]
+    out = moves[MTEA_COLUMNS].reset_index(drop=True)
+    out.attrs["mte_ratio"] = ratio
+    return out

@@ -178,7 +178,9 @@ def load_estimate(path) -> dict | None:
 
 
 def sce_trims_by_satellite(path, satellites=None) -> dict[str, pd.DataFrame]:
-    """The trims the SCE states (``results/events/trims_sce.csv``), per satellite, as :func:`read_trims` gives them.
+    """The commanded trims the events step found (``results/events/trims_sce.csv``: the SOE's MTEA moves
+    and the SCE's stated trims, :func:`cmoffset.io.coverage.run_trims`), per satellite, as :func:`read_trims`
+    gives them.
 
     Parameters
     ----------
@@ -200,12 +202,13 @@ def sce_trims_by_satellite(path, satellites=None) -> dict[str, pd.DataFrame]:
 
 
 def run_trims(cfg: dict, sce_trims_csv, trims_csvs, satellites) -> tuple[dict[str, pd.DataFrame], str]:
-    """The trims a run uses, from where ``events.trims_from`` says (default: the SCE).
+    """The trims a run uses, from where ``events.trims_from`` says (default: the SOE's MTEA moves).
 
     Parameters
     ----------
     cfg : dict
-        The configuration (``events.trims_from``: ``sce`` or ``trims_files``).
+        The configuration (``events.trims_from``: ``mtea``, ``sce`` (both: the events step's table) or
+        ``trims_files``).
     sce_trims_csv : str or Path
         The trims the SCE states (:func:`sce_trims_by_satellite`).
     trims_csvs : dict or str
@@ -223,7 +226,7 @@ def run_trims(cfg: dict, sce_trims_csv, trims_csvs, satellites) -> tuple[dict[st
     src = with_defaults(cfg, "events")["trims_from"]
     if src == "trims_files":
         return read_trims_by_satellite(trims_csvs), "trims_files (config)"
-    return sce_trims_by_satellite(sce_trims_csv, satellites), f"SCE ({sce_trims_csv})"
+    return sce_trims_by_satellite(sce_trims_csv, satellites), f"{src} ({sce_trims_csv})"
 
 
 def cm_offset_rows(event: dict, estimate: dict | None, jpl: tuple | None) -> list[dict]:

@@ -784,7 +784,7 @@ def generate_mission(cfg: dict, out_dir, n_events: int | None = None, workers: i
     from tqdm import tqdm
 
     from cmoffset.io.jpl import write_jpl_table
-    from cmoffset.io.sce import write_sce
+    from cmoffset.simulate.sce_log import write_sce
     from cmoffset.io.soe import write_soe
 
     t0 = _time.perf_counter()

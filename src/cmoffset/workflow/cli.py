@@ -80,17 +80,20 @@ def cmd_events(args, cfg) -> None:
     """SCE -> the CoM calibration events of the configured satellites in [start, end], and the trims.
 
     GRACE-FO's CoM calibrations are written only in the operators' log TN-01a_SCE.txt (its SOE has
-    no CMCAL records): the campaigns are read from its prose (:mod:`cmoffset.io.sce`), those of one
-    satellite closer than ``events.merge_gap_h`` joined into one event. Writes
+    no CMCAL records): the campaigns are read from its prose (:mod:`cmoffset.io.sce`), every
+    paragraph that names one in exactly one event. Writes
 
     - ``--out``: the events index (event_id, satellite, start, stop, the campaigns' spans as
-      ``brackets``, the SCE's manoeuvres and line numbers, ``test``);
-    - ``--trims-out``: the trims of every configured satellite from the SCE, one row per UTC day and
-      axis with the day's moves summed (paper Table 2), with the moves' count and SCE lines;
-    - ``--report``: what the SCE gave and what it did not: paragraphs about a CoM calibration or a
-      trim that could not be read (with their lines), the checks of the trims against
-      ``trims_files`` (paper Table 2) and against the SOE's ``MTEA`` trim-mass moves, the ACC
-      large-range-mode spans it states.
+      ``brackets``, ``times_from`` (``text``: the log's times; ``day``: the day(s) of an entry whose
+      times could not be read), the SCE's manoeuvres and line numbers, ``test``);
+    - ``--trims-out``: the trims of every configured satellite, one row per UTC day and axis
+      (:func:`cmoffset.io.coverage.run_trims`: the SOE's MTEA moves with ``events.trims_from: mtea``,
+      the default, or the log's stated µm with ``sce``; a trim only one of them states is kept);
+    - ``--report``: what the SCE gave and what it did not: paragraphs that could not be read and
+      times that contradict their paragraph (with their lines), the MTE ratio (µm per mm), the checks
+      of the trims against ``trims_files`` (paper Table 2), against the SOE's MTEA moves and against
+      the log's stated µm -- each only where both documents reach (:mod:`cmoffset.io.coverage`) --,
+      the ACC large-range-mode spans the log states.
 
     Parameters
     ----------
@@ -107,7 +110,9 @@ def cmd_events(args, cfg) -> None:
     """
     import pandas as pd
 
+    from cmoffset.io import coverage as cov
     from cmoffset.io import sce as sce_mod
+    from cmoffset.io.sce_trims import trims_table
     from cmoffset.mission.aggregate import read_trims
 
     sce = sce_mod.read_sce(args.sce)
@@ -126,6 +131,7 @@ def cmd_events(args, cfg) -> None:
         "n_brackets": events["n_brackets"],
         "brackets": [json.dumps([[float(a), float(b)] for a, b in br]) for br in events["brackets"]],
         "test": events["test"].astype(bool),
+        "times_from": events["times_from"].astype(str),
         "n_manoeuvres": [len(m) for m in events["manoeuvres"]],
         "n_unknown_times": events["n_unknown_times"],
         "manoeuvres": [json.dumps(m) for m in events["manoeuvres"]],
@@ -136,44 +142,66 @@ def cmd_events(args, cfg) -> None:
     if out.empty:
         raise CmoffsetError(f"{args.sce}: no CoM calibration campaign of {list(cfg['satellites'])} between "
                             f"{cfg['start']} and {cfg['end']} ({len(sce.campaigns)} campaigns in the file, "
-                            f"{len(sce.unparsed)} paragraphs about one that could not be read)")
-    # the trims: from the SCE, checked against the shipped tables and the SOE's MTEA moves
+                            f"which covers {cov.sce_coverage(sce).describe()})")
     report = {"sce": str(args.sce), "n_campaigns": int(len(sce.campaigns)),
+              "coverage": {"sce": cov.sce_coverage(sce).describe()},
               "unparsed": [{"line": int(n), "text": str(t), "reason": str(r)} for n, t, r in sce.unparsed],
+              "warnings": [{"line": int(n), "text": str(t), "reason": str(r)} for n, t, r in sce.warnings],
+              "events_times_from_day": [str(e) for e, f in zip(out["event_id"], out["times_from"]) if f == "day"],
               "trims": {}, "acc_large_range_mode": []}
     soe = None
     if args.soe:
         from cmoffset.io.soe import read_soe
 
         soe = read_soe(args.soe)
+        report["coverage"]["soe"] = cov.soe_coverage(soe).describe()
     tables = json.loads(args.trims) if args.trims else {}
+    prefer = ev_cfg["trims_from"] if ev_cfg["trims_from"] in ("mtea", "sce") else "mtea"
+    sce_cov = cov.sce_coverage(sce)
     trims_rows = []
     for sat in cfg["satellites"]:
-        table = sce_mod.trims_table(sce, sat)
+        table = cov.run_trims(sce, soe, sat, prefer=prefer)
+        ratio = table.attrs.get("mte_ratio")
+        table = table.assign(lines=[json.dumps(x) for x in table["lines"]])
         table.insert(0, "satellite", sat)
         trims_rows.append(table)
-        checks = {"n_trims": int(len(table))}
+        checks = {"n_trims": int(len(table)), "from": prefer, "sources": sorted(set(table["source"]))}
+        if ratio is not None:
+            checks["mte_um_per_mm"] = ratio
+        stated = pd.DataFrame(sce.trims[sce.trims["satellite"] == sat])
+        log_table = trims_table(sce, sat)
         if sat in tables:
-            checks["against_trims_files"] = sce_mod.compare_trims(table, read_trims(tables[sat]))
+            t2 = read_trims(tables[sat])
+            t2_cov = cov.table_coverage(tables[sat], t2, name=f"Table 2 ({Path(tables[sat]).name})")
+            checks["against_trims_files"] = cov.compare_trims(table, t2, cov.Coverage("the run's trims"), t2_cov)
             checks["trims_file"] = str(tables[sat])
+            report["coverage"].setdefault("trims_files", {})[sat] = t2_cov.describe()
         if soe is not None:
-            moves = sce.trims[sce.trims["satellite"] == sat]
-            checks["against_soe_mtea"] = sce_mod.check_trims_against_soe(moves, soe)
-        for k in ("against_trims_files", "against_soe_mtea"):
+            checks["against_soe_mtea"] = cov.check_trims_against_soe(stated, soe, sce_cov)
+            mtea = table[table["source"] == "mtea"]
+            checks["mtea_against_sce_um"] = cov.compare_trims(mtea, log_table, cov.soe_coverage(soe), sce_cov,
+                                                              tol_um=1.0)
+        for k in ("against_trims_files", "against_soe_mtea", "mtea_against_sce_um"):
             for msg in checks.get(k, []):
                 log.warning("GRACE-FO %s trims, %s: %s", sat, k.replace("_", " "), msg)
         report["trims"][sat] = checks
     modes = getattr(sce, "acc_modes", None)
     if modes is not None and len(modes):
         report["acc_large_range_mode"] = json.loads(modes.to_json(orient="records"))
-    if sce.unparsed:
-        log.warning("%s: %d paragraph(s) about a CoM calibration or a trim could not be read (lines %s)",
-                    args.sce, len(sce.unparsed), ", ".join(str(n) for n, _, _ in sce.unparsed[:10]))
+    if sce.unparsed or sce.warnings:
+        log.warning("%s: %d passage(s) about a CoM calibration or a trim could not be read, %d contradict "
+                    "their paragraph (lines %s); none was dropped: see %s", args.sce, len(sce.unparsed),
+                    len(sce.warnings), ", ".join(str(n) for n, _, _ in (sce.unparsed + sce.warnings)[:10]),
+                    args.report)
+    n_day = int((out["times_from"] == "day").sum())
+    if n_day:
+        log.warning("%d event(s) whose times the log does not give are searched over their day(s): %s", n_day,
+                    ", ".join(report["events_times_from_day"]))
     atomic_write_csv(args.out, with_time_scale(out, "index.csv"))
     atomic_write_csv(args.trims_out, pd.concat(trims_rows, ignore_index=True))
     write_json_atomic(args.report, report)
-    log.info("%d events -> %s (SCE: %d campaigns, %d unreadable CoM paragraphs)", len(out), args.out,
-             len(sce.campaigns), len(sce.unparsed))
+    log.info("%d events -> %s (SCE: %d campaigns, %d passages not read, %d contradictions)", len(out), args.out,
+             len(sce.campaigns), len(sce.unparsed), len(sce.warnings))
 
 
 def cmd_simulate(args, cfg) -> None:

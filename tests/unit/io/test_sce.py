@@ -14,7 +14,10 @@ import math
 import pandas as pd
 import pytest
 
+from cmoffset.io import coverage as K
 from cmoffset.io import sce as S
+from cmoffset.io import sce_trims as T
+from cmoffset.simulate import sce_log as W
 from cmoffset.io import soe
 from cmoffset.errors import Level1FormatError
 from cmoffset.simulate.mission import read_trims
@@ -111,7 +114,8 @@ def manoeuvre_tuples(manoeuvres):
 
 
 def expected_tuples(manoeuvres):
-    return [(k, gps(a), gps(b) if b else None) for k, a, b in manoeuvres]
+    """As written, in time order (the reader sorts a paragraph's manoeuvres by start)."""
+    return sorted(((k, gps(a), gps(b) if b else None) for k, a, b in manoeuvres), key=lambda m: m[1])
 
 
 def test_utc_to_gps_is_plus_18_s(real):
@@ -161,8 +165,9 @@ def test_real_grace_d_campaigns(real):
         [("pitch", "2019-06-22 20:54", None), ("pitch", "2019-06-22 22:52", None),
          ("pitch", "2019-06-23 02:02", None)])
     # line 161: "Roll: 03:12, 04:45," (trailing comma)
-    kinds = [m["kind"] for m in d.loc["2019-05-24", "manoeuvres"]]
-    assert kinds == ["pitch"] * 3 + ["roll"] * 2 + ["yaw"] * 2
+    kinds = [m["kind"] for m in d.loc["2019-05-24", "manoeuvres"]]  # in time order
+    assert sorted(kinds) == ["pitch"] * 3 + ["roll"] * 2 + ["yaw"] * 2
+    assert kinds == ["yaw", "yaw", "roll", "roll", "pitch", "pitch", "pitch"]
 
 
 def test_look_alikes_are_not_campaigns(real):
@@ -224,17 +229,17 @@ def test_real_trims_moves_and_table2(real, real_dir):
     assert list(t.time_gps[:3]) == [gps("2018-07-18 11:55"), gps("2018-07-18 12:06"),
                                     gps("2018-07-24 09:31")]
     assert math.isnan(t.time_gps[3])  # line 64 gives no clock time
-    table = S.trims_table(real, "C")
+    table = T.trims_table(real, "C")
     assert list(zip(table.date, table.axis, table.amount_um, table.n_moves)) == [
         ("2018-07-18", "Y", 103.0, 2), ("2018-07-24", "Z", -30.0, 2)]
-    assert S.trims_table(real, "D").empty
+    assert T.trims_table(real, "D").empty
     # Table 2 (config/trims_gracefo_c.csv) has later trims (2020); the SCE extract covers
     # 2018-05-23 .. 2019-06-23 only, so only that span is compared
     table2 = read_trims(REPO / "config" / "trims_gracefo_c.csv")
     in_extract = table2[(table2.date >= "2018-05-23") & (table2.date <= "2019-06-23")]
     assert len(in_extract) == 2
-    assert S.compare_trims(table, in_extract) == []
-    assert len(S.compare_trims(table, table2)) == 2  # the 2020 trims are not in the extract
+    assert K.compare_trims(table, in_extract) == []
+    assert len(K.compare_trims(table, table2)) == 2  # the 2020 trims are not in the extract
 
 
 def test_real_acc_lrm_spans(real):
@@ -249,8 +254,14 @@ def test_real_acc_lrm_spans(real):
 def test_real_soe_default_mtea_is_not_a_trim(real, real_dir):
     s = soe.read_soe(real_dir / "TN-01_SOE.txt")
     assert len(s.records[s.records.event == "MTEA"]) == 2  # GRACEC and GRACED defaults
-    assert S.soe_trim_moves(s).empty
-    problems = S.check_trims_against_soe(real.trims, s)
+    assert soe.mtea_moves(s).empty
+    # the extract's dated records end 2018-06-07: the SCE's July 2018 moves lie beyond it, unchecked
+    cov = K.soe_coverage(s)
+    assert cov.contains_day("2018-06-07") and not cov.contains_day("2018-07-18")
+    assert K.check_trims_against_soe(real.trims, s) == []
+    # an SOE that did reach July 2018 and holds no MTEA record there: every move is a problem
+    everywhere = K.Coverage("the SOE")
+    problems = K.check_trims_against_soe(real.trims, s, soe_cov=everywhere)
     assert len(problems) == 4 and all("has no SOE MTEA record" in p for p in problems)
 
 
@@ -260,7 +271,7 @@ def write_sce_text(tmp_path, text):
     return p
 
 
-def test_unparseable_com_paragraph_is_reported(tmp_path, caplog):
+def test_unreadable_com_paragraphs_are_reported_and_still_make_events(tmp_path, caplog):
     p = write_sce_text(tmp_path, "\n".join([
         "# header",
         "2020-01-01 GRACE-C Center-of-Mass Calibrations (CMCal) were performed, times in the report",
@@ -275,18 +286,31 @@ def test_unparseable_com_paragraph_is_reported(tmp_path, caplog):
     ]) + "\n")
     with caplog.at_level(logging.WARNING, logger="cmoffset.io.sce"):
         s = S.read_sce(p)
-    assert [n for n, _, _ in s.unparsed] == [2, 4, 5, 6, 8]
+    assert [n for n, _, _ in s.unparsed] == [2, 4, 5, 6]
     reasons = [r for _, _, r in s.unparsed]
-    assert "neither a span nor a manoeuvre time" in reasons[0]
-    assert "no time could be read" in reasons[1]
-    assert "names no satellite" in reasons[2]
-    assert "trim mass" in reasons[3]
-    assert "stops (2020-01-02 03:30) before it starts (2020-01-03 15:57)" in reasons[4]
-    assert len(caplog.records) == 1
-    assert str(p) in caplog.text and "lines 2, 4, 5, 6, 8" in caplog.text
-    # the readable paragraphs still serve: D's span, the continuation
-    assert list(zip(s.campaigns.satellite, s.campaigns.continued, s.campaigns.first_line)) == [
-        ("D", False, 3), ("C", True, 7), ("D", True, 7)]
+    assert "no time could be read: the campaign covers 2020-01-01" in reasons[0]
+    assert "no time could be read" in reasons[1] and "manoeuvre" in reasons[1]
+    assert "the campaign covers 2020-01-02" in reasons[2]
+    assert "trim mass moved but states no move" in reasons[3]
+    warned = {n: r for n, _, r in s.warnings}
+    assert "names no satellite" in warned[5] and "taken as GRACE-C and GRACE-D" in warned[5]
+    assert "stops (2020-01-02 03:30) before it starts (2020-01-03 15:57)" in warned[8]
+    assert len(caplog.records) == 2  # one line for the unread, one for the contradictions
+    assert str(p) in caplog.text and "lines 2, 4, 5, 6" in caplog.text
+    # every mention is a campaign; the look-alike (line 9) is not
+    c = s.campaigns
+    assert list(zip(c.satellite, c.first_line, c.times_from)) == [
+        ("C", 2, "day"), ("D", 3, "text"), ("C", 5, "day"), ("D", 5, "day"), ("C", 7, "day"),
+        ("D", 7, "day"), ("D", 8, "day")]
+    ev = S.sce_events(s, ["C", "D"]).set_index("event_id")
+    # no event covers 01-02 or 01-03 for the timeless mentions to join: each makes its own
+    assert list(ev.index) == ["C_2020-01-01", "D_2020-01-01", "C_2020-01-02", "D_2020-01-02",
+                              "C_2020-01-03", "D_2020-01-03"]
+    assert ev.loc["D_2020-01-01", ["start", "stop", "times_from"]].tolist() == [
+        gps("2020-01-01 01:00"), gps("2020-01-01 09:00"), "text"]
+    assert ev.loc["C_2020-01-01", ["start", "stop", "times_from"]].tolist() == [
+        gps("2020-01-01 00:00"), gps("2020-01-02 00:00"), "day"]
+    assert ev.loc["D_2020-01-03", "n_brackets"] == 2  # the continuation and the contradictory span
     assert s.trims.empty
 
 
@@ -345,7 +369,7 @@ MINUTE_ROUNDING_S = 30.0  # the writer rounds UTC to the minute; UTC -> GPS is e
 
 
 def test_write_read_round_trip(tmp_path):
-    p = S.write_sce(tmp_path / "TN-01a_SCE.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=0)
+    p = W.write_sce(tmp_path / "TN-01a_SCE.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=0)
     text = p.read_text()
     assert text.startswith("# This file contains GRACE-FO SPACECRAFT_EVENTS")
     for wording in ["NOM-AH from 01:05 - 15:40", "Pitch maneuvers at 01:20, 11:03",
@@ -384,13 +408,13 @@ def test_write_read_round_trip(tmp_path):
     for (_, back), sent in zip(s.trims.iterrows(), SIM_TRIMS):
         assert abs(back.mm - sent["mm"]) <= 0.05 + 1e-9  # written to 0.1 mm
         assert abs(back.time_gps - sent["time_gps"]) <= MINUTE_ROUNDING_S
-    assert S.trims_table(s, "C").amount_um.tolist() == [103.0]
+    assert T.trims_table(s, "C").amount_um.tolist() == [103.0]
 
 
 def test_writer_is_deterministic_and_seed_rotates_wordings(tmp_path):
-    a = S.write_sce(tmp_path / "a.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=0).read_text()
-    b = S.write_sce(tmp_path / "b.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=0).read_text()
-    c = S.write_sce(tmp_path / "c.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=1).read_text()
+    a = W.write_sce(tmp_path / "a.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=0).read_text()
+    b = W.write_sce(tmp_path / "b.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=0).read_text()
+    c = W.write_sce(tmp_path / "c.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=1).read_text()
     assert a == b and a != c
     ea = S.sce_events(S.read_sce(tmp_path / "a.txt"), ["C", "D"])
     ec = S.sce_events(S.read_sce(tmp_path / "c.txt"), ["C", "D"])
@@ -401,7 +425,7 @@ def test_writer_is_deterministic_and_seed_rotates_wordings(tmp_path):
 def test_writer_refuses_a_campaign_without_a_span(tmp_path):
     bad = [dict(SIM_CAMPAIGNS[0], stop_gps=float("nan"))]
     with pytest.raises(ValueError, match="finite start_gps and stop_gps"):
-        S.write_sce(tmp_path / "x.txt", bad, [])
+        W.write_sce(tmp_path / "x.txt", bad, [])
 
 
 def table(rows):
@@ -411,12 +435,12 @@ def table(rows):
 def test_compare_trims_reports_missing_extra_and_amount():
     sce_t = table([("2020-02-06", "X", -113.0), ("2020-05-14", "Z", -32.0), ("2021-01-01", "Y", 10.0)])
     other = table([("2020-02-06", "X", -113.04), ("2020-05-14", "Z", -31.0), ("2022-01-01", "X", 5.0)])
-    problems = S.compare_trims(sce_t, other)
+    problems = K.compare_trims(sce_t, other)
     assert problems == [
         "2020-05-14 Z: amount -32.0 µm in the SCE, -31.0 µm in the other table (tolerance 0.05 µm)",
         "2021-01-01 Y: +10.0 µm in the SCE, missing from the other table",
         "2022-01-01 X: +5.0 µm in the other table, not in the SCE"]
-    assert S.compare_trims(sce_t, sce_t) == []
+    assert K.compare_trims(sce_t, sce_t) == []
 
 
 def test_check_trims_against_soe(tmp_path):
@@ -433,7 +457,7 @@ def test_check_trims_against_soe(tmp_path):
     s = soe.read_soe(soe.write_soe(tmp_path / "TN-01_SOE.txt", recs))
     moves = pd.DataFrame([("C", "2020-02-06", "X", -6.8, 10), ("C", "2020-02-06", "X", -6.8, 12)],
                          columns=["satellite", "date", "axis", "mm", "line"])
-    problems = S.check_trims_against_soe(moves, s)
+    problems = K.check_trims_against_soe(moves, s)
     assert problems == [
         "SCE line 12: GRACE-C 2020-02-06 X -6.8 mm has no SOE MTEA record",
         "SOE line 3: MTEA GRACEC 2020-02-06 X -6.600 mm has no SCE trim move",
@@ -478,9 +502,13 @@ def test_header_without_colon_blocks_and_bad_entry_date(tmp_path, caplog):
     assert s.unparsed == []
     assert list(zip(s.campaigns.satellite, s.campaigns.test)) == [("C", True), ("D", True),
                                                                   ("C", False)]
-    # the 2020-06-01 continuation has no campaign to extend within 24 h: reported, left out
-    assert list(ev.event_id) == ["C_2020-05-01", "D_2020-05-01"]
-    assert f"{p}:4: continued CoM calibration of GRACEC without an earlier campaign" in caplog.text
+    # the 2020-06-01 continuation has no campaign to extend within 24 h: an event of its own,
+    # the longest campaign before its stated stop, named by its entry, reported
+    assert list(ev.event_id) == ["C_2020-05-01", "D_2020-05-01", "C_2020-06-01"]
+    last = ev.iloc[-1]
+    assert (last.start, last.stop, last.times_from) == (
+        gps("2020-06-01 03:30") - S.LONGEST_CAMPAIGN_H * 3600.0, gps("2020-06-01 03:30"), "day")
+    assert f"{p}:4: GRACEC's CoM calibration is known only by its stop" in caplog.text
     bad = write_sce_text(tmp_path, "2019-02-30 GRACE-C performed CoM calibration\n")
     with pytest.raises(Level1FormatError, match=r"TN-01a_SCE.txt:1: entry date 2019-02-30 .*"
                        r"\(expected YYYY-MM-DD\)"):
@@ -489,18 +517,18 @@ def test_header_without_colon_blocks_and_bad_entry_date(tmp_path, caplog):
 
 def test_trim_steps_mm_reproduce_the_real_moves(real):
     # the SCE states amounts to 0.1 µm: +-0.05 µm is +-0.05 / UM_PER_STEP = 2.4 steps
-    step_tol = 0.05 / S.UM_PER_STEP
+    step_tol = 0.05 / T.UM_PER_STEP
     for _, mv in real.trims.iterrows():
-        steps, mm = S.trim_steps_mm(mv.amount_um)
+        steps, mm = T.trim_steps_mm(mv.amount_um)
         assert abs(steps - mv.steps) <= step_tol
         assert round(mm, 1) == mv.mm
 
 
 def test_writer_derives_steps_and_mm_when_absent(tmp_path):
     moves = [{"satellite": "C", "time_gps": t("2020-02-06 13:00:00"), "axis": "X", "amount_um": -113.0}]
-    s = S.read_sce(S.write_sce(tmp_path / "x.txt", [], moves))
+    s = S.read_sce(W.write_sce(tmp_path / "x.txt", [], moves))
     assert list(zip(s.trims.axis, s.trims.amount_um, s.trims.steps, s.trims.mm)) == [
-        ("X", -113.0, S.trim_steps_mm(-113.0)[0], round(S.trim_steps_mm(-113.0)[1], 1))]
+        ("X", -113.0, T.trim_steps_mm(-113.0)[0], round(T.trim_steps_mm(-113.0)[1], 1))]
 
 
 def test_same_day_events_get_suffixed_ids_and_json_manoeuvres(tmp_path):
