@@ -254,7 +254,7 @@ class _Read:
     """What one paragraph's lines give: span points, manoeuvre clocks, unread lines."""
 
     span: list = field(default_factory=list)        # [(line_no, TimePoint)]
-    manoeuvres: list = field(default_factory=list)  # [(kind, Clock, Clock or None, line_no)]
+    manoeuvres: list = field(default_factory=list)  # [(kind, TimePoint, TimePoint or None, line_no, list date)]
     n_unknown: int = 0
     unread: list = field(default_factory=list)      # [(line_no, text, reason)]
     warnings: list = field(default_factory=list)
@@ -280,7 +280,7 @@ def _kind_times(points, kinds, text):
 
 
 def _pairs(points):
-    """[(start Clock, stop Clock or None)] of one kind's times: ``t0 - t1`` pairs, else single times."""
+    """[(start TimePoint, stop TimePoint or None)] of one kind's times: ``t0 - t1`` pairs, else single times."""
     out, i = [], 0
     while i < len(points):
         p = points[i]
@@ -288,10 +288,10 @@ def _pairs(points):
         if (q is not None and (q.dash_before or q.role == "stop") and p.clock.seconds is not None
                 and q.clock.seconds is not None
                 and 0 < (q.clock.seconds - p.clock.seconds) % 86400.0 <= LONGEST_MANOEUVRE_S):
-            out.append((p.clock, q.clock))
+            out.append((p, q))
             i += 2
         else:
-            out.append((p.clock, None))
+            out.append((p, None))
             i += 1
     return out
 
@@ -312,13 +312,19 @@ def read_paragraph_times(para: Paragraph) -> _Read:
     Returns
     -------
     _Read
-        ``span`` [(line, TimePoint)], ``manoeuvres`` [(kind, Clock, Clock or None, line)],
+        ``span`` [(line, TimePoint)], ``manoeuvres`` [(kind, TimePoint, TimePoint or None, line,
+        the date a line above states for the list or None)],
         ``n_unknown`` (``??:??`` manoeuvre times), ``unread`` [(line, text, reason)].
     """
     out = _Read()
+    list_date = None
     for line_no, text in para.lines:
         points = tx.time_points(text, para.entry_date)
         kinds = tx.kinds_on(text)
+        if not points:  # "CMCal maneuvers were executed on 15-May:": the date of the times below
+            near = [d for _, _, d in tx.find_dates(text, para.entry_date.year)
+                    if abs((d - para.entry_date).days) <= 3]
+            list_date = near[-1] if near else list_date
         if kinds:
             k0 = kinds[0][0]
             pre = [p for p in points if p.clock.end <= k0]
@@ -327,13 +333,13 @@ def read_paragraph_times(para: Paragraph) -> _Read:
                 points = [p for p in points if p.clock.end > k0]
             timed = False
             for kind, pts in _kind_times(points, kinds, text):
-                for c0, c1 in _pairs(pts):
+                for p0, p1 in _pairs(pts):
                     timed = True
-                    if c0.seconds is None:
+                    if p0.clock.seconds is None:
                         out.n_unknown += 1
                         continue
-                    out.manoeuvres.append((kind, c0, c1 if (c1 and c1.seconds is not None) else None,
-                                           line_no))
+                    out.manoeuvres.append((kind, p0, p1 if (p1 and p1.clock.seconds is not None) else None,
+                                           line_no, list_date))
             if not timed and tx.MANOEUVRE_WORD.search(text) and not points:
                 out.unread.append((line_no, text, "names a pitch/roll/yaw manoeuvre but no time "
                                    "could be read"))
@@ -391,17 +397,19 @@ def _circular_start(seconds):
 def date_manoeuvres(manoeuvres, entry_date, start=None, stop=None):
     """Give each manoeuvre clock time its date; returns (manoeuvres, warnings).
 
-    With a span (``start`` and/or ``stop``) a time goes on the day that puts it inside the
-    span (within :data:`SPAN_SLACK_S`; a span known only at one end reaches
-    :data:`LONGEST_CAMPAIGN_H` the other way); a time no day puts inside is kept on the day
-    nearest the span and reported. Without a span the times go on the entry day, except those
+    A time's day is counted from its list's stated date ("executed on 16-May:"), else the
+    entry's. A time the text dates itself ("02:36 (next day)", "on 2019-09-29 at 00:02") keeps
+    that date. Otherwise, with a span (``start`` and/or ``stop``), a time goes on the day that
+    puts it inside the span (within :data:`SPAN_SLACK_S`; a span known only at one end reaches
+    :data:`LONGEST_CAMPAIGN_H` the other way); without one, on the base day, except the times
     before the start of the shortest stretch of the day circle that holds them all, which go on
-    the next day (a list over midnight).
+    the next day (a list over midnight). A time that no day puts inside the span is kept on the
+    day nearest it and reported.
 
     Parameters
     ----------
     manoeuvres : list of tuple
-        ``(kind, Clock start, Clock stop or None, line)``.
+        ``(kind, TimePoint start, TimePoint stop or None, line, list date or None)``.
     entry_date : datetime.date
         The entry's date.
     start, stop : datetime.datetime, optional
@@ -420,24 +428,31 @@ def date_manoeuvres(manoeuvres, entry_date, start=None, stop=None):
     if start is not None or stop is not None:
         lo = (start if start is not None else stop - reach) - slack
         hi = (stop if stop is not None else start + reach) + slack
-    open_s = _circular_start([c0.seconds for _, c0, _, _ in manoeuvres]) if lo is None else None
-    for kind, c0, c1, line in manoeuvres:
-        if lo is not None:
-            cands = [_at(entry_date + _dt.timedelta(days=k), c0.seconds) for k in (-1, 0, 1, 2)]
-            inside = [c for c in cands if lo <= c <= hi]
+    free = [p0.clock.seconds for _, p0, _, _, _ in manoeuvres if p0.date is None and not p0.day_shift]
+    open_s = _circular_start(free) if (lo is None and free) else None
+    for kind, p0, p1, line, list_date in manoeuvres:
+        base = list_date or entry_date
+        sec = p0.clock.seconds
+        if p0.date is not None or p0.day_shift:
+            t0 = _at(p0.date or base + _dt.timedelta(days=p0.day_shift), sec)
+            if lo is not None and not lo <= t0 <= hi:
+                problems.append((line, f"{kind} at {p0.clock.text} ({t0:%Y-%m-%d}, as written) lies outside the "
+                                 f"stated span ({(lo + slack):%Y-%m-%d %H:%M} .. {(hi - slack):%Y-%m-%d %H:%M})"))
+        elif lo is not None:
+            cands = [_at(base + _dt.timedelta(days=k), sec) for k in (0, 1, -1, 2)]
+            inside = sorted(c for c in cands if lo <= c <= hi)
             if inside:
                 t0 = inside[0]
             else:
                 t0 = min(cands, key=lambda c: min(abs((c - lo).total_seconds()), abs((c - hi).total_seconds())))
-                problems.append((line, f"{kind} at {c0.text} lies outside the stated span "
+                problems.append((line, f"{kind} at {p0.clock.text} lies outside the stated span "
                                  f"({(lo + slack):%Y-%m-%d %H:%M} .. {(hi - slack):%Y-%m-%d %H:%M}) "
                                  f"on every day; kept at {t0:%Y-%m-%d %H:%M}"))
         else:
-            shift = 1 if c0.seconds < open_s else 0
-            t0 = _at(entry_date + _dt.timedelta(days=shift), c0.seconds)
+            t0 = _at(base + _dt.timedelta(days=1 if sec < open_s else 0), sec)
         t1 = None
-        if c1 is not None:
-            t1 = _at(t0.date(), c1.seconds)
+        if p1 is not None:
+            t1 = _at(t0.date(), p1.clock.seconds)
             if t1 < t0:
                 t1 += _dt.timedelta(days=1)
         out.append({"kind": kind, "start_gps": utc_to_gps(t0),

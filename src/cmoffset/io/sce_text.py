@@ -9,9 +9,9 @@ holds those tokens and nothing else: pure functions of a string.
 - **Clock times** (UTC): ``HH:MM``, ``HH:MM:SS[.s]``, ``HHMM UTC`` / ``HHMMZ``, the compact stop
   ``101430`` after a range dash (``10:11:30 - 101430``), and the unknown ``??:??``.
 - **Dates**: ``YYYY-MM-DD``, ``YYYY/MM/DD``, ``YYYYMMDD``, ``MM-DD`` (directly before a clock),
-  month names (``Sep 29``, ``29 September 2019``).
+  month names (``Sep 29``, ``29 September 2019``, ``01-Feb``, ``15-May-2020``).
 - **Day shifts** after or before a clock: "the following day", "next day", "the day after",
-  ``(+1)``, ``+1 day``.
+  ``(+1)``, ``+1 day``; "the previous day", "the day before".
 - **Roles**: a clock preceded by "to", "until", "end(ed)", "through", a range dash ... is a stop;
   by "from", "start(ed)", "began" ... a start.
 - **Kinds**: pitch, roll, yaw in any case (plural forms too).
@@ -56,12 +56,15 @@ _DATE = re.compile(
     r"(?<!\d)(?P<y>(?:19|20)\d\d)[-/](?P<m>\d{1,2})[-/](?P<d>\d{1,2})(?!\d)"
     r"|(?<!\d)(?P<cy>20\d\d)(?P<cm>[01]\d)(?P<cd>[0-3]\d)(?!\d)"
     rf"|\b(?P<mon>{_MON})\s+(?P<md>\d{{1,2}})(?:st|nd|rd|th)?\b(?:,?\s+(?P<my>(?:19|20)\d\d)\b)?"
-    rf"|\b(?P<dm>\d{{1,2}})(?:st|nd|rd|th)?\s+(?P<mon2>{_MON})(?:,?\s+(?P<my2>(?:19|20)\d\d)\b)?",
+    rf"|\b(?P<dm>\d{{1,2}})(?:st|nd|rd|th)?[\s-]+(?P<mon2>{_MON})(?:[,-]?\s*(?P<my2>(?:19|20)\d\d)\b)?",
     re.I)
 _SHORT_DATE = re.compile(r"(?<![\d-])(?P<m>[01]\d)-(?P<d>[0-3]\d)\s+$")
 #: what may stand between a date and the clock it dates ("2018-10-30 15:57", "on 2019-09-29 at 00:02")
 _DATE_TO_CLOCK = re.compile(r"^[\s,]*(?:at\s+|@\s*)?$", re.I)
 _CLOCK_TO_DATE = re.compile(r"^\s*(?:UTC\s*)?(?:on\s+|of\s+|\(\s*)?(?:the\s+)?$", re.I)
+#: "the previous day", "the day before": a clock time of the day before the entry
+PREVIOUS_DAY = re.compile(r"\b(?:on\s+)?(?:the\s+)?(?:previous|preceding|prior)\s+day\b|\bday\s+before\b"
+                          r"|\byesterday\b|\(\s*-\s*1\s*(?:d|day)?\s*\)", re.I)
 DAY_SHIFT = re.compile(r"\b(?:on\s+)?(?:the\s+)?(?:following|next)\s+day\b|\bday\s+after\b|\(\s*\+\s*1\s*(?:d|day)?\s*\)"
                        r"|\+\s*1\s*day\b|\bnext\s+morning\b|\btomorrow\b", re.I)
 _START_WORDS = re.compile(r"\b(?:from|start(?:ed|ing|s)?|began|begin\w*|commenc\w*|since|initiat\w*)\b", re.I)
@@ -107,7 +110,7 @@ class TimePoint:
     date : datetime.date or None
         A date written with it ("2018-10-30 15:57", "on 2019-09-29 at 00:02").
     day_shift : int
-        1 where "the following day" (or the like) is said of it, else 0.
+        1 where "the following day" (or the like) is said of it, -1 for "the previous day", else 0.
     role : str
         "start", "stop" or "" (no word says).
     dash_before : bool
@@ -243,13 +246,14 @@ def time_points(line: str, entry_date: _dt.date) -> list[TimePoint]:
     gaps.append(line[clocks[-1].end:] if clocks else line)
     shifts = [0] * len(clocks)
     for i, gap in enumerate(gaps):
-        m = DAY_SHIFT.search(gap)
-        if m is None:
-            continue
-        if i > 0 and not gap[:m.start()].strip(" ,;"):
-            shifts[i - 1] = 1  # "03:27 the following day": said of the clock before it
-        elif i < len(clocks):
-            shifts[i] = 1      # "and ended the following day at 03:27"
+        for pattern, shift in ((DAY_SHIFT, 1), (PREVIOUS_DAY, -1)):
+            m = pattern.search(gap)
+            if m is None:
+                continue
+            if i > 0 and not gap[:m.start()].strip(" ,;("):
+                shifts[i - 1] = shift  # "03:27 the following day": said of the clock before it
+            elif i < len(clocks):
+                shifts[i] = shift      # "and ended the following day at 03:27"
     points = []
     for i, c in enumerate(clocks):
         prev_end = clocks[i - 1].end if i else 0
@@ -272,7 +276,7 @@ def time_points(line: str, entry_date: _dt.date) -> list[TimePoint]:
         for d0, d1, _ in dates:  # a date is no role word: "to 2018-10-31 03:30" is a stop
             if d0 >= prev_end and d1 <= c.start:
                 words = words.replace(line[d0:d1], " ")
-        words = DAY_SHIFT.sub(" ", words)
+        words = PREVIOUS_DAY.sub(" ", DAY_SHIFT.sub(" ", words))
         dash = i > 0 and re.search(r"[-–—~]\s*$", words) is not None
         last_stop = max([m.end() for m in _STOP_ANY.finditer(words)]
                         + ([len(words)] if dash else []), default=-1)
