@@ -73,6 +73,8 @@ log = logging.getLogger(__name__)
 
 #: assumed length of a manoeuvre whose stop is not stated (s): the real stated ones last 3 min
 MANOEUVRE_DURATION_S = 180.0
+#: the log writes clock times to the minute: a manoeuvre logged at HH:MM starts within ±30 s of it (s)
+LOG_ROUNDING_S = 30.0
 #: two manoeuvre times of one kind closer than this are one manoeuvre (s): a remark repeating it
 SAME_MANOEUVRE_S = 150.0
 #: a ``t0 - t1`` pair longer than this is two times, not one manoeuvre's start and stop (s)
@@ -713,8 +715,10 @@ def _day_bound(d):
 def campaign_extent(campaign) -> tuple[float, float] | None:
     """The time a campaign paragraph's text covers: its span, unioned with its manoeuvres.
 
-    Without a stated span the extent is that of the manoeuvres: first start to last stop,
-    a stop not stated taken as start + :data:`MANOEUVRE_DURATION_S`. A paragraph that states
+    Without a stated span the extent is that of the manoeuvres: first start to last stop; a
+    manoeuvre whose stop is not stated covers its logged minute ± :data:`LOG_ROUNDING_S` and
+    :data:`MANOEUVRE_DURATION_S` after it (the search must not cut a burst that started 29 s
+    after the minute the log gives). A paragraph that states
     only a stop ("continued ... until 03:30") is the instant of that stop (it extends the
     campaign before it). A paragraph whose text gives no time (``times_from = "day"``) has
     no extent of its own: see :func:`sce_events`.
@@ -740,9 +744,12 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
             lo.append(float(stop))
     for m in campaign["manoeuvres"]:
         t0 = float(m["start_gps"])
-        t1 = float(m["stop_gps"]) if _finite(m.get("stop_gps")) else t0 + MANOEUVRE_DURATION_S
-        lo.append(t0)
-        hi.append(t1)
+        if _finite(m.get("stop_gps")):
+            lo.append(t0)
+            hi.append(float(m["stop_gps"]))
+        else:
+            lo.append(t0 - LOG_ROUNDING_S)
+            hi.append(t0 + MANOEUVRE_DURATION_S + LOG_ROUNDING_S)
     if not lo or not hi:
         return None
     return min(lo), max(hi)

@@ -537,10 +537,9 @@ def simulate_and_write(job: dict) -> dict:
 # --- SOE --------------------------------------------------------------------------------------
 
 
-#: the trim mass moves against the CoM change they cause, from TN-01a (GRACE-FO C, 2018-07):
-#: 2487 steps = 6.2 mm for +51.5 um (Y), 725 steps = -1.8 mm for -15.0 um (Z); taken the same on every axis
-TRIM_UM_PER_MM = 8.3
-TRIM_STEPS_PER_MM = 401.6
+#: the trim mass's travel per MTE step (mm), as the real MTEA records give it: 2487 steps = 6.2175 mm
+#: (2018-07-18), 725 = 1.8125, 5453 = 13.6325, 1544 = 3.86 (TN-01_SOE, ../shared/real)
+TRIM_MM_PER_STEP = 0.0025
 
 
 def trim_moves(trims: pd.DataFrame, sat: str) -> list[dict]:
@@ -560,14 +559,19 @@ def trim_moves(trims: pd.DataFrame, sat: str) -> list[dict]:
         ``satellite``, ``time_gps``, ``axis`` (x, y, z of SRF), ``amount_um`` (the CoM change of
         the move), ``mm`` (the trim mass's move), ``steps``.
     """
+    from cmoffset.io.soe import MTE_UM_PER_MM
+
     moves = []
     for _, tr in trims.iterrows():
         half = float(tr["amount_um"]) / 2.0
-        mm = round(half / TRIM_UM_PER_MM, 1)
         for k, minute in enumerate((0, 11)):
+            # the MTE moves whole steps: the MTEA record's mm is steps x 0.0025 mm (4 decimals, as
+            # the real records), the CoM change the real log's ratio (µm per mm) of that travel
+            steps = int(round(abs(half) / (MTE_UM_PER_MM * TRIM_MM_PER_STEP))) + k
+            mm = float(np.sign(half)) * steps * TRIM_MM_PER_STEP
             moves.append({"satellite": sat, "time_gps": float(tr["t_gps"]) + 13 * 3600.0 + 60.0 * minute,
-                          "axis": str(tr["axis"]).lower(), "amount_um": half, "mm": mm,
-                          "steps": int(round(abs(half) / TRIM_UM_PER_MM * TRIM_STEPS_PER_MM)) + k})
+                          "axis": str(tr["axis"]).lower(), "amount_um": half, "mm": round(mm, 4),
+                          "steps": steps})
     return moves
 
 
@@ -707,7 +711,8 @@ def soe_records(events: list[dict], moves: list[dict], sat: str, rng, other_simu
         vals = [0.0, 0.0, 0.0]
         vals["xyz".index(mv["axis"])] = float(mv["mm"])
         recs.append({"time": float(mv["time_gps"]), "spacecraft": sc, "event": "MTEA", "values": vals,
-                     "comment": f"trim mass moved {mv['steps']} steps ({mv['mm']:+.1f} mm {mv['axis'].upper()})"})
+                     "comment": f"by cmoffset-sim trim mass moved {mv['steps']} steps ({mv['mm']:+.4f} mm "
+                                f"{mv['axis'].upper()})"})
     recs.sort(key=lambda r: r["time"])
     return recs
 

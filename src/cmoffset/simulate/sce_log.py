@@ -36,8 +36,15 @@ def _finite(x):
 
 _KIND_NAME = {"pitch": "Pitch", "roll": "Roll", "yaw": "Yaw"}
 _AUTHOR = "cmoffset-sim"
-_SAME_DAY_WORDINGS = ("list", "cmcal", "fromto")
-_MIDNIGHT_WORDINGS = ("until", "twoentry", "cmcal")
+#: the real log's wordings of a campaign within one UTC day (2018-06 .. 2020-05), and the
+#: simulator's own variant "table" (``hh:mm:ss – hh:mm:ss / KIND / ...``); "cmcal" puts the
+#: campaigns of both satellites that start on one day in one entry
+_SAME_DAY_WORDINGS = ("list", "cmcal", "fromto", "will_end", "executed", "started_ended", "ongoing",
+                      "table", "cmcal_maneuver")
+#: the real log's wordings of a campaign over midnight
+_MIDNIGHT_WORDINGS = ("until", "twoentry", "cmcal", "following_day", "ended_on", "two_day_lists")
+#: wordings that state no span: only for campaigns with manoeuvres
+_NEEDS_MANOEUVRES = ("executed", "ongoing", "cmcal_maneuver", "two_day_lists")
 
 
 def _utc_minute(t_gps):
@@ -63,11 +70,33 @@ def _sorted_manoeuvres(c):
                   key=lambda m: float(m["start_gps"]))
 
 
-def _kind_lists(c):
+def _kind_lists(c, mark_next_day=False, day=None):
+    """{kind: ["HH:MM", ...]} in time order; with ``mark_next_day`` a time after ``day`` gets "(next day)"."""
     by_kind = {}
     for m in _sorted_manoeuvres(c):
-        by_kind.setdefault(str(m["kind"]).lower(), []).append(_hm(m["start_gps"]))
+        hm = _hm(m["start_gps"])
+        if mark_next_day and day is not None and _utc_minute(m["start_gps"]).date() > day:
+            hm += " (next day)"
+        by_kind.setdefault(str(m["kind"]).lower(), []).append(hm)
     return by_kind
+
+
+def _kind_word(kind, variant):
+    """The kind as the log writes it: "Pitch", and in the variants "PITCH", "pitch"."""
+    name = _KIND_NAME[kind]
+    return (name, name.upper(), name.lower())[variant % 3]
+
+
+def _colon_lists(c, variant=0, mark_next_day=False, day=None, pad="           "):
+    """"Yaw: 17:04, 18:39" lines (the 2019-2020 real form), the kind in the case ``variant`` picks."""
+    return [f"{pad}{_kind_word(k, variant)}: {', '.join(t)}"
+            for k, t in _kind_lists(c, mark_next_day, day).items()]
+
+
+def _day_lists(c, day):
+    """The "Yaw: .." lines of the manoeuvres on one UTC day."""
+    sub = dict(c, manoeuvres=[m for m in _sorted_manoeuvres(c) if _utc_minute(m["start_gps"]).date() == day])
+    return _colon_lists(sub, pad="                   ")
 
 
 def _stop_form_lines(c):
@@ -126,6 +155,51 @@ def _campaign_paragraphs(c, wording):
         head = f"Until {u1:%Y-%m-%d} GRACE-{sat} performed CoM calibration{tw}"
         body = [f"- NOM-AH {u0:%Y-%m-%d %H:%M} - {u1:%Y-%m-%d %H:%M}"] + _list_form_lines(c)
         return {u0.date(): _signed([head] + body)}
+    if wording in ("will_end", "started_ended", "following_day", "ended_on"):
+        grace = "Grace" if wording in ("started_ended", "following_day") else "GRACE"
+        end = {"will_end": f"will end at {u1:%H:%M}", "started_ended": f"ended at {u1:%H:%M}",
+               "following_day": f"ended at {u1:%H:%M} the following day",
+               "ended_on": f"ended on {u1:%Y-%m-%d} at {u1:%H:%M}"}[wording]
+        added = f". Added by {_AUTHOR} on {u1.date() + _dt.timedelta(days=1)}, from Ops Status Report."
+        head = f"{grace}-{sat} CMCal{tw} started at {u0:%H:%M} and {end}" + (
+            added if wording in ("will_end", "ended_on") else f" - {_AUTHOR}")
+        lists = _colon_lists(c, variant=("will_end", "started_ended", "following_day", "ended_on").index(wording),
+                             mark_next_day=wording == "ended_on", day=u0.date())
+        out = {u0.date(): [head] + lists}
+        if wording == "following_day":  # and the next day's echo (the real 2019-07-25 entry)
+            out[u1.date()] = [f"Grace-{sat} CMCal which started at {u0:%H:%M} the previous day ended at "
+                              f"{u1:%H:%M} - {_AUTHOR}"]
+        return out
+    if wording == "executed":
+        head = (f"GRACE-{sat} Center-of-Mass Calibrations (CMCal){tw} were performed as planned. CMCal "
+                f"maneuvers were executed on {u0:%d-%b} at:")
+        return {u0.date(): [head] + _colon_lists(c, pad="                   ")}
+    if wording == "ongoing":
+        lri = _utc_minute(c["start_gps"] - 2400.0)
+        head = (f"GRACE-{sat} At {lri:%H:%M} LRI was powered on and at "
+                f"{_utc_minute(c['start_gps'] - 1800.0):%H:%M} it entered science mode.")
+        body = [f"                   Ongoing Center-of-Mass Calibrations (CMCal){tw}. The following CMCal "
+                "maneuver are being executed (in NOM-AH):"] + _colon_lists(c, variant=1, pad="                   ")
+        return {u0.date(): [head] + body}
+    if wording == "cmcal_maneuver":
+        return {u0.date(): _signed([f"GRACE-{sat} CMCal Center-of-Mass calibrations maneuver{tw}"]
+                                   + _colon_lists(c, variant=2, pad="                   "))}
+    if wording == "table":
+        head = f"GRACE-{sat} performed a CoM calibration{tw} from {u0:%H:%M} to {u1:%H:%M}"
+        rows = []
+        for m in _sorted_manoeuvres(c):
+            a = gps_to_utc(float(m["start_gps"]))
+            b = gps_to_utc(float(m["stop_gps"]) if _finite(m.get("stop_gps")) else float(m["start_gps"]) + 180.0)
+            rows.append(f"        {a:%H:%M:%S} – {b:%H:%M:%S} / {_KIND_NAME[str(m['kind']).lower()].upper()} / NOM-AH")
+        return {u0.date(): _signed([head] + rows)}
+    if wording == "two_day_lists":
+        out = {}
+        for d in sorted({_utc_minute(m["start_gps"]).date() for m in _sorted_manoeuvres(c)}):
+            out[d] = [f"GRACE-{sat} Center-of-Mass Calibrations (CMCal){tw} were performed to verify the "
+                      "recent mass trim movement.", f"                   CMCal maneuvers were executed on {d:%d-%b}:"] \
+                + _day_lists(c, d)
+            out[d][-1] += f"  - {_AUTHOR}"
+        return out
     if wording == "twoentry":
         head = (f"GRACE-{sat} performed a CoM calibration{tw} from {u0:%Y-%m-%d %H:%M} to "
                 f"{u1:%Y-%m-%d %H:%M}")
@@ -135,28 +209,57 @@ def _campaign_paragraphs(c, wording):
     raise ValueError(f"unknown SCE wording {wording!r}")
 
 
+def _move_numbers(m):
+    if not (_finite(m.get("mm")) and _finite(m.get("steps"))):
+        m = dict(m, **dict(zip(("steps", "mm"), trim_steps_mm(m["amount_um"]))))
+    mm, amount = float(m["mm"]), float(m["amount_um"])
+    sign = "+" if (mm > 0 or (mm == 0 and amount >= 0)) else "-"
+    return m, mm, amount, sign
+
+
 def _trim_paragraph(sat, moves, k):
-    """Lines of one day's trim moves of one satellite ("performed mass trims" form)."""
+    """Lines of one day's trim moves of one satellite, in the real log's forms (rotating with ``k``).
+
+    ``k % 3``: 0, the 2018 form ("performed mass trims - ACC commanded into LRM mode", "At 11:55 trim
+    mass moved in +Y direction 2487 steps (6.2 mm) for a change in CoM of +51.5 microns", mm to
+    0.1 mm); 1, the 2020 form ("At 12:45 the trim mass was moved in -x direction by 5453 steps (i.e.
+    -13.633 mm) for a change in the center of mass of -113.0 µm."); 2, the 2020 form over three
+    bullet lines.
+    """
     moves = sorted(moves, key=lambda m: float(m["time_gps"]))
     t_first, t_last = float(moves[0]["time_gps"]), float(moves[-1]["time_gps"])
-    head = f"GRACE-{sat} performed mass trims - ACC commanded into LRM mode at {_hm(t_first - 300)}"
+    form = k % 3
+    if form == 0:
+        head = f"GRACE-{sat} performed mass trims - ACC commanded into LRM mode at {_hm(t_first - 300)}"
+        body = [f"- MTE-A switched on at {_hm(t_first - 120)}"]
+    else:
+        head = f"GRACE-{sat} performed mass trims - At {_hm(t_first - 240)} the Mass Trim Electronics (MTE-A) was switched on."
+        body = []
     pad = " " * len(f"GRACE-{sat} performed mass trims ")
-    body = [f"- MTE-A switched on at {_hm(t_first - 120)}"]
     for j, m in enumerate(moves):
-        if not (_finite(m.get("mm")) and _finite(m.get("steps"))):
-            m = dict(m, **dict(zip(("steps", "mm"), trim_steps_mm(m["amount_um"]))))
-        mm = float(m["mm"])
-        amount = float(m["amount_um"])
-        sign = "+" if (mm > 0 or (mm == 0 and amount >= 0)) else "-"
-        what = (f"trim mass moved in {sign}{str(m['axis']).upper()} direction")
-        tail = f"for a change in CoM of {amount:+.1f} microns"
-        if (j + k) % 2 == 0:
-            body.append(f"- At {_hm(m['time_gps'])} {what} {int(m['steps'])} steps ({mm:.1f} mm) {tail}")
+        m, mm, amount, sign = _move_numbers(m)
+        axis = str(m["axis"]).upper()
+        if form == 0:
+            what = f"trim mass moved in {sign}{axis} direction"
+            tail = f"for a change in CoM of {amount:+.1f} microns"
+            if (j + k) % 2 == 0:
+                body.append(f"- At {_hm(m['time_gps'])} {what} {int(m['steps'])} steps ({mm:.1f} mm) {tail}")
+            else:
+                body.append(f"- {what[0].upper()}{what[1:]} by {int(m['steps'])} steps ({mm:.1f} mm) "
+                            f"{tail} ({_hm(m['time_gps'])})")
+        elif form == 1:
+            body.append(f"- At {_hm(m['time_gps'])} the trim mass was moved in {sign}{axis.lower()} direction by "
+                        f"{int(m['steps'])} steps (i.e. {mm:.3f} mm) for a change in the center of mass of "
+                        f"{amount:.1f} µm.")
         else:
-            body.append(f"- {what[0].upper()}{what[1:]} by {int(m['steps'])} steps ({mm:.1f} mm) "
-                        f"{tail} ({_hm(m['time_gps'])})")
-    body.append(f"- ACC commanded into NRM mode at {_hm(t_last + 300)}")
-    body.append(f"- MTE-A switched off at {_hm(t_last + 420)} - {_AUTHOR}")
+            body += [f"- At {_hm(m['time_gps'])} the trim mass was moved in {sign}{axis.lower()} direction",
+                     f"  by {int(m['steps'])} steps (i.e. {mm:.3f} mm)",
+                     f"  for a change in the center of mass of {amount:.1f} µm."]
+    if form == 0:
+        body.append(f"- ACC commanded into NRM mode at {_hm(t_last + 300)}")
+        body.append(f"- MTE-A switched off at {_hm(t_last + 420)} - {_AUTHOR}")
+    else:
+        body.append(f"- At {_hm(t_last + 420)} the MTE-A was switched off. - {_AUTHOR}")
     return [head] + [pad + b for b in body]
 
 
@@ -182,15 +285,23 @@ def _noise_paragraphs(first_day, last_day):
 def write_sce(path, campaigns, trims, wording_seed=0, note: str = "") -> Path:
     """Write a TN-01a-style SCE file (the real header, entries by date) atomically.
 
-    The campaigns are written in the real wordings, rotating deterministically with
-    ``wording_seed``: the "NOM-AH from HH:MM - HH:MM" list form, the "CMCal start:" form (the
-    campaigns of both satellites that start on one UTC day in one entry), the "from HH:MM to
-    HH:MM" form with "HH:MM - HH:MM Roll maneuver" lines; a campaign over midnight in the
-    "Until YYYY-MM-DD" form, the two-entry "from <date> to <date>" + "continued CoM
-    calibration until" form or the "CMCal start:" form. Trim moves are written in the
-    "performed mass trims" form, one paragraph per satellite and UTC day, framed by ACC LRM
-    mode 5 min before the first move and NRM mode 5 min after the last, and MTE-A on/off
-    lines (the simulated log's narrative: :attr:`Sce.acc_modes` reads them back). Look-alike
+    The campaigns are written in the real log's wordings (2018-06 .. 2020-05), rotating
+    deterministically with ``wording_seed``, within a day: the "NOM-AH from HH:MM - HH:MM" list
+    form, the "CMCal start:" form (the campaigns of both satellites that start on one UTC day in one
+    entry), the "from HH:MM to HH:MM" form with "HH:MM - HH:MM Roll maneuver" lines, "CMCal started
+    at .. and will end at .. Added by .." with "Yaw: 17:04, 18:39" lists, "Center-of-Mass
+    Calibrations (CMCal) were performed ... executed on 01-Feb at:" (no span), "Grace-C CMCal
+    started at .. and ended at ..", "Ongoing Center-of-Mass Calibrations" under an LRI line with
+    its own times, "CMCal Center-of-Mass calibrations maneuver", and the simulator's own table
+    ``hh:mm:ss – hh:mm:ss / PITCH / NOM-AH``; kinds as "Pitch", "PITCH" or "pitch". Over
+    midnight: "Until YYYY-MM-DD", the two-entry "from <date> to <date>" + "continued CoM calibration
+    until", "CMCal start:" with dates, "ended at .. the following day" (an unmarked next-day list,
+    and the next day's "which started at .. the previous day"), "ended on <date> at .." with "(next
+    day)" marks, and the list written on two days ("executed on 15-May:" / "on 16-May:"). Trim
+    moves are written one paragraph per satellite and UTC day in the 2018 form (framed by ACC LRM
+    mode 5 min before the first move and NRM mode 5 min after the last, and MTE-A on/off lines: the
+    simulated log's narrative, :attr:`Sce.acc_modes` reads them back) or the two 2020 forms (one
+    sentence, or over three bullet lines). Look-alike
     entries (a thruster calibration manoeuvre, a drift stop, a KBR calibration, an IPU
     reset, a thruster plateau test) go on the day before the first and after the last item.
     Times are rounded to the minute (UTC), as in the real file.
@@ -262,6 +373,8 @@ def write_sce(path, campaigns, trims, wording_seed=0, note: str = "") -> Path:
                               f"extending into the next day - {_AUTHOR}"])
                     add(day, _cmcal_block(c))
                     continue
+            if w in _NEEDS_MANOEUVRES and not _sorted_manoeuvres(c):
+                w = "started_ended" if w != "two_day_lists" else "following_day"
             for d, para in _campaign_paragraphs(c, w).items():
                 add(d, para)
     trim_days: dict = {}

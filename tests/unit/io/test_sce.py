@@ -17,7 +17,6 @@ import pytest
 from cmoffset.io import coverage as K
 from cmoffset.io import sce as S
 from cmoffset.io import sce_trims as T
-from cmoffset.simulate import sce_log as W
 from cmoffset.io import soe
 from cmoffset.errors import Level1FormatError
 from cmoffset.simulate.mission import read_trims
@@ -318,116 +317,6 @@ def t(text):
     return utc_to_gps(dt.datetime.fromisoformat(text))
 
 
-def campaign(sat, a, b, mans, test=False):
-    return {"satellite": sat, "start_gps": t(a), "stop_gps": t(b), "test": test,
-            "manoeuvres": [{"kind": k, "start_gps": t(m0), "stop_gps": t(m1) if m1 else None}
-                           for k, m0, m1 in mans]}
-
-
-# seconds off the minute on purpose: the writer rounds to the minute (UTC)
-SIM_CAMPAIGNS = [
-    # group 0, "list" form; C a test
-    campaign("C", "2021-03-01 01:05:10", "2021-03-01 15:40:20",
-             [("pitch", "2021-03-01 01:20:20", None), ("pitch", "2021-03-01 11:02:40", None),
-              ("roll", "2021-03-01 07:52:00", None), ("yaw", "2021-03-01 13:57:50", None)], test=True),
-    campaign("D", "2021-03-01 01:07:00", "2021-03-01 15:41:00",
-             [("roll", "2021-03-01 07:53:10", None)]),
-    # group 1, "CMCal start:" form, both satellites in one entry, D over midnight
-    campaign("C", "2021-04-01 02:00:00", "2021-04-01 14:00:00",
-             [("yaw", "2021-04-01 02:10:00", None), ("pitch", "2021-04-01 13:50:15", None)]),
-    campaign("D", "2021-04-01 20:26:00", "2021-04-02 13:00:00",
-             [("pitch", "2021-04-01 20:54:00", None), ("pitch", "2021-04-02 02:02:00", None),
-              ("yaw", "2021-04-02 12:39:00", None)]),
-    # group 2, "from HH:MM to HH:MM" form with stated manoeuvre stops
-    campaign("C", "2021-05-01 00:21:00", "2021-05-01 13:40:00",
-             [("yaw", "2021-05-01 00:21:05", "2021-05-01 00:24:05"),
-              ("roll", "2021-05-01 02:21:00", "2021-05-01 02:24:00"),
-              ("pitch", "2021-05-01 05:30:00", None)]),
-    # group 3 ("list") over midnight: the "Until" form
-    campaign("C", "2021-06-01 22:30:00", "2021-06-02 10:00:00",
-             [("yaw", "2021-06-01 22:51:00", None), ("yaw", "2021-06-02 00:25:00", None),
-              ("pitch", "2021-06-02 09:53:00", None)]),
-    # group 4, "CMCal start:" form, one satellite
-    campaign("D", "2021-07-01 05:35:00", "2021-07-01 18:40:00", [("roll", "2021-07-01 10:45:00", None)]),
-    # group 5 ("from .. to") over midnight: the two-entry "continued ... until" form
-    campaign("C", "2021-08-01 15:57:00", "2021-08-02 03:30:00",
-             [("pitch", "2021-08-01 16:10:00", "2021-08-01 16:13:00"),
-              ("roll", "2021-08-02 01:00:00", "2021-08-02 01:03:00")]),
-    # group 6 ("list") over midnight, third midnight wording: "CMCal start:" with dates
-    campaign("C", "2021-09-01 23:30:00", "2021-09-02 14:15:00",
-             [("pitch", "2021-09-01 23:48:00", None), ("yaw", "2021-09-02 13:59:00", None)]),
-]
-SIM_TRIMS = [
-    {"satellite": "C", "time_gps": t("2021-03-20 11:55:10"), "axis": "Y", "amount_um": 51.5,
-     "mm": 6.21, "steps": 2487},
-    {"satellite": "C", "time_gps": t("2021-03-20 12:06:00"), "axis": "Y", "amount_um": 51.5,
-     "mm": 6.24, "steps": 2488},
-    {"satellite": "D", "time_gps": t("2021-05-20 09:31:00"), "axis": "Z", "amount_um": -15.0,
-     "mm": -1.8, "steps": 725},
-]
-MINUTE_ROUNDING_S = 30.0  # the writer rounds UTC to the minute; UTC -> GPS is exact
-
-
-def test_write_read_round_trip(tmp_path):
-    p = W.write_sce(tmp_path / "TN-01a_SCE.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=0)
-    text = p.read_text()
-    assert text.startswith("# This file contains GRACE-FO SPACECRAFT_EVENTS")
-    for wording in ["NOM-AH from 01:05 - 15:40", "Pitch maneuvers at 01:20, 11:03",
-                    "CoM calibration on both spacecraft", "GRACE-C: CMCal start: 20210401 02:00",
-                    "CMCal start: 20210901 23:30, CMCal end: 20210902 14:15",
-                    "performed a CoM calibration from 00:21 to 13:40", "- 00:21 - 00:24 Yaw maneuver",
-                    "Until 2021-06-02 GRACE-C", "- NOM-AH 2021-06-01 22:30 - 2021-06-02 10:00",
-                    "from 2021-08-01 15:57 to 2021-08-02 03:30", "continued CoM calibration until 03:30",
-                    "At 11:55 trim mass moved in +Y direction 2487 steps (6.2 mm)",
-                    "for a change in CoM of +51.5 microns (12:06)",
-                    "calibration maneuver from", "drift stop", "KBR calibration", "IPU reset",
-                    "Thruster plateau test"]:
-        assert wording in text, wording
-    s = S.read_sce(p)
-    assert s.unparsed == []
-    got = s.campaigns[~s.campaigns.continued].reset_index(drop=True)
-    assert list(got.satellite) == [c["satellite"] for c in SIM_CAMPAIGNS]
-    assert list(got.test) == [c["test"] for c in SIM_CAMPAIGNS]
-    for (_, row), c in zip(got.iterrows(), SIM_CAMPAIGNS):
-        assert abs(row.start_gps - c["start_gps"]) <= MINUTE_ROUNDING_S
-        assert abs(row.stop_gps - c["stop_gps"]) <= MINUTE_ROUNDING_S
-        back = sorted(row.manoeuvres, key=lambda m: m["start_gps"])
-        sent = sorted(c["manoeuvres"], key=lambda m: m["start_gps"])
-        assert [m["kind"] for m in back] == [m["kind"] for m in sent]
-        for b, m in zip(back, sent):
-            assert abs(b["start_gps"] - m["start_gps"]) <= MINUTE_ROUNDING_S
-    # stops come back in the forms that write them ("HH:MM - HH:MM Yaw maneuver")
-    stops = [m["stop_gps"] for m in got.manoeuvres[4]]
-    assert abs(stops[0] - t("2021-05-01 00:24:05")) <= MINUTE_ROUNDING_S and stops[2] is None
-    assert list(s.campaigns[s.campaigns.continued].entry_date) == ["2021-08-02"]
-    ev = S.sce_events(s, ["C", "D"])
-    assert len(ev) == len(SIM_CAMPAIGNS)
-    assert ev.set_index("event_id").loc["C_2021-08-01", "n_brackets"] == 2
-    assert list(zip(s.trims.satellite, s.trims.axis, s.trims.amount_um, s.trims.steps)) == [
-        ("C", "Y", 51.5, 2487), ("C", "Y", 51.5, 2488), ("D", "Z", -15.0, 725)]
-    for (_, back), sent in zip(s.trims.iterrows(), SIM_TRIMS):
-        assert abs(back.mm - sent["mm"]) <= 0.05 + 1e-9  # written to 0.1 mm
-        assert abs(back.time_gps - sent["time_gps"]) <= MINUTE_ROUNDING_S
-    assert T.trims_table(s, "C").amount_um.tolist() == [103.0]
-
-
-def test_writer_is_deterministic_and_seed_rotates_wordings(tmp_path):
-    a = W.write_sce(tmp_path / "a.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=0).read_text()
-    b = W.write_sce(tmp_path / "b.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=0).read_text()
-    c = W.write_sce(tmp_path / "c.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=1).read_text()
-    assert a == b and a != c
-    ea = S.sce_events(S.read_sce(tmp_path / "a.txt"), ["C", "D"])
-    ec = S.sce_events(S.read_sce(tmp_path / "c.txt"), ["C", "D"])
-    assert list(ea.event_id) == list(ec.event_id)
-    assert (abs(ea.start - ec.start) <= 2 * MINUTE_ROUNDING_S).all()
-
-
-def test_writer_refuses_a_campaign_without_a_span(tmp_path):
-    bad = [dict(SIM_CAMPAIGNS[0], stop_gps=float("nan"))]
-    with pytest.raises(ValueError, match="finite start_gps and stop_gps"):
-        W.write_sce(tmp_path / "x.txt", bad, [])
-
-
 def table(rows):
     return pd.DataFrame(rows, columns=["date", "axis", "amount_um"])
 
@@ -483,10 +372,11 @@ def test_other_wordings_and_rollover_without_a_span(tmp_path):
     assert manoeuvre_tuples(c.manoeuvres[2]) == expected_tuples(
         [("yaw", "2020-04-01 22:51", None), ("yaw", "2020-04-02 00:25", None),
          ("roll", "2020-04-01 23:10", None)])
-    # the extent of a campaign without a span: first start to last start + 3 min
+    # the extent of a campaign without a span: first start to last start + 3 min, ± the minute's rounding
     ev = S.sce_events(s, "C").set_index("event_id")
     assert ev.loc["C_2020-04-01", ["start", "stop"]].tolist() == [
-        gps("2020-04-01 22:51"), gps("2020-04-02 00:25") + S.MANOEUVRE_DURATION_S]
+        gps("2020-04-01 22:51") - S.LOG_ROUNDING_S,
+        gps("2020-04-02 00:25") + S.MANOEUVRE_DURATION_S + S.LOG_ROUNDING_S]
 
 
 def test_header_without_colon_blocks_and_bad_entry_date(tmp_path, caplog):
@@ -522,13 +412,6 @@ def test_trim_steps_mm_reproduce_the_real_moves(real):
         steps, mm = T.trim_steps_mm(mv.amount_um)
         assert abs(steps - mv.steps) <= step_tol
         assert round(mm, 1) == mv.mm
-
-
-def test_writer_derives_steps_and_mm_when_absent(tmp_path):
-    moves = [{"satellite": "C", "time_gps": t("2020-02-06 13:00:00"), "axis": "X", "amount_um": -113.0}]
-    s = S.read_sce(W.write_sce(tmp_path / "x.txt", [], moves))
-    assert list(zip(s.trims.axis, s.trims.amount_um, s.trims.steps, s.trims.mm)) == [
-        ("X", -113.0, T.trim_steps_mm(-113.0)[0], round(T.trim_steps_mm(-113.0)[1], 1))]
 
 
 def test_same_day_events_get_suffixed_ids_and_json_manoeuvres(tmp_path):

@@ -52,18 +52,18 @@ C_LATER = {
                      + times("2019-09-28", "pitch", "14:15", "15:50") + times("2019-09-29", "pitch", "01:41")
                      + times("2019-09-28", "roll", "18:59", "22:08")),
     # line 33: "Center-of-Mass Calibrations (CMCal) were performed ... executed on 01-Feb at:" (no span)
-    "C_2020-02-01": ("2020-02-01 04:49", "2020-02-01 19:03",
+    "C_2020-02-01": ("2020-02-01 04:49", "2020-02-01 19:00",
                      times("2020-02-01", "pitch", "04:49", "06:37", "08:12") + times("2020-02-01", "roll", "09:46", "11:21")
                      + times("2020-02-01", "yaw", "17:25", "19:00")),
     # line 43: the paragraph opens with LRI times (01:57, 02:05) that are not the campaign's
-    "C_2020-02-14": ("2020-02-14 03:17", "2020-02-14 17:30",
+    "C_2020-02-14": ("2020-02-14 03:17", "2020-02-14 17:27",
                      times("2020-02-14", "pitch", "03:17", "06:50", "08:25") + times("2020-02-14", "roll", "11:34", "13:08")
                      + times("2020-02-14", "yaw", "05:30", "17:27")),
-    "C_2020-05-09": ("2020-05-09 10:26", "2020-05-09 21:31",  # line 51, no span
+    "C_2020-05-09": ("2020-05-09 10:26", "2020-05-09 21:28",  # line 51, no span: the manoeuvres
                      times("2020-05-09", "yaw", "10:26", "12:01") + times("2020-05-09", "pitch", "13:49", "15:23", "21:28")
                      + times("2020-05-09", "roll", "16:58", "18:33")),
     # lines 61 and 65: one campaign written on two days ("executed on 15-May" / "on 16-May")
-    "C_2020-05-15": ("2020-05-15 21:28", "2020-05-16 08:33",
+    "C_2020-05-15": ("2020-05-15 21:28", "2020-05-16 08:30",
                      times("2020-05-15", "yaw", "21:28", "23:03") + times("2020-05-16", "roll", "01:47", "03:21")
                      + times("2020-05-16", "pitch", "04:56", "06:30", "08:30")),
 }
@@ -86,8 +86,10 @@ def check_events(ev, expected):
     assert list(got.index) == list(expected)
     for eid, (a, b, man) in expected.items():
         row = got.loc[eid]
-        stop = gps(b) + (S.MANOEUVRE_DURATION_S if man and max(m[1] for m in man) == b else 0.0)
-        assert (row.start, row.stop) == (gps(a), stop), eid
+        # a manoeuvre logged at HH:MM covers the minute's rounding before it, 3 min and the rounding after
+        start = min([gps(a)] + [gps(t) - S.LOG_ROUNDING_S for _, t in man])
+        stop = max([gps(b)] + [gps(t) + S.MANOEUVRE_DURATION_S + S.LOG_ROUNDING_S for _, t in man])
+        assert (row.start, row.stop) == (start, stop), eid
         want = sorted(((k, gps(t)) for k, t in man), key=lambda m: m[1])
         assert [(m["kind"], m["start_gps"]) for m in row.manoeuvres] == want, eid
         assert row.times_from == "text", eid
@@ -292,7 +294,7 @@ def test_times_that_contradict_the_span_are_reported_and_the_event_kept(tmp_path
     assert "pitch at 15:30 lies outside the stated span" in s.warnings[0][2]
     # kept, on the day nearest the span: the event reaches it, and the windows come from the data
     assert [m["start_gps"] for m in ev.manoeuvres] == [gps("2021-08-01 03:00"), gps("2021-08-01 15:30")]
-    assert ev.stop == gps("2021-08-01 15:30") + S.MANOEUVRE_DURATION_S
+    assert ev.stop == gps("2021-08-01 15:30") + S.MANOEUVRE_DURATION_S + S.LOG_ROUNDING_S
 
 
 def test_a_timeless_continuation_joins_the_event_that_covers_its_day(tmp_path):

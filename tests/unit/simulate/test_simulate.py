@@ -326,19 +326,25 @@ def test_sce_campaigns_hold_every_window_and_the_trims_come_back(mission):
     """The simulated SCE, read as the real one is, gives the simulated events (to the log's minute)
     with every sub-manoeuvre, and the trims of the shipped Table 2; the SOE is GRACE-FO's (no CMCAL,
     the default VCM only) and its MTEA moves agree with the SCE's."""
-    from cmoffset.io import sce, soe
+    from cmoffset.io import coverage, sce, sce_trims, soe
     from cmoffset.mission.aggregate import read_trims
 
     cfg, out, truth = mission
     log = sce.read_sce(out / "TN-01a_SCE.txt")
-    assert log.unparsed == []
+    assert log.unparsed == [] and log.warnings == []
     assert "# SIMULATED MISSION" in (out / "TN-01a_SCE.txt").read_text()[:2000]
     events = sce.sce_events(log, ["C"])
     assert list(events["event_id"]) == [e["event_id"] for e in truth["events"]]
     for k, e in enumerate(truth["events"]):
         row = events.iloc[k]
-        # the SCE writes UTC minutes: within 30 s (rounding) of the simulated span, on the GPS scale
-        assert abs(row["start"] - e["start"]) <= 30.0 and abs(row["stop"] - e["stop"]) <= 30.0
+        # the SCE writes UTC minutes: within 30 s (rounding) of the simulated span, on the GPS scale;
+        # a wording that states no span (the real "CMCal maneuvers were executed on 01-Feb at:")
+        # gives the manoeuvres' extent, inside the span
+        wins = e["windows"]
+        if abs(row["start"] - e["start"]) > 30.0:
+            assert row["start"] >= e["start"] - 30.0 and abs(row["start"] - wins[0]["start"]) <= 60.0
+        if abs(row["stop"] - e["stop"]) > 30.0:
+            assert row["stop"] <= e["stop"] + 30.0 and row["stop"] >= wins[-1]["stop"]
         mans = row["manoeuvres"]
         assert [m["kind"] for m in mans] == [w["kind"] for w in e["windows"]]
         for m, w in zip(mans, e["windows"]):
@@ -348,12 +354,17 @@ def test_sce_campaigns_hold_every_window_and_the_trims_come_back(mission):
     assert len(sce.sce_events(log, ["D"])) == len(truth["events"])
     # the trims the SCE states are the table the mission was simulated with (paper Table 2)
     table2 = read_trims(cfg["trims_files"]["C"])
-    assert sce.compare_trims(sce.trims_table(log, "C"), table2) == []
+    assert coverage.compare_trims(sce_trims.trims_table(log, "C"), table2) == []
     s = soe.read_soe(out / "TN-01_SOE.txt")
     assert "CMCAL" not in set(s.records["event"]) and s.n_deleted >= 1      # a superseded line (event 1)
     vcm = s.records[s.records["event"] == "VCM"]
     assert {tuple(v) for v in vcm["values"]} == {(0.0, 0.0, 0.0)}
-    assert sce.check_trims_against_soe(log.trims[log.trims["satellite"] == "C"], s) == []
+    assert coverage.check_trims_against_soe(log.trims[log.trims["satellite"] == "C"], s) == []
+    # the MTEA moves, at the MTE ratio the simulated log's own µm give, are Table 2 to the step
+    run = coverage.run_trims(log, s, "C")
+    assert set(run["source"]) == {"mtea"} and run.attrs["mte_ratio"]["n_pairs"] == len(table2)
+    step_um = soe.MTE_UM_PER_MM * 0.0025  # one MTE step, µm
+    assert coverage.compare_trims(run, table2, tol_um=2 * step_um + 0.05) == []
 
 
 def test_simulated_jpl_table_is_the_truth_plus_its_noise(mission):
