@@ -72,6 +72,25 @@ class Coverage:
         t0 = utc_to_gps(d)
         return bool(t0 < self.stop_gps and t0 + 86400.0 > self.start_gps)
 
+    def hull(self, other: "Coverage", name: str = "") -> "Coverage":
+        """The stretch from the earlier start to the later stop of two coverages.
+
+        Parameters
+        ----------
+        other : Coverage
+            The other document's.
+        name : str, optional
+            The name of the result (default: both names joined).
+
+        Returns
+        -------
+        Coverage
+            The hull (a gap between the two counts as covered: the documents of one mission
+            overlap).
+        """
+        return Coverage(name or f"{self.name} and {other.name}", min(self.start_gps, other.start_gps),
+                        max(self.stop_gps, other.stop_gps))
+
     def describe(self) -> str:
         """``<name> (YYYY-MM-DD .. YYYY-MM-DD)``.
 
@@ -298,9 +317,9 @@ def run_trims(sce, soe, satellite: str, prefer: str = "mtea") -> pd.DataFrame:
         where only the log states it), um_per_mm (the ratio used, NaN for the log's own µm);
         ``attrs["mte_ratio"]`` where the SOE was read.
     """
-    from cmoffset.io.soe import mtea_trims
-    from cmoffset.io.sce import sat_code
+    from cmoffset.io.sce_text import sat_code
     from cmoffset.io.sce_trims import trims_table
+    from cmoffset.io.soe import mtea_trims
 
     s = sat_code(satellite)
     rows = {}

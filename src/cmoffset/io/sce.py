@@ -67,6 +67,7 @@ import pandas as pd
 
 from cmoffset.errors import Level1FormatError
 from cmoffset.io import sce_text as tx
+from cmoffset.io.sce_trims import TRIM_COLUMNS, trim_rows
 from cmoffset.timeutil import utc_day, utc_to_gps
 
 log = logging.getLogger(__name__)
@@ -242,8 +243,8 @@ def entry_paragraphs(day: _dt.date, col: int, lines) -> list[Paragraph]:
 # ---------------------------------------------------------------------------------------------
 # one paragraph: span, manoeuvres
 
-def _at(day, seconds):
-    return _dt.datetime(day.year, day.month, day.day) + _dt.timedelta(seconds=float(seconds))
+_at = tx.at_clock
+sat_code = tx.sat_code
 
 
 def _has_span_words(text):
@@ -613,8 +614,6 @@ def read_sce(path) -> Sce:
     cmoffset.errors.Level1FormatError
         When an entry's date is not a calendar date (the file, the line, ``YYYY-MM-DD``).
     """
-    from cmoffset.io.sce_trims import TRIM_COLUMNS, trim_rows
-
     path = Path(path)
     entries, orphans = _entries(path)
     campaigns, trims, modes, unparsed, warnings = [], [], [], [], []
@@ -675,31 +674,6 @@ def read_sce(path) -> Sce:
 
 def _finite(x):
     return x is not None and np.isfinite(float(x))
-
-
-def sat_code(satellite) -> str:
-    """"C" or "D" from C, D, GRACEC, GRACED, GRACE-C (any case).
-
-    Parameters
-    ----------
-    satellite : str
-        A satellite name.
-
-    Returns
-    -------
-    str
-        "C" or "D".
-
-    Raises
-    ------
-    ValueError
-        For any other name.
-    """
-    s = str(satellite).upper().replace("-", "")
-    s = s[-1] if s.startswith("GRACE") else s
-    if s not in ("C", "D"):
-        raise ValueError(f"satellite must be 'C' or 'D', got {satellite!r}")
-    return s
 
 
 def _day_bound(d):

@@ -356,3 +356,46 @@ def is_sub_block(text: str) -> bool:
         True when a satellite designator is followed by a colon.
     """
     return _SUB_BLOCK.match(text) is not None
+
+
+def at_clock(day: _dt.date, seconds: float) -> _dt.datetime:
+    """The UTC instant of a clock time on a day.
+
+    Parameters
+    ----------
+    day : datetime.date
+        The UTC day.
+    seconds : float
+        Seconds since 00:00 (86400 is the end of the day).
+
+    Returns
+    -------
+    datetime.datetime
+        Naive, UTC.
+    """
+    return _dt.datetime(day.year, day.month, day.day) + _dt.timedelta(seconds=float(seconds))
+
+
+def sat_code(satellite) -> str:
+    """"C" or "D" from C, D, GRACEC, GRACED, GRACE-C (any case).
+
+    Parameters
+    ----------
+    satellite : str
+        A satellite name.
+
+    Returns
+    -------
+    str
+        "C" or "D".
+
+    Raises
+    ------
+    ValueError
+        For any other name.
+    """
+    s = str(satellite).upper().replace("-", "")
+    s = s[-1] if s.startswith("GRACE") else s
+    if s not in ("C", "D"):
+        raise ValueError(f"satellite must be 'C' or 'D', got {satellite!r}")
+    return s

@@ -80,8 +80,7 @@ def _move_row(mv, para, sat):
     um_v = (um if um_signed else sign * um) if np.isfinite(um) else np.nan
     t = np.nan
     if mv.get("time") is not None:
-        from cmoffset.io.sce import _at
-        t = utc_to_gps(_at(para.entry_date, mv["time"]))
+        t = utc_to_gps(tx.at_clock(para.entry_date, mv["time"]))
     return dict(satellite=sat, date=para.entry_date.isoformat(), time_gps=t, axis=axis,
                 amount_um=um_v, steps=mv.get("steps"), mm=mm_v, line=mv["line"])
 
@@ -161,9 +160,7 @@ def trims_table(sce, satellite) -> pd.DataFrame:
     ValueError
         When ``satellite`` is not C or D.
     """
-    from cmoffset.io.sce import sat_code
-
-    s = sat_code(satellite)
+    s = tx.sat_code(satellite)
     moves = sce.trims[sce.trims["satellite"] == s]
     rows = []
     for (date, axis), g in moves.groupby(["date", "axis"], sort=True):

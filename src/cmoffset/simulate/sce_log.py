@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from cmoffset.atomic import write_text_atomic
-from cmoffset.io.sce import sat_code as _sat_code
+from cmoffset.io.sce_text import sat_code as _sat_code
 from cmoffset.io.sce_trims import trim_steps_mm
 from cmoffset.timeutil import gps_to_utc
 from pathlib import Path

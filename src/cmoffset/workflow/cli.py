@@ -173,7 +173,8 @@ def cmd_events(args, cfg) -> None:
         if sat in tables:
             t2 = read_trims(tables[sat])
             t2_cov = cov.table_coverage(tables[sat], t2, name=f"Table 2 ({Path(tables[sat]).name})")
-            checks["against_trims_files"] = cov.compare_trims(table, t2, cov.Coverage("the run's trims"), t2_cov)
+            run_cov = sce_cov.hull(cov.soe_coverage(soe), "the SCE and the SOE") if soe is not None else sce_cov
+            checks["against_trims_files"] = cov.compare_trims(table, t2, run_cov, t2_cov)
             checks["trims_file"] = str(tables[sat])
             report["coverage"].setdefault("trims_files", {})[sat] = t2_cov.describe()
         if soe is not None:

@@ -50,10 +50,14 @@ def test_events_step_on_the_real_sce(tmp_path, real_dir):
         ("2018-07-18", "y", 103.0), ("2018-07-24", "z", -30.0)]
     rep = json.loads((out / "sce.json").read_text())
     assert rep["unparsed"] == []
-    against = rep["trims"]["C"]["against_trims_files"]
-    assert len(against) == 2 and all(("2020-02-06" in m) or ("2020-05-14" in m) for m in against)
-    # the SOE extract holds only the default MTEA record: the SCE's four 2018 moves have none
-    assert len(rep["trims"]["C"]["against_soe_mtea"]) >= 1
+    # Table 2's 2020 trims lie beyond the log extract (to 2019-06-22) and the SOE extract (to
+    # 2018-06-07): not checked, not "missing"; its 2018 trims agree
+    assert rep["trims"]["C"]["against_trims_files"] == []
+    assert rep["coverage"]["sce"] == "the SCE (2018-05-23 .. 2019-06-22)"
+    assert rep["coverage"]["soe"] == "the SOE (2018-05-23 .. 2018-06-07)"
+    # the SOE extract holds only the default MTEA record, and ends before the SCE's July-2018 moves:
+    # nothing to disagree with; the trims are the log's (none lost)
+    assert rep["trims"]["C"]["against_soe_mtea"] == [] and rep["trims"]["C"]["sources"] == ["sce"]
     assert any(m["satellite"] == "C" for m in rep["acc_large_range_mode"])   # 2018-06-21 and the trims' LRM
 
 
