@@ -586,10 +586,14 @@ def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataF
     Returns
     -------
     pandas.DataFrame
-        Columns event_id, satellite, start, stop, n_windows, status, reason, window_checks
-        (:func:`window_check_summary`), information_given_up (:func:`information_given_up`).
+        Columns event_id, satellite, start, stop, times_from (``text``: the log's times bound the event;
+        ``day``: its entry gives none that could be read, the event is its day(s)), n_windows, status,
+        reason, window_checks (:func:`window_check_summary`), information_given_up
+        (:func:`information_given_up`).
     """
     out = index[["event_id", "satellite", "start", "stop"]].copy()
+    # where the event's bounds came from: the log's times, or (an entry without readable times) its day(s)
+    out["times_from"] = index["times_from"].astype(str) if "times_from" in index else "text"
     n_win, status, reason, checks, given_up = [], [], [], [], []
     for _, ev in index.iterrows():
         eid = ev["event_id"]

@@ -323,18 +323,40 @@ def reference_notes(sce_report, jpl_file, trims_source: str) -> list[str]:
     if doc is not None:
         notes.append(f"Events: the CoM calibration campaigns of the spacecraft-events log ({doc.get('sce')}, "
                      f"{doc.get('n_campaigns', 0)} campaign paragraphs); GRACE-FO's SOE has no calibration records.")
+        cov = doc.get("coverage") or {}
+        if cov:
+            notes.append("Coverage (each check only within both documents' reach): "
+                         + "; ".join(str(v) if not isinstance(v, dict) else "; ".join(map(str, v.values()))
+                                     for v in cov.values()) + ".")
         bad = doc.get("unparsed") or []
         if bad:
-            notes.append(f"{len(bad)} SCE paragraph(s) about a CoM calibration or a trim could not be read and are not "
-                         "used: " + "; ".join(f"line {u['line']}: {str(u['reason'])[:120]}" for u in bad[:10])
+            notes.append(f"{len(bad)} SCE passage(s) about a CoM calibration or a trim could not be read; no campaign "
+                         "was dropped for it (an entry without readable times is searched over its day): "
+                         + "; ".join(f"line {u['line']}: {str(u['reason'])[:120]}" for u in bad[:10])
                          + (" ..." if len(bad) > 10 else ""))
+        odd = doc.get("warnings") or []
+        if odd:
+            notes.append(f"{len(odd)} SCE time(s) contradict their paragraph (kept, with the reason): "
+                         + "; ".join(f"line {u['line']}: {str(u['reason'])[:140]}" for u in odd[:10])
+                         + (" ..." if len(odd) > 10 else ""))
+        day = doc.get("events_times_from_day") or []
+        if day:
+            notes.append(f"{len(day)} event(s) whose times the log does not give were searched over their day(s) "
+                         f"(events.csv times_from = day): {', '.join(day)}.")
         for sat, chk in sorted((doc.get("trims") or {}).items()):
-            for key, what in (("against_trims_files", "the trims table"), ("against_soe_mtea", "the SOE's MTEA records")):
+            ratio = chk.get("mte_um_per_mm")
+            if ratio:
+                notes.append(f"GRACE-FO {sat}: MTE ratio {float(ratio['um_per_mm']):.4f} ± {float(ratio['spread']):.4f} "
+                             f"µm per mm of trim-mass travel ({ratio.get('source')}, {ratio.get('n_pairs', 0)} pair(s)); "
+                             f"the trims are from {', '.join(chk.get('sources') or []) or 'none'}.")
+            for key, what in (("against_trims_files", "the trims table"), ("against_soe_mtea", "the SOE's MTEA records"),
+                              ("mtea_against_sce_um", "the SCE's stated µm")):
                 msgs = chk.get(key)
                 if msgs:
-                    notes.append(f"GRACE-FO {sat}: the SCE's trims disagree with {what}: " + "; ".join(msgs[:10]))
+                    notes.append(f"GRACE-FO {sat}: the trims disagree with {what}: " + "; ".join(msgs[:10]))
                 elif msgs is not None:
-                    notes.append(f"GRACE-FO {sat}: the SCE's {chk.get('n_trims', 0)} trim day(s) agree with {what}.")
+                    notes.append(f"GRACE-FO {sat}: the {chk.get('n_trims', 0)} trim day(s) agree with {what} where "
+                                 "both reach.")
     notes.append(f"Trims: {trims_source}.")
     if jpl_file:
         notes.append(f"JPL reference: the user's table {jpl_file}.")
