@@ -37,10 +37,11 @@ def _finite(x):
 _KIND_NAME = {"pitch": "Pitch", "roll": "Roll", "yaw": "Yaw"}
 _AUTHOR = "cmoffset-sim"
 #: the real log's wordings of a campaign within one UTC day (2018-06 .. 2020-05), and the
-#: simulator's own variant "table" (``hh:mm:ss – hh:mm:ss / KIND / ...``); "cmcal" puts the
-#: campaigns of both satellites that start on one day in one entry
+#: simulator's own variants "table" (``hh:mm:ss – hh:mm:ss / KIND / ...``) and "timeless" (a
+#: mention whose times are not given: the reader searches the day); "cmcal" puts the campaigns of
+#: both satellites that start on one day in one entry
 _SAME_DAY_WORDINGS = ("list", "cmcal", "fromto", "will_end", "executed", "started_ended", "ongoing",
-                      "table", "cmcal_maneuver")
+                      "table", "cmcal_maneuver", "timeless")
 #: the real log's wordings of a campaign over midnight
 _MIDNIGHT_WORDINGS = ("until", "twoentry", "cmcal", "following_day", "ended_on", "two_day_lists")
 #: wordings that state no span: only for campaigns with manoeuvres
@@ -200,6 +201,9 @@ def _campaign_paragraphs(c, wording):
                 + _day_lists(c, d)
             out[d][-1] += f"  - {_AUTHOR}"
         return out
+    if wording == "timeless":
+        return {u0.date(): [f"GRACE-{sat} CoM-calibration{tw} performed; maneuver times to follow with the Ops "
+                            f"Status Report - {_AUTHOR}"]}
     if wording == "twoentry":
         head = (f"GRACE-{sat} performed a CoM calibration{tw} from {u0:%Y-%m-%d %H:%M} to "
                 f"{u1:%Y-%m-%d %H:%M}")

@@ -62,19 +62,25 @@ SIM_TRIMS = [
      "mm": -13.6325, "steps": 5453},
 ]
 MINUTE_ROUNDING_S = 30.0  # the writer rounds UTC to the minute; UTC -> GPS is exact
-N_SEEDS = 9               # len(_SAME_DAY_WORDINGS): every same-day wording on every campaign
+N_SEEDS = 10              # len(_SAME_DAY_WORDINGS): every same-day wording on every campaign
 
 
 @pytest.mark.parametrize("seed", range(N_SEEDS))
 def test_every_wording_reads_back(tmp_path, seed):
     p = W.write_sce(tmp_path / "TN-01a_SCE.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=seed)
     s = S.read_sce(p)
-    assert s.unparsed == [] and s.warnings == []
+    # the simulator's "timeless" mention is the only passage that cannot be read: reported, and searched
+    assert all("no time could be read" in r and "maneuver times to follow" in t for _, t, r in s.unparsed)
+    assert s.warnings == []
     ev = S.sce_events(s, ["C", "D"])
     assert len(ev) == len(SIM_CAMPAIGNS)
     by_start = ev.sort_values("start").reset_index(drop=True)
     for c, (_, e) in zip(sorted(SIM_CAMPAIGNS, key=lambda c: c["start_gps"]), by_start.iterrows()):
         assert e.satellite == c["satellite"]
+        if e.times_from == "day":  # a timeless mention: its whole UTC day, no manoeuvre
+            day0 = utc_to_gps(W.gps_to_utc(c["start_gps"]).date())
+            assert (e.start, e.stop, e.manoeuvres) == (day0, day0 + 86400.0, [])
+            continue
         man = sorted(c["manoeuvres"], key=lambda m: m["start_gps"])
         assert [m["kind"] for m in e.manoeuvres] == [m["kind"] for m in man]
         for b, m in zip(e.manoeuvres, man):
@@ -116,6 +122,7 @@ def test_the_rotation_writes_every_real_wording(tmp_path):
                     "the trim mass was moved in -x direction by 5453 steps (i.e. -13.633 mm) for a change in "
                     "the center of mass of -113.0 µm.",
                     "  by 2487 steps (i.e. 6.218 mm)",
+                    "CoM-calibration performed; maneuver times to follow",
                     "calibration maneuver from", "drift stop", "KBR calibration", "IPU reset",
                     "Thruster plateau test"]:
         assert wording in text, wording
@@ -129,6 +136,16 @@ def test_writer_is_deterministic_and_seed_rotates_wordings(tmp_path):
     ea = S.sce_events(S.read_sce(tmp_path / "a.txt"), ["C", "D"])
     ec = S.sce_events(S.read_sce(tmp_path / "c.txt"), ["C", "D"])
     assert list(ea.event_id) == list(ec.event_id)
+
+
+def test_timeless_mentions_are_searched_over_their_day(tmp_path):
+    n_day = 0
+    for k in range(N_SEEDS):
+        ev = S.sce_events(S.read_sce(W.write_sce(tmp_path / f"{k}.txt", SIM_CAMPAIGNS, SIM_TRIMS, wording_seed=k)),
+                          ["C", "D"])
+        assert len(ev) == len(SIM_CAMPAIGNS)
+        n_day += int((ev.times_from == "day").sum())
+    assert n_day >= 1
 
 
 def test_writer_refuses_a_campaign_without_a_span(tmp_path):

@@ -331,12 +331,16 @@ def test_sce_campaigns_hold_every_window_and_the_trims_come_back(mission):
 
     cfg, out, truth = mission
     log = sce.read_sce(out / "TN-01a_SCE.txt")
-    assert log.unparsed == [] and log.warnings == []
+    # only the simulator's timeless mentions are unread (each still an event, searched over its day)
+    assert all("no time could be read" in r for _, _, r in log.unparsed) and log.warnings == []
     assert "# SIMULATED MISSION" in (out / "TN-01a_SCE.txt").read_text()[:2000]
     events = sce.sce_events(log, ["C"])
     assert list(events["event_id"]) == [e["event_id"] for e in truth["events"]]
     for k, e in enumerate(truth["events"]):
         row = events.iloc[k]
+        if row["times_from"] == "day":   # a timeless mention: the day, which holds the simulated event
+            assert row["start"] <= e["start"] and e["stop"] <= row["stop"] and row["manoeuvres"] == []
+            continue
         # the SCE writes UTC minutes: within 30 s (rounding) of the simulated span, on the GPS scale;
         # a wording that states no span (the real "CMCal maneuvers were executed on 01-Feb at:")
         # gives the manoeuvres' extent, inside the span
