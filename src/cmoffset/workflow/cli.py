@@ -253,6 +253,12 @@ def cmd_fetch_document(args, cfg) -> None:
 def cmd_fetch_event(args, cfg) -> None:
     """Fetch and extract the Level-1 members of every day an event (with padding) touches.
 
+    The event has no data (``status: no_data``) when a day its own span touches is missing, or it
+    has no ACC1A at all; a day that only the padding (``events.pad_s``) reaches is a margin for the
+    filters: when it is missing the event goes on without it (``missing_pad_days``, reported). A span
+    that ends at midnight (an event searched over its day, ``times_from: day``) does not touch the
+    next day.
+
     Parameters
     ----------
     args : argparse.Namespace
@@ -289,12 +295,19 @@ def cmd_fetch_event(args, cfg) -> None:
         # the simulator marks every file it writes: simulated bytes are known as such even when
         # they arrive through another source (a "local" mirror of a simulated tree, say)
         "simulated_files": sorted(Path(p).name for v in files.values() for p in v if marked_simulated(p)),
-        "missing_days": [str(d) for d in found.get("missing_days", [])],
+        "missing_days": [],
+        "missing_pad_days": [],
     }
+    core = set(days_spanned(ev["start_gps"], max(ev["start_gps"], ev["stop_gps"] - 1.0)))
+    for d in found.get("missing_days", []):  # dates (cmoffset.sources.extract_event_inputs)
+        result["missing_days" if d in core else "missing_pad_days"].append(str(d))
     result["status"] = "ok" if not result["missing_days"] and result["files"].get("ACC1A") else "no_data"
     write_json_atomic(args.out, result)
     if result["status"] != "ok":
-        log.warning("%s lacks data: missing days %s", args.event, result["missing_days"])
+        log.warning("%s lacks data: missing days %s", args.event, result["missing_days"] or "(no ACC1A)")
+    elif result["missing_pad_days"]:
+        log.warning("%s: the day(s) %s that only the %g s padding reaches are missing; the event goes on "
+                    "without them", args.event, ", ".join(result["missing_pad_days"]), pad)
 
 
 def read_event_acc(inputs: dict, cfg):
@@ -360,7 +373,9 @@ def cmd_windows(args, cfg) -> None:
     cols = ["kind", "axis", "start", "stop", "score"]
     win, status = pd.DataFrame(columns=cols), {"status": "ok", "reason": ""}
     if inputs["status"] != "ok":
-        status = {"status": "no_data", "reason": "missing days: " + ", ".join(inputs.get("missing_days", []))}
+        from cmoffset.workflow.pipeline import no_data_reason
+
+        status = {"status": "no_data", "reason": no_data_reason(inputs)}
         log.warning("%s: no data, no windows", args.event)
     else:
         try:

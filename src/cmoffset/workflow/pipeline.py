@@ -78,6 +78,23 @@ def notebook_config(step: str, config_json: str = "", config_file=None, override
     return scoped_config(step, canonical_json(step_config(cfg, step)))
 
 
+def no_data_reason(inputs: dict) -> str:
+    """Why an event's fetch found no data to use: the days of its span that are missing, or no ACC1A.
+
+    Parameters
+    ----------
+    inputs : dict
+        The event's ``inputs.json`` (``missing_days``, ``files``).
+
+    Returns
+    -------
+    str
+        ``missing days: 2019-04-05`` or ``no ACC1A file``.
+    """
+    days = inputs.get("missing_days") or []
+    return "missing days: " + ", ".join(days) if days else "no ACC1A file"
+
+
 def failure_reason(exc: BaseException) -> str:
     """One line (at most 500 characters) for a per-event failure recorded as data (status "failed").
 
@@ -241,7 +258,7 @@ class EventContext:
     def status(self) -> tuple[str, str]:
         """(status, reason) of the event before filtering: ok, no_data, no_windows or failed."""
         if self.inputs.get("status") != "ok":
-            return "no_data", "missing days: " + ", ".join(self.inputs.get("missing_days", []))
+            return "no_data", no_data_reason(self.inputs)
         if self.windows_status.get("status", "ok") != "ok":
             return self.windows_status["status"], self.windows_status.get("reason", "")
         if len(self.windows) == 0:

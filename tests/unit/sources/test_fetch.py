@@ -343,10 +343,20 @@ def test_synthetic_source_is_the_local_path_under_data_root(tmp_path, no_http):
     assert cli_fetch_event(tmp_path, cfg, t0, t0 + 7200, tmp_path / "ev.json") == 0
     doc = json.loads((tmp_path / "ev.json").read_text())
     assert doc["days"] == ["2018-06-05", "2018-06-06"]   # 30 min of padding reach the day before
-    assert doc["missing_days"] == ["2018-06-05"] and doc["status"] == "no_data"
+    # a day only the padding reaches is a margin: missing, reported, and the event goes on
+    assert doc["missing_pad_days"] == ["2018-06-05"] and doc["missing_days"] == [] and doc["status"] == "ok"
     assert doc["files"]["ACC1A"] == [str((sources.level1_dir(cfg, "C") / "2018-06-06/ACC1A_2018-06-06_C_04.txt")
                                          .resolve())]
     assert sources.level1_dir(cfg, "C").parent.name.startswith("synthetic-")
+    # a day the event's own span touches is not: no data. An event searched over its day
+    # (times_from: day, 00:00 .. 24:00 UTC) does not touch the next day
+    day0 = utc_to_gps("2018-06-06T00:00:00")
+    assert cli_fetch_event(tmp_path, cfg, day0 - 3600.0, day0 + 3600.0, tmp_path / "ev2.json") == 0
+    doc2 = json.loads((tmp_path / "ev2.json").read_text())
+    assert doc2["missing_days"] == ["2018-06-05"] and doc2["status"] == "no_data"
+    assert cli_fetch_event(tmp_path, cfg, day0, day0 + 86400.0, tmp_path / "ev3.json") == 0
+    doc3 = json.loads((tmp_path / "ev3.json").read_text())
+    assert doc3["status"] == "ok" and doc3["missing_pad_days"] == ["2018-06-05", "2018-06-07"]
     assert sources.fetch_soe(cfg) == syn / "TN-01_SOE.txt"
     (syn / "TN-01_SOE.txt").unlink()
     with pytest.raises(MissingDataError, match="make demo"):
