@@ -98,7 +98,9 @@ _DATE_LINE = re.compile(r"^(\d{4}-\d{2}-\d{2})(\s+)(.*)$")
 _UNTIL_PREFIX = re.compile(r"^\W*Until\s+(\d{4}-\d{2}-\d{2})\b", re.I)
 _CONTINUES_LINE = re.compile(r"^(?:[-•*·(]|\d|\?\?)|^(?:pitch|roll|yaw)\b|^CMCal\s+man", re.I)
 _CONTINUED = re.compile(r"\bcontinu\w*", re.I)
-_TEST = re.compile(r"\bcalibrations?\s+test\b|\btest\s+(?:of\s+)?(?:the\s+)?(?:CoM|CMCal)", re.I)
+#: "test" on the line that names the CoM calibration ("CoM calibration test", "CMCal test started"),
+#: not "to test" (a purpose)
+_TEST = re.compile(r"(?<!\bto\s)\btest\b", re.I)
 _SHORT = re.compile(r"\bshort\b", re.I)
 #: "continuing through 2019-09-29", "ended on 2019-09-29", "until 2019-09-29", "into 2019-09-29"
 _LAST_DAY = re.compile(r"\b(?:through|thru|until|till|ended\s+on|ending\s+on|into|to)\s+(?:the\s+)?"
@@ -533,12 +535,14 @@ def campaign_rows(para: Paragraph, sats, header: dict) -> tuple[list[dict], list
     manoeuvres, outside = date_manoeuvres(got.manoeuvres, para.entry_date, start, stop)
     warnings += [(ln, text, why) for ln, why in outside]
     day0, day1 = _day_extent(para, until_day, header.get("next_day", False))
+    # the line that names the calibration (not always the first: "At 01:57 LRI was powered on ...")
+    naming = next((t for _, t in para.lines if tx.COM_CALIBRATION.search(t)), para.first_text)
     timed = start is not None or stop is not None or bool(manoeuvres)
     rows = [dict(satellite=s, entry_date=para.entry_date.isoformat(),
                  start_gps=utc_to_gps(start) if start is not None else np.nan,
                  stop_gps=utc_to_gps(stop) if stop is not None else np.nan,
                  manoeuvres=[dict(x) for x in manoeuvres], n_unknown_times=got.n_unknown,
-                 test=bool(header.get("test") or _TEST.search(text)),
+                 test=bool(header.get("test") or _TEST.search(naming)),
                  short=bool(header.get("short") or _SHORT.search(text)),
                  continued=_CONTINUED.search(para.first_text) is not None,
                  times_from="text" if timed else "day",

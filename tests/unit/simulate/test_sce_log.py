@@ -77,6 +77,7 @@ def test_every_wording_reads_back(tmp_path, seed):
     by_start = ev.sort_values("start").reset_index(drop=True)
     for c, (_, e) in zip(sorted(SIM_CAMPAIGNS, key=lambda c: c["start_gps"]), by_start.iterrows()):
         assert e.satellite == c["satellite"]
+        assert bool(e.test) == bool(c["test"]), (seed, e.event_id)
         if e.times_from == "day":  # a timeless mention: its whole UTC day, no manoeuvre
             day0 = utc_to_gps(W.gps_to_utc(c["start_gps"]).date())
             assert (e.start, e.stop, e.manoeuvres) == (day0, day0 + 86400.0, [])
