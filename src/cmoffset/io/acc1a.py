@@ -325,7 +325,7 @@ def _read_receiver_time(path, start=None, stop=None) -> xr.Dataset:
     windowed = start is not None or stop is not None
     f, name = _open_source(path)
     with f:
-        hdr, nhead, data_off = _read_header(f, name)
+        hdr, nhead, data_off = _read_header(f, name, "ACC1A")
         layout = _first_row_layout(f, name, hdr, nhead, data_off)
         if layout is None:
             _check_count(name, hdr, 0, windowed)

@@ -65,7 +65,8 @@ def read_clk1b(path, start=None, stop=None) -> xr.Dataset:
         No such file.
     """
     name, hdr, vattrs, cols, nrows, windowed = _named_table(
-        path, start, stop, CLK1B_COLUMNS, int_cols=("clock_id",), str_cols=("GRACEFO_id", "qualflg"))
+        path, start, stop, CLK1B_COLUMNS, int_cols=("clock_id",), str_cols=("GRACEFO_id", "qualflg"),
+        product="CLK1B")
     t = np.asarray(cols["rcv_time"], float)
     m = _window_mask(t, start, stop) if windowed else np.ones(nrows, bool)
     sel = np.flatnonzero(m)

@@ -45,6 +45,7 @@ from __future__ import annotations
 import datetime as _dt
 import io as _io
 import logging
+import re
 import tarfile
 from pathlib import Path
 
@@ -259,6 +260,118 @@ def marked_simulated(path, max_bytes: int = 1 << 16) -> bool:
 
 
 # ----------------------------------------------------------------------------------------
+# which product a file is: its header's title, its name
+# ----------------------------------------------------------------------------------------
+
+#: words of a GRACE-FO header ``title`` -> the instrument part of the product name, first
+#: match wins (the real RL04 titles: "GRACE-FO Level-1A Accelerometer Data", "... Level-1B
+#: Transformed Accelerometer Data" (ACT1B), "... Star Camera Data", "... Magnetometer and
+#: Torque Rod Data", "... Thruster Data", "... Clock Offset Data" (CLK1B), "... Clock Data"
+#: (TIM1B, the OBC -> receiver time mapping))
+TITLE_INSTRUMENTS = (
+    ("transformed accelerometer", "ACT"),
+    ("accelerometer", "ACC"),
+    ("star camera", "SCA"),
+    ("magnetometer", "MAG"),
+    ("thruster", "THR"),
+    ("clock offset", "CLK"),
+    ("obc to receiver", "TIM"),
+    ("clock", "TIM"),
+)
+_PRODUCT_NAME = re.compile(r"^([A-Z]{3}1[AB])_\d{4}-\d{2}-\d{2}_[A-Z]_\d{2}\.")
+_TITLE_LEVEL = re.compile(r"level[- ]?(1[ab])\b", re.IGNORECASE)
+
+
+def header_product(hdr) -> str | None:
+    """The product a Level-1 header says it holds, from its ``global_attributes.title`` (and
+    ``processing_level`` where the title gives no level), e.g. ``THR1B``.
+
+    Parameters
+    ----------
+    hdr : dict
+        The header mapping (the YAML's ``header``).
+
+    Returns
+    -------
+    str or None
+        ``<instrument><level>`` (:data:`TITLE_INSTRUMENTS`), or None when the header has no
+        title, or one that names no instrument of that table.
+    """
+    ga = (hdr or {}).get("global_attributes") if isinstance(hdr, dict) else None
+    title = str((ga or {}).get("title") or "") if isinstance(ga, dict) else ""
+    low = title.lower()
+    instrument = next((code for words, code in TITLE_INSTRUMENTS if words in low), None)
+    if instrument is None:
+        return None
+    m = _TITLE_LEVEL.search(title)
+    level = m.group(1).upper() if m else str((ga or {}).get("processing_level") or "").upper()
+    return f"{instrument}{level}" if level in ("1A", "1B") else None
+
+
+def filename_product(path) -> str | None:
+    """The product a Level-1 file's name gives, e.g. ``THR1B`` for
+    ``THR1B_2023-06-01_C_04.txt`` (the member's name for ``archive.tgz::member``).
+
+    Parameters
+    ----------
+    path : str or Path
+        A file, or ``"<archive.tgz>::<member>"``.
+
+    Returns
+    -------
+    str or None
+        The product, or None for a name not in the mission's
+        ``<PRODUCT>_<YYYY-MM-DD>_<satellite>_<release>.`` pattern.
+    """
+    base = Path(str(path).split("::")[-1]).name
+    m = _PRODUCT_NAME.match(base)
+    return m.group(1) if m else None
+
+
+def check_product(name, hdr, expected: str) -> None:
+    """Refuse a Level-1 file that is another product than the reader reads.
+
+    The header's title decides where it names a product (:func:`header_product`); else the
+    file name (:func:`filename_product`); a file that names none is read as it is. Called by
+    every reader on the header alone, before any column is parsed.
+
+    Parameters
+    ----------
+    name : str or Path
+        The file as the messages name it (``archive.tgz::member`` for a member).
+    hdr : dict
+        Its header mapping.
+    expected : str
+        The product the reader reads, e.g. ``ACC1A``.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    cmoffset.errors.Level1FormatError
+        ``<file>: this is a THR1B file, ACC1A expected (...)`` (``an`` before a vowel), saying whether the header's
+        title or the file name told.
+    """
+    found, told = header_product(hdr), None
+    if found is not None:
+        title = str(((hdr.get("global_attributes") or {}).get("title")) or "")
+        told = f"the header's title is {title!r}"
+        by_name = filename_product(name)
+        if by_name is not None and by_name != found:
+            log.warning("%s: the file name says %s, its header's title %r says %s; read as %s",
+                        name, by_name, title, found, found)
+    else:
+        found = filename_product(name)
+        told = "by its file name; the header names no product"
+    if found is not None and found != expected:
+        article = "an" if found[:1] in "AEIOU" else "a"
+        raise Level1FormatError(name, None, f"this is {article} {found} file, {expected} expected "
+                                f"({told})")
+
+
+# ----------------------------------------------------------------------------------------
 # readers: sources, header, bisection, parsing
 # ----------------------------------------------------------------------------------------
 
@@ -276,8 +389,11 @@ def _open_source(path):
         raise Level1FormatError(s, None, f"cannot open ({exc})", "a readable file") from exc
 
 
-def _read_header(f, name):
-    """Parse the YAML header; return (header dict, number of header lines, data offset)."""
+def _read_header(f, name, product=None):
+    """Parse the YAML header; return (header dict, number of header lines, data offset).
+
+    With ``product`` (e.g. ``ACC1A``) the header's title and the file name are checked
+    against it first (:func:`check_product`), before ``num_records`` and any column."""
     f.seek(0)
     lines = []
     while True:
@@ -307,6 +423,8 @@ def _read_header(f, name):
         raise Level1FormatError(name, 1, "YAML header has no top key 'header'",
                                 "'header:' with dimensions, global_attributes, variables")
     hdr = doc["header"]
+    if product is not None:
+        check_product(name, hdr, product)
     try:
         int(hdr["dimensions"]["num_records"])
     except (KeyError, TypeError, ValueError) as exc:
@@ -698,12 +816,12 @@ def _float_timefn(line):
     return float(line.split(None, 1)[0])
 
 
-def _named_table(path, start, stop, required, int_cols=(), str_cols=()):
+def _named_table(path, start, stop, required, int_cols=(), str_cols=(), product=None):
     import pyarrow as pa
 
     f, name = _open_source(path)
     with f:
-        hdr, nhead, data_off = _read_header(f, name)
+        hdr, nhead, data_off = _read_header(f, name, product)
         names, vattrs = _header_variables(hdr)
         missing = [c for c in required if c not in names]
         if missing:
@@ -746,7 +864,7 @@ def _window_mask(t, start, stop):
 
 
 
-def read_level1_table(path):
+def read_level1_table(path, product=None):
     """Any RL04 ASCII Level-1 file as a table, its columns named by the header's ``variables``.
 
     Columns whose header ``units`` are ``char`` and flag columns (``qualflg`` and others
@@ -758,6 +876,8 @@ def read_level1_table(path):
     ----------
     path : str or Path
         A plain file or ``"<archive.tgz>::<member>"``.
+    product : str, optional
+        The product the file must be (e.g. ``ACT1B``; :func:`check_product`); default any.
 
     Returns
     -------
@@ -769,7 +889,8 @@ def read_level1_table(path):
     Raises
     ------
     cmoffset.errors.Level1FormatError
-        The file breaks the format (no header variables, truncated, a bad row: named by line).
+        The file breaks the format (another product than ``product``, no header variables,
+        truncated, a bad row: named by line).
     FileNotFoundError
         No such file.
     """
@@ -778,7 +899,7 @@ def read_level1_table(path):
 
     f, name = _open_source(path)
     with f:
-        hdr, nhead, data_off = _read_header(f, name)
+        hdr, nhead, data_off = _read_header(f, name, product)
         names, vattrs = _header_variables(hdr)
         if not names:
             raise Level1FormatError(name, 1, "header has no variables", "header.variables: [...]")

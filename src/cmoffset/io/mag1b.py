@@ -48,7 +48,7 @@ def _time_columns(path):
 
     f, name = _open_source(path)
     with f:
-        hdr, _, _ = _read_header(f, name)
+        hdr, _, _ = _read_header(f, name, "MAG1B")
     names, _ = _header_variables(hdr)
     if "time_intg" in names or "gps_time" not in names:
         return ["time_intg", "time_frac"], ("time_intg", "time_frac"), ("GRACEFO_id", "time_ref", "qualflg")
@@ -90,7 +90,8 @@ def read_mag1b(path, start=None, stop=None) -> xr.Dataset:
     """
     tcols, ints, strs = _time_columns(path)
     name, hdr, vattrs, cols, nrows, windowed = _named_table(
-        path, start, stop, tcols + ["GRACEFO_id"] + _VALUES, int_cols=ints, str_cols=strs)
+        path, start, stop, tcols + ["GRACEFO_id"] + _VALUES, int_cols=ints, str_cols=strs,
+        product="MAG1B")
     if tcols == ["gps_time"]:
         t = np.asarray(cols["gps_time"], float)
     else:

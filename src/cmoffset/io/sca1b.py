@@ -62,7 +62,7 @@ def read_sca1b(path, start=None, stop=None) -> xr.Dataset:
     """
     name, hdr, vattrs, cols, nrows, windowed = _named_table(
         path, start, stop, SCA1B_COLUMNS, int_cols=("sca_id",),
-        str_cols=("GRACEFO_id", "qualflg"))
+        str_cols=("GRACEFO_id", "qualflg"), product="SCA1B")
     t = np.asarray(cols["gps_time"], float)
     q = np.column_stack([np.asarray(cols[c], float) for c in
                          ("quatangle", "quaticoeff", "quatjcoeff", "quatkcoeff")]) \

@@ -78,7 +78,7 @@ def read_thr1b(path, start=None, stop=None) -> xr.Dataset:
 
     f, name = _open_source(path)
     with f:
-        hdr, _, _ = _read_header(f, name)
+        hdr, _, _ = _read_header(f, name, "THR1B")
     names, _ = _header_variables(hdr)
     labels = [n[len("on_time_"):] for n in names if n.startswith("on_time_")]
     if not labels:
@@ -89,7 +89,7 @@ def read_thr1b(path, start=None, stop=None) -> xr.Dataset:
         f"on_time_{lb}" for lb in labels]
     name, hdr, vattrs, cols, nrows, windowed = _named_table(
         path, start, stop, required, int_cols=("time_intg", "time_frac"),
-        str_cols=("time_ref", "GRACEFO_id", "qualflg"))
+        str_cols=("time_ref", "GRACEFO_id", "qualflg"), product="THR1B")
     intg = np.asarray(cols["time_intg"]).astype(np.int64)
     frac = np.asarray(cols["time_frac"]).astype(np.int64)
     bad = np.flatnonzero((frac < 0) | (frac >= 1_000_000))

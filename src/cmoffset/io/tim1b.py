@@ -51,7 +51,8 @@ def read_tim1b(path, start=None, stop=None) -> xr.Dataset:
     """
     ints = ("obctime", "TS_suppid", "rcvtime_intg", "rcvtime_frac", "first_icu_blknr", "final_icu_blknr")
     name, hdr, vattrs, cols, nrows, windowed = _named_table(
-        path, start, stop, TIM1B_COLUMNS, int_cols=ints, str_cols=("GRACEFO_id", "qualflg"))
+        path, start, stop, TIM1B_COLUMNS, int_cols=ints, str_cols=("GRACEFO_id", "qualflg"),
+        product="TIM1B")
     obc = np.asarray(cols["obctime"]).astype(np.int64)
     m = _window_mask(obc.astype(float), start, stop) if windowed else np.ones(nrows, bool)
     sel = np.flatnonzero(m)

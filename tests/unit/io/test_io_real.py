@@ -341,3 +341,64 @@ def test_simulated_flight_layouts_round_trip(tmp_path):
     level1.write_tim1b(tmp_path / "TIM1B.txt", o, o + np.array([0, 119e-9, -119e-9, 0, 0]))
     tb = io.read_tim1b(tmp_path / "TIM1B.txt")
     np.testing.assert_allclose(tb["rcv_time"].values - o, [0, 119e-9, -119e-9, 0, 0], rtol=0, atol=1e-7)
+
+
+# ---------------------------------------------------------------------- the product, first
+
+READERS = {"ACC1A": io.read_acc1a, "SCA1B": io.read_sca1b, "MAG1B": io.read_mag1b,
+           "THR1B": io.read_thr1b, "CLK1B": io.read_clk1b, "TIM1B": io.read_tim1b}
+
+
+def test_thr1b_given_to_the_acc1a_reader_is_named_as_thr1b(real_dir):
+    path = real_file(real_dir, "THR1B")
+    with pytest.raises(Level1FormatError) as e:
+        io.read_acc1a(path)
+    msg = str(e.value)
+    assert msg.startswith(f"{path}: this is a THR1B file, ACC1A expected")
+    assert "'GRACE-FO Level-1B Thruster Data'" in msg       # the header's title told
+    assert "prod_flag" not in msg and "num_records" not in msg   # before any column or count
+
+
+@pytest.mark.parametrize("given, expected", [(g, e) for g in sorted(READERS)
+                                               for e in sorted(READERS) if g != e])
+def test_every_reader_names_every_other_real_product(real_dir, given, expected):
+    with pytest.raises(Level1FormatError, match=f"this is an? {given} file, {expected} expected"):
+        READERS[expected](real_file(real_dir, given))
+
+
+def test_real_titles_name_their_products(real_dir):
+    import yaml
+
+    for f in sorted(real_dir.glob("*_04.txt")):
+        text = f.read_text()
+        hdr = yaml.safe_load(text[:text.index(io.END_OF_HEADER)])["header"]
+        assert io.header_product(hdr) == f.name[:5] == io.filename_product(f), f.name
+
+
+def test_a_header_without_a_title_is_judged_by_the_file_name(real_dir, tmp_path):
+    src = real_file(real_dir, "THR1B")
+    dst = tmp_path / src.name
+    dst.write_text(re.sub(r"\n    title: [^\n]*", "", src.read_text(), count=1))
+    with pytest.raises(Level1FormatError, match="this is a THR1B file, ACC1A expected "
+                                                r"\(by its file name"):
+        io.read_acc1a(dst)
+    # a name outside the mission's pattern and no title: nothing to judge, the reader goes on
+    # (and refuses the fragment for its own reasons)
+    anon = tmp_path / "thrusters.txt"
+    anon.write_text(dst.read_text())
+    with pytest.raises(Level1FormatError) as e:
+        io.read_acc1a(anon)
+    assert "expected" in str(e.value) and "THR1B file" not in str(e.value)
+
+
+def test_archive_member_is_judged_by_its_header(real_dir):
+    tgz = real_dir / "gracefo_1B_2023-06-01_RL04.ascii.noLRI.tgz"
+    with pytest.raises(Level1FormatError, match="this is a SCA1B file, MAG1B expected"):
+        io.read_mag1b(f"{tgz}::SCA1B_{DAY}_C_04.txt")
+
+
+def test_level1_table_checks_the_product_when_asked(real_dir):
+    act = real_dir / "ACT1B_2024-04-01_D_04.txt"
+    assert len(io.read_level1_table(act, product="ACT1B")[1]) == 0
+    with pytest.raises(Level1FormatError, match="this is an ACT1B file, ACC1A expected"):
+        io.read_level1_table(act, product="ACC1A")
