@@ -22,9 +22,11 @@
 # `cmoffset.workflow.report`. Outputs: `cm_offsets.csv` (methods acc, acc_cal, sca1b, jpl),
 # `comparison.csv` (acc−SCA1B and acc−JPL RMS per axis beside the paper's [9.6, 9.3, 7.9] and
 # [7.4, 3.8, 4.7] µm, C only), `trims.csv`, `cm_timeseries.csv`, `events.csv`, figures 2–7,
-# tables 1–2, `report.html`, `provenance.json`. Whether the results are simulated follows from the
-# sources recorded in the events' inputs. GRACE-FO D's accelerometer degraded about a month after
-# launch (paper §1.1): its events are solved, and flagged everywhere.
+# tables 1–2, `report.html`, `provenance.json`, and in the mission's own formats
+# `vcm_records.txt` (SOE `VCM` lines) and `trim_advice.csv` (the trim-mass move that nulls d).
+# Whether the results are simulated follows from the sources recorded in the events' inputs.
+# GRACE-FO D's accelerometer degraded about a month after launch (paper §1.1): its events are
+# solved, and flagged everywhere.
 
 # %% tags=["parameters"]
 # Parameters. The workflow passes every path this notebook reads or writes, and its config
@@ -59,6 +61,8 @@ from cmoffset.atomic import write_json_atomic, write_text_atomic
 from cmoffset.config import with_defaults
 from cmoffset.workflow.pipeline import notebook_config
 from cmoffset.io.jpl import read_jpl_table
+from cmoffset.io.soe import read_soe
+from cmoffset.mission import trim_advice, vcm
 
 cfg = notebook_config("aggregate", config_json, config_file)
 res = Path(results_dir)
@@ -146,6 +150,26 @@ for name, df in (("cm_offsets.csv", cm), ("comparison.csv", comparison), ("trims
     write_text_atomic(res / name, timeutil.with_time_scale(df, name).to_csv(index=False))
 for name, df in (("table1.csv", t1), ("table2.csv", t2)):
     write_text_atomic(figs / name, timeutil.with_time_scale(df, name).to_csv(index=False))
+
+# %% [markdown]
+# ## In the mission's own formats: SOE `VCM` records and the trim that nulls d
+#
+# `vcm_records.txt`: one TN-01 SOE `VCM` line per event and ACC method (`acc`, `acc_cal`):
+# `<gps_s>  GRACEC VCM 3  x y z  comment`, the event's epoch (GPS), d in metres (SRF), the 1σ in
+# the comment; it reads back with `cmoffset.io.soe.read_soe`. `trim_advice.csv`: per satellite,
+# the MTEA trim-mass move per axis (mm and MTE steps, with σ) that brings d at its last event to
+# zero, beside the commanded and estimated jumps of every past trim; the µm-per-mm ratio κ is
+# measured from the trims (their own mm, else the SOE's MTEA moves), its value and spread on every
+# row.
+
+# %%
+soe_records = read_soe(soe_path).records if soe_path else None
+n_vcm = vcm.write_vcm_records(res / "vcm_records.txt", cm)
+advice = trim_advice.trim_advice_table(cm, trims, trims_tab, soe_records)
+write_text_atomic(res / "trim_advice.csv", timeutil.with_time_scale(advice, "trim_advice.csv").to_csv(index=False))
+print(f"{n_vcm} VCM records; kappa per satellite:",
+      advice.drop_duplicates("satellite").set_index("satellite")[["um_per_mm", "sigma_um_per_mm", "ratio_from"]].to_dict("index"))
+advice[advice["kind"] == "advice"]
 
 # %% [markdown]
 # ## Fig. 6: the CoM offset over the mission, one column per satellite

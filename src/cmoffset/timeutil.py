@@ -176,7 +176,7 @@ def gps_to_datetime64(t_gps) -> np.ndarray:
 #: starts and stops are on the GPS scale (no leap seconds: 18 s ahead of UTC since 2017); trim
 #: dates (paper Table 2) are UTC calendar days. The written file says so in a last column.
 TIME_SCALES = {"cm_offsets.csv": "GPS", "cm_timeseries.csv": "GPS", "events.csv": "GPS", "index.csv": "GPS",
-               "trims.csv": "UTC", "table2.csv": "UTC"}
+               "trims.csv": "UTC", "table2.csv": "UTC", "trim_advice.csv": "UTC"}
 
 
 def with_time_scale(df, name: str):

@@ -7,11 +7,13 @@ error with the reported, residual-correlation-aware σ).
 
 import json
 
+import numpy as np
 import pandas as pd
 
 def test_results_contract(smoke_run):
     res = smoke_run / "results"
-    for name in ("events.csv", "cm_offsets.csv", "comparison.csv", "trims.csv", "report.html", "cm_timeseries.csv"):
+    for name in ("events.csv", "cm_offsets.csv", "comparison.csv", "trims.csv", "report.html", "cm_timeseries.csv",
+                 "vcm_records.txt", "trim_advice.csv"):
         assert (res / name).stat().st_size > 0, name
     for fig in ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7"):
         for ext in ("png", "pdf"):
@@ -22,7 +24,7 @@ def test_results_contract(smoke_run):
     # every table with time columns names their scale (epochs GPS, trim dates UTC days)
     assert set(cm["time_scale"]) == {"GPS"}
     for name, scale in (("events.csv", "GPS"), ("cm_timeseries.csv", "GPS"), ("events/index.csv", "GPS"),
-                        ("trims.csv", "UTC"), ("figures/table2.csv", "UTC")):
+                        ("trims.csv", "UTC"), ("figures/table2.csv", "UTC"), ("trim_advice.csv", "UTC")):
         tab = pd.read_csv(res / name)
         assert list(tab.columns)[-1] == "time_scale" and set(tab["time_scale"]) <= {scale}, name
     assert "time_scale" not in pd.read_csv(res / "comparison.csv").columns
@@ -69,6 +71,61 @@ def test_estimate_within_three_sigma_of_truth(smoke_run):
     for i, ax in enumerate("xyz"):
         err = acc[f"{ax}_um"] - t["d_srf_m"][i] * 1e6
         assert abs(err) < 3 * acc[f"sigma_{ax}_um"], (ax, err, acc[f"sigma_{ax}_um"])
+
+
+def test_vcm_records_equal_cm_offsets_to_the_printed_digits(smoke_run):
+    """vcm_records.txt, read by the project's SOE reader and by a plain split(), holds the acc and
+    acc_cal offsets of cm_offsets.csv: the epoch's GPS second, metres to their 9 decimals."""
+    from cmoffset.io.soe import read_soe
+    from cmoffset.timeutil import iso_to_gps
+
+    res = smoke_run / "results"
+    cm = pd.read_csv(res / "cm_offsets.csv")
+    want = cm[cm["method"].isin(["acc", "acc_cal"])].reset_index(drop=True)
+    assert len(want) == 2 and want[["x_um", "y_um", "z_um"]].notna().all().all()
+    soe = read_soe(res / "vcm_records.txt")
+    lines = (res / "vcm_records.txt").read_text().splitlines()
+    assert not soe.unparsed and len(soe.records) == len(lines) == len(want)
+    for line, rec, (_, row) in zip(lines, soe.records.itertuples(), want.iterrows()):
+        f = line.split()
+        assert f[:4] == [f[0], "GRACEC", "VCM", "3"] and float(f[0]) == rec.time == iso_to_gps(row["epoch"])
+        for k, a in enumerate("xyz"):
+            assert float(f[4 + k]) == rec.values[k]
+            assert abs(rec.values[k] * 1e6 - row[f"{a}_um"]) <= 0.5e-3 * (1 + 1e-9), (a, rec.values[k], row[f"{a}_um"])
+        assert f"CoM offset {row['method']} event {row['event_id']}" in rec.comment
+
+
+def test_trim_advice_nulls_the_simulated_truth_within_its_sigma(smoke_run):
+    """At the (only) event, with the trims that follow it added, the advised MTEA move leaves of the
+    simulated truth less than 3σ (σ of the move, in µm) on every SRF axis."""
+    from cmoffset.timeutil import iso_to_gps
+
+    res = smoke_run / "results"
+    truth = json.loads((smoke_run / "data" / "synthetic" / "truth.json").read_text())
+    adv = pd.read_csv(res / "trim_advice.csv")
+    rows = adv[adv["kind"] == "advice"].set_index("axis")
+    assert list(rows.index) == ["X", "Y", "Z"] and set(rows["method"]) == {"acc_cal"}
+    eid = rows["events"].iloc[0]
+    ev = {e["event_id"]: e for e in truth["events"]}[eid]
+    t_ev = iso_to_gps(pd.read_csv(res / "cm_offsets.csv").set_index("event_id").loc[eid, "epoch"].iloc[0])
+    d = np.array(ev["d_srf_m"]) * 1e6
+    for tr in truth["trims_by_satellite"]["C"]:
+        if tr["t_gps"] > t_ev:
+            d["XYZ".index(tr["axis"])] += tr["amount_um"]
+    # kappa from the simulated SOE's MTEA moves (written to 0.1 mm): the simulator's 8.3 um/mm
+    # (cmoffset.simulate.mission.TRIM_UM_PER_MM) within 3 times the spread of the pairs
+    from cmoffset.simulate.mission import TRIM_UM_PER_MM
+
+    kappa = rows["um_per_mm"].iloc[0]
+    assert rows["n_ratio_pairs"].iloc[0] == 4 and "MTEA" in rows["ratio_from"].iloc[0]
+    assert abs(kappa - TRIM_UM_PER_MM) < 3 * rows["sigma_um_per_mm"].iloc[0]
+    for i, a in enumerate("XYZ"):
+        r = rows.loc[a]
+        left = d[i] + r["commanded_um"]
+        assert abs(left) < 3 * r["sigma_mm"] * kappa, (a, left, r["sigma_mm"] * kappa)
+    past = adv[adv["kind"] == "past trim"]
+    assert len(past) == len(pd.read_csv(res / "trims.csv"))
+    assert past["move_mm"].notna().all() and past["note"].str.contains("MTEA").all()
 
 
 def test_the_run_forks_its_kernels_from_one_server(smoke_run):

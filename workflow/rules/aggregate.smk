@@ -2,7 +2,7 @@
 
 AGGREGATE_OUTPUTS = (
     [str(RES / f) for f in ("events.csv", "cm_offsets.csv", "comparison.csv", "trims.csv", "report.html",
-                            "provenance.json", "cm_timeseries.csv")]
+                            "provenance.json", "cm_timeseries.csv", "vcm_records.txt", "trim_advice.csv")]
     + [str(RES / "figures" / f"{f}.{ext}") for f in FIGS for ext in ("png", "pdf")]
     + [str(RES / "figures" / t) for t in ("table1.csv", "table2.csv")]
 )

@@ -24,6 +24,7 @@ REPORT_ITEMS = {
     "trims": ("trims", "commanded vs estimated jumps across the trims"),
     "trims_sce": ("SCE trims", "the trims the operators' log states, per UTC day and axis, with their checks"),
     "cm_timeseries": ("d(t)", "smoothed CoM offset time series"),
+    "trim_advice": ("trim advice", "the MTEA move that nulls d at the last event, beside the past trims"),
 }
 
 
