@@ -219,11 +219,46 @@ def stop_kernel_server(log):
         _KERNEL_SERVER.clear()
 
 
+def _aggregate_in_run():
+    """Whether this run's DAG holds the aggregate (its results are then the run's verdict)."""
+    try:
+        return any(job.rule.name == "aggregate" for job in workflow.dag.jobs)
+    except AttributeError:
+        return True
+
+
+def print_verdict(log, final):
+    """onsuccess/onerror: the run's verdict on the terminal and in Snakemake's log
+    (cmoffset.workflow.verdict): events found, with data, solved, failed (first reason of each),
+    the missing days, where the report is. Returns it (``why_failed``: why the run fails)."""
+    from cmoffset.workflow.verdict import run_verdict
+
+    logs = [log] if isinstance(log, str) else list(log or [])
+    source = config["source"] + (f" {config['local_root']}" if config["source"] == "local" else "")
+    verdict = run_verdict(RES, config.get("start"), config.get("end"), final=final,
+                          log_file=logs[0] if logs else None, source=source)
+    text = "\n".join(verdict.lines) + "\n"
+    print(text, end="", file=sys.stderr, flush=True)
+    for path in logs[:1]:
+        try:
+            with open(path, "a") as fh:
+                fh.write(text)
+        except OSError:
+            pass
+    return verdict
+
+
 onstart:
     start_kernel_server(log)
 
 onsuccess:
     stop_kernel_server(log)
+    # a run that reached the aggregate and solved no event fails, saying why (its last line)
+    if print_verdict(log, final=_aggregate_in_run()).why_failed:
+        sys.exit(1)
 
 onerror:
     stop_kernel_server(log)
+    # what is known of the events, when the run got as far as reading them
+    if (RES / "events" / "index.csv").is_file():
+        print_verdict(log, final=False)

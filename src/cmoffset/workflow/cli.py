@@ -368,6 +368,32 @@ def cmd_windows(args, cfg) -> None:
     write_json_atomic(args.status, status)
 
 
+def cmd_verdict(args, cfg) -> int:
+    """Print the verdict of the run whose results are in ``--results`` (:mod:`cmoffset.workflow.verdict`).
+
+    The lines the Snakefile prints at the end of a run: events found, with data, solved, failed
+    with the first reason of each, the missing days, where the report is.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``results`` (default: the config's ``results``).
+    cfg : dict
+        The configuration (``start``, ``end``, ``source``, ``local_root``, ``results``).
+
+    Returns
+    -------
+    int
+        1 when no event was solved (the last line says why), else 0.
+    """
+    from cmoffset.workflow.verdict import run_verdict
+
+    source = cfg["source"] + (f" {cfg.get('local_root')}" if cfg["source"] == "local" else "")
+    verdict = run_verdict(args.results or cfg["results"], cfg.get("start"), cfg.get("end"), source=source)
+    print("\n".join(verdict.lines))
+    return 1 if verdict.why_failed else 0
+
+
 def main(argv=None) -> int:
     """Run one step: ``python -m cmoffset.workflow.cli <step> [options]``.
 
@@ -380,7 +406,7 @@ def main(argv=None) -> int:
     -------
     int
         0 on success, 1 after a :class:`cmoffset.errors.CmoffsetError` (logged, and printed
-        as one line on stderr).
+        as one line on stderr), or the status the step returns.
     """
     parser = argparse.ArgumentParser(prog="cmoffset", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true")
@@ -422,6 +448,10 @@ def main(argv=None) -> int:
     p.add_argument("--status", required=True, help="windows.json: status and reason")
     p.set_defaults(func=cmd_windows, step="windows")
 
+    p = sub.add_parser("verdict", help="what became of the run's events (as printed at the end of a run)")
+    p.add_argument("--results", default=None, help="the run's results folder (default: the config's results)")
+    p.set_defaults(func=cmd_verdict, step="verdict")
+
     for p in sub.choices.values():
         p.add_argument("--config", default="config.yaml", help="config file (default: config.yaml)")
         p.add_argument("--config-json", default=None,
@@ -444,13 +474,13 @@ def main(argv=None) -> int:
             cfg = scoped_config(args.step, args.config_json, args.ops_json)
         else:
             cfg = load_validated_config(args.config)
-        args.func(args, cfg)
+        status = args.func(args, cfg)
     except CmoffsetError as exc:
         log.error("%s: %s", type(exc).__name__, exc)
         # one line on the terminal (the rule's log has the details)
         print(f"cmoffset {args.step}: error: {exc}", file=sys.stderr)
         return 1
-    return 0
+    return int(status or 0)     # a step may return its exit status (verdict, plan)
 
 
 if __name__ == "__main__":
