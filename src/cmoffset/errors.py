@@ -49,7 +49,25 @@ class MissingDataError(FetchError):
 
 
 class OfflineError(FetchError):
-    """The data host cannot be reached at all."""
+    """The data host cannot be reached at all.
+
+    Parameters
+    ----------
+    message : str
+        What failed and the offline alternatives.
+    host : str, optional
+        The host that could not be reached (``self.host``).
+    url : str, optional
+        The URL asked for (``self.url``).
+    reason : str, optional
+        The last connection failure, e.g. ``cannot connect ([Errno 111] Connection refused)``
+        (``self.reason``).
+    """
+
+    def __init__(self, message: str = "", host: str | None = None, url: str | None = None,
+                 reason: str | None = None):
+        super().__init__(message)
+        self.host, self.url, self.reason = host, url, reason
 
 
 class Level1ChangedError(CmoffsetError, RuntimeError):

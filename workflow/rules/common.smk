@@ -248,7 +248,51 @@ def print_verdict(log, final):
     return verdict
 
 
+def watch_offline(log):
+    """onstart: the run's offline record beside Snakemake's log (cmoffset.sources.offline: a step
+    that cannot reach the host records it there and prints nothing), and a filter on Snakemake's
+    terminal handler that, once a step has recorded one, leaves Snakemake's reports of the failed
+    jobs (RuleException, CalledProcessError, the restarts) to the log file alone."""
+    import logging as _logging
+    from snakemake.logging import logger as _smk_logger
+    from cmoffset.sources.offline import OFFLINE_MARKER_ENV
+
+    logs = [log] if isinstance(log, str) else list(log or [])
+    marker = Path(f"{logs[0]}.offline") if logs else RES / "logs" / f"offline.{os.getpid()}.jsonl"
+    marker.unlink(missing_ok=True)
+    os.environ[OFFLINE_MARKER_ENV] = str(marker.resolve())
+
+    class _TerminalQuietOffline(_logging.Filter):
+        def filter(self, record):
+            return not marker.is_file()
+
+    for handler in _smk_logger.handlers:
+        if getattr(handler, "name", "") == "DefaultStreamHandler":
+            handler.addFilter(_TerminalQuietOffline())
+
+
+def print_offline(log):
+    """onerror: the run's one offline line (host, documents, the way out), when a step recorded one.
+    Returns whether it did."""
+    from cmoffset.sources.offline import offline_line, offline_marker, recorded_offline
+
+    entries = recorded_offline(offline_marker())
+    if not entries:
+        return False
+    logs = [log] if isinstance(log, str) else list(log or [])
+    line = offline_line(entries, logs[0] if logs else None)
+    print(line, file=sys.stderr, flush=True)
+    for path in logs[:1]:
+        try:
+            with open(path, "a") as fh:
+                fh.write(line + "\n")
+        except OSError:
+            pass
+    return True
+
+
 onstart:
+    watch_offline(log)
     start_kernel_server(log)
 
 onsuccess:
@@ -259,6 +303,7 @@ onsuccess:
 
 onerror:
     stop_kernel_server(log)
-    # what is known of the events, when the run got as far as reading them
-    if (RES / "events" / "index.csv").is_file():
+    # offline: one line for the whole run; else what is known of the events, when the run got
+    # as far as reading them
+    if not print_offline(log) and (RES / "events" / "index.csv").is_file():
         print_verdict(log, final=False)

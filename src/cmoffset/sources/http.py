@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from cmoffset.version import __version__
 from cmoffset.errors import ConfigError, FetchError, MissingDataError, OfflineError
+from cmoffset.sources.offline import found_offline
 from cmoffset.sources.cache import _remove, record_identity
 from cmoffset.sources.verify import _CHUNK, CorruptFileError, verify_archive
 
@@ -194,6 +195,12 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
     retries, backoff = settings["retries"], settings["backoff_s"]
     reasons: list[str] = []
     reached = False
+    host = urlsplit(url).netloc
+    if found_offline(host):
+        # another step of this run found the host unreachable: not tried again
+        raise OfflineError(f"cannot reach {host}: {url} not tried (another step of this run found the "
+                           f"host unreachable). {OFFLINE_HINT}", host=host, url=url,
+                           reason="found unreachable by another step of this run")
     for attempt in range(1, retries + 1):
         if cancel is not None and cancel.is_set():
             raise FetchError(f"{url}: cancelled (another download found the host unreachable)")
@@ -213,7 +220,8 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
                 _remove(part)
                 raise OfflineError(f"cannot reach {urlsplit(url).netloc}: {url}: {exc.reason}; "
                                    f"not retried (the host is unknown or refuses connections). "
-                                   f"{OFFLINE_HINT}") from exc
+                                   f"{OFFLINE_HINT}", host=urlsplit(url).netloc, url=url,
+                                   reason=exc.reason) from exc
         except CorruptFileError as exc:
             reached = True
             reasons.append(f"corrupt content ({exc.__cause__ or exc})")
@@ -226,9 +234,9 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
                 cancel.wait(delay)
             else:
                 time.sleep(delay)
-    host = urlsplit(url).netloc
     if not reached:
         raise OfflineError(f"cannot reach {host}: {url} failed {retries} times "
-                           f"({_summary(reasons)}). {OFFLINE_HINT}")
+                           f"({_summary(reasons)}). {OFFLINE_HINT}", host=host, url=url,
+                           reason=reasons[-1] if reasons else None)
     raise FetchError(f"{url}: gave up after {retries} attempts: {_summary(reasons)}")
 

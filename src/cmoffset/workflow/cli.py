@@ -4,7 +4,9 @@ Each step gets from its rule exactly the config it reads (``--config-json``, the
 :data:`cmoffset.workflow.provenance.STEP_CONFIG` that the rule also tracks in ``params:``; its
 operational keys in ``--ops-json``), does one thing, and writes its output atomically. By
 hand, ``--config config.yaml`` reads and validates a whole config file instead. The log goes
-to ``--log`` (the rule's log file); an error is also printed, as one line, to the terminal.
+to ``--log`` (the rule's log file); an error is also printed, as one line, to the terminal
+(an unreachable host inside a Snakemake run is recorded instead, and the run prints one line
+for all its steps at its end: :mod:`cmoffset.sources.offline`).
 The logic lives in the library modules; this file is plumbing.
 """
 
@@ -20,7 +22,7 @@ from typing import TYPE_CHECKING
 
 from cmoffset.atomic import write_json_atomic, write_text_atomic
 from cmoffset.config import load_validated_config, with_defaults
-from cmoffset.errors import CmoffsetError
+from cmoffset.errors import CmoffsetError, OfflineError
 from cmoffset.timeutil import gps_to_iso, with_time_scale
 
 if TYPE_CHECKING:
@@ -477,6 +479,10 @@ def main(argv=None) -> int:
         status = args.func(args, cfg)
     except CmoffsetError as exc:
         log.error("%s: %s", type(exc).__name__, exc)
+        from cmoffset.sources.offline import record_offline
+
+        if isinstance(exc, OfflineError) and record_offline(exc, args.step):
+            return 1    # inside a Snakemake run: its onerror prints the run's one offline line
         # one line on the terminal (the rule's log has the details)
         print(f"cmoffset {args.step}: error: {exc}", file=sys.stderr)
         return 1
