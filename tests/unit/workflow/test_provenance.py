@@ -87,7 +87,9 @@ def _all_step_digests():
 @pytest.mark.parametrize("module, expected", [
     ("workflow/report.py", {"aggregate"}),
     ("estimator/windows.py", {"windows"}),
-    ("io/soe.py", {"events", "simulate_mission"}),   # the simulator writes the SOE, the events step checks MTEA
+    # the simulator writes the SOE, the events step checks MTEA, the aggregate reads the MTEA
+    # moves (the trim advice's µm-per-mm ratio)
+    ("io/soe.py", {"events", "simulate_mission", "aggregate"}),
     ("io/sce.py", {"events", "simulate_mission"}),   # the events come from the SCE, the simulator writes it
     ("io/jpl.py", {"aggregate", "simulate_mission"}),   # the JPL table: paired in the aggregate, simulated
     ("simulate/orbit.py", {"simulate_mission"}),
