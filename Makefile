@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 CORES  ?= 2
 SNAKE  := $(BIN)/snakemake --profile workflow/profiles/default --cores $(CORES)
 
-.PHONY: help venv demo test test-fast test-all smoke reproduce lab bench lint clean-results slurm-test
+.PHONY: help venv demo test test-fast test-all smoke reproduce plan verdict lab bench lint clean-results slurm-test
 
 help:
 	@echo "make demo       simulated mission, 25 events, figures and report (offline)"
@@ -15,6 +15,8 @@ help:
 	@echo "make test-all   every test, the Monte Carlo accuracy and calibration tests included (tens of minutes)"
 	@echo "make smoke      one simulated event end to end"
 	@echo "make reproduce  real GRACE-FO data from GFZ ISDC (downloads, see README)"
+	@echo "make plan       what a run would fetch and do: events, days, archives, cache, bytes (no download)"
+	@echo "make verdict    what became of the last run's events (as printed at its end)"
 	@echo "make lab        JupyterLab on notebooks/"
 	@echo "make bench      benchmarks (print ratios)"
 	@echo "make lint       ruff, and snakemake --lint on the workflow"
@@ -39,6 +41,15 @@ demo: $(STAMP)
 
 reproduce: $(STAMP)
 	$(SNAKE) --config source=isdc
+
+# what a run would do, before it does it (no Level-1 download): `make plan`, or e.g.
+# `make plan CONFIG="source=local local_root=/data/mirror"` (top-level keys, as snakemake --config)
+plan: $(STAMP)
+	$(BIN)/python -m cmoffset.workflow.cli plan --config config.yaml $(foreach c,$(CONFIG),--set $(c))
+
+# the verdict of the last run, as printed at its end (exit status 1 when it solved no event)
+verdict: $(STAMP)
+	$(BIN)/python -m cmoffset.workflow.cli verdict --config config.yaml $(foreach c,$(CONFIG),--set $(c))
 
 smoke: $(STAMP)
 	$(BIN)/python -m pytest -q tests/workflow/test_smoke.py

@@ -107,6 +107,7 @@ class MirrorServer:
     def __init__(self, root):
         self.root = Path(root).resolve()
         self.requests: Counter = Counter()
+        self.heads: Counter = Counter()       # HEAD requests (sizes asked, nothing sent)
         self.faults: dict[str, dict] = {}
         self.in_flight = 0
         self.max_in_flight = 0
@@ -167,6 +168,18 @@ class MirrorServer:
                 self.end_headers()
                 self.wfile.write(body)
                 self.wfile.flush()
+
+            def do_HEAD(self):  # noqa: N802 (http.server API): the size, no body, no fault
+                path = unquote(urlsplit(self.path).path)
+                rel = path[len(PREFIX) + 1:].strip("/") if path.startswith(PREFIX + "/") else ""
+                with server._lock:
+                    server.heads[rel] += 1
+                target = (server.root / rel).resolve()
+                found = bool(rel) and server.root in target.parents and target.is_file()
+                self.send_response(200 if found else 404)
+                self.send_header("Content-Type", "application/octet-stream")
+                self.send_header("Content-Length", str(target.stat().st_size if found else 0))
+                self.end_headers()
 
             def do_GET(self):  # noqa: N802 (http.server API)
                 with server._lock:

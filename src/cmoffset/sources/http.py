@@ -149,6 +149,48 @@ def _summary(reasons: list[str]) -> str:
     return "; ".join(r if n == 1 else f"{r} (x{n})" for r, n in counts.items())
 
 
+def remote_size(session, url: str, timeout_s: float = 10.0) -> dict:
+    """The size of a remote file as its server states it, without downloading it.
+
+    A HEAD request (its ``Content-Length``); a server that refuses HEAD (405, 501) is asked by a
+    GET whose body is not read. Nothing is written.
+
+    Parameters
+    ----------
+    session : requests.Session
+        The HTTP session (`make_session`).
+    url : str
+        The file's URL.
+    timeout_s : float, optional
+        Connect and read timeout (s); default 10.
+
+    Returns
+    -------
+    dict
+        ``status``: ``ok`` (``bytes``: the stated size, or None without a ``Content-Length``),
+        ``missing`` (404 or 410: no such file; ``code``), ``unreachable`` (no answer; ``reason``)
+        or ``error`` (another HTTP status; ``code``).
+    """
+    def answer(resp):
+        code = resp.status_code
+        if code in (404, 410):
+            return {"status": "missing", "code": code, "bytes": None}
+        if code >= 400:
+            return {"status": "error", "code": code, "bytes": None}
+        length = resp.headers.get("Content-Length")
+        return {"status": "ok", "code": code, "bytes": int(length) if length and length.isdigit() else None}
+
+    try:
+        resp = session.head(url, timeout=timeout_s, allow_redirects=True)
+        resp.close()
+        if resp.status_code in (405, 501):
+            with session.get(url, timeout=timeout_s, stream=True) as resp:
+                return answer(resp)
+        return answer(resp)
+    except requests.exceptions.RequestException as exc:
+        return {"status": "unreachable", "reason": _root_cause(exc), "bytes": None}
+
+
 def download_to_cache(session, url: str, dest, settings: dict, verify=verify_archive,
                       cancel: threading.Event | None = None) -> Path:
     """Download ``url`` to ``dest`` atomically, with verification and retries.

@@ -379,7 +379,7 @@ def cmd_verdict(args, cfg) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        ``results`` (default: the config's ``results``).
+        ``results`` (default: the config's ``results``), ``set`` (``KEY=VALUE`` overrides).
     cfg : dict
         The configuration (``start``, ``end``, ``source``, ``local_root``, ``results``).
 
@@ -390,10 +390,79 @@ def cmd_verdict(args, cfg) -> int:
     """
     from cmoffset.workflow.verdict import run_verdict
 
+    cfg = config_with_overrides(cfg, args.set)
     source = cfg["source"] + (f" {cfg.get('local_root')}" if cfg["source"] == "local" else "")
     verdict = run_verdict(args.results or cfg["results"], cfg.get("start"), cfg.get("end"), source=source)
     print("\n".join(verdict.lines))
     return 1 if verdict.why_failed else 0
+
+
+def config_with_overrides(cfg: dict, items) -> dict:
+    """``cfg`` with ``KEY=VALUE`` overrides of top-level keys (values read as YAML, as
+    ``snakemake --config`` reads them), validated again.
+
+    Parameters
+    ----------
+    cfg : dict
+        The validated configuration.
+    items : list of str
+        ``KEY=VALUE`` strings (none: ``cfg`` itself).
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    cmoffset.errors.ConfigError
+        An item without ``=``, or a value the schema refuses.
+    """
+    if not items:
+        return cfg
+    import yaml
+
+    from cmoffset.config import validate_config
+    from cmoffset.errors import ConfigError
+
+    raw = dict(cfg)
+    for item in items:
+        key, sep, value = str(item).partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
+        raw[key.strip()] = yaml.safe_load(value)
+    return validate_config(raw)
+
+
+def cmd_plan(args, cfg) -> int:
+    """Print what a run would do, without downloading Level-1 data (:mod:`cmoffset.workflow.plan`).
+
+    The events the log gives between ``start`` and ``end``, per event the UTC days and daily
+    archives it needs, what of them is already at hand, and the bytes to fetch (the source's
+    listing where it answers, else an estimate labelled as one).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``set`` (``KEY=VALUE`` overrides of top-level config keys, as ``snakemake --config``),
+        ``json`` (print the plan as JSON instead).
+    cfg : dict
+        The configuration (``--config``).
+
+    Returns
+    -------
+    int
+        0.
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        A bad override, no log, or the events step failed (``main`` prints it as one line).
+    """
+    from cmoffset.workflow.plan import plan_json, plan_lines, run_plan
+
+    plan = run_plan(config_with_overrides(cfg, args.set))
+    print(plan_json(plan) if args.json else "\n".join(plan_lines(plan)))
+    return 0
 
 
 def main(argv=None) -> int:
@@ -450,8 +519,16 @@ def main(argv=None) -> int:
     p.add_argument("--status", required=True, help="windows.json: status and reason")
     p.set_defaults(func=cmd_windows, step="windows")
 
+    p = sub.add_parser("plan", help="what a run would do: events, days, archives, what is cached, bytes to fetch")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a top-level config key (as snakemake --config), repeatable")
+    p.add_argument("--json", action="store_true", help="print the plan as JSON")
+    p.set_defaults(func=cmd_plan, step="plan")
+
     p = sub.add_parser("verdict", help="what became of the run's events (as printed at the end of a run)")
     p.add_argument("--results", default=None, help="the run's results folder (default: the config's results)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a top-level config key (as snakemake --config), repeatable")
     p.set_defaults(func=cmd_verdict, step="verdict")
 
     for p in sub.choices.values():
