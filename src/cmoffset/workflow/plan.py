@@ -13,7 +13,6 @@ file (TN-01a_SCE.txt, into the document cache the run reuses) and says so.
 from __future__ import annotations
 
 import json
-import logging
 import tempfile
 from pathlib import Path
 
@@ -80,7 +79,7 @@ def plan_events(cfg: dict, log_path) -> pd.DataFrame:
     """The events the run's events step gives from ``log_path`` (between ``start`` and ``end``).
 
     Runs that step (``python -m cmoffset.workflow.cli events``, with the config its rule gives
-    it) into a scratch folder that is removed afterwards.
+    it, in a process of its own) into a scratch folder that is removed afterwards.
 
     Parameters
     ----------
@@ -100,29 +99,24 @@ def plan_events(cfg: dict, log_path) -> pd.DataFrame:
     cmoffset.errors.CmoffsetError
         The events step failed for another reason than finding no event (its log's last line).
     """
-    from cmoffset.workflow import cli
+    import subprocess
+    import sys
+
     from cmoffset.workflow import provenance as prov
 
-    root = logging.getLogger()
-    handlers, level = root.handlers[:], root.level
     with tempfile.TemporaryDirectory(prefix="cmoffset-plan-") as tmp:
         t = Path(tmp)
-        try:
-            code = cli.main(["events", "--sce", str(log_path), "--out", str(t / "index.csv"),
-                             "--trims-out", str(t / "trims.csv"), "--report", str(t / "sce.json"),
-                             "--config-json", prov.canonical_json(prov.step_config(cfg, "events")),
-                             "--log", str(t / "events.log")])
-        finally:        # the step logs to its own file: the caller's logging as it was
-            for h in root.handlers:
-                if h not in handlers:
-                    h.close()
-            root.handlers[:] = handlers
-            root.setLevel(level)
-        if code != 0:
+        # the step's own command line, as its rule runs it
+        proc = subprocess.run(
+            [sys.executable, "-m", "cmoffset.workflow.cli", "events", "--sce", str(log_path),
+             "--out", str(t / "index.csv"), "--trims-out", str(t / "trims.csv"), "--report", str(t / "sce.json"),
+             "--config-json", prov.canonical_json(prov.step_config(cfg, "events")), "--log", str(t / "events.log")],
+            capture_output=True, text=True)
+        if proc.returncode != 0:
             text = (t / "events.log").read_text() if (t / "events.log").is_file() else ""
             if "no CoM calibration campaign" in text:
                 return pd.DataFrame(columns=["event_id", "satellite", "start", "stop", "start_gps", "stop_gps"])
-            last = [ln for ln in text.splitlines() if "ERROR" in ln][-1:] or ["(no log)"]
+            last = [ln for ln in text.splitlines() if "ERROR" in ln][-1:] or [proc.stderr.strip()[-300:]]
             raise CmoffsetError(f"the events step failed on {log_path}: {last[0]}")
         return pd.read_csv(t / "index.csv")
 

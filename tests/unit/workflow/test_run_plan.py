@@ -78,3 +78,11 @@ def test_make_plan_passes_the_config_overrides_to_the_cli():
     line = next(ln for ln in out.splitlines() if "cmoffset.workflow.cli plan" in ln)
     assert line.endswith("-m cmoffset.workflow.cli plan --config config.yaml --set source=local "
                          "--set local_root=/data/m")
+
+
+def test_plan_of_a_span_without_events_says_so(real_dir, tmp_path):
+    mirror = tmp_path / "mirror"
+    mirror.mkdir()
+    shutil.copy(real_dir / "TN-01a_SCE_2018-05_2019-06.txt", mirror / "TN-01a_SCE.txt")
+    plan = run_plan(_cfg(tmp_path, source="local", local_root=str(mirror), start="2021-01-01", end="2021-02-01"))
+    assert plan["events"] == [] and plan["note"] == "the log gives no CoM calibration event of C in [start, end]"
