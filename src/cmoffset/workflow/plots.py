@@ -14,10 +14,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from cmoffset.atomic import write_figure_atomic  # noqa: E402
-from cmoffset.timeutil import iso_to_gps, gps_to_datetime64, utc_to_gps  # noqa: E402
+from cmoffset.timeutil import gps_to_datetime64  # noqa: E402
 
 AXES = ("x", "y", "z")
-COLORS = {"acc": "#1f77b4", "acc_cal": "#9467bd", "series": "#9467bd", "sca1b": "#d62728", "jpl": "#2ca02c", "truth": "0.3", "raw": "0.65"}
+COLORS = {"acc": "#1f77b4", "acc_cal": "#ff7f0e", "series": "#9467bd", "sca1b": "#d62728", "jpl": "#2ca02c", "truth": "0.3", "raw": "0.65"}
 # Constrained layout (labels, titles and legends kept inside the figure when it is drawn) in
 # place of a tight bounding box at saving: that costs a second full draw of every figure per file,
 # 40 % of the time of a save.
@@ -122,16 +122,55 @@ def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=Fal
     matplotlib.figure.Figure
     """
     fig, axs = plt.subplots(3, 1, figsize=(6.5, 6.5), sharex=True)
+    freq = np.asarray(freq, float)
     for i, ax in enumerate(axs):
-        ax.loglog(freq[1:], np.sqrt(psd_before[1:, i]), color=COLORS["raw"], lw=0.8, label="before filtering")
-        ax.loglog(freq[1:], np.sqrt(psd_after[1:, i]), color=COLORS["acc"], lw=0.9, label="after filtering")
+        before = np.sqrt(np.asarray(psd_before, float)[1:, i])
+        after = np.sqrt(np.asarray(psd_after, float)[1:, i])
+        ax.loglog(freq[1:], before, color=COLORS["raw"], lw=0.8, label="before filtering")
+        ax.loglog(freq[1:], after, color=COLORS["acc"], lw=0.9, label="after filtering")
         ax.axvline(f_mark_hz, color="k", ls=":", lw=0.8)
         ax.set_ylabel(f"{AXES[i]}$_{{{frame}}}$ [m/s²/√Hz]")
-    axs[0].legend(loc="upper right")
-    axs[0].text(f_mark_hz, axs[0].get_ylim()[1], f" {1e3 * f_mark_hz:.0f} mHz", va="top", fontsize=7)
+        lo_hi = passband_limits(freq[1:], before, after, f_mark_hz)
+        if lo_hi is not None:
+            ax.set_ylim(*lo_hi)
+    # the legend above the panels, off the traces
+    axs[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=2, fontsize=7, frameon=False)
+    axs[0].annotate(f" {1e3 * f_mark_hz:.0f} mHz", (f_mark_hz, 0.97), xycoords=("data", "axes fraction"),
+                    va="top", fontsize=7)
     axs[-1].set_xlabel("frequency [Hz]")
-    axs[0].set_title(_title(f"Fig. 2 Linear acceleration spectral density {label}", simulated), wrap=True)
+    axs[0].set_title(_title(f"Fig. 2 Linear acceleration spectral density {label}", simulated), wrap=True, pad=16)
     return fig
+
+
+def passband_limits(freq, before, after, f_mark_hz, decades_below: float = 1.5):
+    """y-limits of a spectrum panel that keep the passband in view: from the filtered spectrum's
+    floor around the manoeuvre frequency (a decade and a half below its lowest value within a
+    factor 3 of ``f_mark_hz``) to above the unfiltered spectrum's highest value, so the stop band's
+    ~1e-18 does not set the range.
+
+    Parameters
+    ----------
+    freq : array_like
+        Frequencies [Hz] (no zero).
+    before, after : array_like
+        √PSD before and after the filter, same length.
+    f_mark_hz : float
+        The manoeuvre frequency [Hz].
+    decades_below : float, optional
+        How far below the passband's lowest value the axis goes (decades).
+
+    Returns
+    -------
+    tuple of float or None
+        ``(bottom, top)``; None when the passband holds no finite positive value.
+    """
+    f = np.asarray(freq, float)
+    a, b = np.asarray(after, float), np.asarray(before, float)
+    band = (f >= f_mark_hz / 3) & (f <= f_mark_hz * 3) & np.isfinite(a) & (a > 0)
+    top = b[np.isfinite(b) & (b > 0)]
+    if not band.any() or not top.size:
+        return None
+    return float(a[band].min() * 10 ** -decades_below), float(top.max() * 3)
 
 
 def _time_panels(t_gps, series: dict, ylabel: str, title: str, frame: str, simulated: bool, scale: float):
@@ -237,13 +276,64 @@ def _panels(axs):
     return axs[0].figure, list(axs)
 
 
+def trim_steps_um(epochs, trims: pd.DataFrame | None, axis: str) -> np.ndarray:
+    """The sum of the commanded trims on ``axis`` at or before each epoch (µm): the steps of d(t).
+
+    Parameters
+    ----------
+    epochs : array_like of datetime64 or pandas.Timestamp
+        The epochs.
+    trims : pandas.DataFrame or None
+        The satellite's trims (``date`` UTC day, ``axis``, ``amount_um``); a trim counts from the
+        start of its day.
+    axis : str
+        ``x``, ``y`` or ``z`` (SRF).
+
+    Returns
+    -------
+    numpy.ndarray
+        One sum per epoch (0 without trims).
+    """
+    t = pd.to_datetime(pd.Series(epochs)).to_numpy()
+    out = np.zeros(t.size)
+    if trims is None or not len(trims):
+        return out
+    for _, tr in trims.iterrows():
+        if str(tr["axis"]).lower() == axis:
+            out += np.where(t >= np.datetime64(pd.Timestamp(str(tr["date"]))), float(tr["amount_um"]), 0.0)
+    return out
+
+
+#: drawing of each method in Fig. 6/7: marker, filled, offset along time in units of
+#: :data:`DODGE_FRACTION` of the span shown (overlapping markers stay visible)
+METHOD_STYLE = {"acc": ("o", True, -1.0), "acc_cal": ("D", False, 1.0), "sca1b": ("^", False, 0.0),
+                "jpl": ("s", False, 0.0), "truth": ("_", True, 0.0)}
+#: the time offset of one unit of dodge: this fraction of the span of the epochs shown (at least an hour)
+DODGE_FRACTION = 0.005
+
+
+def _dodge_unit(epochs) -> pd.Timedelta:
+    ep = pd.to_datetime(pd.Series(epochs))
+    span = (ep.max() - ep.min()) if len(ep) else pd.Timedelta(0)
+    return max(span * DODGE_FRACTION, pd.Timedelta(hours=1))
+
+
+def _dodged(epochs, units: float, unit: pd.Timedelta):
+    return pd.to_datetime(pd.Series(epochs)).reset_index(drop=True) + units * unit
+
+
 def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame | None, simulated=False, satellite="C",
-                         methods=("acc",), series: pd.DataFrame | None = None, axs=None, warning: str = ""):
+                         methods=("acc",), series: pd.DataFrame | None = None, axs=None, warning: str = "",
+                         remove_trims: bool = True):
     """Fig. 6: CoM offset per SRF axis over the mission of one satellite.
 
-    Rows of ``cm`` and ``series`` of other satellites are left out; the estimates carry 1σ bars
-    (acc and acc_cal as circles with caps, other methods as squares), the trims within the
-    span of the events shown are dashed lines, each annotated with its amount on its own axis.
+    Rows of ``cm`` and ``series`` of other satellites are left out. With ``remove_trims`` (default)
+    the commanded trim steps are taken out of every value (:func:`trim_steps_um`: d minus the
+    trims at or before the epoch), so that the µm scatter of the estimates shows instead of the
+    ~100 µm jumps; the trims stay marked (dashed) with their amounts in a band above the data. The
+    estimates carry 1σ bars, each method with its own marker (ACC filled circles, ACC calibrated
+    open diamonds, the truth as bars), ACC and ACC calibrated drawn a little either side of
+    the epoch (:data:`DODGE_FRACTION` of the span) so that neither hides the other.
 
     Parameters
     ----------
@@ -265,6 +355,8 @@ def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame | None, simulated
         Axes to draw into (a column of :func:`per_satellite_figure`); default a new figure.
     warning : str, optional
         Shown under the title, in red (e.g. :func:`cmoffset.mission.aggregate.acc_degradation_warning`).
+    remove_trims : bool, optional
+        Take the commanded trim steps out (default True); False: d as estimated, with its jumps.
 
     Returns
     -------
@@ -273,57 +365,75 @@ def fig6_com_time_series(cm: pd.DataFrame, trims: pd.DataFrame | None, simulated
     """
     fig, axs = _panels(axs)
     cm = _satellite_rows(cm, satellite)
-    trims = trims if trims is not None else pd.DataFrame(columns=["date", "axis", "amount_um"])
+    all_trims = trims if trims is not None else pd.DataFrame(columns=["date", "axis", "amount_um"])
+    trims = all_trims
     shown = cm[cm["method"].isin(methods)]
     if len(trims) and len(shown):           # the trims within the span of the events shown
         ep = _epochs(shown)
         day = pd.to_datetime(trims["date"].astype(str))
         trims = trims[(day >= ep.min().normalize()) & (day <= ep.max())]
+    steps = (lambda e, a: trim_steps_um(e, all_trims, a)) if remove_trims else (lambda e, a: 0.0)
+    unit = _dodge_unit(_epochs(shown))
     if series is not None and len(series):
         sr = series[series["satellite"].astype(str) == str(satellite)]
         te = pd.to_datetime(sr["epoch"])
         for i, ax in enumerate(axs):
             a = AXES[i]
-            x, s = sr[f"{a}_um"].to_numpy(float), sr[f"sigma_{a}_um"].to_numpy(float)
+            x = sr[f"{a}_um"].to_numpy(float) - steps(te, a)
+            s = sr[f"sigma_{a}_um"].to_numpy(float)
             ax.fill_between(te, x - s, x + s, color=COLORS["series"], alpha=0.25, lw=0,
                             label="smoothed d(t) ±1σ" if i == 0 else None)
             ax.plot(te, x, color=COLORS["series"], lw=0.8)
     for m in methods:
         sub = cm[(cm["method"] == m) & cm["status"].isin(["ok", "truth"])]
+        marker, filled, dodge = METHOD_STYLE.get(m, ("s", False, 0.0))
         for i, ax in enumerate(axs):
             a = AXES[i]
-            style = {"fmt": "o", "ms": 3, "lw": 0.8, "capsize": 2} if m in ("acc", "acc_cal") else {"fmt": "s", "ms": 2.5, "lw": 0}
-            ax.errorbar(_epochs(sub), sub[f"{a}_um"], yerr=sub[f"sigma_{a}_um"].fillna(0),
-                        color=COLORS.get(m, None), label=m.upper() if m != "truth" else "truth (simulated)", **style)
+            color = COLORS.get(m, None)
+            y = sub[f"{a}_um"].to_numpy(float) - steps(_epochs(sub), a)
+            ax.errorbar(_dodged(_epochs(sub), dodge, unit), y, yerr=sub[f"sigma_{a}_um"].fillna(0).to_numpy(float),
+                        fmt=marker, ms=6 if m == "truth" else 3.5, lw=0.8, capsize=0 if m == "truth" else 2,
+                        color=color, mfc=color if filled else "none", mew=1.0, zorder=4 if m == "truth" else 3,
+                        label=m.upper() if m != "truth" else "truth (simulated)")
     for i, ax in enumerate(axs):
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo, hi + 0.3 * (hi - lo))          # a band above the data for the trims' amounts
         for _, tr in trims.iterrows():
-            ax.axvline(pd.Timestamp(str(tr["date"])), color="0.4", ls="--", lw=0.8)
-            if tr["axis"].lower() == AXES[i]:
-                ax.annotate(f"{tr['amount_um']:+.0f} µm", (pd.Timestamp(str(tr["date"])), 1.0),
-                            xycoords=("data", "axes fraction"), va="top", ha="left", fontsize=7, rotation=90)
-        ax.axhline(0, color="k", lw=0.5)
-        ax.set_ylabel(f"{AXES[i].upper()}$_{{SRF}}$ [µm]")
-    axs[0].legend(loc="best", ncol=len(methods))
-    axs[0].set_title(_title(f"Fig. 6 GRACE-FO {satellite} centre-of-mass offset (dashed: trims, Table 2)", simulated)
-                     + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black", wrap=True)
+            ax.axvline(pd.Timestamp(str(tr["date"])), color="0.4", ls="--", lw=0.8, zorder=1)
+            if str(tr["axis"]).lower() == AXES[i]:
+                ax.annotate(f"trim {tr['amount_um']:+.0f} µm", (pd.Timestamp(str(tr["date"])), 0.97),
+                            xycoords=("data", "axes fraction"), xytext=(2, 0), textcoords="offset points",
+                            va="top", ha="left", fontsize=6.5, color="0.25")
+        if not remove_trims:
+            ax.axhline(0, color="k", lw=0.5)
+        ax.set_ylabel(f"{AXES[i].upper()}$_{{SRF}}$ {'− Σ trims ' if remove_trims else ''}[µm]")
+    # the legend above the panels, off the data
+    axs[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=len(methods) + 1, fontsize=7, frameon=False)
+    what = "commanded trim steps removed" if remove_trims else "dashed: trims, Table 2"
+    axs[0].set_title(_title(f"Fig. 6 GRACE-FO {satellite} centre-of-mass offset ({what})", simulated)
+                     + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black", wrap=True,
+                     pad=16)
     fig.autofmt_xdate()
     return fig
 
 
 def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, simulated=False, satellite="C",
-                              axs=None, warning: str = ""):
-    """Fig. 7: ACC1A, SCA1B and JPL offsets per SRF axis of one satellite.
+                              axs=None, warning: str = "", trims: pd.DataFrame | None = None):
+    """Fig. 7: ACC1A, SCA1B and JPL offsets per SRF axis of one satellite, over the whole span.
 
     Rows with status ok of acc, acc_cal (when present), sca1b and jpl (when a jpl_file gave
-    values; else the title says there is no JPL reference) are drawn.
+    values; else the title says there is no JPL reference) are drawn, each with its own marker
+    (open where another may lie beneath), with the commanded trim steps taken out as in Fig. 6
+    when ``trims`` are given. The events from ``before_iso`` on are drawn too, on a grey
+    background that says the paper's comparison stops there.
 
     Parameters
     ----------
     cm : pandas.DataFrame
         cm_offsets rows (:func:`cmoffset.mission.aggregate.cm_offsets_table`; µm, SRF).
     before_iso : str, optional
-        A date ``YYYY-MM-DD``: only the events whose epoch is before its 00:00 UTC (as comparison.csv) are
-        drawn (the paper's comparison ends 2021-10); None: all.
+        A date ``YYYY-MM-DD``: where the paper's comparison with JPL ends (2021-10; comparison.csv's
+        ``before`` subset); the span after it is shaded and labelled. None: nothing shaded.
     simulated : bool, optional
         Say SIMULATED DATA in the title.
     satellite : str, optional
@@ -332,6 +442,8 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
         Axes to draw into, as in :func:`fig6_com_time_series`.
     warning : str, optional
         Shown under the title, in red.
+    trims : pandas.DataFrame, optional
+        The satellite's trims: their steps are taken out (:func:`trim_steps_um`); None: d as estimated.
 
     Returns
     -------
@@ -341,23 +453,36 @@ def fig7_three_way_comparison(cm: pd.DataFrame, before_iso: str | None = None, s
     fig, axs = _panels(axs)
     cm = _satellite_rows(cm, satellite)
     has_jpl = bool(((cm["method"] == "jpl") & (cm["status"] == "ok")).any())
-    for m, marker in (("acc", "o"), ("acc_cal", "D"), ("sca1b", "^"), ("jpl", "s")):
+    names = {"acc": "ACC1A", "acc_cal": "ACC1A calibrated", "sca1b": "SCA1B", "jpl": "JPL"}
+    last = None
+    ok = cm[cm["status"] == "ok"]
+    unit = _dodge_unit(_epochs(ok)) if len(ok) else pd.Timedelta(hours=1)
+    for m in ("acc", "acc_cal", "sca1b", "jpl"):
         sub = cm[(cm["method"] == m) & (cm["status"] == "ok")]
         if m in ("acc_cal", "jpl") and sub.empty:
             continue            # no calibrated solution, or no JPL reference (jpl_file): left out
-        if before_iso:
-            keep = np.array([iso_to_gps(e) < utc_to_gps(before_iso) for e in sub["epoch"]], bool)
-            sub = sub.loc[keep]     # (a boolean list on an empty frame would select columns)
+        marker, filled, dodge = METHOD_STYLE[m]
+        ep = _epochs(sub)
+        last = ep.max() if len(ep) and (last is None or ep.max() > last) else last
         for i, ax in enumerate(axs):
-            ax.plot(_epochs(sub), sub[f"{AXES[i]}_um"], marker, ms=3.5, color=COLORS[m], label={"acc": "ACC1A", "acc_cal": "ACC1A calibrated", "sca1b": "SCA1B", "jpl": "JPL"}[m],
-                    mfc="none" if m not in ("acc", "acc_cal") else COLORS[m])
+            a = AXES[i]
+            y = sub[f"{a}_um"].to_numpy(float) - (trim_steps_um(ep, trims, a) if trims is not None else 0.0)
+            ax.plot(_dodged(ep, dodge, unit), y, marker, ms=4, color=COLORS[m], label=names[m],
+                    mfc=COLORS[m] if filled else "none", mew=1.0, ls="none")
     for i, ax in enumerate(axs):
-        ax.set_ylabel(f"{AXES[i].upper()}$_{{SRF}}$ [µm]")
-    axs[0].legend(loc="best", ncol=3)
-    span = f" (before {before_iso})" if before_iso else ""
+        ax.set_ylabel(f"{AXES[i].upper()}$_{{SRF}}$ {'− Σ trims ' if trims is not None else ''}[µm]")
+        if before_iso and last is not None and pd.Timestamp(before_iso) < last:
+            ax.axvspan(pd.Timestamp(before_iso), last + pd.Timedelta(days=15), color="0.92", zorder=0)
+            if i == 0:
+                ax.annotate(f"after {before_iso}: not in the paper's JPL comparison", (pd.Timestamp(before_iso), 0.03),
+                            xycoords=("data", "axes fraction"), xytext=(3, 0), textcoords="offset points",
+                            fontsize=6.5, color="0.3", va="bottom")
+    axs[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=4, fontsize=7, frameon=False)
     versus = "ACC1A vs SCA1B vs JPL" if has_jpl else "ACC1A vs SCA1B (no JPL reference given)"
-    axs[0].set_title(_title(f"Fig. 7 GRACE-FO {satellite} CoM offset: {versus}{span}", simulated)
-                     + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black", wrap=True)
+    removed = ", commanded trim steps removed" if trims is not None else ""
+    axs[0].set_title(_title(f"Fig. 7 GRACE-FO {satellite} CoM offset: {versus}{removed}", simulated)
+                     + (f"\n{warning}" if warning else ""), color="#b00020" if warning else "black", wrap=True,
+                     pad=16)
     fig.autofmt_xdate()
     return fig
 

@@ -19,9 +19,12 @@ CAPTIONS = {
     "fig3": "Linear accelerations of the first high-latitude roll, detrended and filtered (paper Fig. 3).",
     "fig4": "ACC angular accelerations of the first low-latitude pitch, detrended and filtered (paper Fig. 4).",
     "fig5": "Angular accelerations from the ACC and from SCA1B quaternions (eq. 6), same filter (paper Fig. 5).",
-    "fig6": "CoM offset per event from ACC data alone, 1σ (residual-correlation aware), each satellite's "
-            "trims dashed, one column per satellite (paper Fig. 6).",
-    "fig7": "ACC1A, SCA1B and JPL CoM offsets, one column per satellite (paper Fig. 7).",
+    "fig6": "CoM offset per event from ACC data alone, 1σ (residual-correlation aware), with the commanded "
+            "trim steps taken out (d − Σ trims so far) so that the µm scatter shows; each satellite's trims "
+            "dashed with their amounts; one column per satellite (paper Fig. 6).",
+    "fig7": "ACC1A, SCA1B and JPL CoM offsets over the whole span, trim steps taken out; the events after "
+            "the paper's JPL comparison (paper.jpl_before, 2021-10) on a grey background; one column per "
+            "satellite (paper Fig. 7).",
 }
 
 CSS = """
@@ -72,16 +75,92 @@ def _provenance_html(prov: dict) -> str:
             f"{listing}</table></details>")
 
 
+#: the figures a scientist looks for first (the mission's d(t)), then the method's (the figure event)
+LEAD_FIGURES = ("fig6", "fig7")
+METHOD_FIGURES = ("fig2", "fig3", "fig4", "fig5")
+#: the methods of the side-by-side table, in order, and their heads
+SIDE_BY_SIDE_METHODS = {"acc": "ACC", "acc_cal": "ACC calibrated", "sca1b": "SCA1B", "jpl": "JPL"}
+
+
+def offsets_side_by_side(cm: pd.DataFrame, methods=tuple(SIDE_BY_SIDE_METHODS)) -> pd.DataFrame:
+    """The per-event offsets as one row per event, the methods side by side: ``d ± σ`` per SRF axis.
+
+    Parameters
+    ----------
+    cm : pandas.DataFrame
+        cm_offsets.csv rows (``event_id, satellite, method, epoch, x_um .. z_um, sigma_x_um ..
+        sigma_z_um, status``; µm, SRF).
+    methods : sequence of str, optional
+        The methods shown, in order (those without any row are left out).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``event``, ``epoch (GPS)``, then per method and axis a column ``<method> x`` .. holding
+        ``d ± σ`` (µm, one decimal; ``d`` alone without a σ, ``–`` without a value, the status
+        where it is not ok), in the events' order of ``cm``.
+    """
+    if cm is None or not len(cm):
+        return pd.DataFrame()
+    present = [m for m in methods if (cm["method"] == m).any()]
+    rows = []
+    for eid, g in cm.groupby("event_id", sort=False):
+        row = {"event": eid, "epoch (GPS)": str(g["epoch"].iloc[0])}
+        for m in present:
+            r = g[g["method"] == m]
+            for a in "xyz":
+                row[f"{SIDE_BY_SIDE_METHODS.get(m, m)} {a}"] = _d_pm_sigma(r.iloc[0], a) if len(r) else "–"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _d_pm_sigma(r, axis: str) -> str:
+    d, s = r.get(f"{axis}_um"), r.get(f"sigma_{axis}_um")
+    if d is None or pd.isna(d):
+        status = str(r.get("status") or "")
+        return status.split(":")[0] if status and status != "ok" else "–"
+    return f"{d:.1f} ± {s:.1f}" if s is not None and not pd.isna(s) else f"{d:.1f}"
+
+
+def figures_html(figures_dir, stems) -> str:
+    """The figures ``stems`` of ``figures_dir``, embedded with their captions (a missing one said so).
+
+    Parameters
+    ----------
+    figures_dir : str or Path
+        Directory of ``<stem>.png``.
+    stems : sequence of str
+        E.g. ``("fig6", "fig7")``.
+
+    Returns
+    -------
+    str
+        HTML: one ``<figure>`` per stem (PNG as base64, caption from :data:`CAPTIONS`).
+    """
+    parts = []
+    for stem in stems:
+        png = Path(figures_dir) / f"{stem}.png"
+        cap = CAPTIONS.get(stem, "")
+        if png.exists():
+            parts.append(f"<figure id='{stem}'>{_img(png)}<figcaption><b>{stem}</b>: {html.escape(cap)} "
+                         f"(PDF: figures/{stem}.pdf)</figcaption></figure>")
+        else:
+            parts.append(f"<p class='warn'>{stem} missing</p>")
+    return "\n".join(parts)
+
+
 def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulated: bool,
                  notes: list[str] = (), summary: list[str] = (), title="cmoffset report",
                  provenance: dict | None = None, warnings: list[str] = ()) -> Path:
     """Write the one-page HTML report atomically; figures are embedded (self-contained).
 
-    The page: a SIMULATED DATA banner when ``simulated``, the title, the ``warnings``
-    banners, a line on the code version and the method, the notes, the summary, the tables
-    (comparison, trims, table2, table1, cm_offsets, events, those given), the provenance,
-    and Fig. 2-7 (PNG embedded as base64, with their `CAPTIONS`; a missing one is said to
-    be missing).
+    The page leads with what a scientist looks for: a SIMULATED DATA banner when ``simulated``,
+    the title, the ``warnings`` banners, a line on the code version and the method, the summary,
+    Fig. 6-7 (the mission's d(t)), the offsets per event with the methods side by side
+    (:func:`offsets_side_by_side`), Fig. 2-5 (the method on the figure event); then the tables
+    (comparison, trims, trim_advice, table2, table1, events, cm_offsets folded, those given), the
+    notes (checks and sources) and the provenance. Figures are PNG embedded as base64 with their
+    `CAPTIONS` (a missing one is said to be missing).
 
     Parameters
     ----------
@@ -90,12 +169,12 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
     figures_dir : str or Path
         Directory of the figures ``fig2.png`` ... ``fig7.png``.
     tables : dict of pandas.DataFrame
-        Table name -> table; the names shown are comparison, trims, table2, table1,
-        cm_offsets and events (others are ignored).
+        Table name -> table; the names shown are comparison, trims, trim_advice, table2,
+        table1, cm_offsets and events (others are ignored).
     simulated : bool
         The results come from simulated data (the banner).
     notes : list of str, optional
-        Notes shown as warnings under the method line; default none.
+        Notes (the checks and where the inputs came from), shown after the tables; default none.
     summary : list of str, optional
         The summary bullet points; default none.
     title : str, optional
@@ -125,27 +204,31 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
     parts.append(f"<p>cmoffset {__version__}, made {dt.datetime.now(dt.timezone.utc):%Y-%m-%d %H:%M} UTC. "
                  "Method: Liu et al. (2024), CoM offset from ACC1A data alone (Butterworth cascade, "
                  "eq. 5 design matrix, weighted least squares eq. 7-10).</p>")
-    for n in notes:
-        parts.append(f"<p class='warn'>{html.escape(n)}</p>")
+    # what a scientist looks for first: the summary, the mission's d(t), the offsets per event
     if summary:
         parts.append("<h2>Summary</h2><ul>" + "".join(f"<li>{html.escape(s)}</li>" for s in summary) + "</ul>")
-    order = ["comparison", "trims", "table2", "table1", "cm_offsets", "events"]
+    parts.append("<h2>The CoM offset over the mission (Fig. 6-7)</h2>" + figures_html(figures_dir, LEAD_FIGURES))
+    if "cm_offsets" in tables:
+        parts.append("<h2>CoM offsets per event (SRF, µm, d ± 1σ)</h2>"
+                     + _table(offsets_side_by_side(tables["cm_offsets"])))
+    parts.append("<h2>The method on the figure event (Fig. 2-5)</h2>" + figures_html(figures_dir, METHOD_FIGURES))
+    order = ["comparison", "trims", "trim_advice", "table2", "table1", "events", "cm_offsets"]
     heads = {"comparison": "RMS differences (ours beside the paper's)", "trims": "Trims: commanded vs estimated jump",
+             "trim_advice": "Trim advice: the MTEA move that nulls d at the last event (trim_advice.csv)",
              "table2": "Table 2: CoM trim events", "table1": "Table 1: manoeuvre scheme",
-             "cm_offsets": "CoM offsets per event (SRF, µm)", "events": "Events"}
+             "cm_offsets": "Every offset, one row per event and method (cm_offsets.csv)", "events": "Events"}
     for key in order:
         if key in tables:
-            parts.append(f"<h2>{heads[key]}</h2>{_table(tables[key])}")
+            body = _table(tables[key])
+            if key == "cm_offsets":
+                body = f"<details><summary>{len(tables[key])} rows</summary>{body}</details>"
+            parts.append(f"<h2>{heads[key]}</h2>{body}")
+    if notes:
+        parts.append("<h2>Checks and sources</h2>")
+    for n in notes:
+        parts.append(f"<p class='warn'>{html.escape(n)}</p>")
     if provenance:
         parts.append(_provenance_html(provenance))
-    parts.append("<h2>Figures</h2>")
-    for stem, cap in CAPTIONS.items():
-        png = figures_dir / f"{stem}.png"
-        if png.exists():
-            parts.append(f"<figure>{_img(png)}<figcaption><b>{stem}</b>: {html.escape(cap)} "
-                         f"(PDF: figures/{stem}.pdf)</figcaption></figure>")
-        else:
-            parts.append(f"<p class='warn'>{stem} missing</p>")
     parts.append("</body></html>")
     return write_text_atomic(path, "\n".join(parts))
 
