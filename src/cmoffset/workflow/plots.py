@@ -142,6 +142,27 @@ def fig2_spectral_density(freq, psd_before, psd_after, frame="AF", simulated=Fal
     return fig
 
 
+def utc_window(kind: str, start_gps: float, stop_gps: float) -> str:
+    """A sub-manoeuvre window for a title, in UTC: ``roll 2018-06-06 11:44:05–11:47:05 UTC``.
+
+    Parameters
+    ----------
+    kind : str
+        roll, pitch or yaw.
+    start_gps, stop_gps : float
+        The window (GPS s past J2000).
+
+    Returns
+    -------
+    str
+    """
+    from cmoffset.timeutil import gps_to_utc
+
+    a, b = gps_to_utc(float(start_gps)), gps_to_utc(float(stop_gps))
+    end = f"{b:%H:%M:%S}" if b.date() == a.date() else f"{b:%Y-%m-%d %H:%M:%S}"
+    return f"{kind} {a:%Y-%m-%d %H:%M:%S}–{end} UTC"
+
+
 def passband_limits(freq, before, after, f_mark_hz, decades_below: float = 1.5):
     """y-limits of a spectrum panel that keep the passband in view: from the filtered spectrum's
     floor around the manoeuvre frequency (a decade and a half below its lowest value within a

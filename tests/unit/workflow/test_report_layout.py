@@ -106,3 +106,10 @@ def test_fig2_keeps_the_passband_in_view():
     lo, hi = plots.passband_limits(f, before, after, 1 / 12)
     band = (f >= 1 / 36) & (f <= 0.25)
     assert lo == pytest.approx(after[band].min() * 10 ** -1.5) and lo > 1e-15 and hi == pytest.approx(3e-8)
+
+
+def test_fig2_title_window_is_in_utc():
+    from cmoffset.timeutil import utc_to_gps
+
+    t0 = utc_to_gps("2018-06-06T11:44:05")
+    assert plots.utc_window("roll", t0, t0 + 180) == "roll 2018-06-06 11:44:05–11:47:05 UTC"
