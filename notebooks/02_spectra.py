@@ -79,7 +79,7 @@ if state.ok and w is not None:
         attrs={"window": f"{w['kind']} {w['start']:.1f}-{w['stop']:.1f} GPS s",
                "welch": f"scipy.signal.welch fs={fs_hz} Hz, " + ", ".join(f"{k}={v}" for k, v in args.items())})
     fig = plots.fig2_spectral_density(f_hz, psd_before, psd_after, simulated=ctx.simulated,
-                                      label=f"({event_id}, {spectra.attrs['window']})",
+                                      label=f"({event_id}, {plots.utc_window(w['kind'], w['start'], w['stop'])})",
                                       f_mark_hz=1.0 / float(filtered.attrs["period_s"]))
     png, _ = ctx.save_figure(fig, "fig2")
     display(Image(filename=str(png), width=760))   # the saved PNG: not drawn a second time

@@ -174,7 +174,9 @@ advice[advice["kind"] == "advice"]
 # %% [markdown]
 # ## Fig. 6: the CoM offset over the mission, one column per satellite
 #
-# Per-event offsets with 1σ, the smoothed d(t) with its 1σ band, each satellite's trims dashed.
+# Per-event offsets with 1σ and the smoothed d(t) with its 1σ band, the commanded trim steps
+# taken out (d − Σ trims so far) so that the µm scatter shows; each satellite's trims dashed, their
+# amounts above the data.
 
 # %%
 deg = mr.degraded_satellites(events)
@@ -188,13 +190,16 @@ plots.save_figure(fig, figs / "fig6")
 display(Image(filename=str(figs / "fig6.png")))
 
 # %% [markdown]
-# ## Fig. 7: ACC1A, SCA1B and JPL, before 2021-10, one column per satellite
+# ## Fig. 7: ACC1A, SCA1B and JPL over the whole span, one column per satellite
+#
+# The events after `paper.jpl_before` (2021-10, where the paper's comparison with JPL stops) are
+# drawn on a grey background; the commanded trim steps are taken out, as in Fig. 6.
 
 # %%
 before = str(with_defaults(cfg, "paper")["jpl_before"])   # UTC date (schema default 2021-10-01)
 fig, axs = plots.per_satellite_figure(satellites)
 for j, sat in enumerate(satellites):
-    plots.fig7_three_way_comparison(cm, before, simulated=simulated, satellite=sat, axs=axs[:, j],
+    plots.fig7_three_way_comparison(cm, before, simulated=simulated, satellite=sat, axs=axs[:, j], trims=trims.get(sat),
                                     warning="DEGRADED ACCELEROMETER (paper §1.1)" if sat in deg else "")
 plots.save_figure(fig, figs / "fig7")
 display(Image(filename=str(figs / "fig7.png")))
@@ -213,7 +218,7 @@ prov = mr.run_provenance(index, source_results, config_digest,
 write_json_atomic(res / "provenance.json", prov)
 report.write_report(res / "report.html", figures_dir=figs,
                     tables={"comparison": comparison, "trims": trims_tab, "table2": t2, "table1": t1,
-                            "cm_offsets": cm, "events": events},
+                            "cm_offsets": cm, "events": events, "trim_advice": advice},
                     simulated=simulated, notes=references + mr.missing_events_note(events), summary=summary, warnings=warnings,
                     provenance=prov,
                     title=f"GRACE-FO {', '.join(satellites)} centre-of-mass offset from accelerometer data")
