@@ -303,10 +303,10 @@ def trim_steps_um(epochs, trims: pd.DataFrame | None, axis: str) -> np.ndarray:
     Parameters
     ----------
     epochs : array_like of datetime64 or pandas.Timestamp
-        The epochs.
+        The epochs (GPS scale, as the results' ISO epochs).
     trims : pandas.DataFrame or None
         The satellite's trims (``date`` UTC day, ``axis``, ``amount_um``); a trim counts from the
-        start of its day.
+        start of its UTC day, as the time series' jump does (``mission.timeseries``).
     axis : str
         ``x``, ``y`` or ``z`` (SRF).
 
@@ -315,13 +315,16 @@ def trim_steps_um(epochs, trims: pd.DataFrame | None, axis: str) -> np.ndarray:
     numpy.ndarray
         One sum per epoch (0 without trims).
     """
-    t = pd.to_datetime(pd.Series(epochs)).to_numpy()
+    from cmoffset.timeutil import utc_to_gps
+
+    t = pd.to_datetime(pd.Series(epochs)).to_numpy().astype("datetime64[ns]")
+    t_gps = (t - np.datetime64("2000-01-01T12:00:00", "ns")) / np.timedelta64(1, "s")   # the epochs are GPS-scale
     out = np.zeros(t.size)
     if trims is None or not len(trims):
         return out
     for _, tr in trims.iterrows():
         if str(tr["axis"]).lower() == axis:
-            out += np.where(t >= np.datetime64(pd.Timestamp(str(tr["date"]))), float(tr["amount_um"]), 0.0)
+            out += np.where(t_gps > utc_to_gps(str(tr["date"])), float(tr["amount_um"]), 0.0)
     return out
 
 
