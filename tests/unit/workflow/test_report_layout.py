@@ -93,7 +93,8 @@ def test_report_in_a_real_browser_shows_the_figures_above_the_first_table(tmp_pa
 def test_trim_steps_are_the_commanded_trims_so_far():
     trims = pd.DataFrame({"date": ["2018-07-18", "2018-07-24", "2020-02-06"], "axis": ["y", "z", "x"],
                           "amount_um": [103.0, -30.0, -113.0]})
-    ep = pd.to_datetime(["2018-07-17", "2018-07-18", "2019-01-01", "2021-01-01"])
+    # epochs on the GPS scale: 00:00:00 GPS of 2018-07-18 is 18 s before its UTC day starts
+    ep = pd.to_datetime(["2018-07-18T00:00:00", "2018-07-18T00:00:19", "2019-01-01T00:00:00", "2021-01-01T00:00:00"])
     assert list(plots.trim_steps_um(ep, trims, "y")) == [0.0, 103.0, 103.0, 103.0]
     assert list(plots.trim_steps_um(ep, trims, "x")) == [0.0, 0.0, 0.0, -113.0]
     assert list(plots.trim_steps_um(ep, None, "x")) == [0.0] * 4
