@@ -219,11 +219,91 @@ def stop_kernel_server(log):
         _KERNEL_SERVER.clear()
 
 
+def _aggregate_in_run():
+    """Whether this run's DAG holds the aggregate (its results are then the run's verdict)."""
+    try:
+        return any(job.rule.name == "aggregate" for job in workflow.dag.jobs)
+    except AttributeError:
+        return True
+
+
+def print_verdict(log, final):
+    """onsuccess/onerror: the run's verdict on the terminal and in Snakemake's log
+    (cmoffset.workflow.verdict): events found, with data, solved, failed (first reason of each),
+    the missing days, where the report is. Returns it (``why_failed``: why the run fails)."""
+    from cmoffset.workflow.verdict import run_verdict
+
+    logs = [log] if isinstance(log, str) else list(log or [])
+    source = config["source"] + (f" {config['local_root']}" if config["source"] == "local" else "")
+    verdict = run_verdict(RES, config.get("start"), config.get("end"), final=final,
+                          log_file=logs[0] if logs else None, source=source)
+    text = "\n".join(verdict.lines) + "\n"
+    print(text, end="", file=sys.stderr, flush=True)
+    for path in logs[:1]:
+        try:
+            with open(path, "a") as fh:
+                fh.write(text)
+        except OSError:
+            pass
+    return verdict
+
+
+def watch_offline(log):
+    """onstart: the run's offline record beside Snakemake's log (cmoffset.sources.offline: a step
+    that cannot reach the host records it there and prints nothing), and a filter on Snakemake's
+    terminal handler that, once a step has recorded one, leaves Snakemake's reports of the failed
+    jobs (RuleException, CalledProcessError, the restarts) to the log file alone."""
+    import logging as _logging
+    from snakemake.logging import logger as _smk_logger
+    from cmoffset.sources.offline import OFFLINE_MARKER_ENV
+
+    logs = [log] if isinstance(log, str) else list(log or [])
+    marker = Path(f"{logs[0]}.offline") if logs else RES / "logs" / f"offline.{os.getpid()}.jsonl"
+    marker.unlink(missing_ok=True)
+    os.environ[OFFLINE_MARKER_ENV] = str(marker.resolve())
+
+    class _TerminalQuietOffline(_logging.Filter):
+        def filter(self, record):
+            return not marker.is_file()
+
+    for handler in _smk_logger.handlers:
+        if getattr(handler, "name", "") == "DefaultStreamHandler":
+            handler.addFilter(_TerminalQuietOffline())
+
+
+def print_offline(log):
+    """onerror: the run's one offline line (host, documents, the way out), when a step recorded one.
+    Returns whether it did."""
+    from cmoffset.sources.offline import offline_line, offline_marker, recorded_offline
+
+    entries = recorded_offline(offline_marker())
+    if not entries:
+        return False
+    logs = [log] if isinstance(log, str) else list(log or [])
+    line = offline_line(entries, logs[0] if logs else None)
+    print(line, file=sys.stderr, flush=True)
+    for path in logs[:1]:
+        try:
+            with open(path, "a") as fh:
+                fh.write(line + "\n")
+        except OSError:
+            pass
+    return True
+
+
 onstart:
+    watch_offline(log)
     start_kernel_server(log)
 
 onsuccess:
     stop_kernel_server(log)
+    # a run that reached the aggregate and solved no event fails, saying why (its last line)
+    if print_verdict(log, final=_aggregate_in_run()).why_failed:
+        sys.exit(1)
 
 onerror:
     stop_kernel_server(log)
+    # offline: one line for the whole run; else what is known of the events, when the run got
+    # as far as reading them
+    if not print_offline(log) and (RES / "events" / "index.csv").is_file():
+        print_verdict(log, final=False)

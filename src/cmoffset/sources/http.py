@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from cmoffset.version import __version__
 from cmoffset.errors import ConfigError, FetchError, MissingDataError, OfflineError
+from cmoffset.sources.offline import found_offline
 from cmoffset.sources.cache import _remove, record_identity
 from cmoffset.sources.verify import _CHUNK, CorruptFileError, verify_archive
 
@@ -148,6 +149,48 @@ def _summary(reasons: list[str]) -> str:
     return "; ".join(r if n == 1 else f"{r} (x{n})" for r, n in counts.items())
 
 
+def remote_size(session, url: str, timeout_s: float = 10.0) -> dict:
+    """The size of a remote file as its server states it, without downloading it.
+
+    A HEAD request (its ``Content-Length``); a server that refuses HEAD (405, 501) is asked by a
+    GET whose body is not read. Nothing is written.
+
+    Parameters
+    ----------
+    session : requests.Session
+        The HTTP session (`make_session`).
+    url : str
+        The file's URL.
+    timeout_s : float, optional
+        Connect and read timeout (s); default 10.
+
+    Returns
+    -------
+    dict
+        ``status``: ``ok`` (``bytes``: the stated size, or None without a ``Content-Length``),
+        ``missing`` (404 or 410: no such file; ``code``), ``unreachable`` (no answer; ``reason``)
+        or ``error`` (another HTTP status; ``code``).
+    """
+    def answer(resp):
+        code = resp.status_code
+        if code in (404, 410):
+            return {"status": "missing", "code": code, "bytes": None}
+        if code >= 400:
+            return {"status": "error", "code": code, "bytes": None}
+        length = resp.headers.get("Content-Length")
+        return {"status": "ok", "code": code, "bytes": int(length) if length and length.isdigit() else None}
+
+    try:
+        resp = session.head(url, timeout=timeout_s, allow_redirects=True)
+        resp.close()
+        if resp.status_code in (405, 501):
+            with session.get(url, timeout=timeout_s, stream=True) as resp:
+                return answer(resp)
+        return answer(resp)
+    except requests.exceptions.RequestException as exc:
+        return {"status": "unreachable", "reason": _root_cause(exc), "bytes": None}
+
+
 def download_to_cache(session, url: str, dest, settings: dict, verify=verify_archive,
                       cancel: threading.Event | None = None) -> Path:
     """Download ``url`` to ``dest`` atomically, with verification and retries.
@@ -194,6 +237,12 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
     retries, backoff = settings["retries"], settings["backoff_s"]
     reasons: list[str] = []
     reached = False
+    host = urlsplit(url).netloc
+    if found_offline(host):
+        # another step of this run found the host unreachable: not tried again
+        raise OfflineError(f"cannot reach {host}: {url} not tried (another step of this run found the "
+                           f"host unreachable). {OFFLINE_HINT}", host=host, url=url,
+                           reason="found unreachable by another step of this run")
     for attempt in range(1, retries + 1):
         if cancel is not None and cancel.is_set():
             raise FetchError(f"{url}: cancelled (another download found the host unreachable)")
@@ -213,7 +262,8 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
                 _remove(part)
                 raise OfflineError(f"cannot reach {urlsplit(url).netloc}: {url}: {exc.reason}; "
                                    f"not retried (the host is unknown or refuses connections). "
-                                   f"{OFFLINE_HINT}") from exc
+                                   f"{OFFLINE_HINT}", host=urlsplit(url).netloc, url=url,
+                                   reason=exc.reason) from exc
         except CorruptFileError as exc:
             reached = True
             reasons.append(f"corrupt content ({exc.__cause__ or exc})")
@@ -226,9 +276,9 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
                 cancel.wait(delay)
             else:
                 time.sleep(delay)
-    host = urlsplit(url).netloc
     if not reached:
         raise OfflineError(f"cannot reach {host}: {url} failed {retries} times "
-                           f"({_summary(reasons)}). {OFFLINE_HINT}")
+                           f"({_summary(reasons)}). {OFFLINE_HINT}", host=host, url=url,
+                           reason=reasons[-1] if reasons else None)
     raise FetchError(f"{url}: gave up after {retries} attempts: {_summary(reasons)}")
 

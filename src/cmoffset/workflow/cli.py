@@ -4,7 +4,9 @@ Each step gets from its rule exactly the config it reads (``--config-json``, the
 :data:`cmoffset.workflow.provenance.STEP_CONFIG` that the rule also tracks in ``params:``; its
 operational keys in ``--ops-json``), does one thing, and writes its output atomically. By
 hand, ``--config config.yaml`` reads and validates a whole config file instead. The log goes
-to ``--log`` (the rule's log file); an error is also printed, as one line, to the terminal.
+to ``--log`` (the rule's log file); an error is also printed, as one line, to the terminal
+(an unreachable host inside a Snakemake run is recorded instead, and the run prints one line
+for all its steps at its end: :mod:`cmoffset.sources.offline`).
 The logic lives in the library modules; this file is plumbing.
 """
 
@@ -20,7 +22,7 @@ from typing import TYPE_CHECKING
 
 from cmoffset.atomic import write_json_atomic, write_text_atomic
 from cmoffset.config import load_validated_config, with_defaults
-from cmoffset.errors import CmoffsetError
+from cmoffset.errors import CmoffsetError, OfflineError
 from cmoffset.timeutil import gps_to_iso, with_time_scale
 
 if TYPE_CHECKING:
@@ -412,6 +414,101 @@ def cmd_windows(args, cfg) -> None:
     write_json_atomic(args.status, status)
 
 
+def cmd_verdict(args, cfg) -> int:
+    """Print the verdict of the run whose results are in ``--results`` (:mod:`cmoffset.workflow.verdict`).
+
+    The lines the Snakefile prints at the end of a run: events found, with data, solved, failed
+    with the first reason of each, the missing days, where the report is.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``results`` (default: the config's ``results``), ``set`` (``KEY=VALUE`` overrides).
+    cfg : dict
+        The configuration (``start``, ``end``, ``source``, ``local_root``, ``results``).
+
+    Returns
+    -------
+    int
+        1 when no event was solved (the last line says why), else 0.
+    """
+    from cmoffset.workflow.verdict import run_verdict
+
+    cfg = config_with_overrides(cfg, args.set)
+    source = cfg["source"] + (f" {cfg.get('local_root')}" if cfg["source"] == "local" else "")
+    verdict = run_verdict(args.results or cfg["results"], cfg.get("start"), cfg.get("end"), source=source)
+    print("\n".join(verdict.lines))
+    return 1 if verdict.why_failed else 0
+
+
+def config_with_overrides(cfg: dict, items) -> dict:
+    """``cfg`` with ``KEY=VALUE`` overrides of top-level keys (values read as YAML, as
+    ``snakemake --config`` reads them), validated again.
+
+    Parameters
+    ----------
+    cfg : dict
+        The validated configuration.
+    items : list of str
+        ``KEY=VALUE`` strings (none: ``cfg`` itself).
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    cmoffset.errors.ConfigError
+        An item without ``=``, or a value the schema refuses.
+    """
+    if not items:
+        return cfg
+    import yaml
+
+    from cmoffset.config import validate_config
+    from cmoffset.errors import ConfigError
+
+    raw = dict(cfg)
+    for item in items:
+        key, sep, value = str(item).partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
+        raw[key.strip()] = yaml.safe_load(value)
+    return validate_config(raw)
+
+
+def cmd_plan(args, cfg) -> int:
+    """Print what a run would do, without downloading Level-1 data (:mod:`cmoffset.workflow.plan`).
+
+    The events the log gives between ``start`` and ``end``, per event the UTC days and daily
+    archives it needs, what of them is already at hand, and the bytes to fetch (the source's
+    listing where it answers, else an estimate labelled as one).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``set`` (``KEY=VALUE`` overrides of top-level config keys, as ``snakemake --config``),
+        ``json`` (print the plan as JSON instead).
+    cfg : dict
+        The configuration (``--config``).
+
+    Returns
+    -------
+    int
+        0.
+
+    Raises
+    ------
+    cmoffset.errors.CmoffsetError
+        A bad override, no log, or the events step failed (``main`` prints it as one line).
+    """
+    from cmoffset.workflow.plan import plan_json, plan_lines, run_plan
+
+    plan = run_plan(config_with_overrides(cfg, args.set))
+    print(plan_json(plan) if args.json else "\n".join(plan_lines(plan)))
+    return 0
+
+
 def main(argv=None) -> int:
     """Run one step: ``python -m cmoffset.workflow.cli <step> [options]``.
 
@@ -424,7 +521,7 @@ def main(argv=None) -> int:
     -------
     int
         0 on success, 1 after a :class:`cmoffset.errors.CmoffsetError` (logged, and printed
-        as one line on stderr).
+        as one line on stderr), or the status the step returns.
     """
     parser = argparse.ArgumentParser(prog="cmoffset", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true")
@@ -466,6 +563,18 @@ def main(argv=None) -> int:
     p.add_argument("--status", required=True, help="windows.json: status and reason")
     p.set_defaults(func=cmd_windows, step="windows")
 
+    p = sub.add_parser("plan", help="what a run would do: events, days, archives, what is cached, bytes to fetch")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a top-level config key (as snakemake --config), repeatable")
+    p.add_argument("--json", action="store_true", help="print the plan as JSON")
+    p.set_defaults(func=cmd_plan, step="plan")
+
+    p = sub.add_parser("verdict", help="what became of the run's events (as printed at the end of a run)")
+    p.add_argument("--results", default=None, help="the run's results folder (default: the config's results)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a top-level config key (as snakemake --config), repeatable")
+    p.set_defaults(func=cmd_verdict, step="verdict")
+
     for p in sub.choices.values():
         p.add_argument("--config", default="config.yaml", help="config file (default: config.yaml)")
         p.add_argument("--config-json", default=None,
@@ -488,13 +597,17 @@ def main(argv=None) -> int:
             cfg = scoped_config(args.step, args.config_json, args.ops_json)
         else:
             cfg = load_validated_config(args.config)
-        args.func(args, cfg)
+        status = args.func(args, cfg)
     except CmoffsetError as exc:
         log.error("%s: %s", type(exc).__name__, exc)
+        from cmoffset.sources.offline import record_offline
+
+        if isinstance(exc, OfflineError) and record_offline(exc, args.step):
+            return 1    # inside a Snakemake run: its onerror prints the run's one offline line
         # one line on the terminal (the rule's log has the details)
         print(f"cmoffset {args.step}: error: {exc}", file=sys.stderr)
         return 1
-    return 0
+    return int(status or 0)     # a step may return its exit status (verdict, plan)
 
 
 if __name__ == "__main__":
