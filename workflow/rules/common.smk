@@ -285,7 +285,7 @@ def print_offline(log):
     for path in logs[:1]:
         try:
             with open(path, "a") as fh:
-                fh.write(line + "\n")
+                print(line, file=fh)
         except OSError:
             pass
     return True
