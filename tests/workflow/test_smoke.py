@@ -112,13 +112,16 @@ def test_trim_advice_nulls_the_simulated_truth_within_its_sigma(smoke_run):
     for tr in truth["trims_by_satellite"]["C"]:
         if tr["t_gps"] > t_ev:
             d["XYZ".index(tr["axis"])] += tr["amount_um"]
-    # kappa from the simulated SOE's MTEA moves (written to 0.1 mm): the simulator's 8.3 um/mm
-    # (cmoffset.simulate.mission.TRIM_UM_PER_MM) within 3 times the spread of the pairs
-    from cmoffset.simulate.mission import TRIM_UM_PER_MM
+    # kappa from the run's trims (the simulated SOE's MTEA moves in whole MTE steps, their µm at the
+    # ratio the simulated log's stated trims give): the simulator's ratio (the real log's,
+    # cmoffset.io.soe.MTE_UM_PER_MM) to within the step rounding -- each of a day's two moves is
+    # rounded to a whole step and the second is one step longer, 2 steps (0.005 mm) at most, over
+    # the smallest trim day's travel (30 um / 8.29 = 3.6 mm)
+    from cmoffset.io.soe import MTE_UM_PER_MM
 
     kappa = rows["um_per_mm"].iloc[0]
-    assert rows["n_ratio_pairs"].iloc[0] == 4 and "MTEA" in rows["ratio_from"].iloc[0]
-    assert abs(kappa - TRIM_UM_PER_MM) < 3 * rows["sigma_um_per_mm"].iloc[0]
+    assert rows["n_ratio_pairs"].iloc[0] == 4 and "trims table" in rows["ratio_from"].iloc[0]
+    assert abs(kappa - MTE_UM_PER_MM) <= MTE_UM_PER_MM * 2 * 0.0025 / 3.6
     for i, a in enumerate("XYZ"):
         r = rows.loc[a]
         left = d[i] + r["commanded_um"]

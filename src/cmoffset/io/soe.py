@@ -212,13 +212,45 @@ def write_soe(path, records, preamble_lines=()):
 # ---------------------------------------------------------------------------------------------
 # trim-mass moves (MTEA)
 
-#: CoM change per mm of trim-mass travel (µm/mm) that the real log's stated trims give, used where
-#: a run has no stated trim to measure it from: Σ|µm| / Σ|mm| over the four GRACE-C trim days the SCE
-#: states with µm, against their SOE MTEA moves -- 2018-07-18 +103.0 µm / 12.4375 mm (8.2814),
-#: 2018-07-24 -30.0 / -3.6225 (8.2816), 2020-02-06 -113.0 / -13.6325 (8.2890), 2020-05-14 -32.0 /
-#: -3.86 (8.2902): 278.0 / 33.5525 = 8.2855, spread (sample std of the four) 0.0047.
-MTE_UM_PER_MM = 8.2855
-MTE_UM_PER_MM_SPREAD = 0.0047
+#: (µm, mm) of GRACE-FO C's four trim days that the real log states in µm, against their SOE MTEA
+#: moves (the day's moves summed): 2018-07-18 +103.0 µm (Y) / +12.4375 mm, 2018-07-24 -30.0 (Z) /
+#: -3.6225, 2020-02-06 -113.0 (X) / -13.6325, 2020-05-14 -32.0 (Z) / -3.86 (../shared/real)
+REAL_TRIM_PAIRS = ((103.0, 12.4375), (-30.0, -3.6225), (-113.0, -13.6325), (-32.0, -3.86))
+
+
+def ratio_of_pairs(pairs) -> tuple[float, float]:
+    """The CoM change per mm of trim-mass travel from (µm, mm) pairs: Σ|µm| / Σ|mm|, and the spread.
+
+    The larger moves, whose stated µm (to 0.1 µm) are relatively more precise, weigh more; the
+    spread is the sample standard deviation of the pairs' own ratios (the ratio drifts as the
+    satellite's mass drops), NaN for fewer than two pairs.
+
+    Parameters
+    ----------
+    pairs : iterable of (float, float)
+        ``(amount_um, mm)`` of each trim day and axis.
+
+    Returns
+    -------
+    tuple of float
+        ``(um_per_mm, spread)``.
+
+    Raises
+    ------
+    ValueError
+        When no pair has a non-zero move.
+    """
+    pairs = [(float(a), float(m)) for a, m in pairs if float(m) != 0.0]
+    if not pairs:
+        raise ValueError("no (µm, mm) pair with a non-zero move")
+    ratios = np.array([a / m for a, m in pairs])
+    value = sum(abs(a) for a, _ in pairs) / sum(abs(m) for _, m in pairs)
+    return float(value), float(np.std(ratios, ddof=1)) if len(ratios) > 1 else float("nan")
+
+
+#: the real log's ratio (µm/mm), used where a run has no stated trim to measure it from: 278.0 /
+#: 33.5525 = 8.2855, spread 0.0047 (the four pairs 8.2814, 8.2816, 8.2890, 8.2902)
+MTE_UM_PER_MM, MTE_UM_PER_MM_SPREAD = ratio_of_pairs(REAL_TRIM_PAIRS)
 MTEA_COLUMNS = ["satellite", "date", "time_gps", "axis", "mm", "amount_um", "line"]
 
 
@@ -292,12 +324,9 @@ def mte_ratio(moves: pd.DataFrame, stated: pd.DataFrame | None) -> dict:
     if not pairs:
         return {"um_per_mm": MTE_UM_PER_MM, "spread": MTE_UM_PER_MM_SPREAD, "n_pairs": 0,
                 "pairs": [], "source": "default (the real log's 2018-2020 GRACE-C pairs)"}
-    tot_um = sum(abs(p[3]) for p in pairs)
-    tot_mm = sum(abs(p[4]) for p in pairs)
-    ratios = [p[5] for p in pairs]
-    spread = float(np.std(ratios, ddof=1)) if len(ratios) > 1 else MTE_UM_PER_MM_SPREAD
-    return {"um_per_mm": tot_um / tot_mm, "spread": spread, "n_pairs": len(pairs), "pairs": pairs,
-            "source": "SCE pairs"}
+    value, spread = ratio_of_pairs((p[3], p[4]) for p in pairs)
+    return {"um_per_mm": value, "spread": spread if np.isfinite(spread) else MTE_UM_PER_MM_SPREAD,
+            "n_pairs": len(pairs), "pairs": pairs, "source": "SCE pairs"}
 
 
 def mtea_trims(soe: Soe, stated: pd.DataFrame | None = None) -> pd.DataFrame:

@@ -18,7 +18,7 @@ so the move that nulls an offset d is ``move_mm = −d / κ`` per axis, with
    (``mm``);
 2. else the SOE's ``MTEA`` moves paired with the trims by satellite, UTC day and axis (the
    day's moves summed, as the trims table sums the day's CoM changes);
-3. else the constant :data:`UM_PER_MM_GRACEFO_C`, the mean of the real log's four trim days
+3. else the constant :data:`UM_PER_MM_GRACEFO_C`, Σ|µm| / Σ|mm| of the real log's four trim days
    (their µm in TN-01a_SCE, their mm in the SOE's MTEA records), with their spread.
 
 κ's value, spread (the standard deviation of the pairs, not of their mean: the ratio drifts as
@@ -33,25 +33,23 @@ import pandas as pd
 
 from cmoffset.timeutil import iso_to_gps, utc_day
 
+from cmoffset.io.soe import MTE_UM_PER_MM, MTE_UM_PER_MM_SPREAD, Soe, ratio_of_pairs
+from cmoffset.io.soe import mtea_moves as _soe_mtea_moves
+
 #: trim-mass travel per MTE step (mm): 2487 steps = 6.2175 mm, 725 steps = 1.8125 mm, 5453 steps
 #: = 13.6325 mm, 1544 steps = 3.86 mm (TN-01a_SCE's steps, the SOE MTEA records' mm, GRACE-FO C)
 MM_PER_MTE_STEP = 0.0025
-#: (µm, mm) of GRACE-FO C's four real trim days: 2018-07-18 +103.0 µm (Y) / +12.4375 mm,
-#: 2018-07-24 −30.0 µm (Z) / −3.6225 mm, 2020-02-06 −113.0 µm (X) / −13.6325 mm, 2020-05-14
-#: −32.0 µm (Z) / −3.86 mm (µm: TN-01a_SCE, the day's moves summed; mm: the SOE's MTEA records)
-GRACEFO_C_TRIM_PAIRS = ((103.0, 12.4375), (-30.0, -3.6225), (-113.0, -13.6325), (-32.0, -3.86))
-_C_RATIOS = np.array([a / m for a, m in GRACEFO_C_TRIM_PAIRS])    # 8.2814 8.2816 8.2890 8.2902
-#: µm of CoM change per mm of trim-mass travel, GRACE-FO C: the mean of those days (8.2855) ...
-UM_PER_MM_GRACEFO_C = float(_C_RATIOS.mean())
-#: ... and their standard deviation (0.0047 µm/mm)
-UM_PER_MM_GRACEFO_C_SPREAD = float(_C_RATIOS.std(ddof=1))
+#: µm of CoM change per mm of trim-mass travel, GRACE-FO C's four real trim days (TN-01a_SCE's µm over
+#: the SOE MTEA mm, 2018-07-18 .. 2020-05-14: 8.2814 8.2816 8.2890 8.2902), and their spread
+#: (:data:`cmoffset.io.soe.MTE_UM_PER_MM`, the one definition)
+UM_PER_MM_GRACEFO_C = MTE_UM_PER_MM
+UM_PER_MM_GRACEFO_C_SPREAD = MTE_UM_PER_MM_SPREAD
 
 TRIM_ADVICE_COLUMNS = [
     "satellite", "kind", "date", "axis", "events", "method", "d_um", "sigma_d_um", "commanded_um",
     "estimated_um", "sigma_um", "move_mm", "sigma_mm", "move_steps", "sigma_steps", "residual_um",
     "um_per_mm", "sigma_um_per_mm", "n_ratio_pairs", "ratio_from", "note"]
 _AXES = ("x", "y", "z")
-_SPACECRAFT = {"C": "GRACEC", "D": "GRACED"}
 
 
 def mtea_moves(soe_records: pd.DataFrame, satellite: str) -> pd.DataFrame:
@@ -74,19 +72,12 @@ def mtea_moves(soe_records: pd.DataFrame, satellite: str) -> pd.DataFrame:
     cols = ["date", "axis", "mm", "n_moves"]
     if soe_records is None or not len(soe_records):
         return pd.DataFrame(columns=cols)
-    rec = soe_records[(soe_records["event"] == "MTEA")
-                      & (soe_records["spacecraft"] == _SPACECRAFT.get(str(satellite), ""))]
-    rows = []
-    for _, r in rec.iterrows():
-        vals = tuple(r["values"])
-        if len(vals) != 3:
-            continue
-        day = utc_day(float(r["time"])).isoformat()
-        rows += [{"date": day, "axis": a, "mm": float(v), "n_moves": 1} for a, v in zip(_AXES, vals) if v != 0]
-    if not rows:
+    moves = _soe_mtea_moves(Soe(records=soe_records))
+    moves = moves[moves["satellite"] == str(satellite)]
+    if not len(moves):
         return pd.DataFrame(columns=cols)
-    return (pd.DataFrame(rows).groupby(["date", "axis"], as_index=False)
-            .agg(mm=("mm", "sum"), n_moves=("n_moves", "sum")))
+    moves = moves.assign(axis=moves["axis"].str.lower(), n_moves=1)
+    return moves.groupby(["date", "axis"], as_index=False).agg(mm=("mm", "sum"), n_moves=("n_moves", "sum"))
 
 
 def trim_ratio(trims: pd.DataFrame | None, mtea: pd.DataFrame | None = None) -> dict:
@@ -129,8 +120,8 @@ def trim_ratio(trims: pd.DataFrame | None, mtea: pd.DataFrame | None = None) -> 
         source = "the SOE's MTEA moves paired with the trims by UTC day and axis"
     ratios = np.array([a / m for _, _, a, m in pairs])
     if ratios.size:
-        kappa = float(ratios.mean())
-        spread = float(ratios.std(ddof=1)) if ratios.size > 1 else UM_PER_MM_GRACEFO_C_SPREAD
+        kappa, spread = ratio_of_pairs((a, m) for _, _, a, m in pairs)
+        spread = spread if np.isfinite(spread) else UM_PER_MM_GRACEFO_C_SPREAD
         source = f"{source} ({ratios.size} pairs, {ratios.min():.4f} .. {ratios.max():.4f})"
     else:
         kappa, spread = UM_PER_MM_GRACEFO_C, UM_PER_MM_GRACEFO_C_SPREAD

@@ -90,7 +90,10 @@ def _all_step_digests():
     # the simulator writes the SOE, the events step checks MTEA, the aggregate reads the MTEA
     # moves (the trim advice's µm-per-mm ratio)
     ("io/soe.py", {"events", "simulate_mission", "aggregate"}),
-    ("io/sce.py", {"events", "simulate_mission"}),   # the events come from the SCE, the simulator writes it
+    ("io/sce.py", {"events"}),   # the events come from the SCE (the simulator's writer is simulate/sce_log.py)
+    # the log's tokens: read by the events step, and the writer names satellites with them
+    ("io/sce_text.py", {"events", "simulate_mission"}),
+    ("io/coverage.py", {"events"}),   # the checks within each document's reach, the run's trims
     ("io/jpl.py", {"aggregate", "simulate_mission"}),   # the JPL table: paired in the aggregate, simulated
     ("simulate/orbit.py", {"simulate_mission"}),
     # the sources package re-exports its modules: an edit of any reruns every fetch step, as one
