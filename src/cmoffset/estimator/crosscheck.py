@@ -17,6 +17,8 @@ import logging
 import numpy as np
 import pandas as pd
 
+from cmoffset.estimator.windows import pair_by_start
+
 log = logging.getLogger(__name__)
 
 
@@ -46,12 +48,9 @@ def match_manoeuvres(windows: pd.DataFrame, manoeuvres, tolerance_s: float) -> t
         The manoeuvres without a window (``kind``, ``start_gps``, ``line``).
     """
     mans = [m for m in (manoeuvres or []) if m.get("start_gps") is not None and np.isfinite(float(m["start_gps"]))]
-    cand = sorted((abs(float(w["start"]) - float(m["start_gps"])), i, j)
-                  for i, (_, w) in enumerate(windows.iterrows()) for j, m in enumerate(mans))
-    win_of, man_of = {}, {}
-    for dt, i, j in cand:
-        if dt < tolerance_s and i not in win_of and j not in man_of:
-            win_of[i], man_of[j] = j, i
+    win_of = pair_by_start(windows["start"].to_numpy(float) if len(windows) else [],
+                           [m["start_gps"] for m in mans], tolerance_s)
+    man_of = {j: i for i, j in win_of.items()}
     per = []
     for i, (_, w) in enumerate(windows.iterrows()):
         row = {"window": i, "kind": str(w["kind"]), "start": float(w["start"]), "sce_kind": None,

@@ -52,13 +52,24 @@ from scipy import ndimage
 
 from cmoffset.estimator import filters as flt
 from cmoffset.estimator.signal_model import square_wave_phase
+from cmoffset.estimator.window_table import (  # noqa: F401 (windows.csv: re-exported)
+    COLUMNS,
+    CSV_NOTE,
+    LEGACY_COLUMNS,
+    read_windows_csv,
+    with_window_columns,
+    write_windows_csv,
+)
 from cmoffset.config import with_defaults
 from cmoffset.frames import AXES, srf_from_af_matrix
 
 log = logging.getLogger(__name__)
 
 KINDS_SRF = ("roll", "pitch", "yaw")  # rotation about SRF X, Y, Z
-COLUMNS = ["kind", "axis", "start", "stop", "score"]
+#: MAG1B torquer coils -> the SRF axis of their dipole (torquer 1 X, 2 Y, 3 Z; the A and B coils of
+#: one torquer along the same axis). Assumed, as the simulator writes MAG1B: not confirmed against
+#: flight documentation.
+COIL_AXIS_SRF = {"1A": 0, "1B": 0, "2A": 1, "2B": 1, "3A": 2, "3B": 2}
 
 
 def kind_of_af_axis(af_axis: str, af_to_srf: dict | None = None) -> str:
@@ -179,11 +190,7 @@ def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: f
     half = period_s / 2
     # local cubic trend (slow torques, biases) from the stretch around the burst; the
     # square wave over whole periods is nearly orthogonal to it
-    loc = (t >= start0 - search_s - period_s) & (t < stop0 + search_s + period_s)
-    t, x = t[loc], x[loc]
-    tc = (t - t.mean()) / max(np.ptp(t), 1.0)
-    V = np.vander(tc, 4)
-    x = x - V @ np.linalg.lstsq(V, x, rcond=None)[0]
+    t, x = local_cubic_detrend(t, x, start0 - search_s - period_s, stop0 + search_s + period_s)
     inner = (t >= start0 + period_s) & (t < stop0 - period_s)
     if inner.sum() < 10:
         inner = (t >= start0) & (t < stop0)
@@ -270,6 +277,207 @@ def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: f
     return float(edges[a]), float(edges[b + 1]), ref
 
 
+def local_cubic_detrend(t, x, lo: float, hi: float):
+    """The stretch [lo, hi) of ``x`` less its least-squares cubic in time.
+
+    Slow torques and biases are removed, the sharp edges of a square-wave burst kept: over
+    whole periods the square wave is nearly orthogonal to a cubic.
+
+    Parameters
+    ----------
+    t : array_like, shape (time,)
+        Sample times (s).
+    x : array_like, shape (time, n)
+        The data.
+    lo, hi : float
+        The stretch (s).
+
+    Returns
+    -------
+    t, x : ndarray
+        The times in [lo, hi) and the data there less its cubic trend (unit of ``x``); as they
+        are when the stretch holds fewer than 4 samples.
+    """
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+    loc = (t >= lo) & (t < hi)
+    t, x = t[loc], x[loc]
+    if t.size < 4:
+        return t, x
+    tc = (t - t.mean()) / max(np.ptp(t), 1.0)
+    V = np.vander(tc, 4)
+    return t, x - V @ np.linalg.lstsq(V, x, rcond=None)[0]
+
+
+def square_wave_fit_statistic(t, x, start: float, stop: float, period_s: float, weights=None) -> np.ndarray:
+    """How well a square-wave burst on [start, stop) explains ``x``: 2 ln Λ per axis.
+
+    The burst model is x_a(t) = A_a s(t) + noise, s the unit square wave switching at ``start``
+    (+1 for the first half-period, :func:`cmoffset.estimator.signal_model.square_wave_phase`)
+    and zero outside [start, stop), A_a fitted by least squares per axis. Against noise alone
+    (white, variance 1/w_a per sample) twice the log-likelihood ratio is
+
+        2 ln Λ_a = w_a (Σ_k x_a(t_k) s(t_k))² / Σ_k s(t_k)²                          (sw-fit)
+
+    For a burst of amplitude A and length L it grows as A² L over the true span and falls for a
+    span that is shifted (by half a period: T/2 of noise in, T/2 of signal out), cut short
+    (A² (L - ΔL)) or too long (A² L² / (L + ΔL)): of several spans over one burst, the true one
+    has the largest Σ_a 2 ln Λ_a. ``x`` should be free of slow trends (:func:`local_cubic_detrend`).
+
+    Parameters
+    ----------
+    t : array_like, shape (time,)
+        Sample times (s).
+    x : array_like, shape (time, n)
+        The data (e.g. angular accelerations less their local trend, rad/s²).
+    start, stop : float
+        The span of the burst (s); ``start`` is a switch of the square wave.
+    period_s : float
+        Period of the square wave (s).
+    weights : array_like, shape (n,), optional
+        w_a, the inverse noise variance of each column (its unit: 1 / unit of ``x`` squared);
+        default 1.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        2 ln Λ_a per column (dimensionless with ``weights`` the inverse noise variance); zeros
+        when the span holds no sample.
+    """
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+    if x.ndim == 1:
+        x = x[:, None]
+    w = np.ones(x.shape[1]) if weights is None else np.asarray(weights, float)
+    m = (t >= start) & (t < stop)
+    if not m.any():
+        return np.zeros(x.shape[1])
+    s = square_wave_phase(t[m], start, period_s)
+    return w * (s @ x[m]) ** 2 / float(s @ s)
+
+
+def _merged_window(members, t, ang, period_s, duration_s, search, weights, af_to_srf, snr, merges) -> dict:
+    """The one window of a group of overlapping detections (:func:`merge_overlapping_windows`)."""
+    lo = min(float(r["start"]) for r in members)
+    hi = max(float(r["stop"]) for r in members)
+    tt, xx = local_cubic_detrend(t, ang, lo - search - 2 * period_s, hi + search + 2 * period_s)
+    spans = [(float(r["start"]), float(r["stop"])) for r in members]
+    timed = [str(r.get("timed_by") or "acc") for r in members]
+    st, sp, amp = refine_edges(t, ang, lo, hi, period_s, search_s=search, duration_s=duration_s)
+    if np.isfinite(amp) and sp > st:
+        spans.append((float(st), float(sp)))
+        timed.append("acc")
+    fit = [float(np.sum(square_wave_fit_statistic(tt, xx, a, b, period_s, weights))) for a, b in spans]
+    by_mag = [k for k, tb in enumerate(timed) if tb == "mag1b"]
+    best = max(by_mag, key=lambda k: fit[k]) if by_mag else int(np.argmax(fit))
+    a, b = spans[best]
+    ax = int(np.argmax(square_wave_fit_statistic(tt, xx, a, b, period_s, weights)))
+    kind = kind_of_af_axis(AXES[ax], af_to_srf)
+    score = max(float(r["score"]) for r in members)
+    if snr is not None:
+        inwin = (t >= a) & (t < b)
+        if inwin.any():
+            score = float(np.median(np.asarray(snr)[inwin, ax]))
+    row = dict(members[min(best, len(members) - 1)])
+    row.update(kind=kind, response_axis=kind, axis=AXES[ax], start=a, stop=b, score=score, kind_from="acc",
+               timed_by=timed[best])
+    merges.append({"kept": [a, b, kind],
+                   "members": [[float(r["start"]), float(r["stop"]), str(r["kind"]), str(r.get("timed_by") or "acc")]
+                               for r in members],
+                   "fit": fit})
+    log.info("windows %s overlap: one manoeuvre, kept %.1f-%.1f (%s, timed by %s; square-wave fit 2 ln L %s)",
+             ", ".join(f"{m[2]} {m[0]:.1f}-{m[1]:.1f}" for m in merges[-1]["members"]), a, b, kind, timed[best],
+             ", ".join(f"{v:.0f}" for v in fit))
+    return row
+
+
+def overlapping_groups(starts, stops) -> list[list[int]]:
+    """The windows that share data, grouped: each group a chain of spans that overlap.
+
+    Parameters
+    ----------
+    starts, stops : array_like
+        The spans (s).
+
+    Returns
+    -------
+    list of list of int
+        The positions of the spans, in groups sorted by start; a span that overlaps none is a
+        group of one. Spans that only touch (one's stop the other's start) do not overlap.
+    """
+    order = np.argsort(np.asarray(starts, float), kind="stable")
+    groups, end = [], -np.inf
+    for i in order:
+        if groups and float(starts[i]) < end:
+            groups[-1].append(int(i))
+            end = max(end, float(stops[i]))
+        else:
+            groups.append([int(i)])
+            end = float(stops[i])
+    return groups
+
+
+def merge_overlapping_windows(windows: pd.DataFrame, t, ang, period_s: float, duration_s: float,
+                              weights=None, af_to_srf: dict | None = None, snr=None):
+    """One window per stretch of data: detections that overlap are one manoeuvre.
+
+    Each group of overlapping windows (:func:`overlapping_groups`) becomes the one span the
+    square wave fits best (largest Σ_a 2 ln Λ_a, :func:`square_wave_fit_statistic`, on the
+    angular accelerations less their local cubic trend): of the members' spans and of the
+    burst that :func:`refine_edges` finds over their union. A member timed by MAG1B (the
+    commanded currents: ``timed_by`` ``mag1b``) is kept as it is: the torquer's own record of
+    the manoeuvre beats a fit. The kept window's ``axis`` and ``response_axis`` are those of the
+    largest 2 ln Λ_a over its span, its ``kind`` the response's (:func:`label_kinds` may label
+    it by the torquer or the log afterwards). Repeated until no two windows overlap.
+
+    Parameters
+    ----------
+    windows : pandas.DataFrame
+        The detections (:data:`COLUMNS`; ``start``, ``stop`` GPS s).
+    t : array_like, shape (time,)
+        ACC1A times (GPS s).
+    ang : array_like, shape (time, 3)
+        The angular accelerations (AF, rad/s²).
+    period_s, duration_s : float
+        Period and nominal length of the square wave (s).
+    weights : array_like, shape (3,), optional
+        Inverse noise variance per AF axis (:func:`square_wave_fit_statistic`); default 1.
+    af_to_srf : dict, optional
+        The AF->SRF mapping (:func:`kind_of_af_axis`).
+    snr : array_like, shape (time, 3), optional
+        The lock-in SNR per AF axis: a merged window's ``score`` is its median over the span
+        on the window's axis; without it the members' largest score.
+
+    Returns
+    -------
+    windows : pandas.DataFrame
+        The windows, none overlapping another, sorted by start (the columns of ``windows``).
+    merges : list of dict
+        One per merged group: ``kept`` [start, stop, kind], ``members`` ([start, stop, kind,
+        timed_by] each) and ``fit`` (Σ 2 ln Λ of each member's span and, last, of the union's
+        refined burst).
+    """
+    out = pd.DataFrame(windows).reset_index(drop=True)
+    merges = []
+    t = np.asarray(t, float)
+    ang = np.asarray(ang, float)
+    search = min(60.0, duration_s / 3)
+    while len(out) > 1:
+        groups = overlapping_groups(out["start"].to_numpy(float), out["stop"].to_numpy(float))
+        if all(len(g) == 1 for g in groups):
+            break
+        rows = []
+        for g in groups:
+            members = out.loc[g].to_dict("records")
+            if len(members) == 1:
+                rows.append(members[0])
+                continue
+            rows.append(_merged_window(members, t, ang, period_s, duration_s, search, weights, af_to_srf, snr,
+                                       merges))
+        out = pd.DataFrame(rows, columns=out.columns).sort_values("start").reset_index(drop=True)
+    return out, merges
+
+
 def _bracket_records(brackets):
     if brackets is None:
         return []
@@ -336,7 +544,8 @@ def _lockin_snr(acc_ds, cfg: dict, period: float):
     Short gaps bridged, the cascade per contiguous segment (zero phase), the envelope per AF
     axis, its noise scale from the 25 % quantile (Rayleigh: q25 = 0.7585 σ). Returns
     (t, ang, snr (time, 3), snr_max (time,) combined over the axes, dom (time,) the dominant
-    axis), or None when too few samples have a finite envelope."""
+    axis, sigma (3,) the envelope's noise scale per axis), or None when too few samples have a
+    finite envelope."""
     fc = flt.filter_config(cfg)
     fs = float(acc_ds.attrs.get("sampling_hz", 10.0))
     ds = acc_ds.transpose("time", "axis").sel(axis=list(AXES))
@@ -360,7 +569,7 @@ def _lockin_snr(acc_ds, cfg: dict, period: float):
     # combined over the axes (the cross-coupled axes share the burst's time profile)
     snr_max = np.sqrt(np.sum(np.where(np.isfinite(snr), snr, 0.0) ** 2, axis=1))
     dom = np.argmax(np.where(np.isfinite(snr), snr, 0.0), axis=1)
-    return t, ang, snr, snr_max, dom
+    return t, ang, snr, snr_max, dom, sigma
 
 
 def _bracket_runs(t, steady, b0: float, b1: float, period: float, fs: float, min_snr: float):
@@ -428,35 +637,165 @@ def _refined_windows(t, ang, snr, snr_max, s0: float, s1: float, ax: int, period
                      st, sp, sp - st, steadiness)
             continue
         score = float(np.median(snr[inwin, ax])) if inwin.any() else float("nan")
-        rows.append({"kind": kind_of_af_axis(AXES[ax], af_to_srf), "axis": AXES[ax],
-                     "start": st, "stop": sp, "score": score})
+        kind = kind_of_af_axis(AXES[ax], af_to_srf)
+        rows.append({"kind": kind, "response_axis": kind, "axis": AXES[ax], "start": st, "stop": sp,
+                     "score": score, "kind_from": "acc", "timed_by": "acc"})
     return rows
 
 
-def _report_windows(out: pd.DataFrame, brs, period: float, duration: float, min_snr: float,
-                    min_duration: float, mag_ds) -> None:
+def _report_windows(out: pd.DataFrame, brs, period: float, bursts) -> None:
     """What the SOE brackets and MAG1B say about the windows: logged and in ``out.attrs``
-    (``windows_per_bracket``; ``mag1b`` with ``mag_ds``). Reported, never required."""
+    (``windows_per_bracket``; ``mag1b`` with the MAG1B bursts). Reported, never required."""
     log.info("%d sub-manoeuvre window(s): %s", len(out), ", ".join(out["kind"]) if len(out) else "none")
     per_bracket = [int(((out["start"] >= b0 - period) & (out["stop"] <= b1 + period)).sum()) for b0, b1 in brs]
     for (b0, b1), n_in in zip(brs, per_bracket):
         log.info("SOE bracket %.1f-%.1f (%.1f h): %d window(s) from the ACC", b0, b1, (b1 - b0) / 3600.0, n_in)
     out.attrs["windows_per_bracket"] = per_bracket
-    if mag_ds is not None:
-        try:
-            out.attrs["mag1b"] = compare_with_mag1b(out, mag1b_bursts(mag_ds, brs, period, duration, min_snr,
-                                                                      min_duration), period)
-        except (KeyError, ValueError, IndexError) as exc:   # an optional cross-check: say so, go on
-            log.warning("MAG1B comparison not made: %s: %s", type(exc).__name__, exc)
+    if bursts is not None:
+        out.attrs["mag1b"] = compare_with_mag1b(out, bursts, period)
 
 
-def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
-    """Sub-manoeuvre windows from the ACC1A angular accelerations alone (module docstring, steps 1-4).
+def pair_by_start(starts_a, starts_b, tolerance_s: float) -> dict[int, int]:
+    """Each a paired with at most one b and each b with at most one a: closest starts first.
+
+    Parameters
+    ----------
+    starts_a, starts_b : sequence of float
+        Start times (s); a NaN or None in ``starts_b`` pairs with nothing.
+    tolerance_s : float
+        Largest start difference of a pair (s).
+
+    Returns
+    -------
+    dict of int to int
+        Position in ``starts_a`` -> position in ``starts_b``.
+    """
+    b = [float("nan") if v is None else float(v) for v in starts_b]
+    cand = sorted((abs(float(sa) - sb), i, j) for i, sa in enumerate(starts_a) for j, sb in enumerate(b)
+                  if np.isfinite(sb))
+    a_of, b_of = {}, {}
+    for dt, i, j in cand:
+        if dt < tolerance_s and i not in a_of and j not in b_of:
+            a_of[i], b_of[j] = j, i
+    return a_of
+
+
+def torquer_command(mag_ds, start: float, stop: float, period_s: float) -> dict | None:
+    """What the MAG1B torquer currents commanded over [start, stop): the coil, its dipole, the torque's axis.
+
+    Each coil's current is locked in against the unit square wave switching at ``start``
+    (:func:`cmoffset.estimator.signal_model.square_wave_phase`), I_c = Σ I_c(t_k) s(t_k) / Σ s²
+    (mA; flight MAG1B writes the A branch ≥ 0 and the B branch ≤ 0 of one torquer: both lock in
+    with the same sign), summed per SRF axis (:data:`COIL_AXIS_SRF`): the dipole direction m.
+    The torque is m × B (B the mean MAG1B field over the span, ``mag``, taken as SRF axes, as
+    the simulator writes it), and the commanded kind is the SRF axis of its largest component:
+    roll, pitch or yaw. Without a usable field the coil alone decides where it can: an X or a Z
+    coil turns the satellite about Y (pitch: m_x B_z at high, m_z B_x at low latitude); a Y coil
+    rolls (m_y B_z, high latitude) or yaws (-m_y B_x, low latitude): undecided.
+
+    Parameters
+    ----------
+    mag_ds : xarray.Dataset
+        MAG1B: ``time`` (GPS s), ``mtq_current`` (time, torquer; mA, torquer names 1A .. 3B),
+        optionally ``mag`` (time, axis; µT).
+    start, stop : float
+        The burst (GPS s), ``start`` a switch of the square wave.
+    period_s : float
+        Period of the square wave (s).
+
+    Returns
+    -------
+    dict or None
+        ``coil`` (X | Y | Z: the SRF axis of the dominant dipole), ``dipole_mA`` (the locked-in
+        current per SRF axis), ``field_uT`` (the mean field, or None), ``torque_unit`` (m × B
+        normalised, or None) and ``kind`` (roll | pitch | yaw, or None when undecided); None
+        when MAG1B has no sample in the span.
+    """
+    t = np.asarray(mag_ds["time"].values, float)
+    m = (t >= start) & (t < stop)
+    if m.sum() < 4:
+        return None
+    cur = np.asarray(mag_ds["mtq_current"].values, float)[m]
+    names = [str(n) for n in mag_ds["torquer"].values] if "torquer" in mag_ds.coords else list(COIL_AXIS_SRF)
+    s = square_wave_phase(t[m], start, period_s)
+    lock = (s @ (cur - np.median(cur, axis=0))) / float(s @ s)
+    dip = np.zeros(3)
+    for j, n in enumerate(names):
+        if n in COIL_AXIS_SRF:
+            dip[COIL_AXIS_SRF[n]] += lock[j]
+    coil = int(np.argmax(np.abs(dip)))
+    out = {"coil": "XYZ"[coil], "dipole_mA": [float(v) for v in dip], "field_uT": None, "torque_unit": None,
+           "kind": {0: "pitch", 2: "pitch"}.get(coil)}
+    if "mag" in mag_ds:
+        b = np.nanmean(np.asarray(mag_ds["mag"].values, float)[m], axis=0)
+        tau = np.cross(dip, b)
+        if np.all(np.isfinite(b)) and np.linalg.norm(tau) > 0:
+            out.update(field_uT=[float(v) for v in b], torque_unit=[float(v) for v in tau / np.linalg.norm(tau)],
+                       kind=KINDS_SRF[int(np.argmax(np.abs(tau)))])
+    return out
+
+
+def label_kinds(windows: pd.DataFrame, manoeuvres=None, mag_ds=None, bursts=None, period_s: float = 12.0,
+                tolerance_s: float = 300.0) -> pd.DataFrame:
+    """The kind of each window: the commanded torquer's, else the log's, else the response's.
+
+    A window that overlaps a MAG1B torquer burst by more than a period takes the kind of the
+    torque the currents commanded (:func:`torquer_command`; ``kind_from`` mag1b); otherwise, or
+    when the currents leave it undecided (a Y coil without a field), the kind of the SCE
+    manoeuvre whose start is within ``tolerance_s`` (:func:`pair_by_start`; ``kind_from``
+    sce); otherwise it keeps the response's kind (``kind_from`` acc). ``response_axis`` always
+    stays the response's: at low latitude the yaw torquer's small roll torque, from the
+    vertical field, can move the satellite more about X than about Z (I_xx several times
+    smaller than I_zz).
+
+    Parameters
+    ----------
+    windows : pandas.DataFrame
+        The windows (:data:`COLUMNS`).
+    manoeuvres : list of dict, optional
+        The event's SCE manoeuvres (``kind``, ``start_gps``).
+    mag_ds : xarray.Dataset, optional
+        MAG1B (:func:`torquer_command`).
+    bursts : list of tuple of float, optional
+        The MAG1B bursts (:func:`mag1b_bursts`).
+    period_s : float, optional
+        Period of the square wave (s); default 12.
+    tolerance_s : float, optional
+        Largest start difference of a window and an SCE manoeuvre (s); default 300.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy of ``windows`` with ``kind`` and ``kind_from`` set.
+    """
+    out = windows.copy()
+    if not len(out):
+        return out
+    done = np.zeros(len(out), bool)
+    if mag_ds is not None and bursts:
+        for p in compare_with_mag1b(out, bursts, period_s)["matched"]:
+            cmd = torquer_command(mag_ds, p["mag1b_start"], p["mag1b_stop"], period_s)
+            if cmd and cmd["kind"]:
+                out.loc[out.index[p["window"]], ["kind", "kind_from"]] = [cmd["kind"], "mag1b"]
+                done[p["window"]] = True
+    mans = [m for m in (manoeuvres or []) if m.get("kind") in KINDS_SRF]
+    if mans:
+        pairs = pair_by_start(out["start"].to_numpy(float), [m.get("start_gps") for m in mans], tolerance_s)
+        for i, j in pairs.items():
+            if not done[i]:
+                out.loc[out.index[i], ["kind", "kind_from"]] = [mans[j]["kind"], "sce"]
+    return out
+
+
+def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None, manoeuvres=None) -> pd.DataFrame:
+    """Sub-manoeuvre windows from the ACC1A angular accelerations (module docstring, steps 1-4).
 
     Short gaps are bridged, the angular accelerations band-passed per segment (zero phase) and
     demodulated at 1/period; the candidates of each bracket are refined
     (:func:`refine_edges`) and rejected as transients when too short, not a square wave, or
-    not steady (:func:`envelope_steadiness` < 1/2).
+    not steady (:func:`envelope_steadiness` < 1/2). Detections that overlap are one manoeuvre
+    (:func:`merge_overlapping_windows`: no two windows share data); the kinds are then those of
+    the commanded torquer, the log or the response (:func:`label_kinds`).
 
     Parameters
     ----------
@@ -468,17 +807,23 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
         :func:`cmoffset.io.sce.sce_events`); None = the whole dataset.
     cfg : dict
         The configuration (``windows``: period_s, duration_s, min_snr, min_duration_s;
-        ``filters``; ``af_to_srf``).
+        ``filters``; ``af_to_srf``; ``events.match_tolerance_s``).
     mag_ds : xarray.Dataset, optional
-        MAG1B (``time``, ``mtq_current``) for the cross-check of :func:`compare_with_mag1b`.
+        MAG1B (``time``, ``mtq_current``, optionally ``mag``): its torquer bursts are compared
+        with the windows (:func:`compare_with_mag1b`) and give the kinds (:func:`label_kinds`).
+    manoeuvres : list of dict, optional
+        The event's SCE manoeuvres (``kind``, ``start_gps``; the events index's ``manoeuvres``):
+        the kinds where MAG1B does not give them.
 
     Returns
     -------
     pandas.DataFrame
-        Columns :data:`COLUMNS`: kind (roll | pitch | yaw), axis (AF axis of the dominant
-        angular acceleration), start, stop (GPS s) and score (median lock-in SNR, envelope /
-        noise σ, in the window), sorted by start; empty when there is too little data. attrs
-        ``windows_per_bracket`` (list of int) and, with ``mag_ds``, ``mag1b``.
+        Columns :data:`COLUMNS`: kind (roll | pitch | yaw, the manoeuvre), response_axis (the
+        rotation the ACC shows most), axis (AF axis of the dominant angular acceleration),
+        start, stop (GPS s), score (median lock-in SNR, envelope / noise σ, in the window),
+        kind_from and timed_by, sorted by start; empty when there is too little data. attrs
+        ``windows_per_bracket`` (list of int), ``merged`` (:func:`merge_overlapping_windows`)
+        and, with ``mag_ds``, ``mag1b``.
 
     Raises
     ------
@@ -490,6 +835,8 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
     period = float(wc["period_s"])
     duration = float(wc["duration_s"])
     min_snr = float(wc["min_snr"])
+    tolerance = float(with_defaults(cfg, "events")["match_tolerance_s"])
+    af_to_srf = cfg.get("af_to_srf")
     # sub-manoeuvres of any length from min_duration_s on (paper Table 1: 180 s; shorter and
     # longer ones must not vanish): the steady level is held over min_duration - 2 periods
     # (the lock-in average of a burst of length L is flat over L - 2T), still longer than
@@ -500,7 +847,7 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
     lockin = _lockin_snr(acc_ds, cfg, period)
     if lockin is None:
         return pd.DataFrame(columns=COLUMNS)
-    t, ang, snr, snr_max, dom = lockin
+    t, ang, snr, snr_max, dom, sigma = lockin
     # a sub-manoeuvre holds its 83 mHz amplitude for the whole duration; a thruster pulse or a
     # filter transient lasts about one lock-in average (2 periods). The grey opening over
     # half the duration (the largest level held for that long around each sample) keeps
@@ -516,11 +863,25 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None) -> pd.DataFrame:
                     continue
                 ax = int(np.bincount(dom[p0:p1], minlength=3).argmax())
                 rows += _refined_windows(t, ang, snr, snr_max, t[p0], t[p1 - 1], ax, period, duration,
-                                         min_duration, min_snr, cfg.get("af_to_srf"))
+                                         min_duration, min_snr, af_to_srf)
     out = pd.DataFrame(rows, columns=COLUMNS)
-    if len(out):
-        out = out.sort_values("start").drop_duplicates(subset=["start"]).reset_index(drop=True)
-    _report_windows(out, brs, period, duration, min_snr, min_duration, mag_ds)
+    bursts = None
+    if mag_ds is not None:
+        try:
+            bursts = mag1b_bursts(mag_ds, brs, period, duration, min_snr, min_duration)
+        except (KeyError, ValueError, IndexError) as exc:   # an optional record: say so, go on
+            log.warning("MAG1B bursts not found: %s: %s", type(exc).__name__, exc)
+    # one stretch, one window: the axis-change split and the leftovers of a refined run can
+    # give two detections over one burst (the same data would count twice)
+    # the per-sample noise variance in the band, from the envelope's: 2|z| of a mean over
+    # N = 2 T fs samples has the Rayleigh scale σ_x √(2 / N)
+    var_sample = sigma ** 2 * (2 * period * fs) / 2.0
+    out, merges = merge_overlapping_windows(out, t, ang, period, duration, weights=1.0 / var_sample,
+                                            af_to_srf=af_to_srf, snr=snr)
+    out = label_kinds(out, manoeuvres, mag_ds, bursts, period, tolerance)
+    out = out.sort_values("start").reset_index(drop=True) if len(out) else out
+    out.attrs["merged"] = merges
+    _report_windows(out, brs, period, bursts)
     return out
 
 
@@ -635,42 +996,3 @@ def compare_with_mag1b(windows: pd.DataFrame, bursts, period_s: float) -> dict:
         log.warning("MAG1B and ACC disagree: ACC windows without a torquer burst %s; torquer bursts "
                     "without an ACC window %s", res["acc_only"], res["mag1b_only"])
     return res
-
-
-#: the first line of windows.csv: the time scale of its time columns
-CSV_NOTE = ("# start, stop: GPS time, seconds past 2000-01-01 12:00:00 GPS (J2000; not UTC); "
-            "kind roll|pitch|yaw, axis of the rocking (AF), score: detection strength")
-
-
-def write_windows_csv(path, windows: pd.DataFrame):
-    """windows.csv, atomically: the note :data:`CSV_NOTE` (its time scale), then :data:`COLUMNS`.
-
-    Parameters
-    ----------
-    path : str or Path
-    windows : pandas.DataFrame
-        The sub-manoeuvres (:func:`detect_windows`).
-
-    Returns
-    -------
-    Path
-    """
-    from cmoffset.atomic import write_text_atomic
-
-    return write_text_atomic(path, CSV_NOTE + "\n" + pd.DataFrame(windows)[COLUMNS].to_csv(index=False))
-
-
-def read_windows_csv(path) -> pd.DataFrame:
-    """windows.csv as a DataFrame (its ``#`` note line skipped; a file without it reads the same).
-
-    Parameters
-    ----------
-    path : str or Path
-        The file (:func:`write_windows_csv`).
-
-    Returns
-    -------
-    pandas.DataFrame
-        Columns :data:`COLUMNS` (start, stop in GPS s).
-    """
-    return pd.read_csv(path, comment="#")

@@ -771,13 +771,15 @@ def all_windows(index: pd.DataFrame, results_dir) -> pd.DataFrame:
     -------
     pandas.DataFrame
         The windows (GPS s) with a first column ``event_id``; an empty table with columns
-        event_id, kind, axis, start, stop, score when there are none.
+        event_id and :data:`cmoffset.estimator.windows.COLUMNS` when there are none.
     """
+    from cmoffset.estimator.window_table import COLUMNS, read_windows_csv
+
     frames = []
     for eid in index["event_id"]:
         p = Path(results_dir) / "events" / eid / "windows.csv"
         if p.exists():
-            df = pd.read_csv(p, comment="#")   # windows.csv opens with its time-scale note
+            df = read_windows_csv(p)   # its time-scale note skipped, an older file's columns filled
             for col in ("start", "stop"):   # a broken windows.csv must not break the aggregate
                 df[col] = pd.to_numeric(df[col], errors="coerce")
             bad = df[["start", "stop"]].isna().any(axis=1)
@@ -787,4 +789,4 @@ def all_windows(index: pd.DataFrame, results_dir) -> pd.DataFrame:
             if len(df):
                 df.insert(0, "event_id", eid)
                 frames.append(df)
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["event_id", "kind", "axis", "start", "stop", "score"])
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["event_id"] + COLUMNS)

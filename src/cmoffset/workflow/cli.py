@@ -325,10 +325,10 @@ def cmd_windows(args, cfg) -> None:
     import pandas as pd
 
     from cmoffset.errors import Level1ChangedError
-    from cmoffset.estimator.windows import detect_windows, write_windows_csv
+    from cmoffset.estimator.windows import COLUMNS, detect_windows, write_windows_csv
 
     inputs = json.loads(Path(args.inputs).read_text())
-    cols = ["kind", "axis", "start", "stop", "score"]
+    cols = list(COLUMNS)
     win, status = pd.DataFrame(columns=cols), {"status": "ok", "reason": ""}
     if inputs["status"] != "ok":
         status = {"status": "no_data", "reason": "missing days: " + ", ".join(inputs.get("missing_days", []))}
@@ -346,15 +346,17 @@ def cmd_windows(args, cfg) -> None:
                     mag = read_mag1b_files(verified_inputs(inputs, "MAG1B"), inputs["start_gps"], inputs["stop_gps"])
                 except (ImportError, CmoffsetError) as exc:  # optional input: say so, go on without
                     log.warning("MAG1B not used: %s", exc)
-            found = detect_windows(acc, brackets, cfg, mag_ds=mag)
+            # the SCE's manoeuvres (the events index): their kinds label the windows MAG1B does not
+            ev = event_row(args.index, args.event)
+            mans = json.loads(ev["manoeuvres"]) if ev.get("manoeuvres") else []   # "" in a hand-made index
+            found = detect_windows(acc, brackets, cfg, mag_ds=mag, manoeuvres=mans)
             win = found[cols]
             if "mag1b" in found.attrs:      # the MAG1B torquer bursts beside the ACC windows: recorded
                 status["mag1b"] = found.attrs["mag1b"]
+            status["merged"] = found.attrs.get("merged", [])   # overlapping detections made one window
             # the windows against the SCE's manoeuvre times and the MAG1B bursts, per window
             from cmoffset.estimator.crosscheck import window_crosscheck
 
-            ev = event_row(args.index, args.event)
-            mans = json.loads(ev["manoeuvres"]) if ev.get("manoeuvres") else []   # "" in a hand-made index
             status["crosscheck"] = window_crosscheck(win, mans, status.get("mag1b"), acc,
                                                      with_defaults(cfg, "events")["match_tolerance_s"])
             log.info("%s: %d windows (%s)", args.event, len(win), ", ".join(win["kind"]))

@@ -21,6 +21,7 @@ from pathlib import Path
 import pandas as pd
 
 from cmoffset.errors import CmoffsetError
+from cmoffset.estimator.window_table import COLUMNS as _WINDOW_COLUMNS, read_windows_csv
 
 log = logging.getLogger(__name__)
 
@@ -38,8 +39,8 @@ GPS_TIME_ATTRS = {
                 "hence units 's'; cmoffset.timeutil.gps_to_iso gives UTC"),
 }
 
-#: columns of windows.csv (start and stop in GPS seconds past J2000), as cmoffset.estimator.windows.COLUMNS
-WINDOW_COLUMNS = ["kind", "axis", "start", "stop", "score"]
+#: columns of windows.csv (start and stop in GPS seconds past J2000): cmoffset.estimator.window_table.COLUMNS
+WINDOW_COLUMNS = list(_WINDOW_COLUMNS)
 
 
 def notebook_config(step: str, config_json: str = "", config_file=None, overrides: dict | None = None):
@@ -221,8 +222,9 @@ class EventContext:
             raise CmoffsetError(f"{inputs_path}: missing (has the fetch step run for {event_id}?)")
         inputs = json.loads(inputs_path.read_text())
         wpath = Path(windows_csv)
-        # windows.csv opens with a "#" note on its time scale (cmoffset.estimator.windows.write_windows_csv)
-        windows = pd.read_csv(wpath, comment="#") if wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
+        # windows.csv opens with a "#" note on its time scale (cmoffset.estimator.windows.write_windows_csv);
+        # an older one without response_axis, kind_from, timed_by reads with them filled
+        windows = read_windows_csv(wpath) if wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
         wstatus = json.loads(Path(windows_json).read_text()) if windows_json and Path(windows_json).exists() else {}
         return cls(cfg, event_id, inputs, windows, Path(figures_dir), wstatus)
 
