@@ -51,6 +51,8 @@ import pandas as pd
 from scipy import ndimage
 
 from cmoffset.estimator import filters as flt
+from cmoffset.estimator import known_epochs as ke
+from cmoffset.estimator.known_epochs import lockin_mean
 from cmoffset.estimator.signal_model import square_wave_phase
 from cmoffset.estimator.window_table import (  # noqa: F401 (windows.csv: re-exported)
     COLUMNS,
@@ -127,17 +129,52 @@ def lockin_envelope(x, t, f0_hz: float, fs_hz: float, avg_s: float) -> np.ndarra
     x = np.asarray(x)
     if x.ndim != 2 or x.shape[0] != np.size(t):
         raise ValueError(f"lockin_envelope: x has shape {x.shape}; expected (time, n) with time = {np.size(t)}")
-    ph = np.exp(-2j * np.pi * f0_hz * (np.asarray(t) - t[0]))[:, None]
-    z = x * ph
-    n = max(1, int(round(avg_s * fs_hz)))
-    zr = ndimage.uniform_filter1d(z.real, n, axis=0, mode="nearest")
-    zi = ndimage.uniform_filter1d(z.imag, n, axis=0, mode="nearest")
-    return 2.0 * np.hypot(zr, zi)
+    return 2.0 * np.abs(lockin_mean(x, t, f0_hz, fs_hz, avg_s))
 
 
 def _runs(mask):
     d = np.diff(np.concatenate([[0], np.asarray(mask, int), [0]]))
     return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
+
+
+def square_wave_switch_phase(t, x, grid, period_s: float) -> float:
+    """The switching phase t0 of a square wave in ``x``: the matched filter over a grid of phases.
+
+    For each t0 of the grid the correlations of the unbounded square wave
+    (:func:`cmoffset.estimator.signal_model.square_wave_phase`) with every column are squared and
+    summed, Σ_a (Σ_k x_a(t_k) s_t0(t_k))²: insensitive to a column changing sign within the data
+    (cross-coupled axes follow the slowly turning field). The sampled wave is the same for every
+    t0 between two samples, so the middle of the plateau of maximal correlation is taken (the
+    edge to within half a sample).
+
+    Parameters
+    ----------
+    t : array_like, shape (time,)
+        Sample times (s), the burst's interior.
+    x : array_like, shape (time, n)
+        The data there, free of slow trends (:func:`local_cubic_detrend`).
+    grid : array_like
+        The candidate phases t0 (s), ascending: a half period of them (the wave's sign is not
+        determined), or a short span around a known switch.
+    period_s : float
+        Period of the square wave (s).
+
+    Returns
+    -------
+    float
+        t0 (s).
+    """
+    grid = np.asarray(grid, float)
+    x = np.asarray(x, float)
+    corr = np.array([np.sum((square_wave_phase(t, g, period_s) @ x) ** 2) for g in grid])
+    i = int(np.argmax(corr))
+    top = corr >= corr[i] * (1.0 - 1e-9)
+    a_, b_ = i, i
+    while a_ > 0 and top[a_ - 1]:
+        a_ -= 1
+    while b_ < grid.size - 1 and top[b_ + 1]:
+        b_ += 1
+    return float(0.5 * (grid[a_] + grid[b_]))
 
 
 def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: float = 30.0,
@@ -194,21 +231,7 @@ def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: f
     inner = (t >= start0 + period_s) & (t < stop0 - period_s)
     if inner.sum() < 10:
         inner = (t >= start0) & (t < stop0)
-    ti, xi = t[inner], x[inner]
-    grid = np.arange(0.0, half, 0.02)
-    # sum over axes of the squared correlations: insensitive to an axis changing sign
-    # within the window (cross-coupled axes follow the slowly turning field)
-    corr = np.array([np.sum((square_wave_phase(ti, g, period_s) @ xi) ** 2) for g in grid])
-    # the sampled square wave is the same for every t0 between two samples: take the middle
-    # of the plateau of maximal correlation (the edge to within half a sample)
-    i = int(np.argmax(corr))
-    top = corr >= corr[i] * (1.0 - 1e-9)
-    a_, b_ = i, i
-    while a_ > 0 and top[a_ - 1]:
-        a_ -= 1
-    while b_ < grid.size - 1 and top[b_ + 1]:
-        b_ += 1
-    t0 = float(0.5 * (grid[a_] + grid[b_]))
+    t0 = square_wave_switch_phase(t[inner], x[inner], np.arange(0.0, half, 0.02), period_s)
     k0 = int(np.floor((start0 - search_s - t0) / half))
     k1 = int(np.ceil((stop0 + search_s - t0) / half))
     edges = t0 + half * np.arange(k0, k1 + 1)
@@ -544,8 +567,8 @@ def _lockin_snr(acc_ds, cfg: dict, period: float):
     Short gaps bridged, the cascade per contiguous segment (zero phase), the envelope per AF
     axis, its noise scale from the 25 % quantile (Rayleigh: q25 = 0.7585 σ). Returns
     (t, ang, snr (time, 3), snr_max (time,) combined over the axes, dom (time,) the dominant
-    axis, sigma (3,) the envelope's noise scale per axis), or None when too few samples have a
-    finite envelope."""
+    axis, sigma (3,) the envelope's noise scale per axis, bp the band-passed ω̇, segs the contiguous
+    segments), or None when too few samples have a finite envelope."""
     fc = flt.filter_config(cfg)
     fs = float(acc_ds.attrs.get("sampling_hz", 10.0))
     ds = acc_ds.transpose("time", "axis").sel(axis=list(AXES))
@@ -569,7 +592,7 @@ def _lockin_snr(acc_ds, cfg: dict, period: float):
     # combined over the axes (the cross-coupled axes share the burst's time profile)
     snr_max = np.sqrt(np.sum(np.where(np.isfinite(snr), snr, 0.0) ** 2, axis=1))
     dom = np.argmax(np.where(np.isfinite(snr), snr, 0.0), axis=1)
-    return t, ang, snr, snr_max, dom, sigma
+    return t, ang, snr, snr_max, dom, sigma, bp, segs
 
 
 def _bracket_runs(t, steady, b0: float, b1: float, period: float, fs: float, min_snr: float):
@@ -847,7 +870,7 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None, manoeuvres=None) ->
     lockin = _lockin_snr(acc_ds, cfg, period)
     if lockin is None:
         return pd.DataFrame(columns=COLUMNS)
-    t, ang, snr, snr_max, dom, sigma = lockin
+    t, ang, snr, snr_max, dom, sigma, bp, segs = lockin
     # a sub-manoeuvre holds its 83 mHz amplitude for the whole duration; a thruster pulse or a
     # filter transient lasts about one lock-in average (2 periods). The grey opening over
     # half the duration (the largest level held for that long around each sample) keeps
