@@ -57,8 +57,10 @@ windows:
   duration_s: 180.0             # one sub-manoeuvre (paper Table 1)
   min_duration_s: 60.0          # shortest sub-manoeuvre detected (5 periods; shorter and longer than duration_s are found)
   min_snr: 8.0                  # detection threshold on the 83 mHz envelope
-  use_mag1b: auto               # MAG1B is read when present (never required); the edges come from the ACC
-                                # square wave (within 0.1 s on the simulated mission); MAG1B edge refinement is not implemented
+  use_mag1b: auto               # MAG1B is read when present (never required): its torquer bursts are searched first, their
+                                # half-cycles from the currents, their phase from the ACC square wave (within 0.1 s on the demo)
+  search_records: true          # search the ACC first where the SCE log and the MAG1B bursts say a manoeuvre is (one trial each)
+  known_epoch_false_alarm: 1.0e-3   # false-alarm probability of one such search: threshold 4.74 sigma (chi-square, 6 dof)
 
 # ---- filtering (paper section 2.1) ------------------------------------------------------
 filters:

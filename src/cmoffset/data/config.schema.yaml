@@ -82,6 +82,8 @@ properties:
       min_duration_s: {default: 60.0, type: number, exclusiveMinimum: 0}
       min_snr: {default: 8.0, type: number, exclusiveMinimum: 0}
       use_mag1b: {default: "auto", enum: [auto, true, false]}
+      search_records: {default: true, type: boolean, description: "search the ACC first where the SCE log's manoeuvre times and the MAG1B torquer bursts say a sub-manoeuvre is, at the known-epoch threshold (cmoffset.estimator.known_epochs); the blind scan stays"}
+      known_epoch_false_alarm: {default: 0.001, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "false-alarm probability of one search at a known epoch: the threshold is the chi-square(6) quantile of the lock-in statistic over the known span (4.74 sigma for 1e-3 at one trial)"}
   filters:
     type: object
     additionalProperties: false

@@ -11,9 +11,10 @@ import pandas as pd
 #: windows.csv: ``kind`` the manoeuvre (by the torquer, the log or the response: ``kind_from``),
 #: ``response_axis`` the rotation the ACC shows most (roll | pitch | yaw), ``axis`` its AF axis,
 #: ``start``, ``stop`` (GPS s), ``score`` (lock-in SNR), ``kind_from`` (mag1b | sce | acc),
-#: ``timed_by`` (what the edges come from: acc | sce | mag1b)
-COLUMNS = ["kind", "response_axis", "axis", "start", "stop", "score", "kind_from", "timed_by"]
-#: the columns of a windows.csv written before ``response_axis``, ``kind_from`` and ``timed_by``
+#: ``found_by`` (the record that placed it: acc, the blind scan of the ACC; sce, the ACC searched at the
+#: log's time; mag1b, a torquer burst, its half-cycles from the currents and its phase from the ACC)
+COLUMNS = ["kind", "response_axis", "axis", "start", "stop", "score", "kind_from", "found_by"]
+#: the columns of a windows.csv written before ``response_axis``, ``kind_from`` and ``found_by``
 LEGACY_COLUMNS = ["kind", "axis", "start", "stop", "score"]
 
 
@@ -21,7 +22,7 @@ LEGACY_COLUMNS = ["kind", "axis", "start", "stop", "score"]
 CSV_NOTE = ("# start, stop: GPS time, seconds past 2000-01-01 12:00:00 GPS (J2000; not UTC); "
             "kind roll|pitch|yaw the manoeuvre (from kind_from: mag1b torquer, sce log or acc response), "
             "response_axis the rotation the ACC shows most, axis its AF axis, score: detection strength, "
-            "timed_by: what the edges come from (acc|sce|mag1b)")
+            "found_by: the record that placed it (acc blind scan|sce log time|mag1b torquer burst)")
 
 
 def write_windows_csv(path, windows: pd.DataFrame):
@@ -46,9 +47,9 @@ def write_windows_csv(path, windows: pd.DataFrame):
 def with_window_columns(windows) -> pd.DataFrame:
     """The windows with every column of :data:`COLUMNS`, in that order.
 
-    A table from before ``response_axis``, ``kind_from`` and ``timed_by`` (:data:`LEGACY_COLUMNS`)
+    A table from before ``response_axis``, ``kind_from`` and ``found_by`` (:data:`LEGACY_COLUMNS`)
     had its kind from the response and its edges from the ACC: ``response_axis`` is its
-    ``kind``, ``kind_from`` and ``timed_by`` are ``acc``.
+    ``kind``, ``kind_from`` and ``found_by`` are ``acc``.
 
     Parameters
     ----------
@@ -65,7 +66,7 @@ def with_window_columns(windows) -> pd.DataFrame:
         df["kind"] = ""
     if "response_axis" not in df:
         df["response_axis"] = df["kind"]
-    for col, fill in (("kind_from", "acc"), ("timed_by", "acc"), ("axis", ""), ("score", float("nan"))):
+    for col, fill in (("kind_from", "acc"), ("found_by", "acc"), ("axis", ""), ("score", float("nan"))):
         if col not in df:
             df[col] = fill
     return df[COLUMNS + [c for c in df.columns if c not in COLUMNS]]
@@ -74,7 +75,7 @@ def with_window_columns(windows) -> pd.DataFrame:
 def read_windows_csv(path) -> pd.DataFrame:
     """windows.csv as a DataFrame (its ``#`` note line skipped; a file without it reads the same).
 
-    An older file without ``response_axis``, ``kind_from`` and ``timed_by`` reads with them
+    An older file without ``response_axis``, ``kind_from`` and ``found_by`` reads with them
     filled (:func:`with_window_columns`).
 
     Parameters

@@ -72,6 +72,8 @@ KINDS_SRF = ("roll", "pitch", "yaw")  # rotation about SRF X, Y, Z
 #: one torquer along the same axis). Assumed, as the simulator writes MAG1B: not confirmed against
 #: flight documentation.
 COIL_AXIS_SRF = {"1A": 0, "1B": 0, "2A": 1, "2B": 1, "3A": 2, "3B": 2}
+#: ``found_by``, the strongest record first: a torquer burst, the log's time, the blind ACC scan
+FOUND_BY_RANK = ("mag1b", "sce", "acc")
 
 
 def kind_of_af_axis(af_axis: str, af_to_srf: dict | None = None) -> str:
@@ -175,6 +177,71 @@ def square_wave_switch_phase(t, x, grid, period_s: float) -> float:
     while b_ < grid.size - 1 and top[b_ + 1]:
         b_ += 1
     return float(0.5 * (grid[a_] + grid[b_]))
+
+
+def known_length_burst(t, x, t0: float, lo: float, hi: float, n_half: int, period_s: float, weights=None):
+    """The burst of ``n_half`` half-cycles on the switching grid t0 + k T/2, starting in [lo, hi], that fits best.
+
+    The maximum-likelihood start of a square wave of known length and phase: over the grid's
+    starts k, the one with the largest Σ_a w_a (x_a·s_k)² / (s_k·s_k) (eq. sw-fit of
+    :func:`square_wave_fit_statistic`). The half-cycles add coherently (their signed means must
+    agree), so a half-cycle of noise at either end costs what a half-cycle of the burst brings:
+    unlike a run of half-cycles whose amplitude exceeds a level, it does not drift by half a
+    period, or lose the burst's first minute, when the burst is weak.
+
+    Parameters
+    ----------
+    t : array_like, shape (time,)
+        Sample times (s).
+    x : array_like, shape (time, n)
+        The data, free of slow trends (:func:`local_cubic_detrend`).
+    t0 : float
+        A switch of the square wave (s; :func:`square_wave_switch_phase`).
+    lo, hi : float
+        The range of starts searched (s).
+    n_half : int
+        The burst's length in half-periods.
+    period_s : float
+        Period T (s).
+    weights : array_like, shape (n,), optional
+        Inverse noise variance per column; default 1.
+
+    Returns
+    -------
+    start, stop : float
+        The best burst (s); NaN when the range holds no start with data.
+    fit : float
+        Its Σ_a 2 ln Λ_a (with ``weights`` the inverse noise variance per sample); NaN likewise.
+    """
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+    if x.ndim == 1:
+        x = x[:, None]
+    w = np.ones(x.shape[1]) if weights is None else np.asarray(weights, float)
+    half = period_s / 2
+    k0 = int(np.ceil((lo - t0) / half - 1e-9))
+    k1 = int(np.floor((hi - t0) / half + 1e-9))
+    if k1 < k0:
+        return float("nan"), float("nan"), float("nan")
+    edges = t0 + half * np.arange(k0, k1 + n_half + 1)
+    sq = square_wave_phase(t, t0, period_s)
+    j = np.searchsorted(edges, t, side="right") - 1
+    inside = (j >= 0) & (j < edges.size - 1)
+    c = np.zeros((edges.size - 1, x.shape[1]))
+    cnt = np.zeros(edges.size - 1)
+    np.add.at(c, j[inside], x[inside] * sq[inside][:, None])
+    np.add.at(cnt, j[inside], 1.0)
+    cc = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(c, axis=0)])
+    cn = np.concatenate([[0.0], np.cumsum(cnt)])
+    n_k = k1 - k0 + 1
+    S = cc[n_half:n_half + n_k] - cc[:n_k]
+    N = cn[n_half:n_half + n_k] - cn[:n_k]
+    fit = np.where(N > 0, np.sum(w * S ** 2, axis=1) / np.maximum(N, 1.0), -np.inf)
+    if not np.any(np.isfinite(fit)):
+        return float("nan"), float("nan"), float("nan")
+    k = int(np.argmax(fit))
+    start = float(edges[k])
+    return start, start + n_half * half, float(fit[k])
 
 
 def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: float = 30.0,
@@ -385,13 +452,20 @@ def _merged_window(members, t, ang, period_s, duration_s, search, weights, af_to
     hi = max(float(r["stop"]) for r in members)
     tt, xx = local_cubic_detrend(t, ang, lo - search - 2 * period_s, hi + search + 2 * period_s)
     spans = [(float(r["start"]), float(r["stop"])) for r in members]
-    timed = [str(r.get("timed_by") or "acc") for r in members]
+    found = [str(r.get("found_by") or "acc") for r in members]
     st, sp, amp = refine_edges(t, ang, lo, hi, period_s, search_s=search, duration_s=duration_s)
     if np.isfinite(amp) and sp > st:
         spans.append((float(st), float(sp)))
-        timed.append("acc")
+        found.append("acc")
+        # and the burst of the nominal length on that switching grid that fits best
+        n_half = int(round(duration_s / (period_s / 2)))
+        ks, kp, _ = known_length_burst(tt, xx, st, lo - search, max(lo - search, hi + search - duration_s), n_half,
+                                       period_s, weights)
+        if np.isfinite(ks):
+            spans.append((ks, kp))
+            found.append("acc")
     fit = [float(np.sum(square_wave_fit_statistic(tt, xx, a, b, period_s, weights))) for a, b in spans]
-    by_mag = [k for k, tb in enumerate(timed) if tb == "mag1b"]
+    by_mag = [k for k, fb in enumerate(found) if fb == "mag1b"]
     best = max(by_mag, key=lambda k: fit[k]) if by_mag else int(np.argmax(fit))
     a, b = spans[best]
     ax = int(np.argmax(square_wave_fit_statistic(tt, xx, a, b, period_s, weights)))
@@ -402,14 +476,16 @@ def _merged_window(members, t, ang, period_s, duration_s, search, weights, af_to
         if inwin.any():
             score = float(np.median(np.asarray(snr)[inwin, ax]))
     row = dict(members[min(best, len(members) - 1)])
+    # the strongest record that placed a member: the torquer's, the log's, the blind scan's
+    found_by = min(found, key=FOUND_BY_RANK.index)
     row.update(kind=kind, response_axis=kind, axis=AXES[ax], start=a, stop=b, score=score, kind_from="acc",
-               timed_by=timed[best])
+               found_by=found_by)
     merges.append({"kept": [a, b, kind],
-                   "members": [[float(r["start"]), float(r["stop"]), str(r["kind"]), str(r.get("timed_by") or "acc")]
+                   "members": [[float(r["start"]), float(r["stop"]), str(r["kind"]), str(r.get("found_by") or "acc")]
                                for r in members],
                    "fit": fit})
-    log.info("windows %s overlap: one manoeuvre, kept %.1f-%.1f (%s, timed by %s; square-wave fit 2 ln L %s)",
-             ", ".join(f"{m[2]} {m[0]:.1f}-{m[1]:.1f}" for m in merges[-1]["members"]), a, b, kind, timed[best],
+    log.info("windows %s overlap: one manoeuvre, kept %.1f-%.1f (%s, found by %s; square-wave fit 2 ln L %s)",
+             ", ".join(f"{m[3]} {m[2]} {m[0]:.1f}-{m[1]:.1f}" for m in merges[-1]["members"]), a, b, kind, found_by,
              ", ".join(f"{v:.0f}" for v in fit))
     return row
 
@@ -447,9 +523,10 @@ def merge_overlapping_windows(windows: pd.DataFrame, t, ang, period_s: float, du
     Each group of overlapping windows (:func:`overlapping_groups`) becomes the one span the
     square wave fits best (largest Σ_a 2 ln Λ_a, :func:`square_wave_fit_statistic`, on the
     angular accelerations less their local cubic trend): of the members' spans and of the
-    burst that :func:`refine_edges` finds over their union. A member timed by MAG1B (the
-    commanded currents: ``timed_by`` ``mag1b``) is kept as it is: the torquer's own record of
-    the manoeuvre beats a fit. The kept window's ``axis`` and ``response_axis`` are those of the
+    burst that :func:`refine_edges` finds over their union. A member placed by a MAG1B burst (the
+    commanded currents: ``found_by`` ``mag1b``) is kept as it is: the torquer's own record of
+    the manoeuvre beats a fit. The kept window's ``found_by`` is the strongest record among the
+    members (:data:`FOUND_BY_RANK`). The kept window's ``axis`` and ``response_axis`` are those of the
     largest 2 ln Λ_a over its span, its ``kind`` the response's (:func:`label_kinds` may label
     it by the torquer or the log afterwards). Repeated until no two windows overlap.
 
@@ -477,7 +554,7 @@ def merge_overlapping_windows(windows: pd.DataFrame, t, ang, period_s: float, du
         The windows, none overlapping another, sorted by start (the columns of ``windows``).
     merges : list of dict
         One per merged group: ``kept`` [start, stop, kind], ``members`` ([start, stop, kind,
-        timed_by] each) and ``fit`` (Σ 2 ln Λ of each member's span and, last, of the union's
+        found_by] each) and ``fit`` (Σ 2 ln Λ of each member's span and, last, of the union's
         refined burst).
     """
     out = pd.DataFrame(windows).reset_index(drop=True)
@@ -662,7 +739,7 @@ def _refined_windows(t, ang, snr, snr_max, s0: float, s1: float, ax: int, period
         score = float(np.median(snr[inwin, ax])) if inwin.any() else float("nan")
         kind = kind_of_af_axis(AXES[ax], af_to_srf)
         rows.append({"kind": kind, "response_axis": kind, "axis": AXES[ax], "start": st, "stop": sp,
-                     "score": score, "kind_from": "acc", "timed_by": "acc"})
+                     "score": score, "kind_from": "acc", "found_by": "acc"})
     return rows
 
 
@@ -810,6 +887,244 @@ def label_kinds(windows: pd.DataFrame, manoeuvres=None, mag_ds=None, bursts=None
     return out
 
 
+#: the SCE states manoeuvre times in minutes (UTC): a logged start is searched over ± this plus a period
+LOG_RESOLUTION_S = 60.0
+
+
+def _finite_time(v) -> float | None:
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return None
+    return v if np.isfinite(v) else None
+
+
+def named_manoeuvres(manoeuvres=None, bursts=None, tolerance_s: float = 300.0) -> list[dict]:
+    """Every sub-manoeuvre a record names: each MAG1B torquer burst, then each SCE manoeuvre no burst accounts for.
+
+    A logged manoeuvre whose start is within ``tolerance_s`` of a burst's (:func:`pair_by_start`)
+    is that burst's: one record, timed by the burst, with the log's kind and line beside it.
+
+    Parameters
+    ----------
+    manoeuvres : list of dict, optional
+        The event's SCE manoeuvres (``kind``, ``start_gps`` (None or NaN where the log gives no
+        time, "??:??"), ``line``).
+    bursts : list of tuple of float, optional
+        The MAG1B torquer bursts (:func:`mag1b_bursts`: (start, stop) GPS s).
+    tolerance_s : float, optional
+        Largest start difference of a burst and a logged manoeuvre that are one (s); default 300.
+
+    Returns
+    -------
+    list of dict
+        ``source`` (mag1b | sce), ``kind`` (the log's; None where it names none), ``start_gps``,
+        ``stop_gps`` (the burst's; for the log the start, or None, and None), ``sce_line``,
+        ``sce_start_gps`` (the log's, where it names it); timed records first, by start.
+    """
+    bursts = [(float(a), float(b)) for a, b in (bursts or [])]
+    mans = list(manoeuvres or [])
+    timed = [j for j, m in enumerate(mans) if _finite_time(m.get("start_gps")) is not None]
+    pairs = pair_by_start([b[0] for b in bursts], [float(mans[j]["start_gps"]) for j in timed], tolerance_s)
+    out, used = [], set()
+    for i, (b0, b1) in enumerate(bursts):
+        rec = {"source": "mag1b", "kind": None, "start_gps": b0, "stop_gps": b1, "sce_line": None,
+               "sce_start_gps": None}
+        if i in pairs:
+            j = timed[pairs[i]]
+            used.add(j)
+            rec.update(kind=mans[j].get("kind"), sce_line=mans[j].get("line"),
+                       sce_start_gps=float(mans[j]["start_gps"]))
+        out.append(rec)
+    for j, m in enumerate(mans):
+        if j not in used:
+            t0 = _finite_time(m.get("start_gps"))
+            out.append({"source": "sce", "kind": m.get("kind"), "start_gps": t0, "stop_gps": None,
+                        "sce_line": m.get("line"), "sce_start_gps": t0})
+    return sorted(out, key=lambda r: (r["start_gps"] is None, r["start_gps"] or 0.0))
+
+
+def longest_coverage_s(t, lo: float, hi: float, fs_hz: float) -> float:
+    """The longest stretch of [lo, hi) that the samples cover without a gap (s).
+
+    Parameters
+    ----------
+    t : array_like, shape (time,)
+        Sample times (s), sorted.
+    lo, hi : float
+        The span (s).
+    fs_hz : float
+        Sampling rate (Hz): a step over 1.5 samples is a gap.
+
+    Returns
+    -------
+    float
+        The length (s) of the longest run of samples in the span; 0 when it holds none.
+    """
+    t = np.asarray(t, float)
+    tt = t[(t >= lo) & (t < hi)]
+    if tt.size < 2:
+        return 0.0
+    cut = np.flatnonzero(np.diff(tt) > 1.5 / fs_hz)
+    starts = np.concatenate([[0], cut + 1])
+    stops = np.concatenate([cut, [tt.size - 1]])
+    return float(np.max(tt[stops] - tt[starts]) + 1.0 / fs_hz)
+
+
+class _KnownEpochSearch:
+    """The ACC searched where a record names a manoeuvre (:mod:`cmoffset.estimator.known_epochs`).
+
+    Holds the band-passed ω̇ of the event and, per lock-in length, its lock-in means and their
+    Rayleigh scales over the whole event."""
+
+    def __init__(self, t, ang, bp, segs, snr, sigma_env, fs, period, duration, min_duration, false_alarm,
+                 af_to_srf):
+        self.t, self.ang, self.bp, self.segs, self.snr = t, ang, bp, segs, snr
+        self.fs, self.period, self.duration, self.min_duration = fs, period, duration, min_duration
+        self.alpha, self.af_to_srf = float(false_alarm), af_to_srf
+        self.var_sample = sigma_env ** 2 * (2 * period * fs) / 2.0
+        self._cache = {}
+
+    def _means(self, length: float):
+        key = round(length * 2.0) / 2.0
+        if key not in self._cache:
+            z = np.full(self.bp.shape, np.nan, complex)
+            for sg in self.segs:
+                if sg.stop - sg.start > length * self.fs:
+                    z[sg] = lockin_mean(self.bp[sg], self.t[sg], 1.0 / self.period, self.fs, key)
+            good = np.all(np.isfinite(z), axis=1)
+            sigma = ke.rayleigh_scale(np.abs(z[good])) if good.sum() > 10 * self.fs * self.period else None
+            self._cache[key] = (z, sigma)
+        return self._cache[key]
+
+    def _row(self, st: float, sp: float, found_by: str) -> dict:
+        lo = st - 2 * self.period
+        tt, xx = local_cubic_detrend(self.t, self.ang, lo, sp + 2 * self.period)
+        ax = int(np.argmax(square_wave_fit_statistic(tt, xx, st, sp, self.period, 1.0 / self.var_sample)))
+        kind = kind_of_af_axis(AXES[ax], self.af_to_srf)
+        inwin = (self.t >= st) & (self.t < sp)
+        score = float(np.median(self.snr[inwin, ax])) if inwin.any() else float("nan")
+        return {"kind": kind, "response_axis": kind, "axis": AXES[ax], "start": float(st), "stop": float(sp),
+                "score": score, "kind_from": "acc", "found_by": found_by}
+
+    def at_burst(self, b0: float, b1: float):
+        """A MAG1B burst: one trial at its span; the half-cycles from the currents, the phase from the ACC."""
+        L = b1 - b0
+        if longest_coverage_s(self.t, b0, b1, self.fs) < self.min_duration:
+            return None, {"cause": "data gap"}
+        z, sigma = self._means(L)
+        if sigma is None:
+            return None, {"cause": "data gap"}
+        m = (self.t >= b0) & (self.t < b1) & np.all(np.isfinite(self.bp), axis=1)
+        zb = np.mean(self.bp[m] * np.exp(-2j * np.pi * (self.t[m] - b0) / self.period)[:, None], axis=0)
+        snr = float(np.sqrt(ke.known_epoch_statistic(zb[None, :], sigma)[0]))
+        gamma = ke.known_epoch_threshold(self.alpha, 3, 1.0)
+        info = {"snr": snr, "threshold": gamma}
+        if not snr > gamma:
+            return None, {**info, "cause": "not found in the ACC"}
+        half = self.period / 2
+        tt, xx = local_cubic_detrend(self.t, self.ang, b0 - self.period, b1 + self.period)
+        inner = (tt >= b0 + self.period) & (tt < b1 - self.period)
+        # the 2 Hz currents time the switches to half a sample (0.25 s): the ACC's phase within it
+        t0 = square_wave_switch_phase(tt[inner], xx[inner], b0 + np.arange(-0.25, 0.2501, 0.02), self.period)
+        n = max(1, int(round(L / half)))
+        return self._row(t0, t0 + n * half, "mag1b"), info
+
+    def at_log_time(self, t_log: float):
+        """A logged start: the largest Z over the log's minute ± a period, then the edges from the ACC."""
+        L = self.duration
+        reach = LOG_RESOLUTION_S + self.period
+        if longest_coverage_s(self.t, t_log - reach, t_log + reach + L, self.fs) < self.min_duration:
+            return None, {"cause": "data gap"}
+        z, sigma = self._means(L)
+        if sigma is None:
+            return None, {"cause": "data gap"}
+        Z = ke.known_epoch_statistic(z, sigma)
+        tau, zmax = ke.search_known_epoch(self.t, Z, t_log - reach, t_log + reach, L)
+        gamma = ke.known_epoch_threshold(self.alpha, 3, ke.independent_trials(2 * reach, L))
+        if not np.isfinite(zmax):
+            return None, {"cause": "data gap"}
+        info = {"snr": float(np.sqrt(zmax)), "threshold": gamma}
+        if not info["snr"] > gamma:
+            return None, {**info, "cause": "not found in the ACC"}
+        # the edges: the phase from the matched filter over the detected span's interior, then the
+        # start of the known length that fits best within the log's minute ± a period
+        half = self.period / 2
+        tt, xx = local_cubic_detrend(self.t, self.ang, t_log - reach - self.period, t_log + reach + L + self.period)
+        inner = (tt >= tau + self.period) & (tt < tau + L - self.period)
+        t0 = square_wave_switch_phase(tt[inner], xx[inner], tau + np.arange(0.0, half, 0.02), self.period)
+        st, sp, _ = known_length_burst(tt, xx, t0, t_log - reach, t_log + reach, int(round(L / half)), self.period,
+                                       1.0 / self.var_sample)
+        if not np.isfinite(st):
+            return None, {**info, "cause": "data gap"}
+        return self._row(st, sp, "sce"), info
+
+
+def manoeuvre_outcomes(named: list[dict], windows: pd.DataFrame, searched: list[dict], period_s: float,
+                       tolerance_s: float) -> list[dict]:
+    """What became of each named manoeuvre: the window that holds it, or why there is none.
+
+    A MAG1B burst is the window's that overlaps it by more than a period (the largest overlap); a
+    logged start the window's whose start is within ``tolerance_s`` (:func:`pair_by_start`, each
+    window once); a logged manoeuvre without a time a window no record accounts for, of its kind
+    first. One without a window keeps the cause its search found (``searched``): "data gap" (the
+    ACC1A does not cover the manoeuvre for ``windows.min_duration_s``) or "not found in the ACC"
+    (the one-trial statistic below its threshold, or no time to search at).
+
+    Parameters
+    ----------
+    named : list of dict
+        :func:`named_manoeuvres`.
+    windows : pandas.DataFrame
+        The event's windows (:data:`COLUMNS`).
+    searched : list of dict
+        Per named manoeuvre, what its search gave (``cause``, ``snr``, ``threshold``; empty when
+        it was found or not searched).
+    period_s : float
+        Period of the square wave (s).
+    tolerance_s : float
+        Largest start difference of a window and a logged manoeuvre (s).
+
+    Returns
+    -------
+    list of dict
+        Per named manoeuvre: its fields, ``window`` (position in ``windows``) and ``window_start``
+        (GPS s), or None for both and ``cause``; ``snr`` and ``threshold`` of its search where
+        it was searched.
+    """
+    starts = windows["start"].to_numpy(float) if len(windows) else np.zeros(0)
+    stops = windows["stop"].to_numpy(float) if len(windows) else np.zeros(0)
+    taken: dict[int, int] = {}
+    for i, r in enumerate(named):
+        if r["source"] == "mag1b":
+            ov = np.minimum(stops, r["stop_gps"]) - np.maximum(starts, r["start_gps"])
+            ok = [(o, j) for j, o in enumerate(ov) if o > period_s and j not in taken.values()]
+            if ok:
+                taken[i] = max(ok)[1]
+    logged = [i for i, r in enumerate(named) if r["source"] == "sce" and r["start_gps"] is not None]
+    free = [j for j in range(starts.size) if j not in taken.values()]
+    pairs = pair_by_start([named[i]["start_gps"] for i in logged], starts[free], tolerance_s)
+    for k, f in pairs.items():
+        taken[logged[k]] = free[f]
+    for i, r in enumerate(named):
+        if r["source"] == "sce" and r["start_gps"] is None:
+            free = [j for j in range(starts.size) if j not in taken.values()]
+            same = [j for j in free if str(windows["kind"].iloc[j]) == str(r.get("kind"))]
+            if same or free:
+                taken[i] = (same or free)[0]
+    out = []
+    for i, r in enumerate(named):
+        rec = dict(r)
+        info = searched[i] if i < len(searched) else {}
+        rec.update({k: info[k] for k in ("snr", "threshold", "note") if k in info})
+        if i in taken:
+            rec.update(window=int(taken[i]), window_start=float(starts[taken[i]]), cause=None)
+        else:
+            rec.update(window=None, window_start=None, cause=info.get("cause") or "not found in the ACC")
+        out.append(rec)
+    return out
+
+
 def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None, manoeuvres=None) -> pd.DataFrame:
     """Sub-manoeuvre windows from the ACC1A angular accelerations (module docstring, steps 1-4).
 
@@ -844,7 +1159,7 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None, manoeuvres=None) ->
         Columns :data:`COLUMNS`: kind (roll | pitch | yaw, the manoeuvre), response_axis (the
         rotation the ACC shows most), axis (AF axis of the dominant angular acceleration),
         start, stop (GPS s), score (median lock-in SNR, envelope / noise σ, in the window),
-        kind_from and timed_by, sorted by start; empty when there is too little data. attrs
+        kind_from and found_by, sorted by start; empty when there is too little data. attrs
         ``windows_per_bracket`` (list of int), ``merged`` (:func:`merge_overlapping_windows`)
         and, with ``mag_ds``, ``mag1b``.
 
@@ -887,13 +1202,39 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None, manoeuvres=None) ->
                 ax = int(np.bincount(dom[p0:p1], minlength=3).argmax())
                 rows += _refined_windows(t, ang, snr, snr_max, t[p0], t[p1 - 1], ax, period, duration,
                                          min_duration, min_snr, af_to_srf)
-    out = pd.DataFrame(rows, columns=COLUMNS)
     bursts = None
     if mag_ds is not None:
         try:
             bursts = mag1b_bursts(mag_ds, brs, period, duration, min_snr, min_duration)
         except (KeyError, ValueError, IndexError) as exc:   # an optional record: say so, go on
             log.warning("MAG1B bursts not found: %s: %s", type(exc).__name__, exc)
+    # where the log and the torquer currents say a manoeuvre is, the ACC is searched first, at
+    # the threshold of one trial (known_epochs); the blind scan above stays: for events
+    # without a record, and as the cross-check
+    named = named_manoeuvres(manoeuvres, bursts, tolerance)
+    for rec in named:
+        if rec["source"] == "mag1b":
+            cmd = torquer_command(mag_ds, rec["start_gps"], rec["stop_gps"], period)
+            rec["coil"] = cmd["coil"] if cmd else None
+            rec["kind"] = (cmd or {}).get("kind") or rec["kind"]
+    searched = []
+    if wc["search_records"] and named:
+        search = _KnownEpochSearch(t, ang, bp, segs, snr, sigma, fs, period, duration, min_duration,
+                                   float(wc["known_epoch_false_alarm"]), af_to_srf)
+        for rec in named:
+            if rec["source"] == "mag1b":
+                row, info = search.at_burst(rec["start_gps"], rec["stop_gps"])
+            elif rec["start_gps"] is not None:
+                row, info = search.at_log_time(rec["start_gps"])
+            else:
+                row, info = None, {"cause": "not found in the ACC", "note": "the log gives no time"}
+            searched.append(info)
+            if row is not None:
+                rows.append(row)
+            log.info("%s %s at %s: %s", rec["source"], rec.get("kind") or "manoeuvre",
+                     "?" if rec["start_gps"] is None else f"{rec['start_gps']:.1f}",
+                     f"window {row['start']:.1f}-{row['stop']:.1f}" if row is not None else info.get("cause"))
+    out = pd.DataFrame(rows, columns=COLUMNS)
     # one stretch, one window: the axis-change split and the leftovers of a refined run can
     # give two detections over one burst (the same data would count twice)
     # the per-sample noise variance in the band, from the envelope's: 2|z| of a mean over
@@ -904,6 +1245,7 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None, manoeuvres=None) ->
     out = label_kinds(out, manoeuvres, mag_ds, bursts, period, tolerance)
     out = out.sort_values("start").reset_index(drop=True) if len(out) else out
     out.attrs["merged"] = merges
+    out.attrs["manoeuvres"] = manoeuvre_outcomes(named, out, searched, period, tolerance)
     _report_windows(out, brs, period, bursts)
     return out
 

@@ -223,7 +223,7 @@ class EventContext:
         inputs = json.loads(inputs_path.read_text())
         wpath = Path(windows_csv)
         # windows.csv opens with a "#" note on its time scale (cmoffset.estimator.windows.write_windows_csv);
-        # an older one without response_axis, kind_from, timed_by reads with them filled
+        # an older one without response_axis, kind_from, found_by reads with them filled
         windows = read_windows_csv(wpath) if wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
         wstatus = json.loads(Path(windows_json).read_text()) if windows_json and Path(windows_json).exists() else {}
         return cls(cfg, event_id, inputs, windows, Path(figures_dir), wstatus)

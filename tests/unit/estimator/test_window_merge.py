@@ -85,17 +85,17 @@ def test_the_best_fitting_span_is_kept():
     for a, b in ((354.05, 480.05), (306.05, 486.05), (300.05, 540.05)):      # late, half a period off, long
         assert square_wave_fit_statistic(t, x, a, b, 12.0, w).sum() < true
     dets = pd.DataFrame([{"kind": "roll", "response_axis": "roll", "axis": "z", "start": 300.05, "stop": 430.05,
-                          "score": 10.0, "kind_from": "acc", "timed_by": "acc"},
+                          "score": 10.0, "kind_from": "acc", "found_by": "acc"},
                          {"kind": "pitch", "response_axis": "pitch", "axis": "x", "start": 354.05, "stop": 480.05,
-                          "score": 10.0, "kind_from": "acc", "timed_by": "acc"}])
+                          "score": 10.0, "kind_from": "acc", "found_by": "acc"}])
     out, merges = merge_overlapping_windows(dets, t, x, 12.0, 180.0, weights=w)
     assert len(out) == 1 and len(merges) == 1
     assert abs(out["start"].iloc[0] - 300.05) <= 0.07 and abs(out["stop"].iloc[0] - 480.05) <= 0.07
     assert out["axis"].iloc[0] == "x"
     # a member timed by the torquer currents is the manoeuvre's own record: kept as it is
-    dets.loc[1, "timed_by"] = "mag1b"
+    dets.loc[1, "found_by"] = "mag1b"
     out, _ = merge_overlapping_windows(dets, t, x, 12.0, 180.0, weights=w)
-    assert len(out) == 1 and (out["start"].iloc[0], out["timed_by"].iloc[0]) == (354.05, "mag1b")
+    assert len(out) == 1 and (out["start"].iloc[0], out["found_by"].iloc[0]) == (354.05, "mag1b")
 
 
 def test_overlapping_groups():
@@ -133,9 +133,9 @@ def test_the_commanded_torque_gives_the_kind():
 
 def test_kind_by_torquer_before_log_before_response():
     w = pd.DataFrame([{"kind": "roll", "response_axis": "roll", "axis": "z", "start": 600.0, "stop": 780.0,
-                       "score": 20.0, "kind_from": "acc", "timed_by": "acc"},
+                       "score": 20.0, "kind_from": "acc", "found_by": "acc"},
                       {"kind": "roll", "response_axis": "roll", "axis": "z", "start": 1500.0, "stop": 1680.0,
-                       "score": 20.0, "kind_from": "acc", "timed_by": "acc"}])
+                       "score": 20.0, "kind_from": "acc", "found_by": "acc"}])
     mans = [{"kind": "pitch", "start_gps": 630.0}, {"kind": "yaw", "start_gps": 1530.0}]
     out = label_kinds(w, mans, _mag(2, [25.0, 1.0, 5.0]), [(600.0, 780.0)], 12.0, 300.0)
     # the first: the Y coil at low latitude commanded a yaw (over the log's pitch); the second: the log's
@@ -150,7 +150,7 @@ def test_an_older_windows_csv_reads_with_the_new_columns(tmp_path):
         [{"kind": "yaw", "axis": "y", "start": 1.0, "stop": 181.0, "score": 9.0}])[LEGACY_COLUMNS].to_csv(index=False))
     w = read_windows_csv(p)
     assert list(w.columns) == COLUMNS
-    assert (w["response_axis"].iloc[0], w["kind_from"].iloc[0], w["timed_by"].iloc[0]) == ("yaw", "acc", "acc")
+    assert (w["response_axis"].iloc[0], w["kind_from"].iloc[0], w["found_by"].iloc[0]) == ("yaw", "acc", "acc")
     write_windows_csv(tmp_path / "again.csv", w)
     assert read_windows_csv(tmp_path / "again.csv").equals(w)
 
