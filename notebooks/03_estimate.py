@@ -21,7 +21,8 @@
 # the library's solution (`event.solve_event`: windows checked one by one, eclipse steps regressed,
 # a σ that accounts for the residuals' correlation — the one reported — and the Cramér–Rao bound), the
 # residuals per window, the SCA1B solution (§2.2, eq. 6) and Fig. 5. Writes `estimate.json` (the library's
-# solution, with its provenance: source, sha256 of every Level-1 file read, config digest, code version).
+# solution, with its provenance: source, sha256 of every Level-1 file read, config digest, code version,
+# and the manoeuvres the log or MAG1B name that the solution lacks, with why: `acc.windows_missing`).
 
 # %% tags=["parameters"]
 # Parameters. The workflow passes every path this notebook reads or writes, and its config
@@ -32,6 +33,7 @@ config_json = ""
 config_file = "../config.yaml"
 inputs_json = "../results/events/C_2018-06-06/inputs.json"
 windows_csv = "../results/events/C_2018-06-06/windows.csv"
+windows_json = "../results/events/C_2018-06-06/windows.json"
 filtered_nc = "../results/events/C_2018-06-06/filtered.nc"
 spectra_nc = "../results/events/C_2018-06-06/spectra.nc"
 estimate_json = "scratch/C_2018-06-06/estimate.json"
@@ -51,7 +53,7 @@ from cmoffset.atomic import write_json_atomic
 from cmoffset.io import read_sca1b_files
 
 cfg = pipeline.notebook_config("nb_estimate", config_json, config_file)
-ctx = pipeline.EventContext.load(cfg, event_id, inputs_json, windows_csv, figures_dir)
+ctx = pipeline.EventContext.load(cfg, event_id, inputs_json, windows_csv, figures_dir, windows_json)
 filtered = xr.load_dataset(filtered_nc)
 spectra = xr.load_dataset(spectra_nc)
 state = pipeline.EventStatus(filtered.attrs["status"], filtered.attrs["reason"])    # what 01_filter recorded
@@ -108,6 +110,9 @@ solution = state.step("solve the event", event.solve_event, filtered, ctx.window
 result = pipeline.event_result(ctx, solution, state.status, state.reason)
 write_json_atomic(estimate_json, result)
 print("status:", result["status"], result.get("reason", ""), "->", estimate_json)
+missing = (result.get("acc") or {}).get("windows_missing", result.get("windows_missing", []))
+for m in missing:     # what the log or MAG1B name and the solution lacks
+    print(f"missing: {m['source']} {m['kind'] or 'manoeuvre'} at {m['time_gps']}: {m['cause']}")
 table = pipeline.estimate_summary(result)
 if ok and len(table):
     table.loc[table["method"] == "acc", "d_um (plain eq. 7)"] = d_srf_um

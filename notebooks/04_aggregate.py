@@ -191,7 +191,7 @@ report.write_report(res / "report.html", figures_dir=figs,
                     tables={"comparison": comparison, "trims": trims_tab, "table2": t2, "table1": t1,
                             "cm_offsets": cm, "events": events},
                     simulated=simulated, notes=references + mr.missing_events_note(events), summary=summary, warnings=warnings,
-                    provenance=prov,
+                    provenance=prov, windows_missing=agg.windows_missing_table(index, source_results),
                     title=f"GRACE-FO {', '.join(satellites)} centre-of-mass offset from accelerometer data")
 for line in warnings + summary:
     print(line)

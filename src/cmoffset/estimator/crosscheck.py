@@ -130,3 +130,58 @@ def window_crosscheck(windows: pd.DataFrame, manoeuvres=None, mag1b: dict | None
     for m in sce_only:
         log.warning("SCE manoeuvre without an ACC window: %s at %.0f (line %s)", m["kind"], m["start_gps"], m["line"])
     return out
+
+
+def windows_missing(manoeuvres, acc_solution: dict | None = None, status: str = "ok", reason: str = "",
+                    match_s: float = 1e-3) -> list[dict]:
+    """Each manoeuvre that the log or MAG1B names and the ACC solution lacks, and why.
+
+    A named manoeuvre (windows.json ``manoeuvres``, :func:`cmoffset.estimator.windows.manoeuvre_outcomes`)
+    is missing when no window holds it (its cause: "not found in the ACC", "data gap"), when its
+    window was dropped by the solution ("dropped: <the solution's reason>"), or when the event has
+    no solution ("no solution: <status>: <reason>").
+
+    Parameters
+    ----------
+    manoeuvres : list of dict or None
+        The named manoeuvres with their outcome (``source``, ``kind``, ``start_gps``, ``stop_gps``,
+        ``sce_line``, ``window_start``, ``cause``; ``snr``, ``threshold`` where searched).
+    acc_solution : dict, optional
+        estimate.json ``acc`` (``windows_used``, ``windows_dropped`` with ``start`` and ``reason``);
+        None: the event has no solution.
+    status, reason : str, optional
+        The event's status and reason, for an event without a solution; default "ok", "".
+    match_s : float, optional
+        Largest difference of a window's start in windows.json and in the solution (s; both
+        are the same number written twice); default 1e-3.
+
+    Returns
+    -------
+    list of dict
+        ``time_gps`` (the burst's start, or the log's; None where the log gives no time),
+        ``kind``, ``source`` (sce | mag1b), ``cause``, ``sce_line``, ``window_start`` (the dropped
+        window's, else None) and, where the ACC was searched, ``snr`` and ``threshold``; in the
+        order of ``manoeuvres``.
+    """
+    used = [float(w["start"]) for w in (acc_solution or {}).get("windows_used", [])]
+    dropped = [(float(w["start"]), str(w.get("reason", ""))) for w in (acc_solution or {}).get("windows_dropped", [])]
+    out = []
+    for m in manoeuvres or []:
+        ws = m.get("window_start")
+        cause = m.get("cause")
+        if cause is None and ws is not None:
+            if acc_solution is None:
+                cause = f"no solution: {status}" + (f": {reason}" if reason else "")
+            elif any(abs(float(ws) - u) < match_s for u in used):
+                continue
+            else:
+                why = [r for s, r in dropped if abs(float(ws) - s) < match_s]
+                cause = f"dropped: {why[0]}" if why else "dropped: not in the solution's windows"
+        elif cause is None:
+            cause = "not found in the ACC"
+        rec = {"time_gps": m.get("start_gps"), "kind": m.get("kind"), "source": m.get("source"), "cause": cause,
+               "sce_line": m.get("sce_line"), "window_start": ws if str(cause).startswith(("dropped", "no solution"))
+               else None}
+        rec.update({k: m[k] for k in ("snr", "threshold") if m.get(k) is not None})
+        out.append(rec)
+    return out

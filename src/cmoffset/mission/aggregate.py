@@ -583,17 +583,21 @@ def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataF
     Returns
     -------
     pandas.DataFrame
-        Columns event_id, satellite, start, stop, n_windows, status, reason, window_checks
-        (:func:`window_check_summary`), information_given_up (:func:`information_given_up`).
+        Columns event_id, satellite, start, stop, n_windows, n_windows_missing (the manoeuvres
+        the log or MAG1B name that the solution lacks, :func:`estimate_windows_missing`; -1 where
+        estimate.json does not say), status, reason, window_checks (:func:`window_check_summary`),
+        information_given_up (:func:`information_given_up`).
     """
     out = index[["event_id", "satellite", "start", "stop"]].copy()
-    n_win, status, reason, checks, given_up = [], [], [], [], []
+    n_win, status, reason, checks, given_up, n_missing = [], [], [], [], [], []
     for _, ev in index.iterrows():
         eid = ev["event_id"]
         wpath = Path(results_dir) / "events" / eid / "windows.csv"
         n_win.append(len(pd.read_csv(wpath, comment="#")) if wpath.exists() else 0)
         checks.append(window_check_summary(Path(results_dir) / "events" / eid / "windows.json"))
         given_up.append(information_given_up(load_estimate(Path(results_dir) / "events" / eid / "estimate.json")))
+        missing = estimate_windows_missing(load_estimate(Path(results_dir) / "events" / eid / "estimate.json"))
+        n_missing.append(-1 if missing is None else len(missing))
         acc = cm[(cm["event_id"] == eid) & (cm["method"] == "acc")]
         status.append(acc["status"].iloc[0] if len(acc) else "missing")
         est = load_estimate(Path(results_dir) / "events" / eid / "estimate.json") or {}
@@ -604,11 +608,62 @@ def events_table(index: pd.DataFrame, results_dir, cm: pd.DataFrame) -> pd.DataF
             status[-1] = "degraded" if status[-1] == "ok" else status[-1]
             reason[-1] = "; ".join(r for r in (warn, reason[-1]) if r)
     out["n_windows"] = n_win
+    out["n_windows_missing"] = n_missing
     out["status"] = status
     out["reason"] = reason
     out["window_checks"] = checks
     out["information_given_up"] = given_up
     return out
+
+
+def estimate_windows_missing(estimate: dict | None) -> list[dict] | None:
+    """The manoeuvres the log or MAG1B name that an event's solution lacks (estimate.json).
+
+    Parameters
+    ----------
+    estimate : dict or None
+        The event's estimate.json: ``acc.windows_missing``, or ``windows_missing`` for an event
+        without a solution (:func:`cmoffset.estimator.crosscheck.windows_missing`).
+
+    Returns
+    -------
+    list of dict or None
+        The missing manoeuvres (``time_gps``, ``kind``, ``source``, ``cause``, ...); None when
+        the estimate does not say (none, or written before the record was kept).
+    """
+    if not estimate:
+        return None
+    acc = estimate.get("acc") or {}
+    if "windows_missing" in acc:
+        return list(acc["windows_missing"] or [])
+    if "windows_missing" in estimate:
+        return list(estimate["windows_missing"] or [])
+    return None
+
+
+def windows_missing_table(index: pd.DataFrame, results_dir) -> pd.DataFrame:
+    """Every event's missing manoeuvres, one row each: what the report lists per event.
+
+    Parameters
+    ----------
+    index : pandas.DataFrame
+        The events index (``event_id``).
+    results_dir : str or Path
+        The results folder holding ``events/<event_id>/estimate.json``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns event_id, time (ISO, GPS scale; "?" where the log gives no time), kind, source
+        (sce | mag1b), cause; empty when nothing is missing.
+    """
+    rows = []
+    for eid in index["event_id"]:
+        for m in estimate_windows_missing(load_estimate(Path(results_dir) / "events" / eid / "estimate.json")) or []:
+            t = m.get("time_gps")
+            rows.append({"event_id": eid, "time": "?" if t is None else gps_to_iso(float(t)),
+                         "kind": m.get("kind") or "?", "source": m.get("source"), "cause": m.get("cause")})
+    return pd.DataFrame(rows, columns=["event_id", "time", "kind", "source", "cause"])
 
 
 def information_given_up(estimate: dict | None) -> str:
@@ -625,15 +680,21 @@ def information_given_up(estimate: dict | None) -> str:
     str
         ``none`` when every window was used at full weight, else e.g. ``x 0 %, y 9 %, z 4 %: roll at
         2018-06-06T07:52:30 dropped (reason); CRB all 1.6/0.35/1.5, used 1.6/0.38/1.5 um``; ``-`` when
-        the estimate has no information report.
+        the estimate has no information report. Either is followed by ``; N named manoeuvre(s)
+        without a window (cause): not in the CRB of all windows`` when the log or MAG1B name
+        manoeuvres that no window holds (:func:`estimate_windows_missing`).
     """
     info = ((estimate or {}).get("acc") or {}).get("information")
     if not info:
         return "-"
+    # the manoeuvres the log or MAG1B name that have no window at all: their information is in no bound
+    nowin = [m for m in (estimate_windows_missing(estimate) or []) if not str(m.get("cause", "")).startswith("dropped")]
+    missing = (f"; {len(nowin)} named manoeuvre(s) without a window ("
+               + ", ".join(sorted({str(m.get('cause')) for m in nowin})) + "): not in the CRB of all windows") if nowin else ""
     lost = [0.0 if v is None else float(v) for v in (info.get("lost_share_srf") or [0, 0, 0])]
     per = [w for w in info.get("per_window", []) if not w.get("used", True) or w.get("variance_factor_af")]
     if not per and max(lost) <= 0.0:
-        return "none"
+        return "none" + missing
 
     def fmt(v):
         return "/".join("-" if x is None else f"{float(x):.2g}" for x in (v or [None] * 3))
@@ -643,7 +704,7 @@ def information_given_up(estimate: dict | None) -> str:
                         else f"down-weighted (variance x {fmt(w['variance_factor_af'])} per AF axis)")
                      for w in per)
     return (f"x {100 * lost[0]:.0f} %, y {100 * lost[1]:.0f} %, z {100 * lost[2]:.0f} %: {what}; CRB all "
-            f"{fmt(info.get('crb_all_windows_srf_um'))}, used {fmt(info.get('crb_used_srf_um'))} um")
+            f"{fmt(info.get('crb_all_windows_srf_um'))}, used {fmt(info.get('crb_used_srf_um'))} um{missing}")
 
 
 def window_check_summary(windows_json) -> str:

@@ -305,8 +305,9 @@ def read_event_acc(inputs: dict, cfg):
 def cmd_windows(args, cfg) -> None:
     """Sub-manoeuvre windows of an event from the ACC1A angular accelerations alone.
 
-    Writes windows.csv and windows.json (status, reason, n_windows and, with MAG1B, the
-    comparison of its torquer bursts with the windows: ``mag1b``). Bad data of one event (an unreadable
+    Writes windows.csv and windows.json (status, reason, n_windows, ``manoeuvres``: what became of
+    each manoeuvre the SCE log or MAG1B names, ``merged``: the overlapping detections made one
+    window, and, with MAG1B, the comparison of its torquer bursts with the windows: ``mag1b``). Bad data of one event (an unreadable
     Level-1 file, say) is recorded as data (status ``failed`` and the reason), so that the
     other steps and the aggregate go on and mark the event.
 
@@ -333,6 +334,16 @@ def cmd_windows(args, cfg) -> None:
     if inputs["status"] != "ok":
         status = {"status": "no_data", "reason": "missing days: " + ", ".join(inputs.get("missing_days", []))}
         log.warning("%s: no data, no windows", args.event)
+        # every manoeuvre the log names is missing for want of data
+        from cmoffset.estimator.windows import named_manoeuvres
+
+        try:
+            ev = event_row(args.index, args.event)
+            mans = json.loads(ev["manoeuvres"]) if ev.get("manoeuvres") else []
+            status["manoeuvres"] = [dict(r, window=None, window_start=None, cause="data gap")
+                                    for r in named_manoeuvres(mans)]
+        except (CmoffsetError, ValueError) as exc:   # the record of what is missing: say so, go on
+            log.warning("%s: the log's manoeuvres not read: %s", args.event, exc)
     else:
         try:
             acc = read_event_acc(inputs, cfg)
@@ -354,6 +365,8 @@ def cmd_windows(args, cfg) -> None:
             if "mag1b" in found.attrs:      # the MAG1B torquer bursts beside the ACC windows: recorded
                 status["mag1b"] = found.attrs["mag1b"]
             status["merged"] = found.attrs.get("merged", [])   # overlapping detections made one window
+            # what became of each manoeuvre the log or MAG1B names: its window, or why there is none
+            status["manoeuvres"] = found.attrs.get("manoeuvres", [])
             # the windows against the SCE's manoeuvre times and the MAG1B bursts, per window
             from cmoffset.estimator.crosscheck import window_crosscheck
 

@@ -515,16 +515,33 @@ def event_result(ctx: EventContext, solution: dict | None, status: str = "ok", r
     -------
     dict
         JSON-serialisable; ``epoch`` is the mid-bracket epoch (GPS seconds past J2000) with
-        ``epoch_iso``; ``status`` is the solution's (or its ACC solution's) status.
+        ``epoch_iso``; ``status`` is the solution's (or its ACC solution's) status. Where the
+        context holds windows.json's ``manoeuvres`` (those the log or MAG1B name), ``acc`` has
+        ``windows_missing`` (:func:`cmoffset.estimator.crosscheck.windows_missing`) and
+        ``acc.information`` their count ``n_windows_missing``; an event without a solution has
+        ``windows_missing`` at the top level.
     """
     from cmoffset.timeutil import gps_to_iso
 
+    from cmoffset.estimator.crosscheck import windows_missing
+
     base = {"event_id": ctx.event_id, "satellite": ctx.inputs["satellite"], "epoch": ctx.epoch_gps,
             "epoch_iso": gps_to_iso(ctx.epoch_gps), "simulated": ctx.simulated, "provenance": ctx.provenance()}
+    # the manoeuvres the log or MAG1B name (windows.json): those the solution lacks, and why
+    named = ctx.windows_status.get("manoeuvres")
     if solution is None:
-        return {**base, "status": status, "reason": reason, "missing_days": ctx.inputs.get("missing_days", [])}
-    return {**base, **solution,
-            "status": solution.get("status", (solution.get("acc") or {}).get("status", "ok"))}
+        out = {**base, "status": status, "reason": reason, "missing_days": ctx.inputs.get("missing_days", [])}
+        if named is not None:
+            out["windows_missing"] = windows_missing(named, None, status, reason)
+        return out
+    out = {**base, **solution,
+           "status": solution.get("status", (solution.get("acc") or {}).get("status", "ok"))}
+    if named is not None and out.get("acc") is not None:
+        acc = out["acc"] = dict(out["acc"])          # the solution itself is left as it is
+        acc["windows_missing"] = windows_missing(named, acc)
+        if isinstance(acc.get("information"), dict):
+            acc["information"] = {**acc["information"], "n_windows_missing": len(acc["windows_missing"])}
+    return out
 
 
 def estimate_summary(result: dict):

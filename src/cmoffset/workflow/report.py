@@ -72,9 +72,23 @@ def _provenance_html(prov: dict) -> str:
             f"{listing}</table></details>")
 
 
+def _windows_missing_html(table: pd.DataFrame) -> str:
+    """Per event, the manoeuvres the log or MAG1B name that its solution lacks, and why."""
+    head = "<h2>Manoeuvres without a window in the solution</h2>"
+    if table is None or len(table) == 0:
+        return head + "<p>none: every manoeuvre the SCE log or MAG1B names is in its event's solution</p>"
+    items = []
+    for eid, rows in table.groupby("event_id", sort=False):
+        lis = "".join(f"<li>{html.escape(str(r['time']))} {html.escape(str(r['kind']))} "
+                      f"({html.escape(str(r['source']))}): {html.escape(str(r['cause']))}</li>" for _, r in rows.iterrows())
+        items.append(f"<p><b>{html.escape(str(eid))}</b> ({len(rows)})</p><ul>{lis}</ul>")
+    return head + "".join(items)
+
+
 def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulated: bool,
                  notes: list[str] = (), summary: list[str] = (), title="cmoffset report",
-                 provenance: dict | None = None, warnings: list[str] = ()) -> Path:
+                 provenance: dict | None = None, warnings: list[str] = (),
+                 windows_missing: pd.DataFrame | None = None) -> Path:
     """Write the one-page HTML report atomically; figures are embedded (self-contained).
 
     The page: a SIMULATED DATA banner when ``simulated``, the title, the ``warnings``
@@ -105,6 +119,10 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
         section.
     warnings : list of str, optional
         Banners under the title (e.g. a satellite's degraded accelerometer); default none.
+    windows_missing : pandas.DataFrame, optional
+        The manoeuvres the log or MAG1B name that the solutions lack
+        (:func:`cmoffset.mission.aggregate.windows_missing_table`: event_id, time, kind, source,
+        cause), listed per event after the tables; default None: no such list.
 
     Returns
     -------
@@ -136,6 +154,8 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
     for key in order:
         if key in tables:
             parts.append(f"<h2>{heads[key]}</h2>{_table(tables[key])}")
+    if windows_missing is not None:
+        parts.append(_windows_missing_html(windows_missing))
     if provenance:
         parts.append(_provenance_html(provenance))
     parts.append("<h2>Figures</h2>")
