@@ -743,16 +743,21 @@ def _refined_windows(t, ang, snr, snr_max, s0: float, s1: float, ax: int, period
     return rows
 
 
-def _report_windows(out: pd.DataFrame, brs, period: float, bursts) -> None:
+def _report_windows(out: pd.DataFrame, brs, period: float, bursts, mag_ds=None) -> None:
     """What the SOE brackets and MAG1B say about the windows: logged and in ``out.attrs``
-    (``windows_per_bracket``; ``mag1b`` with the MAG1B bursts). Reported, never required."""
+    (``windows_per_bracket``; ``mag1b`` with the MAG1B bursts, each matched pair with what the
+    torquer commanded, :func:`torquer_command`). Reported, never required."""
     log.info("%d sub-manoeuvre window(s): %s", len(out), ", ".join(out["kind"]) if len(out) else "none")
     per_bracket = [int(((out["start"] >= b0 - period) & (out["stop"] <= b1 + period)).sum()) for b0, b1 in brs]
     for (b0, b1), n_in in zip(brs, per_bracket):
         log.info("SOE bracket %.1f-%.1f (%.1f h): %d window(s) from the ACC", b0, b1, (b1 - b0) / 3600.0, n_in)
     out.attrs["windows_per_bracket"] = per_bracket
     if bursts is not None:
-        out.attrs["mag1b"] = compare_with_mag1b(out, bursts, period)
+        cmp = compare_with_mag1b(out, bursts, period)
+        for p in cmp["matched"]:
+            p["torquer"] = torquer_command(mag_ds, p["mag1b_start"], p["mag1b_stop"], period) if mag_ds is not None \
+                else None
+        out.attrs["mag1b"] = cmp
 
 
 def pair_by_start(starts_a, starts_b, tolerance_s: float) -> dict[int, int]:
@@ -1246,7 +1251,7 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None, manoeuvres=None) ->
     out = out.sort_values("start").reset_index(drop=True) if len(out) else out
     out.attrs["merged"] = merges
     out.attrs["manoeuvres"] = manoeuvre_outcomes(named, out, searched, period, tolerance)
-    _report_windows(out, brs, period, bursts)
+    _report_windows(out, brs, period, bursts, mag_ds)
     return out
 
 

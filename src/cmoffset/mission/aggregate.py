@@ -718,7 +718,9 @@ def window_check_summary(windows_json) -> str:
     Returns
     -------
     str
-        ``agree (SCE, MAG1B)``, the problems found (``window 3: ...; SCE yaw at ... without a
+        ``agree (SCE, MAG1B)`` (followed by the notes where the physics explains a difference:
+        ``; window 5: log: yaw, torquer: Y coil, response: roll (expected at 6° < |lat| < 27° for
+        this coil, m × B ...)``), the problems found (``window 3: ...; SCE yaw at ... without a
         window``), or ``not checked`` when there is no cross-check.
     """
     p = Path(windows_json)
@@ -728,8 +730,10 @@ def window_check_summary(windows_json) -> str:
         return "not checked"
     used = ", ".join(k.replace("sce", "SCE").replace("mag1b", "MAG1B").replace("large_range_mode", "ACC mode")
                      for k, v in cc.get("checked", {}).items() if v) or "nothing"
+    # what the physics explains (a yaw's torquer rolling the satellite more than it yaws it, m × B)
+    notes = "".join(f"; window {w['window']}: {'; '.join(w['notes'])}" for w in cc.get("windows", []) if w.get("notes"))
     if not cc.get("n_problems"):
-        return f"agree ({used})"
+        return f"agree ({used}){notes}"
     parts = [f"window {w['window']}: {'; '.join(w['problems'])}" for w in cc.get("windows", []) if w.get("problems")]
     parts += [f"SCE {m['kind']} at {gps_to_iso(m['start_gps'])} (line {m['line']}) without a window"
               for m in cc.get("sce_only", [])]

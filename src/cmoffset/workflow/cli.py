@@ -371,7 +371,8 @@ def cmd_windows(args, cfg) -> None:
             from cmoffset.estimator.crosscheck import window_crosscheck
 
             status["crosscheck"] = window_crosscheck(win, mans, status.get("mag1b"), acc,
-                                                     with_defaults(cfg, "events")["match_tolerance_s"])
+                                                     with_defaults(cfg, "events")["match_tolerance_s"],
+                                                     merged=status["merged"])
             log.info("%s: %d windows (%s)", args.event, len(win), ", ".join(win["kind"]))
         except Level1ChangedError:
             raise                       # the cache, not the event: fail loudly

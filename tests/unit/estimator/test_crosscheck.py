@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 import pandas as pd
 import xarray as xr
 
@@ -95,3 +96,62 @@ def test_crosscheck_with_mag1b_and_large_range_mode():
     assert out["n_problems"] == 4       # w1: no SCE manoeuvre, no burst, LRM; one burst without a window
     none = window_crosscheck(win)
     assert none["n_problems"] == 0 and none["checked"] == {"sce": False, "mag1b": False, "large_range_mode": False}
+
+
+def test_a_yaw_that_rolls_is_physics_not_a_disagreement():
+    from cmoffset.estimator.crosscheck import kind_agreement, magnetic_latitude_deg, yaw_roll_latitude_band
+
+    lo, hi = yaw_roll_latitude_band()
+    # m × B of the Y coil, m_y (B_z, 0, -B_x), with B_z / B_h = 2 tan λ: mostly yaw below atan(1/2); its
+    # roll leads the response above atan(I_xx / 2 I_zz) (115 and 571 kg m²)
+    assert lo == pytest.approx(np.degrees(np.arctan(0.5 * 115 / 571))) and hi == pytest.approx(26.565, abs=1e-3)
+    lam = np.radians(10.0)
+    assert magnetic_latitude_deg([25.0, 0.0, 50.0 * np.tan(lam)]) == pytest.approx(10.0)
+    low = {"coil": "Y", "kind": "yaw", "dipole_mA": [0.0, 110.0, 0.0], "field_uT": [25.0, 0.0, 50.0 * np.tan(lam)]}
+    problem, note = kind_agreement("yaw", 12, "roll", low)
+    assert problem is None
+    assert note.startswith("log: yaw, torquer: Y coil, response: roll (expected at 6° < |lat| < 27° for this coil, m × B")
+    assert note.endswith("|magnetic latitude| 10°)")
+    # no MAG1B: a yaw is flown with the Y coil at low latitude
+    problem, note = kind_agreement("yaw", 12, "roll")
+    assert problem is None and note.startswith("log: yaw, response: roll (expected at 6° < |lat| < 27° for the Y coil")
+    # the Y coil at high latitude commands a roll: the log's yaw is then a disagreement with the torquer
+    high = {"coil": "Y", "kind": "roll", "dipole_mA": [0.0, 110.0, 0.0], "field_uT": [5.0, 1.0, 40.0]}
+    problem, note = kind_agreement("yaw", 12, "roll", high)
+    assert note is None and "the torquer (Y coil, m × B) commanded a roll" in problem
+    # no physics makes a pitch roll without a torquer to say so
+    problem, _ = kind_agreement("pitch", 13, "roll")
+    assert problem == "the SCE logs a pitch manoeuvre here (line 13), the ACC shows roll"
+
+
+def test_the_crosscheck_says_log_torquer_and_response():
+    t0 = 6.0e8
+    win = pd.DataFrame({"kind": ["yaw"], "response_axis": ["roll"], "axis": ["z"], "start": [t0 + 0.04],
+                        "stop": [t0 + 180.04], "score": [12.0], "kind_from": ["mag1b"], "found_by": ["mag1b"]})
+    torquer = {"coil": "Y", "kind": "yaw", "dipole_mA": [0.0, 110.0, 0.0], "field_uT": [25.0, 0.5, 8.0]}
+    mag = {"matched": [{"window": 0, "mag1b_start": t0, "mag1b_stop": t0 + 180.0, "d_start_s": 0.04,
+                        "d_stop_s": 0.04, "torquer": torquer}], "acc_only": [], "mag1b_only": []}
+    merged = [{"kept": [t0 + 0.04, t0 + 180.04, "roll"],
+               "members": [[t0 + 6.04, t0 + 186.04, "roll", "acc"], [t0 + 0.04, t0 + 180.04, "roll", "mag1b"]]}]
+    out = window_crosscheck(win, [{"kind": "yaw", "start_gps": t0 + 42.0, "line": 7}], mag, None, 300.0, merged)
+    w = out["windows"][0]
+    assert out["n_problems"] == 0 and w["problems"] == []
+    assert w["notes"][0].startswith("log: yaw, torquer: Y coil, response: roll (expected at 6° < |lat| < 27°")
+    # the blind ACC scan's start was half a period off the burst: said, and the window follows the burst
+    assert w["dt_acc_blind_s"] == pytest.approx(6.04)
+    assert "the blind ACC scan put its start +6.04 s off the torquer burst's" in w["notes"][1]
+    # a window the burst did not place, 6 s off it: beyond what the two records' sampling allows
+    mag["matched"][0]["d_start_s"] = 6.04
+    out = window_crosscheck(win.assign(found_by="acc"), None, mag, None, 300.0)
+    assert any("+6.04 s off the MAG1B burst's" in p for p in out["windows"][0]["problems"])
+
+
+def test_events_csv_shows_the_physics_note_beside_agree(tmp_path):
+    from cmoffset.mission.aggregate import window_check_summary
+
+    t0 = 6.0e8
+    win = pd.DataFrame({"kind": ["yaw"], "response_axis": ["roll"], "start": [t0], "stop": [t0 + 180.0]})
+    cc = window_crosscheck(win, [{"kind": "yaw", "start_gps": t0 + 30.0, "line": 7}])
+    (tmp_path / "windows.json").write_text(json.dumps({"crosscheck": cc}))
+    text = window_check_summary(tmp_path / "windows.json")
+    assert text.startswith("agree (SCE); window 0: log: yaw, response: roll (expected at 6° < |lat| < 27°")
