@@ -1,4 +1,4 @@
-"""Sub-manoeuvre detection from the ACC1A angular accelerations alone.
+"""Sub-manoeuvre windows: where the SCE log and MAG1B say a manoeuvre is, then from the ACC1A alone.
 
 Inside each CoM calibration campaign (its span in the SCE, :mod:`cmoffset.io.sce`) the MTQ square wave (period ``windows.period_s`` = 12 s,
 83 mHz) drives the satellite about one axis for ``windows.duration_s`` = 180 s. Detection:
@@ -33,13 +33,29 @@ Inside each CoM calibration campaign (its span in the SCE, :mod:`cmoffset.io.sce
    or whose envelope is not steady (q25/q75 of the envelope inside it < 1/2, see
    ``envelope_steadiness``) is rejected as a transient.
 
-The AF axis of the dominant angular acceleration gives the kind through the AF->SRF mapping
+The AF axis of the dominant angular acceleration gives the response through the AF->SRF mapping
 (``af_to_srf``): roll = SRF X, pitch = SRF Y, yaw = SRF Z. The windows are counted per SOE
 bracket (logged, ``attrs["windows_per_bracket"]``); when MAG1B is given, the square-wave
 bursts of its torquer currents are found the same way (:func:`mag1b_bursts`) and compared
-with the ACC windows -- counts, edge differences, either side's unmatched ones -- in the log
-and ``attrs["mag1b"]`` (:func:`compare_with_mag1b`); the windows themselves come from the
-ACC alone.
+with the windows -- counts, edge differences, either side's unmatched ones -- in the log
+and ``attrs["mag1b"]`` (:func:`compare_with_mag1b`).
+
+Where a record names a manoeuvre the ACC is searched there first (:func:`detect_windows`,
+``windows.search_records``): each MAG1B burst (its half-cycles from the currents, its phase from
+the ACC within half a 2 Hz sample) and each logged start (the log's minute ± a period, the start
+of the known length that fits best, :func:`known_length_burst`), at the threshold of one trial
+(:mod:`cmoffset.estimator.known_epochs`: χ²₆ of the lock-in over the known span, false-alarm rate
+``windows.known_epoch_false_alarm``) instead of the blind scan's ``min_snr``. The blind scan above
+stays: for events without a record, and as the cross-check. Then:
+
+5. one stretch, one window: detections that overlap are one manoeuvre
+   (:func:`merge_overlapping_windows`), kept as the span the square wave fits best (2 ln Λ,
+   :func:`square_wave_fit_statistic`), or as a MAG1B burst placed it;
+6. the kind is the commanded torque's (m × B of the MAG1B coil and field,
+   :func:`torquer_command`), else the log's, else the response's (:func:`label_kinds`); the
+   response stays beside it (``response_axis``);
+7. what became of each named manoeuvre -- its window, or the cause: data gap, not found in the
+   ACC -- is in ``attrs["manoeuvres"]`` (:func:`manoeuvre_outcomes`).
 """
 
 from __future__ import annotations
