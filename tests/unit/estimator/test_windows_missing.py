@@ -2,7 +2,6 @@
 
 import json
 
-import numpy as np
 import pandas as pd
 
 from cmoffset.estimator.crosscheck import windows_missing
