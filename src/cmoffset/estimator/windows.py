@@ -155,7 +155,7 @@ def _runs(mask):
     return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
 
 
-def square_wave_switch_phase(t, x, grid, period_s: float) -> float:
+def square_wave_switch_phase(t, x, grid, period_s: float, circular: bool = False) -> float:
     """The switching phase t0 of a square wave in ``x``: the matched filter over a grid of phases.
 
     For each t0 of the grid the correlations of the unbounded square wave
@@ -176,21 +176,34 @@ def square_wave_switch_phase(t, x, grid, period_s: float) -> float:
         determined), or a short span around a known switch.
     period_s : float
         Period of the square wave (s).
+    circular : bool, optional
+        The grid steps evenly over one half period, so that its ends are neighbours (t0 and
+        t0 + T/2 switch alike): a plateau may run across them. Default False.
 
     Returns
     -------
     float
-        t0 (s).
+        t0 (s); with ``circular`` it may lie up to half a plateau outside the grid.
     """
     grid = np.asarray(grid, float)
     x = np.asarray(x, float)
     corr = np.array([np.sum((square_wave_phase(t, g, period_s) @ x) ** 2) for g in grid])
     i = int(np.argmax(corr))
     top = corr >= corr[i] * (1.0 - 1e-9)
+    n = grid.size
+    if circular and n > 1 and not top.all():
+        # the plateau of the sampled wave (e.g. 0.5 s wide at 2 Hz) may run across the grid's ends
+        step = float(grid[1] - grid[0])
+        left = right = 0
+        while top[(i - left - 1) % n]:
+            left += 1
+        while top[(i + right + 1) % n]:
+            right += 1
+        return float(grid[i] + 0.5 * (right - left) * step)
     a_, b_ = i, i
     while a_ > 0 and top[a_ - 1]:
         a_ -= 1
-    while b_ < grid.size - 1 and top[b_ + 1]:
+    while b_ < n - 1 and top[b_ + 1]:
         b_ += 1
     return float(0.5 * (grid[a_] + grid[b_]))
 
@@ -314,7 +327,7 @@ def refine_edges(t, x, start0: float, stop0: float, period_s: float, search_s: f
     inner = (t >= start0 + period_s) & (t < stop0 - period_s)
     if inner.sum() < 10:
         inner = (t >= start0) & (t < stop0)
-    t0 = square_wave_switch_phase(t[inner], x[inner], np.arange(0.0, half, 0.02), period_s)
+    t0 = square_wave_switch_phase(t[inner], x[inner], np.arange(0.0, half, 0.02), period_s, circular=True)
     k0 = int(np.floor((start0 - search_s - t0) / half))
     k1 = int(np.ceil((stop0 + search_s - t0) / half))
     edges = t0 + half * np.arange(k0, k1 + 1)
@@ -1073,7 +1086,8 @@ class _KnownEpochSearch:
         half = self.period / 2
         tt, xx = local_cubic_detrend(self.t, self.ang, t_log - reach - self.period, t_log + reach + L + self.period)
         inner = (tt >= tau + self.period) & (tt < tau + L - self.period)
-        t0 = square_wave_switch_phase(tt[inner], xx[inner], tau + np.arange(0.0, half, 0.02), self.period)
+        t0 = square_wave_switch_phase(tt[inner], xx[inner], tau + np.arange(0.0, half, 0.02), self.period,
+                                      circular=True)
         st, sp, _ = known_length_burst(tt, xx, t0, t_log - reach, t_log + reach, int(round(L / half)), self.period,
                                        1.0 / self.var_sample)
         if not np.isfinite(st):

@@ -1,0 +1,110 @@
+"""Windows found against the windows simulated: overlaps, kinds, what is missing and why, MAG1B timing.
+
+For a simulated mission (the demo's or an overlay of `robustness.CONFIGS`) this simulates N events in
+memory with the project's simulator and finds their windows as the workflow's windows step does
+(:func:`cmoffset.estimator.windows.detect_windows`) with the records a run may have: none (the blind
+ACC scan alone), the log's manoeuvre times (as the SCE writes them: the minute, UTC, on the GPS
+scale) and the MAG1B torquer currents (2 Hz, optionally in the flight layout: each torquer's A
+branch the positive currents, its B branch the negative ones). It prints per event and in all:
+
+* simulated sub-manoeuvres, those with a window starting within 30 s, the windows, overlapping
+  pairs of windows (none is allowed), the kinds that are the simulated ones;
+* the named manoeuvres without a window, with their cause ("not found in the ACC", "data gap")
+  and the one-trial SNR against its threshold, and the simulated ones neither in a window nor named
+  as missing ("unaccounted": none is allowed where the log or MAG1B name every manoeuvre);
+* window start - MAG1B burst start, window start - true start, and the blind ACC scan's start -
+  the burst's for the windows a burst placed.
+
+    .venv/bin/python benchmarks/windows_found.py --config demo --n-events 12 --records log mag1b --flight-mag1b
+
+Everything here is measured, nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import pandas as pd
+
+from robustness import mission_config
+from cmoffset.estimator.windows import detect_windows
+from cmoffset.simulate.event import simulate_event
+from cmoffset.simulate.mission import _mag1b_dataset, plan_mission
+from cmoffset.timeutil import gps_to_utc, utc_to_gps
+
+
+def logged_start(t_gps: float) -> float:
+    """A start as the SCE logs it: the UTC minute, back on the GPS scale."""
+    return utc_to_gps(gps_to_utc(t_gps).replace(second=0, microsecond=0))
+
+
+def flight_layout(mag):
+    """MAG1B with each torquer's A branch the positive currents and its B branch the negative ones."""
+    cur = mag["mtq_current"].copy()
+    for k in "123":
+        signed = mag["mtq_current"].sel(torquer=f"{k}A") + mag["mtq_current"].sel(torquer=f"{k}B")
+        cur.loc[{"torquer": f"{k}A"}] = np.maximum(signed, 0.0)
+        cur.loc[{"torquer": f"{k}B"}] = np.minimum(signed, 0.0)
+    return mag.assign(mtq_current=cur)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default="demo")
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--n-events", type=int, default=12)
+    ap.add_argument("--records", nargs="*", default=[], choices=["log", "mag1b"])
+    ap.add_argument("--flight-mag1b", action="store_true")
+    a = ap.parse_args(argv)
+    cfg = mission_config(a.config, a.seed)
+    specs, seeds, _, _ = plan_mission(cfg, a.n_events)
+    pad = float(cfg["events"]["pad_s"])
+    tot = dict(simulated=0, found=0, windows=0, overlaps=0, kinds_right=0, missing=0, unaccounted=0)
+    d_mag, d_true, d_blind = [], [], []
+    for spec, seed in list(zip(specs, seeds))[: a.n_events]:
+        t0 = time.time()
+        acc, _, truth = simulate_event(dict(spec, keep_signals=True), np.random.default_rng(seed))
+        t = acc["time"].values
+        acc = acc.isel(time=(t >= truth["start"] - pad) & (t <= truth["stop"] + pad))
+        mag = _mag1b_dataset(truth, np.random.default_rng(0)) if "mag1b" in a.records else None
+        if mag is not None and a.flight_mag1b:
+            mag = flight_layout(mag)
+        tw = sorted(truth["windows"], key=lambda x: x["start"])
+        mans = ([{"kind": x["kind"], "start_gps": logged_start(x["start"]), "line": i} for i, x in enumerate(tw)]
+                if "log" in a.records else None)
+        br = pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}])
+        w = detect_windows(acc, br, cfg, mag_ds=mag, manoeuvres=mans)
+        st, sp = w["start"].to_numpy(float), w["stop"].to_numpy(float)
+        found = [x for x in tw if np.any(np.abs(st - x["start"]) < 30.0)]
+        kinds = sum(any(abs(r.start - x["start"]) < 30.0 and r.kind == x["kind"] for r in w.itertuples()) for x in tw)
+        miss = [m for m in w.attrs.get("manoeuvres", []) if m.get("cause")]
+        unacc = [x for x in tw if x not in found and not any(
+            m.get("start_gps") is not None and abs(m["start_gps"] - x["start"]) < 90.0 for m in miss)]
+        for k, v in (("simulated", len(tw)), ("found", len(found)), ("windows", len(w)),
+                     ("overlaps", int(np.sum(st[1:] < sp[:-1]))), ("kinds_right", kinds), ("missing", len(miss)),
+                     ("unaccounted", len(unacc))):
+            tot[k] += v
+        d_mag += [p["d_start_s"] for p in (w.attrs.get("mag1b") or {}).get("matched", [])]
+        d_true += [float(st[np.argmin(np.abs(st - x["start"]))] - x["start"]) for x in found]
+        for g in w.attrs.get("merged", []):
+            burst = [m[0] for m in g["members"] if m[3] == "mag1b"]
+            d_blind += [m[0] - burst[0] for m in g["members"] if m[3] == "acc" and burst]
+        print(f"{truth['event_id']}: {len(tw)} simulated, {len(found)} found, {len(w)} windows, kinds "
+              f"{''.join(k[0] for k in w['kind'])} (response {''.join(k[0] for k in w['response_axis'])}, from "
+              f"{','.join(w['kind_from'])}), found by {','.join(w['found_by'])} ({time.time() - t0:.0f} s)", flush=True)
+        for m in miss:
+            print(f"   missing: {m['source']} {m['kind']} at {m['start_gps']}: {m['cause']}"
+                  + (f" (SNR {m['snr']:.1f} < {m['threshold']:.1f})" if m.get("snr") is not None else ""))
+    print(f"{a.config}, records {a.records or 'none'}{' (flight MAG1B layout)' if a.flight_mag1b else ''}: {tot}")
+    for name, d in (("window start - MAG1B burst start", d_mag), ("window start - true start", d_true),
+                    ("blind ACC start - MAG1B burst start", d_blind)):
+        if d:
+            d = np.abs(np.asarray(d))
+            print(f"  |{name}|: max {d.max():.3f} s, median {np.median(d):.3f} s, n {d.size}, "
+                  f"> 0.32 s: {int(np.sum(d > 0.32))}")
+
+
+if __name__ == "__main__":
+    main()
