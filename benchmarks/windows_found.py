@@ -13,7 +13,9 @@ branch the positive currents, its B branch the negative ones). It prints per eve
   and the one-trial SNR against its threshold, and the simulated ones neither in a window nor named
   as missing ("unaccounted": none is allowed where the log or MAG1B name every manoeuvre);
 * window start - MAG1B burst start, window start - true start, and the blind ACC scan's start -
-  the burst's for the windows a burst placed.
+  the burst's for the windows a burst placed;
+* the cross-check's problems and its notes where the physics explains a difference (a yaw whose
+  response is roll: ``--yaw-roll-led`` simulates such yaws, EventSpec.yaw_roll_led).
 
     .venv/bin/python benchmarks/windows_found.py --config demo --n-events 12 --records log mag1b --flight-mag1b
 
@@ -29,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from robustness import mission_config
+from cmoffset.estimator.crosscheck import window_crosscheck
 from cmoffset.estimator.windows import detect_windows
 from cmoffset.simulate.event import simulate_event
 from cmoffset.simulate.mission import _mag1b_dataset, plan_mission
@@ -57,6 +60,8 @@ def main(argv=None) -> None:
     ap.add_argument("--n-events", type=int, default=12)
     ap.add_argument("--records", nargs="*", default=[], choices=["log", "mag1b"])
     ap.add_argument("--flight-mag1b", action="store_true")
+    ap.add_argument("--yaw-roll-led", action="store_true",
+                    help="the low-latitude yaws where the roll response leads (EventSpec.yaw_roll_led)")
     a = ap.parse_args(argv)
     cfg = mission_config(a.config, a.seed)
     specs, seeds, _, _ = plan_mission(cfg, a.n_events)
@@ -65,7 +70,8 @@ def main(argv=None) -> None:
     d_mag, d_true, d_blind = [], [], []
     for spec, seed in list(zip(specs, seeds))[: a.n_events]:
         t0 = time.time()
-        acc, _, truth = simulate_event(dict(spec, keep_signals=True), np.random.default_rng(seed))
+        acc, _, truth = simulate_event(dict(spec, keep_signals=True, yaw_roll_led=a.yaw_roll_led),
+                                       np.random.default_rng(seed))
         t = acc["time"].values
         acc = acc.isel(time=(t >= truth["start"] - pad) & (t <= truth["stop"] + pad))
         mag = _mag1b_dataset(truth, np.random.default_rng(0)) if "mag1b" in a.records else None
@@ -91,6 +97,11 @@ def main(argv=None) -> None:
         for g in w.attrs.get("merged", []):
             burst = [m[0] for m in g["members"] if m[3] == "mag1b"]
             d_blind += [m[0] - burst[0] for m in g["members"] if m[3] == "acc" and burst]
+        cc = window_crosscheck(w, mans, w.attrs.get("mag1b"), None, float(cfg["events"]["match_tolerance_s"]),
+                               w.attrs.get("merged"))
+        tot["crosscheck_problems"] = tot.get("crosscheck_problems", 0) + cc["n_problems"]
+        tot["physics_notes"] = tot.get("physics_notes", 0) + sum(
+            "expected" in n for r in cc["windows"] for n in r["notes"])
         print(f"{truth['event_id']}: {len(tw)} simulated, {len(found)} found, {len(w)} windows, kinds "
               f"{''.join(k[0] for k in w['kind'])} (response {''.join(k[0] for k in w['response_axis'])}, from "
               f"{','.join(w['kind_from'])}), found by {','.join(w['found_by'])} ({time.time() - t0:.0f} s)", flush=True)

@@ -262,8 +262,8 @@ def window_crosscheck(windows: pd.DataFrame, manoeuvres=None, mag1b: dict | None
         lrm = (np.asarray(acc_ds["time"].values, float), np.asarray(acc_ds["large_range_mode"].values, bool))
     for row, (_, w) in zip(per, windows.iterrows()):
         row["dt_mag1b_s"], row["dt_acc_blind_s"], row["notes"] = None, None, []
-        if row.get("kind_note"):
-            row["notes"].append(row["kind_note"])
+        if row.get("kind_note") and str(row.get("sce_kind")).lower() != str(row["response_axis"]).lower():
+            row["notes"].append(row["kind_note"])          # a difference the physics explains
         if mag1b is not None:
             p = by_win.get(row["window"])
             if p is None:

@@ -33,6 +33,8 @@ What real data hold, as EventSpec options (defaults: the compact, gentle event):
   times with a transition inside or within eclipse_near_window_s;
 - sca_mode "star_camera": SCA1B with the star cameras' white noise only (no gyro fusion);
 - coupling_m_s2_per_Am2: a torquer-locked signal C m(t) (SRF) in the linear channels;
+- yaw_roll_led: low-latitude yaws where the Y coil's roll torque leads the response (m x B,
+  I_xx several times smaller than I_zz): the log and the torquer say yaw, the ACC shows roll;
 - lin_scale_af / ang_scale_af / ang_misalign_af_rad: the ACC's constant instrument errors
   (a mission sets them once for all its events): lin = (1 + s_lin) a_AF + b,
   ang = diag(1 + s_ang) R(theta) w'_AF + b (angular_gain_matrix).
@@ -194,6 +196,12 @@ class EventSpec:
         default False.
     eclipse_near_window_s : float, optional
         ... within this distance of the window, s; default 300.
+    yaw_roll_led : bool, optional
+        The low-latitude yaws go where the commanded torque m x B is mostly yaw but the
+        response is mostly roll (the Y coil's small roll torque m_y B_z over I_xx, several
+        times smaller than I_zz: 6-27 deg of magnetic latitude), as on real campaigns; the
+        log and the torquer say yaw, the ACC shows roll (`plan_windows`). Default False: yaws
+        where the yaw leads, as an operator would choose them.
     sca_mode : str, optional
         "fused" (star cameras + IMU, `instruments.star_camera_noise_quat`) or
         "star_camera" (white noise sca_white_srf_rad only,
@@ -250,6 +258,7 @@ class EventSpec:
     mtq_tau_s: float = 0.0                   # time constant of an inductive (first-order) torquer response, s; 0 = none
     eclipse_near_window: bool = False        # the plan prefers window times next to a shadow entry/exit
     eclipse_near_window_s: float = 300.0     # ... within this distance (s) of the window
+    yaw_roll_led: bool = False               # low-latitude yaws where the Y coil's roll torque leads the response
     sca_mode: str = "fused"                  # fused (star cameras + IMU) | star_camera (white noise sca_white_srf_rad)
     coupling_m_s2_per_Am2: tuple | None = None   # 3x3 SRF: torquer-locked linear signal a += C m(t)
     lin_scale_af: tuple | None = None        # ACC linear scale-factor errors s (measured = (1 + s) a), AF; None = drawn
@@ -293,7 +302,8 @@ class EventSpec:
 
 def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inertia,
                  max_shift_s: float = 250.0, max_ratio: float = 0.8, max_slots: int = 32,
-                 span_s: float | None = None, transitions=None, near_s: float = 300.0):
+                 span_s: float | None = None, transitions=None, near_s: float = 300.0,
+                 yaw_roll_led: bool = False):
     """Seven sub-manoeuvres at the poles (high latitude) and nodes (low latitude).
 
     Slots come every quarter orbit (u = 90, 180, 270, 360 deg: N pole, descending node,
@@ -347,6 +357,11 @@ def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inerti
         preferred. Default None.
     near_s : float, optional
         Distance of a preferred transition from the window, s; default 300.
+    yaw_roll_led : bool, optional
+        A yaw's slot is taken instead where the commanded torque m x B is mostly about Z (RMS
+        over the window above each other component: the operator's yaw) while the predicted
+        response I^-1 (m x B) is mostly about X (the roll led by the vertical field); default
+        False.
 
     Returns
     -------
@@ -393,7 +408,12 @@ def plan_windows(orbit, t_from: float, rng, duration_s: float, field_srf, inerti
             rms = np.sqrt(np.mean(wd**2, axis=1))           # (shift, axis) over the window
             on = rms[:, AXIS_INDEX[axis]]
             off = np.delete(rms, AXIS_INDEX[axis], axis=-1).max(axis=-1)
-            ok = np.flatnonzero((off < max_ratio * on) & (t_slot + shifts >= prev_centre + min_spacing_s))
+            fits = off < max_ratio * on
+            if yaw_roll_led and kind == "yaw":
+                # the torque commands a yaw, the response leads about X (roll)
+                tq = np.sqrt(np.mean(np.abs(np.cross(m, B)) ** 2, axis=1))
+                fits = (tq[:, 2] > np.max(tq[:, :2], axis=1)) & (rms[:, 0] > on)
+            ok = np.flatnonzero(fits & (t_slot + shifts >= prev_centre + min_spacing_s))
             if ok.size == 0:
                 continue
             if tr.size:
@@ -738,7 +758,8 @@ def _plan_event(spec: EventSpec, rng) -> _Plan:
         plan_transitions = [x["time"] for x in shadow_transitions(t_sh, nu_sh)]
     windows = plan_windows(orbit, t_plan0, rng, spec.duration_s, plan_spline, spec.inertia_kgm2,
                            max_shift_s=spec.window_jitter_s, max_slots=max_slots, span_s=span_target_s,
-                           transitions=plan_transitions, near_s=spec.eclipse_near_window_s)
+                           transitions=plan_transitions, near_s=spec.eclipse_near_window_s,
+                           yaw_roll_led=spec.yaw_roll_led)
     bracket_start = float(np.floor(windows[0]["start"] - spec.bracket_margin_s + rng.uniform(-60, 60)))
     bracket_stop = float(np.ceil(windows[-1]["stop"] + spec.bracket_margin_s + rng.uniform(-60, 60)))
     sim_start = float(np.floor(bracket_start - spec.pad_s))

@@ -155,3 +155,28 @@ def test_events_csv_shows_the_physics_note_beside_agree(tmp_path):
     (tmp_path / "windows.json").write_text(json.dumps({"crosscheck": cc}))
     text = window_check_summary(tmp_path / "windows.json")
     assert text.startswith("agree (SCE); window 0: log: yaw, response: roll (expected at 6° < |lat| < 27°")
+
+
+def test_simulated_yaws_that_roll_are_yaws_with_a_note_not_a_disagreement():
+    """The simulator's low-latitude yaws where the roll response leads (EventSpec.yaw_roll_led): the blind
+    scan calls them roll; with the log's times they are yaws, response roll, and the cross-check explains it."""
+    from cmoffset.simulate import simulate_event
+    from cmoffset.estimator.windows import detect_windows
+    from cmoffset.timeutil import utc_to_gps
+
+    acc, _, truth = simulate_event({"start_gps": utc_to_gps("2018-06-06T02:00:00"), "pad_s": 600.0,
+                                    "yaw_roll_led": True}, np.random.default_rng(4))
+    cfg = {"af_to_srf": {"x": "+Y", "y": "+Z", "z": "+X"}}
+    tw = sorted(truth["windows"], key=lambda x: x["start"])
+    br = pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}])
+    blind = detect_windows(acc, br, cfg)
+    assert len(blind) == 7 and list(blind["response_axis"]) == ["roll" if x["kind"] == "yaw" else x["kind"] for x in tw]
+    # the log as the SCE gives it: the UTC minute (GPS - UTC = 18 s)
+    mans = [{"kind": x["kind"], "start_gps": 60.0 * np.floor((x["start"] - 18.0) / 60.0) + 18.0, "line": i}
+            for i, x in enumerate(tw)]
+    w = detect_windows(acc, br, cfg, manoeuvres=mans)
+    assert list(w["kind"]) == [x["kind"] for x in tw] and set(w["kind_from"]) == {"sce"}
+    cc = window_crosscheck(w, mans, None, None, 300.0, w.attrs["merged"])
+    assert cc["n_problems"] == 0
+    notes = [n for r in cc["windows"] for n in r["notes"]]
+    assert len(notes) == 2 and all(n.startswith("log: yaw, response: roll (expected at 6° < |lat| < 27°") for n in notes)

@@ -457,3 +457,20 @@ def test_star_camera_overlay_changes_only_the_sca1b_of_the_demo():
         # everything else of the event plan is the demo's
         keep = set(sa) - {"sca_mode", "sca_white_srf_rad"}
         assert {k: sa[k] for k in keep} == {k: sb[k] for k in keep}
+
+
+def test_yaw_roll_led_option_puts_yaws_where_the_roll_response_leads():
+    """The operators' low-latitude yaws as the flight data show them: the commanded torque m x B mostly
+    about Z (a yaw), the motion mostly about X (its small roll torque m_y B_z over I_xx ~ I_zz / 5)."""
+    _, _, truth = simulate_event({"start_gps": T0, "pad_s": 600.0, "keep_signals": True, "yaw_roll_led": True},
+                                 np.random.default_rng(4))
+    s = truth["signals"]
+    yaws = [w for w in truth["windows"] if w["kind"] == "yaw"]
+    assert len(yaws) == 2
+    for w in yaws:
+        m = (s["time"] >= w["start"]) & (s["time"] < w["stop"])
+        tau = np.sqrt(np.mean(s["tau_mtq"][m] ** 2, axis=0))
+        wd = np.sqrt(np.mean(s["omega_dot_srf"][m] ** 2, axis=0))
+        assert tau[2] > max(tau[0], tau[1])            # the torque: a yaw
+        assert wd[0] > wd[2]                           # the response: roll
+        assert w["abs_lat_max_deg"] < 30.0             # at low latitude
