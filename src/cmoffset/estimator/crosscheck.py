@@ -1,13 +1,17 @@
-"""The sub-manoeuvre windows found from the ACC alone, held against what else says when they were.
+"""The sub-manoeuvre windows held against what else says when they were, and what the solution lacks.
 
-The windows come from the accelerometer (:mod:`cmoffset.estimator.windows`). Two independent records say
-when the torquers were driven: the operators' log (TN-01a_SCE, the manoeuvre start times to the
-minute, UTC, :mod:`cmoffset.io.sce`) and the MAG1B torquer currents (the bursts of
-:func:`cmoffset.estimator.windows.mag1b_bursts`). Each window is matched to both; every disagreement (a
-window the log does not list, a logged manoeuvre without a window, a different kind, a start
-further off than the tolerance) is reported per window, never used to move a window. The ACC1A
-large-range mode (qualflg bit 4), in which the accelerometer's noise is far higher, is counted
-per window as well.
+The windows come from the records and the accelerometer (:mod:`cmoffset.estimator.windows`). Two
+independent records say when the torquers were driven: the operators' log (TN-01a_SCE, the
+manoeuvre start times to the minute, UTC, :mod:`cmoffset.io.sce`) and the MAG1B torquer currents
+(the bursts of :func:`cmoffset.estimator.windows.mag1b_bursts`). Each window is matched to both;
+every disagreement (a window the log does not list, a logged manoeuvre without a window, a
+different kind, a start further off the burst's than the two records' sampling allows) is
+reported per window (:func:`window_crosscheck`). Where the physics explains a difference -- a yaw
+flown with the Y coil at low latitude moves the satellite more about X than about Z, m × B and
+I_xx ≪ I_zz (:func:`kind_agreement`) -- the report says so instead of flagging it. The ACC1A
+large-range mode (qualflg bit 4), in which the accelerometer's noise is far higher, is counted per
+window as well. :func:`windows_missing` lists each manoeuvre the records name that the event's
+solution lacks, and why (estimate.json ``acc.windows_missing``).
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import logging
 import numpy as np
 import pandas as pd
 
-from cmoffset.estimator.windows import pair_by_start
+from cmoffset.estimator.pairing import pair_by_start
 
 log = logging.getLogger(__name__)
 
@@ -303,7 +307,7 @@ def windows_missing(manoeuvres, acc_solution: dict | None = None, status: str = 
                     match_s: float = 1e-3) -> list[dict]:
     """Each manoeuvre that the log or MAG1B names and the ACC solution lacks, and why.
 
-    A named manoeuvre (windows.json ``manoeuvres``, :func:`cmoffset.estimator.windows.manoeuvre_outcomes`)
+    A named manoeuvre (windows.json ``manoeuvres``, ``cmoffset.estimator.windows.manoeuvre_outcomes``)
     is missing when no window holds it (its cause: "not found in the ACC", "data gap"), when its
     window was dropped by the solution ("dropped: <the solution's reason>"), or when the event has
     no solution ("no solution: <status>: <reason>").

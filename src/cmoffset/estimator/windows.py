@@ -69,6 +69,7 @@ from scipy import ndimage
 from cmoffset.estimator import filters as flt
 from cmoffset.estimator import known_epochs as ke
 from cmoffset.estimator.known_epochs import lockin_mean
+from cmoffset.estimator.pairing import pair_by_start  # noqa: F401 (re-exported)
 from cmoffset.estimator.signal_model import square_wave_phase
 from cmoffset.estimator.window_table import (  # noqa: F401 (windows.csv: re-exported)
     COLUMNS,
@@ -787,31 +788,6 @@ def _report_windows(out: pd.DataFrame, brs, period: float, bursts, mag_ds=None) 
             p["torquer"] = torquer_command(mag_ds, p["mag1b_start"], p["mag1b_stop"], period) if mag_ds is not None \
                 else None
         out.attrs["mag1b"] = cmp
-
-
-def pair_by_start(starts_a, starts_b, tolerance_s: float) -> dict[int, int]:
-    """Each a paired with at most one b and each b with at most one a: closest starts first.
-
-    Parameters
-    ----------
-    starts_a, starts_b : sequence of float
-        Start times (s); a NaN or None in ``starts_b`` pairs with nothing.
-    tolerance_s : float
-        Largest start difference of a pair (s).
-
-    Returns
-    -------
-    dict of int to int
-        Position in ``starts_a`` -> position in ``starts_b``.
-    """
-    b = [float("nan") if v is None else float(v) for v in starts_b]
-    cand = sorted((abs(float(sa) - sb), i, j) for i, sa in enumerate(starts_a) for j, sb in enumerate(b)
-                  if np.isfinite(sb))
-    a_of, b_of = {}, {}
-    for dt, i, j in cand:
-        if dt < tolerance_s and i not in a_of and j not in b_of:
-            a_of[i], b_of[j] = j, i
-    return a_of
 
 
 def torquer_command(mag_ds, start: float, stop: float, period_s: float) -> dict | None:
