@@ -825,14 +825,11 @@ def torquer_command(mag_ds, start: float, stop: float, period_s: float) -> dict 
     m = (t >= start) & (t < stop)
     if m.sum() < 4:
         return None
-    cur = np.asarray(mag_ds["mtq_current"].values, float)[m]
-    names = [str(n) for n in mag_ds["torquer"].values] if "torquer" in mag_ds.coords else list(COIL_AXIS_SRF)
+    cur = signed_axis_currents(mag_ds)[m]
+    if cur.shape[1] != 3:
+        return None
     s = square_wave_phase(t[m], start, period_s)
-    lock = (s @ (cur - np.median(cur, axis=0))) / float(s @ s)
-    dip = np.zeros(3)
-    for j, n in enumerate(names):
-        if n in COIL_AXIS_SRF:
-            dip[COIL_AXIS_SRF[n]] += lock[j]
+    dip = (s @ (cur - np.median(cur, axis=0))) / float(s @ s)
     coil = int(np.argmax(np.abs(dip)))
     out = {"coil": "XYZ"[coil], "dipole_mA": [float(v) for v in dip], "field_uT": None, "torque_unit": None,
            "kind": {0: "pitch", 2: "pitch"}.get(coil)}
@@ -1261,12 +1258,40 @@ def detect_windows(acc_ds, brackets, cfg: dict, mag_ds=None, manoeuvres=None) ->
     return out
 
 
+def signed_axis_currents(mag_ds) -> np.ndarray:
+    """The MAG1B torquer currents summed per SRF axis of their dipole (:data:`COIL_AXIS_SRF`).
+
+    Flight MAG1B writes a torquer's current in two branches, the A branch ≥ 0 and the B branch ≤ 0:
+    each alone is a square wave on a box of half its height; their sum is the signed current
+    that makes the dipole.
+
+    Parameters
+    ----------
+    mag_ds : xarray.Dataset
+        MAG1B: ``mtq_current`` (time, torquer; mA), the ``torquer`` names 1A .. 3B.
+
+    Returns
+    -------
+    ndarray, shape (time, 3)
+        The signed current per SRF axis (mA); the columns as they are, when the torquers are not
+        named.
+    """
+    cur = np.asarray(mag_ds["mtq_current"].values, float)
+    names = [str(n) for n in mag_ds["torquer"].values] if "torquer" in mag_ds.coords else []
+    if not names or any(n not in COIL_AXIS_SRF for n in names):
+        return cur
+    out = np.zeros((cur.shape[0], 3))
+    for j, n in enumerate(names):
+        out[:, COIL_AXIS_SRF[n]] += cur[:, j]
+    return out
+
+
 def mag1b_bursts(mag_ds, brackets, period_s: float, duration_s: float, min_snr: float,
                  min_duration_s: float) -> list[tuple[float, float]]:
     """The MTQ square-wave bursts in the MAG1B torquer currents (2 Hz in flight MAG1B; any rate).
 
-    The currents carry the commanded square wave itself, so the same two steps as for the
-    ACC serve: the lock-in envelope at 1/period (noise from its lower quartile, a Rayleigh
+    The currents carry the commanded square wave itself (the A and B branches of a torquer summed,
+    :func:`signed_axis_currents`), so the same two steps as for the ACC serve: the lock-in envelope at 1/period (noise from its lower quartile, a Rayleigh
     variable) over ``min_snr`` and half its maximum within ± 4 periods, then the edges on the
     switching grid (:func:`refine_edges`, to within the 1 s sampling).
 
@@ -1292,7 +1317,10 @@ def mag1b_bursts(mag_ds, brackets, period_s: float, duration_s: float, min_snr: 
         (start, stop) of each burst (GPS s), sorted; empty for fewer than 10 periods of data.
     """
     t = np.asarray(mag_ds["time"].values, float)
-    cur = np.asarray(mag_ds["mtq_current"].values, float)
+    # one signed current per SRF axis: flight MAG1B writes each torquer's positive half-cycles in its
+    # A branch and the negative ones in its B branch, each a square wave on a box of half its
+    # height; their sum is the commanded wave itself (no box for the local trend to leave over)
+    cur = signed_axis_currents(mag_ds)
     if t.size < 2 or t[-1] - t[0] < 10 * period_s:
         return []
     fs = 1.0 / float(np.median(np.diff(t)))

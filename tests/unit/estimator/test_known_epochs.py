@@ -175,3 +175,26 @@ def test_mag1b_timed_windows_on_the_demo(demo_event_with_mag1b, layout):
     blind = [m[0] for g in w.attrs["merged"] for m in g["members"] if m[3] == "acc"]
     assert len(blind) == len(tw)
     assert np.max(np.abs(np.sort(blind) - bursts)) <= 0.25 + 0.07
+
+
+def test_mag1b_bursts_of_the_flight_layout_with_inductive_torquers():
+    """Flight MAG1B splits each torquer's current into its A (≥ 0) and B (≤ 0) branch: each alone a square
+    wave on a box, whose local trend put the bursts' edges half a period or more off (seen with coil
+    currents of time constant 0.15 s). Summed per axis they are the commanded wave: the same bursts as
+    the signed currents, within half a 2 Hz sample and the coil's lag τ (the centroid of its response)."""
+    from cmoffset.simulate import simulate_event
+    from cmoffset.simulate.mission import _mag1b_dataset
+    from cmoffset.estimator.windows import mag1b_bursts
+    from cmoffset.timeutil import utc_to_gps
+
+    tau = 0.15
+    _, _, truth = simulate_event({"start_gps": utc_to_gps("2018-06-06T02:00:00"), "pad_s": 600.0,
+                                  "keep_signals": True, "mtq_tau_s": tau}, np.random.default_rng(8))
+    mag = _mag1b_dataset(truth, np.random.default_rng(0))
+    span = [(truth["start"], truth["stop"])]
+    signed = mag1b_bursts(mag, span, 12.0, 180.0, 8.0, 60.0)
+    flight = mag1b_bursts(_flight_layout(mag), span, 12.0, 180.0, 8.0, 60.0)
+    tw = sorted(truth["windows"], key=lambda x: x["start"])
+    assert flight == signed and len(flight) == len(tw)
+    assert np.max(np.abs(np.array([b[0] for b in flight]) - [x["start"] for x in tw])) <= 0.25 + tau
+    assert np.max(np.abs(np.array([b[1] for b in flight]) - [x["stop"] for x in tw])) <= 0.25 + tau
