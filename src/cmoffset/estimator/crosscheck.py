@@ -110,8 +110,8 @@ def kind_agreement(log_kind: str, line, response: str, torquer: dict | None = No
     whose small roll torque moves the satellite more than its yaw torque (:func:`yaw_roll_latitude_band`);
     with MAG1B, the commanded torque m × B of the coil and the measured field over the nominal
     inertia (:func:`expected_response`) says which rotation should lead. Then the wording says so
-    ("log: yaw, torquer: Y coil, response: roll (expected at 6° < |lat| < 27° for this coil, m ×
-    B)"); otherwise it is a problem.
+    ("log: yaw, torquer: Y coil, response: roll (expected at |lat| < 27° for this coil, m × B:
+    ...)"); otherwise it is a problem.
 
     Parameters
     ----------
@@ -145,12 +145,14 @@ def kind_agreement(log_kind: str, line, response: str, torquer: dict | None = No
     lo, hi = yaw_roll_latitude_band()
     lat = magnetic_latitude_deg((torquer or {}).get("field_uT"))
     if log_kind == "yaw" and response == "roll" and coil in (None, "Y"):
-        if lat is None or lo <= lat <= hi:
+        # the torque is a yaw below λ_hi; that its roll leads the response says the satellite's
+        # I_xx / I_zz is below 2 tan λ (λ_lo is only the nominal inertia's value of that bound)
+        if lat is None or lat <= hi:
             where = f"; the MAG1B field gives |magnetic latitude| {lat:.0f}°" if lat is not None else ""
-            return None, (f"{head} (expected at {lo:.0f}° < |lat| < {hi:.0f}° for "
+            return None, (f"{head} (expected at |lat| < {hi:.0f}° for "
                           f"{'this coil' if coil else 'the Y coil a yaw is flown with'}, m × B: the roll torque "
-                          f"m_y B_z is the smaller, but I_xx ≈ I_zz / {NOMINAL_INERTIA_KGM2[2] / NOMINAL_INERTIA_KGM2[0]:.0f}"
-                          f"{where})")
+                          f"m_y B_z is the smaller, but I_xx ≈ I_zz / {NOMINAL_INERTIA_KGM2[2] / NOMINAL_INERTIA_KGM2[0]:.0f} "
+                          f"makes it lead above ~{lo:.0f}°{where})")
     exp = expected_response((torquer or {}).get("dipole_mA"), (torquer or {}).get("field_uT"))
     if exp is not None and exp == response:
         return None, f"{head} (expected for this coil and the MAG1B field: m × B over the inertia leads about {response})"

@@ -213,9 +213,9 @@ def known_length_burst(t, x, t0: float, lo: float, hi: float, n_half: int, perio
     """The burst of ``n_half`` half-cycles on the switching grid t0 + k T/2, starting in [lo, hi], that fits best.
 
     The maximum-likelihood start of a square wave of known length and phase: over the grid's
-    starts k, the one with the largest Σ_a w_a (x_a·s_k)² / (s_k·s_k) (eq. sw-fit of
-    :func:`square_wave_fit_statistic`). The half-cycles add coherently (their signed means must
-    agree), so a half-cycle of noise at either end costs what a half-cycle of the burst brings:
+    starts k, the one with the largest Σ_a 2 ln Λ_a of :func:`square_wave_fit_statistic` (eq.
+    sw-fit, each axis's amplitude drifting linearly over the span). The half-cycles add coherently
+    (their signed means must follow the amplitude), so a half-cycle of noise at either end costs what a half-cycle of the burst brings:
     unlike a run of half-cycles whose amplitude exceeds a level, it does not drift by half a
     period, or lose the burst's first minute, when the burst is weak.
 
@@ -257,16 +257,30 @@ def known_length_burst(t, x, t0: float, lo: float, hi: float, n_half: int, perio
     sq = square_wave_phase(t, t0, period_s)
     j = np.searchsorted(edges, t, side="right") - 1
     inside = (j >= 0) & (j < edges.size - 1)
-    c = np.zeros((edges.size - 1, x.shape[1]))
-    cnt = np.zeros(edges.size - 1)
-    np.add.at(c, j[inside], x[inside] * sq[inside][:, None])
-    np.add.at(cnt, j[inside], 1.0)
-    cc = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(c, axis=0)])
-    cn = np.concatenate([[0.0], np.cumsum(cnt)])
-    n_k = k1 - k0 + 1
-    S = cc[n_half:n_half + n_k] - cc[:n_k]
-    N = cn[n_half:n_half + n_k] - cn[:n_k]
-    fit = np.where(N > 0, np.sum(w * S ** 2, axis=1) / np.maximum(N, 1.0), -np.inf)
+    # per half-cycle: Σ x s and Σ x s τ, the sample count, Σ τ, Σ τ² (τ = t - t0, in half periods),
+    # so that each start's fit with a linearly drifting amplitude (eq. sw-fit) is a few differences
+    tau = (t - t0) / half
+    nh = edges.size - 1
+    c0 = np.zeros((nh, x.shape[1]))
+    c1 = np.zeros((nh, x.shape[1]))
+    mom = np.zeros((nh, 3))
+    xs = x[inside] * sq[inside][:, None]
+    np.add.at(c0, j[inside], xs)
+    np.add.at(c1, j[inside], xs * tau[inside][:, None])
+    np.add.at(mom, j[inside], np.stack([np.ones(inside.sum()), tau[inside], tau[inside] ** 2], axis=1))
+
+    def windowed(c):
+        cc = np.concatenate([np.zeros((1,) + c.shape[1:]), np.cumsum(c, axis=0)])
+        n_k = k1 - k0 + 1
+        return cc[n_half:n_half + n_k] - cc[:n_k]
+
+    S0, S1, M = windowed(c0), windowed(c1), windowed(mom)
+    N, M1, M2 = M[:, 0], M[:, 1], M[:, 2]
+    det = N * M2 - M1 ** 2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # bᵀ G⁻¹ b per axis, G = [[N, M1], [M1, M2]], b = (S0, S1)
+        energy = (M2[:, None] * S0 ** 2 - 2 * M1[:, None] * S0 * S1 + N[:, None] * S1 ** 2) / det[:, None]
+    fit = np.where((N > 2) & (det > 0), np.sum(w * energy, axis=1), -np.inf)
     if not np.any(np.isfinite(fit)):
         return float("nan"), float("nan"), float("nan")
     k = int(np.argmax(fit))
@@ -429,20 +443,25 @@ def local_cubic_detrend(t, x, lo: float, hi: float):
     return t, x - V @ np.linalg.lstsq(V, x, rcond=None)[0]
 
 
-def square_wave_fit_statistic(t, x, start: float, stop: float, period_s: float, weights=None) -> np.ndarray:
+def square_wave_fit_statistic(t, x, start: float, stop: float, period_s: float, weights=None,
+                              drift: bool = True) -> np.ndarray:
     """How well a square-wave burst on [start, stop) explains ``x``: 2 ln Λ per axis.
 
-    The burst model is x_a(t) = A_a s(t) + noise, s the unit square wave switching at ``start``
-    (+1 for the first half-period, :func:`cmoffset.estimator.signal_model.square_wave_phase`)
-    and zero outside [start, stop), A_a fitted by least squares per axis. Against noise alone
-    (white, variance 1/w_a per sample) twice the log-likelihood ratio is
+    The burst model is x_a(t) = (A_a + B_a τ) s(t) + noise, s the unit square wave switching at
+    ``start`` (+1 for the first half-period, :func:`cmoffset.estimator.signal_model.square_wave_phase`)
+    and zero outside [start, stop), τ the time from the span's middle: the amplitude of each axis
+    may drift linearly over the span (the cross-coupled axes follow the slowly turning field, and
+    the roll of a low-latitude yaw, m_y B_z, passes through zero where B_z does); A_a, B_a fitted
+    by least squares. Against noise alone (white, variance 1/w_a per sample) twice the
+    log-likelihood ratio is the energy of x_a projected on {s, τ s}:
 
-        2 ln Λ_a = w_a (Σ_k x_a(t_k) s(t_k))² / Σ_k s(t_k)²                          (sw-fit)
+        2 ln Λ_a = w_a bᵀ G⁻¹ b,  b = (Σ x_a s, Σ x_a τ s),  G = [[Σ s², Σ τ s²], [Σ τ s², Σ τ² s²]]   (sw-fit)
 
-    For a burst of amplitude A and length L it grows as A² L over the true span and falls for a
-    span that is shifted (by half a period: T/2 of noise in, T/2 of signal out), cut short
-    (A² (L - ΔL)) or too long (A² L² / (L + ΔL)): of several spans over one burst, the true one
-    has the largest Σ_a 2 ln Λ_a. ``x`` should be free of slow trends (:func:`local_cubic_detrend`).
+    (without ``drift``: w_a (Σ x_a s)² / Σ s²). For a burst of amplitude A and length L it grows
+    as A² L over the true span and falls for a span that is shifted (by half a period: T/2 of noise
+    in, T/2 of signal out), cut short (A² (L - ΔL)) or too long (A² L² / (L + ΔL)): of several
+    spans over one burst, the true one has the largest Σ_a 2 ln Λ_a. ``x`` should be free of slow
+    trends (:func:`local_cubic_detrend`).
 
     Parameters
     ----------
@@ -457,6 +476,8 @@ def square_wave_fit_statistic(t, x, start: float, stop: float, period_s: float, 
     weights : array_like, shape (n,), optional
         w_a, the inverse noise variance of each column (its unit: 1 / unit of ``x`` squared);
         default 1.
+    drift : bool, optional
+        Let each axis's amplitude drift linearly over the span; default True.
 
     Returns
     -------
@@ -473,7 +494,12 @@ def square_wave_fit_statistic(t, x, start: float, stop: float, period_s: float, 
     if not m.any():
         return np.zeros(x.shape[1])
     s = square_wave_phase(t[m], start, period_s)
-    return w * (s @ x[m]) ** 2 / float(s @ s)
+    if not drift or m.sum() < 3:
+        return w * (s @ x[m]) ** 2 / float(s @ s)
+    tau = (t[m] - 0.5 * (start + stop)) / max(0.5 * (stop - start), 1e-9)
+    U = np.stack([s, tau * s], axis=1)
+    b = U.T @ x[m]
+    return w * np.einsum("ka,ka->a", b, np.linalg.solve(U.T @ U, b))
 
 
 def _merged_window(members, t, ang, period_s, duration_s, search, weights, af_to_srf, snr, merges) -> dict:
@@ -558,7 +584,10 @@ def merge_overlapping_windows(windows: pd.DataFrame, t, ang, period_s: float, du
     the manoeuvre beats a fit. The kept window's ``found_by`` is the strongest record among the
     members (:data:`FOUND_BY_RANK`). The kept window's ``axis`` and ``response_axis`` are those of the
     largest 2 ln Λ_a over its span, its ``kind`` the response's (:func:`label_kinds` may label
-    it by the torquer or the log afterwards). Repeated until no two windows overlap.
+    it by the torquer or the log afterwards). Repeated until no two windows overlap. A window on
+    its own (not placed by MAG1B) gets the same choice between its span and the best-fitting burst
+    of the nominal length on its switching grid (:func:`known_length_burst`), and is recorded in
+    ``merges`` when that moves it.
 
     Parameters
     ----------
@@ -583,28 +612,46 @@ def merge_overlapping_windows(windows: pd.DataFrame, t, ang, period_s: float, du
     windows : pandas.DataFrame
         The windows, none overlapping another, sorted by start (the columns of ``windows``).
     merges : list of dict
-        One per merged group: ``kept`` [start, stop, kind], ``members`` ([start, stop, kind,
-        found_by] each) and ``fit`` (Σ 2 ln Λ of each member's span and, last, of the union's
-        refined burst).
+        One per merged group (or moved window): ``kept`` [start, stop, kind], ``members``
+        ([start, stop, kind, found_by] each) and ``fit`` (Σ 2 ln Λ of each member's span and,
+        last, of the union's refined burst and of the best burst of the nominal length).
     """
     out = pd.DataFrame(windows).reset_index(drop=True)
     merges = []
     t = np.asarray(t, float)
     ang = np.asarray(ang, float)
     search = min(60.0, duration_s / 3)
-    while len(out) > 1:
-        groups = overlapping_groups(out["start"].to_numpy(float), out["stop"].to_numpy(float))
-        if all(len(g) == 1 for g in groups):
-            break
-        rows = []
-        for g in groups:
-            members = out.loc[g].to_dict("records")
-            if len(members) == 1:
-                rows.append(members[0])
-                continue
-            rows.append(_merged_window(members, t, ang, period_s, duration_s, search, weights, af_to_srf, snr,
-                                       merges))
-        out = pd.DataFrame(rows, columns=out.columns).sort_values("start").reset_index(drop=True)
+
+    def merge_groups(out):
+        while len(out) > 1:
+            groups = overlapping_groups(out["start"].to_numpy(float), out["stop"].to_numpy(float))
+            if all(len(g) == 1 for g in groups):
+                break
+            rows = []
+            for g in groups:
+                members = out.loc[g].to_dict("records")
+                if len(members) == 1:
+                    rows.append(members[0])
+                    continue
+                rows.append(_merged_window(members, t, ang, period_s, duration_s, search, weights, af_to_srf,
+                                           snr, merges))
+            out = pd.DataFrame(rows, columns=out.columns).sort_values("start").reset_index(drop=True)
+        return out
+
+    out = merge_groups(out)
+    # a window on its own gets the same choice: its span or the burst of the nominal length on its
+    # switching grid that fits better (a weak burst's run of half-cycles may lose its first minute)
+    rows = []
+    for r in out.to_dict("records"):
+        if str(r.get("found_by") or "acc") != "mag1b":
+            trial = []
+            new = _merged_window([r], t, ang, period_s, duration_s, search, weights, af_to_srf, snr, trial)
+            if abs(new["start"] - float(r["start"])) > 1e-6 or abs(new["stop"] - float(r["stop"])) > 1e-6:
+                merges += trial
+                r = new
+        rows.append(r)
+    if rows:
+        out = merge_groups(pd.DataFrame(rows, columns=out.columns).sort_values("start").reset_index(drop=True))
     return out, merges
 
 

@@ -719,7 +719,7 @@ def window_check_summary(windows_json) -> str:
     -------
     str
         ``agree (SCE, MAG1B)`` (followed by the notes where the physics explains a difference:
-        ``; window 5: log: yaw, torquer: Y coil, response: roll (expected at 6° < |lat| < 27° for
+        ``; window 5: log: yaw, torquer: Y coil, response: roll (expected at |lat| < 27° for
         this coil, m × B ...)``), the problems found (``window 3: ...; SCE yaw at ... without a
         window``), or ``not checked`` when there is no cross-check.
     """

@@ -110,11 +110,11 @@ def test_a_yaw_that_rolls_is_physics_not_a_disagreement():
     low = {"coil": "Y", "kind": "yaw", "dipole_mA": [0.0, 110.0, 0.0], "field_uT": [25.0, 0.0, 50.0 * np.tan(lam)]}
     problem, note = kind_agreement("yaw", 12, "roll", low)
     assert problem is None
-    assert note.startswith("log: yaw, torquer: Y coil, response: roll (expected at 6° < |lat| < 27° for this coil, m × B")
+    assert note.startswith("log: yaw, torquer: Y coil, response: roll (expected at |lat| < 27° for this coil, m × B")
     assert note.endswith("|magnetic latitude| 10°)")
     # no MAG1B: a yaw is flown with the Y coil at low latitude
     problem, note = kind_agreement("yaw", 12, "roll")
-    assert problem is None and note.startswith("log: yaw, response: roll (expected at 6° < |lat| < 27° for the Y coil")
+    assert problem is None and note.startswith("log: yaw, response: roll (expected at |lat| < 27° for the Y coil")
     # the Y coil at high latitude commands a roll: the log's yaw is then a disagreement with the torquer
     high = {"coil": "Y", "kind": "roll", "dipole_mA": [0.0, 110.0, 0.0], "field_uT": [5.0, 1.0, 40.0]}
     problem, note = kind_agreement("yaw", 12, "roll", high)
@@ -136,7 +136,7 @@ def test_the_crosscheck_says_log_torquer_and_response():
     out = window_crosscheck(win, [{"kind": "yaw", "start_gps": t0 + 42.0, "line": 7}], mag, None, 300.0, merged)
     w = out["windows"][0]
     assert out["n_problems"] == 0 and w["problems"] == []
-    assert w["notes"][0].startswith("log: yaw, torquer: Y coil, response: roll (expected at 6° < |lat| < 27°")
+    assert w["notes"][0].startswith("log: yaw, torquer: Y coil, response: roll (expected at |lat| < 27°")
     # the blind ACC scan's start was half a period off the burst: said, and the window follows the burst
     assert w["dt_acc_blind_s"] == pytest.approx(6.04)
     assert "the blind ACC scan put its start +6.04 s off the torquer burst's" in w["notes"][1]
@@ -154,7 +154,7 @@ def test_events_csv_shows_the_physics_note_beside_agree(tmp_path):
     cc = window_crosscheck(win, [{"kind": "yaw", "start_gps": t0 + 30.0, "line": 7}])
     (tmp_path / "windows.json").write_text(json.dumps({"crosscheck": cc}))
     text = window_check_summary(tmp_path / "windows.json")
-    assert text.startswith("agree (SCE); window 0: log: yaw, response: roll (expected at 6° < |lat| < 27°")
+    assert text.startswith("agree (SCE); window 0: log: yaw, response: roll (expected at |lat| < 27°")
 
 
 def test_simulated_yaws_that_roll_are_yaws_with_a_note_not_a_disagreement():
@@ -179,4 +179,4 @@ def test_simulated_yaws_that_roll_are_yaws_with_a_note_not_a_disagreement():
     cc = window_crosscheck(w, mans, None, None, 300.0, w.attrs["merged"])
     assert cc["n_problems"] == 0
     notes = [n for r in cc["windows"] for n in r["notes"]]
-    assert len(notes) == 2 and all(n.startswith("log: yaw, response: roll (expected at 6° < |lat| < 27°") for n in notes)
+    assert len(notes) == 2 and all(n.startswith("log: yaw, response: roll (expected at |lat| < 27°") for n in notes)
