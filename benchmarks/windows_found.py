@@ -8,7 +8,8 @@ scale) and the MAG1B torquer currents (2 Hz, optionally in the flight layout: ea
 branch the positive currents, its B branch the negative ones). It prints per event and in all:
 
 * simulated sub-manoeuvres, those with a window starting within 30 s, the windows, overlapping
-  pairs of windows (none is allowed), the kinds that are the simulated ones;
+  pairs of windows (none is allowed), the blind scan's detections that overlapped another and
+  were made one window, the kinds that are the simulated ones;
 * the named manoeuvres without a window, with their cause ("not found in the ACC", "data gap")
   and the one-trial SNR against its threshold, and the simulated ones neither in a window nor named
   as missing ("unaccounted": none is allowed where the log or MAG1B name every manoeuvre);
@@ -92,6 +93,9 @@ def main(argv=None) -> None:
                      ("overlaps", int(np.sum(st[1:] < sp[:-1]))), ("kinds_right", kinds), ("missing", len(miss)),
                      ("unaccounted", len(unacc))):
             tot[k] += v
+        # detections of the blind scan that shared data with another (made one window)
+        tot["blind_overlaps_merged"] = tot.get("blind_overlaps_merged", 0) + sum(
+            max(0, sum(m[3] == "acc" for m in g["members"]) - 1) for g in w.attrs.get("merged", []))
         d_mag += [p["d_start_s"] for p in (w.attrs.get("mag1b") or {}).get("matched", [])]
         d_true += [float(st[np.argmin(np.abs(st - x["start"]))] - x["start"]) for x in found]
         for g in w.attrs.get("merged", []):
