@@ -37,7 +37,7 @@ about one independent trial every 2T, i.e. about 1500 trials, against pulses, fi
 transients and cross-coupled axes that a known span does not meet; hence its much higher
 threshold. A burst steady over L holds its |z| while σ² falls as 1/N, so Z_L = Z_2T L / (2T):
 a burst at the blind threshold (Z_2T = 8² = 64) has Z_L ≈ 480 over L = 180 s, far above γ²,
-and one at a third of it (Z_2T ≈ 7) still exceeds γ² = 22.5 by half.
+and one at a third of its SNR (√Z_2T ≈ 2.7, Z_2T ≈ 7) still has Z_L ≈ 53, over twice γ² = 22.5.
 
 Layer: the estimator; imports only numpy and scipy.
 """
