@@ -349,8 +349,9 @@ def read_event_acc(inputs: dict, cfg):
 def cmd_windows(args, cfg) -> None:
     """Sub-manoeuvre windows of an event from the ACC1A angular accelerations alone.
 
-    Writes windows.csv and windows.json (status, reason, n_windows and, with MAG1B, the
-    comparison of its torquer bursts with the windows: ``mag1b``). Bad data of one event (an unreadable
+    Writes windows.csv and windows.json (status, reason, n_windows, ``manoeuvres``: what became of
+    each manoeuvre the SCE log or MAG1B names, ``merged``: the overlapping detections made one
+    window, and, with MAG1B, the comparison of its torquer bursts with the windows: ``mag1b``). Bad data of one event (an unreadable
     Level-1 file, say) is recorded as data (status ``failed`` and the reason), so that the
     other steps and the aggregate go on and mark the event.
 
@@ -369,16 +370,26 @@ def cmd_windows(args, cfg) -> None:
     import pandas as pd
 
     from cmoffset.errors import Level1ChangedError
-    from cmoffset.estimator.windows import detect_windows, write_windows_csv
+    from cmoffset.estimator.windows import COLUMNS, detect_windows, write_windows_csv
 
     inputs = json.loads(Path(args.inputs).read_text())
-    cols = ["kind", "axis", "start", "stop", "score"]
+    cols = list(COLUMNS)
     win, status = pd.DataFrame(columns=cols), {"status": "ok", "reason": ""}
     if inputs["status"] != "ok":
         from cmoffset.workflow.pipeline import no_data_reason
 
         status = {"status": "no_data", "reason": no_data_reason(inputs)}
         log.warning("%s: no data, no windows", args.event)
+        # every manoeuvre the log names is missing for want of data
+        from cmoffset.estimator.windows import named_manoeuvres
+
+        try:
+            ev = event_row(args.index, args.event)
+            mans = json.loads(ev["manoeuvres"]) if ev.get("manoeuvres") else []
+            status["manoeuvres"] = [dict(r, window=None, window_start=None, cause="data gap")
+                                    for r in named_manoeuvres(mans)]
+        except (CmoffsetError, ValueError) as exc:   # the record of what is missing: say so, go on
+            log.warning("%s: the log's manoeuvres not read: %s", args.event, exc)
     else:
         try:
             acc = read_event_acc(inputs, cfg)
@@ -392,17 +403,22 @@ def cmd_windows(args, cfg) -> None:
                     mag = read_mag1b_files(verified_inputs(inputs, "MAG1B"), inputs["start_gps"], inputs["stop_gps"])
                 except (ImportError, CmoffsetError) as exc:  # optional input: say so, go on without
                     log.warning("MAG1B not used: %s", exc)
-            found = detect_windows(acc, brackets, cfg, mag_ds=mag)
+            # the SCE's manoeuvres (the events index): their kinds label the windows MAG1B does not
+            ev = event_row(args.index, args.event)
+            mans = json.loads(ev["manoeuvres"]) if ev.get("manoeuvres") else []   # "" in a hand-made index
+            found = detect_windows(acc, brackets, cfg, mag_ds=mag, manoeuvres=mans)
             win = found[cols]
             if "mag1b" in found.attrs:      # the MAG1B torquer bursts beside the ACC windows: recorded
                 status["mag1b"] = found.attrs["mag1b"]
+            status["merged"] = found.attrs.get("merged", [])   # overlapping detections made one window
+            # what became of each manoeuvre the log or MAG1B names: its window, or why there is none
+            status["manoeuvres"] = found.attrs.get("manoeuvres", [])
             # the windows against the SCE's manoeuvre times and the MAG1B bursts, per window
             from cmoffset.estimator.crosscheck import window_crosscheck
 
-            ev = event_row(args.index, args.event)
-            mans = json.loads(ev["manoeuvres"]) if ev.get("manoeuvres") else []   # "" in a hand-made index
             status["crosscheck"] = window_crosscheck(win, mans, status.get("mag1b"), acc,
-                                                     with_defaults(cfg, "events")["match_tolerance_s"])
+                                                     with_defaults(cfg, "events")["match_tolerance_s"],
+                                                     merged=status["merged"])
             log.info("%s: %d windows (%s)", args.event, len(win), ", ".join(win["kind"]))
         except Level1ChangedError:
             raise                       # the cache, not the event: fail loudly

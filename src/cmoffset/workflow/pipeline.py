@@ -21,6 +21,7 @@ from pathlib import Path
 import pandas as pd
 
 from cmoffset.errors import CmoffsetError
+from cmoffset.estimator.window_table import COLUMNS as _WINDOW_COLUMNS, read_windows_csv
 
 log = logging.getLogger(__name__)
 
@@ -38,8 +39,8 @@ GPS_TIME_ATTRS = {
                 "hence units 's'; cmoffset.timeutil.gps_to_iso gives UTC"),
 }
 
-#: columns of windows.csv (start and stop in GPS seconds past J2000), as cmoffset.estimator.windows.COLUMNS
-WINDOW_COLUMNS = ["kind", "axis", "start", "stop", "score"]
+#: columns of windows.csv (start and stop in GPS seconds past J2000): cmoffset.estimator.window_table.COLUMNS
+WINDOW_COLUMNS = list(_WINDOW_COLUMNS)
 
 
 def notebook_config(step: str, config_json: str = "", config_file=None, overrides: dict | None = None):
@@ -238,8 +239,9 @@ class EventContext:
             raise CmoffsetError(f"{inputs_path}: missing (has the fetch step run for {event_id}?)")
         inputs = json.loads(inputs_path.read_text())
         wpath = Path(windows_csv)
-        # windows.csv opens with a "#" note on its time scale (cmoffset.estimator.windows.write_windows_csv)
-        windows = pd.read_csv(wpath, comment="#") if wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
+        # windows.csv opens with a "#" note on its time scale (cmoffset.estimator.windows.write_windows_csv);
+        # an older one without response_axis, kind_from, found_by reads with them filled
+        windows = read_windows_csv(wpath) if wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
         wstatus = json.loads(Path(windows_json).read_text()) if windows_json and Path(windows_json).exists() else {}
         return cls(cfg, event_id, inputs, windows, Path(figures_dir), wstatus)
 
@@ -530,16 +532,33 @@ def event_result(ctx: EventContext, solution: dict | None, status: str = "ok", r
     -------
     dict
         JSON-serialisable; ``epoch`` is the mid-bracket epoch (GPS seconds past J2000) with
-        ``epoch_iso``; ``status`` is the solution's (or its ACC solution's) status.
+        ``epoch_iso``; ``status`` is the solution's (or its ACC solution's) status. Where the
+        context holds windows.json's ``manoeuvres`` (those the log or MAG1B name), ``acc`` has
+        ``windows_missing`` (:func:`cmoffset.estimator.crosscheck.windows_missing`) and
+        ``acc.information`` their count ``n_windows_missing``; an event without a solution has
+        ``windows_missing`` at the top level.
     """
     from cmoffset.timeutil import gps_to_iso
 
+    from cmoffset.estimator.crosscheck import windows_missing
+
     base = {"event_id": ctx.event_id, "satellite": ctx.inputs["satellite"], "epoch": ctx.epoch_gps,
             "epoch_iso": gps_to_iso(ctx.epoch_gps), "simulated": ctx.simulated, "provenance": ctx.provenance()}
+    # the manoeuvres the log or MAG1B name (windows.json): those the solution lacks, and why
+    named = ctx.windows_status.get("manoeuvres")
     if solution is None:
-        return {**base, "status": status, "reason": reason, "missing_days": ctx.inputs.get("missing_days", [])}
-    return {**base, **solution,
-            "status": solution.get("status", (solution.get("acc") or {}).get("status", "ok"))}
+        out = {**base, "status": status, "reason": reason, "missing_days": ctx.inputs.get("missing_days", [])}
+        if named is not None:
+            out["windows_missing"] = windows_missing(named, None, status, reason)
+        return out
+    out = {**base, **solution,
+           "status": solution.get("status", (solution.get("acc") or {}).get("status", "ok"))}
+    if named is not None and out.get("acc") is not None:
+        acc = out["acc"] = dict(out["acc"])          # the solution itself is left as it is
+        acc["windows_missing"] = windows_missing(named, acc)
+        if isinstance(acc.get("information"), dict):
+            acc["information"] = {**acc["information"], "n_windows_missing": len(acc["windows_missing"])}
+    return out
 
 
 def estimate_summary(result: dict):
