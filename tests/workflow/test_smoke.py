@@ -9,6 +9,8 @@ import json
 
 import numpy as np
 import pandas as pd
+import pytest
+
 
 def test_results_contract(smoke_run):
     res = smoke_run / "results"
@@ -128,7 +130,14 @@ def test_trim_advice_nulls_the_simulated_truth_within_its_sigma(smoke_run):
         assert abs(left) < 3 * r["sigma_mm"] * kappa, (a, left, r["sigma_mm"] * kappa)
     past = adv[adv["kind"] == "past trim"]
     assert len(past) == len(pd.read_csv(res / "trims.csv"))
-    assert past["move_mm"].notna().all() and past["note"].str.contains("MTEA").all()
+    # the past trims' moves: the run's trims table's mm, which are the SOE's MTEA moves of the day
+    # (events.trims_from: mtea, source column)
+    run = pd.read_csv(res / "events" / "trims_sce.csv")
+    assert set(run["source"]) == {"mtea"}
+    mm = {(d, a.upper()): m for d, a, m in zip(run["date"], run["axis"], run["mm"])}
+    assert past["note"].str.contains("the trims table's mm").all()
+    for _, r in past.iterrows():
+        assert r["move_mm"] == pytest.approx(mm[(r["date"], str(r["axis"]).upper())], abs=1e-9)
 
 
 def test_the_run_forks_its_kernels_from_one_server(smoke_run):
