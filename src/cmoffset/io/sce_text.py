@@ -15,8 +15,8 @@ holds those tokens and nothing else: pure functions of a string.
 - **Roles**: a clock preceded by "to", "until", "end(ed)", "through", a range dash ... is a stop;
   by "from", "start(ed)", "began" ... a start.
 - **Kinds**: pitch, roll, yaw in any case (plural forms too).
-- **Satellites**: ``GRACE-C``, ``GRACE D``, ``GRACE-FO-C``, ``GRACE-C/D``, ``GRACE-C and D``,
-  ``GRACE-C, GRACE-D``, "both spacecraft".
+- **Satellites**: ``GRACE-C``, ``GRACE D``, ``GRACE-FO-C``, ``GF1`` / ``GF-2`` (the real log's "mass
+  trim on GF1"), ``GRACE-C/D``, ``GRACE-C and D``, ``GRACE-C, GRACE-D``, "both spacecraft".
 - **CoM calibration** in any spelling: CMCal, CM-Cal, CoM calibration, C.o.M. cal, COM-calibrations,
   Center/Centre-of-Mass calibration, calibration of the centre of mass.
 """
@@ -71,11 +71,11 @@ _START_WORDS = re.compile(r"\b(?:from|start(?:ed|ing|s)?|began|begin\w*|commenc\
 _STOP_ANY = re.compile(r"\b(?:to|until|till|til|thru|through|end(?:ed|ing|s)?|finish\w*|complet\w*|"
                        r"stop(?:ped|s)?|conclud\w*|lasted)\b", re.I)
 _SAT = re.compile(
-    r"\bGRACE[\s-]?(?:FO[\s-]?)?(?P<a>[CD12])(?![A-Za-z0-9])"
+    r"\b(?:GRACE[\s-]?(?:FO[\s-]?)?|GF[\s-]?)(?P<a>[CD12])(?![A-Za-z0-9])"
     r"(?P<more>(?:\s*(?:/|,|&|\band\b)\s*(?:GRACE[\s-]?(?:FO[\s-]?)?)?-?[CD12](?![A-Za-z0-9]))*)", re.I)
 _SAT_MORE = re.compile(r"([CD12])(?![A-Za-z0-9])", re.I)
 _BOTH = re.compile(r"\bboth\s+(?:spacecraft|satellites|S/C|s/c|GRACE-FO)\b|\bGRACE-FO\s+C\s*(?:/|and|&)\s*D\b", re.I)
-_SAT_LEAD = re.compile(r"^\W*(?:Until\s+\S+\s+)?GRACE[\s-]?(?:FO[\s-]?)?[CD12](?![A-Za-z0-9])", re.I)
+_SAT_LEAD = re.compile(r"^\W*(?:Until\s+\S+\s+)?(?:GRACE[\s-]?(?:FO[\s-]?)?|GF[\s-]?)[CD12](?![A-Za-z0-9])", re.I)
 _SUB_BLOCK = re.compile(r"^\W*GRACE[\s-]?(?:FO[\s-]?)?[CD12](?:\s*(?:/|,|&|and)\s*(?:GRACE[\s-]?)?[CD12])*\s*:", re.I)
 
 
@@ -305,7 +305,7 @@ def kinds_on(line: str) -> list[tuple[int, int, str]]:
 def satellites_named(text: str) -> list[str]:
     """The satellites a text names ("C", "D"): GRACE-C, GRACE-D, GRACE-C/D, GRACE-C and D, both spacecraft.
 
-    GRACE-FO's satellites are also numbered: GRACE-FO 1 is GRACE-C, 2 is GRACE-D.
+    GRACE-FO's satellites are also numbered: GRACE-FO 1 (the log's "GF1") is GRACE-C, 2 is GRACE-D.
 
     Parameters
     ----------

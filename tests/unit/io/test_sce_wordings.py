@@ -304,3 +304,11 @@ def test_a_timeless_continuation_joins_the_event_that_covers_its_day(tmp_path):
     assert list(zip(ev.event_id, ev.start, ev.stop, ev.n_brackets)) == [
         ("C_2021-09-01", gps("2021-09-01 20:00"), gps("2021-09-02 08:00"), 2)]
     assert np.isnan(s.campaigns.start_gps[1]) and s.unparsed == []
+
+
+@pytest.mark.parametrize("who, sats", [("GF1", ["C"]), ("GF-2", ["D"]), ("GRACE-FO 1", ["C"]), ("Grace D", ["D"]),
+                                       ("GRACE-C and D", ["C", "D"]), ("GF1/GF2", ["C", "D"])])
+def test_satellites_in_the_logs_other_names(tmp_path, who, sats):
+    # the real log also numbers the satellites: "the mass trim on GF1" (2020-02-06, GRACE-C)
+    s = read_text(tmp_path, f"2021-10-01 {who} CMCal started at 01:00 and ended at 12:00")
+    assert sorted(s.campaigns.satellite) == sats and s.warnings == []
