@@ -177,11 +177,9 @@ def write_jpl_table(path, rows, comment_lines=()) -> Path:
 
 
 def _sat(satellite) -> str:
-    s = str(satellite).upper()
-    s = s[-1] if s.startswith("GRACE") else s
-    if s not in ("C", "D"):
-        raise ValueError(f"satellite must be 'C' or 'D', got {satellite!r}")
-    return s
+    from cmoffset.io.sce_text import sat_code
+
+    return sat_code(satellite)
 
 
 def pair_jpl(table: pd.DataFrame | None, satellite, event_stop_gps: float, max_age_d: float = JPL_MAX_AGE_D,

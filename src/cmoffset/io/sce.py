@@ -262,7 +262,6 @@ class _Read:
     manoeuvres: list = field(default_factory=list)  # [(kind, TimePoint, TimePoint or None, line_no, list date)]
     n_unknown: int = 0
     unread: list = field(default_factory=list)      # [(line_no, text, reason)]
-    warnings: list = field(default_factory=list)
 
 
 def _kind_times(points, kinds, text):
@@ -528,7 +527,7 @@ def campaign_rows(para: Paragraph, sats, header: dict) -> tuple[list[dict], list
     m = _UNTIL_PREFIX.match(para.first_text)
     until_day = _dt.date.fromisoformat(m.group(1)) if m else None
     got = read_paragraph_times(para)
-    warnings = list(got.warnings)
+    warnings = []
     start, stop, span_line, problem = _span_from_points(got.span, para.entry_date, until_day)
     if problem:
         warnings.append((span_line or para.first_line, text, problem))

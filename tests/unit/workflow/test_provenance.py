@@ -91,8 +91,9 @@ def _all_step_digests():
     # moves (the trim advice's µm-per-mm ratio)
     ("io/soe.py", {"events", "simulate_mission", "aggregate"}),
     ("io/sce.py", {"events"}),   # the events come from the SCE (the simulator's writer is simulate/sce_log.py)
-    # the log's tokens: read by the events step, and the writer names satellites with them
-    ("io/sce_text.py", {"events", "simulate_mission"}),
+    # the log's tokens: read by the events step; the simulator's writer and the JPL table (paired in
+    # the aggregate) name satellites with them
+    ("io/sce_text.py", {"events", "simulate_mission", "aggregate"}),
     ("io/coverage.py", {"events"}),   # the checks within each document's reach, the run's trims
     ("io/jpl.py", {"aggregate", "simulate_mission"}),   # the JPL table: paired in the aggregate, simulated
     ("simulate/orbit.py", {"simulate_mission"}),
