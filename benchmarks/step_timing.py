@@ -8,11 +8,6 @@ notebooks through papermill and a new kernel), in this order:
 * ``event``: what the workflow's event rule runs, ``windows`` and the three notebooks in one kernel
   (``cmoffset.workflow.chain``); for a tree without it (an earlier release, whose workflow ran them as
   four jobs), the sum of those four steps;
-* ``fetch-event (warm)``, ``event (warm)``: the fetch and the chain as a local Snakemake run
-  runs them, through ``python -m cmoffset.workflow.warm`` against a kernel server
-  (``cmoffset.workflow.kernels``): the launcher's CPU and that of the processes the server forks
-  (the command, and the chain's kernel); the server's own (its imports, paid once per run) is
-  printed as ``kernel server``. ``per event`` is then the two warm steps;
 * ``kernel``: papermill on a one-cell notebook (``pass``): the start-up every notebook pays;
 * ``imports``: papermill on a notebook that only imports what 01-03 import (kernel included);
 * with ``--mission``: ``simulate``, the simulated mission of ``--mission-config`` (the demo's 25
@@ -31,7 +26,9 @@ Against a reference release (a checkout of an earlier commit)::
 The same event (``--workdir``'s simulated mission and events index) runs through both trees, each
 writing its chain of outputs under ``<workdir>/step_timing/<tree>/``; the table prints each step's
 CPU s on both and the ratio this/ref, so a regression shows as a number > 1. Without ``--ref`` only
-this tree's column is printed.
+this tree's column is printed. A release whose local runs forked their kernels from a
+kernel server (``src/cmoffset/workflow/kernels.py``), is timed with its own script (its ``event (warm)`` steps) and this tree as the
+reference: ``PYTHONPATH=/tmp/ref/src .venv/bin/python /tmp/ref/benchmarks/step_timing.py --ref .``
 
 ``--workdir`` is made on first use by the one-event smoke workflow (``.test/config-smoke.yaml``,
 over ``--overlay`` files, e.g. ``config/simulation_harsh.yaml`` for an 8-12 h event), with this
@@ -74,7 +71,6 @@ def tree_env(tree: Path) -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(tree / "src")
     env.pop("MPLBACKEND", None)      # as in the workflow: the kernels draw inline figures
-    env.pop("CMOFFSET_KERNEL_SERVER", None)
     # as Snakemake sets them for a job of one thread (each per-event rule): BLAS and OpenMP
     # pools of one thread (a second one would spin, and count, on small matrices)
     for name in ("OMP_NUM_THREADS", "GOTO_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
@@ -195,7 +191,7 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
     return steps
 
 
-def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg, warm: bool = True) -> dict:
+def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg) -> dict:
     """{tree: {step: min CPU s over ``repeat`` runs}}, the trees interleaved step by step (a
     change of the machine's load falls on both)."""
     cmds = {}
@@ -207,80 +203,19 @@ def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg, warm: 
             cmds[tree]["simulate"] = [sys.executable, "-m", cli_module(tree), "simulate", "--config", str(mission_cfg),
                                       "--out", str(out / "mission"), "--log", str(out / "simulate.log")]
     cpu = {tree: {} for tree in trees}
-    servers = {tree: WarmKernels(tree) for tree in trees if warm and has_kernel_server(tree)}
-    for tree in servers:                     # as the workflow runs them: python -m cmoffset.workflow.warm MODULE
-        for step in ("fetch-event", "event"):
-            cmd = cmds[tree][step]
-            cmds[tree][f"{step} (warm)"] = [cmd[0], "-m", "cmoffset.workflow.warm", *cmd[2:]]
-    extra = [] if not servers or trees[0] in servers else ["fetch-event (warm)", "event (warm)"]
-    for step in [*cmds[trees[0]], *extra]:
+    for step in cmds[trees[0]]:
         for _ in range(repeat):
             for tree in trees:
                 if step not in cmds[tree]:         # an earlier release's four event jobs: summed below
                     continue
-                if step.endswith("(warm)"):
-                    t = servers[tree].cpu_of(cmds[tree][step], workdir)
-                else:
-                    t = cpu_of(cmds[tree][step], tree_env(tree), workdir)
+                t = cpu_of(cmds[tree][step], tree_env(tree), workdir)
                 cpu[tree][step] = min(t, cpu[tree].get(step, t))
         for tree in trees:
             if step == "event" and step not in cpu[tree]:
                 cpu[tree][step] = sum(cpu[tree][s] for s in ("windows", *NOTEBOOKS))
         print("  " + "  ".join(f"{tree.name}: {cpu[tree].get(step, float('nan')):6.2f}" for tree in trees)
               + f"  CPU s  {step}", flush=True)
-    for tree, server in servers.items():
-        cpu[tree]["kernel server"] = server.stop()
-        print(f"  {tree.name}: {cpu[tree]['kernel server']:6.2f}  CPU s  kernel server (its imports, once per run)")
     return cpu
-
-
-def has_kernel_server(tree: Path) -> bool:
-    """Whether ``tree``'s workflow forks its kernels from a kernel server."""
-    return (tree / "src" / "cmoffset" / "workflow" / "kernels.py").is_file()
-
-
-class WarmKernels:
-    """A kernel server of ``tree`` (as its workflow's onstart starts one: this process's child), and
-    the CPU seconds of a command run against it: the launcher's own and those of the processes
-    the server forked for it (the command, and a chain's kernel), counted when it reaps them."""
-
-    def __init__(self, tree: Path):
-        from cmoffset.workflow import kernels
-
-        self.env = tree_env(tree)
-        self.server = kernels.start_server(owner=os.getpid(), environ=self.env)
-        self.kernels = {}
-
-    def _ask(self, op: str) -> dict:
-        from cmoffset.workflow import kernels
-
-        return kernels.ask(self.server["socket"], op, timeout=120.0)
-
-    def cpu_of(self, cmd, cwd) -> float:
-        """CPU s of ``cmd`` (the launcher) and of what the server forked for it."""
-        import time
-
-        chain = cpu_of(cmd, self.env, cwd)
-        for _ in range(100):                 # the kernel is counted once the server has reaped it
-            usage = self._ask("usage")
-            if not usage["running"]:
-                break
-            time.sleep(0.1)
-        new = {pid: sum(v) for pid, v in usage["usage"].items() if pid not in self.kernels}
-        if not new:
-            raise SystemExit(f"nothing was forked for {cmd[3:5]}: see its log")
-        self.kernels.update(new)
-        return chain + sum(new.values())
-
-    def stop(self) -> float:
-        """Stop the server; its own CPU s (its imports), the kernels it forked excluded."""
-        from cmoffset.workflow import kernels
-
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        kernels.stop_server(self.server, environ=self.env)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        total = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-        return total - sum(self.kernels.values())
 
 
 def _exec_notebook(nb_path: str, params_json: str) -> None:
@@ -364,8 +299,6 @@ def main(argv=None) -> int:
     ap.add_argument("--profile", action="store_true", help="cProfile every step, print the top functions")
     ap.add_argument("--profile-only", action="store_true", help="only the profiles (steps run once before)")
     ap.add_argument("--top", type=int, default=12)
-    ap.add_argument("--no-kernel-server", action="store_true",
-                    help="do not time 'event (warm)', the chain against a kernel server")
     args = ap.parse_args(argv)
 
     workdir = args.workdir.resolve()
@@ -383,14 +316,10 @@ def main(argv=None) -> int:
         for tree in trees:
             profile_tree(tree, workdir, event, args.top)
         return 0
-    cpu = run_trees(trees, workdir, event, args.repeat, mission_cfg, warm=not args.no_kernel_server)
+    cpu = run_trees(trees, workdir, event, args.repeat, mission_cfg)
     steps = list(cpu[HERE])
-    # what the workflow runs per event: the fetch and the event rule (this tree's chain)
-    # what the workflow runs per event: the fetch and the event rule (its chain; with a kernel
-    # server, against it: the server's own imports are paid once per run, printed apart)
+    # what the workflow runs per event: the fetch and the event rule (its chain)
     def per_event(c):
-        if "event (warm)" in c:
-            return c["fetch-event (warm)"] + c["event (warm)"]
         if "event" in c:
             return c["fetch-event"] + c["event"]
         return sum(c[s] for s in ("fetch-event", "windows", *NOTEBOOKS))

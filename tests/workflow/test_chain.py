@@ -3,8 +3,7 @@
 Two tiny notebooks share a kernel: the second finds none of the first's variables, counts its
 cells from 1, sees the first's "once" warning again, and its parameters are its own; a failing
 step stops the chain with exit status 1, the executed copy and the log of the failing notebook
-written, and no later step run. Each test runs with a kernel started afresh and with one forked
-by a kernel server (`cmoffset.workflow.kernels`).
+written, and no later step run.
 """
 
 from __future__ import annotations
@@ -16,25 +15,7 @@ import sys
 import nbformat
 import pytest
 
-from cmoffset.workflow import chain, kernels
-
-
-@pytest.fixture(scope="module")
-def kernel_server():
-    env = {k: v for k, v in os.environ.items() if k != kernels.SERVER_ENV}
-    handle = kernels.start_server(owner=os.getpid(), environ=env)
-    yield handle
-    kernels.stop_server(handle, environ=env)
-
-
-@pytest.fixture(params=["fresh", "forked"], autouse=True)
-def kernel_source(request, monkeypatch):
-    """Every test with a kernel started afresh and with one forked by a kernel server."""
-    if request.param == "forked":
-        monkeypatch.setenv(kernels.SERVER_ENV, request.getfixturevalue("kernel_server")["socket"])
-    else:
-        monkeypatch.delenv(kernels.SERVER_ENV, raising=False)
-    return request.param
+from cmoffset.workflow import chain
 
 
 def notebook(path, *cells, parameters="name = 'default'"):

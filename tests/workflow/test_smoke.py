@@ -138,24 +138,3 @@ def test_trim_advice_nulls_the_simulated_truth_within_its_sigma(smoke_run):
     assert past["note"].str.contains("the trims table's mm").all()
     for _, r in past.iterrows():
         assert r["move_mm"] == pytest.approx(mm[(r["date"], str(r["axis"]).upper())], abs=1e-9)
-
-
-def test_the_run_forks_its_kernels_from_one_server(smoke_run):
-    """A local run starts one kernel server (onstart) and stops it; the event's and the aggregate's
-    chains, their kernels and the fetch step are forked from it (cmoffset.workflow.kernels,
-    cmoffset.workflow.warm), each counted in its log."""
-    import re
-
-    res = smoke_run / "results"
-    chains = sorted((res / "logs" / "event").glob("*.log")) + [res / "logs" / "aggregate.chain.log"]
-    fetches = sorted((res / "logs" / "fetch").glob("*.log"))
-    for log in chains:
-        assert "forked by the kernel server" in log.read_text(), log.name
-    server_logs = list((smoke_run / ".snakemake" / "log").glob("*.kernels"))
-    assert len(server_logs) == 1
-    text = server_logs[0].read_text()
-    ended = {what: len(re.findall(rf"{what} \d+ for \d+ ended: ", text))
-             for what in ("kernel", "cmoffset.workflow.chain", "cmoffset.workflow.cli")}
-    assert ended == {"kernel": len(chains), "cmoffset.workflow.chain": len(chains),
-                     "cmoffset.workflow.cli": len(fetches)}
-    assert "ready:" in text and f"stopped; {sum(ended.values())} processes forked" in text

@@ -67,12 +67,9 @@ def step_params(step, notebook=None):
     }
 
 
-def cli(step, args, warm=False):
-    """Shell command of a `python -m cmoffset.workflow.cli` step; its log goes to {log}. ``warm``:
-    run by the run's kernel server in a fork with the imports done (cmoffset.workflow.warm), for
-    a one-thread step run once per event."""
-    launcher = "-m cmoffset.workflow.warm cmoffset.workflow.cli" if warm else "-m cmoffset.workflow.cli"
-    return (f"{PY} {launcher} {step} --config-json {{params.cfg:q}} --ops-json {{params.ops:q}} "
+def cli(step, args):
+    """Shell command of a `python -m cmoffset.workflow.cli` step; its log goes to {log}."""
+    return (f"{PY} -m cmoffset.workflow.cli {step} --config-json {{params.cfg:q}} --ops-json {{params.ops:q}} "
             f"--log {{log:q}} {args}")
 
 
@@ -184,39 +181,9 @@ def notebook_step(notebook, executed, stderr, params, raw=()):
 
 
 def kernel_chain(*steps, log):
-    """Shell command: ``steps`` in one Jupyter kernel, in order (cmoffset.workflow.chain, run by the
-    run's kernel server in a fork where there is one: cmoffset.workflow.warm; its own log goes to
-    ``log``)."""
-    return f"{PY} -m cmoffset.workflow.warm cmoffset.workflow.chain " + " :: ".join(steps) + f" > {log} 2>&1"
-
-
-# Warm kernels (cmoffset.workflow.kernels): for a local run, one server imports numpy, scipy,
-# xarray, matplotlib and the library once and forks each event's Jupyter kernel from there; the
-# chains find it through CMOFFSET_KERNEL_SERVER, which the jobs inherit. A cluster job, a run
-# under --sdm conda (another interpreter) or CMOFFSET_KERNEL_SERVER=off starts its kernels afresh,
-# as does a chain whose request the server refuses (the package changed since it started).
-from cmoffset.workflow import kernels as _kernels
-
-_KERNEL_SERVER = {}
-
-
-def start_kernel_server(log):
-    """onstart: the run's kernel server, its log beside Snakemake's (``<log>.kernels``; ``log``: the
-    run's log files, a list in Snakemake 9)."""
-    if not workflow.local_exec or DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method:
-        return
-    logs = [log] if isinstance(log, str) else list(log or [])
-    # for the one-thread jobs of the event and aggregate rules (Snakemake sets OMP_NUM_THREADS & co. to 1)
-    server = _kernels.start_server(owner=os.getpid(), log_file=f"{logs[0]}.kernels" if logs else None, threads=1)
-    if server:
-        _KERNEL_SERVER.update(server)
-
-
-def stop_kernel_server(log):
-    """onsuccess/onerror: stop the run's kernel server."""
-    if _KERNEL_SERVER:
-        _kernels.stop_server(dict(_KERNEL_SERVER))
-        _KERNEL_SERVER.clear()
+    """Shell command: ``steps`` in one Jupyter kernel, in order (cmoffset.workflow.chain; its own
+    log goes to ``log``)."""
+    return f"{PY} -m cmoffset.workflow.chain " + " :: ".join(steps) + f" > {log} 2>&1"
 
 
 def _aggregate_in_run():
@@ -293,16 +260,13 @@ def print_offline(log):
 
 onstart:
     watch_offline(log)
-    start_kernel_server(log)
 
 onsuccess:
-    stop_kernel_server(log)
     # a run that reached the aggregate and solved no event fails, saying why (its last line)
     if print_verdict(log, final=_aggregate_in_run()).why_failed:
         sys.exit(1)
 
 onerror:
-    stop_kernel_server(log)
     # offline: one line for the whole run; else what is known of the events, when the run got
     # as far as reading them
     if not print_offline(log) and (RES / "events" / "index.csv").is_file():

@@ -77,4 +77,4 @@ rule fetch_event:
     conda:
         CONDA_ENV
     shell:
-        cli("fetch-event", "--index {input.index:q} --event {wildcards.eid} --out {output:q}", warm=True)
+        cli("fetch-event", "--index {input.index:q} --event {wildcards.eid} --out {output:q}")

@@ -245,22 +245,10 @@ def _run_notebook(km, step: NotebookStep, kernel_name: str) -> None:
 
 
 def _kernel(kernel_name: str):
-    """A started kernel: forked by this run's kernel server (:mod:`.kernels`: the imports done), or
-    else started afresh."""
+    """A started Jupyter kernel, as papermill starts one (jupyter_client's kernel manager)."""
     from jupyter_client.manager import AsyncKernelManager
     from jupyter_core.utils import run_sync
 
-    from cmoffset.workflow import kernels
-
-    sock = kernels.server_socket()
-    if sock is not None:
-        try:
-            kernel = kernels.request_kernel(sock, kernel_name)
-        except kernels.KernelServerError as exc:
-            log.info("a kernel afresh: %s", exc)
-        else:
-            log.info("kernel %d forked by the kernel server", kernel["pid"])
-            return kernels.forked_kernel_manager(kernel, kernel_name)
     km = AsyncKernelManager(kernel_name=kernel_name)
     try:
         run_sync(km.start_kernel)()
