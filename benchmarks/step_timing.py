@@ -3,11 +3,12 @@
 The steps are those of the workflow, run as the rules run them (a fresh interpreter each; the
 notebooks through papermill and a new kernel), in this order:
 
-* ``fetch-event`` and ``windows`` (``python -m cmoffset.workflow.cli``);
+* ``fetch-event`` (``python -m cmoffset.workflow.cli``), and ``windows`` in a release whose windows
+  were a step of their own (this one's 01_filter finds them, from its one reading of ACC1A);
 * ``01_filter``, ``02_spectra``, ``03_estimate`` (papermill, kernel included);
-* ``event``: what the workflow's event rule runs, ``windows`` and the three notebooks in one kernel
-  (``cmoffset.workflow.chain``); for a tree without it (an earlier release, whose workflow ran them as
-  four jobs), the sum of those four steps;
+* ``event``: what the workflow's event rule runs, the three notebooks (and an earlier release's
+  ``windows`` step) in one kernel (``cmoffset.workflow.chain``); for a tree without it (an earlier
+  release, whose workflow ran them as four jobs), the sum of those steps;
 * ``kernel``: papermill on a one-cell notebook (``pass``): the start-up every notebook pays;
 * ``imports``: papermill on a notebook that only imports what 01-03 import (kernel included);
 * with ``--mission``: ``simulate``, the simulated mission of ``--mission-config`` (the demo's 25
@@ -143,10 +144,21 @@ def rule_configs(tree: Path, cfg_file: Path, cwd: Path) -> dict:
     prov = "cmoffset.workflow" if cli_module(tree).startswith("cmoffset.workflow") else "cmoffset"
     code = (f"import json, sys; from cmoffset import config as c; from {prov} import provenance as p; "
             "cfg = c.load_config(sys.argv[1]); "
-            "print(json.dumps({k: p.canonical_json(p.step_config(cfg, v)) for k, v in json.loads(sys.argv[2]).items()}))")
+            "print(json.dumps({k: p.canonical_json(p.step_config(cfg, v)) for k, v in json.loads(sys.argv[2]).items() "
+            "if v in p.STEP_CONFIG}))")
     out = subprocess.run([sys.executable, "-c", code, str(cfg_file), json.dumps(RULE_STEP)], env=tree_env(tree),
                          cwd=cwd, capture_output=True, text=True, check=True).stdout
     return json.loads(out)
+
+
+def has_windows_step(tree: Path) -> bool:
+    """Whether ``tree``'s windows are a step of their own (``cli windows``), not found by 01_filter."""
+    cli = tree / "src" / "cmoffset" / "workflow" / "cli.py"
+    return not cli.is_file() or "def cmd_windows(" in cli.read_text()
+
+
+#: every step any tree has, in the order they run
+STEP_ORDER = ["fetch-event", "windows", *NOTEBOOKS, "event", "kernel", "imports", "simulate"]
 
 
 def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
@@ -167,12 +179,14 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
             cmd += ["-p", k, v]
         return cmd + ["-r", "config_json", rule_cfg[name]]
 
+    separate = has_windows_step(tree)
     steps = {
         "fetch-event": cli + ["fetch-event", "--config-json", rule_cfg["fetch-event"], "--index", index, "--event", event, "--out", inputs,
                               "--log", str(out / "fetch.log")],
-        "windows": cli + ["windows", "--config-json", rule_cfg["windows"], "--index", index, "--event", event, "--inputs", inputs,
-                          "--out", windows, "--status", status, "--log", str(out / "windows.log")],
-        "01_filter": pm("01_filter", windows_json=status, filtered_nc=filtered),
+        "windows": cli + ["windows", "--config-json", rule_cfg.get("windows", ""), "--index", index, "--event", event,
+                          "--inputs", inputs, "--out", windows, "--status", status, "--log", str(out / "windows.log")],
+        "01_filter": pm("01_filter", windows_json=status, filtered_nc=filtered,
+                        **({} if separate else {"index_csv": index})),
         "02_spectra": pm("02_spectra", filtered_nc=filtered, spectra_nc=spectra),
         "03_estimate": pm("03_estimate", filtered_nc=filtered, spectra_nc=spectra,
                           estimate_json=str(out / "estimate.json")),
@@ -182,12 +196,14 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
                     str(tiny_notebook(out / "imports.in.ipynb", notebook_imports(tree))),
                     str(out / "imports.out.ipynb")],
     }
+    if not separate:
+        del steps["windows"]
     if (tree / "src" / "cmoffset" / "workflow" / "chain.py").is_file():
-        chain = ["cli", *steps["windows"][3:]]
+        chain = ["cli", *steps["windows"][3:], "::"] if separate else []
         for name in NOTEBOOKS:
             pm_argv = steps[name]
-            chain += ["::", "notebook", pm_argv[6], pm_argv[7], str(out / f"{name}.log"), *pm_argv[8:]]
-        steps["event"] = [sys.executable, "-m", "cmoffset.workflow.chain", *chain]
+            chain += ["notebook", pm_argv[6], pm_argv[7], str(out / f"{name}.log"), *pm_argv[8:], "::"]
+        steps["event"] = [sys.executable, "-m", "cmoffset.workflow.chain", *chain[:-1]]
     return steps
 
 
@@ -203,7 +219,7 @@ def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg) -> dic
             cmds[tree]["simulate"] = [sys.executable, "-m", cli_module(tree), "simulate", "--config", str(mission_cfg),
                                       "--out", str(out / "mission"), "--log", str(out / "simulate.log")]
     cpu = {tree: {} for tree in trees}
-    for step in cmds[trees[0]]:
+    for step in [s for s in STEP_ORDER if any(s in cmds[t] for t in trees)]:
         for _ in range(repeat):
             for tree in trees:
                 if step not in cmds[tree]:         # an earlier release's four event jobs: summed below
@@ -212,7 +228,7 @@ def run_trees(trees, workdir: Path, event: str, repeat: int, mission_cfg) -> dic
                 cpu[tree][step] = min(t, cpu[tree].get(step, t))
         for tree in trees:
             if step == "event" and step not in cpu[tree]:
-                cpu[tree][step] = sum(cpu[tree][s] for s in ("windows", *NOTEBOOKS))
+                cpu[tree][step] = sum(cpu[tree][s] for s in ("windows", *NOTEBOOKS) if s in cpu[tree])
         print("  " + "  ".join(f"{tree.name}: {cpu[tree].get(step, float('nan')):6.2f}" for tree in trees)
               + f"  CPU s  {step}", flush=True)
     return cpu

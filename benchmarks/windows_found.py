@@ -1,7 +1,7 @@
 """Windows found against the windows simulated: overlaps, kinds, what is missing and why, MAG1B timing.
 
 For a simulated mission (the demo's or an overlay of `robustness.CONFIGS`) this simulates N events in
-memory with the project's simulator and finds their windows as the workflow's windows step does
+memory with the project's simulator and finds their windows as the workflow's 01_filter does
 (:func:`cmoffset.estimator.windows.detect_windows`) with the records a run may have: none (the blind
 ACC scan alone), the log's manoeuvre times (as the SCE writes them: the minute, UTC, on the GPS
 scale) and the MAG1B torquer currents (2 Hz, optionally in the flight layout: each torquer's A

@@ -15,8 +15,9 @@
 # %% [markdown]
 # # 01 · Filtering one CoM calibration event
 #
-# Liu et al. (2024) §2.1, step by step: read the event's ACC1A (10 Hz, accelerometer frame AF); build the
-# Butterworth cascade of the config (3rd-order high-pass 30 mHz, 5th-order high-pass 40 mHz, 4th-order
+# Liu et al. (2024) §2.1, step by step: read the event's ACC1A (10 Hz, accelerometer frame AF); find its
+# sub-manoeuvre windows where the operators' log and the MAG1B torquer currents say, and blind over the
+# campaign (written as `windows.csv` and `windows.json`); build the Butterworth cascade of the config (3rd-order high-pass 30 mHz, 5th-order high-pass 40 mHz, 4th-order
 # low-pass 166 mHz by default) and look at it next to the 83 mHz manoeuvre line; find the attitude-thruster
 # pulses against the torquer square wave and bridge them; then `cmoffset.estimator.prepare.prepare_event` detrends and
 # band-passes l and ω̇, integrates ω and band-passes every regressor of eq. 5 alike. The prepared event is
@@ -32,9 +33,10 @@
 event_id = "C_2018-06-06"
 config_json = ""                      # the rule's config (JSON); empty: config_file's
 config_file = "../config.yaml"
+index_csv = "../results/events/index.csv"
 inputs_json = "../results/events/C_2018-06-06/inputs.json"
-windows_csv = "../results/events/C_2018-06-06/windows.csv"
-windows_json = "../results/events/C_2018-06-06/windows.json"
+windows_csv = "scratch/C_2018-06-06/windows.csv"
+windows_json = "scratch/C_2018-06-06/windows.json"
 filtered_nc = "scratch/C_2018-06-06/filtered.nc"
 figures_dir = "scratch/C_2018-06-06/figures"
 
@@ -44,13 +46,12 @@ import xarray as xr
 from IPython.display import Image, display
 
 from cmoffset.estimator import filters, prepare
-from cmoffset.workflow import pipeline, plots
+from cmoffset.workflow import event_index, pipeline, plots
 from cmoffset.atomic import write_netcdf_atomic
 
 cfg = pipeline.notebook_config("nb_filter", config_json, config_file)
-ctx = pipeline.EventContext.load(cfg, event_id, inputs_json, windows_csv, figures_dir, windows_json)
-print(ctx.describe())
-ctx.windows
+ctx = pipeline.EventContext.load(cfg, event_id, inputs_json, None, figures_dir)   # its windows: found below
+ctx.inputs["brackets"]
 
 # %% [markdown]
 # ## The event's ACC1A
@@ -61,10 +62,29 @@ ctx.windows
 # windows, or whose data cannot be read, is recorded as data (status and reason in `filtered.nc`).
 
 # %%
-state = pipeline.EventStatus(*ctx.status)      # ok, no_data or no_windows; a failing step: failed
+state = pipeline.EventStatus(*pipeline.input_status(ctx.inputs))  # ok or no_data; a failing step: failed
 acc = state.step("read ACC1A", ctx.read_acc)    # receiver time -> GPS with the day's CLK1B eps_time
 print("status:", state.status, state.reason)
 acc
+
+# %% [markdown]
+# ## The sub-manoeuvre windows
+# Each manoeuvre the operators' log times, and each MAG1B torquer burst (the commanded square wave: its
+# edges time the window to a few 0.1 s), is searched at its epoch with the known period and length, at a
+# threshold set by the false-alarm rate of a known epoch; a blind scan of the angular accelerations over
+# the SOE brackets finds the rest and cross-checks them (`cmoffset.estimator.windows.detect_windows`).
+# Overlapping detections are one window. What became of every manoeuvre the log or MAG1B names goes to
+# `windows.json` (`manoeuvres`: its window, or why there is none), with each window checked against the
+# log, MAG1B and the ACC mode (`crosscheck`).
+
+# %%
+manoeuvres = event_index.logged_manoeuvres(index_csv, event_id)   # the log's, from the events index
+windows, windows_status = pipeline.event_windows(ctx, acc, manoeuvres, state)
+pipeline.write_event_windows(windows, windows_status, windows_csv, windows_json)
+ctx = ctx.with_windows(windows, windows_status)
+state = pipeline.EventStatus(*ctx.status)      # ok, no_data, no_windows or failed
+print(ctx.describe())
+windows
 
 # %% [markdown]
 # ## Settings and the Butterworth cascade (paper §2.1)

@@ -137,9 +137,9 @@ def test_downloads_are_localrules_and_per_event_steps_one_job():
     assert fetch, "no fetch_* rules found"
     remote = [n for n in fetch if not re.search(r"(?m)^\s+localrule:\s*True\b", blocks[n])]
     assert not remote, f"fetch rules that would run on a compute node: {remote}"
-    # an event's four steps are the one rule `event`, run in one kernel: one job per event
-    steps = re.findall(r'(cli_step\("(\w+)"|notebook_step\("(\w+)\.ipynb")', blocks["event"])
-    assert [s[1] or s[2] for s in steps] == ["windows", "01_filter", "02_spectra", "03_estimate"]
+    # an event's three notebooks are the one rule `event`, run in one kernel: one job per event
+    steps = re.findall(r'notebook_step\("(\w+)\.ipynb"', blocks["event"])
+    assert steps == ["01_filter", "02_spectra", "03_estimate"]
     assert "kernel_chain(" in blocks["event"]
     profile = yaml.safe_load((SLURM_PROFILE / "config.yaml").read_text())
     assert not set(fetch) & set(profile.get("groups") or {}), "a download in a compute-node group"

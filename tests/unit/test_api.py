@@ -2,7 +2,7 @@
 
 One simulated event (cmoffset.simulate, the compact default event: seven sub-manoeuvres) is
 written as ACC1A and SCA1B files; the API's result must be the chain the workflow runs
-(windows step -> 01_filter -> 02_spectra -> 03_estimate, called here by hand) to the last bit,
+(01_filter: windows and filter -> 02_spectra -> 03_estimate, called here by hand) to the last bit,
 and the simulated CoM offset must lie within 3σ of it on every SRF axis (3σ: the two-sided
 99.7 % bound of a Gaussian error with the reported σ: residual-correlation-aware noise and the
 scale-factor budget, ``sigma_total_srf_um``).
@@ -52,9 +52,9 @@ def workflow_chain(acc_path, sca_path, cfg):
     from cmoffset.estimator.windows import detect_windows
     from cmoffset.io import read_acc1a_files, read_sca1b_files
 
-    acc = read_acc1a_files([acc_path])                           # windows step (read_event_acc)
+    acc = read_acc1a_files([acc_path])                           # 01_filter (EventContext.read_acc)
     t = acc["time"].values
-    windows = detect_windows(acc, [(t[0], t[-1])], cfg)         # windows step
+    windows = detect_windows(acc, [(t[0], t[-1])], cfg)         # 01_filter (pipeline.event_windows)
     prepared = prepare_event(acc, windows, cfg)                  # 01_filter (no THR1B)
     f_hz, psd, _, _ = noise_psd_outside_windows(prepared, windows, cfg)      # 02_spectra
     sca = read_sca1b_files([sca_path], t[0], t[-1])              # 03_estimate

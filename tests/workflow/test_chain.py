@@ -9,7 +9,6 @@ written, and no later step run.
 from __future__ import annotations
 
 import json
-import os
 import sys
 
 import nbformat

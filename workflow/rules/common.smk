@@ -148,8 +148,7 @@ def figures_dir(wildcards, output):
 
 
 #: the event's steps, in order: (provenance step, notebook or None for the windows CLI step)
-EVENT_STEPS = [("windows", None), ("nb_filter", "01_filter"), ("nb_spectra", "02_spectra"),
-               ("nb_estimate", "03_estimate")]
+EVENT_STEPS = [("nb_filter", "01_filter"), ("nb_spectra", "02_spectra"), ("nb_estimate", "03_estimate")]
 
 
 def event_step_params():
@@ -158,8 +157,6 @@ def event_step_params():
     for step, nb in EVENT_STEPS:
         p = step_params(step, NB / f"{nb}.ipynb" if nb else None)
         params[f"cfg_{step}"], params[f"code_{step}"] = p["cfg"], p["code"]
-        if step == "windows":
-            params["ops"] = p["ops"]
     return params
 
 
@@ -167,11 +164,6 @@ def papermill_parameters(params, raw=()):
     """papermill's options: ``-p name value`` for each of ``params`` (every path a notebook reads
     or writes), ``-r name value`` for each raw string of ``raw`` (not parsed: the config JSON)."""
     return " ".join([f"-p {k} {v}" for k, v in params.items()] + [f"-r {k} {v}" for k, v in raw])
-
-
-def cli_step(step, cfg, log, args):
-    """A `cli` step of :func:`kernel_chain`: the `cmoffset.workflow.cli` step with its config and log."""
-    return f"cli {step} --config-json {cfg} --ops-json {{params.ops:q}} --log {log} {args}"
 
 
 def notebook_step(notebook, executed, stderr, params, raw=()):

@@ -1,8 +1,9 @@
-# One event: its sub-manoeuvre windows, then the papermill notebooks 01_filter, 02_spectra and
-# 03_estimate, all in one Jupyter kernel (cmoffset.workflow.chain: the kernel's start-up and the
-# imports are paid once per event, not four times; it is reset between the steps). Each step still
-# gets exactly its own config (STEP_CONFIG) and parameters, and records its own provenance; the rule
-# tracks all four, so an edit of any of them reruns the event's chain from its windows on.
+# One event: the papermill notebooks 01_filter (which reads the event's ACC1A once, finds its
+# sub-manoeuvre windows and filters it), 02_spectra and 03_estimate, all in one Jupyter kernel
+# (cmoffset.workflow.chain: the kernel's start-up and the imports are paid once per event, not three
+# times; it is reset between the steps). Each step still gets exactly its own config (STEP_CONFIG)
+# and parameters, and records its own provenance; the rule tracks all three, so an edit of any of
+# them reruns the event's chain.
 # Every path a notebook reads or writes is a parameter; the executed copies of the notebooks are
 # the rule's logs. A per-event failure is recorded as data (status and reason in the event's
 # outputs), so the aggregate marks the event and still runs.
@@ -26,7 +27,6 @@ rule event:
         **event_step_params(),
         figdir=figures_dir,
     log:
-        windows=str(RES / "logs" / "windows" / "{eid}.log"),
         filter=str(EV / "01_filter.ipynb"),
         spectra=str(EV / "02_spectra.ipynb"),
         estimate=str(EV / "03_estimate.ipynb"),
@@ -40,11 +40,8 @@ rule event:
         CONDA_ENV
     shell:
         kernel_chain(
-            cli_step("windows", "{params.cfg_windows:q}", "{log.windows:q}",
-                     "--index {input.index:q} --event {wildcards.eid} --inputs {input.inputs:q} "
-                     "--out {output.windows:q} --status {output.windows_status:q}"),
             notebook_step("01_filter.ipynb", "{log.filter:q}", "{log.filter_stderr:q}",
-                          {"event_id": "{wildcards.eid}", "inputs_json": "{input.inputs:q}",
+                          {"event_id": "{wildcards.eid}", "index_csv": "{input.index:q}", "inputs_json": "{input.inputs:q}",
                            "windows_csv": "{output.windows:q}", "windows_json": "{output.windows_status:q}",
                            "filtered_nc": "{output.filtered:q}", "figures_dir": "{params.figdir:q}"},
                           raw=[("config_json", "{params.cfg_nb_filter:q}")]),

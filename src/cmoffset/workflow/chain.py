@@ -1,4 +1,4 @@
-"""Run one event's steps in one Jupyter kernel: the windows step, then 01_filter, 02_spectra, 03_estimate.
+"""Run one event's steps in one Jupyter kernel: 01_filter (which finds its windows), 02_spectra, 03_estimate.
 
 Each notebook run by papermill in a kernel of its own pays the kernel's start-up and the imports of
 numpy, xarray, scipy and matplotlib again: about 4.4 CPU s, more than the work of 02 and 03. Here
@@ -12,7 +12,6 @@ notebooks run one by one).
 ::
 
     python -m cmoffset.workflow.chain \\
-        cli windows --config-json ... --log LOG ... :: \\
         notebook 01_filter.ipynb OUT.ipynb STDERR.log -p event_id C_2018-06-06 ... -r config_json '{...}' :: \\
         notebook 02_spectra.ipynb ...
 

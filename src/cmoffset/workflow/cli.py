@@ -13,7 +13,6 @@ The logic lives in the library modules; this file is plumbing.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import logging
 import sys
@@ -24,6 +23,7 @@ from cmoffset.atomic import write_json_atomic, write_text_atomic
 from cmoffset.config import load_validated_config, with_defaults
 from cmoffset.errors import CmoffsetError, OfflineError
 from cmoffset.timeutil import gps_to_iso, with_time_scale
+from cmoffset.workflow.event_index import event_row
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -42,40 +42,6 @@ def atomic_write_csv(path, df: pd.DataFrame) -> None:
         The table.
     """
     write_text_atomic(path, df.to_csv(index=False))
-
-
-def event_row(index_csv, event_id: str) -> dict:
-    """One event of the events index (results/events/index.csv).
-
-    Parameters
-    ----------
-    index_csv : str or Path
-        The events index.
-    event_id : str
-        The event id.
-
-    Returns
-    -------
-    dict
-        The row (its first match) as strings, ``start_gps`` and ``stop_gps`` as floats,
-        ``brackets`` parsed (list of [start, stop] GPS s).
-
-    Raises
-    ------
-    cmoffset.errors.CmoffsetError
-        No such event in the index.
-    """
-    # the csv module, not pandas: the fetch step needs one row, and pandas' import is 0.4 s of it
-    with open(index_csv, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    row = next((r for r in rows if r["event_id"] == event_id), None)
-    if row is None:
-        raise CmoffsetError(f"{index_csv}: no event '{event_id}' (have: {', '.join(r['event_id'] for r in rows)})")
-    row = dict(row)
-    for key in ("start_gps", "stop_gps"):
-        row[key] = float(row[key])
-    row["brackets"] = json.loads(row["brackets"])
-    return row
 
 
 def cmd_events(args, cfg) -> None:
@@ -312,124 +278,6 @@ def cmd_fetch_event(args, cfg) -> None:
                     "without them", args.event, ", ".join(result["missing_pad_days"]), pad)
 
 
-def read_event_acc(inputs: dict, cfg):
-    """The ACC1A of an event, bracket ± ``events.pad_s``, from its daily files, in GPS time.
-
-    ACC1A is time-tagged in receiver time; with the event's CLK1B files (listed in
-    inputs.json by the fetch step where the archives hold them) the times are converted to GPS
-    (attrs ``time_ref: G``); without them they stay receiver time, tens of ms off GPS, and a
-    warning says so (attrs ``time_ref: R``).
-
-    Parameters
-    ----------
-    inputs : dict
-        The event's inputs.json (``files``, ``identities``, ``start_gps``, ``stop_gps``).
-    cfg : dict
-        The step's config (reads ``events.pad_s``, s).
-
-    Returns
-    -------
-    xarray.Dataset
-        :func:`cmoffset.io.read_acc1a_files` over [start - pad, stop + pad], GPS s.
-
-    Raises
-    ------
-    cmoffset.errors.Level1ChangedError
-        A file changed since it was fetched.
-    """
-    from cmoffset.io import read_acc1a_files
-    from cmoffset.identity import verified_inputs
-
-    pad = cfg["events"]["pad_s"]
-    clk = verified_inputs(inputs, "CLK1B") if (inputs.get("files") or {}).get("CLK1B") else None
-    return read_acc1a_files(verified_inputs(inputs, "ACC1A"), inputs["start_gps"] - pad,
-                            inputs["stop_gps"] + pad, clk1b=clk or None)
-
-
-def cmd_windows(args, cfg) -> None:
-    """Sub-manoeuvre windows of an event from the ACC1A angular accelerations alone.
-
-    Writes windows.csv and windows.json (status, reason, n_windows, ``manoeuvres``: what became of
-    each manoeuvre the SCE log or MAG1B names, ``merged``: the overlapping detections made one
-    window, and, with MAG1B, the comparison of its torquer bursts with the windows: ``mag1b``). Bad data of one event (an unreadable
-    Level-1 file, say) is recorded as data (status ``failed`` and the reason), so that the
-    other steps and the aggregate go on and mark the event.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The step's options (paths).
-    cfg : dict
-        The step's config (``--config-json``, or ``--config`` validated).
-
-    Raises
-    ------
-    cmoffset.errors.CmoffsetError
-        Bad input or config (``main`` logs it and returns 1).
-    """
-    import pandas as pd
-
-    from cmoffset.errors import Level1ChangedError
-    from cmoffset.estimator.windows import COLUMNS, detect_windows, write_windows_csv
-
-    inputs = json.loads(Path(args.inputs).read_text())
-    cols = list(COLUMNS)
-    win, status = pd.DataFrame(columns=cols), {"status": "ok", "reason": ""}
-    if inputs["status"] != "ok":
-        from cmoffset.workflow.pipeline import no_data_reason
-
-        status = {"status": "no_data", "reason": no_data_reason(inputs)}
-        log.warning("%s: no data, no windows", args.event)
-        # every manoeuvre the log names is missing for want of data
-        from cmoffset.estimator.windows import named_manoeuvres
-
-        try:
-            ev = event_row(args.index, args.event)
-            mans = json.loads(ev["manoeuvres"]) if ev.get("manoeuvres") else []
-            status["manoeuvres"] = [dict(r, window=None, window_start=None, cause="data gap")
-                                    for r in named_manoeuvres(mans)]
-        except (CmoffsetError, ValueError) as exc:   # the record of what is missing: say so, go on
-            log.warning("%s: the log's manoeuvres not read: %s", args.event, exc)
-    else:
-        try:
-            acc = read_event_acc(inputs, cfg)
-            brackets = pd.DataFrame(inputs["brackets"], columns=["start", "stop"])
-            mag = None
-            if with_defaults(cfg, "windows")["use_mag1b"] and inputs["files"].get("MAG1B"):
-                try:
-                    from cmoffset.io import read_mag1b_files
-                    from cmoffset.identity import verified_inputs
-
-                    mag = read_mag1b_files(verified_inputs(inputs, "MAG1B"), inputs["start_gps"], inputs["stop_gps"])
-                except (ImportError, CmoffsetError) as exc:  # optional input: say so, go on without
-                    log.warning("MAG1B not used: %s", exc)
-            # the SCE's manoeuvres (the events index): their kinds label the windows MAG1B does not
-            ev = event_row(args.index, args.event)
-            mans = json.loads(ev["manoeuvres"]) if ev.get("manoeuvres") else []   # "" in a hand-made index
-            found = detect_windows(acc, brackets, cfg, mag_ds=mag, manoeuvres=mans)
-            win = found[cols]
-            if "mag1b" in found.attrs:      # the MAG1B torquer bursts beside the ACC windows: recorded
-                status["mag1b"] = found.attrs["mag1b"]
-            status["merged"] = found.attrs.get("merged", [])   # overlapping detections made one window
-            # what became of each manoeuvre the log or MAG1B names: its window, or why there is none
-            status["manoeuvres"] = found.attrs.get("manoeuvres", [])
-            # the windows against the SCE's manoeuvre times and the MAG1B bursts, per window
-            from cmoffset.estimator.crosscheck import window_crosscheck
-
-            status["crosscheck"] = window_crosscheck(win, mans, status.get("mag1b"), acc,
-                                                     with_defaults(cfg, "events")["match_tolerance_s"],
-                                                     merged=status["merged"])
-            log.info("%s: %d windows (%s)", args.event, len(win), ", ".join(win["kind"]))
-        except Level1ChangedError:
-            raise                       # the cache, not the event: fail loudly
-        except CmoffsetError as exc:
-            log.exception("%s: windows failed", args.event)
-            status = {"status": "failed", "reason": f"{type(exc).__name__}: {exc}".splitlines()[0][:500]}
-    status["n_windows"] = int(len(win))
-    write_windows_csv(args.out, win)
-    write_json_atomic(args.status, status)
-
-
 def cmd_verdict(args, cfg) -> int:
     """Print the verdict of the run whose results are in ``--results`` (:mod:`cmoffset.workflow.verdict`).
 
@@ -570,14 +418,6 @@ def main(argv=None) -> int:
     p.add_argument("--event", required=True)
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_fetch_event, step="fetch_event")
-
-    p = sub.add_parser("windows", help="sub-manoeuvre windows of one event")
-    p.add_argument("--index", required=True)
-    p.add_argument("--event", required=True)
-    p.add_argument("--inputs", required=True)
-    p.add_argument("--out", required=True)
-    p.add_argument("--status", required=True, help="windows.json: status and reason")
-    p.set_defaults(func=cmd_windows, step="windows")
 
     p = sub.add_parser("plan", help="what a run would do: events, days, archives, what is cached, bytes to fetch")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

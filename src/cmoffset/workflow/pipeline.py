@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from cmoffset.errors import CmoffsetError
+from cmoffset.errors import CmoffsetError, Level1ChangedError
 from cmoffset.estimator.window_table import COLUMNS as _WINDOW_COLUMNS, read_windows_csv
 
 log = logging.getLogger(__name__)
@@ -96,6 +96,22 @@ def no_data_reason(inputs: dict) -> str:
     return "missing days: " + ", ".join(days) if days else "no ACC1A file"
 
 
+def input_status(inputs: dict) -> tuple[str, str]:
+    """(status, reason) of an event from what its fetch found: ``ok``, or ``no_data`` and why.
+
+    Parameters
+    ----------
+    inputs : dict
+        The event's inputs.json.
+
+    Returns
+    -------
+    tuple of str
+        ``("ok", "")`` or ``("no_data", reason)`` (:func:`no_data_reason`).
+    """
+    return ("ok", "") if inputs.get("status") == "ok" else ("no_data", no_data_reason(inputs))
+
+
 def failure_reason(exc: BaseException) -> str:
     """One line (at most 500 characters) for a per-event failure recorded as data (status "failed").
 
@@ -156,11 +172,19 @@ class EventStatus:
         object or None
             What ``func`` returned; None when the step was skipped (the status was not ``ok``)
             or failed (then :attr:`status` is ``failed`` and :attr:`reason` says why).
+
+        Raises
+        ------
+        cmoffset.errors.Level1ChangedError
+            A Level-1 file changed since it was fetched: that is the cache's fault, not the
+            event's, and is not recorded as data.
         """
         if not self.ok:
             return None
         try:
             return func(*args, **kwargs)
+        except Level1ChangedError:
+            raise                         # the cache, not the event: the step fails loudly
         except Exception as exc:          # recorded as data: the aggregate marks the event
             self.status, self.reason = "failed", failure_reason(exc)
             log.warning("%s failed: %s", name, self.reason)
@@ -209,6 +233,9 @@ class EventContext:
     def load(cls, cfg, event_id, inputs_json, windows_csv, figures_dir, windows_json=None) -> "EventContext":
         """Read an event's inputs.json, windows.csv (and windows.json).
 
+        01_filter, which finds the windows, loads the context without them (``windows_csv``
+        None) and adds them with :meth:`with_windows`.
+
         Parameters
         ----------
         cfg : dict
@@ -217,7 +244,7 @@ class EventContext:
             The event id.
         inputs_json, windows_csv : str or Path
             The event's inputs and windows (start, stop in GPS seconds past J2000). A missing
-            windows.csv means no windows.
+            windows.csv, or None, means no windows.
         figures_dir : str or Path
             Where the notebook's figures go.
         windows_json : str or Path, optional
@@ -238,12 +265,31 @@ class EventContext:
         if not inputs_path.exists():
             raise CmoffsetError(f"{inputs_path}: missing (has the fetch step run for {event_id}?)")
         inputs = json.loads(inputs_path.read_text())
-        wpath = Path(windows_csv)
+        wpath = Path(windows_csv) if windows_csv is not None else None
         # windows.csv opens with a "#" note on its time scale (cmoffset.estimator.windows.write_windows_csv);
         # an older one without response_axis, kind_from, found_by reads with them filled
-        windows = read_windows_csv(wpath) if wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
+        windows = read_windows_csv(wpath) if wpath is not None and wpath.exists() else pd.DataFrame(columns=WINDOW_COLUMNS)
         wstatus = json.loads(Path(windows_json).read_text()) if windows_json and Path(windows_json).exists() else {}
         return cls(cfg, event_id, inputs, windows, Path(figures_dir), wstatus)
+
+    def with_windows(self, windows: pd.DataFrame, windows_status: dict) -> "EventContext":
+        """The same event with its windows (:func:`event_windows`).
+
+        Parameters
+        ----------
+        windows : pandas.DataFrame
+            The windows (columns :data:`WINDOW_COLUMNS`).
+        windows_status : dict
+            What windows.json holds (``status``, ``reason``, ``manoeuvres``, ...).
+
+        Returns
+        -------
+        EventContext
+            A new context; this one is unchanged.
+        """
+        from dataclasses import replace
+
+        return replace(self, windows=windows, windows_status=windows_status)
 
     @property
     def source(self) -> dict:
@@ -260,7 +306,7 @@ class EventContext:
     def status(self) -> tuple[str, str]:
         """(status, reason) of the event before filtering: ok, no_data, no_windows or failed."""
         if self.inputs.get("status") != "ok":
-            return "no_data", no_data_reason(self.inputs)
+            return input_status(self.inputs)
         if self.windows_status.get("status", "ok") != "ok":
             return self.windows_status["status"], self.windows_status.get("reason", "")
         if len(self.windows) == 0:
@@ -441,6 +487,107 @@ class EventContext:
 
         return {"source": self.source, "level1": self.inputs.get("identities", {}),
                 "config_digest": digest(self.cfg), "code": code_version()}
+
+
+def event_windows(ctx: EventContext, acc, manoeuvres: list[dict], state: EventStatus) -> tuple[pd.DataFrame, dict]:
+    """The event's sub-manoeuvre windows from its ACC1A, and what windows.json records of them.
+
+    The ACC1A read once for the event (:meth:`EventContext.read_acc`) is searched where the log's
+    manoeuvre times and the MAG1B torquer bursts say (:func:`cmoffset.estimator.windows.detect_windows`;
+    MAG1B where ``windows.use_mag1b`` and the archives hold it), and blind over the SOE brackets.
+    Bad data of one event is recorded as data: ``status`` ``failed`` with the reason, so that the
+    later steps and the aggregate go on and mark the event.
+
+    Parameters
+    ----------
+    ctx : EventContext
+        The event (its inputs, config and the log's brackets).
+    acc : xarray.Dataset or None
+        Its ACC1A over :attr:`EventContext.span_gps`; None where it could not be read.
+    manoeuvres : list of dict
+        The log's manoeuvres of the event (:func:`cmoffset.workflow.event_index.logged_manoeuvres`).
+    state : EventStatus
+        The event's status so far: ``no_data`` (nothing fetched) or ``failed`` (the read failed)
+        give no windows and that status.
+
+    Returns
+    -------
+    windows : pandas.DataFrame
+        Columns :data:`WINDOW_COLUMNS`.
+    status : dict
+        windows.json: ``status``, ``reason``, ``n_windows``; ``manoeuvres`` (what became of each
+        manoeuvre the log or MAG1B names: its window, or why there is none), ``merged`` (the
+        overlapping detections made one window), ``mag1b`` (the torquer bursts beside the windows)
+        and ``crosscheck`` (each window against the log, MAG1B and the ACC mode) where found.
+
+    Raises
+    ------
+    cmoffset.errors.Level1ChangedError
+        MAG1B changed since it was fetched (the cache, not the event: it fails the step).
+    """
+    from cmoffset.config import with_defaults
+    from cmoffset.estimator.windows import detect_windows, named_manoeuvres
+
+    windows = pd.DataFrame(columns=WINDOW_COLUMNS)
+    status = {"status": "ok", "reason": ""}
+    if ctx.inputs.get("status") != "ok":
+        # every manoeuvre the log names is missing for want of data
+        status = {"status": "no_data", "reason": no_data_reason(ctx.inputs),
+                  "manoeuvres": [dict(r, window=None, window_start=None, cause="data gap")
+                                 for r in named_manoeuvres(manoeuvres)]}
+    elif not state.ok or acc is None:
+        status = {"status": state.status if not state.ok else "failed", "reason": state.reason}
+    else:
+        try:
+            brackets = pd.DataFrame(ctx.inputs["brackets"], columns=["start", "stop"])
+            mag = None
+            if with_defaults(ctx.cfg, "windows")["use_mag1b"] and ctx.has_product("MAG1B"):
+                try:
+                    from cmoffset.io import read_mag1b_files
+
+                    mag = read_mag1b_files(ctx.level1_files("MAG1B"), ctx.inputs["start_gps"], ctx.inputs["stop_gps"])
+                except Level1ChangedError:
+                    raise
+                except (ImportError, CmoffsetError) as exc:  # optional input: say so, go on without
+                    log.warning("MAG1B not used: %s", exc)
+            found = detect_windows(acc, brackets, ctx.cfg, mag_ds=mag, manoeuvres=manoeuvres)
+            windows = found[WINDOW_COLUMNS]
+            if "mag1b" in found.attrs:      # the MAG1B torquer bursts beside the ACC windows: recorded
+                status["mag1b"] = found.attrs["mag1b"]
+            status["merged"] = found.attrs.get("merged", [])
+            status["manoeuvres"] = found.attrs.get("manoeuvres", [])
+            from cmoffset.estimator.crosscheck import window_crosscheck
+
+            status["crosscheck"] = window_crosscheck(windows, manoeuvres, status.get("mag1b"), acc,
+                                                     with_defaults(ctx.cfg, "events")["match_tolerance_s"],
+                                                     merged=status["merged"])
+            log.info("%s: %d windows (%s)", ctx.event_id, len(windows), ", ".join(windows["kind"]))
+        except Level1ChangedError:
+            raise
+        except CmoffsetError as exc:
+            log.exception("%s: windows failed", ctx.event_id)
+            windows, status = pd.DataFrame(columns=WINDOW_COLUMNS), {"status": "failed", "reason": failure_reason(exc)}
+    status["n_windows"] = int(len(windows))
+    return windows, status
+
+
+def write_event_windows(windows: pd.DataFrame, status: dict, windows_csv, windows_json) -> None:
+    """windows.csv and windows.json of :func:`event_windows`, each written atomically.
+
+    Parameters
+    ----------
+    windows : pandas.DataFrame
+        The windows.
+    status : dict
+        windows.json.
+    windows_csv, windows_json : str or Path
+        Where they go.
+    """
+    from cmoffset.atomic import write_json_atomic
+    from cmoffset.estimator.windows import write_windows_csv
+
+    write_windows_csv(windows_csv, windows)
+    write_json_atomic(windows_json, status)
 
 
 def event_attrs(ctx: EventContext, status: str, reason: str = "") -> dict:

@@ -48,10 +48,9 @@ STEP_CONFIG = {
     "events": ["satellites", "start", "end", "max_events", "events.merge_gap_h", "events.include_tests"],
     "fetch_event": ["source", "local_root", "data_root", "events.pad_s",
                     "fetch.isdc_url", "fetch.podaac_short_names"],
-    # window detection band-passes the angular accelerations with the same cascade
-    "windows": ["windows", "filters.cascade", "filters.detrend", "filters.bridge_max_s", "events.pad_s",
-                "events.match_tolerance_s", "af_to_srf"],
-    "nb_filter": ["filters", "estimate", "windows", "events.pad_s", "af_to_srf"],
+    # 01_filter finds the windows (band-passing the angular accelerations with the same cascade)
+    # and filters the event, from one reading of its ACC1A
+    "nb_filter": ["filters", "estimate", "windows", "events.pad_s", "events.match_tolerance_s", "af_to_srf"],
     "nb_spectra": ["estimate", "events.pad_s"],
     "nb_estimate": ["filters", "estimate", "windows", "sca1b", "events.pad_s", "af_to_srf"],
     # mission: the calibration (acc_cal) re-solves eq. 7 from filtered.nc with the filters,
@@ -78,7 +77,6 @@ STEP_CODE = {
     "fetch_sce": ["cmoffset.workflow.cli:cmd_fetch_document"],
     "events": ["cmoffset.workflow.cli:cmd_events"],
     "fetch_event": ["cmoffset.workflow.cli:cmd_fetch_event"],
-    "windows": ["cmoffset.workflow.cli:cmd_windows"],
 }
 
 

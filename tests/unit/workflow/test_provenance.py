@@ -25,21 +25,20 @@ def cfg():
 
 
 def test_a_step_sees_only_the_config_its_rule_declares(cfg):
-    sub = prov.step_config(cfg, "windows")
-    assert set(sub) == {"windows", "filters", "events", "af_to_srf"}
-    assert set(sub["filters"]) == {"cascade", "detrend", "bridge_max_s"}
+    sub = prov.step_config(cfg, "nb_filter")
+    assert set(sub) == {"windows", "filters", "estimate", "events", "af_to_srf"}
     assert sub["events"] == {"pad_s": cfg["events"]["pad_s"],        # two keys of the section only
                              "match_tolerance_s": cfg["events"]["match_tolerance_s"]}
-    scoped = prov.scoped_config("windows", prov.canonical_json(sub))
+    scoped = prov.scoped_config("nb_filter", prov.canonical_json(sub))
     assert scoped["windows"]["period_s"] == cfg["windows"]["period_s"]
-    with pytest.raises(ConfigError, match=r"step 'windows' read config key 'estimate'"):
-        scoped.get("estimate", {})          # a default does not hide an undeclared read
+    with pytest.raises(ConfigError, match=r"step 'nb_filter' read config key 'sca1b'"):
+        scoped.get("sca1b", {})          # a default does not hide an undeclared read
     with pytest.raises(ConfigError, match=r"'events\.merge_gap_h'"):
         scoped["events"]["merge_gap_h"]
     # the scoping survives a process pool (pickling) and a deep copy
     back = pickle.loads(pickle.dumps(scoped))
     with pytest.raises(ConfigError):
-        back["estimate"]
+        back["sca1b"]
     assert back["windows"] == scoped["windows"]
 
 
@@ -59,7 +58,7 @@ def test_one_value_changes_exactly_the_steps_that_read_it(cfg):
                if prov.canonical_json(prov.step_config(cfg, s)) != prov.canonical_json(prov.step_config(edited, s))}
     # the steps that read filters.cascade (the aggregate: the calibrated acc_cal solution is
     # re-solved from filtered.nc with the event's cascade)
-    assert changed == {"windows", "nb_filter", "nb_estimate", "aggregate"}
+    assert changed == {"nb_filter", "nb_estimate", "aggregate"}
 
 
 def _package_copy(tmp_path, monkeypatch):
@@ -86,7 +85,7 @@ def _all_step_digests():
 
 @pytest.mark.parametrize("module, expected", [
     ("workflow/report.py", {"aggregate"}),
-    ("estimator/windows.py", {"windows"}),
+    ("estimator/windows.py", {"nb_filter"}),   # 01_filter finds the windows
     # the simulator writes the SOE, the events step checks MTEA, the aggregate reads the MTEA
     # moves (the trim advice's µm-per-mm ratio)
     ("io/soe.py", {"events", "simulate_mission", "aggregate"}),
@@ -107,7 +106,7 @@ def _all_step_digests():
     ("estimator/prepare.py", {"nb_filter", "nb_spectra", "nb_estimate"}),
     # the torque's square wave: the window search, the filters' edge model, the SCA1B model, the
     # mission's dipole and filtered square-wave basis
-    ("estimator/signal_model.py", {"windows", "nb_filter", "nb_spectra", "nb_estimate", "aggregate"}),
+    ("estimator/signal_model.py", {"nb_filter", "nb_spectra", "nb_estimate", "aggregate"}),
     ("attitude/parametric.py", {"nb_estimate"}),
     ("mission/dipole.py", {"aggregate"}),
 ])
@@ -147,7 +146,7 @@ def test_docstring_comment_and_layout_edits_keep_the_code_digest_and_code_edits_
 def test_lazy_imports_count_only_where_they_are_reached():
     mods = prov.module_closure(["cmoffset.workflow.cli:cmd_events"])
     assert "cmoffset.io.soe" in mods and "cmoffset.estimator.windows" not in mods and not any(m.startswith("cmoffset.sources") for m in mods)
-    assert "cmoffset.estimator.windows" in prov.module_closure(["cmoffset.workflow.cli:cmd_windows"])
+    assert "cmoffset.estimator.windows" in prov.module_closure(["cmoffset.workflow.pipeline:event_windows"])
     with pytest.raises(ValueError, match="not a module"):
         prov.module_closure(["numpy"])
 
