@@ -100,22 +100,22 @@ def solve_event(prepared, windows, cfg: dict, sca_ds=None, event_id: str | None 
     """
     t0 = _time.perf_counter()
     recs = window_records(windows)
-    prep = dict(prepared_view(prepared))
+    prep = prepared_view(prepared)
     sat = str(prepared.attrs.get("satellite", "C")) if hasattr(prepared, "attrs") else "C"
     if event_id is None and hasattr(prepared, "attrs"):
         event_id = prepared.attrs.get("event_id")
     if event_id is None and recs:
         from cmoffset.timeutil import utc_day
         event_id = f"{sat}_{utc_day(recs[0]['start']).isoformat()}"
-    epoch = 0.5 * (recs[0]["start"] + recs[-1]["stop"]) if recs else float(np.mean(prep["time"]))
+    epoch = 0.5 * (recs[0]["start"] + recs[-1]["stop"]) if recs else float(np.mean(prep.time))
     if noise_psd is not None:
         f_in, S_in = (np.asarray(v, float) for v in noise_psd)
-        g = flt.cascade_response(prep["sos"], np.maximum(f_in, 1e-9), prep["fs"], prep["zero_phase"])
-        prep["noise_psd_fallback"] = (f_in, S_in * (np.abs(g) ** 2)[:, None])
+        g = flt.cascade_response(prep.sos, np.maximum(f_in, 1e-9), prep.fs, prep.zero_phase)
+        prep = prep.but(noise_psd_fallback=(f_in, S_in * (np.abs(g) ** 2)[:, None]))
     ec = estimate_config(cfg)
-    prep["steps"] = detect_transitions(prep, cfg) if str(ec["step_action"]).lower() != "none" else []
-    acc = solve(prep, prep["lin_f"], prep["omega_dot_f"], prep["products_f"], recs, cfg, residual_test=True)
-    acc["pulses"] = [[a, b] for a, b in prep["pulses"]]
+    prep = prep.but(steps=detect_transitions(prep, cfg) if str(ec["step_action"]).lower() != "none" else [])
+    acc = solve(prep, prep.lin_f, prep.omega_dot_f, prep.products_f, recs, cfg, residual_test=True)
+    acc["pulses"] = [[a, b] for a, b in prep.pulses]
     attrs = getattr(prepared, "attrs", None) or {}
     if "pulse_check" in attrs:
         # the thruster source (THR1B activations or the ACC detector) and their cross-check
@@ -126,7 +126,7 @@ def solve_event(prepared, windows, cfg: dict, sca_ds=None, event_id: str | None 
     prep_sca = prep
     fitted = acc.pop("_nuisance_fit_f", None)
     if fitted is not None:
-        prep_sca = dict(prep, lin_f=prep["lin_f"] - fitted, steps=[])
+        prep_sca = prep.but(lin_f=prep.lin_f - fitted, steps=[])
     nonstat = {d["start"] for d in acc.get("windows_dropped", [])
                if "non-stationary" in d.get("reason", "") or "eclipse" in d.get("reason", "")}
     recs_sca = [w for w in recs if w["start"] not in nonstat]

@@ -14,6 +14,7 @@ import numpy as np
 from cmoffset.estimator import filters as flt
 from cmoffset.frames import AXES, srf_from_af_matrix
 from cmoffset.estimator.prepare import (
+    PreparedEvent,
     estimate_config,
     noise_runs,
     select_windows,
@@ -24,7 +25,7 @@ from cmoffset.attitude.rates import sca_config
 log = logging.getLogger(__name__)
 
 
-def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> dict:
+def convention_check(prep: PreparedEvent, wd_sca_f, var_sca_noise, recs, cfg: dict) -> dict:
     """Frames and signs checked on the data: the ACC angular channels against SCA1B.
 
     Over the windows' usable samples, per AF axis a: the in-band gain g_a = Σ x y / Σ y² (ACC ω̇ x
@@ -51,7 +52,7 @@ def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> di
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared event (:func:`cmoffset.estimator.prepare.prepared_view`): ``omega_dot_f`` (the ACC's
         band-passed ω̇, rad/s², AF), masks, segments, sos, fs.
     wd_sca_f : ndarray, shape (time, 3)
@@ -74,21 +75,21 @@ def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> di
     """
     sc = sca_config(cfg)
     ec = estimate_config(cfg)
-    fs = prep["fs"]
-    t = prep["time"]
+    fs = prep.fs
+    t = prep.time
     R = srf_from_af_matrix(cfg.get("af_to_srf"))
     used, _, _ = select_windows(prep, recs, cfg)
     sel = np.zeros(t.size, bool)
     for w, sl, valid in used:
         sel[sl] |= valid
-    sel &= np.all(np.isfinite(wd_sca_f), axis=1) & np.all(np.isfinite(prep["omega_dot_f"]), axis=1)
+    sel &= np.all(np.isfinite(wd_sca_f), axis=1) & np.all(np.isfinite(prep.omega_dot_f), axis=1)
     out = {"max_lag_s": float(sc["max_lag_s"]), "min_correlation": float(sc["min_correlation"]),
            "per_axis": [], "mismatch": []}
     if sel.sum() < 100:
         out["mismatch"] = []
         out["note"] = "too few samples for the convention check"
         return out
-    x = prep["omega_dot_f"][sel]
+    x = prep.omega_dot_f[sel]
     y = wd_sca_f[sel]
     max_lag = float(sc["max_lag_s"])
     lag = time_lag(x, y, fs, max_lag)
@@ -99,7 +100,7 @@ def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> di
         out["mismatch"].append(f"ACC/SCA1B angular cross-correlation peaks at the search limit "
                                f"({lag:+.1f} s of ±{max_lag:g} s): a sign or axis error")
     runs = noise_runs(prep, recs, float(ec["guard_s"]))
-    xs = np.concatenate([prep["omega_dot_f"][r] for r in runs]) if runs else np.zeros((0, 3))
+    xs = np.concatenate([prep.omega_dot_f[r] for r in runs]) if runs else np.zeros((0, 3))
     N_x = np.nanvar(xs, axis=0) if xs.shape[0] > 100 else np.full(3, np.nan)
     if var_sca_noise is None:
         ys = np.concatenate([wd_sca_f[r] for r in runs]) if runs else np.zeros((0, 3))
@@ -107,7 +108,7 @@ def convention_check(prep: dict, wd_sca_f, var_sca_noise, recs, cfg: dict) -> di
     else:
         N_y = np.mean(np.asarray(var_sca_noise)[sel], axis=0)
     f = np.linspace(1e-4, fs / 2, 20000)
-    g = np.real(flt.cascade_response(prep["sos"], f, fs, zero_phase=True))
+    g = np.real(flt.cascade_response(prep.sos, f, fs, zero_phase=True))
     T = sel.sum() / fs
     nu = 2.0 * T * np.trapezoid(g**2, f) ** 2 / np.trapezoid(g**4, f)
     sd_z = 1.0 / np.sqrt(max(nu - 3.0, 1.0))

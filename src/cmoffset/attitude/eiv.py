@@ -20,6 +20,7 @@ from cmoffset.jsonable import finite as _f
 from cmoffset.jsonable import finite_list as _fl
 from cmoffset.estimator.kinematics import design_matrix
 from cmoffset.estimator.prepare import (
+    PreparedEvent,
     estimate_config,
     noise_runs,
 )
@@ -251,21 +252,21 @@ def amplitude_gls(obs, idx, d0, n_iter: int = 20):
     return d, np.linalg.inv(Hc), float(np.max(np.abs(rel)))
 
 
-def eiv_correction(sol: dict, prep: dict, *, used, recs, model: dict, pr_f, det, R, cfg: dict):
+def eiv_correction(sol: dict, prep: PreparedEvent, *, used, recs, model: dict, pr_f, det, R, cfg: dict):
     """The parametric SCA1B d and its σ: :func:`amplitude_gls` over the used windows.
 
     Per window (``used``, matched to ``recs`` / ``model`` by start time): the linear amplitudes
     (:func:`linear_amplitudes`, the ω×(ω×d) part of the model ω taken out at the least-squares d of
     ``sol``; ~1e-4 of the signal) and the attitude amplitudes (:func:`attitude_amplitudes_af`),
     under the noise PSD of the linear accelerations outside the windows (Welch,
-    ``estimate.psd_nperseg``; ``prep["noise_psd_fallback"]`` when the data outside are too short).
+    ``estimate.psd_nperseg``; ``prep.noise_psd_fallback`` when the data outside are too short).
     Everything after ``prep`` is keyword-only.
 
     Parameters
     ----------
     sol : dict
         The time-domain least-squares solution (:func:`cmoffset.estimator.solution.solve`); updated in place.
-    prep : dict
+    prep : PreparedEvent
         The prepared event (:func:`cmoffset.estimator.prepare.prepared_view`).
     used : list of tuple
         (record, slice, valid) of the windows in the solution (:func:`cmoffset.estimator.prepare.select_windows`).
@@ -296,12 +297,12 @@ def eiv_correction(sol: dict, prep: dict, *, used, recs, model: dict, pr_f, det,
         ``weighting``.
     """
     ec = estimate_config(cfg)
-    fs = prep["fs"]
+    fs = prep.fs
     idx = np.nonzero(det)[0]
     runs = noise_runs(prep, recs, float(ec["guard_s"]))
-    f_psd, S_psd, _ = noise.psd_from_runs(prep["lin_f"], runs, fs, int(ec["psd_nperseg"]))
-    if S_psd is None and prep.get("noise_psd_fallback") is not None:
-        f_psd, S_psd = prep["noise_psd_fallback"]
+    f_psd, S_psd, _ = noise.psd_from_runs(prep.lin_f, runs, fs, int(ec["psd_nperseg"]))
+    if S_psd is None and prep.noise_psd_fallback is not None:
+        f_psd, S_psd = prep.noise_psd_fallback
     if S_psd is None:
         return None, None
     d_ls = np.nan_to_num(np.array([np.nan if v is None else v for v in sol["d_af_um"]], float) * 1e-6)
@@ -310,7 +311,7 @@ def eiv_correction(sol: dict, prep: dict, *, used, recs, model: dict, pr_f, det,
     obs = []
     for w, sl, valid in used:
         k = where[w["start"]]
-        c, E = linear_amplitudes(prep["lin_f"], model["basis_f"][k], sl, valid, (f_psd, S_psd), fs, q_lin)
+        c, E = linear_amplitudes(prep.lin_f, model["basis_f"][k], sl, valid, (f_psd, S_psd), fs, q_lin)
         y, C = attitude_amplitudes_af(model["fits"][k], R)
         obs.append({"c": c, "E": E, "y": y, "C": C})
     try:
@@ -357,7 +358,7 @@ def _joint_system(prep, used, recs, model, pr_f, d, alpha, R, idx, psd, band):
     at (d, α): regressors [A(α), -(b_k r_i) × d], residuals l - A(α) d."""
 
     f_psd, S_psd = psd
-    fs = prep["fs"]
+    fs = prep.fs
     m = idx.size
     K = alpha.size
     F = np.zeros((m + K, m + K))
@@ -370,7 +371,7 @@ def _joint_system(prep, used, recs, model, pr_f, d, alpha, R, idx, psd, band):
         for wi, B in shapes:
             wd += (B @ alpha[6 * wi: 6 * wi + 6].reshape(3, 2).T) @ R
         A = design_matrix(None, wd, np.nan_to_num(pr_f[sl]))
-        e = np.nan_to_num(prep["lin_f"][sl]) - np.einsum("kaj,j->ka", A, d)
+        e = np.nan_to_num(prep.lin_f[sl]) - np.einsum("kaj,j->ka", A, d)
         X = np.zeros((n, 3, m + K))
         X[:, :, :m] = A[:, :, idx]
         for wi, B in shapes:
@@ -398,7 +399,7 @@ def joint_crb(prep, used, recs, model, pr_f, d_af, det, R, cfg):
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared event (:func:`cmoffset.estimator.prepare.prepared_view`).
     used : list of tuple
         (record, slice, valid) of the windows in the solution (:func:`cmoffset.estimator.prepare.select_windows`).
@@ -424,18 +425,18 @@ def joint_crb(prep, used, recs, model, pr_f, d_af, det, R, cfg):
         noise PSD or the information matrix is singular.
     """
     ec = estimate_config(cfg)
-    fs = prep["fs"]
+    fs = prep.fs
     idx = np.nonzero(det)[0]
     runs = noise_runs(prep, recs, float(ec["guard_s"]))
-    f_psd, S_psd, _ = noise.psd_from_runs(prep["lin_f"], runs, fs, int(ec["psd_nperseg"]))
-    if S_psd is None and prep.get("noise_psd_fallback") is not None:
-        f_psd, S_psd = prep["noise_psd_fallback"]
+    f_psd, S_psd, _ = noise.psd_from_runs(prep.lin_f, runs, fs, int(ec["psd_nperseg"]))
+    if S_psd is None and prep.noise_psd_fallback is not None:
+        f_psd, S_psd = prep.noise_psd_fallback
     if S_psd is None:
         return None
     gain_min = float(ec["crb_min_gain"])
 
     def band(f):
-        g = np.abs(flt.cascade_response(prep["sos"], np.maximum(f, 1e-6), fs, zero_phase=True))
+        g = np.abs(flt.cascade_response(prep.sos, np.maximum(f, 1e-6), fs, zero_phase=True))
         return g >= gain_min
 
     alpha_hat = np.concatenate([f["amp"].ravel() for f in model["fits"]])

@@ -20,8 +20,8 @@ from cmoffset.frames import srf_from_af_matrix
 from cmoffset.jsonable import finite_list as _fl
 from cmoffset.estimator.kinematics import angular_rate, omega_products
 from cmoffset.estimator.prepare import (
+    PreparedEvent,
     select_windows,
-    window_records,
 )
 from cmoffset.estimator.solution import solve
 from cmoffset.estimator.signal_model import square_wave_attitude_basis, square_wave_torque_basis
@@ -156,7 +156,7 @@ def sca_time_lag(sca_ds, recs, cfg: dict, step_s: float = 0.05) -> float:
     return float(fine[i])
 
 
-def parametric_model(prep: dict, sca_ds, recs, cfg: dict, lag_s: float = 0.0) -> dict:
+def parametric_model(prep: PreparedEvent, sca_ds, recs, cfg: dict, lag_s: float = 0.0) -> dict:
     """ω̇ of every sub-manoeuvre from the SCA1B attitude alone (square-wave model), and its basis.
 
     Per window: :func:`fit_window_attitude` (SRF) on the SCA1B epochs shifted onto the ACC's time
@@ -166,7 +166,7 @@ def parametric_model(prep: dict, sca_ds, recs, cfg: dict, lag_s: float = 0.0) ->
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared event (:func:`cmoffset.estimator.prepare.prepared_view`): time, segments, sos, zero_phase.
     sca_ds : xarray.Dataset
         SCA1B quaternions (:func:`cmoffset.io.read_sca1b`).
@@ -193,7 +193,7 @@ def parametric_model(prep: dict, sca_ds, recs, cfg: dict, lag_s: float = 0.0) ->
     sc = sca_config(cfg)
     period = float(with_defaults(cfg, "windows")["period_s"])
     R = srf_from_af_matrix(cfg.get("af_to_srf"))
-    t = prep["time"]
+    t = prep.time
     t_sca, theta = integrated_body_rate(sca_ds)
     t_sca = t_sca - lag_s  # on the ACC's time scale
     wd = np.zeros((t.size, 3))
@@ -205,12 +205,12 @@ def parametric_model(prep: dict, sca_ds, recs, cfg: dict, lag_s: float = 0.0) ->
         hi = int(np.searchsorted(t, w["stop"], "left"))
         B = np.zeros((t.size, 2))
         B[lo:hi] = square_wave_torque_basis(t[lo:hi], w["start"], w["stop"], period)
-        basis_f.append(flt.filter_segments(B, prep["segments"], prep["sos"], fc["detrend"], prep["zero_phase"]))
+        basis_f.append(flt.filter_segments(B, prep.segments, prep.sos, fc["detrend"], prep.zero_phase))
         wd[lo:hi] += (B[lo:hi] @ f["amp"].T) @ R  # SRF ω̇ (n, 3) -> AF: v_AF = v_SRF R
     return {"omega_dot_af": wd, "basis_f": basis_f, "fits": fits, "R": R}
 
 
-def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
+def parametric_solution(prep: PreparedEvent, sca_ds, windows, cfg: dict) -> dict:
     """SCA1B solution from a per-window square-wave attitude model (:func:`parametric_model`).
 
     Uses the SCA1B attitude, the window timing (windows.csv) and the ACC linear accelerations;
@@ -225,12 +225,12 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared event (:func:`cmoffset.estimator.prepare.prepared_view`).
     sca_ds : xarray.Dataset
         SCA1B quaternions (:func:`cmoffset.io.read_sca1b`).
-    windows : pandas.DataFrame or list of dict
-        The sub-manoeuvres (:func:`cmoffset.estimator.prepare.window_records`).
+    windows : list of dict
+        The sub-manoeuvres as records (:func:`cmoffset.estimator.prepare.window_records`).
     cfg : dict
         The configuration (``sca1b``, ``estimate``, ``filters``, ``windows``, ``af_to_srf``).
 
@@ -251,9 +251,9 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
         windows the SCA1B fit could not
         take. The ACC-only bound is the acc solution's ``crb_srf_um``.
     """
-    recs = window_records(windows)
+    recs = windows
     fc = flt.filter_config(cfg)
-    fs = prep["fs"]
+    fs = prep.fs
     lag = sca_time_lag(sca_ds, recs, cfg)
     ok_recs, bad_recs = [], []
     t_sca, theta = integrated_body_rate(sca_ds)
@@ -267,12 +267,12 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     model = parametric_model(prep, sca_ds, ok_recs, cfg, lag_s=lag)
     R = model["R"]
     wd = model["omega_dot_af"]
-    wd_f = flt.filter_segments(wd, prep["segments"], prep["sos"], fc["detrend"], prep["zero_phase"])
+    wd_f = flt.filter_segments(wd, prep.segments, prep.sos, fc["detrend"], prep.zero_phase)
     om = np.zeros_like(wd_f)
-    for seg in prep["segments"]:
+    for seg in prep.segments:
         om[seg] = angular_rate(np.nan_to_num(wd_f[seg]), fs)
-    pr_f = flt.filter_segments(omega_products(om), prep["segments"], prep["sos"], fc["detrend"], prep["zero_phase"])
-    sol = solve(prep, prep["lin_f"], wd_f, pr_f, ok_recs, cfg)
+    pr_f = flt.filter_segments(omega_products(om), prep.segments, prep.sos, fc["detrend"], prep.zero_phase)
+    sol = solve(prep, prep.lin_f, wd_f, pr_f, ok_recs, cfg)
     sol.pop("_nuisance_fit_f", None)
     sol["windows_dropped"] = sol.get("windows_dropped", []) + bad_recs
     sol["time_lag_s"] = float(lag)
@@ -305,7 +305,7 @@ def parametric_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
             sol["crb_srf_um"] = _fl(cj)
             sigma_raised_to_joint_crb(sol)
     # noise of the model ω̇ per AF axis at the observations: Σ_i R_ia² Bf C_wi Bfᵀ
-    var_model = np.zeros((prep["time"].size, 3))
+    var_model = np.zeros((prep.time.size, 3))
     for wi, f in enumerate(model["fits"]):
         Bf = np.nan_to_num(model["basis_f"][wi])
         for i in range(3):

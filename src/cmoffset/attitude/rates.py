@@ -19,6 +19,7 @@ from cmoffset.config import with_defaults
 from cmoffset.frames import AXES, srf_from_af_matrix
 from cmoffset.estimator.kinematics import omega_products
 from cmoffset.estimator.prepare import (
+    PreparedEvent,
     prepared_view,
 )
 from cmoffset.attitude.quaternions import rates_at, time_lag
@@ -74,7 +75,7 @@ def sca1b_rates_af(sca_ds, time_acc, cfg: dict, lag_s: float = 0.0):
     return om @ R, omd @ R  # v_AF = Rᵀ v_SRF, row-wise
 
 
-def filtered_sca1b_rates(prep: dict, sca_ds, cfg: dict, lag_s: float):
+def filtered_sca1b_rates(prep: PreparedEvent, sca_ds, cfg: dict, lag_s: float):
     """The SCA1B ω̇ and ω products in AF on the ACC epochs, band-passed like the ACC.
 
     :func:`sca1b_rates_af` at the prepared event's epochs (SCA time = ACC time - ``lag_s``),
@@ -83,7 +84,7 @@ def filtered_sca1b_rates(prep: dict, sca_ds, cfg: dict, lag_s: float):
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared event (:func:`cmoffset.estimator.prepare.prepared_view`): ``time``,
         ``segments``, ``sos``, ``zero_phase``.
     sca_ds : xarray.Dataset
@@ -103,12 +104,12 @@ def filtered_sca1b_rates(prep: dict, sca_ds, cfg: dict, lag_s: float):
         Where SCA1B gives a rate.
     """
     fc = flt.filter_config(cfg)
-    om, omd = sca1b_rates_af(sca_ds, prep["time"], cfg, lag_s)
+    om, omd = sca1b_rates_af(sca_ds, prep.time, cfg, lag_s)
     ok = np.all(np.isfinite(omd), axis=1)
     omd0 = np.where(ok[:, None], omd, 0.0)
     om0 = np.where(ok[:, None], om, 0.0)
-    wd_f = flt.filter_segments(omd0, prep["segments"], prep["sos"], fc["detrend"], prep["zero_phase"])
-    pr_f = flt.filter_segments(omega_products(om0), prep["segments"], prep["sos"], fc["detrend"], prep["zero_phase"])
+    wd_f = flt.filter_segments(omd0, prep.segments, prep.sos, fc["detrend"], prep.zero_phase)
+    pr_f = flt.filter_segments(omega_products(om0), prep.segments, prep.sos, fc["detrend"], prep.zero_phase)
     return wd_f, pr_f, ok
 
 
@@ -155,12 +156,12 @@ def sca1b_angular_acceleration_af(sca_ds, prepared, cfg: dict, times=None) -> xr
     """
     prep = prepared_view(prepared)
     wd0, _, ok = filtered_sca1b_rates(prep, sca_ds, cfg, 0.0)
-    sel = ok & ~prep["bad"]
+    sel = ok & ~prep.bad
     max_lag = float(sca_config(cfg)["max_lag_s"])
-    lag = time_lag(prep["omega_dot_f"][sel], wd0[sel], prep["fs"], max_lag) if sel.sum() > 100 else 0.0
+    lag = time_lag(prep.omega_dot_f[sel], wd0[sel], prep.fs, max_lag) if sel.sum() > 100 else 0.0
     wd_f, _, ok = filtered_sca1b_rates(prep, sca_ds, cfg, -lag)
     wd_f[~ok] = np.nan
-    da = xr.DataArray(wd_f, dims=("time", "axis"), coords={"time": prep["time"], "axis": list(AXES)},
+    da = xr.DataArray(wd_f, dims=("time", "axis"), coords={"time": prep.time, "axis": list(AXES)},
                       attrs={"units": "rad/s2", "frame": "AF", "time_lag_s": lag, "source": "SCA1B"})
     if times is not None:
         da = da.sel(time=np.asarray(times, float), method="nearest")

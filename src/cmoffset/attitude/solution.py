@@ -14,6 +14,7 @@ import numpy as np
 
 from cmoffset.config import with_defaults
 from cmoffset.estimator.prepare import (
+    PreparedEvent,
     estimate_config,
     window_records,
 )
@@ -26,7 +27,7 @@ from cmoffset.attitude.rates import differencing_gain, filtered_sca1b_rates, sca
 log = logging.getLogger(__name__)
 
 
-def sca1b_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
+def sca1b_solution(prep: PreparedEvent, sca_ds, windows, cfg: dict) -> dict:
     """The attitude-based solution (paper §2.2): SCA1B ω̇ with the ACC linear accelerations.
 
     ``sca1b.method`` chooses the estimator: ``parametric`` (default;
@@ -38,7 +39,7 @@ def sca1b_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared event (:func:`cmoffset.estimator.prepare.prepared_view`): time, lin_f (m/s², AF), masks,
         segments, fs, sos; optionally ``steps`` and ``noise_psd_fallback``.
     sca_ds : xarray.Dataset
@@ -56,11 +57,11 @@ def sca1b_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
         chosen method.
     """
     if str(sca_config(cfg)["method"]).lower() == "differenced":
-        return differenced_solution(prep, sca_ds, windows, cfg)
-    return parametric_solution(prep, sca_ds, windows, cfg)
+        return differenced_solution(prep, sca_ds, window_records(windows), cfg)
+    return parametric_solution(prep, sca_ds, window_records(windows), cfg)
 
 
-def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
+def differenced_solution(prep: PreparedEvent, sca_ds, windows, cfg: dict) -> dict:
     """SCA1B solution from the rates of 1 s quaternion differences (eq. 6).
 
     ω and ω̇ from :func:`cmoffset.attitude.quaternions.rates_at` (splined to the ACC's 10 Hz
@@ -75,12 +76,12 @@ def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared event (:func:`cmoffset.estimator.prepare.prepared_view`).
     sca_ds : xarray.Dataset
         SCA1B quaternions (:func:`cmoffset.io.read_sca1b`).
-    windows : pandas.DataFrame or list of dict
-        The sub-manoeuvres (:func:`cmoffset.estimator.prepare.window_records`).
+    windows : list of dict
+        The sub-manoeuvres as records (:func:`cmoffset.estimator.prepare.window_records`).
     cfg : dict
         The configuration (``sca1b``, ``estimate``, ``filters``, ``windows``, ``af_to_srf``).
 
@@ -91,9 +92,9 @@ def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
         ``method`` ("differenced"), ``differencing_gain`` and ``convention_check``
         (:func:`cmoffset.attitude.conventions.convention_check`).
     """
-    recs = window_records(windows)
-    fs = prep["fs"]
-    t = prep["time"]
+    recs = windows
+    fs = prep.fs
+    t = prep.time
     max_lag = float(sca_config(cfg)["max_lag_s"])
     period = float(with_defaults(cfg, "windows")["period_s"])
     dt_sca = float(np.median(np.diff(np.asarray(sca_ds["time"].values, float))))
@@ -102,20 +103,20 @@ def differenced_solution(prep: dict, sca_ds, windows, cfg: dict) -> dict:
     inwin = np.zeros(t.size, bool)
     for w in recs:
         inwin |= (t >= w["start"]) & (t < w["stop"])
-    sel = inwin & ok0 & ~prep["bad"]
-    lag = time_lag(prep["omega_dot_f"][sel], wd0[sel], fs, max_lag) if sel.sum() > 100 else 0.0
+    sel = inwin & ok0 & ~prep.bad
+    lag = time_lag(prep.omega_dot_f[sel], wd0[sel], fs, max_lag) if sel.sum() > 100 else 0.0
     # y(t) = x(t - lag): SCA ω̇ lags the ACC's by `lag`; shift the SCA series back
     wd_f, pr_f, ok = filtered_sca1b_rates(prep, sca_ds, cfg, -lag)
     wd_f, pr_f = wd_f / gain, pr_f / gain**2
     guard = float(estimate_config(cfg)["guard_s"])
     # SCA1B coverage gaps: mask them and the filter transients around them
-    bad = prep["bad"] | ~ok
+    bad = prep.bad | ~ok
     if (~ok).any():
         from scipy import ndimage
 
         bad = bad | ndimage.binary_dilation(~ok, np.ones(2 * int(guard * fs) + 1, bool))
-    prep2 = dict(prep, bad=bad)
-    sol = solve(prep2, prep["lin_f"], wd_f, pr_f, recs, cfg)
+    prep2 = prep.but(bad=bad)
+    sol = solve(prep2, prep.lin_f, wd_f, pr_f, recs, cfg)
     sol.pop("_nuisance_fit_f", None)
     sol["time_lag_s"] = float(lag)
     sol["method"] = "differenced"

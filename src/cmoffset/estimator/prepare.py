@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import xarray as xr
@@ -363,26 +364,94 @@ def prepare_event(acc_ds, windows, cfg: dict, thruster_intervals=None, pulses=No
     return ds
 
 
-def prepared_view(prepared) -> dict:
+@dataclass(frozen=True)
+class PreparedEvent:
+    """A prepared event as the solutions use it: the filtered arrays, the masks, the filter and
+    the noise model, in AF and GPS time (:func:`prepared_view` of :func:`prepare_event`'s Dataset).
+
+    Parameters
+    ----------
+    time : ndarray, shape (n,)
+        GPS seconds past J2000.
+    lin_f, omega_dot_f, omega : ndarray, shape (n, 3)
+        Band-passed linear accelerations (m/s²), band-passed angular accelerations (rad/s²) and
+        the angular rate integrated from them (rad/s).
+    products_f : ndarray, shape (n, 6)
+        The band-passed products ω_iω_j (rad²/s², :data:`cmoffset.estimator.kinematics.PRODUCTS`).
+    bad, bridged, pulse : ndarray of bool, shape (n,)
+        Samples not to use (bridged, pulse, filter edge ± guard), bridged gaps, thruster pulses.
+    segments : list of slice
+        The contiguous stretches the cascade filtered one by one.
+    pulses : list of tuple of float
+        (start, stop) GPS s of each pulse.
+    fs : float
+        Sampling rate (Hz).
+    sos : ndarray, shape (n_sections, 6)
+        The cascade's second-order sections.
+    zero_phase : bool
+        Forward-backward filtering.
+    delay_s : float
+        The cascade's group delay at the manoeuvre line (s; 0 with zero phase).
+    lin_raw, ang_raw : ndarray, shape (n, 3)
+        Linear (m/s²) and angular (rad/s²) accelerations, gaps bridged, not filtered.
+    steps : list of dict
+        The steps of the linear accelerations the solution models (``detect_transitions``);
+        empty until found.
+    noise_psd_fallback : tuple of ndarray or None
+        (f_hz, S (f, 3)) of the filtered linear accelerations, for the Cramér–Rao bound where the
+        data outside the windows are too short for a Welch estimate; None: none given.
+    """
+
+    time: np.ndarray
+    lin_f: np.ndarray
+    omega_dot_f: np.ndarray
+    omega: np.ndarray
+    products_f: np.ndarray
+    bad: np.ndarray
+    bridged: np.ndarray
+    pulse: np.ndarray
+    segments: list
+    pulses: list
+    fs: float
+    sos: np.ndarray
+    zero_phase: bool
+    delay_s: float
+    lin_raw: np.ndarray
+    ang_raw: np.ndarray
+    steps: list = field(default_factory=list)
+    noise_psd_fallback: tuple | None = None
+
+    def but(self, **changes) -> "PreparedEvent":
+        """The same event with ``changes`` (e.g. other masks, or the steps found).
+
+        Parameters
+        ----------
+        **changes
+            Fields and their new values.
+
+        Returns
+        -------
+        PreparedEvent
+            A new event; this one is unchanged.
+        """
+        return replace(self, **changes)
+
+
+def prepared_view(prepared) -> PreparedEvent:
     """The arrays of a prepared event as the solutions use them.
 
     Parameters
     ----------
-    prepared : xarray.Dataset or dict
-        A prepared event (:func:`prepare_event`, or filtered.nc read back); a dict is returned
-        unchanged.
+    prepared : xarray.Dataset or PreparedEvent
+        A prepared event (:func:`prepare_event`, or filtered.nc read back); a PreparedEvent is
+        returned unchanged.
 
     Returns
     -------
-    dict
-        ``time`` (n,) GPS s; ``lin_f`` (n, 3) m/s², ``omega_dot_f`` (n, 3) rad/s², ``omega``
-        (n, 3) rad/s and ``products_f`` (n, 6) rad²/s², all in AF; the flags ``bad``,
-        ``bridged``, ``pulse`` (n,) bool; ``segments`` (list of slice, from the ``segment`` ids);
-        ``pulses`` (list of (start, stop) GPS s); ``fs`` (Hz); ``sos`` (n_sections, 6);
-        ``zero_phase`` (bool); ``delay_s`` (s); ``lin_raw`` (n, 3) m/s² and ``ang_raw`` (n, 3)
-        rad/s² (gaps bridged, not filtered).
+    PreparedEvent
+        Its arrays, masks and filter, in AF.
     """
-    if isinstance(prepared, dict):
+    if isinstance(prepared, PreparedEvent):
         return prepared
     ds = prepared.transpose("time", "axis", "product")
     if "axis" in ds.coords:
@@ -400,19 +469,21 @@ def prepared_view(prepared) -> dict:
     def arr(name):
         return np.asarray(ds[name].values, float)
 
-    return {"time": t, "lin_f": arr("lin_acc_filtered"), "omega_dot_f": arr("ang_acc_filtered"),
-            "omega": arr("omega"), "products_f": arr("omega_products_filtered"),
-            "bad": np.asarray(ds["bad"].values).astype(bool), "bridged": np.asarray(ds["bridged"].values).astype(bool),
-            "pulse": pulse, "segments": segments, "pulses": flt.pulse_intervals(t, pulse),
-            "fs": float(ds.attrs["sampling_hz"]), "sos": np.asarray(ds.attrs["sos"], float).reshape(-1, 6),
-            "zero_phase": bool(int(ds.attrs["zero_phase"])), "delay_s": float(ds.attrs["delay_s"]),
-            "lin_raw": arr("lin_acc"), "ang_raw": arr("ang_acc")}
+    return PreparedEvent(time=t, lin_f=arr("lin_acc_filtered"), omega_dot_f=arr("ang_acc_filtered"),
+                         omega=arr("omega"), products_f=arr("omega_products_filtered"),
+                         bad=np.asarray(ds["bad"].values).astype(bool),
+                         bridged=np.asarray(ds["bridged"].values).astype(bool),
+                         pulse=pulse, segments=segments, pulses=flt.pulse_intervals(t, pulse),
+                         fs=float(ds.attrs["sampling_hz"]), sos=np.asarray(ds.attrs["sos"], float).reshape(-1, 6),
+                         zero_phase=bool(int(ds.attrs["zero_phase"])), delay_s=float(ds.attrs["delay_s"]),
+                         lin_raw=arr("lin_acc"), ang_raw=arr("ang_acc"))
 
-def select_windows(prep: dict, windows, cfg: dict):
+
+def select_windows(prep: PreparedEvent, windows, cfg: dict):
     """Per window: its sample slice and usable mask, or a drop reason; notes on masked samples.
 
     A causal filter delays the manoeuvre's response by its group delay at f0: the samples are
-    taken from the window shifted by ``prep["delay_s"]`` (zero phase: no shift). A window is
+    taken from the window shifted by ``prep.delay_s`` (zero phase: no shift). A window is
     dropped when it has fewer than 2 samples, when a thruster pulse lies within
     ``estimate.guard_s`` of it and ``estimate.pulse_action`` is drop, or when its usable
     fraction of the nominal (stop - start) fs samples is below
@@ -420,10 +491,10 @@ def select_windows(prep: dict, windows, cfg: dict):
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared arrays (:func:`prepared_view`).
-    windows : pandas.DataFrame or iterable of dict
-        The sub-manoeuvres (:func:`window_records`).
+    windows : list of dict
+        The sub-manoeuvres as records (:func:`window_records`).
     cfg : dict
         The configuration (the ``estimate`` section).
 
@@ -443,22 +514,22 @@ def select_windows(prep: dict, windows, cfg: dict):
         From :func:`estimate_config`, for an invalid ``estimate`` section.
     """
     ec = estimate_config(cfg)
-    t = prep["time"]
+    t = prep.time
     guard = float(ec["guard_s"])
     used, dropped, masked = [], [], []
     # a causal filter delays the manoeuvre's response by its group delay at f0: take the
     # observations from the delayed stretch (zero phase: no shift)
-    shift = prep.get("delay_s", 0.0)
-    for w in window_records(windows):
+    shift = prep.delay_s
+    for w in windows:
         i0 = int(np.searchsorted(t, w["start"] + shift, "left"))
         i1 = int(np.searchsorted(t, w["stop"] + shift, "left"))
-        n_nom = int(round((w["stop"] - w["start"]) * prep["fs"]))
+        n_nom = int(round((w["stop"] - w["start"]) * prep.fs))
         if i1 - i0 < 2:
             dropped.append({**w, "reason": "no ACC1A data in the window"})
             continue
         sl = slice(i0, i1)
-        valid = ~prep["bad"][sl] & np.all(np.isfinite(prep["lin_f"][sl]), axis=1)
-        feed = [p for p in prep["pulses"] if p[1] >= w["start"] - guard and p[0] <= w["stop"] + guard]
+        valid = ~prep.bad[sl] & np.all(np.isfinite(prep.lin_f[sl]), axis=1)
+        feed = [p for p in prep.pulses if p[1] >= w["start"] - guard and p[0] <= w["stop"] + guard]
         if feed and str(ec["pulse_action"]).lower() == "drop":
             dropped.append({**w, "reason": f"{len(feed)} thruster pulse(s) within ±{guard:g} s "
                                            f"(first at {feed[0][0]:.1f} s), estimate.pulse_action=drop"})
@@ -466,11 +537,11 @@ def select_windows(prep: dict, windows, cfg: dict):
         frac = valid.sum() / max(n_nom, 1)
         if frac < float(ec["min_window_fraction"]):
             why = []
-            if prep["bridged"][sl].any():
+            if prep.bridged[sl].any():
                 why.append("bridged gap samples")
-            if (prep["bad"][sl] & ~prep["bridged"][sl] & ~prep["pulse"][sl]).any():
+            if (prep.bad[sl] & ~prep.bridged[sl] & ~prep.pulse[sl]).any():
                 why.append(f"filter transients of a data gap within {guard:g} s")
-            if prep["pulse"][sl].any():
+            if prep.pulse[sl].any():
                 why.append("thruster pulses")
             if i1 - i0 < n_nom * float(ec["min_window_fraction"]):
                 why.append("missing data")
@@ -610,7 +681,7 @@ def fit_transition(t, x, t_peak: float, half_s: float, noise_sd) -> dict:
         t0, tau, c = cand
     return {"t0": float(t0), "duration_s": float(tau), "amp_af_m_s2": np.asarray(c, float)}
 
-def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
+def detect_transitions(prep: PreparedEvent, cfg: dict) -> list[dict]:
     """Steps or ramps of the raw linear accelerations (eclipse entry/exit).
 
     SRP changes by a few 1e-8 m/s² within ~10 s at an eclipse transition. The search runs on
@@ -627,7 +698,7 @@ def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared arrays (:func:`prepared_view`).
     cfg : dict
         The configuration (``estimate``, ``filters``, ``windows.period_s``).
@@ -636,7 +707,7 @@ def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
     -------
     list of dict
         Sorted by ``t0``: the fit of :func:`fit_transition` with ``z`` (the statistic at the
-        peak) and ``shape_f`` (n,), the band-passed unit transition on ``prep["time"]``.
+        peak) and ``shape_f`` (n,), the band-passed unit transition on ``prep.time``.
 
     Raises
     ------
@@ -646,11 +717,11 @@ def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
     """
     ec = estimate_config(cfg)
     fc = flt.filter_config(cfg)
-    fs = prep["fs"]
-    t = prep["time"]
-    lin = np.array(prep["lin_raw"], float)  # gaps bridged linearly, pulses not
-    if prep["pulse"].any():
-        lin = flt.bridge_flagged(lin, prep["pulse"], prep["segments"])
+    fs = prep.fs
+    t = prep.time
+    lin = np.array(prep.lin_raw, float)  # gaps bridged linearly, pulses not
+    if prep.pulse.any():
+        lin = flt.bridge_flagged(lin, prep.pulse, prep.segments)
     half = int(round(float(ec["step_window_s"]) * fs))
     k = step_kernel(half)
     # the search runs below f_lp = 1 / (4 T) (21 mHz for the 12 s square wave): the sub-
@@ -661,7 +732,7 @@ def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
     period = float(with_defaults(cfg, "windows")["period_s"])
     lp = butter(4, 1.0 / (4.0 * period), btype="lowpass", output="sos", fs=fs)
     out = []
-    for seg in prep["segments"]:
+    for seg in prep.segments:
         n = seg.stop - seg.start
         if n < 4 * half:
             continue
@@ -682,8 +753,8 @@ def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
             fit = fit_transition(tt, x, float(tt[i]), float(ec["step_window_s"]), noise_sd)
             g = transition_shape(t, fit["t0"], fit["duration_s"])
             g_f = np.zeros(t.size)
-            g_f[seg] = flt.filter_segments(g[seg][:, None], [slice(0, n)], prep["sos"], fc["detrend"],
-                                           prep["zero_phase"])[:, 0]
+            g_f[seg] = flt.filter_segments(g[seg][:, None], [slice(0, n)], prep.sos, fc["detrend"],
+                                           prep.zero_phase)[:, 0]
             out.append({**fit, "z": float(z[i]), "shape_f": g_f})
             cand = cand[np.abs(cand - i) > 2 * half]
     if out:
@@ -695,16 +766,16 @@ def noise_runs(prep, windows, guard):
     """Contiguous runs of good filtered samples away from all windows and steps.
 
     A sample is left out within ± ``guard`` of a window, and within ± (guard + duration) of a
-    step of the linear accelerations (``prep["steps"]``: its band-passed transient is not
+    step of the linear accelerations (``prep.steps``: its band-passed transient is not
     noise), or when it is bad or its filtered value is not finite.
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared arrays (:func:`prepared_view`), optionally with ``steps``
         (:func:`detect_transitions`).
-    windows : pandas.DataFrame or iterable of dict
-        The sub-manoeuvres (:func:`window_records`).
+    windows : list of dict
+        The sub-manoeuvres as records (:func:`window_records`).
     guard : float
         Guard (s).
 
@@ -713,14 +784,14 @@ def noise_runs(prep, windows, guard):
     list of slice
         The runs, segment by segment.
     """
-    t = prep["time"]
-    ok = ~prep["bad"] & np.all(np.isfinite(prep["lin_f"]), axis=1)
-    for w in window_records(windows):
+    t = prep.time
+    ok = ~prep.bad & np.all(np.isfinite(prep.lin_f), axis=1)
+    for w in windows:
         ok &= ~((t >= w["start"] - guard) & (t <= w["stop"] + guard))
-    for st in prep.get("steps") or []:
+    for st in prep.steps:
         ok &= ~(np.abs(t - st["t0"]) <= guard + st["duration_s"])
     runs = []
-    for seg in prep["segments"]:
+    for seg in prep.segments:
         o = ok[seg]
         if not o.any():
             continue
@@ -761,7 +832,7 @@ def noise_psd_outside_windows(prepared, windows, cfg: dict):
         The runs of samples used.
     """
     ec = estimate_config(cfg)
-    runs = noise_runs(prepared_view(prepared), windows, float(ec["guard_s"]))
+    runs = noise_runs(prepared_view(prepared), window_records(windows), float(ec["guard_s"]))
     x = np.array(prepared["lin_acc"].values, float, copy=True)
     for r in runs:
         x[r] = flt.detrend(x[r], "linear")

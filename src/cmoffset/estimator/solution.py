@@ -27,16 +27,16 @@ from cmoffset.estimator.lsq import (
     unit_weight_sigma,
     weighted_least_squares,
 )
-from cmoffset.estimator.prepare import estimate_config, noise_runs, select_windows
+from cmoffset.estimator.prepare import PreparedEvent, estimate_config, noise_runs, select_windows
 
 log = logging.getLogger(__name__)
 
 
-def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residual_test: bool = False,
+def solve(prep: PreparedEvent, lin_f, omega_dot_f, products_f, windows, cfg: dict, residual_test: bool = False,
           _drop: dict | None = None, _downweight: dict | None = None) -> dict:
     """WLS solution and its statistics for one method (acc or sca1b) on prepared data.
 
-    Non-stationary stretches: each step of the linear accelerations in ``prep["steps"]``
+    Non-stationary stretches: each step of the linear accelerations in ``prep.steps``
     (:func:`detect_transitions`) is weighed by the bias it would leave in d if ignored,
     δd = N⁻¹ Σ Aᵀ P (c g_f) over each window (c its fitted amplitude, g_f its band-passed
     shape), in units of the Cramér–Rao σ; above ``estimate.step_max_bias_sigma`` the step is a
@@ -57,14 +57,15 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared event (:func:`cmoffset.estimator.prepare.prepared_view`): ``fs`` (Hz), ``sos``, masks, ``steps``.
     lin_f, omega_dot_f : ndarray, shape (n, 3)
         Band-passed linear accelerations (m/s²) and angular accelerations (rad/s²), AF.
     products_f : ndarray, shape (n, 6)
         Band-passed angular-rate products of eq. 5 (rad²/s²).
-    windows : DataFrame
-        The sub-manoeuvre windows (:func:`cmoffset.estimator.windows.detect_windows`).
+    windows : list of dict
+        The sub-manoeuvre windows as records (:func:`cmoffset.estimator.prepare.window_records`
+        of :func:`cmoffset.estimator.windows.detect_windows`).
     cfg : dict
         The validated configuration (``estimate`` section, ``af_to_srf``).
     residual_test : bool, optional
@@ -89,7 +90,7 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
         If ``estimate.weights_af`` is not three positive weights."""
     ec = estimate_config(cfg)
     R = srf_from_af_matrix(cfg.get("af_to_srf"))
-    fs = prep["fs"]
+    fs = prep.fs
     _drop = dict(_drop or {})
     used, dropped, masked = _windows_in_use(prep, windows, cfg, _drop)
     p_diag = _axis_weights(ec)
@@ -102,7 +103,7 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
     A_all, l_all, Pk, N = _stacked_normal_equations(blocks, p_diag, _downweight)
     n_samples = A_all.shape[0]
     runs, f_psd, S_psd, n_psd_seg = _outside_noise_psd(prep, lin_f, blocks, dropped, ec)
-    band = _passband(prep["sos"], fs, float(ec["crb_min_gain"]))
+    band = _passband(prep.sos, fs, float(ec["crb_min_gain"]))
     F, lam, V, undet, r_noise, ident_basis = _identifiability(blocks, omega_dot_f, runs, f_psd, S_psd, fs,
                                                               band, N, ec)
     det_idx = np.nonzero(~undet)[0]
@@ -114,7 +115,7 @@ def solve(prep: dict, lin_f, omega_dot_f, products_f, windows, cfg: dict, residu
         out["status"] = "underdetermined: x, y, z"
         return out
     m = det_idx.size
-    transitions, nuis, win_steps, drop_now = _step_bias_tests(prep.get("steps") or [], blocks, N, F, S_psd,
+    transitions, nuis, win_steps, drop_now = _step_bias_tests(prep.steps, blocks, N, F, S_psd,
                                                               det_idx, p_diag, fs, ec)
     if drop_now:
         sol = solve(prep, lin_f, omega_dot_f, products_f, windows, cfg, residual_test, {**_drop, **drop_now},
@@ -224,9 +225,9 @@ def _outside_noise_psd(prep, lin_f, blocks, dropped, ec):
     """The noise PSD of the band-passed l outside the windows (Welch over the runs at least
     ``estimate.guard_s`` away from any window), or the given fallback PSD: (runs, f, S, n_segments)."""
     runs = noise_runs(prep, [b[0] for b in blocks] + [d for d in dropped], float(ec["guard_s"]))
-    f_psd, S_psd, n_psd_seg = noise.psd_from_runs(lin_f, runs, prep["fs"], int(ec["psd_nperseg"]))
-    if S_psd is None and prep.get("noise_psd_fallback") is not None:
-        f_psd, S_psd = prep["noise_psd_fallback"]
+    f_psd, S_psd, n_psd_seg = noise.psd_from_runs(lin_f, runs, prep.fs, int(ec["psd_nperseg"]))
+    if S_psd is None and prep.noise_psd_fallback is not None:
+        f_psd, S_psd = prep.noise_psd_fallback
         log.info("CRB from the given noise PSD (too little filtered data outside the windows)")
     return runs, f_psd, S_psd, n_psd_seg
 
@@ -572,12 +573,12 @@ def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S
 
     Parameters
     ----------
-    prep : dict
+    prep : PreparedEvent
         The prepared arrays (:func:`cmoffset.estimator.prepare.prepared_view`).
     omega_dot_f, products_f : ndarray
         The band-passed regressors (n, 3) and (n, 6) of the solution.
-    windows : iterable of dict
-        All the event's windows (:func:`cmoffset.estimator.prepare.window_records`).
+    windows : list of dict
+        All the event's windows as records (:func:`cmoffset.estimator.prepare.window_records`).
     dropped : list of dict
         The dropped windows (``start``, ``reason``).
     f_psd, S_psd : ndarray
@@ -605,28 +606,26 @@ def information_report(prep, omega_dot_f, products_f, windows, dropped, f_psd, S
         ``variance_factor_af`` (down-weighted ones) and ``share_srf`` (the window's diagonal
         information per SRF axis over that of all windows).
     """
-    from cmoffset.estimator.prepare import window_records
-
-    t = prep["time"]
-    shift = prep.get("delay_s", 0.0)
+    t = prep.time
+    shift = prep.delay_s
     why = {d["start"]: d.get("reason", "") for d in dropped}
     nuis = list(nuisance or [])
     q = 3 * len(nuis)
     per, Fs = [], []
     F_ext = np.zeros((3 + q, 3 + q))   # d (AF) and the nuisance amplitudes, all windows
-    for w in window_records(windows):
+    for w in windows:
         i0 = int(np.searchsorted(t, w["start"] + shift, "left"))
         i1 = int(np.searchsorted(t, w["stop"] + shift, "left"))
         if i1 - i0 < 2:
             F_w = np.zeros((3, 3))
         else:
             sl = slice(i0, i1)
-            valid = ~prep["bridged"][sl] & np.all(np.isfinite(prep["lin_f"][sl]), axis=1) \
+            valid = ~prep.bridged[sl] & np.all(np.isfinite(prep.lin_f[sl]), axis=1) \
                 & np.all(np.isfinite(omega_dot_f[sl]), axis=1)
             A = design_matrix(None, np.nan_to_num(omega_dot_f[sl]), np.nan_to_num(products_f[sl]))
             if q:
                 A = np.concatenate([A, np.nan_to_num(_nuisance_columns(nuis, sl))], axis=2)
-            F_wx = noise.whittle_fisher(A, valid, f_psd, S_psd, prep["fs"], band)
+            F_wx = noise.whittle_fisher(A, valid, f_psd, S_psd, prep.fs, band)
             F_ext += F_wx
             F_w = F_wx[:3, :3]
         Fs.append(R @ F_w @ R.T)

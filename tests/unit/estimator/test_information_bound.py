@@ -10,6 +10,7 @@ window takes nothing (the bound is that of d alone, and the report says so)."""
 import numpy as np
 import pytest
 
+from cmoffset.estimator.prepare import PreparedEvent
 from cmoffset.estimator.solution import information_report
 
 FS, T = 10.0, 12.0
@@ -26,8 +27,10 @@ def _event():
         m = (t >= start) & (t < start + 180.0)
         wd[m, ax] = 1e-5 * np.where(np.mod(t[m] - start, T) < T / 2, 1.0, -1.0)
         wins.append({"kind": "xyz"[ax], "axis": "xyz"[ax], "start": start, "stop": start + 180.0})
-    prep = {"time": t, "delay_s": 0.0, "bridged": np.zeros(t.size, bool), "lin_f": np.zeros((t.size, 3)),
-            "fs": FS}
+    n0, n3 = np.zeros(t.size, bool), np.zeros((t.size, 3))
+    prep = PreparedEvent(time=t, lin_f=n3, omega_dot_f=wd, omega=n3, products_f=np.zeros((t.size, 6)),
+                         bad=n0, bridged=n0, pulse=n0, segments=[slice(0, t.size)], pulses=[], fs=FS,
+                         sos=np.zeros((0, 6)), zero_phase=True, delay_s=0.0, lin_raw=n3, ang_raw=wd)
     f_psd = np.linspace(0.0, FS / 2, 257)
     S_psd = np.broadcast_to(S_WHITE, (f_psd.size, 3)).copy()
     return prep, wd, np.zeros((t.size, 6)), wins, f_psd, S_psd
@@ -58,8 +61,8 @@ def test_a_nuisance_with_a_windows_own_signal_takes_all_its_information():
 def test_a_nuisance_no_window_sees_leaves_the_bound_of_d_alone():
     prep, wd, prod, wins, f_psd, S_psd = _event()
     alone = _report(prep, wd, prod, wins, f_psd, S_psd)
-    g = np.zeros(prep["time"].size)
-    g[(prep["time"] > 2000.0) & (prep["time"] < 2100.0)] = 1.0    # beyond every window
+    g = np.zeros(prep.time.size)
+    g[(prep.time > 2000.0) & (prep.time < 2100.0)] = 1.0    # beyond every window
     far = _report(prep, wd, prod, wins, f_psd, S_psd, nuisance=[g])
     assert far["crb_model"] == "d"
     assert far["crb_all_windows_srf_um"] == pytest.approx(alone["crb_all_windows_srf_um"], rel=1e-12)
@@ -70,7 +73,7 @@ def test_a_partly_collinear_nuisance_raises_the_bound_by_its_schur_complement():
     from cmoffset.estimator.kinematics import design_matrix
 
     prep, wd, prod, wins, f_psd, S_psd = _event()
-    t = prep["time"]
+    t = prep.time
     # a smooth step in the middle of the x burst: partly like its signal, partly not
     g = 0.5 * (1.0 + np.tanh((t - 390.0) / 5.0))
     full = _report(prep, wd, prod, wins, f_psd, S_psd, nuisance=[g])
