@@ -45,11 +45,11 @@ reproduce: $(STAMP)
 # what a run would do, before it does it (no Level-1 download): `make plan`, or e.g.
 # `make plan CONFIG="source=local local_root=/data/mirror"` (top-level keys, as snakemake --config)
 plan: $(STAMP)
-	$(BIN)/python -m cmoffset.workflow.cli plan --config config.yaml $(foreach c,$(CONFIG),--set $(c))
+	$(BIN)/python -m cmoffset.steps.cli plan --config config.yaml $(foreach c,$(CONFIG),--set $(c))
 
 # the verdict of the last run, as printed at its end (exit status 1 when it solved no event)
 verdict: $(STAMP)
-	$(BIN)/python -m cmoffset.workflow.cli verdict --config config.yaml $(foreach c,$(CONFIG),--set $(c))
+	$(BIN)/python -m cmoffset.steps.cli verdict --config config.yaml $(foreach c,$(CONFIG),--set $(c))
 
 smoke: $(STAMP)
 	$(BIN)/python -m pytest -q tests/workflow/test_smoke.py

@@ -3,11 +3,11 @@
 The steps are those of the workflow, run as the rules run them (a fresh interpreter each; the
 notebooks through papermill and a new kernel), in this order:
 
-* ``fetch-event`` (``python -m cmoffset.workflow.cli``), and ``windows`` in a release whose windows
+* ``fetch-event`` (``python -m cmoffset.steps.cli``), and ``windows`` in a release whose windows
   were a step of their own (this one's 01_filter finds them, from its one reading of ACC1A);
 * ``01_filter``, ``02_spectra``, ``03_estimate`` (papermill, kernel included);
 * ``event``: what the workflow's event rule runs, the three notebooks (and an earlier release's
-  ``windows`` step) in one kernel (``cmoffset.workflow.chain``); for a tree without it (an earlier
+  ``windows`` step) in one kernel (``cmoffset.steps.chain``); for a tree without it (an earlier
   release, whose workflow ran them as four jobs), the sum of those steps;
 * ``kernel``: papermill on a one-cell notebook (``pass``): the start-up every notebook pays;
 * ``imports``: papermill on a notebook that only imports what 01-03 import (kernel included);
@@ -27,9 +27,10 @@ Against a reference release (a checkout of an earlier commit)::
 The same event (``--workdir``'s simulated mission and events index) runs through both trees, each
 writing its chain of outputs under ``<workdir>/step_timing/<tree>/``; the table prints each step's
 CPU s on both and the ratio this/ref, so a regression shows as a number > 1. Without ``--ref`` only
-this tree's column is printed. A release whose local runs forked their kernels from a
-kernel server (``src/cmoffset/workflow/kernels.py``), is timed with its own script (its ``event (warm)`` steps) and this tree as the
-reference: ``PYTHONPATH=/tmp/ref/src .venv/bin/python /tmp/ref/benchmarks/step_timing.py --ref .``
+this tree's column is printed. A release whose local runs forked their kernels from a kernel
+server (``cmoffset/workflow/kernels.py``) is timed here with fresh kernels, as its cluster jobs ran;
+what its server saved a local run per event is at most the ``imports`` row (a kernel's start-up
+and the notebooks' imports), paid once per event by a chain.
 
 ``--workdir`` is made on first use by the one-event smoke workflow (``.test/config-smoke.yaml``,
 over ``--overlay`` files, e.g. ``config/simulation_harsh.yaml`` for an 8-12 h event), with this
@@ -77,7 +78,7 @@ def tree_env(tree: Path) -> dict:
     for name in ("OMP_NUM_THREADS", "GOTO_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                  "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS"):
         env[name] = "1"
-    code = ("import os; from cmoffset.workflow import provenance as p; p.export_code_version(); "
+    code = (f"import os; from {steps_package(tree)} import provenance as p; p.export_code_version(); "
             "print(os.environ[p.CODE_VERSION_ENV])")
     handed = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     if handed.returncode == 0:
@@ -133,15 +134,24 @@ RULE_STEP = {"fetch-event": "fetch_event", "windows": "windows", "01_filter": "n
              "02_spectra": "nb_spectra", "03_estimate": "nb_estimate"}
 
 
+def steps_package(tree: Path) -> str:
+    """The package of ``tree``'s workflow steps: ``cmoffset.steps``; ``cmoffset.workflow`` in a
+    release before its rename, ``cmoffset`` in one before the layered layout (so ``--ref`` can
+    time any)."""
+    for name in ("steps", "workflow"):
+        if (tree / "src" / "cmoffset" / name / "cli.py").is_file():
+            return f"cmoffset.{name}"
+    return "cmoffset"
+
+
 def cli_module(tree: Path) -> str:
-    """The command-line module of ``tree``: ``cmoffset.workflow.cli`` since the layered layout,
-    ``cmoffset.cli`` in a release before it (so ``--ref`` can time either)."""
-    return "cmoffset.workflow.cli" if (tree / "src" / "cmoffset" / "workflow" / "cli.py").is_file() else "cmoffset.cli"
+    """The command-line module of ``tree`` (:func:`steps_package`)."""
+    return f"{steps_package(tree)}.cli"
 
 
 def rule_configs(tree: Path, cfg_file: Path, cwd: Path) -> dict:
     """{step: the config JSON its rule passes} (``tree``'s ``provenance.step_config``), as in the workflow."""
-    prov = "cmoffset.workflow" if cli_module(tree).startswith("cmoffset.workflow") else "cmoffset"
+    prov = steps_package(tree)
     code = (f"import json, sys; from cmoffset import config as c; from {prov} import provenance as p; "
             "cfg = c.load_config(sys.argv[1]); "
             "print(json.dumps({k: p.canonical_json(p.step_config(cfg, v)) for k, v in json.loads(sys.argv[2]).items() "
@@ -153,7 +163,7 @@ def rule_configs(tree: Path, cfg_file: Path, cwd: Path) -> dict:
 
 def has_windows_step(tree: Path) -> bool:
     """Whether ``tree``'s windows are a step of their own (``cli windows``), not found by 01_filter."""
-    cli = tree / "src" / "cmoffset" / "workflow" / "cli.py"
+    cli = tree / "src" / Path(*cli_module(tree).split(".")).with_suffix(".py")
     return not cli.is_file() or "def cmd_windows(" in cli.read_text()
 
 
@@ -198,12 +208,12 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
     }
     if not separate:
         del steps["windows"]
-    if (tree / "src" / "cmoffset" / "workflow" / "chain.py").is_file():
+    if (tree / "src" / Path(*steps_package(tree).split(".")) / "chain.py").is_file():
         chain = ["cli", *steps["windows"][3:], "::"] if separate else []
         for name in NOTEBOOKS:
             pm_argv = steps[name]
             chain += ["notebook", pm_argv[6], pm_argv[7], str(out / f"{name}.log"), *pm_argv[8:], "::"]
-        steps["event"] = [sys.executable, "-m", "cmoffset.workflow.chain", *chain[:-1]]
+        steps["event"] = [sys.executable, "-m", f"{steps_package(tree)}.chain", *chain[:-1]]
     return steps
 
 
@@ -260,7 +270,7 @@ def profile_tree(tree: Path, workdir: Path, event: str, top: int) -> None:
         if step in ("kernel", "imports"):
             continue
         prof = out / f"{step}.prof"
-        if cmd[1] == "-m" and cmd[2] in ("cmoffset.workflow.cli", "cmoffset.cli"):
+        if cmd[1] == "-m" and cmd[2].endswith(".cli"):
             argv = [sys.executable, "-m", "cProfile", "-o", str(prof), *cmd[1:]]
         else:
             params = _params_of(cmd)

@@ -46,7 +46,7 @@ import xarray as xr
 from IPython.display import Image, display
 
 from cmoffset.estimator import filters, prepare
-from cmoffset.workflow import event_index, pipeline, plots
+from cmoffset.steps import event_index, pipeline, plots
 from cmoffset.atomic import write_netcdf_atomic
 
 cfg = pipeline.notebook_config("nb_filter", config_json, config_file)

@@ -41,7 +41,7 @@ from scipy import signal
 from IPython.display import Image, display
 
 from cmoffset.estimator import filters, prepare
-from cmoffset.workflow import pipeline, plots
+from cmoffset.steps import pipeline, plots
 from cmoffset.atomic import write_netcdf_atomic
 
 cfg = pipeline.notebook_config("nb_spectra", config_json, config_file)

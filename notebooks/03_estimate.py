@@ -48,7 +48,7 @@ from IPython.display import Image, display
 from cmoffset import event, frames
 from cmoffset.attitude import rates
 from cmoffset.estimator import kinematics, lsq, prepare
-from cmoffset.workflow import pipeline, plots
+from cmoffset.steps import pipeline, plots
 from cmoffset.atomic import write_json_atomic
 from cmoffset.io import read_sca1b_files
 

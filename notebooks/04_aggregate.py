@@ -18,8 +18,8 @@
 # All events together (paper §3.4), **per satellite**: GRACE-FO C and D never share an RMS, a trim
 # jump, a time series or a figure panel. Each table is built in a cell below from the per-event
 # results (`events/<id>/estimate.json`, `filtered.nc`, `windows.csv`), with small functions of
-# `cmoffset.mission.aggregate`, `cmoffset.mission.calibration`, `cmoffset.mission.timeseries`, `cmoffset.workflow.plots` and
-# `cmoffset.workflow.report`. Outputs: `cm_offsets.csv` (methods acc, acc_cal, sca1b, jpl),
+# `cmoffset.mission.aggregate`, `cmoffset.mission.calibration`, `cmoffset.mission.timeseries`, `cmoffset.steps.plots` and
+# `cmoffset.steps.report`. Outputs: `cm_offsets.csv` (methods acc, acc_cal, sca1b, jpl),
 # `comparison.csv` (acc−SCA1B and acc−JPL RMS per axis beside the paper's [9.6, 9.3, 7.9] and
 # [7.4, 3.8, 4.7] µm, C only), `trims.csv`, `cm_timeseries.csv`, `events.csv`, figures 2–7,
 # tables 1–2, `report.html`, `provenance.json`, and in the mission's own formats
@@ -53,13 +53,13 @@ from IPython.display import Image, display
 
 from cmoffset.mission import aggregate as agg
 from cmoffset.mission import calibration as mcal
-from cmoffset.workflow import mission_results as mr
-from cmoffset.workflow import plots, report
+from cmoffset.steps import mission_results as mr
+from cmoffset.steps import plots, report
 from cmoffset import timeutil
 from cmoffset.mission import timeseries as mts
 from cmoffset.atomic import write_json_atomic, write_text_atomic
 from cmoffset.config import with_defaults
-from cmoffset.workflow.pipeline import notebook_config
+from cmoffset.steps.pipeline import notebook_config
 from cmoffset.io.jpl import read_jpl_table
 from cmoffset.io.soe import read_soe
 from cmoffset.mission import trim_advice, vcm

@@ -182,7 +182,7 @@ def estimate_event(acc1a_files, sca1b_files=(), *, config=None, start=None, stop
     from cmoffset.identity import file_identity
     from cmoffset.io import marked_simulated, read_acc1a_files, read_sca1b_files
     from cmoffset.timeutil import gps_to_iso
-    from cmoffset.workflow.provenance import code_version, digest
+    from cmoffset.steps.provenance import code_version, digest
 
     cfg = library_config(config)
     acc_paths = _paths(acc1a_files)
@@ -221,6 +221,6 @@ def estimate_event(acc1a_files, sca1b_files=(), *, config=None, start=None, stop
             "provenance": {"source": {"source": "files"},
                            "level1": {k: [file_identity(p) for p in v] for k, v in files.items() if v},
                            "config_digest": digest(cfg), "code": code_version()}}
-    # as the workflow's envelope (cmoffset.workflow.pipeline.event_result): the solution's own
+    # as the workflow's envelope (cmoffset.steps.pipeline.event_result): the solution's own
     # keys (its epoch: mid-windows) over the envelope's, and the event's status
     return {**base, **solution, "status": solution.get("status", (solution.get("acc") or {}).get("status", "ok"))}

@@ -3,7 +3,7 @@
 From the bottom: the base modules (errors, config, time, frames, file identities, atomic writes),
 ``io`` (every product reader, SOE, SCE, the JPL table), ``sources`` (where the files come from),
 ``estimator`` (the accelerometer-only solution of one event), ``attitude`` (the SCA1B side),
-``event`` (one event, both solutions), ``mission`` (all events together), ``workflow`` (the
+``event`` (one event, both solutions), ``mission`` (all events together), ``steps`` (the workflow's
 Snakemake and notebook glue). A module imports only from its own layer or below, never in a
 cycle, lazy imports inside functions included. The simulator stands beside them on the base
 modules and ``io`` alone: it must not share code with what it is the ground truth for.
@@ -20,7 +20,7 @@ import pytest
 from testpaths import PKG
 
 #: Layers from the bottom; a module's layer is its folder (or, at the top level, its name).
-LAYERS = ["base", "io", "sources", "estimator", "attitude", "event", "mission", "workflow", "package"]
+LAYERS = ["base", "io", "sources", "estimator", "attitude", "event", "mission", "steps", "package"]
 BASE = {"errors", "config", "timeutil", "frames", "jsonable", "atomic", "identity", "version"}
 #: Inside the estimator, the equations' order: each imports only from those before it.
 ESTIMATOR_ORDER = ["signal_model", "filters", "kinematics", "noise", "lsq", "prepare", "solution"]
@@ -143,7 +143,7 @@ def test_only_the_workflow_and_the_mission_read_the_simulator():
     # the simulated truth is read by the workflow (writing the demo mission) and by nothing that estimates
     readers = {m for m, deps in graph().items() if any(layer_of(t) == "simulate" for t in deps)
                and layer_of(m) != "simulate"}
-    assert {layer_of(m) for m in readers} <= {"workflow"}, sorted(readers)
+    assert {layer_of(m) for m in readers} <= {"steps"}, sorted(readers)
 
 
 @pytest.mark.parametrize("lower", ESTIMATOR_ORDER)
@@ -164,6 +164,6 @@ def test_simulator_stands_on_the_base_and_io_alone():
     # and what it imports at run time pulls none of them in either
     code = ("import sys, cmoffset.simulate.mission, cmoffset.simulate.event; "
             "print(sorted({m.split('.')[1] for m in sys.modules if m.startswith('cmoffset.') "
-            "and m.split('.')[1] in ('estimator', 'attitude', 'event', 'mission', 'workflow', 'frames')}))")
+            "and m.split('.')[1] in ('estimator', 'attitude', 'event', 'mission', 'steps', 'frames')}))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

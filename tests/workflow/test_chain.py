@@ -1,4 +1,4 @@
-"""`cmoffset.workflow.chain`: steps in one kernel, each notebook seeing nothing of the one before.
+"""`cmoffset.steps.chain`: steps in one kernel, each notebook seeing nothing of the one before.
 
 Two tiny notebooks share a kernel: the second finds none of the first's variables, counts its
 cells from 1, sees the first's "once" warning again, and its parameters are its own; a failing
@@ -14,7 +14,7 @@ import sys
 import nbformat
 import pytest
 
-from cmoffset.workflow import chain
+from cmoffset.steps import chain
 
 
 def notebook(path, *cells, parameters="name = 'default'"):

@@ -7,7 +7,7 @@ from testpaths import REPO_ROOT
 from workflow_util import snapshot
 
 from cmoffset.config import load_config
-from cmoffset.workflow.plan import plan_lines, plan_totals, run_plan
+from cmoffset.steps.plan import plan_lines, plan_totals, run_plan
 
 
 def test_plan_of_the_smoke_run_lists_its_events_and_archives(smoke_run):

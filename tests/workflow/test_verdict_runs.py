@@ -1,4 +1,4 @@
-"""The run's verdict on the terminal (cmoffset.workflow.verdict, the Snakefile's onsuccess/onerror):
+"""The run's verdict on the terminal (cmoffset.steps.verdict, the Snakefile's onsuccess/onerror):
 events found in the log, with data, solved, failed with the first reason of each, the missing
 days, where the report is; a run that solved no event ends with a non-zero status saying why."""
 

@@ -12,7 +12,7 @@ import pytest
 import yaml
 from workflow_util import REPO, SMOKE_CONFIG, planned_jobs, snakemake, snapshot
 
-from cmoffset.workflow import provenance as prov
+from cmoffset.steps import provenance as prov
 from cmoffset.config import load_config
 
 
@@ -49,7 +49,7 @@ def other_mirror(tmp_path_factory):
     cfg = load_config(REPO / "config.yaml", yaml.safe_load(SMOKE_CONFIG.read_text()))
     cfg["simulation"]["seed"] = cfg["simulation"]["seed"] + 1
     sub = prov.canonical_json(prov.step_config(cfg, "simulate_mission"))
-    subprocess.run([sys.executable, "-m", "cmoffset.workflow.cli", "simulate", "--config-json", sub, "--out", str(root)],
+    subprocess.run([sys.executable, "-m", "cmoffset.steps.cli", "simulate", "--config-json", sub, "--out", str(root)],
                    check=True, capture_output=True, timeout=600)
     return root
 

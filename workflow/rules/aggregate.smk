@@ -40,7 +40,7 @@ rule aggregate:
     conda:
         CONDA_ENV
     shell:
-        # one notebook step (cmoffset.workflow.chain), in a kernel of its own
+        # one notebook step (cmoffset.steps.chain), in a kernel of its own
         kernel_chain(
             notebook_step("04_aggregate.ipynb", "{log.notebook:q}", "{log.stderr:q}",
                           {"results_dir": shlex.quote(str(RES)), "source_results": shlex.quote(str(RES)),

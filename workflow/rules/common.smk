@@ -1,7 +1,7 @@
 # Configuration validation, paths, provenance params and input functions shared by every rule.
 #
 # Parsing this file writes nothing (a dry run leaves results/ and data/ untouched). Each rule
-# declares in `params:` exactly the config it reads (cmoffset.workflow.provenance.STEP_CONFIG, as values)
+# declares in `params:` exactly the config it reads (cmoffset.steps.provenance.STEP_CONFIG, as values)
 # and the digest of the library code it runs, and hands that same config to its step as JSON:
 # a config or library edit reruns exactly the jobs that depend on it.
 import json
@@ -14,7 +14,7 @@ import pandas as pd
 
 from snakemake_interface_executor_plugins.settings import DeploymentMethod
 
-from cmoffset.workflow import provenance as prov
+from cmoffset.steps import provenance as prov
 from cmoffset.config import validate_config
 
 REPO = Path(workflow.basedir)
@@ -68,8 +68,8 @@ def step_params(step, notebook=None):
 
 
 def cli(step, args):
-    """Shell command of a `python -m cmoffset.workflow.cli` step; its log goes to {log}."""
-    return (f"{PY} -m cmoffset.workflow.cli {step} --config-json {{params.cfg:q}} --ops-json {{params.ops:q}} "
+    """Shell command of a `python -m cmoffset.steps.cli` step; its log goes to {log}."""
+    return (f"{PY} -m cmoffset.steps.cli {step} --config-json {{params.cfg:q}} --ops-json {{params.ops:q}} "
             f"--log {{log:q}} {args}")
 
 
@@ -173,9 +173,9 @@ def notebook_step(notebook, executed, stderr, params, raw=()):
 
 
 def kernel_chain(*steps, log):
-    """Shell command: ``steps`` in one Jupyter kernel, in order (cmoffset.workflow.chain; its own
+    """Shell command: ``steps`` in one Jupyter kernel, in order (cmoffset.steps.chain; its own
     log goes to ``log``)."""
-    return f"{PY} -m cmoffset.workflow.chain " + " :: ".join(steps) + f" > {log} 2>&1"
+    return f"{PY} -m cmoffset.steps.chain " + " :: ".join(steps) + f" > {log} 2>&1"
 
 
 def _aggregate_in_run():
@@ -188,9 +188,9 @@ def _aggregate_in_run():
 
 def print_verdict(log, final):
     """onsuccess/onerror: the run's verdict on the terminal and in Snakemake's log
-    (cmoffset.workflow.verdict): events found, with data, solved, failed (first reason of each),
+    (cmoffset.steps.verdict): events found, with data, solved, failed (first reason of each),
     the missing days, where the report is. Returns it (``why_failed``: why the run fails)."""
-    from cmoffset.workflow.verdict import run_verdict
+    from cmoffset.steps.verdict import run_verdict
 
     logs = [log] if isinstance(log, str) else list(log or [])
     source = config["source"] + (f" {config['local_root']}" if config["source"] == "local" else "")

@@ -1,6 +1,6 @@
 # One event: the papermill notebooks 01_filter (which reads the event's ACC1A once, finds its
 # sub-manoeuvre windows and filters it), 02_spectra and 03_estimate, all in one Jupyter kernel
-# (cmoffset.workflow.chain: the kernel's start-up and the imports are paid once per event, not three
+# (cmoffset.steps.chain: the kernel's start-up and the imports are paid once per event, not three
 # times; it is reset between the steps). Each step still gets exactly its own config (STEP_CONFIG)
 # and parameters, and records its own provenance; the rule tracks all three, so an edit of any of
 # them reruns the event's chain.

@@ -2,7 +2,7 @@
 
 Run by the ``used_config`` rule (workflow/rules/aggregate.smk) with the rule's interpreter:
 ``python used_config.py --config-json JSON --out PATH``. JSON is every key some step reads,
-validated and merged (``cmoffset.workflow.provenance.run_config``, canonical JSON); it is written
+validated and merged (``cmoffset.steps.provenance.run_config``, canonical JSON); it is written
 as YAML under a comment line that gives its digest. No step reads the file.
 """
 
@@ -14,7 +14,7 @@ import json
 import yaml
 
 from cmoffset.atomic import write_text_atomic
-from cmoffset.workflow import provenance as prov
+from cmoffset.steps import provenance as prov
 
 
 def main(argv=None) -> None:

@@ -145,7 +145,7 @@ def with_mag1b_dipole(filtered, inputs_json, cfg: dict):
     ------
     cmoffset.errors.Level1ChangedError
         If a recorded MAG1B file is missing or its bytes differ from those recorded at fetch
-        (:func:`cmoffset.workflow.provenance.verified_inputs`).
+        (:func:`cmoffset.steps.provenance.verified_inputs`).
     """
     import json
     from pathlib import Path

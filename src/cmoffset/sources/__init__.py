@@ -27,7 +27,7 @@ connection refused or connect timeout on every attempt) one ``OfflineError`` say
 offers the offline alternatives.
 
 Missing data is not an error of the workflow: ``extract_event_inputs`` reports the days it
-could not serve in ``missing_days`` and the caller (``python -m cmoffset.workflow.cli fetch-event``,
+could not serve in ``missing_days`` and the caller (``python -m cmoffset.steps.cli fetch-event``,
 which writes the event's ``inputs.json``) marks the event as lacking data.
 
 Where the SOE file (TN-01_SOE.txt) lives (``soe: auto``):
@@ -48,7 +48,7 @@ lives in the same places under its own name (``fetch.sce_isdc_relpath``, ``fetch
 
 A cached document is reused; pass ``refresh=True`` to fetch the newest one.
 
-The command line of these steps is :mod:`cmoffset.workflow.cli` (``fetch-soe``, ``fetch-sce``, ``fetch-event``).
+The command line of these steps is :mod:`cmoffset.steps.cli` (``fetch-soe``, ``fetch-sce``, ``fetch-event``).
 
 The modules, from the bottom:
 

@@ -36,7 +36,7 @@ def record_identity(path, **extra) -> dict:
     Returns
     -------
     dict
-        ``{name, size, sha256, **extra}`` (:func:`cmoffset.workflow.provenance.file_identity`), as
+        ``{name, size, sha256, **extra}`` (:func:`cmoffset.steps.provenance.file_identity`), as
         written to :func:`identity_path`.
     """
     from cmoffset.atomic import write_json_atomic as _write

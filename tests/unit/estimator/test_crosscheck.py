@@ -9,7 +9,7 @@ import pytest
 import pandas as pd
 import xarray as xr
 
-from cmoffset.workflow import cli
+from cmoffset.steps import cli
 from testpaths import REPO_ROOT
 from cmoffset.estimator.crosscheck import match_manoeuvres, window_crosscheck
 from cmoffset.timeutil import utc_to_gps

@@ -59,7 +59,7 @@ def test_a_weak_yaw_without_log_time_and_mag1b_is_reported_not_found_in_the_acc(
 
 def test_estimate_json_events_csv_and_the_report_count_them(tmp_path):
     from cmoffset.mission import aggregate as agg
-    from cmoffset.workflow import pipeline, report
+    from cmoffset.steps import pipeline, report
 
     named = [_named("mag1b", "roll", T, T + 0.04), _named("sce", "yaw", None, None, "not found in the ACC", 9)]
     ctx = pipeline.EventContext({"events": {"pad_s": 0.0}}, "C_2019-01-01", {"satellite": "C", "start_gps": T,

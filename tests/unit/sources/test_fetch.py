@@ -214,7 +214,7 @@ def test_unreachable_host_is_one_clear_offline_error(tmp_path, capsys):
     assert f"127.0.0.1:{port}" in msg and "/grace-fo/Level-1" in msg
     assert "make demo" in msg and "source: local" in msg
     assert parts_in(tmp_path / "data") == []
-    # the command line (cmoffset.workflow.cli fetch-event) prints one line, no traceback
+    # the command line (cmoffset.steps.cli fetch-event) prints one line, no traceback
     t0 = utc_to_gps("2018-06-05T10:00:00")
     code = cli_fetch_event(tmp_path, cfg, t0, t0 + 3600, tmp_path / "x.json")
     err = capsys.readouterr().err
@@ -364,8 +364,8 @@ def test_synthetic_source_is_the_local_path_under_data_root(tmp_path, no_http):
 
 
 def cli_fetch_event(tmp_path, cfg, start_gps, stop_gps, out, satellite="C") -> int:
-    """``python -m cmoffset.workflow.cli fetch-event`` (the one command line) on a one-event index."""
-    from cmoffset.workflow import cli
+    """``python -m cmoffset.steps.cli fetch-event`` (the one command line) on a one-event index."""
+    from cmoffset.steps import cli
 
     index = tmp_path / "index.csv"
     index.write_text("event_id,satellite,start_gps,stop_gps,brackets\n"
@@ -540,8 +540,8 @@ def test_refused_connection_is_not_retried(tmp_path):
 
 def test_offline_message_reaches_the_terminal_not_only_the_log(tmp_path, capsys):
     """The rule's command: the log file gets the details, the terminal one line naming the host."""
-    from cmoffset.workflow import cli
-    from cmoffset.workflow import provenance as prov
+    from cmoffset.steps import cli
+    from cmoffset.steps import provenance as prov
 
     port = free_port()
     index = tmp_path / "index.csv"

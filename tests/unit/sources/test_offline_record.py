@@ -39,7 +39,7 @@ def test_outside_a_run_nothing_is_recorded(tmp_path, monkeypatch):
 
 
 def test_a_step_in_a_run_records_and_prints_nothing_and_the_next_does_not_try(tmp_path, marker, capsys):
-    from cmoffset.workflow import cli
+    from cmoffset.steps import cli
 
     port = free_port()
     cfg = net_cfg(tmp_path, f"http://127.0.0.1:{port}/grace-fo")

@@ -28,7 +28,7 @@ slurm-status-command: squeue
 slurm-init-seconds-before-status-checks: 5
 
 # An event's steps (windows -> 01_filter -> 02_spectra -> 03_estimate) are one rule, `event`,
-# run in one Jupyter kernel (cmoffset.workflow.chain): one SLURM job per event. Downloads
+# run in one Jupyter kernel (cmoffset.steps.chain): one SLURM job per event. Downloads
 # (fetch_*) are localrules of the workflow and run on the submitting host (compute nodes are
 # often offline).
 

@@ -2,7 +2,7 @@
 
 import logging
 
-from cmoffset.workflow.pipeline import EventStatus, failure_reason
+from cmoffset.steps.pipeline import EventStatus, failure_reason
 
 
 def test_a_step_runs_while_ok_and_returns_its_value():
@@ -19,7 +19,7 @@ def test_a_failing_step_is_recorded_and_the_later_steps_are_skipped(caplog):
     def bad():
         raise ValueError("could not convert string to float: 'not-a-time'\nsecond line")
 
-    with caplog.at_level(logging.WARNING, logger="cmoffset.workflow.pipeline"):
+    with caplog.at_level(logging.WARNING, logger="cmoffset.steps.pipeline"):
         assert state.step("find the thruster pulses", bad) is None
     # the reason is exactly failure_reason's: what filtered.nc and estimate.json have always carried
     assert (state.status, state.reason) == ("failed", "ValueError: could not convert string to float: 'not-a-time'")

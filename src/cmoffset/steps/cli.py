@@ -1,7 +1,7 @@
-"""Command line used by the Snakemake rules (`python -m cmoffset.workflow.cli <step> ...`).
+"""Command line used by the Snakemake rules (`python -m cmoffset.steps.cli <step> ...`).
 
 Each step gets from its rule exactly the config it reads (``--config-json``, the subset of
-:data:`cmoffset.workflow.provenance.STEP_CONFIG` that the rule also tracks in ``params:``; its
+:data:`cmoffset.steps.provenance.STEP_CONFIG` that the rule also tracks in ``params:``; its
 operational keys in ``--ops-json``), does one thing, and writes its output atomically. By
 hand, ``--config config.yaml`` reads and validates a whole config file instead. The log goes
 to ``--log`` (the rule's log file); an error is also printed, as one line, to the terminal
@@ -23,7 +23,7 @@ from cmoffset.atomic import write_json_atomic, write_text_atomic
 from cmoffset.config import load_validated_config, with_defaults
 from cmoffset.errors import CmoffsetError, OfflineError
 from cmoffset.timeutil import gps_to_iso, with_time_scale
-from cmoffset.workflow.event_index import event_row
+from cmoffset.steps.event_index import event_row
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -279,7 +279,7 @@ def cmd_fetch_event(args, cfg) -> None:
 
 
 def cmd_verdict(args, cfg) -> int:
-    """Print the verdict of the run whose results are in ``--results`` (:mod:`cmoffset.workflow.verdict`).
+    """Print the verdict of the run whose results are in ``--results`` (:mod:`cmoffset.steps.verdict`).
 
     The lines the Snakefile prints at the end of a run: events found, with data, solved, failed
     with the first reason of each, the missing days, where the report is.
@@ -296,7 +296,7 @@ def cmd_verdict(args, cfg) -> int:
     int
         1 when no event was solved (the last line says why), else 0.
     """
-    from cmoffset.workflow.verdict import run_verdict
+    from cmoffset.steps.verdict import run_verdict
 
     cfg = config_with_overrides(cfg, args.set)
     source = cfg["source"] + (f" {cfg.get('local_root')}" if cfg["source"] == "local" else "")
@@ -342,7 +342,7 @@ def config_with_overrides(cfg: dict, items) -> dict:
 
 
 def cmd_plan(args, cfg) -> int:
-    """Print what a run would do, without downloading Level-1 data (:mod:`cmoffset.workflow.plan`).
+    """Print what a run would do, without downloading Level-1 data (:mod:`cmoffset.steps.plan`).
 
     The events the log gives between ``start`` and ``end``, per event the UTC days and daily
     archives it needs, what of them is already at hand, and the bytes to fetch (the source's
@@ -366,7 +366,7 @@ def cmd_plan(args, cfg) -> int:
     cmoffset.errors.CmoffsetError
         A bad override, no log, or the events step failed (``main`` prints it as one line).
     """
-    from cmoffset.workflow.plan import plan_json, plan_lines, run_plan
+    from cmoffset.steps.plan import plan_json, plan_lines, run_plan
 
     plan = run_plan(config_with_overrides(cfg, args.set))
     print(plan_json(plan) if args.json else "\n".join(plan_lines(plan)))
@@ -374,7 +374,7 @@ def cmd_plan(args, cfg) -> int:
 
 
 def main(argv=None) -> int:
-    """Run one step: ``python -m cmoffset.workflow.cli <step> [options]``.
+    """Run one step: ``python -m cmoffset.steps.cli <step> [options]``.
 
     Parameters
     ----------
@@ -448,7 +448,7 @@ def main(argv=None) -> int:
         logging.basicConfig(level=level, format=fmt)
     try:
         if args.config_json is not None:
-            from cmoffset.workflow.provenance import scoped_config
+            from cmoffset.steps.provenance import scoped_config
 
             cfg = scoped_config(args.step, args.config_json, args.ops_json)
         else:

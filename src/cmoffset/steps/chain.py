@@ -11,11 +11,11 @@ notebooks run one by one).
 
 ::
 
-    python -m cmoffset.workflow.chain \\
+    python -m cmoffset.steps.chain \\
         notebook 01_filter.ipynb OUT.ipynb STDERR.log -p event_id C_2018-06-06 ... -r config_json '{...}' :: \\
         notebook 02_spectra.ipynb ...
 
-A step is ``cli ARGS`` (``cmoffset.workflow.cli`` with those arguments, run in the kernel) or
+A step is ``cli ARGS`` (``cmoffset.steps.cli`` with those arguments, run in the kernel) or
 ``notebook INPUT OUTPUT LOG [-p NAME VALUE]... [-r NAME VALUE]...`` (papermill's ``-p``/``-r``;
 ``-p`` values are strings here, as every per-event parameter is). Steps are separated by ``::``.
 A failing step stops the chain (exit status 1); the executed copy of a failing notebook is
@@ -70,7 +70,7 @@ class ChainError(CmoffsetError):
 
 @dataclass
 class CliStep:
-    """``python -m cmoffset.workflow.cli ARGS``, run in the kernel.
+    """``python -m cmoffset.steps.cli ARGS``, run in the kernel.
 
     Parameters
     ----------
@@ -99,11 +99,11 @@ class CliStep:
             Python source for one cell.
         """
         return (f"import logging as _cmoffset_logging\n"
-                f"from cmoffset.workflow.cli import main as _cmoffset_main\n"
+                f"from cmoffset.steps.cli import main as _cmoffset_main\n"
                 f"try:\n"
                 f"    _cmoffset_rc = _cmoffset_main({self.args!r})\n"
                 f"except Exception:\n"
-                f"    _cmoffset_logging.getLogger('cmoffset.workflow.chain').exception('cmoffset {self.args[0]} failed')\n"
+                f"    _cmoffset_logging.getLogger('cmoffset.steps.chain').exception('cmoffset {self.args[0]} failed')\n"
                 f"    raise\n"
                 f"if _cmoffset_rc != 0:\n"
                 f"    raise RuntimeError('cmoffset {self.args[0]} failed (its log has the reason)')\n")
@@ -293,7 +293,7 @@ def run_steps(steps: list[CliStep | NotebookStep], kernel_name: str = "python3")
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m cmoffset.workflow.chain STEP :: STEP ...`` (see the module docstring).
+    """``python -m cmoffset.steps.chain STEP :: STEP ...`` (see the module docstring).
 
     Parameters
     ----------

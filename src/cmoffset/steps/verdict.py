@@ -1,7 +1,7 @@
 """The run's verdict on the terminal: what became of the events the log gave.
 
 At the end of every Snakemake run (the Snakefile's ``onsuccess``/``onerror``, ``workflow/rules/
-common.smk``) and on demand (``python -m cmoffset.workflow.cli verdict``): the CoM calibration
+common.smk``) and on demand (``python -m cmoffset.steps.cli verdict``): the CoM calibration
 events the operators' log gives between ``start`` and ``end`` (``results/events/index.csv``),
 how many had their data (``events/<id>/inputs.json``), how many were solved (``events.csv``,
 else each event's ``estimate.json``), every failed event with the first reason it gives, the

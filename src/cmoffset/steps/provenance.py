@@ -70,13 +70,13 @@ OPERATIONAL = {
 }
 
 #: Entry points (``module`` or ``module:function``) of the code each non-notebook step runs
-#: (``cmoffset.workflow.cli`` itself is hashed whole, being the module of every entry).
+#: (``cmoffset.steps.cli`` itself is hashed whole, being the module of every entry).
 STEP_CODE = {
-    "simulate_mission": ["cmoffset.workflow.cli:cmd_simulate"],
-    "fetch_soe": ["cmoffset.workflow.cli:cmd_fetch_document"],
-    "fetch_sce": ["cmoffset.workflow.cli:cmd_fetch_document"],
-    "events": ["cmoffset.workflow.cli:cmd_events"],
-    "fetch_event": ["cmoffset.workflow.cli:cmd_fetch_event"],
+    "simulate_mission": ["cmoffset.steps.cli:cmd_simulate"],
+    "fetch_soe": ["cmoffset.steps.cli:cmd_fetch_document"],
+    "fetch_sce": ["cmoffset.steps.cli:cmd_fetch_document"],
+    "events": ["cmoffset.steps.cli:cmd_events"],
+    "fetch_event": ["cmoffset.steps.cli:cmd_fetch_event"],
 }
 
 
@@ -121,7 +121,7 @@ class ScopedConfig(dict):
     def _undeclared(self, key):
         return ConfigError(
             f"step '{self._step}' read config key '{self._where}{key}', which its rule does not "
-            f"declare (add it to cmoffset.workflow.provenance.STEP_CONFIG['{self._step}'])")
+            f"declare (add it to cmoffset.steps.provenance.STEP_CONFIG['{self._step}'])")
 
     def __getitem__(self, key):
         if dict.__contains__(self, key):
@@ -588,7 +588,7 @@ def notebook_entries(notebook) -> list[str]:
 
     From the imports and attribute uses of its code cells (IPython ``%`` and ``!`` lines
     left out): ``from cmoffset import pipeline`` then ``pipeline.filter_step(...)`` gives
-    ``cmoffset.workflow.pipeline:filter_step``; ``from cmoffset.x import f`` gives ``cmoffset.x:f``; a
+    ``cmoffset.steps.pipeline:filter_step``; ``from cmoffset.x import f`` gives ``cmoffset.x:f``; a
     module used other than through attributes, or imported with ``import``, counts whole.
 
     Parameters

@@ -1,4 +1,4 @@
-"""cmoffset.workflow.provenance: the config a step may read, the code it runs, the bytes it used."""
+"""cmoffset.steps.provenance: the config a step may read, the code it runs, the bytes it used."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import shutil
 
 import pytest
 
-from cmoffset.workflow import provenance as prov
+from cmoffset.steps import provenance as prov
 from cmoffset.config import load_config
 from cmoffset.errors import ConfigError, Level1ChangedError
 from testpaths import REPO_ROOT
@@ -84,7 +84,7 @@ def _all_step_digests():
 
 
 @pytest.mark.parametrize("module, expected", [
-    ("workflow/report.py", {"aggregate"}),
+    ("steps/report.py", {"aggregate"}),
     ("estimator/windows.py", {"nb_filter"}),   # 01_filter finds the windows
     # the simulator writes the SOE, the events step checks MTEA, the aggregate reads the MTEA
     # moves (the trim advice's µm-per-mm ratio)
@@ -144,9 +144,9 @@ def test_docstring_comment_and_layout_edits_keep_the_code_digest_and_code_edits_
 
 
 def test_lazy_imports_count_only_where_they_are_reached():
-    mods = prov.module_closure(["cmoffset.workflow.cli:cmd_events"])
+    mods = prov.module_closure(["cmoffset.steps.cli:cmd_events"])
     assert "cmoffset.io.soe" in mods and "cmoffset.estimator.windows" not in mods and not any(m.startswith("cmoffset.sources") for m in mods)
-    assert "cmoffset.estimator.windows" in prov.module_closure(["cmoffset.workflow.pipeline:event_windows"])
+    assert "cmoffset.estimator.windows" in prov.module_closure(["cmoffset.steps.pipeline:event_windows"])
     with pytest.raises(ValueError, match="not a module"):
         prov.module_closure(["numpy"])
 
@@ -154,7 +154,7 @@ def test_lazy_imports_count_only_where_they_are_reached():
 def test_notebook_entries_follow_attribute_calls():
     entries = prov.notebook_entries(REPO / "notebooks" / "01_filter.ipynb")
     assert "cmoffset.estimator.prepare:prepare_event" in entries and "cmoffset.estimator.filters:butterworth_cascade" in entries
-    assert "cmoffset.workflow.pipeline:notebook_config" in entries
+    assert "cmoffset.steps.pipeline:notebook_config" in entries
     assert not any(e.startswith("cmoffset.event") for e in entries)     # 01 prepares, never solves
 
 

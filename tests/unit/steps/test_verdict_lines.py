@@ -1,10 +1,10 @@
-"""The run's verdict from a results folder (cmoffset.workflow.verdict), without a run."""
+"""The run's verdict from a results folder (cmoffset.steps.verdict), without a run."""
 
 import json
 
 import pandas as pd
 
-from cmoffset.workflow.verdict import MAX_FAILED_LINES, first_reason, run_verdict
+from cmoffset.steps.verdict import MAX_FAILED_LINES, first_reason, run_verdict
 
 
 def _results(tmp_path, events, events_csv=True):

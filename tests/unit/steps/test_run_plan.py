@@ -1,4 +1,4 @@
-"""`make plan` (python -m cmoffset.workflow.cli plan): the events, their days and archives, what is at
+"""`make plan` (python -m cmoffset.steps.cli plan): the events, their days and archives, what is at
 hand and the bytes to fetch, with no Level-1 download and nothing written to results/."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from testpaths import REPO_ROOT
 from workflow_util import snapshot
 
 from cmoffset.config import load_config
-from cmoffset.workflow import cli
-from cmoffset.workflow.plan import plan_lines, plan_totals, run_plan
+from cmoffset.steps import cli
+from cmoffset.steps.plan import plan_lines, plan_totals, run_plan
 
 
 def _cfg(tmp_path, **over):
@@ -75,8 +75,8 @@ def test_make_plan_passes_the_config_overrides_to_the_cli():
 
     out = subprocess.run(["make", "-n", "-C", str(REPO_ROOT), "plan", "CONFIG=source=local local_root=/data/m"],
                          capture_output=True, text=True, check=True).stdout
-    line = next(ln for ln in out.splitlines() if "cmoffset.workflow.cli plan" in ln)
-    assert line.endswith("-m cmoffset.workflow.cli plan --config config.yaml --set source=local "
+    line = next(ln for ln in out.splitlines() if "cmoffset.steps.cli plan" in ln)
+    assert line.endswith("-m cmoffset.steps.cli plan --config config.yaml --set source=local "
                          "--set local_root=/data/m")
 
 

@@ -78,7 +78,7 @@ def plan_log_path(cfg: dict) -> tuple[Path | None, str]:
 def plan_events(cfg: dict, log_path) -> pd.DataFrame:
     """The events the run's events step gives from ``log_path`` (between ``start`` and ``end``).
 
-    Runs that step (``python -m cmoffset.workflow.cli events``, with the config its rule gives
+    Runs that step (``python -m cmoffset.steps.cli events``, with the config its rule gives
     it, in a process of its own) into a scratch folder that is removed afterwards.
 
     Parameters
@@ -102,13 +102,13 @@ def plan_events(cfg: dict, log_path) -> pd.DataFrame:
     import subprocess
     import sys
 
-    from cmoffset.workflow import provenance as prov
+    from cmoffset.steps import provenance as prov
 
     with tempfile.TemporaryDirectory(prefix="cmoffset-plan-") as tmp:
         t = Path(tmp)
         # the step's own command line, as its rule runs it
         proc = subprocess.run(
-            [sys.executable, "-m", "cmoffset.workflow.cli", "events", "--sce", str(log_path),
+            [sys.executable, "-m", "cmoffset.steps.cli", "events", "--sce", str(log_path),
              "--out", str(t / "index.csv"), "--trims-out", str(t / "trims.csv"), "--report", str(t / "sce.json"),
              "--config-json", prov.canonical_json(prov.step_config(cfg, "events")), "--log", str(t / "events.log")],
             capture_output=True, text=True)

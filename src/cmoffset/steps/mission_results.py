@@ -4,7 +4,7 @@ where the inputs came from (:func:`recorded_sources`, :func:`single_source`,
 report's summary, notes and warnings, per satellite.
 
 The tables themselves are :mod:`cmoffset.mission.aggregate` (and :mod:`cmoffset.mission.calibration`,
-:mod:`cmoffset.mission.timeseries`), the figures :mod:`cmoffset.workflow.plots`, the page :mod:`cmoffset.workflow.report`;
+:mod:`cmoffset.mission.timeseries`), the figures :mod:`cmoffset.steps.plots`, the page :mod:`cmoffset.steps.report`;
 ``notebooks/04_aggregate.ipynb`` calls them cell by cell.
 """
 
@@ -18,8 +18,8 @@ import numpy as np
 import pandas as pd
 
 from cmoffset.errors import CmoffsetError
-from cmoffset.workflow.plots import placeholder_figure
-from cmoffset.workflow.report import copy_figure
+from cmoffset.steps.plots import placeholder_figure
+from cmoffset.steps.report import copy_figure
 
 log = logging.getLogger(__name__)
 
@@ -114,7 +114,7 @@ def run_provenance(index: pd.DataFrame, results_dir, config_digest: str, inputs:
         name -> {satellite: identity}) and ``events`` (event id -> its recorded ``source`` and
         ``level1`` identities).
     """
-    from cmoffset.workflow.provenance import code_version, file_identity
+    from cmoffset.steps.provenance import code_version, file_identity
 
     def ident(v):
         if isinstance(v, dict):

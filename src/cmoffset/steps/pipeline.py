@@ -2,7 +2,7 @@
 
 Nothing here computes the method: the notebooks call the library (:mod:`cmoffset.io`,
 :mod:`cmoffset.estimator.filters`, :mod:`cmoffset.estimator.prepare`, :mod:`cmoffset.estimator.kinematics`,
-:mod:`cmoffset.estimator.lsq`, :mod:`cmoffset.event`, :mod:`cmoffset.workflow.plots`) in their cells. This
+:mod:`cmoffset.estimator.lsq`, :mod:`cmoffset.event`, :mod:`cmoffset.steps.plots`) in their cells. This
 module gives them what the workflow supplies: the config a rule passes
 (:func:`notebook_config`), the event's paths, inputs and windows (:class:`EventContext`,
 with the Level-1 identities checked), the attributes every per-event output carries
@@ -50,7 +50,7 @@ def notebook_config(step: str, config_json: str = "", config_file=None, override
     ----------
     step : str
         The step (``nb_filter``, ``nb_spectra``, ``nb_estimate``, ``aggregate``), a key of
-        :data:`cmoffset.workflow.provenance.STEP_CONFIG`.
+        :data:`cmoffset.steps.provenance.STEP_CONFIG`.
     config_json : str
         The JSON its rule passed (exactly what the rule tracks in ``params:``); empty when the
         notebook is run by hand.
@@ -62,7 +62,7 @@ def notebook_config(step: str, config_json: str = "", config_file=None, override
 
     Returns
     -------
-    cmoffset.workflow.provenance.ScopedConfig
+    cmoffset.steps.provenance.ScopedConfig
         A dict that refuses keys the step does not declare.
 
     Raises
@@ -71,7 +71,7 @@ def notebook_config(step: str, config_json: str = "", config_file=None, override
         Invalid JSON or config file.
     """
     from cmoffset.config import load_config
-    from cmoffset.workflow.provenance import canonical_json, scoped_config, step_config
+    from cmoffset.steps.provenance import canonical_json, scoped_config, step_config
 
     if config_json:
         return scoped_config(step, config_json)
@@ -198,7 +198,7 @@ class EventStatus:
 class EventContext:
     """What the workflow supplies to a per-event notebook.
 
-    Its config, the event's inputs (inputs.json, written by ``cmoffset.workflow.cli fetch-event``),
+    Its config, the event's inputs (inputs.json, written by ``cmoffset.steps.cli fetch-event``),
     its windows (windows.csv and windows.json) and the folder of its figures. Built from
     the paths its rule passes (:meth:`load`).
 
@@ -438,7 +438,7 @@ class EventContext:
         paths : list of pathlib.Path
             The files written.
         """
-        from cmoffset.workflow.plots import save_figure
+        from cmoffset.steps.plots import save_figure
 
         return save_figure(fig, self.figure_stem(stem), formats=("png", "pdf"))
 
@@ -452,7 +452,7 @@ class EventContext:
         why : str
             The reason, shown after the event id and the figure name.
         """
-        from cmoffset.workflow.plots import placeholder_figure
+        from cmoffset.steps.plots import placeholder_figure
 
         placeholder_figure(self.figure_stem(stem), f"{self.event_id} {stem}: {why}")
 
@@ -483,7 +483,7 @@ class EventContext:
             ``config_digest`` (`provenance.digest` of the step's config) and ``code``
             (`provenance.code_version`).
         """
-        from cmoffset.workflow.provenance import code_version, digest
+        from cmoffset.steps.provenance import code_version, digest
 
         return {"source": self.source, "level1": self.inputs.get("identities", {}),
                 "config_digest": digest(self.cfg), "code": code_version()}
@@ -505,7 +505,7 @@ def event_windows(ctx: EventContext, acc, manoeuvres: list[dict], state: EventSt
     acc : xarray.Dataset or None
         Its ACC1A over :attr:`EventContext.span_gps`; None where it could not be read.
     manoeuvres : list of dict
-        The log's manoeuvres of the event (:func:`cmoffset.workflow.event_index.logged_manoeuvres`).
+        The log's manoeuvres of the event (:func:`cmoffset.steps.event_index.logged_manoeuvres`).
     state : EventStatus
         The event's status so far: ``no_data`` (nothing fetched) or ``failed`` (the read failed)
         give no windows and that status.

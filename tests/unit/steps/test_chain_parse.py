@@ -1,8 +1,8 @@
-"""The step list of `cmoffset.workflow.chain` (an event's steps in one kernel): parsing, and its errors."""
+"""The step list of `cmoffset.steps.chain` (an event's steps in one kernel): parsing, and its errors."""
 
 import pytest
 
-from cmoffset.workflow.chain import ChainError, CliStep, NotebookStep, parse_steps
+from cmoffset.steps.chain import ChainError, CliStep, NotebookStep, parse_steps
 
 
 def test_steps_in_order_with_their_parameters():

@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
-from cmoffset.workflow import plots, report  # noqa: E402
+from cmoffset.steps import plots, report  # noqa: E402
 
 
 def _cm():
