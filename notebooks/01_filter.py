@@ -96,7 +96,7 @@ plots.show_figure(plots.cascade_response(f_hz, gain, delay_s, f_mark_hz=f0, zero
 # detector is the cross-check: its flags without an activation within ±1 s and the activations it
 # missed are listed. Without THR1B the detector alone finds them: inside each sub-manoeuvre the torquer
 # square wave is modelled and the pulses are the outliers of the remainder
-# (`filters.detect_pulses_against_mtq`, false-alarm rate erfc(k/√2) per sample); a window with more flagged
+# (`pulses.detect_pulses_against_mtq`, false-alarm rate erfc(k/√2) per sample); a window with more flagged
 # stretches than `filters.pulse_max_per_window` is a misfit of the square-wave model, not a pulse train, and
 # is retested against its own remainder. `prepare.thruster_flags` does both; the pulses are bridged on the
 # remainder and the square wave added back (`estimate.pulse_action: bridge`). This is `prepare_event`'s

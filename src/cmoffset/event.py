@@ -31,7 +31,7 @@ Model (eq. 1-4): the linear acceleration caused by the calibration manoeuvre is
 
 1. Short gaps (<= ``filters.bridge_max_s``) bridged, longer gaps split the data into
    segments (:mod:`cmoffset.estimator.filters`); attitude-thruster pulses detected as robust outliers
-   of the linear and angular accelerations and, by default (``estimate.pulse_action:
+   of the linear and angular accelerations (:mod:`cmoffset.estimator.pulses`) and, by default (``estimate.pulse_action:
    bridge``), replaced by interpolation in the raw data before filtering, so that they do
    not ring through the filters into any window; ``drop`` drops every window whose
    feeding stretch (window ± ``estimate.guard_s``) holds a pulse instead.

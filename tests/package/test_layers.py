@@ -23,7 +23,7 @@ from testpaths import PKG
 LAYERS = ["base", "io", "sources", "estimator", "attitude", "event", "mission", "workflow", "package"]
 BASE = {"errors", "config", "timeutil", "frames", "jsonable", "atomic", "identity", "version"}
 #: Inside the estimator, the equations' order: each imports only from those before it.
-ESTIMATOR_ORDER = ["signal_model", "filters", "kinematics", "noise", "lsq", "prepare", "solution"]
+ESTIMATOR_ORDER = ["signal_model", "filters", "pulses", "kinematics", "noise", "lsq", "prepare", "solution"]
 
 
 def module_name(path: Path) -> str:

@@ -1,9 +1,9 @@
 """The accelerometer-only estimator of one event (Liu et al. 2024, §2): the Butterworth cascade and
-the thruster-pulse step (:mod:`.filters`), the manoeuvre windows (:mod:`.windows`), the kinematics
+the gaps (:mod:`.filters`), the thruster pulses (:mod:`.pulses`), the manoeuvre windows (:mod:`.windows`), the kinematics
 of eq. 5 (:mod:`.kinematics`), the noise model and HAC sums (:mod:`.noise`), weighted least squares
 (:mod:`.lsq`), the prepared event (:mod:`.prepare`), the solution of eq. 7 with its checks
 (:mod:`.solution`), and the windows' cross-check against the SCE, MAG1B and ACC mode
 (:mod:`.crosscheck`).
 
 Layer: imports only the base modules and :mod:`cmoffset.io`; modules import downwards in the
-order filters → kinematics → noise → lsq → prepare → solution."""
+order signal_model → filters → pulses → kinematics → noise → lsq → prepare → solution."""

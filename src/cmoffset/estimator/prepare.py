@@ -1,7 +1,7 @@
 """Preparing an event for the estimate: configuration, windows, filtering, non-stationary stretches.
 
-Layer 4 of the estimator (imports :mod:`cmoffset.estimator.filters`, :mod:`cmoffset.estimator.kinematics`,
-:mod:`cmoffset.estimator.noise`): :func:`prepare_event` turns an event's ACC1A into the prepared
+Layer 4 of the estimator (imports :mod:`cmoffset.estimator.filters`, :mod:`cmoffset.estimator.pulses`,
+:mod:`cmoffset.estimator.kinematics`, :mod:`cmoffset.estimator.noise`): :func:`prepare_event` turns an event's ACC1A into the prepared
 Dataset that is written as filtered.nc and read by every later step; :func:`select_windows`
 gives each sub-manoeuvre its samples; :func:`detect_transitions` finds the steps of the linear
 accelerations (eclipse entry and exit) that the solution regresses or avoids.
@@ -17,6 +17,7 @@ import xarray as xr
 
 from cmoffset.estimator import filters as flt
 from cmoffset.estimator import noise
+from cmoffset.estimator import pulses as pls
 from cmoffset.config import with_defaults
 from cmoffset.errors import ConfigError
 from cmoffset.frames import AXES, srf_from_af_matrix
@@ -139,13 +140,13 @@ def pulse_step(acc_ds, windows, cfg: dict, thruster_intervals=None) -> dict:
     t, raw, bridged = flt.bridge_short_gaps(t, np.column_stack([lin, ang]), fs, float(fc["bridge_max_s"]))
     segments = flt.contiguous_segments(t, fs, acc_ds.attrs.get("gap_starts", ()), acc_ds.attrs.get("gap_stops", ()))
     pulse, mtq, check = thruster_flags(t, raw, segments, window_records(windows), cfg, thruster_intervals, fs)
-    pulses = flt.pulse_intervals(t, pulse)
+    pulses = pls.pulse_intervals(t, pulse)
     if pulses:
         log.info("%d attitude-thruster pulse(s) %s", len(pulses),
                  "from the thruster activations" if check["source"] == "thr1b" else "detected")
     x = raw
     if str(ec["pulse_action"]).lower() == "bridge" and pulse.any():
-        x = flt.bridge_flagged(raw - mtq, pulse, segments) + mtq
+        x = pls.bridge_flagged(raw - mtq, pulse, segments) + mtq
     return {"time": t, "raw": raw, "x": x, "bridged": bridged, "segments": segments, "pulse": pulse, "mtq": mtq,
             "check": check, "pulses": pulses, "fs": fs}
 
@@ -189,13 +190,13 @@ def _prepare_arrays(acc_ds, cfg: dict, windows=None, thruster_intervals=None, pu
 def thruster_flags(t, x, segments, windows, cfg: dict, thruster_intervals=None, fs_hz: float = 10.0):
     """The samples a thruster disturbs, from the activations when given, else from the ACC detector.
 
-    The detector (:func:`cmoffset.estimator.filters.detect_pulses_against_mtq`, per segment) always runs
+    The detector (:func:`cmoffset.estimator.pulses.detect_pulses_against_mtq`, per segment) always runs
     unless ``estimate.pulse_action`` is none; a window holding more flagged stretches than
     ``filters.pulse_max_per_window`` is retested against its own remainder's spread (a misfit
     of the square-wave model, not thrusters: ``rescaled`` of
-    :func:`cmoffset.estimator.filters.detect_pulses_against_mtq`). With ``thruster_intervals`` (THR1B: every
+    :func:`cmoffset.estimator.pulses.detect_pulses_against_mtq`). With ``thruster_intervals`` (THR1B: every
     activation) the flags are the activations widened by ``filters.pulse_margin_s`` and the
-    detector is the cross-check (:func:`cmoffset.estimator.filters.cross_check_activations`, within
+    detector is the cross-check (:func:`cmoffset.estimator.pulses.cross_check_activations`, within
     ``filters.thruster_match_s``); without them the detector's flags are used.
 
     Parameters
@@ -226,7 +227,7 @@ def thruster_flags(t, x, segments, windows, cfg: dict, thruster_intervals=None, 
         ``n_detected`` (the detector's stretches), ``detector_without_activation`` and
         ``activations_missed`` (lists of [start, stop] GPS s; empty without activations),
         ``tolerance_s`` and ``flags_withdrawn`` (the windows retested against their own
-        remainder, ``rescaled`` of :func:`cmoffset.estimator.filters.detect_pulses_against_mtq`).
+        remainder, ``rescaled`` of :func:`cmoffset.estimator.pulses.detect_pulses_against_mtq`).
 
     Raises
     ------
@@ -246,12 +247,12 @@ def thruster_flags(t, x, segments, windows, cfg: dict, thruster_intervals=None, 
         return det, mtq, check
     retested = []
     for seg in segments:
-        det[seg], mtq[seg] = flt.detect_pulses_against_mtq(
+        det[seg], mtq[seg] = pls.detect_pulses_against_mtq(
             t[seg], x[seg], windows, fs, period, float(fc["pulse_k_mad"]),
             float(fc["pulse_median_s"]), float(fc["pulse_margin_s"]), fc["pulse_edge_span_s"],
             int(fc["pulse_trend_degree"]), linear_columns=(0, 1, 2),
             max_per_window=int(fc["pulse_max_per_window"]), rescaled=retested)
-    detected = flt.pulse_intervals(t, det)
+    detected = pls.pulse_intervals(t, det)
     check.update(n_detected=len(detected), flags_withdrawn=retested)
     if thruster_intervals is None:
         check["source"] = "acc_detector"
@@ -263,8 +264,8 @@ def thruster_flags(t, x, segments, windows, cfg: dict, thruster_intervals=None, 
                               "(expected start <= stop, GPS s)")
         if t.size and float(b) >= t[0] and float(a) <= t[-1]:
             acts.append((float(a), float(b)))
-    pulse = flt.activation_mask(t, acts, float(fc["pulse_margin_s"]))
-    unmatched, missed = flt.cross_check_activations(detected, acts, tol)
+    pulse = pls.activation_mask(t, acts, float(fc["pulse_margin_s"]))
+    unmatched, missed = pls.cross_check_activations(detected, acts, tol)
     check.update(source="thr1b", n_activations=len(acts),
                  detector_without_activation=[[a, b] for a, b in unmatched],
                  activations_missed=[[a, b] for a, b in missed])
@@ -403,7 +404,7 @@ def prepared_view(prepared) -> dict:
     return {"time": t, "lin_f": arr("lin_acc_filtered"), "omega_dot_f": arr("ang_acc_filtered"),
             "omega": arr("omega"), "products_f": arr("omega_products_filtered"),
             "bad": np.asarray(ds["bad"].values).astype(bool), "bridged": np.asarray(ds["bridged"].values).astype(bool),
-            "pulse": pulse, "segments": segments, "pulses": flt.pulse_intervals(t, pulse),
+            "pulse": pulse, "segments": segments, "pulses": pls.pulse_intervals(t, pulse),
             "fs": float(ds.attrs["sampling_hz"]), "sos": np.asarray(ds.attrs["sos"], float).reshape(-1, 6),
             "zero_phase": bool(int(ds.attrs["zero_phase"])), "delay_s": float(ds.attrs["delay_s"]),
             "lin_raw": arr("lin_acc"), "ang_raw": arr("ang_acc")}
@@ -650,7 +651,7 @@ def detect_transitions(prep: dict, cfg: dict) -> list[dict]:
     t = prep["time"]
     lin = np.array(prep["lin_raw"], float)  # gaps bridged linearly, pulses not
     if prep["pulse"].any():
-        lin = flt.bridge_flagged(lin, prep["pulse"], prep["segments"])
+        lin = pls.bridge_flagged(lin, prep["pulse"], prep["segments"])
     half = int(round(float(ec["step_window_s"]) * fs))
     k = step_kernel(half)
     # the search runs below f_lp = 1 / (4 T) (21 mHz for the 12 s square wave): the sub-

@@ -12,8 +12,8 @@ so the last edge is the half-period grid point nearest ``stop``, and the unit wa
 
 (each half-period closed at its start, open at its end). Every part of the package that needs
 the torque's shape takes it from here: the ACC window search (:mod:`cmoffset.estimator.windows`,
-the unbounded wave :func:`square_wave_phase`), the edge-template model of the filters
-(:func:`cmoffset.estimator.filters.mtq_square_wave_model`: :func:`square_wave_edges`,
+the unbounded wave :func:`square_wave_phase`), the edge-template model of the pulse detector
+(:func:`cmoffset.estimator.pulses.mtq_square_wave_model`: :func:`square_wave_edges`,
 :func:`square_wave_levels`), the SCA1B attitude model (:mod:`cmoffset.attitude.parametric`:
 :func:`square_wave_torque_basis`, :func:`square_wave_attitude_basis`), the mission's filtered
 square-wave basis (:mod:`cmoffset.mission.window_amplitudes`) and its MAG1B dipole

@@ -1,4 +1,4 @@
-"""Butterworth cascade of paper section 2.1: response, phase, gaps and pulses."""
+"""Butterworth cascade of paper section 2.1: response, phase and gaps."""
 
 import numpy as np
 import pytest
@@ -7,12 +7,10 @@ from scipy import signal
 from cmoffset.errors import ConfigError
 from cmoffset.estimator.filters import (
     apply_cascade,
-    bridge_flagged,
     bridge_short_gaps,
     butterworth_cascade,
     cascade_response,
     contiguous_segments,
-    detect_pulses,
     detrend,
     group_delay_s,
 )
@@ -104,17 +102,3 @@ def test_segments_and_bridging():
     assert np.max(np.abs(vb[bridged] - np.sin(tb[bridged])[:, None])) <= 0.4**2 / 8
     segs = contiguous_segments(tb, FS, gap_starts=[59.95], gap_stops=[70.0])
     assert [s.stop - s.start for s in segs] == [600, 300]
-
-
-def test_pulses_found_but_square_wave_edges_kept():
-    rng = np.random.default_rng(3)
-    t = np.arange(0, 600.0, 0.1)
-    sq = 1e-5 * np.where(np.mod(t, 12) < 6, 1.0, -1.0) * ((t > 100) & (t < 280))
-    x = sq + 1e-8 * rng.standard_normal(t.size)
-    x[4000:4003] += 5e-7  # a 0.3 s thruster pulse (50 sigma)
-    flag = detect_pulses(x[:, None], FS, k_mad=8.0, margin_s=0.5)
-    assert flag[4000:4003].all()
-    assert not flag[:3900].any() and not flag[4110:].any()  # no square-wave edge flagged
-    fixed = bridge_flagged(x[:, None], flag)
-    # the pulse is gone: what is left is the 1e-8 noise (25 samples: < 5 sigma), not 5e-7
-    assert np.max(np.abs(fixed[3990:4015, 0])) < 5e-8

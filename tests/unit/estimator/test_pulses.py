@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from scipy import ndimage, signal, stats
 
-from cmoffset.estimator.filters import (
+from cmoffset.estimator.pulses import (
+    bridge_flagged,
     detect_pulses,
     detect_pulses_against_mtq,
     edge_template,
@@ -196,7 +197,7 @@ def test_median_remainders_equal_the_medians_written_out():
     """Both remainders against their definition, sample by sample: the centred median of
     ``size`` samples and the upper middle of the ``size - 1`` neighbours, ends padded by the
     nearest value; on data with many ties (rounded) and on continuous data."""
-    from cmoffset.estimator.filters import median_remainders
+    from cmoffset.estimator.pulses import median_remainders
 
     rng = np.random.default_rng(7)
     size, k = 7, 3
@@ -212,3 +213,17 @@ def test_median_remainders_equal_the_medians_written_out():
         assert np.array_equal(c, x - want_c) and np.array_equal(n, x - want_n)
         c1, n1 = median_remainders(x[:, 0], size)
         assert np.array_equal(c1, c[:, 0]) and np.array_equal(n1, n[:, 0])
+
+
+def test_pulses_found_but_square_wave_edges_kept():
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 600.0, 0.1)
+    sq = 1e-5 * np.where(np.mod(t, 12) < 6, 1.0, -1.0) * ((t > 100) & (t < 280))
+    x = sq + 1e-8 * rng.standard_normal(t.size)
+    x[4000:4003] += 5e-7  # a 0.3 s thruster pulse (50 sigma)
+    flag = detect_pulses(x[:, None], FS, k_mad=8.0, margin_s=0.5)
+    assert flag[4000:4003].all()
+    assert not flag[:3900].any() and not flag[4110:].any()  # no square-wave edge flagged
+    fixed = bridge_flagged(x[:, None], flag)
+    # the pulse is gone: what is left is the 1e-8 noise (25 samples: < 5 sigma), not 5e-7
+    assert np.max(np.abs(fixed[3990:4015, 0])) < 5e-8

@@ -12,7 +12,7 @@ import pytest
 from scipy import ndimage
 
 from cmoffset.config import load_config
-from cmoffset.estimator.filters import activation_mask, cross_check_activations, pulse_intervals
+from cmoffset.estimator.pulses import activation_mask, cross_check_activations, pulse_intervals
 from cmoffset.simulate.event import dipole_srf
 
 FS, T = 10.0, 12.0
