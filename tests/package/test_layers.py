@@ -1,12 +1,26 @@
-"""The package is layered, and its folders show the layers.
+"""The package's import graph, stated as the layers it has and the edges allowed between them.
 
-From the bottom: the base modules (errors, config, time, frames, file identities, atomic writes),
-``io`` (every product reader, SOE, SCE, the JPL table), ``sources`` (where the files come from),
-``estimator`` (the accelerometer-only solution of one event), ``attitude`` (the SCA1B side),
-``event`` (one event, both solutions), ``mission`` (all events together), ``workflow`` (the
-Snakemake and notebook glue). A module imports only from its own layer or below, never in a
-cycle, lazy imports inside functions included. The simulator stands beside them on the base
-modules and ``io`` alone: it must not share code with what it is the ground truth for.
+A module's layer is given by :data:`LAYER_OF` (the longest dotted prefix of its name listed
+there); :data:`ALLOWED` says which other layers a layer may import. That table is the graph as it
+is, read off the code (and :func:`test_every_allowed_edge_is_used` keeps it so), not a line:
+
+- ``base`` (errors, config, time, frames, file identities, atomic writes, JSON, the version)
+  imports nothing of the package; ``io`` (every product reader, SOE, SCE, the JPL table) only the base;
+- ``sources`` (where the files come from) stands on ``base`` and ``io``;
+- ``simulate`` stands beside everything on ``base`` and ``io`` alone: it must not share code with
+  what it is the ground truth for;
+- ``estimator`` (the accelerometer-only solution of one event) imports only ``base``;
+- two branches stand on it: ``attitude`` (the SCA1B side) → ``event`` (one event, both solutions),
+  and ``mission`` (all events together, which also reads ``io``) → ``workflow`` (the Snakemake and
+  notebook glue, which also reads ``sources`` and runs the simulator). ``mission`` and ``workflow``
+  import neither ``attitude`` nor ``event``;
+- ``package`` (``cmoffset`` itself and :mod:`cmoffset.api`, the one call on files) sits on top of
+  ``event`` and ``workflow`` (its provenance record).
+
+No cycle between modules either, lazy imports inside functions included, and inside the estimator
+the equations' order (:data:`ESTIMATOR_ORDER`). Moving a module to another folder (e.g. ``event``
+and ``api`` into a subpackage, or renaming ``cmoffset.workflow``) needs only a change of
+:data:`LAYER_OF`.
 
 This file holds the project's one import walker for tests (:func:`imports_of`)."""
 
@@ -19,9 +33,40 @@ import pytest
 
 from testpaths import PKG
 
-#: Layers from the bottom; a module's layer is its folder (or, at the top level, its name).
-LAYERS = ["base", "io", "sources", "estimator", "attitude", "event", "mission", "workflow", "package"]
-BASE = {"errors", "config", "timeutil", "frames", "jsonable", "atomic", "identity", "version"}
+#: The layer of each dotted module prefix; a module belongs to the longest prefix of its name here
+#: (a new top-level module or folder is in none until it is added).
+LAYER_OF = {
+    "cmoffset": "package",
+    "cmoffset.api": "package",
+    **{f"cmoffset.{m}": "base" for m in
+       ("errors", "config", "timeutil", "frames", "jsonable", "atomic", "identity", "version")},
+    "cmoffset.io": "io",
+    "cmoffset.sources": "sources",
+    "cmoffset.simulate": "simulate",
+    "cmoffset.estimator": "estimator",
+    "cmoffset.attitude": "attitude",
+    "cmoffset.event": "event",
+    "cmoffset.mission": "mission",
+    "cmoffset.workflow": "workflow",
+}
+
+#: For each layer, the other layers its modules may import (at module level or inside a function).
+ALLOWED = {
+    "base": set(),
+    "io": {"base"},
+    "sources": {"base", "io"},
+    "simulate": {"base", "io"},
+    "estimator": {"base"},
+    "attitude": {"base", "estimator"},
+    "event": {"base", "estimator", "attitude"},
+    "mission": {"base", "io", "estimator"},
+    "workflow": {"base", "io", "sources", "simulate", "estimator", "mission"},
+    "package": {"base", "io", "estimator", "event", "workflow"},
+}
+
+#: Base modules the simulator never loads, not even through another module: it has its own frames.
+SIMULATOR_NEVER = {"cmoffset.frames"}
+
 #: Inside the estimator, the equations' order: each imports only from those before it.
 ESTIMATOR_ORDER = ["signal_model", "filters", "pulses", "kinematics", "noise", "lsq", "prepare", "solution"]
 
@@ -66,19 +111,6 @@ def graph() -> dict[str, set[str]]:
     return {m: {t for t in imports_of(p, m, set(files)) if t in files and t != m} for m, p in files.items()}
 
 
-def layer_of(module: str) -> str:
-    """The layer of a dotted module name, from its folder."""
-    parts = module.split(".")
-    if len(parts) == 1 or parts[1] == "api":
-        return "package"
-    if parts[1] in BASE:
-        return "base"
-    if parts[1] == "simulate":
-        return "simulate"
-    assert parts[1] in LAYERS, f"{module}: in no layer (add its folder to LAYERS)"
-    return parts[1]
-
-
 def cycles(g: dict[str, set[str]]) -> list[list[str]]:
     """Strongly connected components with more than one module (Tarjan)."""
     index, low, stack, on, out = {}, {}, [], set(), []
@@ -110,6 +142,36 @@ def cycles(g: dict[str, set[str]]) -> list[list[str]]:
     return out
 
 
+def layer_of(module: str, layer_of_prefix: dict[str, str] = LAYER_OF) -> str:
+    """The layer of a dotted module name: that of the longest prefix in ``layer_of_prefix`` (the
+    package ``cmoffset`` itself stands for its ``__init__`` alone, not as a prefix of everything)."""
+    parts = module.split(".")
+    for n in range(len(parts), 1, -1):
+        layer = layer_of_prefix.get(".".join(parts[:n]))
+        if layer is not None:
+            return layer
+    if module in layer_of_prefix:
+        return layer_of_prefix[module]
+    raise KeyError(f"{module}: in no layer (add it to LAYER_OF)")
+
+
+def forbidden_edges(g: dict[str, set[str]], allowed: dict[str, set[str]] = ALLOWED,
+                    layer_of_prefix: dict[str, str] = LAYER_OF) -> list[tuple[str, str]]:
+    """The imports (module, imported module) of ``g`` between layers that ``allowed`` does not list."""
+    return sorted((m, t) for m, deps in g.items() for t in deps
+                  if (a := layer_of(m, layer_of_prefix)) != (b := layer_of(t, layer_of_prefix))
+                  and b not in allowed[a])
+
+
+def layer_edges(g: dict[str, set[str]], layer_of_prefix: dict[str, str] = LAYER_OF) -> dict[str, set[str]]:
+    """The layers each layer's modules import in ``g`` (its own left out)."""
+    out: dict[str, set[str]] = {}
+    for m, deps in g.items():
+        a = layer_of(m, layer_of_prefix)
+        out.setdefault(a, set()).update(b for t in deps if (b := layer_of(t, layer_of_prefix)) != a)
+    return out
+
+
 def test_the_walk_sees_function_level_and_relative_imports(tmp_path):
     assert "cmoffset.attitude.solution" in imports_of(PKG / "event.py")
     src = tmp_path / "x.py"
@@ -128,22 +190,51 @@ def test_cycle_finder_finds_a_cycle():
 
 
 def test_every_module_is_in_a_layer():
-    assert {layer_of(m) for m in graph()} <= set(LAYERS) | {"simulate"}
+    assert {layer_of(m) for m in graph()} <= set(ALLOWED)
+    assert set(LAYER_OF.values()) == set(ALLOWED)
 
 
-def test_layers_import_only_downwards():
-    rank = {name: i for i, name in enumerate(LAYERS)}
-    upward = sorted((m, t) for m, deps in graph().items() for t in deps
-                    if layer_of(m) != "simulate" and layer_of(t) != "simulate"
-                    and rank[layer_of(t)] > rank[layer_of(m)])
-    assert upward == [], "imports from a higher layer: " + ", ".join(f"{m} -> {t}" for m, t in upward)
+def test_the_layers_form_no_cycle():
+    assert all(deps <= set(ALLOWED) for deps in ALLOWED.values())
+    assert cycles(ALLOWED) == [] and all(a not in deps for a, deps in ALLOWED.items())
 
 
-def test_only_the_workflow_and_the_mission_read_the_simulator():
-    # the simulated truth is read by the workflow (writing the demo mission) and by nothing that estimates
-    readers = {m for m, deps in graph().items() if any(layer_of(t) == "simulate" for t in deps)
-               and layer_of(m) != "simulate"}
-    assert {layer_of(m) for m in readers} <= {"workflow"}, sorted(readers)
+def test_imports_follow_the_allowed_edges():
+    bad = forbidden_edges(graph())
+    assert bad == [], "imports between layers that ALLOWED does not list: " + ", ".join(
+        f"{m} ({layer_of(m)}) -> {t} ({layer_of(t)})" for m, t in bad)
+
+
+def test_every_allowed_edge_is_used():
+    # the table states the graph as it is: an edge no module uses any more is taken out of it
+    used = layer_edges(graph())
+    unused = sorted((a, b) for a, deps in ALLOWED.items() for b in deps - used.get(a, set()))
+    assert unused == [], f"ALLOWED lists layer edges no import uses: {unused}"
+
+
+def test_the_checker_rejects_an_estimator_importing_sources():
+    # a synthetic graph with one forbidden edge: the estimator (on base alone) importing sources,
+    # which a linear order of layers (base, io, sources, estimator, ...) would have let pass
+    g = {"cmoffset.estimator.prepare": {"cmoffset.config", "cmoffset.estimator.filters", "cmoffset.sources.cache"},
+         "cmoffset.estimator.filters": {"cmoffset.config"},
+         "cmoffset.sources.cache": {"cmoffset.io.header", "cmoffset.atomic"},
+         "cmoffset.io.header": {"cmoffset.errors"}}
+    assert forbidden_edges(g) == [("cmoffset.estimator.prepare", "cmoffset.sources.cache")]
+    del g["cmoffset.estimator.prepare"]
+    assert forbidden_edges(g) == []
+    # and a module moved to another folder needs only its prefix in the mapping
+    moved = {**LAYER_OF, "cmoffset.run": "event"}
+    assert forbidden_edges({"cmoffset.run.event": {"cmoffset.attitude.solution"}}, layer_of_prefix=moved) == []
+    assert forbidden_edges({"cmoffset.mission.aggregate": {"cmoffset.run.event"}}, layer_of_prefix=moved) == [
+        ("cmoffset.mission.aggregate", "cmoffset.run.event")]
+
+
+def test_layer_of_takes_the_longest_prefix():
+    assert layer_of("cmoffset") == "package" and layer_of("cmoffset.api") == "package"
+    assert layer_of("cmoffset.event") == "event" and layer_of("cmoffset.estimator.prepare") == "estimator"
+    assert layer_of("cmoffset.frames") == "base"
+    with pytest.raises(KeyError, match="in no layer"):
+        layer_of("cmoffset.nowhere")
 
 
 @pytest.mark.parametrize("lower", ESTIMATOR_ORDER)
@@ -156,14 +247,16 @@ def test_estimator_equations_import_only_downwards(lower):
 
 
 def test_simulator_stands_on_the_base_and_io_alone():
+    # statically: the table gives it base and io, and no other layer but the workflow reads it
+    assert ALLOWED["simulate"] <= {"base", "io"}
+    assert {a for a, deps in ALLOWED.items() if "simulate" in deps} <= {"workflow"}
     g = graph()
-    for m, deps in g.items():
-        if layer_of(m) == "simulate":
-            bad = {t for t in deps if layer_of(t) not in ("base", "io", "simulate")}
-            assert not bad, f"{m} imports {sorted(bad)}"
-    # and what it imports at run time pulls none of them in either
+    assert not {m for m, deps in g.items() if layer_of(m) == "simulate" and deps & SIMULATOR_NEVER}
+    # and what it imports at run time pulls nothing else in either
     code = ("import sys, cmoffset.simulate.mission, cmoffset.simulate.event; "
-            "print(sorted({m.split('.')[1] for m in sys.modules if m.startswith('cmoffset.') "
-            "and m.split('.')[1] in ('estimator', 'attitude', 'event', 'mission', 'workflow', 'frames')}))")
+            "print('\\n'.join(m for m in sys.modules if m.startswith('cmoffset.')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]"
+    loaded = {m for m in out.split() if m in g}
+    bad = sorted(m for m in loaded if m in SIMULATOR_NEVER
+                 or layer_of(m) not in ALLOWED["simulate"] | {"simulate"})
+    assert bad == [], f"importing the simulator loads {bad}"

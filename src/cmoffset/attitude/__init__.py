@@ -7,6 +7,6 @@ errors-in-variables amplitude solution and the joint Cramér–Rao bound), :mod:
 (the square-wave attitude model and its solution), :mod:`.solution` (the entry point,
 :func:`cmoffset.attitude.solution.sca1b_solution`, and the paper's differenced solution).
 
-Layer: above :mod:`cmoffset.estimator`, whose filters, noise model, solver and square-wave
-model (:mod:`cmoffset.estimator.signal_model`) it reuses, so that both solutions see the same
-band, weights and torque shape."""
+Layer: on :mod:`cmoffset.estimator` and the base modules alone: it reuses the estimator's filters,
+noise model, solver and square-wave model (:mod:`cmoffset.estimator.signal_model`), so that both
+solutions see the same band, weights and torque shape. Only :mod:`cmoffset.event` imports it."""

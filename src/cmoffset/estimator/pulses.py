@@ -16,6 +16,9 @@ any overshoot of the edge is not a step at all -- at high SNR every edge then lo
 flags (:func:`activation_mask`) and the detector their cross-check
 (:func:`cross_check_activations`); flagged samples are bridged by interpolation
 (:func:`bridge_flagged`).
+
+Layer: after :mod:`cmoffset.estimator.filters` in the estimator's order; imports only
+:mod:`cmoffset.estimator.signal_model`.
 """
 
 from __future__ import annotations

@@ -4,5 +4,7 @@ calibration of the angular scale K and the torquer coupling (:mod:`.calibration`
 :mod:`.coupling`, :mod:`.calibrated_offset`), and the CoM time
 series with its trim jumps (:mod:`.timeseries`).
 
-Layer: above the per-event estimator (:mod:`cmoffset.event`); it reads per-event results but knows
-nothing of the workflow that wrote them."""
+Layer: on :mod:`cmoffset.estimator` (its filters, kinematics, noise model and square-wave model),
+:mod:`cmoffset.io` (the JPL table, the SOE, MAG1B) and the base modules. It never imports
+:mod:`cmoffset.event` or :mod:`cmoffset.attitude`: it reads the per-event results as the tables and
+files they were written to, and knows nothing of the workflow that wrote them."""

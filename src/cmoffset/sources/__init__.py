@@ -66,8 +66,8 @@ The modules, from the bottom:
 The callers' API is re-exported here (``__all__``): ``from cmoffset import sources`` and
 ``sources.extract_event_inputs(...)``. Monkeypatch a name in the module that holds it.
 
-Layer: above :mod:`cmoffset.io` (it names files the way the readers expect them), below everything
-that estimates.
+Layer: on :mod:`cmoffset.io` (it names files the way the readers expect them) and the base
+modules; only the workflow imports it, nothing that estimates does.
 """
 
 from cmoffset.sources.archives import ensure_archive, fetch_archives
