@@ -1,9 +1,12 @@
 """Atomic file writes: write a part file in the target's directory, then rename it over the
 target, so that a reader (or a resumed run) never sees a half-written file.
 
-The one home of atomic writing in the package: bytes and text (:func:`write_bytes_atomic`,
-:func:`write_text_atomic`), JSON (:func:`write_json_atomic`), netCDF
-(:func:`write_netcdf_atomic`) and matplotlib figures (:func:`write_figure_atomic`).
+The one home of atomic writing in the package: the part file and its move over the target
+(:func:`part_file`, :func:`replacing`, for a writer of its own such as a streamed download),
+bytes and text (:func:`write_bytes_atomic`, :func:`write_text_atomic`), CSV tables
+(:func:`write_csv_atomic`), JSON (:func:`write_json_atomic`), netCDF
+(:func:`write_netcdf_atomic`), matplotlib figures (:func:`write_figure_atomic`) and copies
+(:func:`copy_file_atomic`).
 """
 
 from __future__ import annotations
@@ -11,7 +14,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +47,33 @@ def part_file(dest) -> Path:
     return Path(name)
 
 
+@contextmanager
+def replacing(path):
+    """A new part file beside ``path`` (:func:`part_file`), moved over ``path`` when the block ends.
+
+    The block writes the part file (and may check it); when it ends without an exception the part
+    file is renamed over ``path`` (``os.replace``, atomic on one file system). The part file is
+    removed in any case: on an exception ``path`` is left as it was.
+
+    Parameters
+    ----------
+    path : str or Path
+        The target; its directory is created when missing.
+
+    Yields
+    ------
+    Path
+        The part file (empty) to write.
+    """
+    path = Path(path)
+    part = part_file(path)
+    try:
+        yield part
+        os.replace(part, path)
+    finally:
+        part.unlink(missing_ok=True)
+
+
 def write_bytes_atomic(path, chunks) -> Path:
     """Write an iterable of bytes to ``path`` atomically.
 
@@ -58,15 +90,9 @@ def write_bytes_atomic(path, chunks) -> Path:
         ``path``.
     """
     path = Path(path)
-    part = part_file(path)
-    try:
-        with open(part, "wb") as f:
-            for c in chunks:
-                f.write(c)
-        os.replace(part, path)
-    finally:
-        if part.exists():
-            part.unlink()
+    with replacing(path) as part, open(part, "wb") as f:
+        for c in chunks:
+            f.write(c)
     return path
 
 
@@ -85,6 +111,50 @@ def write_text_atomic(path, text: str, encoding: str = "utf-8") -> Path:
         ``path``.
     """
     return write_bytes_atomic(path, [text.encode(encoding)])
+
+
+def write_csv_atomic(path, df, head: str = "", **to_csv) -> Path:
+    """Write a table as CSV (no index unless asked) to ``path`` atomically, after a text ``head``.
+
+    Parameters
+    ----------
+    path : str or Path
+        Target file.
+    df : pandas.DataFrame
+        The table.
+    head : str, optional
+        Text written before the table (e.g. comment lines, each ending in a newline).
+    **to_csv
+        Passed on to ``DataFrame.to_csv`` (e.g. ``float_format``); ``index`` defaults to False.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    to_csv.setdefault("index", False)
+    return write_text_atomic(path, head + df.to_csv(**to_csv))
+
+
+def copy_file_atomic(src, dst) -> Path:
+    """Copy the content of ``src`` to ``dst`` atomically (``shutil.copyfile`` to a part file).
+
+    Parameters
+    ----------
+    src : str or Path
+        The file copied.
+    dst : str or Path
+        Target file.
+
+    Returns
+    -------
+    Path
+        ``dst``.
+    """
+    dst = Path(dst)
+    with replacing(dst) as part:
+        shutil.copyfile(src, part)
+    return dst
 
 
 def jsonable(obj):
@@ -185,17 +255,13 @@ def write_netcdf_atomic(ds, path) -> Path:
     clean.attrs = netcdf_attrs(clean.attrs)
     for var in clean.variables.values():
         var.attrs = netcdf_attrs(var.attrs)
-    part = part_file(path)
-    try:
+    with replacing(path) as part:
         clean.to_netcdf(part, engine="h5netcdf")
-        os.replace(part, path)
-    finally:
-        part.unlink(missing_ok=True)
     return path
 
 
 def write_figure_atomic(fig, stem, formats=("png", "pdf"), close: bool = True,
-                        bbox_inches: str | None = "tight") -> list[Path]:
+                        bbox_inches: str | None = "tight", dpi: float | None = None) -> list[Path]:
     """Save a matplotlib figure as ``<stem>.<ext>`` for each format, each atomically.
 
     Parameters
@@ -211,6 +277,8 @@ def write_figure_atomic(fig, stem, formats=("png", "pdf"), close: bool = True,
     bbox_inches : str or None
         matplotlib's ``bbox_inches``: ``"tight"`` crops to what is drawn (a second draw of the
         figure per file); None keeps the figure's size, for a figure with a layout engine.
+    dpi : float, optional
+        matplotlib's ``dpi`` (default None: ``savefig.dpi``, the figure's own).
 
     Returns
     -------
@@ -221,12 +289,8 @@ def write_figure_atomic(fig, stem, formats=("png", "pdf"), close: bool = True,
     out = []
     for ext in formats:
         path = stem.with_name(f"{stem.name}.{ext}")
-        part = part_file(path)
-        try:
-            fig.savefig(part, format=ext, bbox_inches=bbox_inches)
-            os.replace(part, path)
-        finally:
-            part.unlink(missing_ok=True)
+        with replacing(path) as part:
+            fig.savefig(part, format=ext, bbox_inches=bbox_inches, dpi=dpi)
         out.append(path)
     if close:
         import matplotlib.pyplot as plt

@@ -39,9 +39,9 @@ def write_windows_csv(path, windows: pd.DataFrame):
     -------
     Path
     """
-    from cmoffset.atomic import write_text_atomic
+    from cmoffset.atomic import write_csv_atomic
 
-    return write_text_atomic(path, CSV_NOTE + "\n" + with_window_columns(windows).to_csv(index=False))
+    return write_csv_atomic(path, with_window_columns(windows), head=CSV_NOTE + "\n")
 
 
 def with_window_columns(windows) -> pd.DataFrame:

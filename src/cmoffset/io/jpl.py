@@ -168,12 +168,12 @@ def write_jpl_table(path, rows, comment_lines=()) -> Path:
     Path
         ``path``.
     """
-    from cmoffset.atomic import write_text_atomic
+    from cmoffset.atomic import write_csv_atomic
 
     df = pd.DataFrame(rows)
     cols = JPL_COLUMNS + [c for c in JPL_SIGMA_COLUMNS if c in df.columns]
     head = "".join(f"# {c}\n" for c in comment_lines)
-    return write_text_atomic(path, head + df[cols].to_csv(index=False, float_format="%.3f"))
+    return write_csv_atomic(path, df[cols], head=head, float_format="%.3f")
 
 
 def _sat(satellite) -> str:

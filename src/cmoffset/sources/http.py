@@ -6,7 +6,6 @@ The download path is described in :mod:`cmoffset.sources` (``download_to_cache``
 from __future__ import annotations
 
 import logging
-import os
 import threading
 import time
 from pathlib import Path, PurePosixPath
@@ -16,10 +15,11 @@ import requests
 import urllib3
 from tqdm import tqdm
 
+from cmoffset.atomic import replacing
 from cmoffset.version import __version__
 from cmoffset.errors import ConfigError, FetchError, MissingDataError, OfflineError
 from cmoffset.sources.offline import found_offline
-from cmoffset.sources.cache import _remove, record_identity
+from cmoffset.sources.cache import record_identity
 from cmoffset.sources.verify import _CHUNK, CorruptFileError, verify_archive
 
 log = logging.getLogger(__name__)
@@ -69,12 +69,6 @@ def _is_unreachable(cause: str) -> bool:
     """A connection failure that means "offline" (DNS failure, refused, no route): not retried."""
     low = cause.lower()
     return any(m in low for m in _UNREACHABLE)
-
-
-def _new_part(dest: Path) -> Path:
-    from cmoffset.atomic import part_file
-
-    return part_file(dest)
 
 
 def _stream_to_part(session, url: str, part: Path, timeout_s: float, progress: bool) -> None:
@@ -196,7 +190,7 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
     """Download ``url`` to ``dest`` atomically, with verification and retries.
 
     Each attempt streams into a fresh ``<dest>.<random>.part``; ``verify(part)`` must pass
-    before ``os.replace(part, dest)``. Retried with a sleep of ``backoff_s * 2**(k-1)`` after
+    before it is moved over ``dest`` (:func:`cmoffset.atomic.replacing`). Retried with a sleep of ``backoff_s * 2**(k-1)`` after
     attempt k: 5xx/429, connection errors, timeouts, short transfers (fewer bytes than
     Content-Length) and files that fail ``verify``. Final: 404/410 (``MissingDataError``),
     other 4xx (``FetchError``). After the last attempt: ``OfflineError`` if the host never
@@ -246,11 +240,10 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
     for attempt in range(1, retries + 1):
         if cancel is not None and cancel.is_set():
             raise FetchError(f"{url}: cancelled (another download found the host unreachable)")
-        part = _new_part(dest)
         try:
-            _stream_to_part(session, url, part, settings["timeout_s"], settings["progress"])
-            verify(part)
-            os.replace(part, dest)
+            with replacing(dest) as part:   # moved over dest once verified, removed in any case
+                _stream_to_part(session, url, part, settings["timeout_s"], settings["progress"])
+                verify(part)
             record_identity(dest, url=url)
             if attempt > 1:
                 log.info("%s: fetched on attempt %d after: %s", url, attempt, "; ".join(reasons))
@@ -259,7 +252,6 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
             reached = reached or exc.reached
             reasons.append(exc.reason)
             if exc.final and not reached:
-                _remove(part)
                 raise OfflineError(f"cannot reach {urlsplit(url).netloc}: {url}: {exc.reason}; "
                                    f"not retried (the host is unknown or refuses connections). "
                                    f"{OFFLINE_HINT}", host=urlsplit(url).netloc, url=url,
@@ -267,8 +259,6 @@ def download_to_cache(session, url: str, dest, settings: dict, verify=verify_arc
         except CorruptFileError as exc:
             reached = True
             reasons.append(f"corrupt content ({exc.__cause__ or exc})")
-        finally:
-            _remove(part)
         log.warning("%s: attempt %d of %d: %s", url, attempt, retries, reasons[-1])
         if attempt < retries:
             delay = backoff * 2 ** (attempt - 1)

@@ -18,30 +18,13 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from cmoffset.atomic import write_json_atomic, write_text_atomic
+from cmoffset.atomic import write_csv_atomic, write_json_atomic, write_text_atomic
 from cmoffset.config import load_validated_config, with_defaults
 from cmoffset.errors import CmoffsetError, OfflineError
 from cmoffset.timeutil import gps_to_iso, with_time_scale
 
-if TYPE_CHECKING:
-    import pandas as pd
-
 log = logging.getLogger("cmoffset")
-
-
-def atomic_write_csv(path, df: pd.DataFrame) -> None:
-    """A table as CSV (no index), written atomically.
-
-    Parameters
-    ----------
-    path : str or Path
-        The CSV file.
-    df : pandas.DataFrame
-        The table.
-    """
-    write_text_atomic(path, df.to_csv(index=False))
 
 
 def event_row(index_csv, event_id: str) -> dict:
@@ -200,8 +183,8 @@ def cmd_events(args, cfg) -> None:
     if n_day:
         log.warning("%d event(s) whose times the log does not give are searched over their day(s): %s", n_day,
                     ", ".join(report["events_times_from_day"]))
-    atomic_write_csv(args.out, with_time_scale(out, "index.csv"))
-    atomic_write_csv(args.trims_out, pd.concat(trims_rows, ignore_index=True))
+    write_csv_atomic(args.out, with_time_scale(out, "index.csv"))
+    write_csv_atomic(args.trims_out, pd.concat(trims_rows, ignore_index=True))
     write_json_atomic(args.report, report)
     log.info("%d events -> %s (SCE: %d campaigns, %d passages not read, %d contradictions)", len(out), args.out,
              len(sce.campaigns), len(sce.unparsed), len(sce.warnings))

@@ -5,13 +5,12 @@ from __future__ import annotations
 import base64
 import datetime as dt
 import html
-import os
 from pathlib import Path
 
 import pandas as pd
 
 from cmoffset.version import __version__
-from cmoffset.atomic import write_text_atomic
+from cmoffset.atomic import copy_file_atomic, write_figure_atomic, write_text_atomic
 
 CAPTIONS = {
     "fig2": "Spectral density of the linear accelerations before and after the Butterworth cascade "
@@ -256,7 +255,8 @@ def write_report(path, *, figures_dir, tables: dict[str, pd.DataFrame], simulate
 def copy_figure(src_stem: Path, dst_stem: Path) -> bool:
     """Copy an event's figure: PNG, and PDF when it was made (else the PNG is put in a PDF).
 
-    Each file is written to a temporary name beside the target and renamed (atomic).
+    Each file is written atomically (:func:`cmoffset.atomic.copy_file_atomic`,
+    :func:`cmoffset.atomic.write_figure_atomic`).
 
     Parameters
     ----------
@@ -270,24 +270,19 @@ def copy_figure(src_stem: Path, dst_stem: Path) -> bool:
     copied : bool
         False (nothing written) when the source PNG does not exist, else True.
     """
-    import shutil
-
     png = src_stem.with_suffix(".png")
     if not png.exists():
         return False
     for ext in ("png", "pdf"):
         src = src_stem.with_suffix(f".{ext}")
         dst = dst_stem.with_suffix(f".{ext}")
-        tmp = dst.with_name(f".{dst.stem}.tmp.{ext}")
         if src.exists():
-            shutil.copyfile(src, tmp)
+            copy_file_atomic(src, dst)
         else:
             import matplotlib.pyplot as plt
 
             img = plt.imread(png)
             fig = plt.figure(figsize=(img.shape[1] / 200, img.shape[0] / 200))
             fig.figimage(img, resize=False)
-            fig.savefig(tmp, dpi=200)
-            plt.close(fig)
-        os.replace(tmp, dst)
+            write_figure_atomic(fig, dst.with_suffix(""), (ext,), bbox_inches=None, dpi=200)
     return True
