@@ -9,6 +9,7 @@ CoM offset of one event from its ACC1A (and SCA1B) files. It is imported on firs
 ``import cmoffset`` stays cheap (numpy, scipy and xarray load only when it is called).
 """
 
+from cmoffset.lazy import lazy_exports
 from cmoffset.version import __version__  # noqa: F401
 
 #: J2000 epoch of GRACE-FO Level-1 time tags (GPS seconds past 2000-01-01 12:00:00).
@@ -18,34 +19,4 @@ GPS_EPOCH = "2000-01-01T12:00:00"
 _LAZY = {"estimate_event": "cmoffset.api", "library_config": "cmoffset.api"}
 
 __all__ = ["GPS_EPOCH", "__version__", *_LAZY]
-
-
-def __getattr__(name):
-    """``cmoffset.estimate_event`` and ``cmoffset.library_config``, imported on first access.
-
-    Parameters
-    ----------
-    name : str
-        The attribute asked for.
-
-    Returns
-    -------
-    object
-        The function of :mod:`cmoffset.api`.
-
-    Raises
-    ------
-    AttributeError
-        ``name`` is not one of them.
-    """
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'cmoffset' has no attribute '{name}'")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

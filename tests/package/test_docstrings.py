@@ -13,6 +13,10 @@ and one check numpydoc does not make:
 
 - RS01  a function whose own body raises has a Raises section.
 
+Every subpackage exports a curated API (``__all__``, :data:`API_PACKAGES`): each name resolves,
+each function and class in it has a docstring, the packages that export lazily stay cheap to
+import, and docs/library.md lists every name (so the guide cannot drift from the code).
+
 Style checks (summary punctuation, line length, see-also) are left out: they say
 nothing about whether a reader can call the function from its docstring.
 """
@@ -22,6 +26,8 @@ import ast
 import importlib
 import inspect
 import pkgutil
+import subprocess
+import sys
 import textwrap
 
 import pytest
@@ -31,6 +37,13 @@ numpydoc_validate = pytest.importorskip("numpydoc.validate")
 import cmoffset  # noqa: E402
 
 CHECKS = ("GL08", "PR01", "PR02", "RT01")
+
+#: The packages with a curated ``__all__``: the package itself and every subpackage but the
+#: workflow glue (``cmoffset.workflow``, whose API is not the library's).
+API_PACKAGES = ["cmoffset", "cmoffset.io", "cmoffset.sources", "cmoffset.estimator", "cmoffset.attitude",
+                "cmoffset.mission", "cmoffset.simulate"]
+#: Those that export lazily: importing them loads none of numpy, scipy, xarray, pandas.
+LAZY_PACKAGES = ["cmoffset", "cmoffset.estimator", "cmoffset.attitude", "cmoffset.mission"]
 
 
 def _modules() -> list[str]:
@@ -122,3 +135,31 @@ def test_raise_detection_sees_own_body_only():
     assert _raises_in_own_body(raises)
     assert not _raises_in_own_body(nested_only)
     assert not _raises_in_own_body(bare_reraise)
+
+
+def test_every_subpackage_but_the_workflow_has_an_api():
+    subpackages = {info.name for info in pkgutil.iter_modules(cmoffset.__path__, "cmoffset.") if info.ispkg}
+    assert subpackages - {"cmoffset.workflow"} == set(API_PACKAGES) - {"cmoffset"}
+
+
+@pytest.mark.parametrize("package", API_PACKAGES)
+def test_every_exported_name_resolves_and_has_a_docstring(package):
+    module = importlib.import_module(package)
+    names = module.__all__
+    assert len(names) == len(set(names)), f"{package}.__all__ lists a name twice"
+    undocumented = []
+    for name in names:
+        obj = getattr(module, name)   # AttributeError: exported but not there
+        if (inspect.isfunction(obj) or inspect.isclass(obj)) and not (obj.__doc__ or "").strip():
+            undocumented.append(name)
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            assert obj.__module__.startswith(package), f"{package}.{name} comes from {obj.__module__}"
+    assert undocumented == [], f"{package}: exported without a docstring: {undocumented}"
+    assert set(names) <= set(dir(module))
+
+
+def test_the_lazy_packages_import_cheaply():
+    code = ("import sys, " + ", ".join(LAZY_PACKAGES) + "; "
+            "print(sorted({'numpy', 'scipy', 'xarray', 'pandas'} & set(sys.modules)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -4,7 +4,7 @@ A module's layer is given by :data:`LAYER_OF` (the longest dotted prefix of its 
 there); :data:`ALLOWED` says which other layers a layer may import. That table is the graph as it
 is, read off the code (and :func:`test_every_allowed_edge_is_used` keeps it so), not a line:
 
-- ``base`` (errors, config, time, frames, file identities, atomic writes, JSON, the version)
+- ``base`` (errors, config, time, frames, file identities, atomic writes, JSON, lazy exports, the version)
   imports nothing of the package; ``io`` (every product reader, SOE, SCE, the JPL table) only the base;
 - ``sources`` (where the files come from) stands on ``base`` and ``io``;
 - ``simulate`` stands beside everything on ``base`` and ``io`` alone: it must not share code with
@@ -39,7 +39,7 @@ LAYER_OF = {
     "cmoffset": "package",
     "cmoffset.api": "package",
     **{f"cmoffset.{m}": "base" for m in
-       ("errors", "config", "timeutil", "frames", "jsonable", "atomic", "identity", "version")},
+       ("errors", "config", "timeutil", "frames", "jsonable", "atomic", "identity", "lazy", "version")},
     "cmoffset.io": "io",
     "cmoffset.sources": "sources",
     "cmoffset.simulate": "simulate",
