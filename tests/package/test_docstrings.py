@@ -26,6 +26,7 @@ import ast
 import importlib
 import inspect
 import pkgutil
+import re
 import subprocess
 import sys
 import textwrap
@@ -35,6 +36,7 @@ import pytest
 numpydoc_validate = pytest.importorskip("numpydoc.validate")
 
 import cmoffset  # noqa: E402
+from testpaths import REPO_ROOT  # noqa: E402
 
 CHECKS = ("GL08", "PR01", "PR02", "RT01")
 
@@ -163,3 +165,42 @@ def test_the_lazy_packages_import_cheaply():
             "print(sorted({'numpy', 'scipy', 'xarray', 'pandas'} & set(sys.modules)))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def summary(obj) -> str:
+    """The first paragraph of ``obj``'s docstring on one line."""
+    return " ".join((obj.__doc__ or "").strip().split("\n\n")[0].split())
+
+
+def api_line(package: str, name: str) -> str:
+    """The line of docs/library.md for the name ``name`` that ``package`` exports."""
+    obj = getattr(importlib.import_module(package), name)
+    if not (inspect.isfunction(obj) or inspect.isclass(obj)):
+        return f"- `{name}`"
+    where = obj.__module__.removeprefix(package + ".")
+    where = f" ({where})" if package != "cmoffset" and where != obj.__module__ else ""
+    return f"- {'class ' if inspect.isclass(obj) else ''}`{name}`{where}: {summary(obj)}"
+
+
+def library_sections() -> dict[str, str]:
+    """docs/library.md's sections under "The public functions by layer", by the package in their heading."""
+    text = (REPO_ROOT / "docs" / "library.md").read_text()
+    part = text.split("\n## The public functions by layer\n", 1)
+    assert len(part) == 2, "docs/library.md: no section 'The public functions by layer'"
+    body = part[1].split("\n## ", 1)[0]
+    out = {}
+    for chunk in body.split("\n### ")[1:]:
+        m = re.search(r"`(cmoffset[\w.]*)`", chunk.splitlines()[0])
+        if m:
+            out[m.group(1)] = chunk
+    return out
+
+
+@pytest.mark.parametrize("package", API_PACKAGES)
+def test_the_library_guide_lists_every_exported_name(package):
+    sections = library_sections()
+    assert package in sections, f"docs/library.md: no '### ...: `{package}`' section"
+    listed = set(re.findall(r"`([A-Za-z_][A-Za-z0-9_]*)`", sections[package]))
+    missing = [n for n in importlib.import_module(package).__all__ if n not in listed]
+    assert missing == [], (f"docs/library.md, section `{package}`: add\n"
+                           + "\n".join(api_line(package, n) for n in missing))
