@@ -12,7 +12,7 @@ instrument's systematic errors and from that one realisation. Per event of the m
    ACC-only data cannot see a per-mission scale factor; acc_cal determines it);
 3. ``--draws`` times: fresh ACC noise (the simulator's coloured noise, the event's noise levels)
    and fresh SCA1B attitude noise (star-camera white noise, or the fused product's, as the event
-   was simulated) are added, and the estimator runs as the workflow does (`estimate_event`).
+   was simulated) are added, and the estimator runs as the workflow does (`estimate_event_from_datasets`).
 
 It prints, per method (acc, sca1b) and SRF axis, over all draws of all events: the mean of
 z² = (error / σ)² (1 for an honest σ; its standard error sqrt(2 / N)), the sd and mean of z, the
@@ -61,7 +61,7 @@ from cmoffset.simulate import instruments as ins
 from cmoffset.simulate.event import EventSpec, simulate_event
 from cmoffset.simulate.mission import plan_mission
 from cmoffset.simulate.rotations import quat_mul
-from cmoffset.event import estimate_event
+from cmoffset.event import estimate_event_from_datasets
 from cmoffset.estimator.windows import detect_windows
 
 CLEAN_MARGIN_S = 60.0   # an event is clean when no shadow transition lies within this of a window (robustness.py)
@@ -133,14 +133,14 @@ def event_draws(spec: dict, seed_seq, cfg: dict, draws: int, rng, paper: bool = 
     pcfg = paper_method(cfg) if paper else None
     rows = []
     if bias_scale > 0:
-        res = estimate_event(fresh_acc_noise(acc0, es, rng, bias_scale), win, cfg)
+        res = estimate_event_from_datasets(fresh_acc_noise(acc0, es, rng, bias_scale), win, cfg)
         rows += _rows(res, truth, -1, ":bias", ("acc",))
     for r in range(draws):
         acc_r = fresh_acc_noise(acc0, es, rng)
-        res = estimate_event(acc_r, win, cfg, sca_ds=fresh_sca_noise(sca0, es, rng))
+        res = estimate_event_from_datasets(acc_r, win, cfg, sca_ds=fresh_sca_noise(sca0, es, rng))
         rows += _rows(res, truth, r)
         if paper:
-            rows += _rows(estimate_event(acc_r, win, pcfg), truth, r, ":paper", ("acc",))
+            rows += _rows(estimate_event_from_datasets(acc_r, win, pcfg), truth, r, ":paper", ("acc",))
     clean = not near_transition(truth, CLEAN_MARGIN_S)
     for row in rows:
         row["clean"] = clean

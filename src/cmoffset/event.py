@@ -1,6 +1,6 @@
 """Centre-of-mass offset of one calibration event (paper section 3.1, eq. 5-10): the ACC solution.
 
-Result of :func:`estimate_event` (estimate.json), per method ("acc", "sca1b"): d_af_um,
+Result of :func:`estimate_event_from_datasets` (estimate.json), per method ("acc", "sca1b"): d_af_um,
 d_srf_um; sigma_srf_um (honest: sandwich/HAC from the residuals' autocovariance, raised to the CRB where below it (sigma_hac_srf_um: unraised), noise
 only), sigma_paper_srf_um (eq. 9-10, as in the paper), sigma_scale_srf_um (systematic
 budget of ACC scale-factor errors, ``estimate.scale_factor_sigma``), sigma_total_srf_um
@@ -153,11 +153,12 @@ def solve_event(prepared, windows, cfg: dict, sca_ds=None, event_id: str | None 
     return result
 
 
-def estimate_event(acc_ds, windows, cfg: dict, sca_ds=None, event_id: str | None = None,
+def estimate_event_from_datasets(acc_ds, windows, cfg: dict, sca_ds=None, event_id: str | None = None,
                    noise_psd=None) -> dict:
-    """CoM offset of one calibration event from its ACC1A (and SCA1B).
+    """CoM offset of one calibration event from its ACC1A (and SCA1B) Datasets and its windows.
 
-    :func:`cmoffset.estimator.prepare.prepare_event` then :func:`solve_event`.
+    :func:`cmoffset.estimator.prepare.prepare_event` then :func:`solve_event`; from the files,
+    finding the windows too: :func:`cmoffset.estimate_event`.
 
     Parameters
     ----------
@@ -195,7 +196,7 @@ def write_estimate_json(path, result: dict) -> Path:
     path : str or Path
         Target file (estimate.json).
     result : dict
-        :func:`estimate_event` / :func:`solve_event`.
+        :func:`estimate_event_from_datasets` / :func:`solve_event`.
 
     Returns
     -------

@@ -16,7 +16,7 @@ import pytest
 import yaml
 from scipy.stats import chi2
 
-from cmoffset.event import estimate_event
+from cmoffset.event import estimate_event_from_datasets
 from cmoffset.simulate import simulate_event
 from cmoffset.simulate import instruments as ins
 from cmoffset.estimator.windows import detect_windows
@@ -53,8 +53,8 @@ def events():
         acc, sca, truth = simulate_event(_spec(seed), np.random.default_rng(seed))
         br = pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}])
         win = detect_windows(acc, br, CFG)
-        res = estimate_event(acc, win, CFG, sca_ds=sca)
-        cal = estimate_event(_calibrated(acc, truth), win, CFG)
+        res = estimate_event_from_datasets(acc, win, CFG, sca_ds=sca)
+        cal = estimate_event_from_datasets(_calibrated(acc, truth), win, CFG)
         out.append({"acc": acc, "sca": sca, "truth": truth, "windows": win, "res": res, "cal": cal,
                     "d_true_um": np.asarray(truth["d_srf_m"]) * 1e6})
     return out
@@ -110,7 +110,7 @@ def test_causal_filter_on_both_sides_gives_the_same_d(events):
     ev = events[0]
     cfg = copy.deepcopy(CFG)
     cfg["filters"]["zero_phase"] = False
-    c = estimate_event(ev["acc"], ev["windows"], cfg)["acc"]
+    c = estimate_event_from_datasets(ev["acc"], ev["windows"], cfg)["acc"]
     a = ev["res"]["acc"]
     assert np.all(np.abs(_arr(c, "d_srf_um") - _arr(a, "d_srf_um")) <= 0.2 * _arr(a, "sigma_srf_um"))
 
@@ -119,7 +119,7 @@ def test_orbital_rate_option_changes_d_by_far_less_than_sigma(events):
     ev = events[1]
     cfg = copy.deepcopy(CFG)
     cfg["estimate"]["orbital_rate_srf_y_rad_s"] = ev["truth"]["orbit"]["omega_orbit_srf"][1]
-    c = estimate_event(ev["acc"], ev["windows"], cfg)["acc"]
+    c = estimate_event_from_datasets(ev["acc"], ev["windows"], cfg)["acc"]
     a = ev["res"]["acc"]
     # cross terms ω_orb ω_man / ω̇ ~ 1e-3 * 6e-6 / 1e-5 ~ 1e-3 relative: ~0.1 µm at most
     assert np.all(np.abs(_arr(c, "d_srf_um") - _arr(a, "d_srf_um")) < 0.1 * _arr(a, "sigma_srf_um"))
@@ -133,7 +133,7 @@ def test_thruster_pulse_outside_a_window_is_handled(events):
     hit = (t >= w["start"] - 30.0) & (t < w["start"] - 29.0)  # a 1 s pulse 30 s before it
     acc["lin_acc"].values[hit] += np.array([5e-7, 1.5e-6, -1e-6])   # ~2x the simulated thrusters'
     acc["ang_acc"].values[hit] += np.array([0.0, 0.0, 1e-4])
-    ok = estimate_event(acc, ev["windows"], CFG)["acc"]
+    ok = estimate_event_from_datasets(acc, ev["windows"], CFG)["acc"]
     masked = [m for m in ok["windows_masked"] if m["start"] == w["start"]]
     assert masked and "before" in masked[0]["reason"]
     cfg = copy.deepcopy(CFG)
@@ -141,21 +141,21 @@ def test_thruster_pulse_outside_a_window_is_handled(events):
     # left untreated (no step regressor, no residual test either: they would catch it)
     cfg["estimate"]["step_action"] = "none"
     cfg["estimate"]["residual_test"] = "report"
-    bad = estimate_event(acc, ev["windows"], cfg)["acc"]
+    bad = estimate_event_from_datasets(acc, ev["windows"], cfg)["acc"]
     sig = _arr(ok, "sigma_total_srf_um")
     assert np.all(np.abs(_arr(ok, "d_srf_um") - ev["d_true_um"]) < 3 * sig)
     assert np.any(np.abs(_arr(bad, "d_srf_um") - ev["d_true_um"]) > 3 * sig)
     cfg["estimate"]["pulse_action"] = "drop"
     cfg["estimate"]["step_action"] = CFG["estimate"]["step_action"]
     cfg["estimate"]["residual_test"] = CFG["estimate"]["residual_test"]
-    dropped = estimate_event(acc, ev["windows"], cfg)["acc"]
+    dropped = estimate_event_from_datasets(acc, ev["windows"], cfg)["acc"]
     assert [d["start"] for d in dropped["windows_dropped"] if "pulse" in d["reason"]] == [w["start"]]
 
 
 def test_one_kind_only_is_underdetermined(events):
     ev = events[0]
     rolls = ev["windows"][ev["windows"]["kind"] == "roll"]
-    a = estimate_event(ev["acc"], rolls, CFG)["acc"]
+    a = estimate_event_from_datasets(ev["acc"], rolls, CFG)["acc"]
     # rotation about SRF X (roll) senses the offset along X only through the ω̇ that the
     # field's other components couple into Y and Z: the information decides, not the kind
     ident = a["identifiability"]
@@ -191,7 +191,7 @@ def test_honest_sigma_matches_monte_carlo_spread():
         for j in range(3):
             acc["lin_acc"].values[:, j] += ins.coloured_noise(n, 10.0, ins.LIN_ASD_AF[j], ins.NOISE_CORNER_HZ, rng)
             acc["ang_acc"].values[:, j] += ins.coloured_noise(n, 10.0, ins.ANG_ASD_AF[j], ins.NOISE_CORNER_HZ, rng)
-        a = estimate_event(acc, ws, cfg)["acc"]
+        a = estimate_event_from_datasets(acc, ws, cfg)["acc"]
         d.append(_arr(a, "d_srf_um"))
         s.append(_arr(a, "sigma_srf_um"))
         sp.append(_arr(a, "sigma_paper_srf_um"))
@@ -210,7 +210,7 @@ def test_sca1b_time_alignment_undoes_a_time_tag_offset(events):
     acc, sca = ev["acc"], ev["sca"]
     base = ev["res"]["sca1b"]
     late = sca.assign_coords(time=sca["time"].values + 0.7)  # SCA1B time tags 0.7 s late
-    sol = estimate_event(acc, ev["windows"], CFG, sca_ds=late)["sca1b"]
+    sol = estimate_event_from_datasets(acc, ev["windows"], CFG, sca_ds=late)["sca1b"]
     # 7 samples at 10 Hz: the peak moves to lag 7, the parabolic refinement within half a sample
     assert sol["time_lag_s"] - base["time_lag_s"] == pytest.approx(0.7, abs=0.05)
     # once aligned, the solution is that of the on-time data (to a small part of its sigma)

@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from cmoffset.attitude.quaternions import quat_multiply
-from cmoffset.event import estimate_event
+from cmoffset.event import estimate_event_from_datasets
 from cmoffset.simulate import simulate_event
 from cmoffset.simulate import instruments as ins
 from testpaths import REPO_ROOT
@@ -54,7 +54,7 @@ def mc():
             acc["ang_acc"].values[:, j] += ins.coloured_noise(n, 10.0, ins.ANG_ASD_AF[j], ins.NOISE_CORNER_HZ, rng)
         sca = sca0.copy(deep=True)
         sca["quat"].values[:] = quat_multiply(q0, _exp(rng.standard_normal((q0.shape[0], 3)) * WHITE_SRF_RAD))
-        r = estimate_event(acc, ws, CFG, sca_ds=sca)
+        r = estimate_event_from_datasets(acc, ws, CFG, sca_ds=sca)
         s = r["sca1b"]
         out["par"].append(np.array(s["d_srf_um"], float))
         out["sig"].append(np.array(s["sigma_srf_um"], float))

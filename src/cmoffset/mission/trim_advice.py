@@ -52,7 +52,7 @@ TRIM_ADVICE_COLUMNS = [
 _AXES = ("x", "y", "z")
 
 
-def mtea_moves(soe_records: pd.DataFrame, satellite: str) -> pd.DataFrame:
+def daily_mtea_moves(soe_records: pd.DataFrame, satellite: str) -> pd.DataFrame:
     """The SOE's MTEA trim-mass moves of one satellite, one row per UTC day and axis (mm summed).
 
     Parameters
@@ -84,7 +84,7 @@ def trim_ratio(trims: pd.DataFrame | None, mtea: pd.DataFrame | None = None) -> 
     """κ, the CoM change per mm of trim-mass travel (µm/mm), measured from the trims.
 
     The sources in order (module docstring): the trims table's rows carrying ``amount_um`` and
-    ``mm``; the MTEA moves (:func:`mtea_moves`) paired with the trims by UTC day and axis; the
+    ``mm``; the MTEA moves (:func:`daily_mtea_moves`) paired with the trims by UTC day and axis; the
     constant :data:`UM_PER_MM_GRACEFO_C`. Also the travel per MTE step, from rows carrying
     ``steps`` and ``mm`` where the table has them, else :data:`MM_PER_MTE_STEP`.
 
@@ -93,7 +93,7 @@ def trim_ratio(trims: pd.DataFrame | None, mtea: pd.DataFrame | None = None) -> 
     trims : pandas.DataFrame or None
         One satellite's trims (``date``, ``axis``, ``amount_um``; optionally ``mm``, ``steps``).
     mtea : pandas.DataFrame, optional
-        That satellite's MTEA moves (:func:`mtea_moves`).
+        That satellite's MTEA moves (:func:`daily_mtea_moves`).
 
     Returns
     -------
@@ -218,7 +218,7 @@ def trim_advice_table(cm: pd.DataFrame, trims: dict, trims_tab: pd.DataFrame | N
     for sat in satellites_of(cm):
         cm_sat = cm[cm["satellite"].astype(str) == sat]
         tr = trims_of(trims, sat) if trims else None
-        moves = mtea_moves(soe_records, sat)
+        moves = daily_mtea_moves(soe_records, sat)
         ratio = trim_ratio(tr, moves)
         kappa = {"um_per_mm": ratio["um_per_mm"], "sigma_um_per_mm": ratio["sigma_um_per_mm"],
                  "n_ratio_pairs": ratio["n_pairs"], "ratio_from": ratio["from"]}

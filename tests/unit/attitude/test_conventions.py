@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from cmoffset.event import estimate_event
+from cmoffset.event import estimate_event_from_datasets
 from cmoffset.simulate import simulate_event
 from cmoffset.estimator.windows import detect_windows
 from testpaths import REPO_ROOT
@@ -28,7 +28,7 @@ def event():
 
 def test_consistent_event_passes_and_reports_gains(event):
     acc, sca, truth, win = event
-    r = estimate_event(acc, win, CFG, sca_ds=sca)
+    r = estimate_event_from_datasets(acc, win, CFG, sca_ds=sca)
     chk = r["sca1b"]["convention_check"]
     assert r.get("status") != "convention_mismatch" and not chk["mismatch"]
     assert abs(chk["lag_s"]) < 0.5 * 12.0 / 4  # far from a half-period shift
@@ -53,7 +53,7 @@ def test_flipped_acc_angular_sign_is_a_convention_mismatch(event, axis):
     bad = acc.copy(deep=True)
     j = "xyz".index(axis)
     bad["ang_acc"].values[:, j] *= -1.0
-    r = estimate_event(bad, win, CFG, sca_ds=sca)
+    r = estimate_event_from_datasets(bad, win, CFG, sca_ds=sca)
     assert r["status"] == "convention_mismatch"
     assert f"AF {axis}" in r["reason"]
     # the per-method rows (cm_offsets.csv, events.csv) say so too, and stay out of the statistics
@@ -66,7 +66,7 @@ def test_wrong_af_to_srf_is_a_convention_mismatch(event):
     acc, sca, truth, win = event
     cfg = copy.deepcopy(CFG)
     cfg["af_to_srf"] = {"x": "-Y", "y": "-Z", "z": "+X"}  # a proper rotation, but not GRACE's
-    r = estimate_event(acc, win, cfg, sca_ds=sca)
+    r = estimate_event_from_datasets(acc, win, cfg, sca_ds=sca)
     assert r["status"] == "convention_mismatch"
     assert "AF x" in r["reason"]
 

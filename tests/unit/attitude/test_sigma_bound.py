@@ -16,7 +16,7 @@ import yaml
 
 from cmoffset.attitude.eiv import sigma_raised_to_joint_crb
 from cmoffset.attitude.quaternions import quat_multiply
-from cmoffset.event import estimate_event
+from cmoffset.event import estimate_event_from_datasets
 from cmoffset.simulate import simulate_event
 from cmoffset.simulate.rotations import small_rotation_quat
 from cmoffset.estimator.solution import raise_to_bound
@@ -70,7 +70,7 @@ def test_sca1b_sigma_never_below_bound_or_no_solution(event, noise_factor):
     q0 = sca0["quat"].values
     rng = np.random.default_rng(0)
     sca["quat"].values[:] = quat_multiply(q0, small_rotation_quat(rng.standard_normal((q0.shape[0], 3)) * WHITE_SRF_RAD * noise_factor))
-    r = estimate_event(acc, ws, CFG, sca_ds=sca)
+    r = estimate_event_from_datasets(acc, ws, CFG, sca_ds=sca)
     s = r["sca1b"]
     assert r["acc"]["status"] == "ok"
     if noise_factor == 1.0:

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from cmoffset.event import estimate_event, solve_event, write_estimate_json
+from cmoffset.event import estimate_event_from_datasets, solve_event, write_estimate_json
 from cmoffset.estimator.kinematics import design_matrix
 from cmoffset.estimator.lsq import covariance, unit_weight_sigma, weighted_least_squares
 from cmoffset.estimator.prepare import prepare_event
@@ -101,7 +101,7 @@ def test_wls_white_noise_sigma_matches_theory():
 
 def test_event_recovers_d_and_paper_sigma_is_too_small():
     ds, win = synthetic_event(seed=4)
-    r = estimate_event(ds, win, CFG)
+    r = estimate_event_from_datasets(ds, win, CFG)
     acc = r["acc"]
     assert acc["status"] == "ok" and len(acc["windows_used"]) == 7
     err = np.array(acc["d_srf_um"]) - af_to_srf_vector(D_AF) * 1e6
@@ -124,7 +124,7 @@ CFG_NO_PULSES = {**CFG, "estimate": {**CFG["estimate"], "pulse_action": "none"}}
 
 def test_single_kind_is_underdetermined_not_an_exception():
     ds, win = synthetic_event(seed=5, axes="zz")  # roll only: about AF z = SRF X
-    acc = estimate_event(ds, win, CFG_NO_PULSES)["acc"]
+    acc = estimate_event_from_datasets(ds, win, CFG_NO_PULSES)["acc"]
     assert acc["status"] == "underdetermined: x (SRF)"
     assert acc["d_srf_um"][0] is None and acc["sigma_srf_um"][0] is None
     assert acc["identifiability"]["undetermined_srf"] == ["x"]
@@ -135,7 +135,7 @@ def test_single_kind_is_underdetermined_not_an_exception():
 
 def test_single_roll_window_leaves_the_roll_axis_undetermined_from_information():
     ds, win = synthetic_event(seed=15, axes="z")  # one roll window about AF z = SRF X
-    acc = estimate_event(ds, win, CFG_NO_PULSES)["acc"]
+    acc = estimate_event_from_datasets(ds, win, CFG_NO_PULSES)["acc"]
     ident = acc["identifiability"]
     assert ident["basis"] == "fisher"
     assert acc["status"] == "underdetermined: x (SRF)"
@@ -154,7 +154,7 @@ def test_weak_but_real_second_axis_determines_the_roll_axis():
     # the yaw ω̇ senses the SRF X offset through l = -ω̇ × d, though its information is
     # 1 % of the roll's; kinds do not decide, the information does
     ds, win = synthetic_event(seed=16, axes="zy", amps=[1e-5, 1e-6])
-    acc = estimate_event(ds, win, CFG_NO_PULSES)["acc"]
+    acc = estimate_event_from_datasets(ds, win, CFG_NO_PULSES)["acc"]
     assert acc["status"] == "ok"
     err = np.array(acc["d_srf_um"]) - af_to_srf_vector(D_AF) * 1e6
     assert np.all(np.abs(err) < 3 * np.array(acc["sigma_srf_um"]))
@@ -168,7 +168,7 @@ def test_gaps_bridged_split_and_reported():
     # a 0.5 s gap inside window 2 (bridged, masked) and a 100 s gap 60 s before window 4
     drop = [(w2["start"] + 50.0, w2["start"] + 50.5), (w4["start"] - 160.0, w4["start"] - 60.0)]
     ds, _ = synthetic_event(seed=6, drop=drop)
-    acc = estimate_event(ds, win, CFG)["acc"]
+    acc = estimate_event_from_datasets(ds, win, CFG)["acc"]
     masked = {m["start"]: m for m in acc["windows_masked"]}
     assert masked[w2["start"]]["n_masked"] == 5
     # the samples within guard_s = 120 s of the gap's end are filter transients: masked;
@@ -178,7 +178,7 @@ def test_gaps_bridged_split_and_reported():
     assert np.all(np.abs(err) < 3 * np.array(acc["sigma_srf_um"]))
     # a gap inside the window's first 120 s leaves too little: dropped with a reason
     ds, _ = synthetic_event(seed=6, drop=[(w4["start"] + 80.0, w4["start"] + 100.0)])
-    acc = estimate_event(ds, win, CFG)["acc"]
+    acc = estimate_event_from_datasets(ds, win, CFG)["acc"]
     assert [d["start"] for d in acc["windows_dropped"]] == [w4["start"]]
     assert "usable" in acc["windows_dropped"][0]["reason"]
 
@@ -187,7 +187,7 @@ def test_robust_option_and_json(tmp_path):
     ds, win = synthetic_event(seed=7)
     cfg = copy.deepcopy(CFG)
     cfg["estimate"]["robust"] = True
-    r = estimate_event(ds, win, cfg, event_id="C_2019-01-01")
+    r = estimate_event_from_datasets(ds, win, cfg, event_id="C_2019-01-01")
     err = np.array(r["acc"]["d_srf_um"]) - af_to_srf_vector(D_AF) * 1e6
     assert np.all(np.abs(err) < 3 * np.array(r["acc"]["sigma_srf_um"]))
     r["acc"]["chi2"] = float("nan")
@@ -228,7 +228,7 @@ def test_prepared_event_round_trips_through_netcdf(tmp_path):
     prepared.to_netcdf(path)
     with xr.open_dataset(path) as back:
         back = back.load()
-    r_mem = estimate_event(ds, win, CFG)
+    r_mem = estimate_event_from_datasets(ds, win, CFG)
     r_file = solve_event(back, win, CFG)
     assert r_file["acc"]["d_srf_um"] == r_mem["acc"]["d_srf_um"]
     assert r_file["acc"]["sigma_srf_um"] == r_mem["acc"]["sigma_srf_um"]

@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from cmoffset.event import estimate_event
+from cmoffset.event import estimate_event_from_datasets
 from cmoffset.estimator.prepare import step_kernel
 from cmoffset.simulate import simulate_event
 from cmoffset.estimator.windows import detect_windows
@@ -62,7 +62,7 @@ def test_injected_eclipse_step_is_found_handled_and_recorded(event, where):
              "60 s after": w["stop"] + 60.0, "180 s before": w["start"] - 180.0,
              "180 s after": w["stop"] + 180.0}[where]
     d_true = np.asarray(truth["d_srf_m"]) * 1e6
-    a = estimate_event(_with_step(acc, t_mid), win, CFG)["acc"]
+    a = estimate_event_from_datasets(_with_step(acc, t_mid), win, CFG)["acc"]
     found = [tr for tr in a["transitions"] if abs(tr["t0"] - t_mid) < 2.0]
     assert len(found) == 1, a["transitions"]
     tr = found[0]
@@ -89,7 +89,7 @@ def test_ignoring_an_in_window_step_would_bias_d(event):
     cfg = copy.deepcopy(CFG)
     cfg["estimate"]["step_action"] = "none"
     cfg["estimate"]["residual_test"] = "report"
-    a = estimate_event(bad, win, cfg)["acc"]
+    a = estimate_event_from_datasets(bad, win, cfg)["acc"]
     err = np.abs(np.array(a["d_srf_um"], float) - np.asarray(truth["d_srf_m"]) * 1e6)
     # the residual test sees the window (a p-value far below its threshold) ...
     p_thr = CFG["estimate"]["residual_p_value"] / (3 * len(a["windows_used"]))
@@ -97,7 +97,7 @@ def test_ignoring_an_in_window_step_would_bias_d(event):
     assert pw[w["start"]] < p_thr
     # ... and left in, the step biases d by more than 3 σ of the solution that handles it (its
     # own HAC σ grows with the transient in the residuals, so it is not the yardstick)
-    ok = estimate_event(bad, win, CFG)["acc"]
+    ok = estimate_event_from_datasets(bad, win, CFG)["acc"]
     assert np.any(err > 3 * np.array(ok["sigma_total_srf_um"], float))
 
 
@@ -105,7 +105,7 @@ def test_the_bound_of_all_windows_holds_the_step_amplitudes_the_solution_regress
     acc, truth, win = event
     w = win.iloc[3]
     t_mid = 0.5 * (w["start"] + w["stop"])
-    a = estimate_event(_with_step(acc, t_mid), win, CFG)["acc"]
+    a = estimate_event_from_datasets(_with_step(acc, t_mid), win, CFG)["acc"]
     regressed = [tr for tr in a["transitions"] if tr["action"] == "nuisance regressor"]
     # the injected step, and any of the simulated Earth-radiation steps at the shadow transitions
     assert any(abs(tr["t0"] - t_mid) < 2.0 for tr in regressed)

@@ -40,20 +40,20 @@ def test_each_named_manoeuvre_is_in_the_solution_or_missing_with_its_cause():
 def test_a_weak_yaw_without_log_time_and_mag1b_is_reported_not_found_in_the_acc():
     """The log names a yaw but gives no time ("??:??"), MAG1B is absent and the yaw is at the blind scan's
     threshold: the blind scan does not find it, and the solution says so."""
-    from cmoffset.event import estimate_event
+    from cmoffset.event import estimate_event_from_datasets
 
     acc = burst_dataset([STRONG, (WEAK_START, 180.0, "y", WEAK_AMP)], seed=0)
     mans = [{"kind": "roll", "start_gps": 918.0, "line": 3}, {"kind": "yaw", "start_gps": None, "line": 4}]
     w = detect_windows(acc, BR, CFG, manoeuvres=mans)
     named = json.loads(json.dumps(w.attrs["manoeuvres"]))            # as windows.json holds it
-    sol = estimate_event(acc, w, CFG)
+    sol = estimate_event_from_datasets(acc, w, CFG)
     missing = windows_missing(named, sol["acc"])
     assert [(m["kind"], m["source"], m["cause"], m["time_gps"], m["sce_line"]) for m in missing] == [
         ("yaw", "sce", "not found in the ACC", None, 4)]
     # with its log time the same yaw is found, and nothing is missing
     mans[1]["start_gps"] = 1998.0
     w = detect_windows(acc, BR, CFG, manoeuvres=mans)
-    sol = estimate_event(acc, w, CFG)
+    sol = estimate_event_from_datasets(acc, w, CFG)
     assert len(w) == 2 and windows_missing(w.attrs["manoeuvres"], sol["acc"]) == []
 
 

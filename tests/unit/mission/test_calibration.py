@@ -22,7 +22,7 @@ from cmoffset.mission import coupling as cpl
 from cmoffset.mission import dipole as dip
 from cmoffset.mission import event_design as evd
 from cmoffset.estimator import filters as flt
-from cmoffset.event import estimate_event
+from cmoffset.event import estimate_event_from_datasets
 from cmoffset.estimator.prepare import prepare_event
 from cmoffset.frames import srf_from_af_matrix
 from cmoffset.simulate import simulate_event
@@ -52,7 +52,7 @@ def _event(seed: int, inject: bool) -> dict:
             "ang_misalign_af_rad": ANG_MISALIGN_RAD if inject else (0.0, 0.0, 0.0)}
     acc, sca, truth = simulate_event(spec, np.random.default_rng(seed))
     win = detect_windows(acc, pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}]), CFG)
-    est = estimate_event(acc, win, CFG, sca_ds=sca)
+    est = estimate_event_from_datasets(acc, win, CFG, sca_ds=sca)
     return {"filtered": prepare_event(acc, win, CFG), "estimate": est, "truth": truth,
             "time_all": acc["time"].values}
 
@@ -285,7 +285,7 @@ def coupling_events():
                 "coupling_m_s2_per_Am2": C_INJECTED}
         acc, sca, truth = simulate_event(spec, np.random.default_rng(s))
         win = detect_windows(acc, pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}]), CFG)
-        est = estimate_event(acc, win, CFG, sca_ds=sca)
+        est = estimate_event_from_datasets(acc, win, CFG, sca_ds=sca)
         out.append(_with_filtered_dipole({"filtered": prepare_event(acc, win, CFG), "estimate": est, "truth": truth,
                                           "time_all": acc["time"].values}))
     return out

@@ -100,7 +100,7 @@ def _day_trims(moves, with_mm):
 def test_the_real_logs_trims_and_mtea_moves_give_the_documented_ratio(real_dir):
     moves = _real_sce_moves(real_dir)
     assert len(moves) == 6                     # 2018-07-18 (2), 07-24 (2), 2020-02-06, 05-14
-    mtea = ta.mtea_moves(read_soe(real_dir / "TN-01_SOE_MTEA_2018-2024.txt").records, "C")
+    mtea = ta.daily_mtea_moves(read_soe(real_dir / "TN-01_SOE_MTEA_2018-2024.txt").records, "C")
     # the trims table without mm (as trims_sce.csv): the SOE's MTEA moves by UTC day and axis
     r = ta.trim_ratio(_day_trims(moves, with_mm=False), mtea)
     assert r["n_pairs"] == 4 and "MTEA" in r["from"]
@@ -118,7 +118,7 @@ def test_the_real_logs_trims_and_mtea_moves_give_the_documented_ratio(real_dir):
 
 def test_a_trims_table_with_its_own_mm_is_used_first(real_dir):
     moves = _real_sce_moves(real_dir)
-    mtea = ta.mtea_moves(read_soe(real_dir / "TN-01_SOE_MTEA_2018-2024.txt").records, "C")
+    mtea = ta.daily_mtea_moves(read_soe(real_dir / "TN-01_SOE_MTEA_2018-2024.txt").records, "C")
     r = ta.trim_ratio(_day_trims(moves, with_mm=True), mtea)
     assert r["n_pairs"] == 4 and r["from"].startswith("the trims table's rows")
     # the log writes mm to 0.1 mm in 2018 (6.2, 1.8) and to 0.01 mm in 2020: 8.29 .. 8.34
