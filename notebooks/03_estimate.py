@@ -45,7 +45,8 @@ import pandas as pd
 import xarray as xr
 from IPython.display import Image, display
 
-from cmoffset import event, frames
+from cmoffset import frames
+from cmoffset.event import datasets as event   # one event from its datasets: solve_event, estimate.json
 from cmoffset.attitude import rates
 from cmoffset.estimator import kinematics, lsq, prepare
 from cmoffset.steps import pipeline, plots

@@ -43,9 +43,9 @@ CHECKS = ("GL08", "PR01", "PR02", "RT01")
 #: The packages with a curated ``__all__``: the package itself and every subpackage but the
 #: workflow glue (``cmoffset.steps``, whose API is not the library's).
 API_PACKAGES = ["cmoffset", "cmoffset.io", "cmoffset.sources", "cmoffset.estimator", "cmoffset.attitude",
-                "cmoffset.mission", "cmoffset.simulate"]
+                "cmoffset.event", "cmoffset.mission", "cmoffset.simulate"]
 #: Those that export lazily: importing them loads none of numpy, scipy, xarray, pandas.
-LAZY_PACKAGES = ["cmoffset", "cmoffset.estimator", "cmoffset.attitude", "cmoffset.mission"]
+LAZY_PACKAGES = ["cmoffset", "cmoffset.estimator", "cmoffset.attitude", "cmoffset.event", "cmoffset.mission"]
 
 
 def _modules() -> list[str]:

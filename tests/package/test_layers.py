@@ -14,7 +14,7 @@ is, read off the code (and :func:`test_every_allowed_edge_is_used` keeps it so),
   and ``mission`` (all events together, which also reads ``io``) → ``steps`` (the workflow's Snakemake and
   notebook glue, which also reads ``sources`` and runs the simulator). ``mission`` and ``steps``
   import neither ``attitude`` nor ``event``;
-- ``package`` (``cmoffset`` itself and :mod:`cmoffset.api`, the one call on files) sits on top of
+- ``package`` (``cmoffset`` itself and :mod:`cmoffset.event.files`, the one call on files) sits on top of
   ``event`` and ``steps`` (its provenance record).
 
 No cycle between modules either, lazy imports inside functions included, and inside the estimator
@@ -37,7 +37,7 @@ from testpaths import PKG
 #: (a new top-level module or folder is in none until it is added).
 LAYER_OF = {
     "cmoffset": "package",
-    "cmoffset.api": "package",
+    "cmoffset.event.files": "package",
     **{f"cmoffset.{m}": "base" for m in
        ("errors", "config", "timeutil", "frames", "jsonable", "atomic", "identity", "lazy", "version")},
     "cmoffset.io": "io",
@@ -173,7 +173,7 @@ def layer_edges(g: dict[str, set[str]], layer_of_prefix: dict[str, str] = LAYER_
 
 
 def test_the_walk_sees_function_level_and_relative_imports(tmp_path):
-    assert "cmoffset.attitude.solution" in imports_of(PKG / "event.py")
+    assert "cmoffset.attitude.solution" in imports_of(PKG / "event" / "datasets.py")
     src = tmp_path / "x.py"
     src.write_text("def f():\n    from . import frames\n    from .io import read_acc1a\n"
                    "from ..frames import srf_to_af_vector\nimport cmoffset.estimator.windows\n")
@@ -230,7 +230,7 @@ def test_the_checker_rejects_an_estimator_importing_sources():
 
 
 def test_layer_of_takes_the_longest_prefix():
-    assert layer_of("cmoffset") == "package" and layer_of("cmoffset.api") == "package"
+    assert layer_of("cmoffset") == "package" and layer_of("cmoffset.event.files") == "package"
     assert layer_of("cmoffset.event") == "event" and layer_of("cmoffset.estimator.prepare") == "estimator"
     assert layer_of("cmoffset.frames") == "base"
     with pytest.raises(KeyError, match="in no layer"):

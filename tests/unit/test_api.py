@@ -164,8 +164,8 @@ def test_library_config_defaults_dict_and_file(tmp_path):
 
 def test_import_cmoffset_is_cheap_and_the_export_lazy():
     code = ("import sys, cmoffset; heavy = sorted({'numpy', 'xarray', 'scipy', 'pandas'} & set(sys.modules)); "
-            "f = cmoffset.estimate_event; import cmoffset.api; "
-            "print(heavy, f is cmoffset.api.estimate_event, 'estimate_event' in dir(cmoffset))")
+            "f = cmoffset.estimate_event; import cmoffset.event.files; "
+            "print(heavy, f is cmoffset.event.files.estimate_event, 'estimate_event' in dir(cmoffset))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[] True True"
     with pytest.raises(AttributeError, match="no attribute 'estimate_events'"):

@@ -100,7 +100,7 @@ def _all_step_digests():
     # fetch module did
     ("sources/http.py", {"fetch_soe", "fetch_sce", "fetch_event"}),
     ("sources/event_inputs.py", {"fetch_soe", "fetch_sce", "fetch_event"}),
-    ("event.py", {"nb_estimate"}),   # the event's solution only: filtered.nc comes from prepare
+    ("event/datasets.py", {"nb_estimate"}),   # the event's solution only: filtered.nc comes from prepare
     # 02_spectra takes the noise runs from it; the aggregate reads filtered.nc and runs none of it
     # (it reached prepare only through the SCA1B module while the square wave lived there)
     ("estimator/prepare.py", {"nb_filter", "nb_spectra", "nb_estimate"}),

@@ -176,7 +176,7 @@ def estimate_event(acc1a_files, sca1b_files=(), *, config=None, start=None, stop
         A bad config (:func:`library_config`).
     """
     from cmoffset.errors import CmoffsetError, EstimationError
-    from cmoffset.event import solve_event
+    from cmoffset.event.datasets import solve_event
     from cmoffset.estimator.prepare import noise_psd_outside_windows, prepare_event
     from cmoffset.estimator.windows import detect_windows
     from cmoffset.identity import file_identity
