@@ -164,6 +164,9 @@ mission:
   ang_scale_prior_sigma: 0.05   # prior sd of each angular scale (diagonal of K, about 1)
   ang_misalign_prior_rad: 0.005 # prior sd of each off-diagonal entry of K (misalignment, rad)
   determined_variance_ratio: 0.25   # an entry of K counts as determined where its variance < this x the prior's
+  k_prior: scale_budget         # acc_cal's K: the measured K weighed against the ACC scale budget (estimate.scale_factor_sigma)
+                                #   by information | weak: the measured K alone
+  budget_false_alarm: 0.01      # an angular axis whose measured scale rejects the budget at this rate keeps its measured K
   coupling: true                # estimate the torquer-locked coupling C m(t) into the linear channels jointly with the
                                 #   offsets (acc_cal includes it) where filtered.nc holds the filtered dipole (mtq_dipole_filtered)
   coupling_prior_sigma: 1.0e-12 # prior sd of each entry of C (m/s^2 per A m^2; 2.75e-11 m/s^2 at 27.5 A m^2, ~2.5 um of d on a roll)

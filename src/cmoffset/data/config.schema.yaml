@@ -224,6 +224,12 @@ properties:
       ang_scale_prior_sigma: {default: 0.05, type: number, exclusiveMinimum: 0}
       ang_misalign_prior_rad: {default: 0.005, type: number, exclusiveMinimum: 0}
       determined_variance_ratio: {default: 0.25, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      k_prior:
+        default: scale_budget
+        type: string
+        enum: [scale_budget, weak]
+        description: "the K acc_cal uses. scale_budget: the measured K weighed against the ACC scale budget estimate.scale_factor_sigma by information (the budget as the prior of each angular scale, in place of ang_scale_prior_sigma), an axis kept as measured where the data reject the budget at budget_false_alarm; weak: the measured K (data and the weak prior ang_scale_prior_sigma alone)"
+      budget_false_alarm: {default: 0.01, type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "per angular axis: the probability that an axis within the scale budget is taken as outside it (its measured K kept)"}
       coupling: {default: true, type: boolean, description: "the torquer-locked coupling estimated jointly where filtered.nc holds the filtered dipole"}
       coupling_prior_sigma: {default: 1.0e-12, type: number, exclusiveMinimum: 0, description: "m/s^2 per A m^2"}
       drift: {default: "random_walk", type: string, enum: [random_walk, integrated_random_walk]}

@@ -3,8 +3,9 @@
 Errors-in-variables normal equations (:func:`angular_calibration_normal_equations`), the weak
 prior K ~ I (:func:`angular_calibration_prior`), the entries the data do not determine held at
 the prior (:func:`calibration_fixing_undetermined`), the window selection by the SCA1B SNR
-expected from the ACC amplitude (:func:`sca_snr_expected`) and the whole solution
-(:func:`angular_calibration`). See :mod:`cmoffset.mission.calibration` for the model.
+expected from the ACC amplitude (:func:`sca_snr_expected`), the whole solution
+(:func:`angular_calibration`) and K weighed against the ACC-only solution's scale budget
+(:func:`budget_weighted_calibration`: eqs. cal-4, cal-5). See :mod:`cmoffset.mission.calibration` for the model.
 """
 
 from __future__ import annotations
@@ -259,4 +260,159 @@ def angular_calibration(pairs: list[dict], min_sca_snr: float = 10.0, scale_sigm
                 "chi2": chi2, "dof": int(dof), "sigma0_sq": float(birge),
                 "information_eigenvalues_rel_prior": lam,
                 "correlation": cov / np.outer(sig, sig)})
+    return out
+
+
+def budget_test(k_diag, var_diag, budget_sigma: float, false_alarm: float):
+    """Is each measured angular scale consistent with the scale budget? (eq. cal-5)
+
+    Under the budget the ACC-only solution assumes, K_aa − 1 ~ N(0, σ_b²); the measured K_aa
+    adds its own error of variance C_aa, so
+
+        z_a = (K_aa − 1) / √(C_aa + σ_b²)  ~  N(0, 1)                                (cal-5)
+
+    and |z_a| > Φ⁻¹(1 − α/2) rejects the budget for axis a at the false-alarm rate α (the
+    probability of rejecting it where it holds). A rejected axis keeps the measured K_aa: the
+    instrument is outside the budget there and the data say so.
+
+    Parameters
+    ----------
+    k_diag : array_like, shape (3,)
+        The measured angular scales K_aa (dimensionless, AF).
+    var_diag : array_like, shape (3,)
+        Their variances C_aa.
+    budget_sigma : float
+        The scale budget σ_b (``estimate.scale_factor_sigma``, dimensionless).
+    false_alarm : float
+        α (``mission.budget_false_alarm``), per axis.
+
+    Returns
+    -------
+    z : ndarray, shape (3,)
+        The statistics z_a.
+    p : ndarray, shape (3,)
+        Their two-sided p-values 2 Φ(−|z_a|).
+    within : ndarray of bool, shape (3,)
+        True where the budget is not rejected.
+    """
+    from scipy.stats import norm
+
+    z = (np.asarray(k_diag, float) - 1.0) / np.sqrt(np.asarray(var_diag, float) + float(budget_sigma) ** 2)
+    p = 2.0 * norm.sf(np.abs(z))
+    return z, p, np.abs(z) <= norm.isf(0.5 * float(false_alarm))
+
+
+def budget_pseudo_variance(budget_sigma: float, prior_sigma: float) -> float:
+    """The variance r of the pseudo-observation K_aa = 1 that turns the weak prior into the budget (eq. cal-4).
+
+    K already holds the weak prior K_aa ~ N(1, σ_p²) (:func:`angular_calibration_prior`); an
+    observation K_aa = 1 of variance r adds 1/r to the information, and 1/σ_p² + 1/r = 1/σ_b²
+    makes the prior exactly the budget N(1, σ_b²):
+
+        r = σ_b² σ_p² / (σ_p² − σ_b²)                                               (cal-4)
+
+    Parameters
+    ----------
+    budget_sigma : float
+        The scale budget σ_b (dimensionless).
+    prior_sigma : float
+        The weak prior's σ_p (``mission.ang_scale_prior_sigma``).
+
+    Returns
+    -------
+    float
+        r; ``inf`` where σ_b ≥ σ_p (the weak prior is already as tight: nothing to add).
+    """
+    sb2, sp2 = float(budget_sigma) ** 2, float(prior_sigma) ** 2
+    return float("inf") if sb2 >= sp2 else sb2 * sp2 / (sp2 - sb2)
+
+
+def condition_on_budget(k, cov, idx, r):
+    """k and its covariance after the pseudo-observations k[idx] = 1 of variance r (eq. cal-4).
+
+    The linear-Gaussian update in covariance form (the information form's k' = (C⁻¹ + Hᵀ R⁻¹ H)⁻¹
+    (C⁻¹ k + Hᵀ R⁻¹ 1) without inverting C, which holds the near-prior entries the data do not
+    inform): S = H C Hᵀ + R, G = C Hᵀ S⁻¹, k' = k + G (1 − H k), C' = C − G H C.
+
+    Parameters
+    ----------
+    k : array_like, shape (9,)
+        vec(K), row-major.
+    cov : array_like, shape (9, 9)
+        Its covariance.
+    idx : array_like of int
+        The entries observed (the diagonal entries 0, 4, 8 of the axes within the budget).
+    r : float
+        The pseudo-observation's variance (:func:`budget_pseudo_variance`).
+
+    Returns
+    -------
+    k : ndarray, shape (9,)
+        The conditioned vec(K).
+    cov : ndarray, shape (9, 9)
+        Its covariance (symmetrised).
+    """
+    k = np.asarray(k, float).copy()
+    C = np.asarray(cov, float).copy()
+    idx = np.asarray(idx, int)
+    if idx.size == 0 or not np.isfinite(r):
+        return k, C
+    H = np.zeros((idx.size, k.size))
+    H[np.arange(idx.size), idx] = 1.0
+    S = H @ C @ H.T + float(r) * np.eye(idx.size)
+    G = np.linalg.solve(S, H @ C).T
+    k = k + G @ (1.0 - H @ k)
+    C = C - G @ H @ C
+    return k, 0.5 * (C + C.T)
+
+
+def budget_weighted_calibration(cal: dict, budget_sigma: float, false_alarm: float = 0.01) -> dict:
+    """K weighed against the scale budget by their information: what ``acc_cal`` uses.
+
+    The ACC-only solution ``acc`` takes K = I and covers the angular scale errors by a budget
+    σ_b = ``estimate.scale_factor_sigma`` per axis (its σ_scale). The measured K
+    (:func:`angular_calibration`) is a second piece of information on the same scales. Both are
+    combined as Gaussian information, the budget as the prior K_aa ~ N(1, σ_b²) in place of the
+    calibration's weak prior (eq. cal-4, :func:`condition_on_budget`): the posterior mean and
+    covariance (GLS; the Bayes estimator under the budget). Where K is measured with σ ≫ σ_b it
+    tends to I with σ → σ_b (``acc_cal`` then is ``acc``, with the same scale σ); where σ ≪ σ_b
+    to the measured K with its σ; in between it degrades smoothly, and its mean square error is
+    below both of theirs where the budget holds. An axis whose measured scale contradicts the
+    budget (eq. cal-5, :func:`budget_test`, at the false-alarm rate ``false_alarm``) keeps the
+    measured K: the budget does not hold there, and the measured K is the instrument's. Entries
+    off the diagonal (misalignments) are left as measured: the budget speaks of scales.
+
+    Parameters
+    ----------
+    cal : dict
+        :func:`angular_calibration` (``K``, ``cov_k``, ``prior_scale_sigma``).
+    budget_sigma : float
+        σ_b (``estimate.scale_factor_sigma``, dimensionless).
+    false_alarm : float, optional
+        α of eq. cal-5 per axis (``mission.budget_false_alarm``).
+
+    Returns
+    -------
+    dict
+        ``cal`` with ``K``, ``cov_k``, ``sigma_K`` and ``correlation`` those of the weighed K, the
+        measured ones as ``K_measured``, ``cov_k_measured``, ``sigma_K_measured``, and
+        ``weighting``: ``method`` ("scale_budget"), ``budget_sigma``, ``false_alarm``, ``z``,
+        ``p`` (eq. cal-5 per AF axis), ``within_budget`` (bool per axis), ``measured_weight`` (per
+        axis, C'_aa / C_aa: the weight of the measured scale in the weighed one, r / (C_aa + r),
+        exact for one axis; near 0 where the budget decides, 1 where the measurement does).
+    """
+    K = np.asarray(cal["K"], float)
+    C = np.asarray(cal["cov_k"], float)
+    diag = np.array([0, 4, 8])
+    z, p, within = budget_test(K.ravel()[diag], np.diag(C)[diag], budget_sigma, false_alarm)
+    r = budget_pseudo_variance(budget_sigma, float(cal.get("prior_scale_sigma", np.inf)))
+    k, cov = condition_on_budget(K.ravel(), C, diag[within], r)
+    sig = np.sqrt(np.diag(cov))
+    out = dict(cal)
+    out.update({"K": k.reshape(3, 3), "cov_k": cov, "sigma_K": sig.reshape(3, 3),
+                "correlation": cov / np.outer(sig, sig),
+                "K_measured": K, "cov_k_measured": C, "sigma_K_measured": np.sqrt(np.diag(C)).reshape(3, 3),
+                "weighting": {"method": "scale_budget", "budget_sigma": float(budget_sigma),
+                              "false_alarm": float(false_alarm), "z": z, "p": p, "within_budget": within,
+                              "measured_weight": np.diag(cov)[diag] / np.diag(C)[diag]}})
     return out

@@ -31,6 +31,17 @@ prior with the prior's σ; :func:`cmoffset.mission.angular_scale.angular_calibra
 entries the data
 determine (posterior variance below a quarter of the prior's).
 
+What ``acc_cal`` uses is K weighed against the scale budget of the ACC-only solution
+(``mission.k_prior: scale_budget``, the default;
+:func:`cmoffset.mission.angular_scale.budget_weighted_calibration`): ``acc`` assumes K = I with
+each angular scale within σ_b = ``estimate.scale_factor_sigma``, and that statement is
+information too. As the prior K_aa ~ N(1, σ_b²) in place of the weak one (eq. cal-4) it gives the
+GLS combination of the two: a scale measured with σ ≫ σ_b stays near 1 with σ → σ_b (``acc_cal``
+is then ``acc``: no loss of precision where SCA1B says little), one measured with σ ≪ σ_b is the
+measured one. A scale the data put outside the budget (eq. cal-5 at the false-alarm rate
+``mission.budget_false_alarm``) keeps its measured value: there the instrument is not what the
+budget says. ``k_prior: weak`` uses the measured K alone (the weak prior only).
+
 The torquer-locked coupling a += C m(t) into the linear channels
 (:func:`cmoffset.mission.coupling.coupling_adjustment`)
 is solved with the offsets; the trims are an external scale check (:func:`trim_scale_check`).
@@ -53,7 +64,7 @@ import numpy as np
 
 from cmoffset.config import with_defaults
 from cmoffset.frames import srf_from_af_matrix
-from cmoffset.mission.angular_scale import angular_calibration
+from cmoffset.mission.angular_scale import angular_calibration, budget_weighted_calibration
 from cmoffset.mission.calibrated_offset import calibrated_offset
 from cmoffset.mission.coupling import coupling_adjustment, coupling_event_block
 from cmoffset.mission.dipole import DIPOLE_VARIABLE, with_mag1b_dipole
@@ -96,7 +107,8 @@ def calibrate_mission(events: list[tuple], cfg: dict) -> dict:
     Returns
     -------
     dict
-        ``calibration`` (:func:`cmoffset.mission.angular_scale.angular_calibration`), ``pairs``
+        ``calibration`` (:func:`cmoffset.mission.angular_scale.angular_calibration`, weighed as
+        ``mission.k_prior`` says: :func:`weighed_calibration`), ``pairs``
         (the window data,
         :func:`cmoffset.mission.window_amplitudes.window_amplitude_pairs`), ``solutions`` (event_id
         -> :func:`cmoffset.mission.calibrated_offset.calibrated_offset`),
@@ -111,6 +123,7 @@ def calibrate_mission(events: list[tuple], cfg: dict) -> dict:
             log.warning("event %s: no calibration pairs (%s)", (est or {}).get("event_id"), exc)
     cal = angular_calibration(pairs, float(mc["min_sca_snr"]), float(mc["ang_scale_prior_sigma"]),
                               float(mc["ang_misalign_prior_rad"]), float(mc["determined_variance_ratio"]))
+    cal = weighed_calibration(cal, cfg)
     coupling = mission_coupling(events, cal, cfg) if bool(mc["coupling"]) else None
     sols = {}
     for filtered, est in events:
@@ -120,6 +133,34 @@ def calibrate_mission(events: list[tuple], cfg: dict) -> dict:
     log.info("angular calibration K from %d windows (%d below the SCA1B SNR): diag %s, chi2/dof %.2f",
              cal["n_windows"], cal["n_rejected"], np.round(np.diag(cal["K"]), 4), cal["chi2"] / max(cal["dof"], 1))
     return {"calibration": cal, "pairs": pairs, "solutions": sols, "coupling": coupling}
+
+
+def weighed_calibration(cal: dict, cfg: dict) -> dict:
+    """The K that ``acc_cal`` uses, as ``mission.k_prior`` says.
+
+    ``scale_budget`` (default): the measured K weighed against the ACC-only solution's scale
+    budget ``estimate.scale_factor_sigma`` by their information, an axis the data put outside
+    the budget at ``mission.budget_false_alarm`` kept as measured
+    (:func:`cmoffset.mission.angular_scale.budget_weighted_calibration`); ``weak``: the measured
+    K as it is.
+
+    Parameters
+    ----------
+    cal : dict
+        :func:`cmoffset.mission.angular_scale.angular_calibration`.
+    cfg : dict
+        The configuration (``mission``, ``estimate``).
+
+    Returns
+    -------
+    dict
+        ``cal`` with the weighed K and ``weighting`` (``method``: ``scale_budget`` or ``weak``).
+    """
+    mc = mission_config(cfg)
+    if str(mc["k_prior"]) == "scale_budget":
+        return budget_weighted_calibration(cal, float(with_defaults(cfg, "estimate")["scale_factor_sigma"]),
+                                           float(mc["budget_false_alarm"]))
+    return {**cal, "weighting": {"method": "weak"}}
 
 
 def mission_coupling(events: list[tuple], calibration: dict, cfg: dict) -> dict | None:
@@ -335,13 +376,14 @@ def calibration_summary_lines(info: dict, trims_check: dict | None = None) -> li
     lines = []
     for sat, i in info.items():
         c = i["calibration"]
-        dg = np.diag(c["K"])
-        sd = np.diag(c["sigma_K"])
+        dg = np.diag(c.get("K_measured", c["K"]))
+        sd = np.diag(c.get("sigma_K_measured", c["sigma_K"]))
         det = np.diag(c["determined"])
         parts = [f"{a} {v:.4f} ± {s:.4f}{'' if d else ' (prior)'}" for a, v, s, d in zip("xyz", dg, sd, det)]
         lines.append(f"GRACE-FO {sat}: angular calibration K (AF, diagonal) from {c['n_windows']} windows "
                      f"({c['n_rejected']} below SCA1B SNR {c['min_sca_snr']:g}): " + ", ".join(parts)
                      + f"; σ0² = {c['sigma0_sq']:.2f} ({c['dof']} dof).")
+        lines.append(weighting_line(sat, c))
         cp = i.get("coupling")
         if cp is not None:
             det_n = int(np.sum(cp["determined"]))
@@ -355,6 +397,36 @@ def calibration_summary_lines(info: dict, trims_check: dict | None = None) -> li
             lines.append(f"GRACE-FO {sat}: trims on SRF {ax}: estimated/commanded jump {r['ratio']:.3f} ± "
                          f"{r['sigma']:.3f} ({r['n_trims']} trims; 1 + s_lin − s_ang to first order).")
     return lines
+
+
+def weighting_line(sat: str, cal: dict) -> str:
+    """The report's sentence on how acc_cal's K was weighed against the scale budget.
+
+    Parameters
+    ----------
+    sat : str
+        The satellite letter.
+    cal : dict
+        :func:`weighed_calibration` (``K``, ``sigma_K``, ``weighting``).
+
+    Returns
+    -------
+    str
+        One sentence: the method, and per AF axis the weighed scale with σ and the measured
+        one's weight, or that the data put it outside the budget (its z and α).
+    """
+    w = cal.get("weighting") or {"method": "weak"}
+    if w["method"] != "scale_budget":
+        return (f"GRACE-FO {sat}: acc_cal uses the measured K (mission.k_prior weak: the data and the weak prior "
+                f"±{cal.get('prior_scale_sigma', float('nan')):g} alone).")
+    dg, sd = np.diag(cal["K"]), np.diag(cal["sigma_K"])
+    parts = []
+    for a, v, s, ok, z, wt in zip("xyz", dg, sd, w["within_budget"], w["z"], w["measured_weight"]):
+        parts.append(f"{a} {v:.4f} ± {s:.4f} (measured weight {wt:.2f})" if ok else
+                     f"{a} {v:.4f} ± {s:.4f} (outside the budget, |z| = {abs(z):.1f}: as measured)")
+    return (f"GRACE-FO {sat}: acc_cal's K weighed against the ACC scale budget ±{100 * w['budget_sigma']:.2g} % "
+            f"(estimate.scale_factor_sigma) by information, an axis kept as measured where the data reject the "
+            f"budget at α = {w['false_alarm']:g} (mission.k_prior scale_budget): " + ", ".join(parts) + ".")
 
 
 def trim_scale_ratio(estimated_um, sigma_um, commanded_um) -> tuple[float, float]:

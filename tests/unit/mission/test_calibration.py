@@ -34,6 +34,10 @@ from testpaths import REPO_ROOT
 pytestmark = pytest.mark.slow
 
 CFG = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
+# K is injected at 3 %, five times the ACC scale budget (estimate.scale_factor_sigma): these tests are of
+# the measured K and of acc_cal with it (mission.k_prior weak); its weighting against the budget, which
+# would hold a poorly measured scale within the budget it does not meet here: test_budget_weighting.py
+CFG["mission"]["k_prior"] = "weak"
 T0 = 581_500_000.0
 ANG_SCALE = (0.03, -0.03, 0.02)
 ANG_MISALIGN_RAD = (1.0e-3, -0.5e-3, 0.7e-3)
