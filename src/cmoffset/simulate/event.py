@@ -35,6 +35,8 @@ What real data hold, as EventSpec options (defaults: the compact, gentle event):
 - coupling_m_s2_per_Am2: a torquer-locked signal C m(t) (SRF) in the linear channels;
 - yaw_roll_led: low-latitude yaws where the Y coil's roll torque leads the response (m x B,
   I_xx several times smaller than I_zz): the log and the torquer say yaw, the ACC shows roll;
+- weak_yaw_dipole_scale: the last yaw commanded at a fraction of the dipole, a manoeuvre the log
+  names and MAG1B shows (its currents scale with it) but the ACC barely does;
 - lin_scale_af / ang_scale_af / ang_misalign_af_rad: the ACC's constant instrument errors
   (a mission sets them once for all its events): lin = (1 + s_lin) a_AF + b,
   ang = diag(1 + s_ang) R(theta) w'_AF + b (angular_gain_matrix).
@@ -202,6 +204,13 @@ class EventSpec:
         times smaller than I_zz: 6-27 deg of magnetic latitude), as on real campaigns; the
         log and the torquer say yaw, the ACC shows roll (`plan_windows`). Default False: yaws
         where the yaw leads, as an operator would choose them.
+    weak_yaw_dipole_scale : float, optional
+        The last low-latitude yaw is commanded at this fraction of ``dipole_Am2`` (0 < f <= 1):
+        a sub-manoeuvre the log names and whose MAG1B currents scale with it, but whose ACC
+        response is f times a full yaw's (its lock-in SNR too: at f = ``windows.min_snr`` / the
+        full yaw's SNR it sits at the blind scan's threshold). The window records it
+        (``dipole_scale``, ``dipole_Am2``). Default None: every window at ``dipole_Am2``; the plan
+        and the random stream are the same either way.
     sca_mode : str, optional
         "fused" (star cameras + IMU, `instruments.star_camera_noise_quat`) or
         "star_camera" (white noise sca_white_srf_rad only,
@@ -259,6 +268,7 @@ class EventSpec:
     eclipse_near_window: bool = False        # the plan prefers window times next to a shadow entry/exit
     eclipse_near_window_s: float = 300.0     # ... within this distance (s) of the window
     yaw_roll_led: bool = False               # low-latitude yaws where the Y coil's roll torque leads the response
+    weak_yaw_dipole_scale: float | None = None   # the last yaw at this fraction of dipole_Am2 (the ACC barely shows it)
     sca_mode: str = "fused"                  # fused (star cameras + IMU) | star_camera (white noise sca_white_srf_rad)
     coupling_m_s2_per_Am2: tuple | None = None   # 3x3 SRF: torquer-locked linear signal a += C m(t)
     lin_scale_af: tuple | None = None        # ACC linear scale-factor errors s (measured = (1 + s) a), AF; None = drawn
@@ -455,7 +465,8 @@ def dipole_srf(t, windows, dipole_Am2: float, period_s: float, rise_s: float = 0
         Time(s), GPS seconds past J2000 (a scalar is treated as shape (1,)).
     windows : list of dict
         Windows as returned by `plan_windows` (``start``, ``stop``, ``m_axis_srf``,
-        ``m_first_sign``).
+        ``m_first_sign``; optional ``dipole_scale``, the window's fraction of ``dipole_Am2``,
+        default 1).
     dipole_Am2 : float
         Amplitude of the square wave, A m^2.
     period_s : float
@@ -503,7 +514,7 @@ def dipole_srf(t, windows, dipole_Am2: float, period_s: float, rise_s: float = 0
             unit = prev + (level - prev) * np.clip(since / rise_s, 0.0, 1.0)
         else:
             unit = level
-        m[inside, AXIS_INDEX[w["m_axis_srf"]]] = dipole_Am2 * unit
+        m[inside, AXIS_INDEX[w["m_axis_srf"]]] = dipole_Am2 * w.get("dipole_scale", 1.0) * unit
     return m
 
 
@@ -664,6 +675,8 @@ def _validate(spec: EventSpec) -> None:
     if not 0.0 <= spec.mtq_tau_s < half / 10 or (spec.mtq_tau_s > 0 and spec.mtq_rise_s > 0):
         raise ValueError(f"EventSpec.mtq_tau_s: {spec.mtq_tau_s!r} (expected 0 <= tau < a tenth of a half period, "
                          f"{half / 10} s, and mtq_rise_s = 0 when tau > 0)")
+    if spec.weak_yaw_dipole_scale is not None and not 0.0 < spec.weak_yaw_dipole_scale <= 1.0:
+        raise ValueError(f"EventSpec.weak_yaw_dipole_scale: {spec.weak_yaw_dipole_scale!r} (expected 0 < f <= 1, or None)")
     if spec.sca_mode not in ("fused", "star_camera"):
         raise ValueError(f"EventSpec.sca_mode: {spec.sca_mode!r} (expected fused | star_camera)")
     if spec.span_h is not None and not (len(spec.span_h) == 2 and 0 < spec.span_h[0] <= spec.span_h[1]):
@@ -760,6 +773,9 @@ def _plan_event(spec: EventSpec, rng) -> _Plan:
                            max_shift_s=spec.window_jitter_s, max_slots=max_slots, span_s=span_target_s,
                            transitions=plan_transitions, near_s=spec.eclipse_near_window_s,
                            yaw_roll_led=spec.yaw_roll_led)
+    if spec.weak_yaw_dipole_scale is not None:
+        # the last yaw commanded at a fraction of the dipole (no random draw: the stream is unchanged)
+        [w for w in windows if w["kind"] == "yaw"][-1]["dipole_scale"] = float(spec.weak_yaw_dipole_scale)
     bracket_start = float(np.floor(windows[0]["start"] - spec.bracket_margin_s + rng.uniform(-60, 60)))
     bracket_stop = float(np.ceil(windows[-1]["stop"] + spec.bracket_margin_s + rng.uniform(-60, 60)))
     sim_start = float(np.floor(bracket_start - spec.pad_s))
@@ -1023,7 +1039,7 @@ def _describe_windows(windows, t, lat, af, spec: EventSpec) -> None:
         w["lat_max_deg"] = float(lat[sel].max())
         w["abs_lat_min_deg"] = float(np.abs(lat[sel]).min())
         w["abs_lat_max_deg"] = float(np.abs(lat[sel]).max())
-        w["dipole_Am2"] = spec.dipole_Am2
+        w["dipole_Am2"] = spec.dipole_Am2 * w.get("dipole_scale", 1.0)
         w["period_s"] = spec.period_s
         w["mtq_rise_s"] = spec.mtq_rise_s
         w["mtq_tau_s"] = spec.mtq_tau_s
