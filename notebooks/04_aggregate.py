@@ -95,8 +95,10 @@ cm.groupby(["satellite", "method", "status"]).size().rename("rows").to_frame()
 # %% [markdown]
 # ## Mission-level angular calibration (`acc_cal`) and the CoM time series
 #
-# Per satellite: the 3×3 angular calibration K of the ACC against SCA1B over all its events, the
-# ACC-only offsets solved again with it (method `acc_cal`, σ including K's), then the
+# Per satellite: the 3×3 angular calibration K of the ACC against SCA1B over all its events,
+# weighed against the ACC scale budget `estimate.scale_factor_sigma` by their information
+# (`mission.k_prior`; an axis the data put outside the budget kept as measured; the report says
+# which), the ACC-only offsets solved again with it (method `acc_cal`, σ including K's), then the
 # random-walk Kalman/RTS series of d(t) with jumps at the satellite's own trims
 # (`cm_timeseries.csv`).
 
@@ -105,6 +107,7 @@ cm, mission_info = mcal.acc_cal_rows(index, source_results, cm, cfg)
 series, series_info = mts.cm_timeseries_table(cm, trims, cfg, mcal.mission_config(cfg)["timeseries_method"])
 for sat, info in mission_info.items():
     print(sat, "K (AF) =\n", info["calibration"]["K"].round(4))
+    print(mcal.weighting_line(sat, info["calibration"]))
 series_info
 
 # %% [markdown]
