@@ -56,15 +56,19 @@ from scipy.stats import binom, chi2, norm
 from cmoffset.config import deep_update, load_config
 from cmoffset.mission.calibration import calibrate_mission
 from cmoffset.event import estimate_event, solve_event
+from cmoffset.estimator.crosscheck import windows_missing
 from cmoffset.estimator.prepare import prepare_event
 from cmoffset.simulate.event import simulate_event
-from cmoffset.simulate.mission import plan_mission
+from cmoffset.simulate.mission import _mag1b_dataset, plan_mission
 from cmoffset.estimator.windows import detect_windows
+from cmoffset.timeutil import gps_to_utc, utc_to_gps
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = {"demo": None, "harsh": REPO / "config" / "simulation_harsh.yaml",
            "star_camera": REPO / "config" / "simulation_star_camera.yaml",
-           "angular_scale": REPO / "config" / "simulation_angular_scale.yaml"}
+           "angular_scale": REPO / "config" / "simulation_angular_scale.yaml",
+           "angular_scale_small": REPO / "config" / "simulation_angular_scale_small.yaml",
+           "angular_scale_fused": REPO / "config" / "simulation_angular_scale_fused.yaml"}
 # the solution whose acceptance a configuration measures: the raw ACC solution where the angular
 # scale factors lie within estimate.scale_factor_sigma; where they are a few per cent
 # (angular_scale), ACC data alone cannot see them and the mission calibration acc_cal is the
@@ -138,6 +142,69 @@ def has_scale_factors(cfg: dict) -> bool:
     return out
 
 
+def logged_start(t_gps: float) -> float:
+    """A start as the SCE logs it: the UTC minute, back on the GPS scale."""
+    return utc_to_gps(gps_to_utc(t_gps).replace(second=0, microsecond=0))
+
+
+def flight_layout(mag):
+    """MAG1B with each torquer's A branch the positive currents and its B branch the negative ones."""
+    cur = mag["mtq_current"].copy()
+    for k in "123":
+        signed = mag["mtq_current"].sel(torquer=f"{k}A") + mag["mtq_current"].sel(torquer=f"{k}B")
+        cur.loc[{"torquer": f"{k}A"}] = np.maximum(signed, 0.0)
+        cur.loc[{"torquer": f"{k}B"}] = np.minimum(signed, 0.0)
+    return mag.assign(mtq_current=cur)
+
+
+def event_records(truth: dict, records, flight_mag1b: bool = False):
+    """The records the workflow's windows step has for a simulated event: (MAG1B, the log's manoeuvres).
+
+    ``records`` names them: "log" (every simulated sub-manoeuvre, its kind and start as the SCE
+    writes it, the UTC minute: the events index's ``manoeuvres``) and "mag1b" (the 2 Hz torquer
+    currents and field of the mission writer, :func:`cmoffset.simulate.mission._mag1b_dataset`,
+    from ``truth["signals"]``; with ``flight_mag1b`` in the flight layout, :func:`flight_layout`).
+    Either is None where not named.
+    """
+    mag = _mag1b_dataset(truth, np.random.default_rng(0)) if "mag1b" in records else None
+    if mag is not None and flight_mag1b:
+        mag = flight_layout(mag)
+    tw = sorted(truth["windows"], key=lambda x: x["start"])
+    mans = ([{"kind": x["kind"], "start_gps": logged_start(x["start"]), "line": i} for i, x in enumerate(tw)]
+            if "log" in records else None)
+    return mag, mans
+
+
+def manoeuvre_accounting(truth: dict, win: pd.DataFrame, est: dict, config: str) -> dict:
+    """What became of each simulated sub-manoeuvre of one event.
+
+    In the solution: a window the ACC solution used starts within 30 s of it. Missing: the
+    solution's ``windows_missing`` (:func:`cmoffset.estimator.crosscheck.windows_missing` of the
+    manoeuvres the log or MAG1B named, windows.json's ``manoeuvres``) holds it (time within 90 s,
+    or its dropped window within 30 s). Unaccounted: neither (none is allowed). Overlaps: pairs
+    of consecutive windows that share data (none is allowed).
+    """
+    sol = est.get("acc") or {}
+    used = [float(w["start"]) for w in sol.get("windows_used", [])]
+    miss = windows_missing(win.attrs.get("manoeuvres", []), sol if sol else None, sol.get("status", "failed"))
+    st, sp = win["start"].to_numpy(float), win["stop"].to_numpy(float)
+    out = {"config": config, "event": truth["event_id"], "simulated": len(truth["windows"]), "in_solution": 0,
+           "missing": 0, "unaccounted": 0, "overlaps": int(np.sum(st[1:] < sp[:-1])), "causes": []}
+    for x in truth["windows"]:
+        if any(abs(u - x["start"]) < 30.0 for u in used):
+            out["in_solution"] += 1
+            continue
+        hit = [m for m in miss if (m.get("time_gps") is not None and abs(m["time_gps"] - x["start"]) < 90.0)
+               or (m.get("window_start") is not None and abs(m["window_start"] - x["start"]) < 30.0)]
+        if hit:
+            out["missing"] += 1
+            out["causes"].append(f"{x['kind']}: {hit[0]['cause'][:60]}")
+        else:
+            out["unaccounted"] += 1
+            out["causes"].append(f"{x['kind']}: UNACCOUNTED")
+    return out
+
+
 def near_transition(truth: dict, margin_s: float) -> bool:
     ts = [float(t["time"] if isinstance(t, dict) else t) for t in truth.get("shadow_transitions", [])]
     return any(w["start"] - margin_s <= t <= w["stop"] + margin_s for w in truth["windows"] for t in ts)
@@ -154,16 +221,22 @@ def instrument_removed(acc, truth):
     return out
 
 
-def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None, windows_out: list | None = None):
+def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None, windows_out: list | None = None,
+              records=("log", "mag1b"), flight_mag1b: bool = False, accounting: list | None = None):
     """The rows of one simulated event; with ``keep``, (prepared event, estimate, truth, clean) of
     "ours" is appended to it for the mission-level calibration (:func:`acc_cal_rows`); with
-    ``windows_out``, the per-window rows of "ours" (:func:`window_rows`)."""
-    acc, sca, truth = simulate_event(spec, np.random.default_rng(seed_seq))
+    ``windows_out``, the per-window rows of "ours" (:func:`window_rows`); with ``accounting``, what
+    became of each simulated sub-manoeuvre in "ours" (:func:`manoeuvre_accounting`). The windows are
+    found as the workflow's windows step finds them, with the ``records`` it would have
+    (:func:`event_records`: the log's manoeuvre times and MAG1B; none: the blind ACC scan alone)."""
+    acc, sca, truth = simulate_event(dict(spec, keep_signals="mag1b" in records), np.random.default_rng(seed_seq))
+    mag, mans = event_records(truth, records, flight_mag1b)
+    truth.pop("signals", None)
     brackets = pd.DataFrame([[truth["start"], truth["stop"]]], columns=["start", "stop"])
     rows = []
     acc_cal = instrument_removed(acc, truth)
     for name, cfg in cfgs.items():
-        win = detect_windows(acc, brackets, cfg)
+        win = detect_windows(acc, brackets, cfg, mag_ds=mag, manoeuvres=mans)
         t0 = time.perf_counter()
         prepared = prepare_event(acc, win, cfg)
         est = solve_event(prepared, win, cfg, sca_ds=sca, event_id=truth["event_id"])
@@ -172,6 +245,8 @@ def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None, windows_out:
             keep.append((prepared, est, truth, not near_transition(truth, CLEAN_MARGIN_S)))
         if windows_out is not None and name == "ours":
             windows_out += window_rows(est, truth, "")
+        if accounting is not None and name == "ours":
+            accounting.append(manoeuvre_accounting(truth, win, est, ""))
         crb_all = ((est.get("acc") or {}).get("information") or {}).get("crb_all_windows_srf_um") or [np.nan] * 3
         d_true = np.asarray(truth["d_srf_m"]) * 1e6
         # what ACC-only data would give with a perfect instrument (the SCA1B solution sees only the
@@ -218,21 +293,28 @@ def window_summary(wdf: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def acc_cal_rows(kept: list, cfg: dict) -> list[dict]:
+def acc_cal_rows(kept: list, cfg: dict, method: str = "acc_cal:ours") -> list[dict]:
     """``acc_cal:ours`` rows: K (and the coupling, where the events hold the dipole) estimated from
     all the events of the mission at once (:func:`cmoffset.mission.calibration.calibrate_mission`, as the
-    workflow's aggregate does), then each event's offset with the angular channels calibrated.
+    workflow's aggregate does, K weighed as ``mission.k_prior`` says), then each event's offset with
+    the angular channels calibrated.
     Its σ includes K's own uncertainty, and so does its bound (the ``crb`` columns of these rows:
     the noise CRB and K's σ in quadrature); the scale-removed columns are left empty (K is the removal)."""
     res = calibrate_mission([(prep, est) for prep, est, _, _ in kept], cfg)
     cal = res["calibration"]
-    print(f"  mission K from {cal['n_windows']} windows ({cal['n_rejected']} below the SCA1B SNR): "
-          f"diag {np.round(np.diag(cal['K']), 4)} +- {np.round(np.sqrt(np.diag(cal['cov_k']))[[0, 4, 8]], 4)}")
+    meas_k, meas_s = np.diag(cal.get("K_measured", cal["K"])), np.diag(cal.get("sigma_K_measured", cal["sigma_K"]))
+    w = cal.get("weighting") or {}
+    truth_k = np.diag(np.asarray(kept[0][2]["ang_gain_matrix_af"], float)) if kept else np.full(3, np.nan)
+    print(f"  {method}: mission K from {cal['n_windows']} windows ({cal['n_rejected']} below the SCA1B SNR): "
+          f"measured diag {np.round(meas_k, 4)} +- {np.round(meas_s, 4)} (truth {np.round(truth_k, 4)}); "
+          f"used ({w.get('method', 'weak')}) {np.round(np.diag(cal['K']), 4)} +- {np.round(np.diag(cal['sigma_K']), 4)}"
+          + (f", within the budget {w['within_budget'].tolist()}, |z| {np.round(np.abs(w['z']), 2)}, measured weight "
+             f"{np.round(w['measured_weight'], 2)}" if w.get("method") == "scale_budget" else ""))
     rows = []
     for prep, est, truth, clean in kept:
         sol = res["solutions"].get(truth["event_id"]) or {}
         if sol.get("status") != "ok":
-            print(f"  {truth['event_id']} acc_cal:ours: status {sol.get('status')}")
+            print(f"  {truth['event_id']} {method}: status {sol.get('status')}")
             continue
         d_true = np.asarray(truth["d_srf_m"]) * 1e6
         d = np.asarray(sol["d_srf_um"], float)
@@ -242,7 +324,7 @@ def acc_cal_rows(kept: list, cfg: dict) -> list[dict]:
         crb_noise = np.asarray(est["acc"].get("crb_srf_um") or [np.nan] * 3, float)
         sig_k = np.asarray(sol.get("sigma_calibration_srf_um") or [0.0] * 3, float)
         crb = np.sqrt(crb_noise**2 + sig_k**2)
-        rows.append({"method": "acc_cal:ours", "event": truth["event_id"], "clean": clean,
+        rows.append({"method": method, "event": truth["event_id"], "clean": clean,
                      "n_windows": int(sol.get("n_windows", 0)), "runtime_s": np.nan,
                      **{f"err_{a}": d[i] - d_true[i] for i, a in enumerate("xyz")},
                      **{f"errcal_{a}": np.nan for a in "xyz"}, **{f"sigcal_{a}": np.nan for a in "xyz"},
@@ -289,6 +371,49 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def print_acc_cal_comparison(summ: pd.DataFrame) -> None:
+    """acc_cal (K weighed against the scale budget, the default, and K as measured) against acc:ours,
+    RMS per SRF axis on all events and on the clean ones, with the two acceptance ratios of issue 28:
+    acc_cal - acc (<= 0.05 um where the angular scales lie within the budget) and acc_cal / acc
+    (<= 0.7 on x and y where they are a few per cent)."""
+    acc = summ[summ["method"] == "acc:ours"].iloc[0]
+    for m in ("acc_cal:ours", "acc_cal[weak]:ours"):
+        if not (summ["method"] == m).any():
+            continue
+        c = summ[summ["method"] == m].iloc[0]
+        for sub in ("all", "clean"):
+            print(f"  {m} vs acc:ours, RMS ({sub}, um): "
+                  + "; ".join(f"{x} {c[f'RMS {x} ({sub})']:.3f} vs {acc[f'RMS {x} ({sub})']:.3f} "
+                              f"(diff {c[f'RMS {x} ({sub})'] - acc[f'RMS {x} ({sub})']:+.3f}, "
+                              f"ratio {c[f'RMS {x} ({sub})'] / acc[f'RMS {x} ({sub})']:.2f})" for x in "xyz")
+                  + (f"; 3-sigma coverage {c['3sigma coverage %']:.1f} %, largest |err|/sigma {c['max|err|/sigma']:.2f}"
+                     if sub == "all" else ""))
+
+
+def print_windows_acceptance(acct: pd.DataFrame, ours, records, scale_factors: bool) -> None:
+    """Issue 28's acceptance of the windows over the configuration's events: no overlaps; every
+    simulated sub-manoeuvre in the solution or in ``windows_missing``; clean RMS within 1.3 x the
+    mean CRB of all windows per axis (the CRB of all simulated manoeuvres where every one has a
+    window); 3-sigma coverage >= 95 %."""
+    if acct.empty:
+        return
+    tot = acct[["simulated", "in_solution", "missing", "unaccounted", "overlaps"]].sum()
+    causes = [c for cs in acct["causes"] for c in cs]
+    # the CRB of all windows is that of every simulated manoeuvre where each has a window (used, or
+    # dropped by the solution for a stated cause: its information counts in that CRB)
+    every_window = tot["unaccounted"] == 0 and all(c.split(": ", 1)[1].startswith("dropped") for c in causes)
+    rr = "RMS/CRBall {x} (clean)"
+    ratio = " ".join(f"{x} {ours[rr.format(x=x)]:.2f}" for x in "xyz")
+    removed = " ".join(f"{x} {ours[f'RMS {x} (scale removed)'] / ours[f'CRB all windows {x}']:.2f}" for x in "xyz")
+    print(f"  windows (records {' + '.join(records) or 'none'}): simulated {int(tot['simulated'])}, in the solution "
+          f"{int(tot['in_solution'])}, in windows_missing {int(tot['missing'])}"
+          + (f" ({'; '.join(causes)})" if causes else "") + f", unaccounted {int(tot['unaccounted'])}, "
+          f"overlapping pairs {int(tot['overlaps'])}; clean RMS / mean CRB of all "
+          + ("simulated manoeuvres" if every_window else "windows found") + f" (<= 1.3): raw {ratio}"
+          + (f", instrument gains divided out {removed}" if scale_factors else "")
+          + f"; 3-sigma coverage {ours['3sigma coverage %']:.1f} % (>= 95)")
+
+
 CLEAN_MARGIN_S = 60.0
 
 
@@ -305,6 +430,13 @@ def main(argv=None) -> int:
     p.add_argument("--old-rules", action="store_true",
                    help="the previous release's window rules for 'ours': estimate.residual_test drop (on the chi2 test "
                         "against the noise alone) and no limit on the pulse flags of a window (filters.pulse_max_per_window -1)")
+    p.add_argument("--records", nargs="*", default=["log", "mag1b"], choices=["log", "mag1b"],
+                   help="the records the windows step has, as in the workflow: the log's manoeuvre times, MAG1B "
+                        "(default both; none: the blind ACC scan alone)")
+    p.add_argument("--flight-mag1b", action="store_true", help="MAG1B in the flight layout (A branch >= 0, B <= 0)")
+    p.add_argument("--yaw-roll-led", action="store_true",
+                   help="the low-latitude yaws where the roll response leads (EventSpec.yaw_roll_led)")
+    p.add_argument("--no-paper", action="store_true", help="leave out the paper's plain method (half the time)")
     a = p.parse_args(argv)
     CLEAN_MARGIN_S = a.clean_margin_s
     pd.set_option("display.width", 250)
@@ -317,10 +449,14 @@ def main(argv=None) -> int:
             cfg["filters"]["pulse_max_per_window"] = -1
         specs, seeds, _rng, _trims = plan_mission(cfg, a.n_events)
         t0 = time.perf_counter()
-        rows, kept, wrows = [], [], []
+        rows, kept, wrows, acct = [], [], [], []
+        methods = {"ours": cfg} if a.no_paper else {"ours": cfg, "paper": paper_method(cfg)}
         for spec, seed in zip(specs, seeds):
-            rows += one_event(spec, seed, {"ours": cfg, "paper": paper_method(cfg)}, kept, wrows)
+            spec = dict(spec, yaw_roll_led=a.yaw_roll_led)
+            rows += one_event(spec, seed, methods, kept, wrows, a.records, a.flight_mag1b, acct)
         rows += acc_cal_rows(kept, cfg)
+        rows += acc_cal_rows(kept, deep_update(copy.deepcopy(cfg), {"mission": {"k_prior": "weak"}}),
+                             "acc_cal[weak]:ours")
         del kept
         df = pd.DataFrame(rows)
         df.insert(0, "config", name)
@@ -338,12 +474,15 @@ def main(argv=None) -> int:
               + " ".join(f"{float(lost[f'share_{x}'].sum()) / max(a.n_events, 1):.3f}" if not lost.empty else "0.000"
                          for x in "xyz"))
         ours = summ[summ["method"] == "acc:ours"].iloc[0]
-        paper = summ[summ["method"] == "acc:paper"].iloc[0]
+        paper = summ[summ["method"] == "acc:paper"].iloc[0] if (summ["method"] == "acc:paper").any() else None
         print("  clean RMS (um) acc:ours / acc:paper (the paper's plain method, all windows, no checks) / "
               "CRB of all windows, and ours over that CRB:")
         for x in "xyz":
-            print(f"    {x}: {ours[f'RMS {x} (clean)']:.3f} / {paper[f'RMS {x} (clean)']:.3f} / "
-                  f"{ours[f'CRB all windows {x}']:.3f}  ->  {ours[f'RMS/CRBall {x} (clean)']:.2f}")
+            print(f"    {x}: {ours[f'RMS {x} (clean)']:.3f} / "
+                  + (f"{paper[f'RMS {x} (clean)']:.3f}" if paper is not None else "-")
+                  + f" / {ours[f'CRB all windows {x}']:.3f}  ->  {ours[f'RMS/CRBall {x} (clean)']:.2f}")
+        print_acc_cal_comparison(summ)
+        print_windows_acceptance(pd.DataFrame(acct), ours, a.records, has_scale_factors(cfg))
         judged = ACCEPTANCE.get(name, "acc:ours")
         acc_row = summ[summ["method"] == judged].iloc[0]
         clean_ev = set(df.loc[df["clean"], "event"])
@@ -366,9 +505,9 @@ def main(argv=None) -> int:
               f"{n_drop_clean}" + "".join(f" ({r.event} {r.kind}: {r.reason}...)" for r in drops.itertuples())
               + f"; 3-sigma coverage (all events) {acc_row['3sigma coverage %']:.1f} %; RMS / bound (<= 1.5) "
               + ratio
-              + f"; {judged} <= acc:paper (clean RMS): "
-              + " ".join(f"{x} {'yes' if acc_row[f'RMS {x} (clean)'] <= paper[f'RMS {x} (clean)'] else 'NO'}"
-                         for x in "xyz"))
+              + ("" if paper is None else f"; {judged} <= acc:paper (clean RMS): "
+                 + " ".join(f"{x} {'yes' if acc_row[f'RMS {x} (clean)'] <= paper[f'RMS {x} (clean)'] else 'NO'}"
+                            for x in "xyz")))
     if a.csv:
         pd.concat(all_rows).to_csv(a.csv, index=False)
     return 0

@@ -31,27 +31,11 @@ import time
 import numpy as np
 import pandas as pd
 
-from robustness import mission_config
+from robustness import event_records, mission_config
 from cmoffset.estimator.crosscheck import window_crosscheck
 from cmoffset.estimator.windows import detect_windows
 from cmoffset.simulate.event import simulate_event
-from cmoffset.simulate.mission import _mag1b_dataset, plan_mission
-from cmoffset.timeutil import gps_to_utc, utc_to_gps
-
-
-def logged_start(t_gps: float) -> float:
-    """A start as the SCE logs it: the UTC minute, back on the GPS scale."""
-    return utc_to_gps(gps_to_utc(t_gps).replace(second=0, microsecond=0))
-
-
-def flight_layout(mag):
-    """MAG1B with each torquer's A branch the positive currents and its B branch the negative ones."""
-    cur = mag["mtq_current"].copy()
-    for k in "123":
-        signed = mag["mtq_current"].sel(torquer=f"{k}A") + mag["mtq_current"].sel(torquer=f"{k}B")
-        cur.loc[{"torquer": f"{k}A"}] = np.maximum(signed, 0.0)
-        cur.loc[{"torquer": f"{k}B"}] = np.minimum(signed, 0.0)
-    return mag.assign(mtq_current=cur)
+from cmoffset.simulate.mission import plan_mission
 
 
 def main(argv=None) -> None:
@@ -75,12 +59,8 @@ def main(argv=None) -> None:
                                        np.random.default_rng(seed))
         t = acc["time"].values
         acc = acc.isel(time=(t >= truth["start"] - pad) & (t <= truth["stop"] + pad))
-        mag = _mag1b_dataset(truth, np.random.default_rng(0)) if "mag1b" in a.records else None
-        if mag is not None and a.flight_mag1b:
-            mag = flight_layout(mag)
+        mag, mans = event_records(truth, a.records, a.flight_mag1b)
         tw = sorted(truth["windows"], key=lambda x: x["start"])
-        mans = ([{"kind": x["kind"], "start_gps": logged_start(x["start"]), "line": i} for i, x in enumerate(tw)]
-                if "log" in a.records else None)
         br = pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}])
         w = detect_windows(acc, br, cfg, mag_ds=mag, manoeuvres=mans)
         st, sp = w["start"].to_numpy(float), w["stop"].to_numpy(float)

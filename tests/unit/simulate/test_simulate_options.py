@@ -436,6 +436,29 @@ def test_angular_scale_overlay_is_the_harsh_mission_with_per_cent_angular_scales
     assert {k: over["simulation"][k] for k in same} == {k: harsh["simulation"][k] for k in same}
 
 
+def test_the_overlays_of_the_calibration_acceptance_are_within_and_beyond_the_budget():
+    """angular_scale_small: the harsh mission with angular scales of a few 0.1 % (within the 0.6 % budget);
+    angular_scale_fused: the demo's mission (fused SCA1B) with a few per cent and a misalignment."""
+    import yaml
+
+    from testpaths import REPO_ROOT
+    from cmoffset.config import deep_update, validate_config
+
+    def overlay(name):
+        return yaml.safe_load((REPO_ROOT / "config" / f"simulation_{name}.yaml").read_text())
+
+    harsh, small, fused = overlay("harsh"), overlay("angular_scale_small"), overlay("angular_scale_fused")
+    base = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
+    budget = base["estimate"]["scale_factor_sigma"]
+    assert validate_config(deep_update(base, small))["simulation"]["ang_scale_sigma"] == 0.003 < budget
+    assert {k: v for k, v in small["simulation"].items() if k != "ang_scale_sigma"} == \
+        {k: v for k, v in harsh["simulation"].items() if k != "ang_scale_sigma"}
+    cfg = validate_config(deep_update(base, fused))
+    assert np.all(np.abs(cfg["simulation"]["ang_scale"]) == 0.03) and 0.03 > 2 * budget
+    assert cfg["simulation"]["lin_scale"] == [0.0, 0.0, 0.0] and cfg["simulation"]["sca_mode"] == "fused"
+    assert set(fused["simulation"]) == {"lin_scale", "ang_scale", "ang_misalign_mrad"}
+
+
 def test_star_camera_overlay_changes_only_the_sca1b_of_the_demo():
     import yaml
 
