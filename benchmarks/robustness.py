@@ -4,8 +4,11 @@ For each simulated configuration (the demo's; the `harsh` overlay: inductive tor
 eclipse transitions near windows, star-camera-only SCA1B, per-mission scale factors of 0.1-1 %;
 `star_camera`: the demo's with star-camera-only SCA1B, the configuration of the SCA1B accuracy
 target, <= 10 um per axis; `angular_scale`: the harsh mission with angular scale factors of a few
-per cent, judged on ``acc_cal``) this simulates N events in memory with the project's simulator, finds the windows from the
-ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
+per cent, judged on ``acc_cal``; `angular_scale_small` and `angular_scale_fused`: the demo's with angular scales of 0.3 % and of 3 % and no
+linear ones) this simulates N events in
+memory with the project's simulator, finds the windows as the workflow's windows step does (with the log's
+manoeuvre times and the MAG1B torquer bursts, ``--records``; none: the blind ACC scan alone), runs the
+estimator as the workflow does, and prints per SRF axis:
 
 * RMS(acc - truth) on all events and on the clean ones (no shadow transition within `--clean-margin-s` of a
   window) beside the mean Cramér-Rao bound (the target: within 1.5x), raw and with the mission's
@@ -19,11 +22,16 @@ ACC alone, runs the estimator as the workflow does, and prints per SRF axis:
   SCA1B window amplitudes (cmoffset.mission.calibration.calibrate_mission, as the workflow's aggregate
   does), each event's offset re-solved with it; its sigma includes K's own uncertainty. This is
   the project's answer to per-mission angular scale factors, without knowing the truth;
+* ``acc_cal`` both ways against acc: K weighed against the scale budget (``mission.k_prior``
+  scale_budget, the default) and K as measured (``acc_cal[weak]``, the release before), on the same events;
+* what became of each simulated sub-manoeuvre: in the solution, in ``windows_missing`` (with its
+  cause) or unaccounted, and overlapping windows (issue 28's acceptance of the windows);
 * RMS(sca1b - truth) (target: <= 10 um per axis);
 * the same for "the paper's method": no pulse or step handling, the paper's sigma (eq. 9-10).
 
     .venv/bin/python benchmarks/robustness.py --configs demo star_camera --seed 1 --n-events 25   # 14 clean events
     .venv/bin/python benchmarks/robustness.py --configs harsh angular_scale --n-events 24         # 14 clean each
+    .venv/bin/python benchmarks/robustness.py --no-paper --configs angular_scale_small angular_scale_fused --n-events 12
 
 The acceptance line per configuration: windows dropped on clean events (with their causes), 3-sigma
 coverage, clean RMS over the bound (<= 1.5 on every axis, >= 12 clean events) and the judged
@@ -293,6 +301,27 @@ def window_summary(wdf: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
+def expected_scale_error(k_true, sigma_measured, determined, measured_weight, within):
+    """The rms error of each angular scale K_aa over the draws of K's noise, for one true K (AF).
+
+    acc takes K_aa = 1: error |1 - K_true|. K as measured: σ_m (unbiased), |1 - K_true| where the
+    data do not determine it (held at 1). K weighed against the budget, 1 + w (K_meas - 1) with w
+    the measured weight: √(((1 - w)(1 - K_true))² + w² σ_m²), σ_m where the budget test keeps it as
+    measured (the test's own randomness left out). What a mission's single draw of K gives scatters
+    about these: the comparison "in expectation".
+
+    Returns (acc, measured, weighed), each shape (3,), dimensionless.
+    """
+    b = 1.0 - np.asarray(k_true, float)
+    sm = np.asarray(sigma_measured, float)
+    det = np.asarray(determined, bool)
+    acc = np.abs(b)
+    meas = np.where(det, sm, acc)
+    w = np.asarray(measured_weight, float)
+    weighed = np.where(np.asarray(within, bool), np.sqrt(((1.0 - w) * b) ** 2 + (w * sm) ** 2), sm)
+    return acc, meas, np.where(det, weighed, acc)
+
+
 def acc_cal_rows(kept: list, cfg: dict, method: str = "acc_cal:ours") -> list[dict]:
     """``acc_cal:ours`` rows: K (and the coupling, where the events hold the dipole) estimated from
     all the events of the mission at once (:func:`cmoffset.mission.calibration.calibrate_mission`, as the
@@ -310,6 +339,11 @@ def acc_cal_rows(kept: list, cfg: dict, method: str = "acc_cal:ours") -> list[di
           f"used ({w.get('method', 'weak')}) {np.round(np.diag(cal['K']), 4)} +- {np.round(np.diag(cal['sigma_K']), 4)}"
           + (f", within the budget {w['within_budget'].tolist()}, |z| {np.round(np.abs(w['z']), 2)}, measured weight "
              f"{np.round(w['measured_weight'], 2)}" if w.get("method") == "scale_budget" else ""))
+    if w.get("method") == "scale_budget":
+        e_acc, e_meas, e_w = expected_scale_error(truth_k, meas_s, np.diag(cal["determined"]), w["measured_weight"],
+                                                  w["within_budget"])
+        print(f"  expected |K_aa - truth| over K's noise (%, AF x y z): acc {np.round(100 * e_acc, 3)}, K as measured "
+              f"{np.round(100 * e_meas, 3)}, K weighed {np.round(100 * e_w, 3)}")
     rows = []
     for prep, est, truth, clean in kept:
         sol = res["solutions"].get(truth["event_id"]) or {}

@@ -437,8 +437,8 @@ def test_angular_scale_overlay_is_the_harsh_mission_with_per_cent_angular_scales
 
 
 def test_the_overlays_of_the_calibration_acceptance_are_within_and_beyond_the_budget():
-    """angular_scale_small: the harsh mission with angular scales of a few 0.1 % (within the 0.6 % budget);
-    angular_scale_fused: the demo's mission (fused SCA1B) with a few per cent and a misalignment."""
+    """angular_scale_small and angular_scale_fused: the demo's mission (fused SCA1B) with angular scales of
+    0.3 % (within the 0.6 % budget) and of 3 % (beyond it), the same but for that size."""
     import yaml
 
     from testpaths import REPO_ROOT
@@ -447,12 +447,13 @@ def test_the_overlays_of_the_calibration_acceptance_are_within_and_beyond_the_bu
     def overlay(name):
         return yaml.safe_load((REPO_ROOT / "config" / f"simulation_{name}.yaml").read_text())
 
-    harsh, small, fused = overlay("harsh"), overlay("angular_scale_small"), overlay("angular_scale_fused")
+    small, fused = overlay("angular_scale_small"), overlay("angular_scale_fused")
     base = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
     budget = base["estimate"]["scale_factor_sigma"]
-    assert validate_config(deep_update(base, small))["simulation"]["ang_scale_sigma"] == 0.003 < budget
-    assert {k: v for k, v in small["simulation"].items() if k != "ang_scale_sigma"} == \
-        {k: v for k, v in harsh["simulation"].items() if k != "ang_scale_sigma"}
+    assert np.allclose(np.abs(validate_config(deep_update(base, small))["simulation"]["ang_scale"]), 0.003)
+    assert 0.003 < budget
+    assert {k: v for k, v in small["simulation"].items() if k != "ang_scale"} == \
+        {k: v for k, v in fused["simulation"].items() if k != "ang_scale"}
     cfg = validate_config(deep_update(base, fused))
     assert np.all(np.abs(cfg["simulation"]["ang_scale"]) == 0.03) and 0.03 > 2 * budget
     assert cfg["simulation"]["lin_scale"] == [0.0, 0.0, 0.0] and cfg["simulation"]["sca_mode"] == "fused"
