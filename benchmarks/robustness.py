@@ -63,7 +63,7 @@ from scipy.stats import binom, chi2, norm
 
 from cmoffset.config import deep_update, load_config
 from cmoffset.mission.calibration import calibrate_mission
-from cmoffset.event import estimate_event, solve_event
+from cmoffset.event import estimate_event_from_datasets, solve_event
 from cmoffset.estimator.crosscheck import windows_missing
 from cmoffset.estimator.prepare import prepare_event
 from cmoffset.simulate.event import simulate_event
@@ -259,7 +259,7 @@ def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None, windows_out:
         d_true = np.asarray(truth["d_srf_m"]) * 1e6
         # what ACC-only data would give with a perfect instrument (the SCA1B solution sees only the
         # linear scale factors, 0.6 %: its scale-removed error is not computed)
-        cal = estimate_event(acc_cal, win, cfg)["acc"]
+        cal = estimate_event_from_datasets(acc_cal, win, cfg)["acc"]
         d_cal = {"acc": np.asarray([np.nan if v is None else v for v in cal["d_srf_um"]], float),
                  "sca1b": np.full(3, np.nan)}
         sig_cal = {"acc": np.asarray([np.nan if v is None else v for v in

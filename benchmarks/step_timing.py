@@ -117,14 +117,21 @@ def notebook_imports(tree: Path) -> str:
     return "\n".join(dict.fromkeys(lines))
 
 
-def run_config_file(workdir: Path) -> Path:
-    """The workdir run's config (results/config.used.yaml) with its ``results`` key, as a file."""
+def run_config_file(workdir: Path, tree: Path | None = None) -> Path:
+    """The workdir run's config (results/config.used.yaml) with its ``results`` key, as a file;
+    for another ``tree``, that tree's config.yaml with the run's overlay."""
     import yaml
 
     cfg = yaml.safe_load((workdir / "results" / "config.used.yaml").read_text())
+    if tree is not None and tree != HERE:
+        # another release reads its own config.yaml (its schema may lack keys added since) with
+        # this run's overlay: what its workflow would pass for the same run
+        base = yaml.safe_load((tree / "config.yaml").read_text())
+        over = yaml.safe_load((HERE / ".test" / "config-smoke.yaml").read_text())
+        cfg = {**base, **over, "simulation": {**base.get("simulation", {}), **over.get("simulation", {})}}
     cfg.setdefault("results", "results")
     cfg.setdefault("data_root", "data")
-    path = workdir / "step_timing" / "config.yaml"
+    path = workdir / "step_timing" / f"config.{tree.name if tree is not None else HERE.name}.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(cfg, sort_keys=False))
     return path
@@ -175,7 +182,7 @@ def step_commands(tree: Path, workdir: Path, event: str, out: Path) -> dict:
     """{step: argv} of the per-event chain of ``tree``, writing under ``out``; each step gets its
     config as its rule passes it (``--config-json`` / papermill ``-r config_json``)."""
     res = workdir / "results"
-    cfg = run_config_file(workdir)
+    cfg = run_config_file(workdir, tree)
     rule_cfg = rule_configs(tree, cfg, workdir)
     cli = [sys.executable, "-m", cli_module(tree)]
     index = str(res / "events" / "index.csv")
