@@ -953,6 +953,47 @@ def _finite_time(v) -> float | None:
     return v if np.isfinite(v) else None
 
 
+def untimed_in_order(manoeuvres, burst_starts, claimed) -> dict[int, int]:
+    """The bursts of the log's untimed manoeuvres ("??:??"), placed by the list's order.
+
+    A run of consecutive untimed entries of the log's list lies between the timed entries before
+    and after it (or the list's ends); the MAG1B bursts that no timed entry claimed and that start
+    in that interval are theirs, in order, where their numbers agree. Where they do not, the
+    assignment is ambiguous and nothing is paired (the entries stay the log's, without a time).
+
+    Parameters
+    ----------
+    manoeuvres : list of dict
+        The log's manoeuvres in the list's order (``start_gps`` None or NaN where untimed).
+    burst_starts : sequence of float
+        The MAG1B bursts' starts (GPS s).
+    claimed : set of int
+        The bursts already paired with a timed entry.
+
+    Returns
+    -------
+    dict of int to int
+        Position of an untimed entry in ``manoeuvres`` -> position of its burst.
+    """
+    times = [_finite_time(m.get("start_gps")) for m in manoeuvres]
+    free = sorted((float(b), i) for i, b in enumerate(burst_starts) if i not in claimed)
+    out, j = {}, 0
+    while j < len(times):
+        if times[j] is not None:
+            j += 1
+            continue
+        k = j
+        while k < len(times) and times[k] is None:
+            k += 1
+        lo = next((times[q] for q in range(j - 1, -1, -1) if times[q] is not None), -np.inf)
+        hi = next((times[q] for q in range(k, len(times)) if times[q] is not None), np.inf)
+        inside = [i for b, i in free if lo < b < hi]
+        if len(inside) == k - j:
+            out.update(zip(range(j, k), inside))
+        j = k
+    return out
+
+
 def named_manoeuvres(manoeuvres=None, bursts=None, tolerance_s: float = 300.0) -> list[dict]:
     """Every sub-manoeuvre a record names: each MAG1B torquer burst, then each SCE manoeuvre no burst accounts for.
 
@@ -980,15 +1021,18 @@ def named_manoeuvres(manoeuvres=None, bursts=None, tolerance_s: float = 300.0) -
     mans = list(manoeuvres or [])
     timed = [j for j, m in enumerate(mans) if _finite_time(m.get("start_gps")) is not None]
     pairs = pair_by_start([b[0] for b in bursts], [float(mans[j]["start_gps"]) for j in timed], tolerance_s)
+    burst_of = {timed[k]: i for i, k in pairs.items()}           # log entry -> burst
+    burst_of.update(untimed_in_order(mans, [b[0] for b in bursts], set(pairs)))
+    log_of = {i: j for j, i in burst_of.items()}
     out, used = [], set()
     for i, (b0, b1) in enumerate(bursts):
         rec = {"source": "mag1b", "kind": None, "start_gps": b0, "stop_gps": b1, "sce_line": None,
                "sce_start_gps": None}
-        if i in pairs:
-            j = timed[pairs[i]]
+        if i in log_of:
+            j = log_of[i]
             used.add(j)
             rec.update(kind=mans[j].get("kind"), sce_line=mans[j].get("line"),
-                       sce_start_gps=float(mans[j]["start_gps"]))
+                       sce_start_gps=_finite_time(mans[j].get("start_gps")))
         out.append(rec)
     for j, m in enumerate(mans):
         if j not in used:

@@ -110,6 +110,24 @@ def test_named_manoeuvres_join_the_log_to_the_bursts():
     assert named[3]["start_gps"] is None
 
 
+def test_an_untimed_log_entry_takes_the_burst_between_its_neighbours():
+    # the log's list: roll at 1020, pitch at "??:??", yaw at 5000; MAG1B has bursts at 1000, 3000
+    # and 5010: the untimed pitch lies between the roll and the yaw, and so does the one burst no
+    # timed entry claims
+    mans = [{"kind": "roll", "start_gps": 1020.0, "line": 1}, {"kind": "pitch", "start_gps": None, "line": 2},
+            {"kind": "yaw", "start_gps": 5000.0, "line": 3}]
+    bursts = [(1000.05, 1180.05), (3000.05, 3180.05), (5010.05, 5190.05)]
+    named = named_manoeuvres(mans, bursts, 300.0)
+    assert [(r["source"], r["kind"], r["sce_line"]) for r in named] == [
+        ("mag1b", "roll", 1), ("mag1b", "pitch", 2), ("mag1b", "yaw", 3)]
+    assert named[1]["start_gps"] == 3000.05 and named[1]["sce_start_gps"] is None
+    # two untimed entries and one free burst between the same neighbours: ambiguous, not paired
+    two = mans[:2] + [{"kind": "yaw", "start_gps": None, "line": 9}] + mans[2:]
+    named = named_manoeuvres(two, bursts, 300.0)
+    assert [(r["source"], r["sce_line"]) for r in named] == [
+        ("mag1b", 1), ("mag1b", None), ("mag1b", 3), ("sce", 2), ("sce", 9)]
+
+
 def test_known_length_burst_on_the_switching_grid():
     t = np.arange(0.0, 800.0, 0.1)
     x = np.zeros((t.size, 1))

@@ -83,6 +83,15 @@ def test_a_weak_yaw_is_found_at_its_log_time_and_missing_without_it(weak_event):
     assert len(w) == len(tw) and windows_missing(w.attrs["manoeuvres"],
                                                  {"windows_used": [{"start": s} for s in w["start"]]}) == []
 
+    # the log's "??:??" entry and MAG1B together: the one burst between its timed neighbours is its
+    # burst, so the log line is accounted for (found), not listed as missing
+    w = detect_windows(acc, br, CFG, mag_ds=mag, manoeuvres=mans)
+    assert len(w) == len(tw)
+    weak_line = mans[tw.index(weak[0])]["line"]
+    rec = [m for m in w.attrs["manoeuvres"] if m.get("sce_line") == weak_line]
+    assert len(rec) == 1 and rec[0]["source"] == "mag1b" and rec[0]["cause"] is None
+    assert windows_missing(w.attrs["manoeuvres"], {"windows_used": [{"start": s} for s in w["start"]]}) == []
+
 
 def test_the_weak_yaw_option_is_checked():
     with pytest.raises(ValueError, match="weak_yaw_dipole_scale"):
