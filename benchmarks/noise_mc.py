@@ -58,7 +58,8 @@ from scipy.stats import norm
 from robustness import CONFIGS, instrument_removed, mission_config, near_transition, paper_method
 
 from cmoffset.simulate import instruments as ins
-from cmoffset.simulate.event import EventSpec, simulate_event
+from cmoffset.simulate.event import simulate_event
+from cmoffset.simulate.spec import EventSpec
 from cmoffset.simulate.mission import plan_mission
 from cmoffset.simulate.rotations import quat_mul
 from cmoffset.event import estimate_event_from_datasets

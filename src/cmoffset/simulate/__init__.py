@@ -1,11 +1,12 @@
 """Simulated GRACE-FO CoM-calibration mission: the ground truth of the project.
 
-- `simulate_event(spec, rng) -> (acc_ds, sca_ds, truth)`: one event in memory (event.py).
+- `simulate_event(spec, rng) -> (acc_ds, sca_ds, truth)`: one event in memory (spec.py: what it is; plan.py: where and when; event.py: its dynamics and instruments).
 - `generate_mission(cfg, out_dir)`: the demo mission written as the real archive tree,
   TN-01_SOE.txt and truth.json (mission.py); CLI `python -m cmoffset.simulate`.
 """
 
-from cmoffset.simulate.event import EventSpec, simulate_event
+from cmoffset.simulate.event import simulate_event
+from cmoffset.simulate.spec import EventSpec
 
 __all__ = ["EventSpec", "simulate_event", "generate_mission"]
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cmoffset.atomic import part_file, write_bytes_atomic
+from cmoffset.atomic import replacing, write_bytes_atomic
 from cmoffset.io.acc1a import ACC1A_FIELDS, ACC1A_HEADER_VARIABLES, DEFAULT_PROD_FLAG
 from cmoffset.io.thr1b import THRUSTERS
 from cmoffset.io.header import END_OF_HEADER, QUAT, SIMULATED_MARK, SIMULATED_TEXT
@@ -100,15 +100,11 @@ def write_daily_archive(tgz_path, member_paths, compresslevel: int = 1) -> Path:
         ``tgz_path``.
     """
     tgz_path = Path(tgz_path)
-    tmp = part_file(tgz_path)
-    try:
+    with replacing(tgz_path) as tmp:
         with tarfile.open(tmp, "w:gz", compresslevel=compresslevel) as tar:
             for p in member_paths:
                 p = Path(p)
                 tar.add(p, arcname=p.name, recursive=False)
-        tmp.replace(tgz_path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return tgz_path
 
 

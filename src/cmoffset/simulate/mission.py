@@ -52,6 +52,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from cmoffset.atomic import write_text_atomic
 from cmoffset.config import with_defaults
 from cmoffset.errors import ConfigError
 from cmoffset.timeutil import days_spanned, gps_to_iso, utc_to_gps
@@ -430,7 +431,7 @@ def _write_report(txt: Path) -> Path:
     rpt = txt.with_suffix(".rpt")
     head = txt.read_bytes()[:1 << 16]
     n = head.split(b"num_records:", 1)[1].split(b"\n", 1)[0].strip().decode() if b"num_records:" in head else "0"
-    rpt.write_text(f"{txt.name} num_records {n} simulated by cmoffset (not GRACE-FO measurements)\n")
+    write_text_atomic(rpt, f"{txt.name} num_records {n} simulated by cmoffset (not GRACE-FO measurements)\n")
     return rpt
 
 
@@ -733,8 +734,7 @@ def _json_default(o):
 
 
 def _write_json_atomic(path: Path, obj) -> None:
-    from cmoffset.atomic import write_text_atomic
-
+    # the truth as the simulator holds it (NaN kept as NaN, unlike cmoffset.atomic.write_json_atomic)
     write_text_atomic(path, json.dumps(obj, indent=1, default=_json_default))
 
 
