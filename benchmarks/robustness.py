@@ -155,28 +155,16 @@ def logged_start(t_gps: float) -> float:
     return utc_to_gps(gps_to_utc(t_gps).replace(second=0, microsecond=0))
 
 
-def flight_layout(mag):
-    """MAG1B with each torquer's A branch the positive currents and its B branch the negative ones."""
-    cur = mag["mtq_current"].copy()
-    for k in "123":
-        signed = mag["mtq_current"].sel(torquer=f"{k}A") + mag["mtq_current"].sel(torquer=f"{k}B")
-        cur.loc[{"torquer": f"{k}A"}] = np.maximum(signed, 0.0)
-        cur.loc[{"torquer": f"{k}B"}] = np.minimum(signed, 0.0)
-    return mag.assign(mtq_current=cur)
-
-
-def event_records(truth: dict, records, flight_mag1b: bool = False):
+def event_records(truth: dict, records):
     """The records the workflow's windows step has for a simulated event: (MAG1B, the log's manoeuvres).
 
     ``records`` names them: "log" (every simulated sub-manoeuvre, its kind and start as the SCE
     writes it, the UTC minute: the events index's ``manoeuvres``) and "mag1b" (the 2 Hz torquer
     currents and field of the mission writer, :func:`cmoffset.simulate.mission._mag1b_dataset`,
-    from ``truth["signals"]``; with ``flight_mag1b`` in the flight layout, :func:`flight_layout`).
+    from ``truth["signals"]``, in the flight layout: A branch ≥ 0, B branch ≤ 0).
     Either is None where not named.
     """
     mag = _mag1b_dataset(truth, np.random.default_rng(0)) if "mag1b" in records else None
-    if mag is not None and flight_mag1b:
-        mag = flight_layout(mag)
     tw = sorted(truth["windows"], key=lambda x: x["start"])
     mans = ([{"kind": x["kind"], "start_gps": logged_start(x["start"]), "line": i} for i, x in enumerate(tw)]
             if "log" in records else None)
@@ -230,7 +218,7 @@ def instrument_removed(acc, truth):
 
 
 def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None, windows_out: list | None = None,
-              records=("log", "mag1b"), flight_mag1b: bool = False, accounting: list | None = None):
+              records=("log", "mag1b"), accounting: list | None = None):
     """The rows of one simulated event; with ``keep``, (prepared event, estimate, truth, clean) of
     "ours" is appended to it for the mission-level calibration (:func:`acc_cal_rows`); with
     ``windows_out``, the per-window rows of "ours" (:func:`window_rows`); with ``accounting``, what
@@ -238,7 +226,7 @@ def one_event(spec, seed_seq, cfgs: dict, keep: list | None = None, windows_out:
     found as the workflow's windows step finds them, with the ``records`` it would have
     (:func:`event_records`: the log's manoeuvre times and MAG1B; none: the blind ACC scan alone)."""
     acc, sca, truth = simulate_event(dict(spec, keep_signals="mag1b" in records), np.random.default_rng(seed_seq))
-    mag, mans = event_records(truth, records, flight_mag1b)
+    mag, mans = event_records(truth, records)
     truth.pop("signals", None)
     brackets = pd.DataFrame([[truth["start"], truth["stop"]]], columns=["start", "stop"])
     rows = []
@@ -467,7 +455,6 @@ def main(argv=None) -> int:
     p.add_argument("--records", nargs="*", default=["log", "mag1b"], choices=["log", "mag1b"],
                    help="the records the windows step has, as in the workflow: the log's manoeuvre times, MAG1B "
                         "(default both; none: the blind ACC scan alone)")
-    p.add_argument("--flight-mag1b", action="store_true", help="MAG1B in the flight layout (A branch >= 0, B <= 0)")
     p.add_argument("--yaw-roll-led", action="store_true",
                    help="the low-latitude yaws where the roll response leads (EventSpec.yaw_roll_led)")
     p.add_argument("--no-paper", action="store_true", help="leave out the paper's plain method (half the time)")
@@ -487,7 +474,7 @@ def main(argv=None) -> int:
         methods = {"ours": cfg} if a.no_paper else {"ours": cfg, "paper": paper_method(cfg)}
         for spec, seed in zip(specs, seeds):
             spec = dict(spec, yaw_roll_led=a.yaw_roll_led)
-            rows += one_event(spec, seed, methods, kept, wrows, a.records, a.flight_mag1b, acct)
+            rows += one_event(spec, seed, methods, kept, wrows, a.records, acct)
         rows += acc_cal_rows(kept, cfg)
         rows += acc_cal_rows(kept, deep_update(copy.deepcopy(cfg), {"mission": {"k_prior": "weak"}}),
                              "acc_cal[weak]:ours")

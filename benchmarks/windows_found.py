@@ -18,7 +18,7 @@ branch the positive currents, its B branch the negative ones). It prints per eve
 * the cross-check's problems and its notes where the physics explains a difference (a yaw whose
   response is roll: ``--yaw-roll-led`` simulates such yaws, EventSpec.yaw_roll_led).
 
-    .venv/bin/python benchmarks/windows_found.py --config demo --n-events 12 --records log mag1b --flight-mag1b
+    .venv/bin/python benchmarks/windows_found.py --config demo --n-events 12 --records log mag1b
 
 Everything here is measured, nothing is asserted.
 """
@@ -44,7 +44,6 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--n-events", type=int, default=12)
     ap.add_argument("--records", nargs="*", default=[], choices=["log", "mag1b"])
-    ap.add_argument("--flight-mag1b", action="store_true")
     ap.add_argument("--yaw-roll-led", action="store_true",
                     help="the low-latitude yaws where the roll response leads (EventSpec.yaw_roll_led)")
     a = ap.parse_args(argv)
@@ -59,7 +58,7 @@ def main(argv=None) -> None:
                                        np.random.default_rng(seed))
         t = acc["time"].values
         acc = acc.isel(time=(t >= truth["start"] - pad) & (t <= truth["stop"] + pad))
-        mag, mans = event_records(truth, a.records, a.flight_mag1b)
+        mag, mans = event_records(truth, a.records)
         tw = sorted(truth["windows"], key=lambda x: x["start"])
         br = pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}])
         w = detect_windows(acc, br, cfg, mag_ds=mag, manoeuvres=mans)
@@ -92,7 +91,7 @@ def main(argv=None) -> None:
         for m in miss:
             print(f"   missing: {m['source']} {m['kind']} at {m['start_gps']}: {m['cause']}"
                   + (f" (SNR {m['snr']:.1f} < {m['threshold']:.1f})" if m.get("snr") is not None else ""))
-    print(f"{a.config}, records {a.records or 'none'}{' (flight MAG1B layout)' if a.flight_mag1b else ''}: {tot}")
+    print(f"{a.config}, records {a.records or 'none'}: {tot}")
     for name, d in (("window start - MAG1B burst start", d_mag), ("window start - true start", d_true),
                     ("blind ACC start - MAG1B burst start", d_blind)):
         if d:

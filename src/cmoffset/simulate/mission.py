@@ -368,14 +368,18 @@ def _day_bounds(day: _dt.date):
 
 def _mag1b_dataset(truth, rng) -> xr.Dataset:
     """2 Hz magnetometer (field in SRF + 50 nT noise, microtesla) and torquer currents (mA),
-    the real MAG1B rate."""
+    the real MAG1B rate and layout: each torquer's current in its two branches, as the flight files
+    write them, the A branch the positive part (``torque1A``: "positive X") and the B branch the
+    negative part (``torque1B``: "negative X"); their sum is the signed current of the dipole."""
     s = truth["signals"]
     i1 = np.flatnonzero(np.abs(2.0 * s["time"] - np.round(2.0 * s["time"])) < 2e-6)
     b_uT = s["b_srf_T"][i1] * 1e6 + rng.normal(0.0, 0.05, (i1.size, 3))
     cur = np.zeros((i1.size, 6))
     m = s["m_srf"][i1]
-    for j, col in enumerate((0, 1, 4)):        # A coils of torquers 1 (X), 2 (Y), 3 (Z): torque1A, 2A, 3A
-        cur[:, col] = m[:, j] / MTQ_GAIN_AM2_PER_MA
+    # the A and B branches of torquers 1 (X), 2 (Y), 3 (Z), columns of the torquer list below
+    for j, (a, b) in enumerate(((0, 2), (1, 3), (4, 5))):
+        signed = m[:, j] / MTQ_GAIN_AM2_PER_MA
+        cur[:, a], cur[:, b] = np.maximum(signed, 0.0), np.minimum(signed, 0.0)
     return xr.Dataset(
         {"mag": (("time", "axis"), b_uT), "mtq_current": (("time", "torquer"), cur)},
         coords={"time": s["time"][i1], "axis": ["x", "y", "z"],

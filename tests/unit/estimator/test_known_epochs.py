@@ -159,22 +159,22 @@ def demo_event_with_mag1b():
     return cfg, acc, truth, _mag1b_dataset(truth, np.random.default_rng(0))
 
 
-def _flight_layout(mag):
-    """MAG1B as flight files write it: each torquer's A branch the positive currents, its B branch the
-    negative ones (the simulator writes the signed current into the A coil)."""
+def _signed_layout(mag):
+    """MAG1B with each torquer's signed current in its A branch and nothing in its B branch (the
+    simulator wrote that before it wrote the flight layout, A ≥ 0 and B ≤ 0, as the real files do)."""
     cur = mag["mtq_current"].copy()
     for k in "123":
         signed = mag["mtq_current"].sel(torquer=f"{k}A") + mag["mtq_current"].sel(torquer=f"{k}B")
-        cur.loc[{"torquer": f"{k}A"}] = np.maximum(signed, 0.0)
-        cur.loc[{"torquer": f"{k}B"}] = np.minimum(signed, 0.0)
+        cur.loc[{"torquer": f"{k}A"}] = signed
+        cur.loc[{"torquer": f"{k}B"}] = 0.0
     return mag.assign(mtq_current=cur)
 
 
 @pytest.mark.parametrize("layout", ["signed", "flight"])
 def test_mag1b_timed_windows_on_the_demo(demo_event_with_mag1b, layout):
     cfg, acc, truth, mag = demo_event_with_mag1b
-    if layout == "flight":
-        mag = _flight_layout(mag)
+    if layout == "signed":
+        mag = _signed_layout(mag)
     br = pd.DataFrame([{"start": truth["start"], "stop": truth["stop"]}])
     w = detect_windows(acc, br, cfg, mag_ds=mag)
     tw = sorted(truth["windows"], key=lambda x: x["start"])
@@ -210,8 +210,10 @@ def test_mag1b_bursts_of_the_flight_layout_with_inductive_torquers():
                                   "keep_signals": True, "mtq_tau_s": tau}, np.random.default_rng(8))
     mag = _mag1b_dataset(truth, np.random.default_rng(0))
     span = [(truth["start"], truth["stop"])]
-    signed = mag1b_bursts(mag, span, 12.0, 180.0, 8.0, 60.0)
-    flight = mag1b_bursts(_flight_layout(mag), span, 12.0, 180.0, 8.0, 60.0)
+    assert float(mag["mtq_current"].sel(torquer=["1A", "2A", "3A"]).min()) >= 0.0     # the flight layout
+    assert float(mag["mtq_current"].sel(torquer=["1B", "2B", "3B"]).max()) <= 0.0
+    flight = mag1b_bursts(mag, span, 12.0, 180.0, 8.0, 60.0)
+    signed = mag1b_bursts(_signed_layout(mag), span, 12.0, 180.0, 8.0, 60.0)
     tw = sorted(truth["windows"], key=lambda x: x["start"])
     assert flight == signed and len(flight) == len(tw)
     assert np.max(np.abs(np.array([b[0] for b in flight]) - [x["start"] for x in tw])) <= 0.25 + tau

@@ -251,7 +251,11 @@ def test_mag1b_currents_follow_the_same_dipole(ramped):
             end = e[k + 1] if k + 1 < e.size else e[k] + rise
             sel = (t >= e[k]) & (t < end)
             expect[sel, AX[w["m_axis_srf"]]] = prev + (level[k] - prev) * np.minimum((t[sel] - e[k]) / rise, 1.0)
-    cur = mag.mtq_current.values[:, [0, 1, 4]] * MTQ_GAIN_AM2_PER_MA   # torque1A, torque2A, torque3A
+    c = mag.mtq_current
+    # the flight layout: the A branch the positive part, the B branch the negative one; their sum
+    # per torquer is the signed current
+    assert float(c.sel(torquer=["1A", "2A", "3A"]).min()) >= 0.0 and float(c.sel(torquer=["1B", "2B", "3B"]).max()) <= 0.0
+    cur = np.column_stack([(c.sel(torquer=f"{k}A") + c.sel(torquer=f"{k}B")).values for k in "123"]) * MTQ_GAIN_AM2_PER_MA
     assert np.max(np.abs(cur - expect)) < 1e-12 * 27.5
     assert np.max(np.abs(cur)) == pytest.approx(27.5)
 
