@@ -106,7 +106,7 @@ f0 = 1.0 / period_s
 g0 = abs(filters.cascade_response(sos, f0, fs_hz, zero_phase=fc["zero_phase"])[0])
 print(f"cascade {fc['cascade']}\ngain at {1e3 * f0:.1f} mHz: {g0:.4f}; causal group delay there: "
       f"{filters.group_delay_s(sos, f0, fs_hz):.2f} s; zero phase: {fc['zero_phase']}")
-plots.show_figure(plots.cascade_response(f_hz, gain, delay_s, f_mark_hz=f0, zero_phase=fc["zero_phase"],
+plots.show_figure(plots.plot_cascade_response(f_hz, gain, delay_s, f_mark_hz=f0, zero_phase=fc["zero_phase"],
                                          simulated=ctx.simulated, label=f"({event_id})"))
 
 # %% [markdown]

@@ -289,7 +289,7 @@ RUN_TRIMS_COLUMNS = ["date", "axis", "amount_um", "frame", "n_moves", "lines", "
                      "um_per_mm"]
 
 
-def run_trims(sce, soe, satellite: str, prefer: str = "mtea") -> pd.DataFrame:
+def commanded_trims(sce, soe, satellite: str, prefer: str = "mtea") -> pd.DataFrame:
     """One satellite's trims, per UTC day and axis, from the SOE's MTEA records and the log's prose.
 
     With ``prefer = "mtea"`` (the default) the machine-readable MTEA moves are the trims, their
@@ -318,7 +318,7 @@ def run_trims(sce, soe, satellite: str, prefer: str = "mtea") -> pd.DataFrame:
         ``attrs["mte_ratio"]`` where the SOE was read.
     """
     from cmoffset.io.sce_text import sat_code
-    from cmoffset.io.sce_trims import trims_table
+    from cmoffset.io.sce_trims import stated_trims
     from cmoffset.io.soe import mtea_trims
 
     s = sat_code(satellite)
@@ -326,7 +326,7 @@ def run_trims(sce, soe, satellite: str, prefer: str = "mtea") -> pd.DataFrame:
     ratio = None
     log_rows = {}
     if sce is not None:
-        for _, r in trims_table(sce, s).iterrows():
+        for _, r in stated_trims(sce, s).iterrows():
             moves = sce.trims[(sce.trims["satellite"] == s) & (sce.trims["date"] == r["date"])
                               & (sce.trims["axis"] == r["axis"])]
             mm = moves["mm"].astype(float)

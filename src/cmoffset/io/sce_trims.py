@@ -135,7 +135,7 @@ def trim_rows(para, sats) -> tuple[list[dict], list]:
     return rows, unread
 
 
-def trims_table(sce, satellite) -> pd.DataFrame:
+def stated_trims(sce, satellite) -> pd.DataFrame:
     """One satellite's trims in the format of ``config/trims_gracefo_c.csv`` (paper Table 2).
 
     The moves of one UTC day and axis are summed (the paper's Table 2 lists 2018-07-18

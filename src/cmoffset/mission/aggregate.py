@@ -179,7 +179,7 @@ def load_estimate(path) -> dict | None:
 
 def sce_trims_by_satellite(path, satellites=None) -> dict[str, pd.DataFrame]:
     """The commanded trims the events step found (``results/events/trims_sce.csv``: the SOE's MTEA moves
-    and the SCE's stated trims, :func:`cmoffset.io.coverage.run_trims`), per satellite, as :func:`read_trims`
+    and the SCE's stated trims, :func:`cmoffset.io.coverage.commanded_trims`), per satellite, as :func:`read_trims`
     gives them.
 
     Parameters

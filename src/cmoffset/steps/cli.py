@@ -40,7 +40,7 @@ def cmd_events(args, cfg) -> None:
       ``brackets``, ``times_from`` (``text``: the log's times; ``day``: the day(s) of an entry whose
       times could not be read), the SCE's manoeuvres and line numbers, ``test``);
     - ``--trims-out``: the trims of every configured satellite, one row per UTC day and axis
-      (:func:`cmoffset.io.coverage.run_trims`: the SOE's MTEA moves with ``events.trims_from: mtea``,
+      (:func:`cmoffset.io.coverage.commanded_trims`: the SOE's MTEA moves with ``events.trims_from: mtea``,
       the default, or the log's stated µm with ``sce``; a trim only one of them states is kept);
     - ``--report``: what the SCE gave and what it did not: paragraphs that could not be read and
       times that contradict their paragraph (with their lines), the MTE ratio (µm per mm), the checks
@@ -65,7 +65,7 @@ def cmd_events(args, cfg) -> None:
 
     from cmoffset.io import coverage as cov
     from cmoffset.io import sce as sce_mod
-    from cmoffset.io.sce_trims import trims_table
+    from cmoffset.io.sce_trims import stated_trims
     from cmoffset.mission.aggregate import read_trims
 
     sce = sce_mod.read_sce(args.sce)
@@ -113,7 +113,7 @@ def cmd_events(args, cfg) -> None:
     sce_cov = cov.sce_coverage(sce)
     trims_rows = []
     for sat in cfg["satellites"]:
-        table = cov.run_trims(sce, soe, sat, prefer=prefer)
+        table = cov.commanded_trims(sce, soe, sat, prefer=prefer)
         ratio = table.attrs.get("mte_ratio")
         table = table.assign(lines=[json.dumps(x) for x in table["lines"]])
         table.insert(0, "satellite", sat)
@@ -122,7 +122,7 @@ def cmd_events(args, cfg) -> None:
         if ratio is not None:
             checks["mte_um_per_mm"] = ratio
         stated = pd.DataFrame(sce.trims[sce.trims["satellite"] == sat])
-        log_table = trims_table(sce, sat)
+        log_table = stated_trims(sce, sat)
         if sat in tables:
             t2 = read_trims(tables[sat])
             t2_cov = cov.table_coverage(tables[sat], t2, name=f"Table 2 ({Path(tables[sat]).name})")

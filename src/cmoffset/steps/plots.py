@@ -551,7 +551,7 @@ def placeholder_figure(stem: Path, text: str) -> None:
     save_figure(fig, stem)
 
 
-def cascade_response(f_hz, gain, delay_s=None, f_mark_hz=1 / 12.0, zero_phase=True, simulated=False, label=""):
+def plot_cascade_response(f_hz, gain, delay_s=None, f_mark_hz=1 / 12.0, zero_phase=True, simulated=False, label=""):
     """The Butterworth cascade of paper §2.1: gain and group delay over frequency.
 
     Parameters

@@ -228,10 +228,10 @@ def test_real_trims_moves_and_table2(real, real_dir):
     assert list(t.time_gps[:3]) == [gps("2018-07-18 11:55"), gps("2018-07-18 12:06"),
                                     gps("2018-07-24 09:31")]
     assert math.isnan(t.time_gps[3])  # line 64 gives no clock time
-    table = T.trims_table(real, "C")
+    table = T.stated_trims(real, "C")
     assert list(zip(table.date, table.axis, table.amount_um, table.n_moves)) == [
         ("2018-07-18", "Y", 103.0, 2), ("2018-07-24", "Z", -30.0, 2)]
-    assert T.trims_table(real, "D").empty
+    assert T.stated_trims(real, "D").empty
     # Table 2 (config/trims_gracefo_c.csv) has later trims (2020); the SCE extract covers
     # 2018-05-23 .. 2019-06-23 only, so only that span is compared
     table2 = read_trims(REPO / "config" / "trims_gracefo_c.csv")

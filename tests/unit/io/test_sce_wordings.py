@@ -115,7 +115,7 @@ def test_later_real_text_trims_over_bullet_lines(later):
     assert list(zip(t.satellite, t.date, t.axis, t.amount_um, t.steps, t.mm, t.line)) == [
         ("C", "2020-02-06", "X", -113.0, 5453, -13.633, 38), ("C", "2020-05-14", "Z", -32.0, 1544, -3.86, 56)]
     assert list(t.time_gps) == [gps("2020-02-06 12:45"), gps("2020-05-14 08:42")]
-    table = T.trims_table(later, "C")
+    table = T.stated_trims(later, "C")
     assert list(zip(table.date, table.axis, table.amount_um)) == [("2020-02-06", "X", -113.0),
                                                                   ("2020-05-14", "Z", -32.0)]
 
@@ -174,10 +174,10 @@ def test_mtea_trims_of_the_real_records(real_dir, later):
     assert alone["n_pairs"] == 0 and alone["um_per_mm"] == soe.MTE_UM_PER_MM
 
 
-def test_run_trims_keeps_what_only_one_document_states(real_dir, later):
+def test_commanded_trims_keep_what_only_one_document_states(real_dir, later):
     early = S.read_sce(real_dir / EARLIER)
     s = soe.read_soe(real_dir / "TN-01_SOE_MTEA_2018-2024.txt")
-    tab = K.run_trims(early, s, "C")
+    tab = K.commanded_trims(early, s, "C")
     # the MTEA records are the trims; the early log's own µm (2018) are their cross-check
     assert list(zip(tab.date, tab.axis, tab.source)) == [
         ("2018-07-18", "Y", "mtea"), ("2018-07-24", "Z", "mtea"), ("2020-02-06", "X", "mtea"),
@@ -185,7 +185,7 @@ def test_run_trims_keeps_what_only_one_document_states(real_dir, later):
     assert tab.attrs["mte_ratio"]["n_pairs"] == 2  # 2018-07-18 Y and 2018-07-24 Z
     # an SOE without MTEA records (the real extract): the log's trims, none lost
     extract = soe.read_soe(real_dir / "TN-01_SOE.txt")
-    tab = K.run_trims(early, extract, "C")
+    tab = K.commanded_trims(early, extract, "C")
     assert list(zip(tab.date, tab.amount_um, tab.source)) == [("2018-07-18", 103.0, "sce"),
                                                                ("2018-07-24", -30.0, "sce")]
 
@@ -207,9 +207,9 @@ def test_checks_only_where_the_files_reach(real_dir):
     t2 = read_trims(path)
     t2_cov = K.table_coverage(path, t2)
     assert t2_cov.contains_day("2023-10-31") and not t2_cov.contains_day("2024-01-18")
-    assert K.compare_trims(T.trims_table(early, "C"), t2, K.sce_coverage(early), t2_cov) == []
+    assert K.compare_trims(T.stated_trims(early, "C"), t2, K.sce_coverage(early), t2_cov) == []
     # the MTEA trims against Table 2: the 2024 trim is after the paper's data, not "extra"
-    assert K.compare_trims(K.run_trims(early, mtea, "C"), t2, K.soe_coverage(mtea), t2_cov, tol_um=1.0) == []
+    assert K.compare_trims(K.commanded_trims(early, mtea, "C"), t2, K.soe_coverage(mtea), t2_cov, tol_um=1.0) == []
 
 
 # ---------------------------------------------------------------------------------------------

@@ -102,7 +102,7 @@ def test_every_wording_reads_back(tmp_path, seed):
     for (_, back), sent in zip(s.trims.iterrows(), SIM_TRIMS):
         assert abs(back.mm - sent["mm"]) <= 0.05 + 1e-9  # written to 0.1 mm (2018 form) or 0.001 mm
         assert abs(back.time_gps - sent["time_gps"]) <= MINUTE_ROUNDING_S
-    assert T.trims_table(s, "C").amount_um.tolist() == [103.0, -113.0]
+    assert T.stated_trims(s, "C").amount_um.tolist() == [103.0, -113.0]
 
 
 def test_the_rotation_writes_every_real_wording(tmp_path):

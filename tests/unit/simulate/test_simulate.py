@@ -358,14 +358,14 @@ def test_sce_campaigns_hold_every_window_and_the_trims_come_back(mission):
     assert len(sce.sce_events(log, ["D"])) == len(truth["events"])
     # the trims the SCE states are the table the mission was simulated with (paper Table 2)
     table2 = read_trims(cfg["trims_files"]["C"])
-    assert coverage.compare_trims(sce_trims.trims_table(log, "C"), table2) == []
+    assert coverage.compare_trims(sce_trims.stated_trims(log, "C"), table2) == []
     s = soe.read_soe(out / "TN-01_SOE.txt")
     assert "CMCAL" not in set(s.records["event"]) and s.n_deleted >= 1      # a superseded line (event 1)
     vcm = s.records[s.records["event"] == "VCM"]
     assert {tuple(v) for v in vcm["values"]} == {(0.0, 0.0, 0.0)}
     assert coverage.check_trims_against_soe(log.trims[log.trims["satellite"] == "C"], s) == []
     # the MTEA moves, at the MTE ratio the simulated log's own µm give, are Table 2 to the step
-    run = coverage.run_trims(log, s, "C")
+    run = coverage.commanded_trims(log, s, "C")
     assert set(run["source"]) == {"mtea"} and run.attrs["mte_ratio"]["n_pairs"] == len(table2)
     step_um = soe.MTE_UM_PER_MM * 0.0025  # one MTE step, µm
     assert coverage.compare_trims(run, table2, tol_um=2 * step_um + 0.05) == []
