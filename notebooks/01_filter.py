@@ -46,7 +46,7 @@ import xarray as xr
 from IPython.display import Image, display
 
 from cmoffset.estimator import filters, prepare
-from cmoffset.steps import event_index, pipeline, plots
+from cmoffset.steps import pipeline, plots
 from cmoffset.atomic import write_netcdf_atomic
 
 cfg = pipeline.notebook_config("nb_filter", config_json, config_file)
@@ -78,8 +78,8 @@ acc
 # log, MAG1B and the ACC mode (`crosscheck`).
 
 # %%
-manoeuvres = event_index.logged_manoeuvres(index_csv, event_id)   # the log's, from the events index
-windows, windows_status = pipeline.event_windows(ctx, acc, manoeuvres, state)
+# the log's manoeuvres (from the events index), MAG1B where the archives hold it, and the ACC read above
+windows, windows_status = pipeline.event_windows(ctx, acc, index_csv, state)
 pipeline.write_event_windows(windows, windows_status, windows_csv, windows_json)
 ctx = ctx.with_windows(windows, windows_status)
 state = pipeline.EventStatus(*ctx.status)      # ok, no_data, no_windows or failed

@@ -489,7 +489,7 @@ class EventContext:
                 "config_digest": digest(self.cfg), "code": code_version()}
 
 
-def event_windows(ctx: EventContext, acc, manoeuvres: list[dict], state: EventStatus) -> tuple[pd.DataFrame, dict]:
+def event_windows(ctx: EventContext, acc, index_csv, state: EventStatus) -> tuple[pd.DataFrame, dict]:
     """The event's sub-manoeuvre windows from its ACC1A, and what windows.json records of them.
 
     The ACC1A read once for the event (:meth:`EventContext.read_acc`) is searched where the log's
@@ -504,8 +504,10 @@ def event_windows(ctx: EventContext, acc, manoeuvres: list[dict], state: EventSt
         The event (its inputs, config and the log's brackets).
     acc : xarray.Dataset or None
         Its ACC1A over :attr:`EventContext.span_gps`; None where it could not be read.
-    manoeuvres : list of dict
-        The log's manoeuvres of the event (:func:`cmoffset.steps.event_index.logged_manoeuvres`).
+    index_csv : str or Path
+        The events index: the log's manoeuvres of the event
+        (:func:`cmoffset.steps.event_index.logged_manoeuvres`). Where they cannot be read, an event
+        with data fails (status ``failed``, the reason), and one without goes on without them.
     state : EventStatus
         The event's status so far: ``no_data`` (nothing fetched) or ``failed`` (the read failed)
         give no windows and that status.
@@ -528,8 +530,17 @@ def event_windows(ctx: EventContext, acc, manoeuvres: list[dict], state: EventSt
     from cmoffset.config import with_defaults
     from cmoffset.estimator.windows import detect_windows, named_manoeuvres
 
+    from cmoffset.steps.event_index import logged_manoeuvres
+
     windows = pd.DataFrame(columns=WINDOW_COLUMNS)
     status = {"status": "ok", "reason": ""}
+    try:
+        manoeuvres = logged_manoeuvres(index_csv, ctx.event_id)
+    except CmoffsetError as exc:       # the record of what the log names: said, and the event goes on
+        log.warning("%s: the log's manoeuvres not read: %s", ctx.event_id, exc)
+        manoeuvres = []
+        if ctx.inputs.get("status") == "ok" and state.ok:
+            state = EventStatus("failed", failure_reason(exc))
     if ctx.inputs.get("status") != "ok":
         # every manoeuvre the log names is missing for want of data
         status = {"status": "no_data", "reason": no_data_reason(ctx.inputs),
