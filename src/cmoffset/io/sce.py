@@ -318,7 +318,8 @@ def read_paragraph_times(para: Paragraph) -> _Read:
     _Read
         ``span`` [(line, TimePoint)], ``manoeuvres`` [(kind, TimePoint, TimePoint or None, line,
         the date a line above states for the list or None)],
-        ``n_unknown`` (``??:??`` manoeuvre times), ``unread`` [(line, text, reason)].
+        ``n_unknown`` (``??:??`` manoeuvre times; each also a manoeuvre whose start TimePoint has
+        no seconds), ``unread`` [(line, text, reason)].
     """
     out = _Read()
     list_date = None
@@ -339,8 +340,9 @@ def read_paragraph_times(para: Paragraph) -> _Read:
             for kind, pts in _kind_times(points, kinds, text):
                 for p0, p1 in _pairs(pts):
                     timed = True
-                    if p0.clock.seconds is None:
+                    if p0.clock.seconds is None:   # "??:??": the manoeuvre is named, its time is not
                         out.n_unknown += 1
+                        out.manoeuvres.append((kind, p0, None, line_no, list_date))
                         continue
                     out.manoeuvres.append((kind, p0, p1 if (p1 and p1.clock.seconds is not None) else None,
                                            line_no, list_date))
@@ -422,8 +424,9 @@ def date_manoeuvres(manoeuvres, entry_date, start=None, stop=None):
     Returns
     -------
     tuple
-        (list of dicts kind, start_gps, stop_gps (None where not stated), line; list of
-        ``(line, reason)`` for times outside the span).
+        (list of dicts kind, start_gps, stop_gps (None where not stated), line; a ``??:??``
+        manoeuvre has start_gps None and ``after_gps``, the start of the timed manoeuvre written
+        before it (None: none); list of ``(line, reason)`` for times outside the span).
     """
     out, problems = [], []
     slack = _dt.timedelta(seconds=SPAN_SLACK_S)
@@ -432,11 +435,16 @@ def date_manoeuvres(manoeuvres, entry_date, start=None, stop=None):
     if start is not None or stop is not None:
         lo = (start if start is not None else stop - reach) - slack
         hi = (stop if stop is not None else start + reach) + slack
-    free = [p0.clock.seconds for _, p0, _, _, _ in manoeuvres if p0.date is None and not p0.day_shift]
+    free = [p0.clock.seconds for _, p0, _, _, _ in manoeuvres
+            if p0.clock.seconds is not None and p0.date is None and not p0.day_shift]
     open_s = _circular_start(free) if (lo is None and free) else None
+    anchor = None                  # the start of the timed manoeuvre before, in the text's order
     for kind, p0, p1, line, list_date in manoeuvres:
         base = list_date or entry_date
         sec = p0.clock.seconds
+        if sec is None:            # "??:??": named, untimed; it follows the time written before it
+            out.append({"kind": kind, "start_gps": None, "stop_gps": None, "line": int(line), "after_gps": anchor})
+            continue
         if p0.date is not None or p0.day_shift:
             t0 = _at(p0.date or base + _dt.timedelta(days=p0.day_shift), sec)
             if lo is not None and not lo <= t0 <= hi:
@@ -461,33 +469,42 @@ def date_manoeuvres(manoeuvres, entry_date, start=None, stop=None):
                 t1 += _dt.timedelta(days=1)
         out.append({"kind": kind, "start_gps": utc_to_gps(t0),
                     "stop_gps": utc_to_gps(t1) if t1 is not None else None, "line": int(line)})
+        anchor = out[-1]["start_gps"]
     return unique_manoeuvres(out), problems
 
 
 def unique_manoeuvres(manoeuvres) -> list[dict]:
     """Manoeuvres sorted by start, repeats (same kind within :data:`SAME_MANOEUVRE_S`) made one.
 
-    Of a repeat the entry with a stated stop is kept (else the first).
+    Of a repeat the entry with a stated stop is kept (else the first). A manoeuvre without a time
+    (``start_gps`` None, "??:??") is never a repeat: it goes right after the timed manoeuvre the
+    text wrote before it (``after_gps``; first where None), so that the list keeps the log's order.
 
     Parameters
     ----------
     manoeuvres : iterable of dict
-        kind, start_gps, stop_gps, line.
+        kind, start_gps (None where untimed), stop_gps, line, after_gps (untimed ones).
 
     Returns
     -------
     list of dict
-        Sorted by start.
+        Sorted by start (the untimed by their anchor).
     """
+    ms = [dict(m) for m in manoeuvres]
+    timed = [m for m in ms if m.get("start_gps") is not None]
+    untimed = [m for m in ms if m.get("start_gps") is None]
     out = []
-    for m in sorted((dict(m) for m in manoeuvres), key=lambda m: float(m["start_gps"])):
+    for m in sorted(timed, key=lambda m: float(m["start_gps"])):
         same = next((o for o in out if o["kind"] == m["kind"]
                      and abs(float(o["start_gps"]) - float(m["start_gps"])) <= SAME_MANOEUVRE_S), None)
         if same is None:
             out.append(m)
         elif same.get("stop_gps") is None and m.get("stop_gps") is not None:
             same.update(m)
-    return out
+    # stable: a timed start equal to an anchor stays before the untimed entries it anchors
+    keyed = [((float(m["start_gps"]), 0), m) for m in out]
+    keyed += [((-np.inf if m.get("after_gps") is None else float(m["after_gps"]), 1), m) for m in untimed]
+    return [m for _, m in sorted(keyed, key=lambda km: km[0])]
 
 
 def _day_extent(para, until_day, header_next_day):
@@ -536,7 +553,7 @@ def campaign_rows(para: Paragraph, sats, header: dict) -> tuple[list[dict], list
     day0, day1 = _day_extent(para, until_day, header.get("next_day", False))
     # the line that names the calibration (not always the first: "At 01:57 LRI was powered on ...")
     naming = next((t for _, t in para.lines if tx.COM_CALIBRATION.search(t)), para.first_text)
-    timed = start is not None or stop is not None or bool(manoeuvres)
+    timed = start is not None or stop is not None or bool(_timed(manoeuvres))
     rows = [dict(satellite=s, entry_date=para.entry_date.isoformat(),
                  start_gps=utc_to_gps(start) if start is not None else np.nan,
                  stop_gps=utc_to_gps(stop) if stop is not None else np.nan,
@@ -720,6 +737,8 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
         if not _finite(start):
             lo.append(float(stop))
     for m in campaign["manoeuvres"]:
+        if m.get("start_gps") is None:     # "??:??": no time to extend the campaign
+            continue
         t0 = float(m["start_gps"])
         if _finite(m.get("stop_gps")):
             lo.append(t0)
@@ -732,12 +751,16 @@ def campaign_extent(campaign) -> tuple[float, float] | None:
     return min(lo), max(hi)
 
 
+def _timed(manoeuvres):
+    return [m for m in manoeuvres if m.get("start_gps") is not None]
+
+
 def _only_stop(c):
-    return _finite(c["stop_gps"]) and not _finite(c["start_gps"]) and not c["manoeuvres"]
+    return _finite(c["stop_gps"]) and not _finite(c["start_gps"]) and not _timed(c["manoeuvres"])
 
 
 def _only_start(c):
-    return _finite(c["start_gps"]) and not _finite(c["stop_gps"]) and not c["manoeuvres"]
+    return _finite(c["start_gps"]) and not _finite(c["stop_gps"]) and not _timed(c["manoeuvres"])
 
 
 def sce_events(sce: Sce, satellites, start=None, stop=None, merge_gap_h=24.0) -> pd.DataFrame:

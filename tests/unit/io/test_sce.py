@@ -88,7 +88,7 @@ C_CAMPAIGNS = [
     ("2019-03-26", "2019-03-26 15:46", "2019-03-27 03:40",  # line 126, two pitches ??:??
      [("yaw", "2019-03-26 16:16", None), ("yaw", "2019-03-26 17:50", None),
       ("roll", "2019-03-26 19:39", None), ("roll", "2019-03-26 21:14", None),
-      ("pitch", "2019-03-26 22:49", None)], 2),
+      ("pitch", "2019-03-26 22:49", None), ("pitch", None, None), ("pitch", None, None)], 2),
     ("2019-04-24", "2019-04-24 12:53", "2019-04-24 23:42",  # line 136
      [("pitch", "2019-04-24 12:53", "2019-04-24 12:56"), ("pitch", "2019-04-24 14:12", "2019-04-24 14:15"),
       ("yaw", "2019-04-24 15:21", "2019-04-24 15:24"), ("pitch", "2019-04-24 17:21", "2019-04-24 17:24"),
@@ -113,8 +113,19 @@ def manoeuvre_tuples(manoeuvres):
 
 
 def expected_tuples(manoeuvres):
-    """As written, in time order (the reader sorts a paragraph's manoeuvres by start)."""
-    return sorted(((k, gps(a), gps(b) if b else None) for k, a, b in manoeuvres), key=lambda m: m[1])
+    """As written, in time order (the reader sorts a paragraph's manoeuvres by start); a "??:??"
+    manoeuvre (start None) as written, right after the time written before it."""
+    timed = sorted(((k, gps(a), gps(b) if b else None) for k, a, b in manoeuvres if a), key=lambda m: m[1])
+    out, last = list(timed), None
+    for k, a, b in manoeuvres:
+        if a:
+            last = gps(a)
+            continue
+        at = 0 if last is None else max(i for i, m in enumerate(out) if m[1] is not None and m[1] <= last) + 1
+        while at < len(out) and out[at][1] is None:
+            at += 1
+        out.insert(at, (k, None, None))
+    return out
 
 
 def test_utc_to_gps_is_plus_18_s(real):
@@ -159,6 +170,12 @@ def test_real_grace_d_campaigns(real):
     assert (d.loc["2019-03-26", "start_gps"], d.loc["2019-03-26", "stop_gps"]) == \
         (gps("2019-03-26 12:45"), gps("2019-03-27 04:20"))
     assert d.loc["2019-03-26", "n_unknown_times"] == 2
+    # "Roll maneuver at 13:22, ??:??" ... "Yaw maneuver at 19:25, ??:??": all seven named, the
+    # untimed ones in the log's order, each after the time written before it
+    assert [(m["kind"], m["start_gps"]) for m in d.loc["2019-03-26", "manoeuvres"]] == [
+        ("roll", gps("2019-03-26 13:22")), ("roll", None), ("pitch", gps("2019-03-26 15:20")),
+        ("pitch", gps("2019-03-26 16:31")), ("pitch", gps("2019-03-26 18:05")),
+        ("yaw", gps("2019-03-26 19:25")), ("yaw", None)]
     # line 170: span from 20:26, so pitch 20:54 and 22:52 are on 06-22, 02:02 on 06-23
     assert manoeuvre_tuples(d.loc["2019-06-22", "manoeuvres"])[:3] == expected_tuples(
         [("pitch", "2019-06-22 20:54", None), ("pitch", "2019-06-22 22:52", None),
